@@ -1,0 +1,115 @@
+"""Exhaustive enumeration of stable grasps on a lattice of poses.
+
+The ground truth of grasp quality, and the candidate generator of the
+classical two-phase baseline: for every orientation of a lattice and every
+grasp-centre position near the target, open the gripper (pre-grasp), and if
+that pose is collision-free close the fingers there and test the grasp.
+Stable grasps are deduplicated and ranked by closeness to the focus point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grasp import GraspCheck, GraspChecker
+
+__all__ = ["Candidate", "enumerate_grasps", "focus_distance"]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A stable grasp and the open pre-grasp it was closed from."""
+
+    grasp: GraspCheck
+    pregrasp: tuple[float, float, float, float]
+    focus_distance: float
+
+    @property
+    def q(self) -> tuple[float, float, float, float]:
+        return self.grasp.q
+
+
+def focus_distance(focus: np.ndarray, q) -> float:
+    """``Vf`` at the grasp centre's cell (cells); ``inf`` where unreached."""
+    h, w = focus.shape
+    c, r = int(math.floor(q[0] + 0.5)), int(math.floor(q[1] + 0.5))
+    if not (0 <= r < h and 0 <= c < w) or focus[r, c] < 0:
+        return math.inf
+    return float(focus[r, c])
+
+
+def lattice(checker: GraspChecker, *, orientations: int, spacing: float, openings: int) -> np.ndarray:
+    """Pre-grasp poses ``(x, y, theta, d)`` around the target, as an (N, 4) array.
+
+    For each orientation, grasp centres lie on lines parallel to the closing
+    axis ``spacing`` cells apart (a quarter opening apart along each line),
+    covering every pose whose gap can hold a target cell.
+    """
+    scene, g = checker.scene, checker.gripper
+    rows, cols = np.nonzero(scene.target)
+    cx, cy = float(cols.mean()), float(rows.mean())
+    radius = float(np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2).max()) + 1.0
+    lo, hi = g.face_extent
+    ds = np.linspace(g.max_opening, max(g.min_opening, g.max_opening / 3), openings)
+    out = []
+    for k in range(orientations):
+        theta = 2 * math.pi * k / orientations
+        c, s = math.cos(theta), math.sin(theta)
+        vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
+        for d in ds:
+            us = np.arange(-radius - d / 2, radius + d / 2 + 1e-9, max(1.0, d / 4))
+            uu, vv = np.meshgrid(us, vs)
+            x = cx + uu.ravel() * c - vv.ravel() * s
+            y = cy + uu.ravel() * s + vv.ravel() * c
+            out.append(np.stack([x, y, np.full_like(x, theta), np.full_like(x, d)], axis=1))
+    return np.concatenate(out)
+
+
+def enumerate_grasps(
+    checker: GraspChecker,
+    focus: np.ndarray,
+    *,
+    orientations: int = 36,
+    spacing: float = 1.0,
+    openings: int = 3,
+    dedupe_cells: float = 1.0,
+) -> list[Candidate]:
+    """Every stable, collision-free grasp closed from a collision-free pre-grasp.
+
+    Parameters
+    ----------
+    checker : GraspChecker
+    focus : (H, W) int32 array
+        The focus field ``Vf`` that ranks the grasps.
+    orientations : int
+        Orientations ``theta = 2 pi k / orientations`` (radians).
+    spacing : float
+        Distance (cells) between the lattice lines of grasp centres.
+    openings : int
+        Pre-grasp openings tried, from ``max_opening`` down to a third of it.
+    dedupe_cells : float
+        Grasps whose centres round to the same ``dedupe_cells`` cell, at the
+        same orientation, count once.
+
+    Returns
+    -------
+    list of Candidate, ranked by focus distance (then by the overlap, larger first).
+    """
+    pre = lattice(checker, orientations=orientations, spacing=spacing, openings=openings)
+    pre = pre[checker.collider.codes(pre, early=True) == 0]
+    if len(pre) == 0:
+        return []
+    codes, closed, info = checker.close_many(pre)
+    found: dict[tuple, Candidate] = {}
+    for i in np.flatnonzero(codes == 0):
+        q = closed[i]
+        key = (round(q[0] / dedupe_cells), round(q[1] / dedupe_cells), round(q[2], 6))
+        grasp = checker.result(q, 0, info[i])
+        cand = Candidate(grasp, tuple(float(v) for v in pre[i]), focus_distance(focus, q))
+        old = found.get(key)
+        if old is None or cand.grasp.overlap > old.grasp.overlap:
+            found[key] = cand
+    return sorted(found.values(), key=lambda c: (c.focus_distance, -c.grasp.overlap, c.q))

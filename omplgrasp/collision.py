@@ -1,0 +1,60 @@
+"""Grid collision of the gripper footprint (rasterised on the occupancy grid).
+
+A configuration collides when a footprint cell (a cell whose centre lies in a
+finger or the palm) is a target or obstacle cell, or lies off the grid.
+Touching is allowed: a target cell right in front of an inner face is a
+contact, not a collision.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+
+from . import raster
+from .gripper import Gripper
+from .scene import Scene
+
+__all__ = ["Footprint", "GridCollider"]
+
+
+class Footprint(enum.IntEnum):
+    """Result of a footprint test (precedence: out of bounds, obstacle, target)."""
+
+    FREE = raster.FREE
+    OUT_OF_BOUNDS = raster.OUT_OF_BOUNDS
+    HITS_TARGET = raster.HITS_TARGET
+    HITS_OBSTACLE = raster.HITS_OBSTACLE
+
+
+class GridCollider:
+    """Footprint tests of one gripper on one scene's grid.
+
+    Row prefix sums of the target and obstacle masks make a test cost one
+    step per footprint row.
+    """
+
+    def __init__(self, scene: Scene, gripper: Gripper):
+        self.scene = scene
+        self.gripper = gripper
+        self.tpre = raster.prefix_rows(scene.target)
+        self.opre = raster.prefix_rows(scene.obstacles)
+        self._t = gripper.templates
+
+    def code(self, q, *, early: bool = False) -> Footprint:
+        """The footprint test at ``q = (x, y, theta, d)``."""
+        x, y, theta, d = map(float, q)
+        t = self._t
+        return Footprint(
+            raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.tpre, self.opre, early)
+        )
+
+    def codes(self, qs: np.ndarray, *, early: bool = True) -> np.ndarray:
+        """int8 :class:`Footprint` codes of every row of an (N, 4) array."""
+        qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
+        t = self._t
+        return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.tpre, self.opre, early)
+
+    def is_free(self, q) -> bool:
+        return self.code(q, early=True) == Footprint.FREE

@@ -1,0 +1,34 @@
+"""Typed errors of omplgrasp.
+
+Every error a user can cause is an :class:`OmplgraspError`; its message is one
+line that names what is wrong (the config key and the value where there is one)
+and how to fix it.  The command line turns these into exit code 2.
+"""
+
+from __future__ import annotations
+
+
+class OmplgraspError(Exception):
+    """Base class of every error caused by bad input."""
+
+
+class ConfigError(OmplgraspError, ValueError):
+    """A config key has a bad value, or the YAML cannot be read."""
+
+    def __init__(self, message: str, problems: list[str] | None = None):
+        super().__init__(message)
+        #: every problem found, one line each (the message joins them)
+        self.problems = problems if problems is not None else [message]
+
+
+class SceneError(OmplgraspError, ValueError):
+    """The scene cannot be built: unreadable image, empty target, ..."""
+
+
+class GripperError(OmplgraspError, ValueError):
+    """The gripper geometry is impossible (negative size, bad opening range)."""
+
+
+class PlanningError(OmplgraspError, ValueError):
+    """The planning problem is malformed: start out of bounds or in collision,
+    unknown planner or parameter."""

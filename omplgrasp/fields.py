@@ -1,0 +1,230 @@
+"""Wavefront (BFS) grid fields of the method.
+
+Two pure functions of boolean grids, no OMPL inside:
+
+* :func:`border_field` ``Vb``: 0 on the target's border cells (target cells
+  with a non-target 4-neighbour), less any excluded contour cells; then
+  1, 2, ... over free cells only (neither target nor obstacle).
+* :func:`focus_field` ``Vf``: 0 at the focus point(s); then 1, 2, ... over free
+  cells *and* target cells, never through obstacles.
+
+Unreached cells hold -1.  Distances are in cells, with 4-connectivity (the L1
+metric of the paper) by default or 8-connectivity.
+
+Examples
+--------
+>>> import numpy as np
+>>> target = np.zeros((3, 5), bool); target[1, 1] = True
+>>> border_field(target, np.zeros_like(target))
+array([[ 2,  1,  2,  3,  4],
+       [ 1,  0,  1,  2,  3],
+       [ 2,  1,  2,  3,  4]], dtype=int32)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numba
+import numpy as np
+
+__all__ = ["border_cells", "border_field", "focus_field", "wavefront"]
+
+
+@numba.njit(cache=True, nogil=True)
+def _wavefront_padded(dist, seeds, offsets):
+    """BFS in place over a flat grid padded by one blocked cell on every side.
+
+    ``dist`` holds -1 on passable cells and -2 on blocked ones (the padding
+    included), so one read tells both "passable" and "not yet reached" and
+    neighbour indices never leave the array.  ``seeds`` are flat indices
+    (distance 0, passable or not); ``offsets`` the flat neighbour steps.
+    """
+    queue = np.empty(dist.size, np.int32)
+    tail = 0
+    for s in seeds:
+        if dist[s] < 0:
+            dist[s] = 0
+            queue[tail] = s
+            tail += 1
+    head = 0
+    if offsets.size == 4:
+        # The default 4-connected case, unrolled: about twice as fast.
+        up, down, left, right = offsets[0], offsets[1], offsets[2], offsets[3]
+        while head < tail:
+            i = queue[head]
+            head += 1
+            nd = dist[i] + 1
+            j = i + up
+            if dist[j] == -1:
+                dist[j] = nd
+                queue[tail] = j
+                tail += 1
+            j = i + down
+            if dist[j] == -1:
+                dist[j] = nd
+                queue[tail] = j
+                tail += 1
+            j = i + left
+            if dist[j] == -1:
+                dist[j] = nd
+                queue[tail] = j
+                tail += 1
+            j = i + right
+            if dist[j] == -1:
+                dist[j] = nd
+                queue[tail] = j
+                tail += 1
+    else:
+        while head < tail:
+            i = queue[head]
+            head += 1
+            nd = dist[i] + 1
+            for k in range(offsets.size):
+                j = i + offsets[k]
+                if dist[j] == -1:
+                    dist[j] = nd
+                    queue[tail] = j
+                    tail += 1
+    return dist
+
+
+def _offsets(width_padded: int, connectivity: int) -> np.ndarray:
+    w = width_padded
+    four = [-w, w, -1, 1]
+    if connectivity == 4:
+        return np.array(four, np.int64)
+    if connectivity == 8:
+        return np.array(four + [-w - 1, -w + 1, w - 1, w + 1], np.int64)
+    raise ValueError(f"connectivity: {connectivity!r} must be 4 or 8")
+
+
+@numba.njit(cache=True, nogil=True)
+def _padded_grid(passable, seeds):
+    """Padded flat ``dist`` (-1 passable, -2 blocked) and flat seed indices."""
+    h, w = passable.shape
+    wp = w + 2
+    dist = np.full((h + 2) * wp, -2, np.int32)
+    flat_seeds = np.empty(h * w, np.int32)
+    n_seeds = 0
+    for r in range(h):
+        base = (r + 1) * wp + 1
+        for c in range(w):
+            if passable[r, c]:
+                dist[base + c] = -1
+            if seeds[r, c]:
+                flat_seeds[n_seeds] = base + c
+                n_seeds += 1
+    return dist, flat_seeds[:n_seeds]
+
+
+@numba.njit(cache=True, nogil=True)
+def _unpad(dist, h, w):
+    out = np.empty((h, w), np.int32)
+    wp = w + 2
+    for r in range(h):
+        base = (r + 1) * wp + 1
+        for c in range(w):
+            v = dist[base + c]
+            out[r, c] = v if v >= 0 else -1
+    return out
+
+
+def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) -> np.ndarray:
+    """Number-propagating wave over ``passable`` cells from ``seeds``.
+
+    Parameters
+    ----------
+    passable : (H, W) bool array
+        Cells the wave may enter.
+    seeds : (H, W) bool array
+        Cells labelled 0.  Seeds need not be passable (the border field seeds
+        on target cells and spreads into free cells only).
+    connectivity : {4, 8}
+
+    Returns
+    -------
+    (H, W) int32 array
+        Distance in cells (steps of the chosen connectivity); -1 unreached.
+    """
+    passable = np.asarray(passable, bool)
+    seeds = np.asarray(seeds, bool)
+    if passable.ndim != 2 or passable.shape != seeds.shape:
+        raise ValueError(f"passable {passable.shape} and seeds {seeds.shape} must be 2-D arrays of one shape")
+    h, w = passable.shape
+    offsets = _offsets(w + 2, connectivity)
+    dist, flat_seeds = _padded_grid(passable, seeds)
+    _wavefront_padded(dist, flat_seeds, offsets)
+    return _unpad(dist, h, w)
+
+
+def border_cells(target: np.ndarray) -> np.ndarray:
+    """Target cells with at least one non-target 4-neighbour inside the grid."""
+    t = np.asarray(target, bool)
+    interior = t.copy()
+    interior[1:, :] &= t[:-1, :]
+    interior[:-1, :] &= t[1:, :]
+    interior[:, 1:] &= t[:, :-1]
+    interior[:, :-1] &= t[:, 1:]
+    return t & ~interior
+
+
+def _check_grids(target: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    target = np.asarray(target, bool)
+    obstacles = np.asarray(obstacles, bool)
+    if target.ndim != 2 or target.shape != obstacles.shape:
+        raise ValueError(
+            f"target {target.shape} and obstacles {obstacles.shape} must be 2-D arrays of one shape"
+        )
+    return target, obstacles
+
+
+def border_field(
+    target: np.ndarray,
+    obstacles: np.ndarray,
+    excluded: np.ndarray | None = None,
+    connectivity: int = 4,
+) -> np.ndarray:
+    """Border attraction field ``Vb`` (cells), int32, -1 where unreached.
+
+    Parameters
+    ----------
+    target, obstacles : (H, W) bool arrays
+    excluded : (H, W) bool array, optional
+        Contour cells not to grasp (fragile parts): removed from the seeds.
+    connectivity : {4, 8}
+    """
+    target, obstacles = _check_grids(target, obstacles)
+    seeds = border_cells(target)
+    if excluded is not None:
+        excluded = np.asarray(excluded, bool)
+        if excluded.shape != target.shape:
+            raise ValueError(f"excluded {excluded.shape} must have the target's shape {target.shape}")
+        seeds &= ~excluded
+    return wavefront(~target & ~obstacles, seeds, connectivity)
+
+
+def focus_field(
+    target: np.ndarray,
+    obstacles: np.ndarray,
+    focus_points: Iterable[tuple[float, float]],
+    connectivity: int = 4,
+) -> np.ndarray:
+    """Focus attraction field ``Vf`` (cells), int32, -1 where unreached.
+
+    Parameters
+    ----------
+    target, obstacles : (H, W) bool arrays
+    focus_points : iterable of (x, y)
+        Cells (column, row) labelled 0; rounded to the nearest cell.
+    connectivity : {4, 8}
+    """
+    target, obstacles = _check_grids(target, obstacles)
+    h, w = target.shape
+    seeds = np.zeros_like(target)
+    for x, y in focus_points:
+        c, r = int(round(x)), int(round(y))
+        if not (0 <= r < h and 0 <= c < w):
+            raise ValueError(f"focus point ({x}, {y}) lies outside the {w}x{h} grid")
+        seeds[r, c] = True
+    return wavefront(~obstacles, seeds & ~obstacles, connectivity)

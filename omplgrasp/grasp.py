@@ -1,0 +1,388 @@
+"""Contact and frictionless stability of a parallel grasp.
+
+A grasp configuration has both inner faces touching the target: target cells
+lie in the one-cell band in front of each face, and nothing of the gripper
+overlaps the target or an obstacle.  Each finger's *contact segment* runs
+between its extreme contact points.  The grasp is **stable** (no friction
+needed) when the two contact segments, projected on a line parallel to the
+fingers (the ``v`` axis), overlap by at least ``min_overlap`` cells: the two
+opposed normal forces are then collinear and exert no torque.  A contact cell
+counts as one cell of length along ``v``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import raster
+from .collision import Footprint, GridCollider
+from .gripper import Gripper
+from .scene import Scene
+
+__all__ = ["Reason", "GraspCheck", "GraspChecker", "check_grasp", "close_fingers"]
+
+
+class Reason(enum.Enum):
+    """Why a configuration is not a stable grasp."""
+
+    NO_CONTACT_FINGER_1 = "NO_CONTACT_FINGER_1"
+    NO_CONTACT_FINGER_2 = "NO_CONTACT_FINGER_2"
+    COLLISION_TARGET = "COLLISION_TARGET"
+    COLLISION_OBSTACLE = "COLLISION_OBSTACLE"
+    NO_OVERLAP = "NO_OVERLAP"
+    OUT_OF_BOUNDS = "OUT_OF_BOUNDS"
+
+
+# Integer codes of the compiled kernels (0 = stable grasp).
+_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB = range(7)
+_REASONS = {
+    _NC1: Reason.NO_CONTACT_FINGER_1,
+    _NC2: Reason.NO_CONTACT_FINGER_2,
+    _CT: Reason.COLLISION_TARGET,
+    _CO: Reason.COLLISION_OBSTACLE,
+    _NOV: Reason.NO_OVERLAP,
+    _OOB: Reason.OUT_OF_BOUNDS,
+}
+_FOOTPRINT_REASON = {
+    Footprint.OUT_OF_BOUNDS: _OOB,
+    Footprint.HITS_OBSTACLE: _CO,
+    Footprint.HITS_TARGET: _CT,
+}
+
+
+@numba.njit(cache=True, nogil=True)
+def _band_contact(u0, sg, v, nv, x, y, theta, d, target):
+    """Target cells in one contact band: ``(count, v_min, v_max)`` of their centres."""
+    h, w = target.shape
+    pts = np.empty((u0.shape[0], 2))
+    raster.place(u0, sg, v, nv, x, y, theta, d, pts)
+    r0, r1 = raster.row_span(pts, nv)
+    c = math.cos(theta)
+    s = math.sin(theta)
+    n = 0
+    vmin = np.inf
+    vmax = -np.inf
+    for r in range(max(r0, 0), min(r1, h - 1) + 1):
+        lo, hi = raster.row_interval(pts, nv, r)
+        if lo > hi:
+            continue
+        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
+            if target[r, col]:
+                vv = -(col - x) * s + (r - y) * c
+                n += 1
+                vmin = min(vmin, vv)
+                vmax = max(vmax, vv)
+    return n, vmin, vmax
+
+
+@numba.njit(cache=True, nogil=True)
+def _evaluate(
+    fu0,
+    fsg,
+    fv,
+    fnv,
+    bu0,
+    bsg,
+    bv,
+    bnv,
+    face_lo,
+    face_hi,
+    x,
+    y,
+    theta,
+    d,
+    target,
+    tpre,
+    opre,
+    min_overlap,
+    out,
+):
+    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code."""
+    code = raster.footprint_code(fu0, fsg, fv, fnv, x, y, theta, d, tpre, opre, False)
+    if code == raster.OUT_OF_BOUNDS:
+        return _OOB
+    if code == raster.HITS_OBSTACLE:
+        return _CO
+    if code == raster.HITS_TARGET:
+        return _CT
+    n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target)
+    n2, a2, b2 = _band_contact(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target)
+    if n1 == 0:
+        return _NC1
+    if n2 == 0:
+        return _NC2
+    lo1 = max(a1 - 0.5, face_lo)
+    hi1 = min(b1 + 0.5, face_hi)
+    lo2 = max(a2 - 0.5, face_lo)
+    hi2 = min(b2 + 0.5, face_hi)
+    overlap = min(hi1, hi2) - max(lo1, lo2)
+    out[0] = lo1
+    out[1] = hi1
+    out[2] = lo2
+    out[3] = hi2
+    out[4] = overlap
+    if overlap < min_overlap - 1e-9:
+        return _NOV
+    return _STABLE
+
+
+@numba.njit(cache=True, nogil=True)
+def _close(gu0, gsg, gv, gnv, x, y, theta, d, min_opening, recenter, target, obstacles, out):
+    """Close the fingers from ``q``; fills ``out`` = closed (x, y, theta, d), returns a code.
+
+    Finger 2 meets the occupied cell of largest ``u`` between the faces, finger
+    1 the one of smallest ``u``.  With ``recenter`` the hand follows (as a
+    compliant parallel gripper does): the finger that touches first stays and
+    the other closes on; otherwise both close symmetrically and stop at the
+    first contact.  Returns 0, or the reason code when the finger meets an
+    obstacle first or closes on nothing.
+    """
+    h, w = target.shape
+    pts = np.empty((gu0.shape[0], 2))
+    raster.place(gu0, gsg, gv, gnv, x, y, theta, d, pts)
+    r0, r1 = raster.row_span(pts, gnv)
+    c = math.cos(theta)
+    s = math.sin(theta)
+    t_max = -np.inf
+    t_min = np.inf
+    o_max = -np.inf
+    o_min = np.inf
+    for r in range(max(r0, 0), min(r1, h - 1) + 1):
+        lo, hi = raster.row_interval(pts, gnv, r)
+        if lo > hi:
+            continue
+        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
+            if target[r, col]:
+                uu = (col - x) * c + (r - y) * s
+                t_max = max(t_max, uu)
+                t_min = min(t_min, uu)
+            elif obstacles[r, col]:
+                uu = (col - x) * c + (r - y) * s
+                o_max = max(o_max, uu)
+                o_min = min(o_min, uu)
+    # An obstacle level with the target's extreme cell is touched, not hit.
+    max_is_obstacle = o_max > t_max + 1e-9
+    min_is_obstacle = o_min < t_min - 1e-9
+    umax = max(t_max, o_max)
+    umin = min(t_min, o_min)
+    half = 0.5 * d
+    if t_max == -np.inf:
+        return _NC1
+    f2 = min(half, umax + 0.5)
+    f1 = max(-half, umin - 0.5)
+    if recenter:
+        if max_is_obstacle:
+            return _CO
+        if min_is_obstacle:
+            return _CO
+    else:
+        close = min(half - f2, f1 + half)
+        if (half - f2 <= f1 + half and max_is_obstacle) or (f1 + half <= half - f2 and min_is_obstacle):
+            return _CO
+        f2 = half - close
+        f1 = -half + close
+    nd = f2 - f1
+    if nd < min_opening:
+        return _NC1
+    mid = 0.5 * (f1 + f2)
+    out[0] = x + mid * c
+    out[1] = y + mid * s
+    out[2] = theta
+    out[3] = nd
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _close_and_evaluate_batch(
+    Q,
+    gu0,
+    gsg,
+    gv,
+    gnv,
+    fu0,
+    fsg,
+    fv,
+    fnv,
+    bu0,
+    bsg,
+    bv,
+    bnv,
+    face_lo,
+    face_hi,
+    min_opening,
+    recenter,
+    target,
+    obstacles,
+    tpre,
+    opre,
+    min_overlap,
+):
+    n = Q.shape[0]
+    codes = np.empty(n, np.int8)
+    closed = np.empty((n, 4))
+    info = np.full((n, 5), np.nan)
+    q = np.empty(4)
+    for i in range(n):
+        code = _close(
+            gu0, gsg, gv, gnv, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], min_opening, recenter, target, obstacles, q
+        )
+        if code != 0:
+            closed[i] = Q[i]
+            codes[i] = code
+            continue
+        closed[i] = q
+        codes[i] = _evaluate(
+            fu0,
+            fsg,
+            fv,
+            fnv,
+            bu0,
+            bsg,
+            bv,
+            bnv,
+            face_lo,
+            face_hi,
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            target,
+            tpre,
+            opre,
+            min_overlap,
+            info[i],
+        )
+    return codes, closed, info
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """The grasp test of one configuration.
+
+    ``contacts`` holds, per finger, the two end points ``(x, y)`` of its
+    contact segment on the inner face (image coordinates), when both touch.
+    ``overlap`` is the projected overlap of the two segments (cells).
+    """
+
+    q: tuple[float, float, float, float]
+    reason: Reason | None
+    overlap: float = float("nan")
+    contacts: tuple | None = None
+
+    @property
+    def stable(self) -> bool:
+        return self.reason is None
+
+    @property
+    def touching(self) -> bool:
+        """Both fingers touch the target without collision (stable or not)."""
+        return self.reason in (None, Reason.NO_OVERLAP)
+
+
+class GraspChecker:
+    """Contact, stability and finger closing for one gripper on one scene."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        gripper: Gripper,
+        *,
+        min_overlap: float = 1.0,
+        collider: GridCollider | None = None,
+    ):
+        self.scene = scene
+        self.gripper = gripper
+        self.min_overlap = float(min_overlap)
+        self.collider = collider or GridCollider(scene, gripper)
+        self._target = np.ascontiguousarray(scene.target)
+        self._obstacles = np.ascontiguousarray(scene.obstacles)
+
+    def _args(self):
+        g = self.gripper
+        f, b = g.templates, g.contact_bands
+        lo, hi = g.face_extent
+        return (f.u0, f.sg, f.v, f.nv, b.u0, b.sg, b.v, b.nv, lo, hi)
+
+    def _result(self, q, code, info) -> GraspCheck:
+        q = tuple(float(v) for v in q)
+        if code in (_CT, _CO, _OOB, _NC1, _NC2):
+            return GraspCheck(q, _REASONS[code])
+        lo1, hi1, lo2, hi2, overlap = info
+        x, y, theta, d = q
+        c, s = math.cos(theta), math.sin(theta)
+
+        def at(u, v):
+            return (x + u * c - v * s, y + u * s + v * c)
+
+        contacts = ((at(-d / 2, lo1), at(-d / 2, hi1)), (at(d / 2, lo2), at(d / 2, hi2)))
+        return GraspCheck(q, _REASONS.get(code), float(overlap), contacts)
+
+    def check(self, q) -> GraspCheck:
+        """The grasp test at ``q = (x, y, theta, d)`` as it is (fingers not moved)."""
+        x, y, theta, d = map(float, q)
+        info = np.full(5, np.nan)
+        code = _evaluate(
+            *self._args(),
+            x,
+            y,
+            theta,
+            d,
+            self._target,
+            self.collider.tpre,
+            self.collider.opre,
+            self.min_overlap,
+            info,
+        )
+        return self._result((x, y, theta, d), code, info)
+
+    def close(self, q, *, recenter: bool = True) -> GraspCheck:
+        """Close the fingers from an open ``q`` until contact; test the grasp there.
+
+        With ``recenter`` (default) the hand follows the first finger to touch,
+        as a compliant parallel gripper does, so both fingers end in contact;
+        otherwise the fingers close symmetrically about a fixed centre.
+        """
+        codes, closed, info = self.close_many(np.asarray([q], float), recenter=recenter)
+        return self._result(closed[0], int(codes[0]), info[0])
+
+    def close_many(self, qs: np.ndarray, *, recenter: bool = True):
+        """Batch :meth:`close`: ``(codes, closed_qs, info)`` arrays (code 0 = stable)."""
+        g = self.gripper
+        gap = g.gap
+        qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
+        return _close_and_evaluate_batch(
+            qs,
+            gap.u0[0],
+            gap.sg[0],
+            gap.v[0],
+            int(gap.nv[0]),
+            *self._args(),
+            float(g.min_opening),
+            bool(recenter),
+            self._target,
+            self._obstacles,
+            self.collider.tpre,
+            self.collider.opre,
+            self.min_overlap,
+        )
+
+    def result(self, q, code: int, info) -> GraspCheck:
+        """A :class:`GraspCheck` from one row of :meth:`close_many`."""
+        return self._result(q, int(code), info)
+
+
+def check_grasp(scene: Scene, gripper: Gripper, q, *, min_overlap: float = 1.0) -> GraspCheck:
+    """The grasp test at ``q`` (see :class:`GraspChecker`)."""
+    return GraspChecker(scene, gripper, min_overlap=min_overlap).check(q)
+
+
+def close_fingers(
+    scene: Scene, gripper: Gripper, q, *, recenter: bool = True, min_overlap: float = 1.0
+) -> GraspCheck:
+    """Close the fingers from ``q`` and test the grasp (see :meth:`GraspChecker.close`)."""
+    return GraspChecker(scene, gripper, min_overlap=min_overlap).close(q, recenter=recenter)

@@ -1,0 +1,286 @@
+"""The two-fingered parallel gripper: geometry in the gripper frame G.
+
+Frame G sits at the grasp centre, the midpoint between the fingers' inner faces
+and halfway along them.  ``u`` is the closing axis (finger 1 on -u, finger 2 on
++u), ``v`` the approach direction (palm on -v, fingertips on +v).  A point
+``(u, v)`` lies in the image at::
+
+    (x + u cos(theta) - v sin(theta),  y + u sin(theta) + v cos(theta))
+
+All lengths are in cells (pixels); :mod:`omplgrasp.config` converts metres.
+Angles are in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from . import raster
+from .errors import GripperError
+
+__all__ = ["Gripper", "Templates"]
+
+
+@dataclass(frozen=True)
+class Templates:
+    """Convex polygons in G as arrays for the compiled kernels.
+
+    Vertex ``k`` of polygon ``p`` lies at ``u = u0[p, k] + sg[p, k] * d / 2``,
+    ``v = v[p, k]``; ``nv[p]`` vertices are used.
+    """
+
+    u0: np.ndarray
+    sg: np.ndarray
+    v: np.ndarray
+    nv: np.ndarray
+
+    @staticmethod
+    def build(parts: list[list[tuple[float, float, float]]]) -> Templates:
+        k = max(len(p) for p in parts)
+        u0 = np.zeros((len(parts), k))
+        sg = np.zeros((len(parts), k))
+        v = np.zeros((len(parts), k))
+        nv = np.zeros(len(parts), np.int64)
+        for i, part in enumerate(parts):
+            nv[i] = len(part)
+            for j, (a, b, c) in enumerate(part):
+                u0[i, j], sg[i, j], v[i, j] = a, b, c
+        return Templates(u0, sg, v, nv)
+
+    def place(self, q) -> list[np.ndarray]:
+        """Image coordinates of every polygon at ``q = (x, y, theta, d)``."""
+        x, y, theta, d = map(float, q)
+        out = []
+        for p in range(len(self.nv)):
+            pts = np.empty((int(self.nv[p]), 2))
+            raster.place(self.u0[p], self.sg[p], self.v[p], int(self.nv[p]), x, y, theta, d, pts)
+            out.append(pts)
+        return out
+
+
+def _convex_parts(poly: Polygon) -> list[Polygon]:
+    if poly.equals(poly.convex_hull):
+        return [poly]
+    tris = shapely.constrained_delaunay_triangles(poly)
+    return [t for t in tris.geoms if t.area > 1e-12]
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """A parallel gripper with real finger sizes (cells).
+
+    Parameters
+    ----------
+    finger_length : float
+        ``L``, along ``v``.
+    finger_thickness : float
+        ``t``, along ``u``.
+    palm_thickness : float
+        Along ``v``, behind the fingers; the palm spans the widest opening.
+    min_opening, max_opening : float
+        Range of ``d``, the distance between the inner faces.
+    face_points : int
+        Control points per inner face (plus one at each fingertip).
+    finger_polygon : sequence of (s, v), optional
+        Custom shape of finger 2 with ``s = u - d/2`` (``s >= 0``); its inner
+        face is the straight edge on ``s = 0``.  Finger 1 is its mirror image.
+    """
+
+    finger_length: float
+    finger_thickness: float
+    palm_thickness: float
+    min_opening: float
+    max_opening: float
+    face_points: int = 5
+    finger_polygon: tuple[tuple[float, float], ...] | None = None
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        for name in ("finger_length", "finger_thickness", "palm_thickness"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise GripperError(f"gripper.{name}: {value!r} must be a positive number of cells")
+        if not (math.isfinite(self.min_opening) and self.min_opening >= 0):
+            raise GripperError(f"gripper.min_opening: {self.min_opening!r} must be >= 0")
+        if not (math.isfinite(self.max_opening) and self.max_opening > self.min_opening):
+            raise GripperError(
+                f"gripper.max_opening: {self.max_opening!r} must be > gripper.min_opening "
+                f"({self.min_opening!r})"
+            )
+        if not (isinstance(self.face_points, int) and self.face_points >= 2):
+            raise GripperError(f"gripper.face_points: {self.face_points!r} must be an integer >= 2")
+        if self.finger_polygon is not None:
+            self._check_finger_polygon()
+
+    def _check_finger_polygon(self):
+        pts = np.asarray(self.finger_polygon, float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
+            raise GripperError("gripper.finger_polygon: must be a list of at least 3 [s, v] points")
+        poly = Polygon(pts)
+        if not poly.is_valid or poly.area <= 0:
+            raise GripperError("gripper.finger_polygon: must be a simple polygon of positive area")
+        if pts[:, 0].min() < -1e-9:
+            raise GripperError("gripper.finger_polygon: s must be >= 0 (s = 0 is the inner face)")
+        on_face = pts[np.abs(pts[:, 0]) < 1e-9, 1]
+        if len(on_face) < 2 or on_face.max() - on_face.min() <= 0:
+            raise GripperError("gripper.finger_polygon: needs a straight inner-face edge on s = 0")
+
+    # -- geometry in G ----------------------------------------------------
+    @property
+    def face_extent(self) -> tuple[float, float]:
+        """``(v_min, v_max)`` of the inner faces (cells)."""
+        if self.finger_polygon is None:
+            half = 0.5 * self.finger_length
+            return -half, half
+        pts = np.asarray(self.finger_polygon, float)
+        on_face = pts[np.abs(pts[:, 0]) < 1e-9, 1]
+        return float(on_face.min()), float(on_face.max())
+
+    def _finger2(self) -> Polygon:
+        if self.finger_polygon is None:
+            t, half = self.finger_thickness, 0.5 * self.finger_length
+            return Polygon([(0, -half), (t, -half), (t, half), (0, half)])
+        return Polygon(self.finger_polygon)
+
+    def _palm_box(self) -> tuple[float, float, float, float]:
+        finger = self._finger2()
+        reach = self.max_opening / 2 + finger.bounds[2]
+        v_back = finger.bounds[1]
+        return -reach, v_back - self.palm_thickness, reach, v_back
+
+    def _memo(self, key, make):
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    @property
+    def templates(self) -> Templates:
+        """Footprint: convex parts of finger 1, finger 2, then the palm."""
+
+        def make():
+            parts = []
+            for sign in (-1.0, 1.0):
+                for piece in _convex_parts(self._finger2()):
+                    ring = list(piece.exterior.coords)[:-1]
+                    parts.append([(sign * s, sign, v) for s, v in ring])
+            u0, v0, u1, v1 = self._palm_box()
+            parts.append([(u0, 0.0, v0), (u1, 0.0, v0), (u1, 0.0, v1), (u0, 0.0, v1)])
+            return Templates.build(parts)
+
+        return self._memo("templates", make)
+
+    @property
+    def outline_templates(self) -> Templates:
+        """Whole outlines (not convex parts): finger 1, finger 2, palm."""
+
+        def make():
+            ring = list(shapely.geometry.polygon.orient(self._finger2()).exterior.coords)[:-1]
+            u0, v0, u1, v1 = self._palm_box()
+            return Templates.build(
+                [
+                    [(-s, -1.0, v) for s, v in ring],
+                    [(s, 1.0, v) for s, v in ring],
+                    [(u0, 0.0, v0), (u1, 0.0, v0), (u1, 0.0, v1), (u0, 0.0, v1)],
+                ]
+            )
+
+        return self._memo("outline", make)
+
+    @property
+    def contact_bands(self) -> Templates:
+        """The one-cell bands in front of each inner face (finger 1, finger 2).
+
+        A target cell whose centre lies in a band touches that finger.
+        """
+
+        def make():
+            a, b = self.face_extent
+            return Templates.build(
+                [
+                    [(1.0, -1.0, a), (0.0, -1.0, a), (0.0, -1.0, b), (1.0, -1.0, b)],
+                    [(-1.0, 1.0, a), (0.0, 1.0, a), (0.0, 1.0, b), (-1.0, 1.0, b)],
+                ]
+            )
+
+        return self._memo("bands", make)
+
+    @property
+    def gap(self) -> Templates:
+        """The region between the inner faces (swept when the fingers close)."""
+
+        def make():
+            a, b = self.face_extent
+            return Templates.build([[(0.0, -1.0, a), (0.0, 1.0, a), (0.0, 1.0, b), (0.0, -1.0, b)]])
+
+        return self._memo("gap", make)
+
+    @property
+    def control_template(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Control points as ``(u0, sg, v)`` arrays: ``u = u0 + sg * d / 2``.
+
+        ``face_points`` on each inner face, half a cell in front of it (so at
+        contact they sit on the target's border cells), then one just past
+        each fingertip.
+        """
+
+        def make():
+            a, b = self.face_extent
+            vs = np.linspace(a, b, self.face_points)
+            tip_s = 0.5 * self._finger2().bounds[2]
+            tip_v = self._finger2().bounds[3] + 0.5
+            u0 = np.concatenate([np.full_like(vs, 0.5), np.full_like(vs, -0.5), [-tip_s, tip_s]])
+            sg = np.concatenate([-np.ones_like(vs), np.ones_like(vs), [-1.0, 1.0]])
+            v = np.concatenate([vs, vs, [tip_v, tip_v]])
+            return u0, sg, v
+
+        return self._memo("control", make)
+
+    # -- at a configuration ----------------------------------------------
+    def polygons(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(finger1, finger2, palm)`` outlines in image coordinates at ``q``."""
+        f1, f2, palm = self.outline_templates.place(q)
+        return f1, f2, palm
+
+    def shapely_footprint(self, q) -> shapely.Geometry:
+        """The footprint at ``q`` as one shapely geometry (image coordinates)."""
+        return shapely.union_all([Polygon(p) for p in self.polygons(q)])
+
+    def footprint_cells(self, q) -> np.ndarray:
+        """(N, 2) int array of the cells (x, y) covered at ``q`` (any grid)."""
+        cells = [raster.polygon_cells(p, len(p)) for p in self.templates.place(q)]
+        return np.unique(np.concatenate(cells), axis=0)
+
+    def control_points(self, q) -> np.ndarray:
+        """(n, 2) image coordinates of the control points at ``q``."""
+        x, y, theta, d = map(float, q)
+        u0, sg, v = self.control_template
+        u = u0 + sg * d / 2
+        c, s = math.cos(theta), math.sin(theta)
+        return np.stack([x + u * c - v * s, y + u * s + v * c], axis=1)
+
+    def control_cells(self, q) -> np.ndarray:
+        """(n, 2) int cells (x, y) of the control points at ``q``."""
+        return np.floor(self.control_points(q) + 0.5).astype(np.int64)
+
+    @property
+    def size(self) -> float:
+        """A length scale of the gripper (cells): its widest span."""
+        u0, v0, u1, v1 = self._palm_box()
+        return max(u1 - u0, self.finger_length + self.palm_thickness)
+
+    def as_dict(self) -> dict:
+        out = {
+            "finger_length": self.finger_length,
+            "finger_thickness": self.finger_thickness,
+            "palm_thickness": self.palm_thickness,
+            "min_opening": self.min_opening,
+            "max_opening": self.max_opening,
+        }
+        if self.finger_polygon is not None:
+            out["finger_polygon"] = [list(p) for p in self.finger_polygon]
+        return out

@@ -1,0 +1,163 @@
+"""Exact scanline rasterisation of convex polygons on the grid (compiled).
+
+A cell ``(c, r)`` (column, row) belongs to a polygon when its centre
+``(x=c, y=r)`` lies in the closed polygon -- the same rule as
+``shapely.covers(polygon, Point(c, r))``.  Row intervals come from the
+polygon's edges, so the cost of a footprint test is the number of rows it
+spans, not the number of cells: occupancy is counted with per-row prefix sums.
+
+Polygons are stored as gripper-frame templates: vertex ``k`` of polygon ``p``
+sits at ``u = U0[p, k] + SG[p, k] * d / 2`` and ``v = V[p, k]``, so one template
+serves every opening ``d`` (fingers move with ``d``, the palm does not).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Footprint codes, shared by the kernels and :mod:`omplgrasp.collision`.
+FREE = 0
+OUT_OF_BOUNDS = 1
+HITS_TARGET = 2
+HITS_OBSTACLE = 3
+
+_EPS = 1e-9
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def place(template_u0, template_sg, template_v, nv, x, y, theta, d, out):
+    """Image coordinates of one template polygon at ``q``; returns the count."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    half = 0.5 * d
+    for k in range(nv):
+        u = template_u0[k] + template_sg[k] * half
+        v = template_v[k]
+        out[k, 0] = x + u * c - v * s
+        out[k, 1] = y + u * s + v * c
+    return nv
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def row_interval(pts, nv, yr):
+    """Closed x-interval of a convex polygon on the line ``y = yr``.
+
+    Returns ``(lo, hi)``; ``lo > hi`` when the line misses the polygon.
+    """
+    lo = np.inf
+    hi = -np.inf
+    for k in range(nv):
+        x1 = pts[k, 0]
+        y1 = pts[k, 1]
+        k2 = k + 1 if k + 1 < nv else 0
+        x2 = pts[k2, 0]
+        y2 = pts[k2, 1]
+        if y1 == y2:
+            if abs(yr - y1) <= _EPS:
+                lo = min(lo, x1, x2)
+                hi = max(hi, x1, x2)
+            continue
+        ylo = min(y1, y2)
+        yhi = max(y1, y2)
+        if yr < ylo - _EPS or yr > yhi + _EPS:
+            continue
+        t = (yr - y1) / (y2 - y1)
+        t = min(max(t, 0.0), 1.0)
+        xr = x1 + t * (x2 - x1)
+        lo = min(lo, xr)
+        hi = max(hi, xr)
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def row_span(pts, nv):
+    ymin = np.inf
+    ymax = -np.inf
+    for k in range(nv):
+        ymin = min(ymin, pts[k, 1])
+        ymax = max(ymax, pts[k, 1])
+    return math.ceil(ymin - _EPS), math.floor(ymax + _EPS)
+
+
+@numba.njit(cache=True, nogil=True)
+def footprint_code(U0, SG, V, NV, x, y, theta, d, tpre, opre, early):
+    """Footprint test of the template polygons at ``q`` on the grid.
+
+    ``tpre``/``opre`` are (H, W + 1) row prefix sums of target/obstacle cells.
+    Returns FREE, OUT_OF_BOUNDS, HITS_OBSTACLE or HITS_TARGET (in that order of
+    precedence).  With ``early`` the first hit is returned at once.
+    """
+    h = tpre.shape[0]
+    w = tpre.shape[1] - 1
+    pts = np.empty((U0.shape[1], 2))
+    hit_t = False
+    hit_o = False
+    for p in range(U0.shape[0]):
+        nv = place(U0[p], SG[p], V[p], NV[p], x, y, theta, d, pts)
+        r0, r1 = row_span(pts, nv)
+        for r in range(r0, r1 + 1):
+            lo, hi = row_interval(pts, nv, r)
+            if lo > hi:
+                continue
+            c0 = math.ceil(lo - _EPS)
+            c1 = math.floor(hi + _EPS)
+            if c0 > c1:
+                continue
+            if r < 0 or r >= h or c0 < 0 or c1 >= w:
+                return OUT_OF_BOUNDS
+            if opre[r, c1 + 1] - opre[r, c0] > 0:
+                hit_o = True
+                if early:
+                    return HITS_OBSTACLE
+            if tpre[r, c1 + 1] - tpre[r, c0] > 0:
+                hit_t = True
+                if early:
+                    return HITS_TARGET
+    if hit_o:
+        return HITS_OBSTACLE
+    if hit_t:
+        return HITS_TARGET
+    return FREE
+
+
+@numba.njit(cache=True, nogil=True)
+def footprint_codes(U0, SG, V, NV, Q, tpre, opre, early):
+    """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``."""
+    out = np.empty(Q.shape[0], np.int8)
+    for i in range(Q.shape[0]):
+        out[i] = footprint_code(U0, SG, V, NV, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], tpre, opre, early)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def polygon_cells(pts, nv):
+    """All cells (column, row) whose centre lies in the convex polygon, any grid."""
+    r0, r1 = row_span(pts, nv)
+    n = 0
+    cap = 64
+    out = np.empty((cap, 2), np.int64)
+    for r in range(r0, r1 + 1):
+        lo, hi = row_interval(pts, nv, r)
+        if lo > hi:
+            continue
+        for c in range(math.ceil(lo - _EPS), math.floor(hi + _EPS) + 1):
+            if n == cap:
+                cap *= 2
+                grown = np.empty((cap, 2), np.int64)
+                grown[:n] = out[:n]
+                out = grown
+            out[n, 0] = c
+            out[n, 1] = r
+            n += 1
+    return out[:n]
+
+
+def prefix_rows(mask: np.ndarray) -> np.ndarray:
+    """(H, W + 1) int32 row prefix sums: ``P[r, c]`` = set cells in row r before c."""
+    m = np.asarray(mask, bool)
+    out = np.zeros((m.shape[0], m.shape[1] + 1), np.int32)
+    np.cumsum(m, axis=1, dtype=np.int32, out=out[:, 1:])
+    return out

@@ -1,0 +1,22 @@
+import numpy as np
+import pytest
+import shapely
+
+from omplgrasp.gripper import Gripper
+from omplgrasp.scene import Scene
+
+
+@pytest.fixture
+def gripper():
+    return Gripper(finger_length=30, finger_thickness=6, palm_thickness=8, min_opening=0, max_opening=60)
+
+
+@pytest.fixture
+def box_scene():
+    """A 21x30 rectangle (x 40..60, y 40..69) alone on a 120x120 grid."""
+    return Scene.from_polygons(shapely.box(40, 40, 60, 69), shape=(120, 120))
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)

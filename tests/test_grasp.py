@@ -1,0 +1,119 @@
+import math
+
+import pytest
+import shapely
+
+from omplgrasp.candidates import enumerate_grasps
+from omplgrasp.fields import focus_field
+from omplgrasp.grasp import GraspChecker, Reason, check_grasp, close_fingers
+from omplgrasp.gripper import Gripper
+from omplgrasp.scene import Scene
+
+
+def test_rectangle_gripped_across_is_stable(box_scene, gripper):
+    # Paper Fig. 1b: the faces touch the rectangle's long sides, projections overlap.
+    check = check_grasp(box_scene, gripper, (50, 54, 0.0, 21))
+    assert check.stable and check.reason is None
+    assert check.overlap == pytest.approx(29.5)  # target rows 40..69 under a face spanning 39..69
+    (a1, b1), (a2, b2) = check.contacts
+    assert a1[0] == pytest.approx(39.5) and a2[0] == pytest.approx(60.5)
+
+
+def test_parallelogram_without_overlap_is_unstable():
+    # Paper Fig. 1a: contact segments on the two parallel sides do not overlap.
+    shape = shapely.Polygon([(30, 70), (40, 70), (70, 50), (60, 50)])
+    scene = Scene.from_polygons(shape, shape=(120, 120))
+    g = Gripper(finger_length=50, finger_thickness=6, palm_thickness=8, min_opening=0, max_opening=40)
+    check = close_fingers(scene, g, (50, 60, math.pi / 2, 36))
+    assert check.reason is Reason.NO_OVERLAP
+    assert check.overlap < 0
+    assert not check.stable and check.touching
+
+
+def test_sheared_but_overlapping_parallelogram_is_stable():
+    shape = shapely.Polygon([(30, 70), (60, 70), (70, 50), (40, 50)])
+    scene = Scene.from_polygons(shape, shape=(120, 120))
+    g = Gripper(finger_length=50, finger_thickness=6, palm_thickness=8, min_opening=0, max_opening=40)
+    check = close_fingers(scene, g, (50, 60, math.pi / 2, 36))
+    assert check.stable
+    assert check.overlap == pytest.approx(21.0)  # x 40..60 shared by both edges
+
+
+@pytest.mark.parametrize(
+    "q, reason",
+    [
+        ((50, 54, 0.0, 10), Reason.COLLISION_TARGET),
+        ((50, 54, 0.0, 40), Reason.NO_CONTACT_FINGER_1),
+        ((44, 54, 0.0, 33), Reason.NO_CONTACT_FINGER_1),
+        ((56, 54, 0.0, 33), Reason.NO_CONTACT_FINGER_2),
+        ((3, 54, 0.0, 10), Reason.OUT_OF_BOUNDS),
+    ],
+)
+def test_reasons(box_scene, gripper, q, reason):
+    assert check_grasp(box_scene, gripper, q).reason is reason
+
+
+def test_obstacle_collision_reason(gripper):
+    scene = Scene.from_polygons(shapely.box(40, 40, 60, 69), [shapely.box(70, 50, 80, 60)], shape=(120, 120))
+    assert check_grasp(scene, gripper, (50, 54, 0.0, 30)).reason is Reason.COLLISION_OBSTACLE
+
+
+def test_close_fingers_recenters_onto_both_sides(box_scene, gripper):
+    check = close_fingers(box_scene, gripper, (55, 54, 0.0, 50))
+    assert check.stable
+    assert check.q == pytest.approx((50, 54, 0.0, 21))
+
+
+def test_close_fingers_symmetric_stops_at_first_contact(box_scene, gripper):
+    check = close_fingers(box_scene, gripper, (55, 54, 0.0, 50), recenter=False)
+    assert check.reason is Reason.NO_CONTACT_FINGER_2
+    assert check.q == pytest.approx((55, 54, 0.0, 31))
+
+
+def test_close_fingers_onto_an_obstacle_first(gripper):
+    scene = Scene.from_polygons(shapely.box(40, 40, 50, 69), [shapely.box(56, 40, 58, 69)], shape=(120, 120))
+    assert close_fingers(scene, gripper, (50, 54, 0.0, 40)).reason is Reason.COLLISION_OBSTACLE
+
+
+def test_touching_is_not_collision(box_scene, gripper):
+    checker = GraspChecker(box_scene, gripper)
+    assert checker.collider.is_free((50, 54, 0.0, 21))
+    assert not checker.collider.is_free((50, 54, 0.0, 20))
+
+
+def test_enumeration_finds_only_verified_stable_grasps(box_scene, gripper):
+    checker = GraspChecker(box_scene, gripper)
+    vf = focus_field(box_scene.target, box_scene.obstacles, box_scene.focus_points)
+    found = enumerate_grasps(checker, vf, orientations=12)
+    assert found
+    dists = [c.focus_distance for c in found]
+    assert dists == sorted(dists)
+    for cand in found:
+        assert checker.check(cand.q).stable
+        assert checker.collider.is_free(cand.pregrasp)
+    # The box is 21 wide, 30 tall: the best grasp closes across the width.
+    best = found[0]
+    assert best.q[3] == pytest.approx(21, abs=1.5)
+
+
+def test_enumeration_respects_obstacles(gripper):
+    # Thin walls left and right of the box block grasps across its width;
+    # grasps across its height remain.
+    scene = Scene.from_polygons(
+        shapely.box(40, 40, 59, 60),
+        [shapely.box(35, 40, 36, 60), shapely.box(62, 40, 63, 60)],
+        shape=(120, 120),
+    )
+    checker = GraspChecker(scene, gripper)
+    vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
+    found = enumerate_grasps(checker, vf, orientations=4)
+    assert found
+    for cand in found:
+        assert abs(math.sin(cand.q[2])) == pytest.approx(1.0)
+        assert checker.check(cand.q).stable
+    free = enumerate_grasps(
+        GraspChecker(Scene.from_polygons(shapely.box(40, 40, 59, 60), shape=(120, 120)), gripper),
+        vf,
+        orientations=4,
+    )
+    assert any(abs(math.cos(c.q[2])) == pytest.approx(1.0) for c in free)
