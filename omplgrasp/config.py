@@ -1,0 +1,545 @@
+"""YAML config: one frozen dataclass per stage, every problem reported at once.
+
+Sections: ``scene``, ``gripper``, ``fields``, ``start``, ``planner``, ``output``
+and the top-level ``units`` (``px`` or ``m``: the unit of every length in the
+config -- gripper sizes, the start's x, y and d, focus points, contour boxes,
+polygon coordinates; metres are divided by ``scene.resolution_m``).
+
+Every problem is one line naming the dotted key, the bad value and what is
+allowed; unknown keys get a "did you mean".  Relative paths resolve against
+the config file's folder.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+__all__ = ["Config", "load_config", "parse_config", "apply_override", "planner_names"]
+
+SEGMENTATION_DEFAULTS = {
+    "polarity": "auto",
+    "threshold": "otsu",
+    "background": "none",
+    "kernel": 3,
+    "min_area": 20,
+    "fill_holes": True,
+}
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    image: str | None = None
+    target_mask: str | None = None
+    obstacle_mask: str | None = None
+    polygons: dict | None = None
+    target: Any = "center"  # center | largest | {"label": N} | {"point": [x, y]}
+    resolution_m: float = 0.001
+    focus: Any = "centroid"
+    exclude_contour: tuple = ()
+    segmentation: dict = field(default_factory=lambda: dict(SEGMENTATION_DEFAULTS))
+    max_pixels: int = 64_000_000
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    finger_length: float = 30.0
+    finger_thickness: float = 6.0
+    palm_thickness: float = 8.0
+    min_opening: float = 0.0
+    max_opening: float = 60.0
+    face_points: int = 5
+    finger_polygon: tuple | None = None
+    min_overlap: float = 1.0
+
+
+@dataclass(frozen=True)
+class FieldsConfig:
+    connectivity: int = 4
+    alpha: float = 1.0
+    beta: float = 1.0
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    name: str = "potential_bfs"
+    time_limit: float = 5.0
+    seed: int = 1
+    params: dict = field(default_factory=dict)
+    # classical two-phase pipeline (OMPL planners): grasp enumeration lattice
+    orientations: int = 36
+    goals: int = 50
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    json: str | None = None
+    png: str | None = None
+    tree: bool = False
+
+
+@dataclass(frozen=True)
+class Config:
+    """A checked config.  Lengths are already in cells."""
+
+    scene: SceneConfig
+    gripper: GripperConfig
+    fields: FieldsConfig
+    start: tuple[float, float, float, float] | None
+    planner: PlannerConfig
+    output: OutputConfig
+    units: str = "px"
+    path: str | None = None  # the config file, if any
+
+    def with_planner(self, name: str, **changes) -> Config:
+        return replace(self, planner=replace(self.planner, name=name, **changes))
+
+
+SECTIONS = {
+    "scene": SceneConfig,
+    "gripper": GripperConfig,
+    "fields": FieldsConfig,
+    "planner": PlannerConfig,
+    "output": OutputConfig,
+}
+TOP_KEYS = [*SECTIONS, "start", "units"]
+
+
+def planner_names() -> list[str]:
+    from .planners import PLANNERS
+
+    return sorted(PLANNERS)
+
+
+class _Problems:
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def add(self, line: str):
+        self.lines.append(line)
+
+    def unknown(self, key: str, name: str, allowed):
+        near = difflib.get_close_matches(name, list(allowed), n=1)
+        hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
+        self.add(f"{key}{name}: unknown key{hint}")
+
+
+def _fmt(v) -> str:
+    return repr(v) if isinstance(v, str) else str(v)
+
+
+def _number(p: _Problems, key: str, v, *, positive=False, nonneg=False, integer=False):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or (isinstance(v, float) and not math.isfinite(v))
+    ):
+        p.add(f"{key}: {_fmt(v)} must be a {'whole ' if integer else ''}number")
+        return None
+    if integer and not float(v).is_integer():
+        p.add(f"{key}: {_fmt(v)} must be a whole number")
+        return None
+    if positive and v <= 0:
+        p.add(f"{key}: {_fmt(v)} must be > 0")
+        return None
+    if nonneg and v < 0:
+        p.add(f"{key}: {_fmt(v)} must be >= 0")
+        return None
+    return int(v) if integer else float(v)
+
+
+def _resolve(base: Path | None, v: str) -> str:
+    path = Path(os.path.expanduser(v))
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    return str(path)
+
+
+def _points(p: _Problems, key: str, v, scale: float):
+    try:
+        pts = [(float(a) * scale, float(b) * scale) for a, b in v]
+    except (TypeError, ValueError):
+        p.add(f"{key}: {_fmt(v)} must be a list of [x, y] points")
+        return None
+    return tuple(pts)
+
+
+def _section(p: _Problems, raw, name: str, cls) -> dict:
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        p.add(f"{name}: must be a mapping of keys, got {_fmt(raw)}")
+        return {}
+    allowed = [f.name for f in fields(cls)]
+    out = {}
+    for k, v in raw.items():
+        if k not in allowed:
+            p.unknown(f"{name}.", str(k), allowed)
+        else:
+            out[k] = v
+    return out
+
+
+def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
+    """Check a config mapping (as loaded from YAML) and build a :class:`Config`."""
+    p = _Problems()
+    base = Path(path).resolve().parent if path is not None else None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"config: the top level must be a mapping of sections, got {type(raw).__name__}")
+    for k in raw:
+        if k not in TOP_KEYS:
+            p.unknown("", str(k), TOP_KEYS)
+    units = raw.get("units", "px")
+    if units not in ("px", "m"):
+        p.add(f"units: {_fmt(units)} must be 'px' or 'm'")
+        units = "px"
+
+    # -- scene ---------------------------------------------------------------
+    s = _section(p, raw.get("scene"), "scene", SceneConfig)
+    res = s.get("resolution_m", SceneConfig.resolution_m)
+    res = _number(p, "scene.resolution_m", res, positive=True) or SceneConfig.resolution_m
+    scale = 1.0 / res if units == "m" else 1.0
+    scene_kw: dict = {"resolution_m": res}
+    sources = [k for k in ("image", "target_mask", "polygons") if s.get(k) is not None]
+    if not sources:
+        p.add("scene: needs one of scene.image, scene.target_mask or scene.polygons")
+    elif len(sources) > 1:
+        p.add(
+            "scene: give only one of scene.image, scene.target_mask, scene.polygons "
+            f"(got {', '.join(sources)})"
+        )
+    for k in ("image", "target_mask", "obstacle_mask"):
+        if s.get(k) is not None:
+            if not isinstance(s[k], str):
+                p.add(f"scene.{k}: {_fmt(s[k])} must be a file path")
+                continue
+            resolved = _resolve(base, s[k])
+            if not os.path.isfile(resolved):
+                p.add(f"scene.{k}: {s[k]!r} does not exist (looked for {resolved})")
+            scene_kw[k] = resolved
+    if s.get("obstacle_mask") is not None and s.get("target_mask") is None:
+        p.add("scene.obstacle_mask: needs scene.target_mask beside it")
+    if s.get("polygons") is not None:
+        poly = s["polygons"]
+        if not isinstance(poly, Mapping):
+            p.add("scene.polygons: must be a mapping with target, obstacles and shape")
+        else:
+            for k in poly:
+                if k not in ("target", "obstacles", "shape"):
+                    p.unknown("scene.polygons.", str(k), ["target", "obstacles", "shape"])
+            shape = poly.get("shape")
+            if (
+                not isinstance(shape, (list, tuple))
+                or len(shape) != 2
+                or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in shape)
+            ):
+                p.add(
+                    f"scene.polygons.shape: {_fmt(shape)} must be [H, W], two positive whole numbers of cells"
+                )
+            if poly.get("target") is None:
+                p.add("scene.polygons.target: missing; give [[x, y], ...] or WKT")
+            obstacles = poly.get("obstacles", [])
+            if not isinstance(obstacles, (list, tuple)):
+                p.add("scene.polygons.obstacles: must be a list of polygons")
+                obstacles = []
+            scene_kw["polygons"] = {
+                "target": poly.get("target"),
+                "obstacles": list(obstacles),
+                "shape": shape,
+                "scale": scale,
+            }
+    target = s.get("target", {"select": "center"})
+    scene_kw["target"] = _target_selection(p, target)
+    focus = s.get("focus", "centroid")
+    if focus != "centroid":
+        pts = _points(p, "scene.focus", focus, scale) if isinstance(focus, (list, tuple)) else None
+        if pts is None and not isinstance(focus, (list, tuple)):
+            p.add(f"scene.focus: {_fmt(focus)} must be 'centroid' or a list of [x, y] points")
+        elif pts is not None and not pts:
+            p.add("scene.focus: the list of points is empty")
+        focus = pts or "centroid"
+    scene_kw["focus"] = focus
+    boxes = s.get("exclude_contour", [])
+    ok_boxes = []
+    if not isinstance(boxes, (list, tuple)):
+        p.add(f"scene.exclude_contour: {_fmt(boxes)} must be a list of boxes [x0, y0, x1, y1]")
+    else:
+        for i, b in enumerate(boxes):
+            if (
+                not isinstance(b, (list, tuple))
+                or len(b) != 4
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in b)
+            ):
+                p.add(f"scene.exclude_contour[{i}]: {_fmt(b)} must be a box [x0, y0, x1, y1]")
+            else:
+                ok_boxes.append(tuple(float(v) * scale for v in b))
+    scene_kw["exclude_contour"] = tuple(ok_boxes)
+    seg = dict(SEGMENTATION_DEFAULTS)
+    rseg = s.get("segmentation", {}) or {}
+    if not isinstance(rseg, Mapping):
+        p.add("scene.segmentation: must be a mapping")
+        rseg = {}
+    for k, v in rseg.items():
+        if k not in SEGMENTATION_DEFAULTS:
+            p.unknown("scene.segmentation.", str(k), list(SEGMENTATION_DEFAULTS))
+        elif k == "polarity" and v not in ("auto", "dark", "bright"):
+            p.add(f"scene.segmentation.polarity: {_fmt(v)} must be auto, dark or bright")
+        elif k == "background" and v not in ("none", "flatten"):
+            p.add(f"scene.segmentation.background: {_fmt(v)} must be none or flatten")
+        elif (
+            k == "threshold"
+            and v != "otsu"
+            and (_number(p, "scene.segmentation.threshold", v) is None or not 0 <= v <= 255)
+        ):
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                p.add(f"scene.segmentation.threshold: {v} must be in 0..255 or 'otsu'")
+        elif k in ("kernel", "min_area"):
+            if _number(p, f"scene.segmentation.{k}", v, nonneg=True, integer=True) is not None:
+                seg[k] = int(v)
+            continue
+        elif k == "fill_holes" and not isinstance(v, bool):
+            p.add(f"scene.segmentation.fill_holes: {_fmt(v)} must be true or false")
+        else:
+            seg[k] = v
+    scene_kw["segmentation"] = seg
+    if "max_pixels" in s:
+        mp = _number(p, "scene.max_pixels", s["max_pixels"], positive=True, integer=True)
+        if mp is not None:
+            scene_kw["max_pixels"] = mp
+    scene = SceneConfig(**scene_kw)
+
+    # -- gripper ------------------------------------------------------------------
+    g = _section(p, raw.get("gripper"), "gripper", GripperConfig)
+    gk: dict = {}
+    for k in ("finger_length", "finger_thickness", "palm_thickness"):
+        if k in g:
+            v = _number(p, f"gripper.{k}", g[k], positive=True)
+            if v is not None:
+                gk[k] = v * scale
+    if "min_opening" in g:
+        v = _number(p, "gripper.min_opening", g["min_opening"], nonneg=True)
+        if v is not None:
+            gk["min_opening"] = v * scale
+    if "max_opening" in g:
+        v = _number(p, "gripper.max_opening", g["max_opening"])
+        if v is not None:
+            lo = gk.get("min_opening", GripperConfig.min_opening)
+            if v * scale <= lo:
+                shown = g.get("min_opening", GripperConfig.min_opening)
+                p.add(
+                    f"gripper.max_opening: {_fmt(g['max_opening'])} must be > "
+                    f"gripper.min_opening ({_fmt(shown)})"
+                )
+            else:
+                gk["max_opening"] = v * scale
+    if "face_points" in g:
+        v = _number(p, "gripper.face_points", g["face_points"], integer=True)
+        if v is not None and v < 2:
+            p.add(f"gripper.face_points: {v} must be >= 2")
+        elif v is not None:
+            gk["face_points"] = v
+    if "min_overlap" in g:
+        v = _number(p, "gripper.min_overlap", g["min_overlap"], nonneg=True)
+        if v is not None:
+            gk["min_overlap"] = v * scale
+    if g.get("finger_polygon") is not None:
+        gk["finger_polygon"] = _points(p, "gripper.finger_polygon", g["finger_polygon"], scale)
+    gripper = GripperConfig(**gk)
+
+    # -- fields ------------------------------------------------------------------------
+    f = _section(p, raw.get("fields"), "fields", FieldsConfig)
+    conn = f.get("connectivity", 4)
+    if conn not in (4, 8) or isinstance(conn, bool):
+        p.add(f"fields.connectivity: {_fmt(conn)} must be 4 or 8")
+        conn = 4
+    alpha = _number(p, "fields.alpha", f.get("alpha", 1.0), nonneg=True)
+    beta = _number(p, "fields.beta", f.get("beta", 1.0), nonneg=True)
+    if alpha == 0 and beta == 0:
+        p.add("fields: alpha and beta are both 0; at least one field must weigh")
+    fields_cfg = FieldsConfig(conn, alpha if alpha is not None else 1.0, beta if beta is not None else 1.0)
+
+    # -- start ---------------------------------------------------------------------------
+    start = raw.get("start")
+    if start is not None:
+        if (
+            not isinstance(start, (list, tuple))
+            or len(start) != 4
+            or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in start
+            )
+        ):
+            p.add(f"start: {_fmt(start)} must be [x, y, theta, d] (cells or metres, radians)")
+            start = None
+        else:
+            x, y, th, d = (float(v) for v in start)
+            start = (x * scale, y * scale, th, d * scale)
+            if not gripper.min_opening - 1e-9 <= start[3] <= gripper.max_opening + 1e-9:
+                p.add(
+                    f"start: d = {_fmt(start[3] / scale)} must lie in gripper.min_opening.."
+                    f"gripper.max_opening ({gripper.min_opening / scale:g}..{gripper.max_opening / scale:g})"
+                )
+
+    # -- planner -------------------------------------------------------------------------------
+    pl = _section(p, raw.get("planner"), "planner", PlannerConfig)
+    pk: dict = {}
+    name = pl.get("name", "potential_bfs")
+    names = planner_names()
+    if not isinstance(name, str) or name.lower() not in names:
+        near = difflib.get_close_matches(str(name).lower(), names, n=1)
+        hint = f"did you mean '{near[0]}'? " if near else ""
+        p.add(f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {', '.join(names)}")
+        name = "potential_bfs"
+    pk["name"] = name.lower()
+    tl = _number(p, "planner.time_limit", pl.get("time_limit", 5.0), positive=True)
+    pk["time_limit"] = tl if tl is not None else 5.0
+    seed = _number(p, "planner.seed", pl.get("seed", 1), nonneg=True, integer=True)
+    pk["seed"] = seed if seed is not None else 1
+    params = pl.get("params", {}) or {}
+    if not isinstance(params, Mapping):
+        p.add(f"planner.params: {_fmt(params)} must be a mapping of parameter: value")
+        params = {}
+    else:
+        from .planners import check_params
+
+        for line in check_params(pk["name"], dict(params)):
+            p.add(line)
+    pk["params"] = dict(params)
+    for k in ("orientations", "goals"):
+        if k in pl:
+            v = _number(p, f"planner.{k}", pl[k], positive=True, integer=True)
+            if v is not None:
+                pk[k] = v
+    planner = PlannerConfig(**pk)
+
+    # -- output ------------------------------------------------------------------------------------
+    o = _section(p, raw.get("output"), "output", OutputConfig)
+    ok: dict = {}
+    for k in ("json", "png"):
+        if o.get(k) is not None:
+            if not isinstance(o[k], str):
+                p.add(f"output.{k}: {_fmt(o[k])} must be a file path")
+            else:
+                ok[k] = _resolve(base, o[k])
+    if "tree" in o:
+        if not isinstance(o["tree"], bool):
+            p.add(f"output.tree: {_fmt(o['tree'])} must be true or false")
+        else:
+            ok["tree"] = o["tree"]
+    output = OutputConfig(**ok)
+
+    if p.lines:
+        raise ConfigError("; ".join(p.lines), p.lines)
+    return Config(
+        scene, gripper, fields_cfg, start, planner, output, units, str(path) if path is not None else None
+    )
+
+
+def _target_selection(p: _Problems, target):
+    if isinstance(target, str):
+        target = {"select": target}
+    if not isinstance(target, Mapping) or len(target) != 1:
+        p.add(
+            f"scene.target: {_fmt(target)} must be {{select: center|largest}}, {{label: N}} "
+            "or {point: [x, y]}"
+        )
+        return "center"
+    ((k, v),) = target.items()
+    if k == "select":
+        if v not in ("center", "largest"):
+            p.add(f"scene.target.select: {_fmt(v)} must be center or largest")
+            return "center"
+        return v
+    if k == "label":
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            p.add(f"scene.target.label: {_fmt(v)} must be a component number >= 1")
+            return "center"
+        return {"label": v}
+    if k == "point":
+        if (
+            not isinstance(v, (list, tuple))
+            or len(v) != 2
+            or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
+        ):
+            p.add(f"scene.target.point: {_fmt(v)} must be [x, y] (pixels)")
+            return "center"
+        return {"point": [float(a) for a in v]}
+    p.unknown("scene.target.", str(k), ["select", "label", "point"])
+    return "center"
+
+
+def apply_override(raw: dict, assignment: str) -> None:
+    """Apply ``KEY=VALUE`` (dotted key, YAML value) to a raw config mapping in place."""
+    if "=" not in assignment:
+        raise ConfigError(f"--set {assignment!r}: must be KEY=VALUE, e.g. planner.name=rrtstar")
+    key, _, text = assignment.partition("=")
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ConfigError(f"--set {assignment!r}: the key must be a dotted path like planner.time_limit")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {key}: {text!r} is not a YAML value ({_yaml_problem(exc)})") from None
+    node = raw
+    parts = key.split(".")
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError(f"--set {key}: {part} is not a section (its value is {_fmt(child)})")
+        node = child
+    node[parts[-1]] = value
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark else problem
+
+
+def read_yaml(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config: {str(path)!r} does not exist or is not a file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config: cannot read {str(path)!r} ({exc.__class__.__name__})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config: {str(path)!r} is not valid YAML ({_yaml_problem(exc)})") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"config: {str(path)!r} must hold a mapping of sections, got {type(raw).__name__}")
+    return raw
+
+
+def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | list[str] | None = None) -> Config:
+    """Read, override and check a YAML config.
+
+    ``overrides`` is a mapping ``{"planner.name": "rrtstar"}`` of values or a
+    list of ``"KEY=VALUE"`` strings (YAML values), as ``--set`` takes them.
+    """
+    raw = read_yaml(path)
+    if isinstance(overrides, Mapping):
+        for key, value in overrides.items():
+            apply_override(
+                raw, f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}".replace("\n...", "")
+            )
+    elif overrides:
+        for item in overrides:
+            apply_override(raw, item)
+    return parse_config(raw, path=path)

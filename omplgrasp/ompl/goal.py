@@ -1,0 +1,78 @@
+"""Goals: a stable grasp, or the pre-grasps of a set of grasps.
+
+``StableGraspGoal`` is a ``GoalRegion`` (RRT, RRT*, KPIECE1 accept it).  The
+two-phase baseline gives OMPL planners ``pregrasp_goal``: OMPL's own
+``GoalStates``, because PRM hangs with a Python sampleable goal in the wheel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from ompl import base as ob
+
+from ..grasp import GraspChecker
+from ..potential import Potential
+from .space import GraspSpace
+
+__all__ = ["StableGraspGoal", "pregrasp_goal", "PathLengthObjective"]
+
+
+class StableGraspGoal(ob.GoalRegion):
+    """Satisfied by a stable grasp; distance = the border potential.
+
+    The distance is 0 at a stable grasp and otherwise ``1 + sum of Vb`` over the
+    inner-face control points, so ``distanceGoal <= threshold (0)`` means
+    exactly "stable grasp" whichever of the two OMPL asks.
+    """
+
+    def __init__(self, si, checker: GraspChecker, potential: Potential):
+        super().__init__(si)
+        self.setThreshold(0.0)
+        self.checker = checker
+        border_only = Potential(
+            checker.gripper, potential.border, np.zeros_like(potential.focus), alpha=1.0, beta=0.0
+        )
+        self._border = border_only
+
+    def isSatisfied(self, state) -> bool:
+        return self.checker.check(GraspSpace.get_q(state)).stable
+
+    def distanceGoal(self, state) -> float:
+        q = GraspSpace.get_q(state)
+        if self.checker.check(q).stable:
+            return 0.0
+        return 1.0 + self._border.value(q)
+
+
+def pregrasp_goal(
+    si, grasp_space: GraspSpace, pregrasps: Sequence[Sequence[float]], threshold: float = 1e-6
+) -> ob.GoalStates:
+    """OMPL ``GoalStates`` holding the given pre-grasp configurations."""
+    goal = ob.GoalStates(si)
+    goal.setThreshold(threshold)
+    s = si.allocState()
+    for q in pregrasps:
+        grasp_space.set_state(s, q)
+        goal.addState(s)
+    return goal
+
+
+class PathLengthObjective(ob.OptimizationObjective):
+    """Path length as a Python objective.
+
+    The wheel's informed samplers (BIT*, Informed RRT*, SORRT*) reject the
+    compound space with OMPL's own path-length objective; with a Python
+    objective they fall back to rejection sampling and work.
+    """
+
+    def __init__(self, si):
+        super().__init__(si)
+        self._si = si
+
+    def stateCost(self, state):
+        return ob.Cost(0.0)
+
+    def motionCost(self, s1, s2):
+        return ob.Cost(self._si.distance(s1, s2))

@@ -1,0 +1,148 @@
+"""The configuration space ``SE(2) x R`` of the gripper, ``q = (x, y, theta, d)``.
+
+OMPL's compound distance is the weighted sum of the subspaces' distances.  The
+weights make a unit of distance move the gripper's footprint by about one cell
+whatever the degree of freedom:
+
+* ``x, y`` (cells): weight 1 -- the footprint moves by the same amount;
+* ``theta`` (radians), the SO(2) part inside SE(2): weight ``R``, the distance
+  (cells) from the grasp centre to the farthest footprint point, which a
+  rotation of one radian moves by ``R`` cells;
+* ``d`` (cells): weight 1/2 -- each finger moves by half the change of opening.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+
+from ..gripper import Gripper
+
+__all__ = ["GraspSpace", "wrap_angle"]
+
+
+def wrap_angle(a):
+    """Angle(s) in radians wrapped to ``[-pi, pi)``."""
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+class GraspSpace:
+    """The OMPL space for a gripper on an ``(H, W)`` grid, with converters.
+
+    Attributes
+    ----------
+    space : ob.CompoundStateSpace
+        Subspace 0 is ``SE2StateSpace`` (x in [0, W-1], y in [0, H-1] cells),
+        subspace 1 ``RealVectorStateSpace(1)`` (d in [min_opening, max_opening]).
+    yaw_weight, d_weight : float
+        Subspace weights (see the module docstring).
+    """
+
+    def __init__(self, shape: tuple[int, int], gripper: Gripper):
+        h, w = shape
+        self.shape = (int(h), int(w))
+        self.gripper = gripper
+        self.radius = gripper_radius(gripper)
+        self.yaw_weight = self.radius
+        self.d_weight = 0.5
+        se2 = ob.SE2StateSpace()
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0, 0.0)
+        bounds.setHigh(0, float(w - 1))
+        bounds.setLow(1, 0.0)
+        bounds.setHigh(1, float(h - 1))
+        se2.setBounds(bounds)
+        se2.setSubspaceWeight(1, self.yaw_weight)
+        opening = ob.RealVectorStateSpace(1)
+        ob_bounds = ob.RealVectorBounds(1)
+        ob_bounds.setLow(float(gripper.min_opening))
+        ob_bounds.setHigh(float(gripper.max_opening))
+        opening.setBounds(ob_bounds)
+        space = ob.CompoundStateSpace()
+        space.addSubspace(se2, 1.0)
+        space.addSubspace(opening, self.d_weight)
+        # KPIECE-type planners need a projection: the grasp centre (x, y).
+        space.registerDefaultProjection(ob.SubspaceProjectionEvaluator(space, 0))
+        self.space = space
+        self._keep = (se2, opening, bounds, ob_bounds)
+
+    def validity_resolution(self, max_step_cells: float) -> float:
+        """The ``setStateValidityCheckingResolution`` fraction that checks every
+        motion at least every ``max_step_cells`` of footprint travel.
+
+        OMPL splits a motion into as many segments as the subspace that needs
+        most asks for, each subspace using the fraction of its own extent: the
+        (x, y) diagonal, pi radians of yaw (a fingertip moves ``R`` cells per
+        radian), and the opening range (a finger moves half of it).  A motion
+        may move all three at once, so each gets a third of the step.
+        """
+        max_step_cells = max_step_cells / 3.0
+        h, w = self.shape
+        diag = math.hypot(w - 1, h - 1)
+        d_range = self.gripper.max_opening - self.gripper.min_opening
+        return min(
+            max_step_cells / diag, max_step_cells / (math.pi * self.radius), 2 * max_step_cells / d_range
+        )
+
+    # -- converters --------------------------------------------------------
+    @staticmethod
+    def set_state(state, q) -> None:
+        x, y, theta, d = map(float, q)
+        state[0].setXY(x, y)
+        state[0].setYaw(float(wrap_angle(theta)))
+        state[1][0] = d
+
+    @staticmethod
+    def get_q(state) -> tuple[float, float, float, float]:
+        s0 = state[0]
+        return (s0.getX(), s0.getY(), s0.getYaw(), state[1][0])
+
+    def state(self, si, q):
+        """A new OMPL state (owned by Python; never free it) set to ``q``."""
+        s = si.allocState()
+        self.set_state(s, q)
+        return s
+
+    def path_to_array(self, path) -> np.ndarray:
+        """(N, 4) array of the states of an ``og.PathGeometric``."""
+        return np.array([self.get_q(path.getState(i)) for i in range(path.getStateCount())], float)
+
+    def array_to_path(self, si, qs) -> og.PathGeometric:
+        path = og.PathGeometric(si)
+        s = si.allocState()
+        for q in qs:
+            self.set_state(s, q)
+            path.append(s)
+        return path
+
+
+def gripper_radius(gripper: Gripper) -> float:
+    """Largest distance (cells) from the grasp centre to a footprint vertex, fingers open."""
+    t = gripper.templates
+    u = np.abs(t.u0) + np.abs(t.sg) * gripper.max_opening / 2
+    r = np.hypot(u, t.v)
+    mask = np.arange(t.u0.shape[1])[None, :] < t.nv[:, None]
+    return float(r[mask].max())
+
+
+def interpolate(q1, q2, n: int) -> np.ndarray:
+    """``n + 1`` configurations from ``q1`` to ``q2`` as OMPL interpolates them
+    (x, y, d linearly, theta along the shorter arc)."""
+    q1 = np.asarray(q1, float)
+    q2 = np.asarray(q2, float)
+    t = np.linspace(0.0, 1.0, n + 1)[:, None]
+    delta = q2 - q1
+    delta[2] = float(wrap_angle(delta[2]))
+    out = q1 + t * delta
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
+
+
+def motion_distance(gs: GraspSpace, q1, q2) -> float:
+    """The compound distance of the space between two configurations."""
+    dx, dy = q2[0] - q1[0], q2[1] - q1[1]
+    dth = abs(float(wrap_angle(q2[2] - q1[2])))
+    return math.hypot(dx, dy) + gs.yaw_weight * dth + gs.d_weight * abs(q2[3] - q1[3])

@@ -1,0 +1,312 @@
+"""``plan(cfg)``: the whole job, from a config to a checked :class:`PlanResult`.
+
+With ``potential_bfs`` the paper's one-phase planner searches the motion and
+finds the grasps on the way.  With an OMPL planner the classical two-phase
+pipeline runs as the baseline: enumerate stable grasps, plan the approach to
+their pre-grasps with that planner, then the closing motion.  Either way every
+grasp is re-checked and every motion of the path re-verified before it is
+reported.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+
+from . import __version__
+from .candidates import enumerate_grasps, focus_distance
+from .config import Config
+from .grasp import GraspCheck
+from .ompl.goal import PathLengthObjective, pregrasp_goal
+from .planners import PLANNERS, lattice, make_planner
+from .problem import GraspProblem, build_problem
+
+__all__ = ["Grasp", "PlanResult", "plan", "run_problem"]
+
+SCHEMA = "omplgrasp.result/1"
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A re-checked stable grasp, in cells and radians (image frame)."""
+
+    q: tuple[float, float, float, float]
+    overlap: float
+    potential: float
+    focus_distance: float
+    fingers: tuple
+    palm: tuple
+    contacts: tuple
+    stable: bool = True
+
+    def to_dict(self) -> dict:
+        return {
+            "q": [float(v) for v in self.q],
+            "stable": self.stable,
+            "overlap": float(self.overlap),
+            "potential": float(self.potential),
+            "focus_distance": _finite(self.focus_distance),
+            "fingers": [[[float(a), float(b)] for a, b in f] for f in self.fingers],
+            "palm": [[float(a), float(b)] for a, b in self.palm],
+            "contacts": [[[float(a), float(b)] for a, b in seg] for seg in self.contacts],
+        }
+
+    def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
+        """``(x, y, theta, d)`` with x, y, d in metres (image axes)."""
+        x, y, th, d = self.q
+        return (x * resolution_m, y * resolution_m, th, d * resolution_m)
+
+
+def _finite(v):
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+@dataclass
+class PlanResult:
+    """The outcome of :func:`plan`; ``to_json()`` gives the ``omplgrasp.result/1`` document."""
+
+    status: str
+    planner: str
+    scene: dict
+    gripper: dict
+    start: tuple | None
+    grasps: list[Grasp] = field(default_factory=list)
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    stats: dict = field(default_factory=dict)
+    reason: str | None = None
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "exact_solution" and bool(self.grasps)
+
+    def to_dict(self) -> dict:
+        out = {
+            "schema": SCHEMA,
+            "status": self.status,
+            "planner": self.planner,
+            "scene": self.scene,
+            "gripper": self.gripper,
+            "start": None if self.start is None else [float(v) for v in self.start],
+            "grasps": [g.to_dict() for g in self.grasps],
+            "path": [[float(v) for v in q] for q in self.path],
+            "stats": {k: (_finite(v) if isinstance(v, float) else v) for k, v in self.stats.items()},
+            "version": __version__,
+        }
+        if self.reason:
+            out["reason"] = self.reason
+        return out
+
+    def to_json(self, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+
+def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanResult:
+    """Plan a grasp for a config (see :mod:`omplgrasp.config`)."""
+    t0 = time.perf_counter()
+    problem = build_problem(cfg)
+    return run_problem(problem, cfg, t0=t0, progress=progress)
+
+
+def run_problem(
+    problem: GraspProblem,
+    cfg: Config,
+    *,
+    t0: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> PlanResult:
+    """Run the configured planner on a built problem."""
+    t0 = time.perf_counter() if t0 is None else t0
+    say = progress or (lambda _msg: None)
+    name = cfg.planner.name
+    base = PlanResult(
+        status="timeout",
+        planner=name,
+        scene=problem.scene.summary(),
+        gripper=problem.gripper.as_dict(),
+        start=problem.start,
+    )
+    base.stats = {
+        "time_s": 0.0,
+        "fields_s": problem.fields.time_s,
+        "first_grasp_s": None,
+        "expansions": 0,
+        "validity_checks": 0,
+        "local_minima": 0,
+        "retractions": 0,
+    }
+    if name == "potential_bfs":
+        _run_potential(problem, cfg, base, t0, say)
+    else:
+        _run_two_phase(problem, cfg, base, t0, say)
+    base.stats["time_s"] = time.perf_counter() - t0
+    return base
+
+
+def _remaining(cfg: Config, t0: float) -> float:
+    return max(0.0, cfg.planner.time_limit - (time.perf_counter() - t0))
+
+
+def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:
+    f1, f2, palm = problem.gripper.polygons(check.q)
+    return Grasp(
+        q=check.q,
+        overlap=check.overlap,
+        potential=problem.potential.value(check.q),
+        focus_distance=focus_distance(problem.fields.focus, check.q),
+        fingers=(tuple(map(tuple, f1)), tuple(map(tuple, f2))),
+        palm=tuple(map(tuple, palm)),
+        contacts=check.contacts,
+    )
+
+
+def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
+    """Index of the first invalid motion of ``path`` (every state and motion on the
+    grid, at the problem's motion resolution, and OMPL's own ``checkMotion``), or -1."""
+    path = np.ascontiguousarray(path, float)
+    t = problem.gripper.templates
+    bad = lattice.path_free(
+        t.u0,
+        t.sg,
+        t.v,
+        t.nv,
+        problem.collider.tpre,
+        problem.collider.opre,
+        path,
+        problem.grasp_space.radius,
+        problem.max_motion_cells,
+    )
+    if bad >= 0:
+        return int(bad)
+    a, b = problem.si.allocState(), problem.si.allocState()
+    for i in range(len(path) - 1):
+        problem.grasp_space.set_state(a, path[i])
+        problem.grasp_space.set_state(b, path[i + 1])
+        if not (problem.si.satisfiesBounds(b) and problem.si.checkMotion(a, b)):
+            return i
+    return -1
+
+
+def _run_potential(problem: GraspProblem, cfg: Config, res: PlanResult, t0: float, say) -> None:
+    params = dict(cfg.planner.params)
+    params.setdefault("seed", cfg.planner.seed)
+    planner = make_planner("potential_bfs", problem.si, params)
+    problem.ss.setPlanner(planner)
+    res.planner = planner.getName()
+    say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
+    ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
+    status = problem.ss.solve(ptc)
+    st = planner.stats()
+    res.stats.update(
+        expansions=st["expansions"],
+        validity_checks=st["validity_checks"],
+        local_minima=st["local_minima"],
+        retractions=st["retractions"],
+        evaluations=st["evaluations"],
+        contacts=st["contacts"],
+        unstable_contacts=st["unstable_contacts"],
+    )
+    found = planner.grasps()
+    grasps, nodes = [], []
+    for g in found:
+        check = problem.checker.check(g.q)  # re-checked before it is reported
+        if check.stable and problem.collider.is_free(g.q):
+            grasps.append(_grasp(problem, check))
+            nodes.append(g)
+    if not grasps:
+        res.status = "infeasible" if status.getStatus() == ob.PlannerStatus.INFEASIBLE else "timeout"
+        res.reason = (
+            "the search exhausted the reachable configurations without a stable grasp"
+            if res.status == "infeasible"
+            else "no stable grasp within the time limit"
+        )
+        return
+    path = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
+    if not np.allclose(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
+        path = planner.path_to(nodes[0].node)  # the tree path itself
+        if verify_path(problem, path) >= 0:
+            res.status, res.reason = "timeout", "internal: no verified path to the grasp"
+            return
+    res.status = "exact_solution"
+    res.grasps = grasps
+    res.path = path
+    first = [g.time_s for g in nodes]
+    res.stats["first_grasp_s"] = res.stats["fields_s"] + min(first)
+    say(f"{len(grasps)} stable grasp(s); best focus distance {grasps[0].focus_distance:g} cells")
+
+
+def _approach_objective(problem: GraspProblem, kind: str):
+    if kind == "python":
+        return PathLengthObjective(problem.si)
+    if kind == "cpp":
+        return ob.PathLengthOptimizationObjective(problem.si)
+    return None
+
+
+def _run_two_phase(problem: GraspProblem, cfg: Config, res: PlanResult, t0: float, say) -> None:
+    name = cfg.planner.name
+    info = PLANNERS[name]
+    say(f"enumerating stable grasps ({cfg.planner.orientations} orientations)")
+    candidates = enumerate_grasps(
+        problem.checker, problem.fields.focus, orientations=cfg.planner.orientations
+    )
+    res.stats["candidates"] = len(candidates)
+    if not candidates:
+        res.status = "infeasible"
+        res.reason = "no stable grasp of the target exists for this gripper (lattice enumeration found none)"
+        return
+    chosen, seen = [], set()
+    for c in candidates:
+        key = tuple(np.round(c.pregrasp, 3))
+        if key not in seen:
+            seen.add(key)
+            chosen.append(c)
+        if len(chosen) >= cfg.planner.goals:
+            break
+    ss = og.SimpleSetup(problem.si)
+    ss.setStartState(problem.state(problem.start))
+    ss.setGoal(pregrasp_goal(problem.si, problem.grasp_space, [c.pregrasp for c in chosen]))
+    objective = _approach_objective(problem, info.objective)
+    if objective is not None:
+        # the first solution satisfies: the time to the first reachable grasp is measured
+        objective.setCostThreshold(ob.Cost(math.inf))
+        ss.setOptimizationObjective(objective)
+    planner = make_planner(name, problem.si, cfg.planner.params)
+    ss.setPlanner(planner)
+    res.planner = planner.getName()
+    say(f"planning the approach to {len(chosen)} pre-grasps with {res.planner}")
+    timed = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
+    ptc = ob.plannerOrTerminationCondition(
+        timed, ob.exactSolnPlannerTerminationCondition(ss.getProblemDefinition())
+    )
+    ss.solve(ptc)
+    pdef = ss.getProblemDefinition()
+    res.stats["validity_checks"] = problem.validity.checks
+    if not pdef.hasExactSolution():
+        res.status = "timeout"
+        res.reason = f"{res.planner} reached no pre-grasp within the time limit"
+        return
+    approach = problem.grasp_space.path_to_array(ss.getSolutionPath())
+    pres = np.array([c.pregrasp for c in chosen])
+    end = approach[-1]
+    diff = pres - end
+    diff[:, 2] = (diff[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    k = int(np.argmin(np.abs(diff).sum(axis=1)))
+    cand = chosen[k]
+    path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
+    check = problem.checker.check(cand.q)
+    if not check.stable or verify_path(problem, path) >= 0:
+        res.status = "timeout"
+        res.reason = "the closing motion from the pre-grasp reached is not valid"
+        return
+    res.status = "exact_solution"
+    res.grasps = [_grasp(problem, check)]
+    res.path = path
+    res.stats["first_grasp_s"] = time.perf_counter() - t0
+    say(f"reached a stable grasp; focus distance {res.grasps[0].focus_distance:g} cells")

@@ -1,0 +1,685 @@
+"""The paper's grasp planner as an OMPL planner.
+
+Best-first search with backtracking over a lattice of gripper configurations
+``q = (x, y, theta, d)``, guided by the potential ``Vg`` of control points in
+two workspace fields (attraction to the target's border and to the focus
+point), as Barraquand and Latombe's best-first planner with randomized escape
+from local minima, specialised for grasping:
+
+* the step shrinks as the fingers near the target (coarse far away, fine at
+  the contour) and the fingers close when they reach the border;
+* a configuration where both inner faces touch the target is a grasp; it is
+  tested for frictionless stability and an unstable one is passed by;
+* after a stable grasp, a local exhaustive search around it collects more;
+* then retraction (the fields repel: the neighbour of highest potential, for a
+  number of steps, fingers opening to the maximum) and best-first again, until
+  the termination condition or ``max_grasps``;
+* when best-first stalls in a local minimum, a random walk escapes it.
+
+The planner talks to the problem through OMPL only: it takes the grid, the
+gripper and the fields from the problem's validity checker
+(:class:`~omplgrasp.ompl.GridValidityChecker`) and objective
+(:class:`~omplgrasp.ompl.PotentialObjective`) and evaluates configurations in
+batches in compiled code.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from ompl import base as ob
+
+from ..candidates import focus_distance
+from ..errors import PlanningError
+from ..grasp import _NOV as _NO_OVERLAP
+from ..grasp import GraspCheck, GraspChecker
+from ..ompl.objective import PotentialObjective
+from ..ompl.space import GraspSpace, gripper_radius
+from ..ompl.validity import GridValidityChecker
+from ..potential import Potential
+from . import lattice
+
+__all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
+
+#: Parameter name -> (type, help).  ``None`` defaults are derived in ``setup()``.
+PARAMETERS: dict[str, tuple[type, str]] = {
+    "coarse_step": (
+        float,
+        "step in x and y far from the target (cells); default: a sixth of the finger length",
+    ),
+    "fine_step": (float, "step in x and y at the contour (cells); default 1"),
+    "theta_step": (float, "fine rotation step (radians); default: a fingertip moves one fine step"),
+    "d_step": (float, "fine opening step (cells); default: each finger moves one fine step"),
+    "near_distance": (
+        float,
+        "border distance (cells) below which steps are fine and the fingers may close; "
+        "default: 2 coarse steps",
+    ),
+    "far_distance": (
+        float,
+        "border distance (cells) beyond which steps are coarse; default: the finger length",
+    ),
+    "coarse_theta_step": (float, "rotation step far from the target (radians); default pi/8"),
+    "close_distance": (float, "border distance (cells) of an inner face at which the fingers close"),
+    "alpha": (float, "weight of the border field (default: the objective's)"),
+    "beta": (float, "weight of the focus field (default: the objective's)"),
+    "max_grasps": (int, "stop after this many stable grasps; default 8"),
+    "retraction_steps": (int, "steps of retraction after a grasp; default 12"),
+    "random_walk_length": (int, "steps of a random walk out of a local minimum; default 30"),
+    "stall_expansions": (
+        int,
+        "expansions without a new best potential that make a local minimum; default 400",
+    ),
+    "local_search_radius": (int, "half-width (lattice steps) of the local search around a grasp; default 2"),
+    "shortcut": (bool, "shortcut the returned path (every shortcut is checked); default true"),
+    "seed": (int, "seed of the random walks; default 1"),
+}
+
+#: expansions per call of the compiled loop (the termination condition is
+#: checked between calls: well under a millisecond apart)
+BATCH = 256
+
+_DEFAULTS = {
+    "fine_step": 1.0,
+    "max_grasps": 8,
+    "retraction_steps": 12,
+    "random_walk_length": 30,
+    "stall_expansions": 400,
+    "local_search_radius": 2,
+    "shortcut": True,
+    "seed": 1,
+}
+
+
+@dataclass(frozen=True)
+class FoundGrasp:
+    """A stable grasp the search reached, with the tree node that holds it."""
+
+    check: GraspCheck
+    node: int
+    potential: float
+    focus_distance: float
+    time_s: float
+
+    @property
+    def q(self):
+        return self.check.q
+
+
+class _Tree:
+    """Search tree in growable arrays: configuration, parent, ``Vg``, ``near``.
+
+    ``counters`` is shared with the compiled loop (its first entry is the
+    number of nodes).
+    """
+
+    def __init__(self):
+        self.counters = np.zeros(8, np.int64)
+        self.q = np.empty((4096, 4))
+        self.parent = np.empty(4096, np.int64)
+        self.vg = np.empty(4096)
+        self.near = np.empty(4096)
+
+    @property
+    def n(self) -> int:
+        return int(self.counters[lattice.C_NODES])
+
+    def reserve(self, extra: int) -> None:
+        need = self.n + extra
+        if need <= len(self.parent):
+            return
+        size = max(need, 2 * len(self.parent))
+        for name in ("q", "parent", "vg", "near"):
+            old = getattr(self, name)
+            new = np.empty((size,) + old.shape[1:], old.dtype)
+            new[: self.n] = old[: self.n]
+            setattr(self, name, new)
+
+    def add(self, q, parent: int, vg: float, near: float) -> int:
+        self.reserve(1)
+        i = self.n
+        self.q[i] = q
+        self.parent[i] = parent
+        self.vg[i] = vg
+        self.near[i] = near
+        self.counters[lattice.C_NODES] += 1
+        return i
+
+    def path(self, node: int) -> np.ndarray:
+        out = []
+        while node >= 0:
+            out.append(node)
+            node = int(self.parent[node])
+        return self.q[out[::-1]].copy()
+
+
+class PotentialBestFirst(ob.Planner):
+    """Best-first grasp planner on artificial grid fields (an ``ob.Planner``).
+
+    Parameters
+    ----------
+    si : ob.SpaceInformation
+        With a :class:`~omplgrasp.ompl.GridValidityChecker`.
+    params : dict, optional
+        Values for :data:`PARAMETERS`; the rest are derived in ``setup()``.
+    """
+
+    def __init__(self, si, params: dict | None = None):
+        super().__init__(si, "PotentialBestFirst")
+        self._si = si
+        self._params: dict = {}
+        for key, value in (params or {}).items():
+            self.set_param(key, value)
+        self._ready = False
+        self.clear()
+
+    # -- settings ------------------------------------------------------------
+    @staticmethod
+    def check_param(name: str, value):
+        """The value converted to the parameter's type, or a :class:`PlanningError`."""
+        if name not in PARAMETERS:
+            raise PlanningError(
+                f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
+            )
+        kind = PARAMETERS[name][0]
+        if kind is bool:
+            ok = isinstance(value, bool)
+        elif kind is int:
+            ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
+        else:
+            ok = (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value > 0
+            )
+        if not ok:
+            want = {bool: "true or false", int: "an integer >= 0", float: "a number > 0"}[kind]
+            raise PlanningError(f"planner.params.{name}: {value!r} must be {want}")
+        return kind(value)
+
+    def set_param(self, name: str, value) -> None:
+        """Set a parameter by name (see :data:`PARAMETERS`)."""
+        self._params[name] = self.check_param(name, value)
+        self._ready = False
+        self.setName(self._display_name())
+
+    def params(self) -> dict:
+        """The parameters in force (after ``setup()``, derived ones included)."""
+        return dict(self._resolved) if self._ready else dict(self._params)
+
+    def _display_name(self) -> str:
+        # The wheel binds no ParamSet: non-default values go into the name, so
+        # that a benchmark log says what ran.
+        if not self._params:
+            return "PotentialBestFirst"
+        parts = [
+            f"{k}={self._params[k]:g}" if isinstance(self._params[k], float) else f"{k}={self._params[k]}"
+            for k in sorted(self._params)
+        ]
+        return "PotentialBestFirst[" + ",".join(parts) + "]"
+
+    def setup(self):
+        super().setup()
+        checker = self._si.getStateValidityChecker()
+        if not isinstance(checker, GridValidityChecker):
+            raise PlanningError(
+                "potential_bfs: the space information needs omplgrasp's GridValidityChecker; "
+                "build the problem with omplgrasp.build_problem"
+            )
+        collider = checker.collider
+        self._collider = collider
+        scene, gripper = collider.scene, collider.gripper
+        pdef = self.getProblemDefinition()
+        objective = (
+            pdef.getOptimizationObjective() if pdef is not None and pdef.hasOptimizationObjective() else None
+        )
+        base = objective.potential if isinstance(objective, PotentialObjective) else None
+        if base is None:
+            raise PlanningError(
+                "potential_bfs: the problem needs omplgrasp's PotentialObjective (the fields); "
+                "build the problem with omplgrasp.build_problem"
+            )
+        p = dict(_DEFAULTS)
+        p.update(self._params)
+        radius = gripper_radius(gripper)
+        fine = p["fine_step"]
+        p.setdefault("coarse_step", float(max(fine, round(gripper.finger_length / 6 / fine) * fine)))
+        # coarse steps are whole multiples of the fine step (one lattice)
+        p["coarse_step"] = max(fine, round(p["coarse_step"] / fine) * fine)
+        # the lattice key holds 12 bits of orientation
+        n_theta = min(4096, max(8, int(math.ceil(2 * math.pi * radius / fine))))
+        p.setdefault("theta_step", 2 * math.pi / n_theta)
+        p["theta_step"] = 2 * math.pi / min(4096, max(1, round(2 * math.pi / p["theta_step"])))
+        p.setdefault("d_step", 2 * fine)
+        # the lattice key holds 10 bits of opening: at most 511 half d-steps
+        p["d_step"] = max(p["d_step"], 2 * (gripper.max_opening - gripper.min_opening) / 511)
+        p.setdefault("near_distance", 2 * p["coarse_step"])
+        p.setdefault("far_distance", max(p["near_distance"], gripper.finger_length))
+        m = max(1, round(p.setdefault("coarse_theta_step", math.pi / 8) / p["theta_step"]))
+        p["coarse_theta_step"] = m * p["theta_step"]
+        p.setdefault("close_distance", p["coarse_step"])
+        p.setdefault("alpha", base.alpha)
+        p.setdefault("beta", base.beta)
+        self._resolved = p
+        if p["alpha"] == base.alpha and p["beta"] == base.beta:
+            self._potential = base
+        else:
+            self._potential = Potential(gripper, base.border, base.focus, alpha=p["alpha"], beta=p["beta"])
+        self._checker = GraspChecker(scene, gripper, collider=collider)
+        self._gripper = gripper
+        self._yaw_weight = radius
+        # no footprint point moves more than this between two checked states
+        self._max_motion = max(0.5, min(gripper.finger_thickness, gripper.palm_thickness) - 1.0)
+        self._ready = True
+
+    def clear(self):
+        super().clear()
+        self._tree = _Tree()
+        self._grasps: list[FoundGrasp] = []
+        self._stats = {
+            "expansions": 0,
+            "evaluations": 0,
+            "validity_checks": 0,
+            "local_minima": 0,
+            "retractions": 0,
+            "contacts": 0,
+            "unstable_contacts": 0,
+            "grasps_found": 0,
+            "best_cost": math.inf,
+            "first_grasp_s": None,
+            "solve_s": 0.0,
+        }
+        self._pis_used = False
+
+    # -- results -------------------------------------------------------------
+    def grasps(self) -> list[FoundGrasp]:
+        """Every stable grasp found, best (closest to the focus point) first."""
+        return sorted(self._grasps, key=lambda g: (g.focus_distance, g.potential, g.node))
+
+    def stats(self) -> dict:
+        """Counters of the last solve: expansions, evaluations, validity_checks,
+        local_minima, retractions, grasps_found, best_cost, first_grasp_s, solve_s."""
+        return dict(self._stats)
+
+    def search_tree(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(states (N, 4), parents (N,))`` of the search tree; the root's parent is -1.
+
+        (Overriding ``getPlannerData`` aborts the process in the wheel.)
+        """
+        n = self._tree.n
+        return self._tree.q[:n].copy(), self._tree.parent[:n].copy()
+
+    def path_to(self, node: int) -> np.ndarray:
+        return self._tree.path(node)
+
+    # -- the search ------------------------------------------------------------
+    def solve(self, ptc):
+        if not self._ready:
+            self.setup()
+        pis = self.getPlannerInputStates()
+        if self._pis_used:
+            pis.restart()
+        start_state = pis.nextStart()
+        self._pis_used = True
+        if start_state is None:
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        q0 = GraspSpace.get_q(start_state)
+        if not self._collider.is_free(q0):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        t0 = time.perf_counter()
+        search = _Search(self, np.array(q0, float), t0)
+        exhausted = search.run(ptc)
+        self._stats["solve_s"] = time.perf_counter() - t0
+        if not self._grasps:
+            return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE if exhausted else ob.PlannerStatus.TIMEOUT)
+        best = self.grasps()[0]
+        path = self._tree.path(best.node)
+        if self._resolved["shortcut"]:
+            path = self.shortcut_path(path)
+        gs = _grasp_space_of(self._si)
+        pdef = self.getProblemDefinition()
+        pdef.addSolutionPath(gs.array_to_path(self._si, path), False, 0.0, self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+
+    # -- compiled helpers ---------------------------------------------------------
+    def _fargs(self):
+        t = self._gripper.templates
+        return t.u0, t.sg, t.v, t.nv, self._collider.tpre, self._collider.opre
+
+    def motion_free(self, q1, q2) -> bool:
+        free, n = lattice.motion_free(
+            *self._fargs(), np.asarray(q1, float), np.asarray(q2, float), self._yaw_weight, self._max_motion
+        )
+        self._stats["validity_checks"] += n
+        return bool(free)
+
+    def shortcut_path(self, path: np.ndarray) -> np.ndarray:
+        """The path with shortcuts; every kept motion is re-checked."""
+        path = np.ascontiguousarray(path, float)
+        if len(path) < 3:
+            return path
+        keep = lattice.shortcut(*self._fargs(), path, self._yaw_weight, self._max_motion)
+        short = path[keep]
+        if lattice.path_free(*self._fargs(), short, self._yaw_weight, self._max_motion) >= 0:
+            return path  # cannot happen: every jump was checked; keep the tree path
+        return short
+
+
+def _grasp_space_of(si) -> GraspSpace:
+    checker = si.getStateValidityChecker()
+    scene = checker.collider.scene
+    return GraspSpace(scene.shape, checker.collider.gripper)
+
+
+class _Search:
+    """One run of the search (the state of a single ``solve`` call)."""
+
+    def __init__(self, planner: PotentialBestFirst, q0: np.ndarray, t0: float):
+        self.p = planner
+        self.par = planner._resolved
+        self.pot = planner._potential
+        self.checker = planner._checker
+        self.tree = planner._tree
+        self.stats = planner._stats
+        self.t0 = t0
+        self.rng = np.random.default_rng(self.par["seed"])
+        self.q0 = np.asarray(q0, float)
+        g = planner._gripper
+        self.d_min, self.d_max = float(g.min_opening), float(g.max_opening)
+        self.fine = self.par["fine_step"]
+        self.n_theta = round(2 * math.pi / self.par["theta_step"])
+        self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
+        self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
+        t = g.templates
+        cu0, csg, cv = g.control_template
+        self.lattice_args = (self.q0, self.fine, self.par["theta_step"], self.n_theta, self.par["d_step"] / 2)
+        self.eval_args = (
+            t.u0,
+            t.sg,
+            t.v,
+            t.nv,
+            planner._collider.tpre,
+            planner._collider.opre,
+            cu0,
+            csg,
+            cv,
+            self.pot.border,
+            self.pot.focus,
+            self.pot.alpha,
+            self.pot.beta,
+            self.pot.penalty,
+            self.pot.n_face,
+            planner._yaw_weight,
+            planner._max_motion,
+        )
+
+    def key(self, q) -> int:
+        return int(lattice.lattice_key(np.asarray(q, float), *self.lattice_args))
+
+    def add(self, q, parent: int, vg: float | None = None, near: float | None = None) -> int:
+        if vg is None:
+            vg_arr, near_arr = self.pot.values(np.asarray(q, float))
+            vg, near = float(vg_arr[0]), float(near_arr[0])
+        if vg < self.stats["best_cost"]:
+            self.stats["best_cost"] = vg
+        return self.tree.add(q, parent, vg, near)
+
+    def steps(self, near: float) -> tuple[float, float, float, bool]:
+        """Steps in (x, y), theta and d, and whether the fingers may close:
+        coarse far away, fine at the contour."""
+        par = self.par
+        if near <= par["near_distance"]:
+            return self.fine, par["theta_step"], par["d_step"], True
+        if near > par["far_distance"]:
+            k = par["coarse_step"] / self.fine
+            return par["coarse_step"], par["coarse_theta_step"], k * par["d_step"], False
+        k = max(1.0, min(par["coarse_step"] / self.fine, math.floor(near / (2 * self.fine))))
+        return k * self.fine, k * par["theta_step"], k * par["d_step"], False
+
+    def expand(self, node: int, steps=None):
+        q = self.tree.q[node]
+        sxy, sth, sd, may_close = steps or self.steps(self.tree.near[node])
+        out = lattice.expand(
+            q, sxy, sth, sd, may_close, self.d_min, self.d_max, *self.lattice_args, *self.eval_args
+        )
+        self.stats["expansions"] += 1
+        self.stats["evaluations"] += 8
+        self.stats["validity_checks"] += int(out[5])
+        return out[:5]
+
+    # -- grasps ------------------------------------------------------------------
+    def try_close(self, node: int) -> bool:
+        """Close the fingers from ``node``; record a stable grasp.  True if one was found."""
+        q = self.tree.q[node]
+        codes, closed, info = self.checker.close_many(q)
+        self.stats["validity_checks"] += 1
+        code = int(codes[0])
+        if code not in (0, _NO_OVERLAP):
+            return False
+        k = self.key(closed[0])
+        if k in self.closed:
+            return False
+        self.closed[k] = True
+        self.stats["contacts"] += 1
+        if code != 0:
+            self.stats["unstable_contacts"] += 1  # passed by: the search goes on
+            return False
+        if not self.p.motion_free(q, closed[0]):
+            return False
+        check = self.checker.result(closed[0], code, info[0])
+        gnode = self.add(check.q, node)
+        vf = focus_distance(self.pot.focus, check.q)
+        elapsed = time.perf_counter() - self.t0
+        self.p._grasps.append(FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed))
+        self.stats["grasps_found"] = len(self.p._grasps)
+        if self.stats["first_grasp_s"] is None:
+            self.stats["first_grasp_s"] = elapsed
+        return True
+
+    def local_search(self, gnode: int, ptc) -> None:
+        """Try closing from every configuration of a small lattice around a grasp."""
+        qg = self.tree.q[gnode].copy()
+        r = self.par["local_search_radius"]
+        opened = min(self.d_max, qg[3] + 2 * self.par["d_step"])
+        c, s = math.cos(qg[2]), math.sin(qg[2])
+        for dv in range(-r, r + 1):  # along the fingers
+            for du in range(-r, r + 1):  # along the closing axis
+                for dt in range(-r, r + 1):
+                    if ptc() or len(self.p._grasps) >= self.par["max_grasps"]:
+                        return
+                    if du == dv == dt == 0:
+                        continue
+                    u, v = du * self.fine, dv * self.fine
+                    q = (
+                        qg[0] + u * c - v * s,
+                        qg[1] + u * s + v * c,
+                        float(lattice.wrap(qg[2] + dt * self.par["theta_step"])),
+                        opened,
+                    )
+                    if not self.p.motion_free(qg, q):
+                        continue
+                    self.try_close(self.add(q, gnode))
+
+    def retract(self, gnode: int) -> int:
+        """Follow the highest potential for some steps, fingers opening to the maximum."""
+        self.stats["retractions"] += 1
+        node = gnode
+        for _ in range(self.par["retraction_steps"]):
+            q = self.tree.q[node]
+            if q[3] < self.d_max:
+                opened = q.copy()
+                opened[3] = min(self.d_max, q[3] + 2 * self.par["coarse_step"])
+                if self.p.motion_free(q, opened):
+                    node = self.add(opened, node)
+            nbrs, ok, vg, near, _ = self.expand(node)
+            ok[6:] = False  # move in x, y, theta; the opening only grows
+            if not ok.any():
+                break
+            k = int(np.argmax(np.where(ok, vg, -np.inf)))
+            node = self.add(nbrs[k], node, float(vg[k]), float(near[k]))
+        return node
+
+    def random_walk(self, node: int) -> int:
+        """A random walk (RPP style) of valid coarse moves from ``node``."""
+        self.stats["local_minima"] += 1
+        par = self.par
+        coarse = (
+            par["coarse_step"],
+            par["coarse_theta_step"],
+            par["coarse_step"] / self.fine * par["d_step"],
+            False,
+        )
+        for _ in range(par["random_walk_length"]):
+            nbrs, ok, vg, near, _ = self.expand(node, coarse)
+            choices = np.flatnonzero(ok)
+            if len(choices) == 0:
+                break
+            k = int(self.rng.choice(choices))
+            node = self.add(nbrs[k], node, float(vg[k]), float(near[k]))
+        return node
+
+    # -- the frontier (a binary heap in arrays, shared with the compiled loop) -----
+    def new_heap(self, node: int) -> None:
+        self.hk = np.empty(4096)
+        self.hn = np.empty(4096, np.int64)
+        self.tree.counters[lattice.C_HEAP] = 0
+        lattice.heap_push(self.hk, self.hn, self.tree.counters, float(self.tree.vg[node]), node)
+        self.visited[self.key(self.tree.q[node])] = True
+
+    def reserve(self) -> None:
+        self.tree.reserve(9 * BATCH + 16)
+        size = int(self.tree.counters[lattice.C_HEAP])
+        if size + 9 * BATCH + 16 > len(self.hk):
+            grow = max(2 * len(self.hk), size + 9 * BATCH + 16)
+            hk, hn = np.empty(grow), np.empty(grow, np.int64)
+            hk[:size], hn[:size] = self.hk[:size], self.hn[:size]
+            self.hk, self.hn = hk, hn
+
+    def restart_from(self, node: int, saved: list) -> None:
+        """Set the frontier aside and start best-first again from ``node``."""
+        size = int(self.tree.counters[lattice.C_HEAP])
+        saved.append((self.hk[:size].copy(), self.hn[:size].copy()))
+        self.new_heap(node)
+
+    def restore(self, saved: list) -> None:
+        hk, hn = saved.pop()
+        self.hk, self.hn = (
+            np.concatenate([hk, np.empty(4096)]),
+            np.concatenate([hn, np.empty(4096, np.int64)]),
+        )
+        self.tree.counters[lattice.C_HEAP] = len(hk)
+
+    def record_grasp(self, gnode: int) -> None:
+        q = self.tree.q[gnode]
+        check = self.checker.result(q, 0, self.info)
+        vf = focus_distance(self.pot.focus, q)
+        elapsed = time.perf_counter() - self.t0
+        self.p._grasps.append(FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed))
+        self.stats["grasps_found"] = len(self.p._grasps)
+        if self.stats["first_grasp_s"] is None:
+            self.stats["first_grasp_s"] = elapsed
+
+    # -- main loop --------------------------------------------------------------
+    def run(self, ptc) -> bool:
+        """Search until ``ptc`` or ``max_grasps``; True if the search space was exhausted."""
+        par = self.par
+        tree = self.tree
+        root = self.add(self.q0, -1)
+        self.new_heap(root)
+        saved: list = []  # frontiers set aside by a retraction or a walk
+        best = float(tree.vg[root])
+        pvec = self.kernel_params()
+        g = self.p._gripper
+        cu0, csg, cv = g.control_template
+        t = g.templates
+        gap, bands = g.gap, g.contact_bands
+        coll = self.p._collider
+        foot = (t.u0, t.sg, t.v, t.nv)
+        control = (cu0, csg, cv)
+        fields = (self.pot.border, self.pot.focus)
+        grids = (coll.tpre, coll.opre, self.checker._target, self.checker._obstacles)
+        gapt = (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0]))
+        bandt = (bands.u0, bands.sg, bands.v, bands.nv)
+        face = g.face_extent
+        self.info = np.full(5, np.nan)
+        counters = tree.counters
+        k0 = counters.copy()
+        try:
+            while not ptc():
+                if len(self.p._grasps) >= par["max_grasps"]:
+                    return False
+                self.reserve()
+                event, node, best = lattice.best_first(
+                    tree.q,
+                    tree.parent,
+                    tree.vg,
+                    tree.near,
+                    self.hk,
+                    self.hn,
+                    counters,
+                    self.visited,
+                    self.closed,
+                    self.q0,
+                    pvec,
+                    best,
+                    BATCH,
+                    foot,
+                    control,
+                    fields,
+                    grids,
+                    gapt,
+                    bandt,
+                    face,
+                    self.info,
+                )
+                if event == lattice.EV_EMPTY:
+                    if not saved:
+                        return True
+                    self.restore(saved)
+                elif event == lattice.EV_GRASP:
+                    self.record_grasp(node)
+                    self.local_search(node, ptc)
+                    if ptc() or len(self.p._grasps) >= par["max_grasps"]:
+                        return False
+                    self.restart_from(self.retract(node), saved)
+                    best = float(self.hk[0])
+                elif event == lattice.EV_STALL:
+                    # best-first stalls in a local minimum: escape by a random walk
+                    self.restart_from(self.random_walk(node), saved)
+                    best = float(self.hk[0])
+            return False
+        finally:
+            d = counters - k0
+            self.stats["expansions"] += int(d[lattice.C_EXP])
+            self.stats["evaluations"] += int(d[lattice.C_EVAL])
+            self.stats["validity_checks"] += int(d[lattice.C_CHECKS])
+            self.stats["contacts"] += int(d[lattice.C_CONTACTS])
+            self.stats["unstable_contacts"] += int(d[lattice.C_UNSTABLE])
+
+    def kernel_params(self) -> np.ndarray:
+        par, pot = self.par, self.pot
+        v = np.zeros(18)
+        v[lattice.P_FINE] = self.fine
+        v[lattice.P_THETA] = par["theta_step"]
+        v[lattice.P_D] = par["d_step"]
+        v[lattice.P_COARSE] = par["coarse_step"]
+        v[lattice.P_COARSE_THETA] = par["coarse_theta_step"]
+        v[lattice.P_NEAR] = par["near_distance"]
+        v[lattice.P_FAR] = par["far_distance"]
+        v[lattice.P_CLOSE] = par["close_distance"]
+        v[lattice.P_DMIN] = self.d_min
+        v[lattice.P_DMAX] = self.d_max
+        v[lattice.P_YAW] = self.p._yaw_weight
+        v[lattice.P_MOTION] = self.p._max_motion
+        v[lattice.P_ALPHA] = pot.alpha
+        v[lattice.P_BETA] = pot.beta
+        v[lattice.P_PENALTY] = pot.penalty
+        v[lattice.P_STALL] = par["stall_expansions"]
+        v[lattice.P_MIN_OVERLAP] = self.checker.min_overlap
+        v[lattice.P_NTHETA] = self.n_theta
+        return v

@@ -1,0 +1,191 @@
+"""A grasp planning problem: scene, gripper, fields and the OMPL objects.
+
+``build_problem(cfg)`` is the one place where a config becomes OMPL objects:
+the ``SE(2) x R`` space, the grid validity checker, the start, the
+stable-grasp goal and the potential objective, in an ``og.SimpleSetup``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from ompl import geometric as og
+
+from .collision import Footprint, GridCollider
+from .config import Config
+from .errors import PlanningError, SceneError
+from .fields import border_field, focus_field
+from .grasp import GraspChecker
+from .gripper import Gripper
+from .ompl.goal import StableGraspGoal
+from .ompl.objective import PotentialObjective
+from .ompl.space import GraspSpace
+from .ompl.validity import GridValidityChecker
+from .potential import Potential
+from .scene import Scene
+
+__all__ = ["Fields", "GraspProblem", "build_problem", "build_scene", "build_gripper"]
+
+
+@dataclass(frozen=True)
+class Fields:
+    """The two wavefront fields (cells, int32, -1 unreached) and their cost."""
+
+    border: np.ndarray
+    focus: np.ndarray
+    time_s: float
+
+    @classmethod
+    def compute(cls, scene: Scene, connectivity: int = 4) -> Fields:
+        t0 = time.perf_counter()
+        vb = border_field(scene.target, scene.obstacles, scene.excluded, connectivity)
+        vf = focus_field(scene.target, scene.obstacles, scene.focus_points, connectivity)
+        return cls(vb, vf, time.perf_counter() - t0)
+
+
+def build_scene(cfg: Config) -> Scene:
+    s = cfg.scene
+    common = dict(focus=s.focus, exclude_contour=s.exclude_contour, resolution_m=s.resolution_m)
+    if s.image is not None:
+        return Scene.from_image(s.image, select=s.target, max_pixels=s.max_pixels, **s.segmentation, **common)
+    if s.target_mask is not None:
+        from .scene import read_image
+
+        target = read_image(s.target_mask, max_pixels=s.max_pixels)
+        obstacles = read_image(s.obstacle_mask, max_pixels=s.max_pixels) if s.obstacle_mask else None
+        return Scene.from_masks(target, obstacles, **common)
+    poly = s.polygons
+    scale = poly["scale"]
+    return Scene.from_polygons(
+        _scaled(poly["target"], scale, "scene.polygons.target"),
+        [_scaled(o, scale, f"scene.polygons.obstacles[{i}]") for i, o in enumerate(poly["obstacles"])],
+        shape=tuple(poly["shape"]),
+        **common,
+    )
+
+
+def _scaled(geom, scale: float, key: str):
+    from .scene import as_geometry
+
+    return as_geometry(geom, key, scale)
+
+
+def build_gripper(cfg: Config) -> Gripper:
+    g = cfg.gripper
+    return Gripper(
+        finger_length=g.finger_length,
+        finger_thickness=g.finger_thickness,
+        palm_thickness=g.palm_thickness,
+        min_opening=g.min_opening,
+        max_opening=g.max_opening,
+        face_points=g.face_points,
+        finger_polygon=g.finger_polygon,
+    )
+
+
+_START_REASON = {
+    Footprint.OUT_OF_BOUNDS: "puts the gripper partly off the grid",
+    Footprint.HITS_OBSTACLE: "puts the gripper on an obstacle",
+    Footprint.HITS_TARGET: "puts the gripper on the target",
+}
+
+
+class GraspProblem:
+    """Everything a planner needs, as plain objects and as OMPL objects.
+
+    Attributes
+    ----------
+    scene, gripper, fields, potential, collider, checker
+        The grid model.
+    grasp_space : GraspSpace
+        The OMPL space and its converters; ``space`` is the ``ob`` space.
+    si, ss
+        ``ob.SpaceInformation`` and ``og.SimpleSetup`` with the validity
+        checker, the start, the stable-grasp goal and the potential objective.
+    start : tuple or None
+        ``(x, y, theta, d)`` (cells, radians).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        gripper: Gripper,
+        *,
+        start=None,
+        connectivity: int = 4,
+        alpha: float = 1.0,
+        beta: float = 1.0,
+        min_overlap: float = 1.0,
+        fields: Fields | None = None,
+    ):
+        self.scene = scene
+        self.gripper = gripper
+        self.fields = fields or Fields.compute(scene, connectivity)
+        self.potential = Potential(
+            gripper, self.fields.border, self.fields.focus, alpha=alpha, beta=beta, target=scene.target
+        )
+        self.collider = GridCollider(scene, gripper)
+        self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
+        self.grasp_space = GraspSpace(scene.shape, gripper)
+        self.space = self.grasp_space.space
+        self.ss = og.SimpleSetup(self.space)
+        self.si = self.ss.getSpaceInformation()
+        self.validity = GridValidityChecker(self.si, self.collider)
+        self.si.setStateValidityChecker(self.validity)
+        self.max_motion_cells = max(0.5, min(gripper.finger_thickness, gripper.palm_thickness) - 1.0)
+        # Checked every max_motion_cells of footprint travel, a motion cannot
+        # jump through an obstacle as thin as a cell (set before si.setup()).
+        self.si.setStateValidityCheckingResolution(
+            self.grasp_space.validity_resolution(self.max_motion_cells)
+        )
+        self.objective = PotentialObjective(self.si, self.grasp_space, self.potential)
+        self.goal = StableGraspGoal(self.si, self.checker, self.potential)
+        self.ss.setOptimizationObjective(self.objective)
+        self.ss.setGoal(self.goal)
+        self.start = None
+        if start is not None:
+            self.set_start(start)
+        self.si.setup()
+
+    def set_start(self, q) -> None:
+        """Set the start; a :class:`PlanningError` if it is not a valid configuration."""
+        q = tuple(float(v) for v in q)
+        code = self.collider.code(q)
+        if code != Footprint.FREE:
+            shown = ", ".join(f"{v:g}" for v in q)
+            raise PlanningError(
+                f"start: [{shown}] {_START_REASON[code]} ({code.name}); move it into free space"
+            )
+        self.start = q
+        self.ss.setStartState(self.grasp_space.state(self.si, q))
+
+    def state(self, q):
+        return self.grasp_space.state(self.si, q)
+
+
+def build_problem(cfg: Config) -> GraspProblem:
+    """The problem of a config: scene, gripper, fields and the OMPL setup."""
+    scene = build_scene(cfg)
+    gripper = build_gripper(cfg)
+    if cfg.start is None:
+        raise PlanningError("start: missing; give [x, y, theta, d] (cells, radians)")
+    h, w = scene.shape
+    x, y = cfg.start[0], cfg.start[1]
+    if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
+        raise PlanningError(f"start: x, y = {x:g}, {y:g} lie outside the {w}x{h} grid; give a point on it")
+    if gripper.max_opening >= max(h, w):
+        raise SceneError(
+            f"gripper.max_opening: {gripper.max_opening:g} cells does not fit the {w}x{h} grid; "
+            "check gripper sizes and units"
+        )
+    return GraspProblem(
+        scene,
+        gripper,
+        start=cfg.start,
+        connectivity=cfg.fields.connectivity,
+        alpha=cfg.fields.alpha,
+        beta=cfg.fields.beta,
+        min_overlap=cfg.gripper.min_overlap,
+    )
