@@ -8,3 +8,25 @@ backtracking) built on OMPL.
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+from . import planners  # noqa: E402
+from .config import Config, load_config  # noqa: E402
+from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, SceneError  # noqa: E402
+from .plan import Grasp, PlanResult, plan  # noqa: E402
+from .problem import GraspProblem, build_problem  # noqa: E402
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "Grasp",
+    "GraspProblem",
+    "GripperError",
+    "OmplgraspError",
+    "PlanResult",
+    "PlanningError",
+    "SceneError",
+    "build_problem",
+    "load_config",
+    "plan",
+    "planners",
+]

@@ -25,6 +25,7 @@ from .candidates import enumerate_grasps, focus_distance
 from .config import Config
 from .grasp import GraspCheck
 from .ompl.goal import PathLengthObjective, pregrasp_goal
+from .ompl.space import segment_lengths
 from .planners import PLANNERS, lattice, make_planner
 from .problem import GraspProblem, build_problem
 
@@ -81,6 +82,8 @@ class PlanResult:
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     stats: dict = field(default_factory=dict)
     reason: str | None = None
+    #: explored configurations (N, 4) of the search, for pictures (not in the JSON)
+    tree: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def solved(self) -> bool:
@@ -108,10 +111,20 @@ class PlanResult:
 
 
 def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanResult:
-    """Plan a grasp for a config (see :mod:`omplgrasp.config`)."""
+    """Plan a grasp for a config (see :mod:`omplgrasp.config`).
+
+    The clock of ``planner.time_limit`` starts after the compiled kernels are
+    loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
+    the fields, the grasp enumeration of the two-phase pipeline and the search.
+    """
+    from .warmup import warmup
+
+    warm = warmup()
     t0 = time.perf_counter()
     problem = build_problem(cfg)
-    return run_problem(problem, cfg, t0=t0, progress=progress)
+    result = run_problem(problem, cfg, t0=t0, progress=progress)
+    result.stats["warmup_s"] = warm
+    return result
 
 
 def run_problem(
@@ -167,8 +180,8 @@ def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:
 
 
 def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
-    """Index of the first invalid motion of ``path`` (every state and motion on the
-    grid, at the problem's motion resolution, and OMPL's own ``checkMotion``), or -1."""
+    """Index of the first invalid motion of ``path``, or -1: every state OMPL's
+    motion validator checks, on the grid, then OMPL's own ``checkMotion``."""
     path = np.ascontiguousarray(path, float)
     t = problem.gripper.templates
     bad = lattice.path_free(
@@ -179,8 +192,7 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
         problem.collider.tpre,
         problem.collider.opre,
         path,
-        problem.grasp_space.radius,
-        problem.max_motion_cells,
+        segment_lengths(problem.si, problem.grasp_space),
     )
     if bad >= 0:
         return int(bad)
@@ -212,6 +224,7 @@ def _run_potential(problem: GraspProblem, cfg: Config, res: PlanResult, t0: floa
         contacts=st["contacts"],
         unstable_contacts=st["unstable_contacts"],
     )
+    res.tree = planner.search_tree()[0]
     found = planner.grasps()
     grasps, nodes = [], []
     for g in found:

@@ -146,3 +146,12 @@ def motion_distance(gs: GraspSpace, q1, q2) -> float:
     dx, dy = q2[0] - q1[0], q2[1] - q1[1]
     dth = abs(float(wrap_angle(q2[2] - q1[2])))
     return math.hypot(dx, dy) + gs.yaw_weight * dth + gs.d_weight * abs(q2[3] - q1[3])
+
+
+def segment_lengths(si, gs: GraspSpace) -> np.ndarray:
+    """``(x-y, yaw, d)`` longest valid segments of the subspaces at ``si``'s
+    validity-checking resolution, as OMPL's motion validator uses them."""
+    r = si.getStateValidityCheckingResolution()
+    h, w = gs.shape
+    d_range = gs.gripper.max_opening - gs.gripper.min_opening
+    return np.array([r * math.hypot(w - 1, h - 1), r * math.pi, r * d_range], float)

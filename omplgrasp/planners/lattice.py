@@ -1,9 +1,10 @@
 """Compiled inner loop of the best-first search: neighbours, motions, potentials.
 
 One call evaluates every lattice neighbour of a configuration: the move is
-split into sub-steps no longer than ``max_motion`` (so no motion jumps
-through an obstacle thinner than a finger), every sub-step's footprint is
-tested on the grid, and the control-point potential of the end is computed.
+split into the sub-steps OMPL's motion validator checks (at the space's
+validity resolution, chosen so that no motion jumps through an obstacle
+thinner than a finger), every sub-step's footprint is tested on the grid, and
+the control-point potential of the end is computed.
 """
 
 from __future__ import annotations
@@ -28,11 +29,20 @@ def wrap(a):
 
 
 @numba.njit(cache=True, nogil=True)
-def motion_free(fu0, fsg, fv, fnv, tpre, opre, q1, q2, yaw_weight, max_motion):
-    """Every sub-step of the straight motion ``q1 -> q2`` (end included, start not) is free."""
+def motion_free(fu0, fsg, fv, fnv, tpre, opre, q1, q2, seg):
+    """Every state OMPL's motion validator checks on ``q1 -> q2`` is free.
+
+    ``seg`` = (x-y, yaw, d) longest valid segments of the subspaces: as in
+    OMPL the motion has as many steps as the subspace that needs most, and
+    the states at ``k / n``, ``k = 1..n``, are tested (the start is not).
+    """
     dth = wrap(q2[2] - q1[2])
-    dist = math.hypot(q2[0] - q1[0], q2[1] - q1[1]) + yaw_weight * abs(dth) + 0.5 * abs(q2[3] - q1[3])
-    n = max(1, int(math.ceil(dist / max_motion - 1e-9)))
+    n = max(
+        1,
+        int(math.ceil(math.hypot(q2[0] - q1[0], q2[1] - q1[1]) / seg[0])),
+        int(math.ceil(abs(dth) / seg[1])),
+        int(math.ceil(abs(q2[3] - q1[3]) / seg[2])),
+    )
     for k in range(1, n + 1):
         t = k / n
         code = raster.footprint_code(
@@ -93,8 +103,7 @@ def expand(
     beta,
     penalty,
     n_face,
-    yaw_weight,
-    max_motion,
+    seg,
 ):
     """The 8 lattice neighbours of ``q`` (plus and minus a step in x, y, theta, d).
 
@@ -127,7 +136,7 @@ def expand(
                 nbrs[k, 3] = d_max
             if nbrs[k, 3] < d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(fu0, fsg, fv, fnv, tpre, opre, q, nbrs[k], yaw_weight, max_motion)
+        free, n = motion_free(fu0, fsg, fv, fnv, tpre, opre, q, nbrs[k], seg)
         checks += n
         if not free:
             continue
@@ -152,17 +161,17 @@ def expand(
 
 
 @numba.njit(cache=True, nogil=True)
-def path_free(fu0, fsg, fv, fnv, tpre, opre, qs, yaw_weight, max_motion):
+def path_free(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
     """Index of the first colliding motion of a path of configurations, or -1."""
     for i in range(qs.shape[0] - 1):
-        free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + 1], yaw_weight, max_motion)
+        free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + 1], seg)
         if not free:
             return i
     return -1
 
 
 @numba.njit(cache=True, nogil=True)
-def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, yaw_weight, max_motion):
+def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
     """Greedy shortcutting of a valid path: from each kept state jump to a far
     state reachable by one free straight motion (exponential then binary
     search over the index).  Returns the kept indices; every jump is checked."""
@@ -177,21 +186,21 @@ def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, yaw_weight, max_motion):
         span = 2
         bad = n
         while i + span < n:
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + span], yaw_weight, max_motion)
+            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + span], seg)
             if not free:
                 bad = i + span
                 break
             good = i + span
             span *= 2
         if bad == n and good < n - 1:
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[n - 1], yaw_weight, max_motion)
+            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[n - 1], seg)
             if free:
                 good = n - 1
             else:
                 bad = n - 1
         while bad - good > 1:
             mid = (good + bad) // 2
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[mid], yaw_weight, max_motion)
+            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[mid], seg)
             if free:
                 good = mid
             else:
@@ -217,15 +226,16 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_STALL, EV_FULL = range(5)
     P_CLOSE,
     P_DMIN,
     P_DMAX,
-    P_YAW,
-    P_MOTION,
+    P_SEG_XY,
+    P_SEG_TH,
+    P_SEG_D,
     P_ALPHA,
     P_BETA,
     P_PENALTY,
     P_STALL,
     P_MIN_OVERLAP,
     P_NTHETA,
-) = range(18)
+) = range(19)
 # Counters vector: nodes, heap size, expansions, evaluations, checks, contacts, unstable, since_best.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE = range(8)
 
@@ -375,7 +385,7 @@ def best_first(
                             counters[C_UNSTABLE] += 1
                         else:
                             free, n = motion_free(
-                                fu0, fsg, fv, fnv, tpre, opre, q, closedq, par[P_YAW], par[P_MOTION]
+                                fu0, fsg, fv, fnv, tpre, opre, q, closedq, par[P_SEG_XY : P_SEG_D + 1]
                             )
                             counters[C_CHECKS] += n
                             if free:
@@ -428,8 +438,7 @@ def best_first(
             par[P_BETA],
             par[P_PENALTY],
             n_face,
-            par[P_YAW],
-            par[P_MOTION],
+            par[P_SEG_XY : P_SEG_D + 1],
         )
         counters[C_EXP] += 1
         counters[C_EVAL] += 8

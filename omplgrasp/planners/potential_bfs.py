@@ -38,7 +38,7 @@ from ..errors import PlanningError
 from ..grasp import _NOV as _NO_OVERLAP
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.objective import PotentialObjective
-from ..ompl.space import GraspSpace, gripper_radius
+from ..ompl.space import GraspSpace, gripper_radius, segment_lengths
 from ..ompl.validity import GridValidityChecker
 from ..potential import Potential
 from . import lattice
@@ -72,10 +72,14 @@ PARAMETERS: dict[str, tuple[type, str]] = {
     "random_walk_length": (int, "steps of a random walk out of a local minimum; default 30"),
     "stall_expansions": (
         int,
-        "expansions without a new best potential that make a local minimum; default 400",
+        "expansions without a new best potential that make a local minimum; default 60",
     ),
     "local_search_radius": (int, "half-width (lattice steps) of the local search around a grasp; default 2"),
     "shortcut": (bool, "shortcut the returned path (every shortcut is checked); default true"),
+    "grasp_separation": (
+        float,
+        "grasps closer than this (cells of footprint travel) count as one; default: the finger thickness",
+    ),
     "seed": (int, "seed of the random walks; default 1"),
 }
 
@@ -88,7 +92,7 @@ _DEFAULTS = {
     "max_grasps": 8,
     "retraction_steps": 12,
     "random_walk_length": 30,
-    "stall_expansions": 400,
+    "stall_expansions": 60,
     "local_search_radius": 2,
     "shortcut": True,
     "seed": 1,
@@ -263,6 +267,7 @@ class PotentialBestFirst(ob.Planner):
         m = max(1, round(p.setdefault("coarse_theta_step", math.pi / 8) / p["theta_step"]))
         p["coarse_theta_step"] = m * p["theta_step"]
         p.setdefault("close_distance", p["coarse_step"])
+        p.setdefault("grasp_separation", float(gripper.finger_thickness))
         p.setdefault("alpha", base.alpha)
         p.setdefault("beta", base.beta)
         self._resolved = p
@@ -272,9 +277,8 @@ class PotentialBestFirst(ob.Planner):
             self._potential = Potential(gripper, base.border, base.focus, alpha=p["alpha"], beta=p["beta"])
         self._checker = GraspChecker(scene, gripper, collider=collider)
         self._gripper = gripper
-        self._yaw_weight = radius
-        # no footprint point moves more than this between two checked states
-        self._max_motion = max(0.5, min(gripper.finger_thickness, gripper.palm_thickness) - 1.0)
+        self._radius = radius
+        self._seg = segment_lengths(self._si, _grasp_space_of(self._si))
         self._ready = True
 
     def clear(self):
@@ -287,6 +291,7 @@ class PotentialBestFirst(ob.Planner):
             "validity_checks": 0,
             "local_minima": 0,
             "retractions": 0,
+            "stable_contacts": 0,
             "contacts": 0,
             "unstable_contacts": 0,
             "grasps_found": 0,
@@ -352,9 +357,7 @@ class PotentialBestFirst(ob.Planner):
         return t.u0, t.sg, t.v, t.nv, self._collider.tpre, self._collider.opre
 
     def motion_free(self, q1, q2) -> bool:
-        free, n = lattice.motion_free(
-            *self._fargs(), np.asarray(q1, float), np.asarray(q2, float), self._yaw_weight, self._max_motion
-        )
+        free, n = lattice.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float), self._seg)
         self._stats["validity_checks"] += n
         return bool(free)
 
@@ -363,9 +366,9 @@ class PotentialBestFirst(ob.Planner):
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
-        keep = lattice.shortcut(*self._fargs(), path, self._yaw_weight, self._max_motion)
+        keep = lattice.shortcut(*self._fargs(), path, self._seg)
         short = path[keep]
-        if lattice.path_free(*self._fargs(), short, self._yaw_weight, self._max_motion) >= 0:
+        if lattice.path_free(*self._fargs(), short, self._seg) >= 0:
             return path  # cannot happen: every jump was checked; keep the tree path
         return short
 
@@ -414,8 +417,7 @@ class _Search:
             self.pot.beta,
             self.pot.penalty,
             self.pot.n_face,
-            planner._yaw_weight,
-            planner._max_motion,
+            planner._seg,
         )
 
     def key(self, q) -> int:
@@ -471,14 +473,8 @@ class _Search:
             return False
         if not self.p.motion_free(q, closed[0]):
             return False
-        check = self.checker.result(closed[0], code, info[0])
-        gnode = self.add(check.q, node)
-        vf = focus_distance(self.pot.focus, check.q)
-        elapsed = time.perf_counter() - self.t0
-        self.p._grasps.append(FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed))
-        self.stats["grasps_found"] = len(self.p._grasps)
-        if self.stats["first_grasp_s"] is None:
-            self.stats["first_grasp_s"] = elapsed
+        gnode = self.add(closed[0], node)
+        self.record_grasp(gnode, info[0])
         return True
 
     def local_search(self, gnode: int, ptc) -> None:
@@ -508,15 +504,18 @@ class _Search:
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
         self.stats["retractions"] += 1
+        par = self.par
+        k = par["coarse_step"] / self.fine
+        big = (par["coarse_step"], k * par["theta_step"], k * par["d_step"], False)
         node = gnode
-        for _ in range(self.par["retraction_steps"]):
+        for _ in range(par["retraction_steps"]):
             q = self.tree.q[node]
             if q[3] < self.d_max:
                 opened = q.copy()
                 opened[3] = min(self.d_max, q[3] + 2 * self.par["coarse_step"])
                 if self.p.motion_free(q, opened):
                     node = self.add(opened, node)
-            nbrs, ok, vg, near, _ = self.expand(node)
+            nbrs, ok, vg, near, _ = self.expand(node, big)
             ok[6:] = False  # move in x, y, theta; the opening only grows
             if not ok.any():
                 break
@@ -574,15 +573,30 @@ class _Search:
         )
         self.tree.counters[lattice.C_HEAP] = len(hk)
 
-    def record_grasp(self, gnode: int) -> None:
+    def record_grasp(self, gnode: int, info: np.ndarray) -> None:
+        """Keep a stable grasp: a new one, or a better twin of one already kept.
+
+        Grasps closer than ``grasp_separation`` (footprint travel, cells) are
+        twins; of twins the one nearer the focus point is kept.
+        """
         q = self.tree.q[gnode]
-        check = self.checker.result(q, 0, self.info)
+        check = self.checker.result(q, 0, info)
         vf = focus_distance(self.pot.focus, q)
         elapsed = time.perf_counter() - self.t0
-        self.p._grasps.append(FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed))
-        self.stats["grasps_found"] = len(self.p._grasps)
+        found = FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed)
         if self.stats["first_grasp_s"] is None:
             self.stats["first_grasp_s"] = elapsed
+        self.stats["stable_contacts"] += 1
+        sep = self.par["grasp_separation"]
+        radius = self.p._radius
+        for i, old in enumerate(self.p._grasps):
+            dq = np.asarray(old.q) - q
+            if math.hypot(dq[0], dq[1]) + radius * abs(float(lattice.wrap(dq[2]))) < sep:
+                if (vf, found.potential) < (old.focus_distance, old.potential):
+                    self.p._grasps[i] = found
+                return
+        self.p._grasps.append(found)
+        self.stats["grasps_found"] = len(self.p._grasps)
 
     # -- main loop --------------------------------------------------------------
     def run(self, ptc) -> bool:
@@ -642,7 +656,7 @@ class _Search:
                         return True
                     self.restore(saved)
                 elif event == lattice.EV_GRASP:
-                    self.record_grasp(node)
+                    self.record_grasp(node, self.info)
                     self.local_search(node, ptc)
                     if ptc() or len(self.p._grasps) >= par["max_grasps"]:
                         return False
@@ -663,7 +677,7 @@ class _Search:
 
     def kernel_params(self) -> np.ndarray:
         par, pot = self.par, self.pot
-        v = np.zeros(18)
+        v = np.zeros(19)
         v[lattice.P_FINE] = self.fine
         v[lattice.P_THETA] = par["theta_step"]
         v[lattice.P_D] = par["d_step"]
@@ -674,8 +688,7 @@ class _Search:
         v[lattice.P_CLOSE] = par["close_distance"]
         v[lattice.P_DMIN] = self.d_min
         v[lattice.P_DMAX] = self.d_max
-        v[lattice.P_YAW] = self.p._yaw_weight
-        v[lattice.P_MOTION] = self.p._max_motion
+        v[lattice.P_SEG_XY : lattice.P_SEG_D + 1] = self.p._seg
         v[lattice.P_ALPHA] = pot.alpha
         v[lattice.P_BETA] = pot.beta
         v[lattice.P_PENALTY] = pot.penalty

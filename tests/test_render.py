@@ -1,0 +1,334 @@
+import math
+import time
+
+import cv2
+import numpy as np
+import pytest
+import shapely
+
+from omplgrasp import render
+from omplgrasp.fields import border_field, focus_field
+from omplgrasp.grasp import GraspChecker
+from omplgrasp.gripper import Gripper
+from omplgrasp.scene import Scene
+
+
+@pytest.fixture
+def gripper():
+    return Gripper(finger_length=30, finger_thickness=6, palm_thickness=8, min_opening=0, max_opening=60)
+
+
+@pytest.fixture
+def scene():
+    """The 21x30 box of tests/test_grasp.py, an obstacle bar and an excluded corner."""
+    return Scene.from_polygons(
+        shapely.box(40, 40, 60, 69),
+        [shapely.box(95, 20, 100, 100)],
+        shape=(120, 120),
+        exclude_contour=[[38, 64, 46, 71]],
+    )
+
+
+def grasp_entry(check, gripper, vf):
+    f1, f2, palm = gripper.polygons(check.q)
+    c, r = int(round(check.q[0])), int(round(check.q[1]))
+    return {
+        "q": list(check.q),
+        "stable": check.stable,
+        "overlap": check.overlap,
+        "potential": 0.0,
+        "focus_distance": float(vf[r, c]),
+        "fingers": [f1.tolist(), f2.tolist()],
+        "palm": palm.tolist(),
+        "contacts": [[list(a), list(b)] for a, b in check.contacts],
+    }
+
+
+def make_result(scene, gripper, start=(15.0, 100.0, 0.0, 60.0), n=40):
+    checker = GraspChecker(scene, gripper)
+    best = checker.close((55, 54, 0.0, 50))  # the known stable grasp across the box's width
+    assert best.stable
+    other = checker.close((50, 55, math.pi / 2, 50))  # across its height
+    assert other.stable
+    vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
+    q0, q1 = np.asarray(start, float), np.asarray(best.q, float)
+    path = [list(q0 + (q1 - q0) * t) for t in np.linspace(0.0, 1.0, n)]
+    return {
+        "schema": "omplgrasp.result/1",
+        "status": "exact_solution",
+        "planner": "PotentialBestFirst",
+        "scene": scene.summary(),
+        "gripper": gripper.as_dict(),
+        "start": list(start),
+        "grasps": [grasp_entry(best, gripper, vf), grasp_entry(other, gripper, vf)],
+        "path": path,
+        "stats": {"time_s": 0.12},
+    }
+
+
+def pixel(q_point, s):
+    x, y = q_point
+    return int(round(x * s + (s - 1) / 2)), int(round(y * s + (s - 1) / 2))
+
+
+def has_colour(img, colour, centre=None, radius=2):
+    if centre is not None:
+        x, y = centre
+        img = img[y - radius : y + radius + 1, x - radius : x + radius + 1]
+    return bool(np.all(img == np.asarray(colour, np.uint8), axis=-1).any())
+
+
+def has_tint(img, colour, centre, radius=2):
+    """A pixel nearer ``colour`` than white, in the window: a thin anti-aliased line."""
+    x, y = centre
+    win = img[y - radius : y + radius + 1, x - radius : x + radius + 1].astype(int)
+    d_colour = np.abs(win - np.asarray(colour)).sum(axis=-1)
+    d_white = np.abs(win - 255).sum(axis=-1)
+    return bool(((d_colour < d_white) & (d_colour < 150)).any())
+
+
+def n_colours(img):
+    return len(np.unique(img.reshape(-1, 3), axis=0))
+
+
+def at(q, u, v):
+    x, y, theta, _ = q
+    c, s = math.cos(theta), math.sin(theta)
+    return x + u * c - v * s, y + u * s + v * c
+
+
+# -- scale --------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "shape, scale",
+    [((40, 40), 15), ((120, 120), 5), ((300, 400), 2), ((600, 100), 1), ((2000, 2000), 1), ((5, 3), 120)],
+)
+def test_default_scale(shape, scale):
+    s = render.choose_scale(shape)
+    assert s == scale
+    assert max(shape) * s >= min(render.MIN_LONG_SIDE_PX, max(shape)) and max(shape) * s <= 4096
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5, True, "3"])
+def test_bad_scale_is_refused(scene, bad):
+    with pytest.raises(ValueError, match="scale"):
+        render.render_scene(scene, scale=bad)
+
+
+@pytest.mark.parametrize("vmax", [3, 20, 57, 80, 133, 187, 1597, 2001, 10**6])
+def test_iso_step_gives_about_a_dozen_lines(vmax):
+    k = render.iso_step(vmax)
+    assert isinstance(k, int) and k >= 1
+    assert 10 <= vmax / k <= 15 or (vmax <= 15 and k == 1)
+
+
+# -- scene --------------------------------------------------------------------
+def test_render_scene_colours(scene):
+    img = render.render_scene(scene)
+    assert img.shape == (600, 600, 3) and img.dtype == np.uint8
+    assert n_colours(img) > 5
+    s = 5
+    target = np.round(0.6 * np.array(render.TARGET) + 0.4 * 255).astype(np.uint8)
+    assert np.array_equal(img[pixel((55, 45), s)[::-1]], target)  # a target cell, inside
+    assert np.all(img[pixel((10, 10), s)[::-1]] == 255)  # white background
+    obstacle = img[pixel((97, 60), s)[::-1]]
+    assert obstacle.mean() < 150 and obstacle[0] > obstacle[2]  # dark, bluish
+    ex = np.argwhere(scene.excluded)[0]  # (row, col)
+    assert np.array_equal(img[pixel((ex[1], ex[0]), s)[::-1]], render.EXCLUDED)
+    fx, fy = pixel(scene.focus_points[0], s)
+    assert np.all(img[fy, fx] == 255)  # white dot ...
+    assert has_colour(img, render.INK, (fx, fy), radius=8)  # ... with a dark outline
+
+
+def test_render_scene_scale_option(scene):
+    assert render.render_scene(scene, scale=2).shape == (240, 240, 3)
+    assert render.render_scene(scene, scale=1).shape == (120, 120, 3)
+
+
+def test_render_scene_with_camera_image():
+    h, w = 90, 130
+    gray = np.full((h, w), 200, np.uint8)
+    cv2.rectangle(gray, (50, 30), (80, 60), 30, -1)
+    cv2.circle(gray, (20, 20), 8, 60, -1)
+    scene = Scene.from_image(gray)
+    img = render.render_scene(scene)
+    s = render.choose_scale((h, w))
+    assert img.shape == (h * s, w * s, 3)
+    bg = img[pixel((110, 80), s)[::-1]]
+    assert bg[0] == bg[1] == bg[2] and 75 <= bg[0] < 255  # the image, dimmed
+    tgt = img[pixel((55, 35), s)[::-1]].astype(int)
+    assert tgt[1] > tgt[0] + 40 and tgt[1] > tgt[2] + 40  # tinted green
+
+
+def test_tiny_scene_is_upscaled_and_readable():
+    scene = Scene.from_polygons(shapely.box(15, 12, 24, 27), [shapely.box(30, 5, 33, 35)], shape=(40, 40))
+    img = render.render_scene(scene)
+    assert img.shape == (600, 600, 3)
+    assert n_colours(img) > 5
+
+
+# -- result -------------------------------------------------------------------
+def test_render_result(scene, gripper):
+    result = make_result(scene, gripper)
+    img = render.render_result(scene, gripper, result, tree=np.array([[20.0, 20.0], [25.0, 110.0]]))
+    s = 5
+    assert img.dtype == np.uint8 and img.ndim == 3
+    assert img.shape[0] > 600 and img.shape[1] >= 600  # caption strip below, maybe a legend panel
+    pic = img[:600, :600]
+    assert n_colours(img) > 50
+    q = tuple(result["grasps"][0]["q"])
+    assert q == pytest.approx((50, 54, 0.0, 21))
+    d, t = q[3], gripper.finger_thickness
+    # Bold outline of the best grasp: the outer edge of both fingers.
+    assert has_colour(pic, render.BEST, pixel(at(q, -d / 2 - t, 0), s), 1)
+    assert has_colour(pic, render.BEST, pixel(at(q, d / 2 + t, 5), s), 1)
+    # Contacts: bright lines on the inner faces.
+    assert has_colour(pic, render.CONTACT, pixel(at(q, -d / 2, 3), s), 1)
+    assert has_colour(pic, render.CONTACT, pixel(at(q, d / 2, -3), s), 1)
+    # Projection overlap: a line between the fingers, parallel to them.
+    assert has_colour(pic, render.OVERLAP, pixel(at(q, 0, 9), s), 1)
+    assert has_colour(pic, render.OVERLAP, pixel(at(q, 0, -9), s), 1)
+    # The other stable grasp, the start, the path, the explored centres.
+    other = result["grasps"][1]
+    palm = np.asarray(other["palm"])
+    edge = (palm[:, 0].max(), 25.0)  # the palm's outer edge, clear of the rest
+    assert has_tint(pic, render.OTHER, pixel(edge, s), 1)
+    assert not has_tint(pic, render.OTHER, pixel((edge[0] + 3, 25.0), s), 2)
+    assert has_colour(pic, render.START)
+    assert has_colour(pic, render.PATH_LINE)
+    assert has_colour(pic, render.TREE, pixel((20, 20), s), 1)
+    # The target colour at a target cell away from the drawing.
+    target = np.round(0.6 * np.array(render.TARGET) + 0.4 * 255).astype(np.uint8)
+    assert has_colour(pic, target, pixel((57, 68), s), 1)
+    # A caption strip at the bottom, with text.
+    caption = img[600:]
+    assert has_colour(caption, render.STRIP) and (caption > 200).all(axis=2).any()
+
+
+def test_render_result_without_grasps_or_path(scene, gripper):
+    empty = {"status": "timeout", "planner": "RRTstar", "start": [15, 100, 0, 60], "grasps": [], "path": []}
+    img = render.render_result(scene, gripper, empty)
+    assert img.shape[0] > 600 and img.shape[1] >= 600
+    assert not has_colour(img, render.BEST)
+    assert not has_colour(img, render.PATH_LINE)
+    assert has_colour(img, render.START)
+    # Nothing at all but the status: still a picture of the scene.
+    img = render.render_result(scene, gripper, {"status": "invalid_start"})
+    assert img.shape[0] > 600 and n_colours(img) > 5
+
+
+def test_render_result_options(scene, gripper):
+    result = make_result(scene, gripper)
+    img = render.render_result(scene, gripper, result, show_path=False, scale=2)
+    assert img.shape[0] > 240 and img.shape[1] >= 240
+    assert not has_colour(img, render.PATH_LINE)
+    # Grasps without their polygons are drawn from q.
+    for g in result["grasps"]:
+        del g["fingers"], g["palm"]
+    img = render.render_result(scene, gripper, result, scale=5)
+    q = result["grasps"][0]["q"]
+    assert has_colour(img, render.BEST, pixel(at(q, -q[3] / 2 - 6, 0), 5), 1)
+
+
+def test_ghosts_are_about_twenty():
+    for n in (1, 5, 20, 21, 60, 500, 10_000):
+        idx = render._ghost_indices(n)
+        assert idx[0] == 0 and idx[-1] == n - 1
+        assert idx == sorted(set(idx))
+        assert len(idx) == n if n <= 20 else 15 <= len(idx) <= 25
+
+
+# -- fields -------------------------------------------------------------------
+def test_render_fields_with_unreached_cells():
+    ring = shapely.Point(90, 30).buffer(16).difference(shapely.Point(90, 30).buffer(10))
+    scene = Scene.from_polygons(shapely.box(30, 40, 50, 60), [ring], shape=(100, 120))
+    vb = border_field(scene.target, scene.obstacles, scene.excluded)
+    vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
+    assert vb[30, 90] == -1 and vf[30, 90] == -1  # inside the ring
+    img = render.render_fields(scene, vb, vf)
+    s = render.choose_scale(scene.shape)
+    assert s == 5
+    assert img.dtype == np.uint8
+    assert img.shape[1] > 2 * 120 * s and img.shape[0] > 100 * s
+    assert n_colours(img) > 100
+    # Find the panels: the title strip's dark rows lie above them.
+    strip_rows = np.all(img[:, 5] == render.STRIP, axis=-1)
+    top = int(np.argmin(strip_rows))  # first row below the title strip
+    left = img[top : top + 100 * s, : 120 * s]
+    right_x0 = img.shape[1] - 120 * s
+    right = img[top : top + 100 * s, right_x0:]
+    for panel in (left, right):
+        assert has_colour(panel, render.UNREACHED, pixel((90, 30), s), 1)  # unreached: grey
+        ob = panel[pixel((90, 44), s)[1], pixel((90, 44), s)[0]]
+        assert tuple(ob) in (render.OBSTACLE_FIELD, (110, 110, 110))  # obstacle: dark hatched
+        far = panel[pixel((5, 95), s)[::-1]].astype(int)
+        assert far.std() > 10  # a colour of the heat map, not grey
+    assert has_colour(left, render.UNREACHED, pixel((40, 50), s), 1)  # Vb: the target's interior
+    assert not has_colour(right, render.UNREACHED, pixel((40, 50), s), 1)  # Vf runs through it
+    assert has_colour(right, render.WHITE, pixel(scene.focus_points[0], s), 1)
+
+
+def test_render_fields_checks_shapes(scene):
+    vb = border_field(scene.target, scene.obstacles)
+    with pytest.raises(ValueError, match="shape"):
+        render.render_fields(scene, vb, vb[:-1])
+
+
+def test_render_fields_all_unreached(scene):
+    field = np.full(scene.shape, -1, np.int32)
+    img = render.render_fields(scene, field, field, scale=2)
+    assert img.shape[1] > 2 * 240
+
+
+# -- big scenes, files ----------------------------------------------------------
+def test_large_scene_is_fast():
+    big = Scene.from_polygons(
+        shapely.Point(1000, 1000).buffer(300),
+        [shapely.box(200, 200, 600, 500), shapely.box(1500, 900, 1600, 1900)],
+        shape=(2000, 2000),
+    )
+    g = Gripper(finger_length=400, finger_thickness=60, palm_thickness=80, min_opening=0, max_opening=700)
+    check = GraspChecker(big, g).close((1000, 880, 0.0, 700))
+    assert check.stable
+    vf = focus_field(big.target, big.obstacles, big.focus_points)
+    vb = border_field(big.target, big.obstacles)
+    result = {
+        "status": "exact_solution",
+        "planner": "PotentialBestFirst",
+        "start": [300, 1700, 0.5, 700],
+        "grasps": [grasp_entry(check, g, vf)],
+        "path": [[300 + 7 * i, 1700 - 7 * i, 0.5 - 0.005 * i, 700] for i in range(101)],
+    }
+    tree = np.random.default_rng(1).uniform(0, 2000, (20_000, 2))
+    t0 = time.perf_counter()
+    img = render.render_scene(big)
+    t1 = time.perf_counter()
+    res = render.render_result(big, g, result, tree=tree)
+    t2 = time.perf_counter()
+    fields = render.render_fields(big, vb, vf)
+    t3 = time.perf_counter()
+    assert img.shape == (2000, 2000, 3)
+    assert res.shape[0] > 2000 and res.shape[1] >= 2000
+    assert fields.shape[1] > 4000
+    assert t1 - t0 < 1.0 and t2 - t1 < 2.0 and t3 - t2 < 2.0
+
+
+def test_save_png_round_trip(tmp_path, scene):
+    img = render.render_scene(scene, scale=2)
+    path = render.save_png(tmp_path / "sub" / "scene.png", img)
+    assert path.exists()
+    back = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    assert np.array_equal(back, img)
+    with pytest.raises(ValueError):
+        render.save_png(tmp_path / "bad.png", img.astype(np.float32))
+
+
+def test_tiny_pictures_at_scale_one_keep_legible_strips(gripper):
+    scene = Scene.from_polygons(shapely.box(3, 3, 6, 6), shape=(10, 10))
+    vb = border_field(scene.target, scene.obstacles)
+    vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
+    fields = render.render_fields(scene, vb, vf, scale=1)
+    assert fields.shape[1] >= 2 * render.MIN_PANEL_PX
+    result = {"status": "timeout", "planner": "PotentialBestFirst", "grasps": [], "path": [], "start": None}
+    img = render.render_result(scene, gripper, result, scale=1)
+    assert img.shape[0] > 10 and img.shape[1] > 10
+    assert render.render_scene(scene, scale=1).shape == (10, 10, 3)
