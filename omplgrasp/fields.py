@@ -31,62 +31,69 @@ import numpy as np
 __all__ = ["border_cells", "border_field", "focus_field", "wavefront"]
 
 
+# Padded grids hold distances as uint16 (half the memory traffic of int32),
+# or int32 when a distance would not fit (mazes on large grids).  The two
+# largest values of the type mark a passable cell not yet reached (free) and
+# a blocked cell or the padding (blocked).
+_KINDS = {np.uint16: (65534, 65535), np.int32: (2**31 - 2, 2**31 - 1)}
+
+
 @numba.njit(cache=True, nogil=True)
-def _wavefront_padded(dist, seeds, offsets):
+def _wavefront_padded(dist, seeds, offsets, free):
     """BFS in place over a flat grid padded by one blocked cell on every side.
 
-    ``dist`` holds -1 on passable cells and -2 on blocked ones (the padding
-    included), so one read tells both "passable" and "not yet reached" and
-    neighbour indices never leave the array.  ``seeds`` are flat indices
-    (distance 0, passable or not); ``offsets`` the flat neighbour steps.
+    ``dist`` holds ``free`` on passable cells and ``free + 1`` elsewhere (the
+    padding included), so one read tells both "passable" and "not yet
+    reached" and neighbour indices never leave the array.  ``seeds`` are flat
+    indices (distance 0, passable or not); ``offsets`` the flat neighbour
+    steps.  Returns False when a distance reaches ``free`` (does not fit).
     """
     queue = np.empty(dist.size, np.int32)
     tail = 0
     for s in seeds:
-        if dist[s] < 0:
+        if dist[s] >= free:
             dist[s] = 0
             queue[tail] = s
             tail += 1
     head = 0
-    if offsets.size == 4:
-        # The default 4-connected case, unrolled: about twice as fast.
-        up, down, left, right = offsets[0], offsets[1], offsets[2], offsets[3]
-        while head < tail:
-            i = queue[head]
-            head += 1
-            nd = dist[i] + 1
+    n_off = offsets.size
+    up, down, left, right = offsets[0], offsets[1], offsets[2], offsets[3]
+    while head < tail:
+        i = queue[head]
+        head += 1
+        nd = dist[i] + 1
+        if nd >= free:
+            return False
+        if n_off == 4:
+            # the default 4-connected case, unrolled
             j = i + up
-            if dist[j] == -1:
+            if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
                 tail += 1
             j = i + down
-            if dist[j] == -1:
+            if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
                 tail += 1
             j = i + left
-            if dist[j] == -1:
+            if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
                 tail += 1
             j = i + right
-            if dist[j] == -1:
+            if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
                 tail += 1
-    else:
-        while head < tail:
-            i = queue[head]
-            head += 1
-            nd = dist[i] + 1
-            for k in range(offsets.size):
+        else:
+            for k in range(n_off):
                 j = i + offsets[k]
-                if dist[j] == -1:
+                if dist[j] == free:
                     dist[j] = nd
                     queue[tail] = j
                     tail += 1
-    return dist
+    return True
 
 
 def _offsets(width_padded: int, connectivity: int) -> np.ndarray:
@@ -100,34 +107,71 @@ def _offsets(width_padded: int, connectivity: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _padded_grid(passable, seeds):
-    """Padded flat ``dist`` (-1 passable, -2 blocked) and flat seed indices."""
+def _fill(dist, passable, seeds, free):
+    """Mark passable cells free in a padded grid; flat indices of the seeds."""
     h, w = passable.shape
     wp = w + 2
-    dist = np.full((h + 2) * wp, -2, np.int32)
     flat_seeds = np.empty(h * w, np.int32)
     n_seeds = 0
     for r in range(h):
         base = (r + 1) * wp + 1
         for c in range(w):
             if passable[r, c]:
-                dist[base + c] = -1
+                dist[base + c] = free
             if seeds[r, c]:
                 flat_seeds[n_seeds] = base + c
                 n_seeds += 1
-    return dist, flat_seeds[:n_seeds]
+    return flat_seeds[:n_seeds]
 
 
 @numba.njit(cache=True, nogil=True)
-def _unpad(dist, h, w):
+def _fill_border(dist, target, obstacles, excluded, use_excluded, free):
+    """The border field's padded grid (free cells passable) and its seeds, in one pass."""
+    h, w = target.shape
+    wp = w + 2
+    seeds = np.empty(h * w, np.int32)
+    n = 0
+    for r in range(h):
+        base = (r + 1) * wp + 1
+        for c in range(w):
+            if target[r, c]:
+                border = (
+                    (r > 0 and not target[r - 1, c])
+                    or (r < h - 1 and not target[r + 1, c])
+                    or (c > 0 and not target[r, c - 1])
+                    or (c < w - 1 and not target[r, c + 1])
+                )
+                if border and not (use_excluded and excluded[r, c]):
+                    seeds[n] = base + c
+                    n += 1
+            elif not obstacles[r, c]:
+                dist[base + c] = free
+    return seeds[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def _unpad(dist, h, w, free):
     out = np.empty((h, w), np.int32)
     wp = w + 2
     for r in range(h):
         base = (r + 1) * wp + 1
         for c in range(w):
             v = dist[base + c]
-            out[r, c] = v if v >= 0 else -1
+            out[r, c] = np.int32(v) if v < free else np.int32(-1)
     return out
+
+
+def _run(shape, fill, connectivity: int) -> np.ndarray:
+    """Fill a padded grid with ``fill(dist, free) -> seeds`` and propagate, in
+    uint16 if every distance fits, else in int32."""
+    h, w = shape
+    offsets = _offsets(w + 2, connectivity)
+    for dtype, (free, blocked) in _KINDS.items():
+        dist = np.full((h + 2) * (w + 2), blocked, dtype)
+        seeds = fill(dist, dtype(free))
+        if _wavefront_padded(dist, seeds, offsets, dtype(free)):
+            return _unpad(dist, h, w, dtype(free))
+    raise ValueError(f"grid {w}x{h}: distances do not fit in int32")
 
 
 def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) -> np.ndarray:
@@ -151,11 +195,7 @@ def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) ->
     seeds = np.asarray(seeds, bool)
     if passable.ndim != 2 or passable.shape != seeds.shape:
         raise ValueError(f"passable {passable.shape} and seeds {seeds.shape} must be 2-D arrays of one shape")
-    h, w = passable.shape
-    offsets = _offsets(w + 2, connectivity)
-    dist, flat_seeds = _padded_grid(passable, seeds)
-    _wavefront_padded(dist, flat_seeds, offsets)
-    return _unpad(dist, h, w)
+    return _run(passable.shape, lambda dist, free: _fill(dist, passable, seeds, free), connectivity)
 
 
 def border_cells(target: np.ndarray) -> np.ndarray:
@@ -195,13 +235,16 @@ def border_field(
     connectivity : {4, 8}
     """
     target, obstacles = _check_grids(target, obstacles)
-    seeds = border_cells(target)
     if excluded is not None:
         excluded = np.asarray(excluded, bool)
         if excluded.shape != target.shape:
             raise ValueError(f"excluded {excluded.shape} must have the target's shape {target.shape}")
-        seeds &= ~excluded
-    return wavefront(~target & ~obstacles, seeds, connectivity)
+    ex = target if excluded is None else excluded
+    return _run(
+        target.shape,
+        lambda dist, free: _fill_border(dist, target, obstacles, ex, excluded is not None, free),
+        connectivity,
+    )
 
 
 def focus_field(
@@ -221,10 +264,11 @@ def focus_field(
     """
     target, obstacles = _check_grids(target, obstacles)
     h, w = target.shape
-    seeds = np.zeros_like(target)
+    seeds = np.zeros((h, w), bool)
     for x, y in focus_points:
         c, r = int(round(x)), int(round(y))
         if not (0 <= r < h and 0 <= c < w):
             raise ValueError(f"focus point ({x}, {y}) lies outside the {w}x{h} grid")
-        seeds[r, c] = True
-    return wavefront(~obstacles, seeds & ~obstacles, connectivity)
+        seeds[r, c] = not obstacles[r, c]
+    passable = ~obstacles
+    return _run(target.shape, lambda dist, free: _fill(dist, passable, seeds, free), connectivity)

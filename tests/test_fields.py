@@ -142,3 +142,20 @@ def test_border_cells_definition():
     np.testing.assert_array_equal(border_cells(target), np.zeros((3, 3), bool))  # no non-target neighbour
     target = grid(["....", ".##.", ".##.", "...."])
     np.testing.assert_array_equal(border_cells(target), target)
+
+
+def test_long_distances_beyond_uint16_are_exact():
+    # A serpentine corridor on a 401x401 grid: the far end is ~80000 steps away,
+    # past the compact uint16 representation, so the int32 fallback must run.
+    n = 401
+    obstacles = np.zeros((n, n), bool)
+    for r in range(1, n, 2):
+        obstacles[r, :] = True
+        gap = n - 1 if (r // 2) % 2 == 0 else 0
+        obstacles[r, gap] = False
+    target = np.zeros_like(obstacles)
+    target[0, 0] = True
+    out = focus_field(target, obstacles, [(0, 0)])
+    expected = reference_bfs(~obstacles, target)
+    assert expected.max() > 70000
+    np.testing.assert_array_equal(out, expected)
