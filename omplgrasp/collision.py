@@ -32,29 +32,35 @@ class GridCollider:
     """Footprint tests of one gripper on one scene's grid.
 
     Row prefix sums of the target and obstacle masks make a test cost one
-    step per footprint row.
+    step per footprint row; a clearance map answers at once far from
+    everything.
     """
 
     def __init__(self, scene: Scene, gripper: Gripper):
         self.scene = scene
         self.gripper = gripper
-        self.tpre = raster.prefix_rows(scene.target)
-        self.opre = raster.prefix_rows(scene.obstacles)
         self._t = gripper.templates
+        self.radius = gripper.radius
+        #: what the compiled footprint test reads: (target prefix sums, obstacle
+        #: prefix sums, clearance, radius)
+        self.grid = (
+            raster.prefix_rows(scene.target),
+            raster.prefix_rows(scene.obstacles),
+            raster.clearance(scene.target | scene.obstacles),
+            self.radius,
+        )
 
     def code(self, q, *, early: bool = False) -> Footprint:
         """The footprint test at ``q = (x, y, theta, d)``."""
         x, y, theta, d = map(float, q)
         t = self._t
-        return Footprint(
-            raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.tpre, self.opre, early)
-        )
+        return Footprint(raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.grid, early))
 
     def codes(self, qs: np.ndarray, *, early: bool = True) -> np.ndarray:
         """int8 :class:`Footprint` codes of every row of an (N, 4) array."""
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
         t = self._t
-        return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.tpre, self.opre, early)
+        return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early)
 
     def is_free(self, q) -> bool:
         return self.code(q, early=True) == Footprint.FREE

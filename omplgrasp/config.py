@@ -395,7 +395,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     pk: dict = {}
     name = pl.get("name", "potential_bfs")
     names = planner_names()
-    if not isinstance(name, str) or name.lower() not in names:
+    name_ok = isinstance(name, str) and name.lower() in names
+    if not name_ok:
         near = difflib.get_close_matches(str(name).lower(), names, n=1)
         hint = f"did you mean '{near[0]}'? " if near else ""
         p.add(f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {', '.join(names)}")
@@ -409,7 +410,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     if not isinstance(params, Mapping):
         p.add(f"planner.params: {_fmt(params)} must be a mapping of parameter: value")
         params = {}
-    else:
+    elif name_ok:  # parameters are checked against the planner they are for
         from .planners import check_params
 
         for line in check_params(pk["name"], dict(params)):
@@ -490,6 +491,11 @@ def apply_override(raw: dict, assignment: str) -> None:
         value = yaml.safe_load(text) if text.strip() else None
     except yaml.YAMLError as exc:
         raise ConfigError(f"--set {key}: {text!r} is not a YAML value ({_yaml_problem(exc)})") from None
+    set_key(raw, key, value)
+
+
+def set_key(raw: dict, key: str, value) -> None:
+    """Set a dotted ``key`` of a raw config mapping, making sections as needed."""
     node = raw
     parts = key.split(".")
     for part in parts[:-1]:
@@ -500,6 +506,17 @@ def apply_override(raw: dict, assignment: str) -> None:
             raise ConfigError(f"--set {key}: {part} is not a section (its value is {_fmt(child)})")
         node = child
     node[parts[-1]] = value
+
+
+def _plain(value):
+    """Numpy scalars and arrays as plain Python values (as YAML would give them)."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _yaml_problem(exc: yaml.YAMLError) -> str:
@@ -536,9 +553,7 @@ def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | list[str
     raw = read_yaml(path)
     if isinstance(overrides, Mapping):
         for key, value in overrides.items():
-            apply_override(
-                raw, f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}".replace("\n...", "")
-            )
+            set_key(raw, key, _plain(value))
     elif overrides:
         for item in overrides:
             apply_override(raw, item)

@@ -97,13 +97,12 @@ def _evaluate(
     theta,
     d,
     target,
-    tpre,
-    opre,
+    grid,
     min_overlap,
     out,
 ):
     """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code."""
-    code = raster.footprint_code(fu0, fsg, fv, fnv, x, y, theta, d, tpre, opre, False)
+    code = raster.footprint_code(fu0, fsg, fv, fnv, x, y, theta, d, grid, False)
     if code == raster.OUT_OF_BOUNDS:
         return _OOB
     if code == raster.HITS_OBSTACLE:
@@ -218,8 +217,7 @@ def _close_and_evaluate_batch(
     recenter,
     target,
     obstacles,
-    tpre,
-    opre,
+    grid,
     min_overlap,
 ):
     n = Q.shape[0]
@@ -252,8 +250,7 @@ def _close_and_evaluate_batch(
             q[2],
             q[3],
             target,
-            tpre,
-            opre,
+            grid,
             min_overlap,
             info[i],
         )
@@ -333,8 +330,7 @@ class GraspChecker:
             theta,
             d,
             self._target,
-            self.collider.tpre,
-            self.collider.opre,
+            self.collider.grid,
             self.min_overlap,
             info,
         )
@@ -366,8 +362,7 @@ class GraspChecker:
             bool(recenter),
             self._target,
             self._obstacles,
-            self.collider.tpre,
-            self.collider.opre,
+            self.collider.grid,
             self.min_overlap,
         )
 

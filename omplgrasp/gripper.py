@@ -268,6 +268,18 @@ class Gripper:
         return np.floor(self.control_points(q) + 0.5).astype(np.int64)
 
     @property
+    def radius(self) -> float:
+        """Largest distance (cells) from the grasp centre to a footprint vertex, any opening."""
+
+        def make():
+            t = self.templates
+            u = np.abs(t.u0) + np.abs(t.sg) * self.max_opening / 2
+            used = np.arange(t.u0.shape[1])[None, :] < t.nv[:, None]
+            return float(np.hypot(u, t.v)[used].max())
+
+        return self._memo("radius", make)
+
+    @property
     def size(self) -> float:
         """A length scale of the gripper (cells): its widest span."""
         u0, v0, u1, v1 = self._palm_box()

@@ -189,10 +189,9 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
         t.sg,
         t.v,
         t.nv,
-        problem.collider.tpre,
-        problem.collider.opre,
+        problem.collider.grid,
         path,
-        segment_lengths(problem.si, problem.grasp_space),
+        segment_lengths(problem.si),
     )
     if bad >= 0:
         return int(bad)

@@ -137,9 +137,7 @@ class GraspProblem:
         self.max_motion_cells = max(0.5, min(gripper.finger_thickness, gripper.palm_thickness) - 1.0)
         # Checked every max_motion_cells of footprint travel, a motion cannot
         # jump through an obstacle as thin as a cell (set before si.setup()).
-        self.si.setStateValidityCheckingResolution(
-            self.grasp_space.validity_resolution(self.max_motion_cells)
-        )
+        self.grasp_space.set_validity_resolution(self.si, self.max_motion_cells)
         self.objective = PotentialObjective(self.si, self.grasp_space, self.potential)
         self.goal = StableGraspGoal(self.si, self.checker, self.potential)
         self.ss.setOptimizationObjective(self.objective)

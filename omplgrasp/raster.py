@@ -83,15 +83,27 @@ def row_span(pts, nv):
 
 
 @numba.njit(cache=True, nogil=True)
-def footprint_code(U0, SG, V, NV, x, y, theta, d, tpre, opre, early):
+def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
     """Footprint test of the template polygons at ``q`` on the grid.
 
-    ``tpre``/``opre`` are (H, W + 1) row prefix sums of target/obstacle cells.
+    ``grid = (tpre, opre, clearance, radius)``: (H, W + 1) row prefix sums of
+    target and obstacle cells, the (H, W) Euclidean distance of each cell to
+    the nearest occupied cell, and the footprint's radius (cells from the
+    grasp centre to its farthest vertex).  Where the clearance exceeds the
+    radius no footprint row needs a look.
     Returns FREE, OUT_OF_BOUNDS, HITS_OBSTACLE or HITS_TARGET (in that order of
     precedence).  With ``early`` the first hit is returned at once.
     """
+    tpre, opre, clearance, radius = grid
     h = tpre.shape[0]
     w = tpre.shape[1] - 1
+    cx = int(math.floor(x + 0.5))
+    cy = int(math.floor(y + 0.5))
+    if radius - 1.0 < x < w - radius and radius - 1.0 < y < h - radius:
+        # every covered cell is on the grid; the occupied cell nearest to
+        # (cx, cy) lies farther than radius + 0.71 (cell-centre offset) from q
+        if clearance[cy, cx] > radius + 0.75:
+            return FREE
     pts = np.empty((U0.shape[1], 2))
     hit_t = False
     hit_o = False
@@ -124,11 +136,11 @@ def footprint_code(U0, SG, V, NV, x, y, theta, d, tpre, opre, early):
 
 
 @numba.njit(cache=True, nogil=True)
-def footprint_codes(U0, SG, V, NV, Q, tpre, opre, early):
+def footprint_codes(U0, SG, V, NV, Q, grid, early):
     """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``."""
     out = np.empty(Q.shape[0], np.int8)
     for i in range(Q.shape[0]):
-        out[i] = footprint_code(U0, SG, V, NV, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], tpre, opre, early)
+        out[i] = footprint_code(U0, SG, V, NV, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], grid, early)
     return out
 
 
@@ -153,6 +165,17 @@ def polygon_cells(pts, nv):
             out[n, 1] = r
             n += 1
     return out[:n]
+
+
+def clearance(occupied: np.ndarray) -> np.ndarray:
+    """(H, W) float32 exact Euclidean distance (cells) of each cell centre to the
+    nearest occupied cell centre (0 on occupied cells; large when none)."""
+    import cv2
+
+    occ = np.asarray(occupied, bool)
+    if not occ.any():
+        return np.full(occ.shape, np.float32(1e9))
+    return cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
 
 def prefix_rows(mask: np.ndarray) -> np.ndarray:

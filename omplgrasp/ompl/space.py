@@ -45,7 +45,7 @@ class GraspSpace:
         h, w = shape
         self.shape = (int(h), int(w))
         self.gripper = gripper
-        self.radius = gripper_radius(gripper)
+        self.radius = gripper.radius
         self.yaw_weight = self.radius
         self.d_weight = 0.5
         se2 = ob.SE2StateSpace()
@@ -69,23 +69,25 @@ class GraspSpace:
         self.space = space
         self._keep = (se2, opening, bounds, ob_bounds)
 
-    def validity_resolution(self, max_step_cells: float) -> float:
-        """The ``setStateValidityCheckingResolution`` fraction that checks every
-        motion at least every ``max_step_cells`` of footprint travel.
+    def set_validity_resolution(self, si, max_step_cells: float) -> None:
+        """Check motions so that no footprint point moves more than
+        ``max_step_cells`` between two checked states (call before ``si.setup()``).
 
         OMPL splits a motion into as many segments as the subspace that needs
-        most asks for, each subspace using the fraction of its own extent: the
-        (x, y) diagonal, pi radians of yaw (a fingertip moves ``R`` cells per
-        radian), and the opening range (a finger moves half of it).  A motion
-        may move all three at once, so each gets a third of the step.
+        most asks for, each by its own longest valid segment: here (x, y) gets
+        ``max_step_cells / 3`` cells, yaw the angle that moves the farthest
+        footprint point (``R`` cells from the centre) by as much, and the
+        opening twice as much (a finger moves half of it).  A motion may move
+        all three at once, hence the thirds.
         """
-        max_step_cells = max_step_cells / 3.0
+        step = max_step_cells / 3.0
         h, w = self.shape
         diag = math.hypot(w - 1, h - 1)
         d_range = self.gripper.max_opening - self.gripper.min_opening
-        return min(
-            max_step_cells / diag, max_step_cells / (math.pi * self.radius), 2 * max_step_cells / d_range
-        )
+        si.setStateValidityCheckingResolution(step / diag)
+        se2, opening = self._keep[0], self._keep[1]
+        se2.getSubspace(1).setLongestValidSegmentFraction(step / self.radius / math.pi)
+        opening.setLongestValidSegmentFraction(min(1.0, 2 * step / d_range))
 
     # -- converters --------------------------------------------------------
     @staticmethod
@@ -119,15 +121,6 @@ class GraspSpace:
         return path
 
 
-def gripper_radius(gripper: Gripper) -> float:
-    """Largest distance (cells) from the grasp centre to a footprint vertex, fingers open."""
-    t = gripper.templates
-    u = np.abs(t.u0) + np.abs(t.sg) * gripper.max_opening / 2
-    r = np.hypot(u, t.v)
-    mask = np.arange(t.u0.shape[1])[None, :] < t.nv[:, None]
-    return float(r[mask].max())
-
-
 def interpolate(q1, q2, n: int) -> np.ndarray:
     """``n + 1`` configurations from ``q1`` to ``q2`` as OMPL interpolates them
     (x, y, d linearly, theta along the shorter arc)."""
@@ -148,10 +141,16 @@ def motion_distance(gs: GraspSpace, q1, q2) -> float:
     return math.hypot(dx, dy) + gs.yaw_weight * dth + gs.d_weight * abs(q2[3] - q1[3])
 
 
-def segment_lengths(si, gs: GraspSpace) -> np.ndarray:
-    """``(x-y, yaw, d)`` longest valid segments of the subspaces at ``si``'s
-    validity-checking resolution, as OMPL's motion validator uses them."""
-    r = si.getStateValidityCheckingResolution()
-    h, w = gs.shape
-    d_range = gs.gripper.max_opening - gs.gripper.min_opening
-    return np.array([r * math.hypot(w - 1, h - 1), r * math.pi, r * d_range], float)
+def segment_lengths(si) -> np.ndarray:
+    """``(x-y, yaw, d)`` longest valid segments of the subspaces of ``si``'s
+    ``SE(2) x R`` space, as OMPL's motion validator uses them (after ``si.setup()``)."""
+    space = si.getStateSpace()
+    se2 = space.getSubspace(0)
+    return np.array(
+        [
+            se2.getSubspace(0).getLongestValidSegmentLength(),
+            se2.getSubspace(1).getLongestValidSegmentLength(),
+            space.getSubspace(1).getLongestValidSegmentLength(),
+        ],
+        float,
+    )

@@ -29,7 +29,7 @@ def wrap(a):
 
 
 @numba.njit(cache=True, nogil=True)
-def motion_free(fu0, fsg, fv, fnv, tpre, opre, q1, q2, seg):
+def motion_free(fu0, fsg, fv, fnv, grid, q1, q2, seg):
     """Every state OMPL's motion validator checks on ``q1 -> q2`` is free.
 
     ``seg`` = (x-y, yaw, d) longest valid segments of the subspaces: as in
@@ -54,8 +54,7 @@ def motion_free(fu0, fsg, fv, fnv, tpre, opre, q1, q2, seg):
             q1[1] + t * (q2[1] - q1[1]),
             wrap(q1[2] + t * dth),
             q1[3] + t * (q2[3] - q1[3]),
-            tpre,
-            opre,
+            grid,
             True,
         )
         if code != raster.FREE:
@@ -92,8 +91,7 @@ def expand(
     fsg,
     fv,
     fnv,
-    tpre,
-    opre,
+    grid,
     cu0,
     csg,
     cv,
@@ -136,7 +134,7 @@ def expand(
                 nbrs[k, 3] = d_max
             if nbrs[k, 3] < d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(fu0, fsg, fv, fnv, tpre, opre, q, nbrs[k], seg)
+        free, n = motion_free(fu0, fsg, fv, fnv, grid, q, nbrs[k], seg)
         checks += n
         if not free:
             continue
@@ -161,17 +159,17 @@ def expand(
 
 
 @numba.njit(cache=True, nogil=True)
-def path_free(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
+def path_free(fu0, fsg, fv, fnv, grid, qs, seg):
     """Index of the first colliding motion of a path of configurations, or -1."""
     for i in range(qs.shape[0] - 1):
-        free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + 1], seg)
+        free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + 1], seg)
         if not free:
             return i
     return -1
 
 
 @numba.njit(cache=True, nogil=True)
-def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
+def shortcut(fu0, fsg, fv, fnv, grid, qs, seg):
     """Greedy shortcutting of a valid path: from each kept state jump to a far
     state reachable by one free straight motion (exponential then binary
     search over the index).  Returns the kept indices; every jump is checked."""
@@ -186,21 +184,21 @@ def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
         span = 2
         bad = n
         while i + span < n:
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[i + span], seg)
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + span], seg)
             if not free:
                 bad = i + span
                 break
             good = i + span
             span *= 2
         if bad == n and good < n - 1:
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[n - 1], seg)
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[n - 1], seg)
             if free:
                 good = n - 1
             else:
                 bad = n - 1
         while bad - good > 1:
             mid = (good + bad) // 2
-            free, _ = motion_free(fu0, fsg, fv, fnv, tpre, opre, qs[i], qs[mid], seg)
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[mid], seg)
             if free:
                 good = mid
             else:
@@ -213,7 +211,7 @@ def shortcut(fu0, fsg, fv, fnv, tpre, opre, qs, seg):
 
 # -- the best-first loop -------------------------------------------------------------
 # Events that hand control back to Python.
-EV_BUDGET, EV_EMPTY, EV_GRASP, EV_STALL, EV_FULL = range(5)
+EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
 # Indices of the float parameters vector of best_first().
 (
     P_FINE,
@@ -235,9 +233,30 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_STALL, EV_FULL = range(5)
     P_STALL,
     P_MIN_OVERLAP,
     P_NTHETA,
-) = range(19)
-# Counters vector: nodes, heap size, expansions, evaluations, checks, contacts, unstable, since_best.
-C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE = range(8)
+    P_WALK,
+    P_EPOCH_SPAN,
+) = range(21)
+# Counters vector.
+C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
+N_COUNTERS = 10
+
+
+@numba.njit(cache=True)
+def seed_rng(seed):
+    """Seed the generator of the compiled random walks."""
+    np.random.seed(seed)
+
+
+@numba.njit(cache=True, nogil=True)
+def push_restart(hk, hn, counters, vg, node, span):
+    """Start a new epoch of best-first from ``node``: its nodes pop before every
+    older frontier node (key = Vg - epoch * span), and when they run out the
+    older frontier takes over -- that is the backtracking."""
+    counters[C_EPOCH] += 1
+    counters[C_SINCE] = 0
+    key = vg - counters[C_EPOCH] * span
+    counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], key, node)
+    return key
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -332,7 +351,7 @@ def best_first(
     fu0, fsg, fv, fnv = foot
     cu0, csg, cv = control
     border, focus = fields
-    tpre, opre, target, obstacles = grids
+    grid, target, obstacles = grids
     gu0, gsg, gv, gnv = gap
     bu0, bsg, bv, bnv = bands
     face_lo, face_hi = face
@@ -341,6 +360,8 @@ def best_first(
     n_theta = int(par[P_NTHETA])
     d_unit = 0.5 * par[P_D]
     n_face = cu0.shape[0] - 2  # the inner-face points come first, then the two fingertips
+    walk = int(par[P_WALK])
+    span = par[P_EPOCH_SPAN]
     closedq = np.empty(4)
     for _ in range(budget):
         if counters[C_HEAP] == 0:
@@ -371,8 +392,7 @@ def best_first(
                     closedq[2],
                     closedq[3],
                     target,
-                    tpre,
-                    opre,
+                    grid,
                     par[P_MIN_OVERLAP],
                     info,
                 )
@@ -385,7 +405,7 @@ def best_first(
                             counters[C_UNSTABLE] += 1
                         else:
                             free, n = motion_free(
-                                fu0, fsg, fv, fnv, tpre, opre, q, closedq, par[P_SEG_XY : P_SEG_D + 1]
+                                fu0, fsg, fv, fnv, grid, q, closedq, par[P_SEG_XY : P_SEG_D + 1]
                             )
                             counters[C_CHECKS] += n
                             if free:
@@ -427,8 +447,7 @@ def best_first(
             fsg,
             fv,
             fnv,
-            tpre,
-            opre,
+            grid,
             cu0,
             csg,
             cv,
@@ -453,13 +472,70 @@ def best_first(
             tvg[c] = vg[k]
             tnear[c] = near[k]
             counters[C_NODES] += 1
-            counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], vg[k], c)
+            counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
         if counters[C_HEAP] > 0 and hk[0] < best:
             best = hk[0]
             counters[C_SINCE] = 0
         else:
             counters[C_SINCE] += 1
-            if counters[C_SINCE] >= par[P_STALL]:
-                counters[C_SINCE] = 0
-                return EV_STALL, node, best
+            if counters[C_SINCE] >= par[P_STALL] and counters[C_NODES] + 9 * walk + 9 < tq.shape[0]:
+                # best-first stalls in a local minimum: a random walk of coarse
+                # moves (Barraquand and Latombe's RPP), then best-first again from its end
+                counters[C_MINIMA] += 1
+                kx = par[P_COARSE] / fine
+                end = node
+                for _ in range(walk):
+                    nbrs, ok, vg, near, keys, checks = expand(
+                        tq[end],
+                        par[P_COARSE],
+                        par[P_COARSE_THETA],
+                        kx * par[P_D],
+                        False,
+                        par[P_DMIN],
+                        par[P_DMAX],
+                        q0,
+                        fine,
+                        theta_step,
+                        n_theta,
+                        d_unit,
+                        fu0,
+                        fsg,
+                        fv,
+                        fnv,
+                        grid,
+                        cu0,
+                        csg,
+                        cv,
+                        border,
+                        focus,
+                        par[P_ALPHA],
+                        par[P_BETA],
+                        par[P_PENALTY],
+                        n_face,
+                        par[P_SEG_XY : P_SEG_D + 1],
+                    )
+                    counters[C_EXP] += 1
+                    counters[C_EVAL] += 8
+                    counters[C_CHECKS] += checks
+                    n_ok = 0
+                    for k in range(8):
+                        if ok[k]:
+                            n_ok += 1
+                    if n_ok == 0:
+                        break
+                    pick = np.random.randint(n_ok)
+                    for k in range(8):
+                        if ok[k]:
+                            if pick == 0:
+                                break
+                            pick -= 1
+                    c = counters[C_NODES]
+                    tq[c] = nbrs[k]
+                    tparent[c] = end
+                    tvg[c] = vg[k]
+                    tnear[c] = near[k]
+                    visited[keys[k]] = True
+                    counters[C_NODES] += 1
+                    end = c
+                best = push_restart(hk, hn, counters, tvg[end], end, span)
     return EV_BUDGET, -1, best

@@ -38,7 +38,7 @@ from ..errors import PlanningError
 from ..grasp import _NOV as _NO_OVERLAP
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.objective import PotentialObjective
-from ..ompl.space import GraspSpace, gripper_radius, segment_lengths
+from ..ompl.space import GraspSpace, segment_lengths
 from ..ompl.validity import GridValidityChecker
 from ..potential import Potential
 from . import lattice
@@ -122,7 +122,7 @@ class _Tree:
     """
 
     def __init__(self):
-        self.counters = np.zeros(8, np.int64)
+        self.counters = np.zeros(lattice.N_COUNTERS, np.int64)
         self.q = np.empty((4096, 4))
         self.parent = np.empty(4096, np.int64)
         self.vg = np.empty(4096)
@@ -250,7 +250,7 @@ class PotentialBestFirst(ob.Planner):
             )
         p = dict(_DEFAULTS)
         p.update(self._params)
-        radius = gripper_radius(gripper)
+        radius = gripper.radius
         fine = p["fine_step"]
         p.setdefault("coarse_step", float(max(fine, round(gripper.finger_length / 6 / fine) * fine)))
         # coarse steps are whole multiples of the fine step (one lattice)
@@ -278,7 +278,7 @@ class PotentialBestFirst(ob.Planner):
         self._checker = GraspChecker(scene, gripper, collider=collider)
         self._gripper = gripper
         self._radius = radius
-        self._seg = segment_lengths(self._si, _grasp_space_of(self._si))
+        self._seg = segment_lengths(self._si)
         self._ready = True
 
     def clear(self):
@@ -354,7 +354,7 @@ class PotentialBestFirst(ob.Planner):
     # -- compiled helpers ---------------------------------------------------------
     def _fargs(self):
         t = self._gripper.templates
-        return t.u0, t.sg, t.v, t.nv, self._collider.tpre, self._collider.opre
+        return t.u0, t.sg, t.v, t.nv, self._collider.grid
 
     def motion_free(self, q1, q2) -> bool:
         free, n = lattice.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float), self._seg)
@@ -396,6 +396,8 @@ class _Search:
         self.d_min, self.d_max = float(g.min_opening), float(g.max_opening)
         self.fine = self.par["fine_step"]
         self.n_theta = round(2 * math.pi / self.par["theta_step"])
+        # epochs of best-first (restarts) are kept apart in one heap by this key offset
+        self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
         self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         t = g.templates
@@ -406,8 +408,7 @@ class _Search:
             t.sg,
             t.v,
             t.nv,
-            planner._collider.tpre,
-            planner._collider.opre,
+            planner._collider.grid,
             cu0,
             csg,
             cv,
@@ -523,55 +524,26 @@ class _Search:
             node = self.add(nbrs[k], node, float(vg[k]), float(near[k]))
         return node
 
-    def random_walk(self, node: int) -> int:
-        """A random walk (RPP style) of valid coarse moves from ``node``."""
-        self.stats["local_minima"] += 1
-        par = self.par
-        coarse = (
-            par["coarse_step"],
-            par["coarse_theta_step"],
-            par["coarse_step"] / self.fine * par["d_step"],
-            False,
-        )
-        for _ in range(par["random_walk_length"]):
-            nbrs, ok, vg, near, _ = self.expand(node, coarse)
-            choices = np.flatnonzero(ok)
-            if len(choices) == 0:
-                break
-            k = int(self.rng.choice(choices))
-            node = self.add(nbrs[k], node, float(vg[k]), float(near[k]))
-        return node
-
     # -- the frontier (a binary heap in arrays, shared with the compiled loop) -----
-    def new_heap(self, node: int) -> None:
-        self.hk = np.empty(4096)
-        self.hn = np.empty(4096, np.int64)
-        self.tree.counters[lattice.C_HEAP] = 0
-        lattice.heap_push(self.hk, self.hn, self.tree.counters, float(self.tree.vg[node]), node)
-        self.visited[self.key(self.tree.q[node])] = True
-
     def reserve(self) -> None:
-        self.tree.reserve(9 * BATCH + 16)
+        room = 9 * (BATCH + self.par["random_walk_length"]) + 16
+        self.tree.reserve(room)
         size = int(self.tree.counters[lattice.C_HEAP])
-        if size + 9 * BATCH + 16 > len(self.hk):
-            grow = max(2 * len(self.hk), size + 9 * BATCH + 16)
+        if size + room > len(self.hk):
+            grow = max(2 * len(self.hk), size + room)
             hk, hn = np.empty(grow), np.empty(grow, np.int64)
             hk[:size], hn[:size] = self.hk[:size], self.hn[:size]
             self.hk, self.hn = hk, hn
 
-    def restart_from(self, node: int, saved: list) -> None:
-        """Set the frontier aside and start best-first again from ``node``."""
-        size = int(self.tree.counters[lattice.C_HEAP])
-        saved.append((self.hk[:size].copy(), self.hn[:size].copy()))
-        self.new_heap(node)
-
-    def restore(self, saved: list) -> None:
-        hk, hn = saved.pop()
-        self.hk, self.hn = (
-            np.concatenate([hk, np.empty(4096)]),
-            np.concatenate([hn, np.empty(4096, np.int64)]),
+    def restart_from(self, node: int) -> float:
+        """Best-first again from ``node``, before (and then back to) the older frontier."""
+        self.visited[self.key(self.tree.q[node])] = True
+        self.reserve()
+        return float(
+            lattice.push_restart(
+                self.hk, self.hn, self.tree.counters, float(self.tree.vg[node]), node, self.span
+            )
         )
-        self.tree.counters[lattice.C_HEAP] = len(hk)
 
     def record_grasp(self, gnode: int, info: np.ndarray) -> None:
         """Keep a stable grasp: a new one, or a better twin of one already kept.
@@ -603,25 +575,28 @@ class _Search:
         """Search until ``ptc`` or ``max_grasps``; True if the search space was exhausted."""
         par = self.par
         tree = self.tree
+        counters = tree.counters
+        lattice.seed_rng(int(par["seed"]))
+        self.hk = np.empty(4096)
+        self.hn = np.empty(4096, np.int64)
+        counters[lattice.C_HEAP] = 0
         root = self.add(self.q0, -1)
-        self.new_heap(root)
-        saved: list = []  # frontiers set aside by a retraction or a walk
-        best = float(tree.vg[root])
+        best = self.restart_from(root)
         pvec = self.kernel_params()
         g = self.p._gripper
-        cu0, csg, cv = g.control_template
         t = g.templates
         gap, bands = g.gap, g.contact_bands
         coll = self.p._collider
-        foot = (t.u0, t.sg, t.v, t.nv)
-        control = (cu0, csg, cv)
-        fields = (self.pot.border, self.pot.focus)
-        grids = (coll.tpre, coll.opre, self.checker._target, self.checker._obstacles)
-        gapt = (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0]))
-        bandt = (bands.u0, bands.sg, bands.v, bands.nv)
-        face = g.face_extent
+        args = (
+            (t.u0, t.sg, t.v, t.nv),
+            g.control_template,
+            (self.pot.border, self.pot.focus),
+            (coll.grid, self.checker._target, self.checker._obstacles),
+            (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0])),
+            (bands.u0, bands.sg, bands.v, bands.nv),
+            g.face_extent,
+        )
         self.info = np.full(5, np.nan)
-        counters = tree.counters
         k0 = counters.copy()
         try:
             while not ptc():
@@ -642,42 +617,33 @@ class _Search:
                     pvec,
                     best,
                     BATCH,
-                    foot,
-                    control,
-                    fields,
-                    grids,
-                    gapt,
-                    bandt,
-                    face,
+                    *args,
                     self.info,
                 )
                 if event == lattice.EV_EMPTY:
-                    if not saved:
-                        return True
-                    self.restore(saved)
-                elif event == lattice.EV_GRASP:
+                    return True
+                if event == lattice.EV_GRASP:
                     self.record_grasp(node, self.info)
                     self.local_search(node, ptc)
                     if ptc() or len(self.p._grasps) >= par["max_grasps"]:
                         return False
-                    self.restart_from(self.retract(node), saved)
-                    best = float(self.hk[0])
-                elif event == lattice.EV_STALL:
-                    # best-first stalls in a local minimum: escape by a random walk
-                    self.restart_from(self.random_walk(node), saved)
-                    best = float(self.hk[0])
+                    best = self.restart_from(self.retract(node))
             return False
         finally:
             d = counters - k0
-            self.stats["expansions"] += int(d[lattice.C_EXP])
-            self.stats["evaluations"] += int(d[lattice.C_EVAL])
-            self.stats["validity_checks"] += int(d[lattice.C_CHECKS])
-            self.stats["contacts"] += int(d[lattice.C_CONTACTS])
-            self.stats["unstable_contacts"] += int(d[lattice.C_UNSTABLE])
+            for name, c in (
+                ("expansions", lattice.C_EXP),
+                ("evaluations", lattice.C_EVAL),
+                ("validity_checks", lattice.C_CHECKS),
+                ("contacts", lattice.C_CONTACTS),
+                ("unstable_contacts", lattice.C_UNSTABLE),
+                ("local_minima", lattice.C_MINIMA),
+            ):
+                self.stats[name] += int(d[c])
 
     def kernel_params(self) -> np.ndarray:
         par, pot = self.par, self.pot
-        v = np.zeros(19)
+        v = np.zeros(21)
         v[lattice.P_FINE] = self.fine
         v[lattice.P_THETA] = par["theta_step"]
         v[lattice.P_D] = par["d_step"]
@@ -695,4 +661,6 @@ class _Search:
         v[lattice.P_STALL] = par["stall_expansions"]
         v[lattice.P_MIN_OVERLAP] = self.checker.min_overlap
         v[lattice.P_NTHETA] = self.n_theta
+        v[lattice.P_WALK] = par["random_walk_length"]
+        v[lattice.P_EPOCH_SPAN] = self.span
         return v
