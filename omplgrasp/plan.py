@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
+from ompl import util as ou
 
 from . import __version__
 from .candidates import enumerate_grasps, focus_distance
@@ -61,7 +62,7 @@ class Grasp:
 
     def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
         """``(x, y, theta, d)`` with x, y, d in metres (image axes)."""
-        x, y, th, d = self.q
+        x, y, th, d = (float(v) for v in self.q)
         return (x * resolution_m, y * resolution_m, th, d * resolution_m)
 
 
@@ -119,10 +120,17 @@ def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanR
     """
     from .warmup import warmup
 
-    warm = warmup()
-    t0 = time.perf_counter()
-    problem = build_problem(cfg)
-    result = run_problem(problem, cfg, t0=t0, progress=progress)
+    level = ou.getLogLevel()
+    # OMPL's info lines and its expected warning that a stable-grasp goal
+    # cannot be sampled say nothing to a user of this function.
+    ou.setLogLevel(ou.LOG_ERROR)
+    try:
+        warm = warmup()
+        t0 = time.perf_counter()
+        problem = build_problem(cfg)
+        result = run_problem(problem, cfg, t0=t0, progress=progress)
+    finally:
+        ou.setLogLevel(level)
     result.stats["warmup_s"] = warm
     return result
 

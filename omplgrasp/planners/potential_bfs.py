@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from ompl import base as ob
+from ompl import geometric as og
 
 from ..candidates import focus_distance
 from ..errors import PlanningError
@@ -344,9 +345,9 @@ class PotentialBestFirst(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE if exhausted else ob.PlannerStatus.TIMEOUT)
         best = self.grasps()[0]
         path = self._tree.path(best.node)
-        if self._resolved["shortcut"]:
-            path = self.shortcut_path(path)
         gs = _grasp_space_of(self._si)
+        if self._resolved["shortcut"]:
+            path = self.shortcut_path(path, gs)
         pdef = self.getProblemDefinition()
         pdef.addSolutionPath(gs.array_to_path(self._si, path), False, 0.0, self.getName())
         return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
@@ -361,15 +362,21 @@ class PotentialBestFirst(ob.Planner):
         self._stats["validity_checks"] += n
         return bool(free)
 
-    def shortcut_path(self, path: np.ndarray) -> np.ndarray:
-        """The path with shortcuts; every kept motion is re-checked."""
+    def shortcut_path(self, path: np.ndarray, gs: GraspSpace) -> np.ndarray:
+        """The tree path shortened: greedy shortcuts, then OMPL's ``PathSimplifier``
+        (``simplifyMax``); a result that fails the motion check is dropped."""
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
-        keep = lattice.shortcut(*self._fargs(), path, self._seg)
-        short = path[keep]
+        short = path[lattice.shortcut(*self._fargs(), path, self._seg)]
         if lattice.path_free(*self._fargs(), short, self._seg) >= 0:
-            return path  # cannot happen: every jump was checked; keep the tree path
+            short = path  # cannot happen: every jump was checked
+        geometric = gs.array_to_path(self._si, short)
+        og.PathSimplifier(self._si).simplifyMax(geometric)
+        simple = gs.path_to_array(geometric)
+        same_ends = np.allclose(simple[0], short[0]) and np.allclose(simple[-1], short[-1])
+        if same_ends and lattice.path_free(*self._fargs(), np.ascontiguousarray(simple), self._seg) < 0:
+            return simple
         return short
 
 
