@@ -8,6 +8,7 @@ traceback).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -98,7 +99,18 @@ def _seed_ompl(seed: int) -> None:
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_ERROR)
-    ou.RNG.setSeed(max(1, int(seed)))  # before any OMPL sampler exists, or it is ignored
+    if _seeded.cache_info().currsize == 0:
+        _seeded(seed)
+
+
+@functools.cache
+def _seeded(seed: int) -> int:
+    """Seed OMPL's generators once per process: OMPL takes a seed only before
+    its first sampler exists (later ones are refused with an error line)."""
+    from ompl import util as ou
+
+    ou.RNG.setSeed(max(1, int(seed)))
+    return seed
 
 
 def cmd_plan(args) -> int:

@@ -134,7 +134,11 @@ class _Problems:
 
 
 def _fmt(v) -> str:
-    return repr(v) if isinstance(v, str) else str(v)
+    if isinstance(v, str):
+        return repr(v)
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
 
 
 def _number(p: _Problems, key: str, v, *, positive=False, nonneg=False, integer=False):
