@@ -56,7 +56,7 @@ def lattice(checker: GraspChecker, *, orientations: int, spacing: float, opening
     ds = np.linspace(g.max_opening, max(g.min_opening, g.max_opening / 3), openings)
     out = []
     for k in range(orientations):
-        theta = 2 * math.pi * k / orientations
+        theta = math.remainder(2 * math.pi * k / orientations, 2 * math.pi)  # in [-pi, pi]
         c, s = math.cos(theta), math.sin(theta)
         vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
         for d in ds:

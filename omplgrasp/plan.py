@@ -18,16 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from ompl import base as ob
-from ompl import geometric as og
 from ompl import util as ou
 
 from . import __version__
-from .candidates import enumerate_grasps, focus_distance
+from .candidates import focus_distance
 from .config import Config
 from .grasp import GraspCheck
-from .ompl.goal import PathLengthObjective, pregrasp_goal
 from .ompl.space import segment_lengths
-from .planners import PLANNERS, lattice, make_planner
+from .planners import PotentialBestFirst, TwoPhasePlanner, lattice, make_pipeline
 from .problem import GraspProblem, build_problem
 
 __all__ = ["Grasp", "PlanResult", "plan", "run_problem"]
@@ -142,32 +140,84 @@ def run_problem(
     t0: float | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> PlanResult:
-    """Run the configured planner on a built problem."""
+    """Run the configured planner on a built problem; re-check what it found."""
     t0 = time.perf_counter() if t0 is None else t0
     say = progress or (lambda _msg: None)
-    name = cfg.planner.name
-    base = PlanResult(
+    res = PlanResult(
         status="timeout",
-        planner=name,
+        planner=cfg.planner.name,
         scene=problem.scene.summary(),
         gripper=problem.gripper.as_dict(),
         start=problem.start,
     )
-    base.stats = {
-        "time_s": 0.0,
-        "fields_s": problem.fields.time_s,
-        "first_grasp_s": None,
-        "expansions": 0,
-        "validity_checks": 0,
-        "local_minima": 0,
-        "retractions": 0,
-    }
-    if name == "potential_bfs":
-        _run_potential(problem, cfg, base, t0, say)
-    else:
-        _run_two_phase(problem, cfg, base, t0, say)
-    base.stats["time_s"] = time.perf_counter() - t0
-    return base
+    res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
+    params = dict(cfg.planner.params)
+    if cfg.planner.name == "potential_bfs":
+        params.setdefault("seed", cfg.planner.seed)
+    planner = make_pipeline(
+        cfg.planner.name, problem.si, params, orientations=cfg.planner.orientations, goals=cfg.planner.goals
+    )
+    problem.ss.setPlanner(planner)
+    res.planner = planner.getName()
+    say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
+    status = problem.ss.solve(ob.timedPlannerTerminationCondition(_remaining(cfg, t0)))
+    st = planner.stats()
+    for key in (
+        "expansions",
+        "validity_checks",
+        "local_minima",
+        "retractions",
+        "evaluations",
+        "contacts",
+        "unstable_contacts",
+        "candidates",
+    ):
+        if key in st:
+            res.stats[key] = st[key]
+    if isinstance(planner, PotentialBestFirst):
+        res.tree = planner.search_tree()[0]
+    _collect(problem, planner, status, res)
+    res.stats["time_s"] = time.perf_counter() - t0
+    if res.grasps:
+        say(f"{len(res.grasps)} stable grasp(s); best focus distance {res.grasps[0].focus_distance:g} cells")
+    return res
+
+
+def _collect(problem: GraspProblem, planner, status, res: PlanResult) -> None:
+    """Re-check the planner's grasps and its path; fill the result."""
+    grasps, found = [], []
+    for g in planner.grasps():
+        check = problem.checker.check(g.q)
+        if check.stable and problem.collider.is_free(g.q):
+            grasps.append(_grasp(problem, check))
+            found.append(g)
+    if not grasps:
+        kind = status.getStatus()
+        if kind == ob.PlannerStatus.INFEASIBLE:
+            res.status = "infeasible"
+            res.reason = (
+                "no stable grasp of the target exists for this gripper (the lattice enumeration found none)"
+                if isinstance(planner, TwoPhasePlanner)
+                else "the search exhausted the reachable configurations without a stable grasp"
+            )
+        else:
+            res.status = "timeout"
+            res.reason = (
+                "the approach planner reached no pre-grasp within the time limit"
+                if isinstance(planner, TwoPhasePlanner)
+                else "no stable grasp within the time limit"
+            )
+        return
+    path = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
+    if not same_q(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
+        path = planner.path_to(found[0].node) if isinstance(planner, PotentialBestFirst) else path
+        if not same_q(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
+            res.status, res.reason = "timeout", "no verified path to the grasp"
+            return
+    res.status = "exact_solution"
+    res.grasps = grasps
+    res.path = path
+    res.stats["first_grasp_s"] = res.stats["fields_s"] + min(g.time_s for g in found)
 
 
 def _remaining(cfg: Config, t0: float) -> float:
@@ -185,6 +235,13 @@ def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:
         palm=tuple(map(tuple, palm)),
         contacts=check.contacts,
     )
+
+
+def same_q(a, b, tol: float = 1e-6) -> bool:
+    """Two configurations are equal (angles compared modulo 2 pi)."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    d[2] = math.remainder(d[2], 2 * math.pi)
+    return bool(np.all(np.abs(d) <= tol))
 
 
 def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
@@ -210,123 +267,3 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
         if not (problem.si.satisfiesBounds(b) and problem.si.checkMotion(a, b)):
             return i
     return -1
-
-
-def _run_potential(problem: GraspProblem, cfg: Config, res: PlanResult, t0: float, say) -> None:
-    params = dict(cfg.planner.params)
-    params.setdefault("seed", cfg.planner.seed)
-    planner = make_planner("potential_bfs", problem.si, params)
-    problem.ss.setPlanner(planner)
-    res.planner = planner.getName()
-    say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
-    ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
-    status = problem.ss.solve(ptc)
-    st = planner.stats()
-    res.stats.update(
-        expansions=st["expansions"],
-        validity_checks=st["validity_checks"],
-        local_minima=st["local_minima"],
-        retractions=st["retractions"],
-        evaluations=st["evaluations"],
-        contacts=st["contacts"],
-        unstable_contacts=st["unstable_contacts"],
-    )
-    res.tree = planner.search_tree()[0]
-    found = planner.grasps()
-    grasps, nodes = [], []
-    for g in found:
-        check = problem.checker.check(g.q)  # re-checked before it is reported
-        if check.stable and problem.collider.is_free(g.q):
-            grasps.append(_grasp(problem, check))
-            nodes.append(g)
-    if not grasps:
-        res.status = "infeasible" if status.getStatus() == ob.PlannerStatus.INFEASIBLE else "timeout"
-        res.reason = (
-            "the search exhausted the reachable configurations without a stable grasp"
-            if res.status == "infeasible"
-            else "no stable grasp within the time limit"
-        )
-        return
-    path = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
-    if not np.allclose(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
-        path = planner.path_to(nodes[0].node)  # the tree path itself
-        if verify_path(problem, path) >= 0:
-            res.status, res.reason = "timeout", "internal: no verified path to the grasp"
-            return
-    res.status = "exact_solution"
-    res.grasps = grasps
-    res.path = path
-    first = [g.time_s for g in nodes]
-    res.stats["first_grasp_s"] = res.stats["fields_s"] + min(first)
-    say(f"{len(grasps)} stable grasp(s); best focus distance {grasps[0].focus_distance:g} cells")
-
-
-def _approach_objective(problem: GraspProblem, kind: str):
-    if kind == "python":
-        return PathLengthObjective(problem.si)
-    if kind == "cpp":
-        return ob.PathLengthOptimizationObjective(problem.si)
-    return None
-
-
-def _run_two_phase(problem: GraspProblem, cfg: Config, res: PlanResult, t0: float, say) -> None:
-    name = cfg.planner.name
-    info = PLANNERS[name]
-    say(f"enumerating stable grasps ({cfg.planner.orientations} orientations)")
-    candidates = enumerate_grasps(
-        problem.checker, problem.fields.focus, orientations=cfg.planner.orientations
-    )
-    res.stats["candidates"] = len(candidates)
-    if not candidates:
-        res.status = "infeasible"
-        res.reason = "no stable grasp of the target exists for this gripper (lattice enumeration found none)"
-        return
-    chosen, seen = [], set()
-    for c in candidates:
-        key = tuple(np.round(c.pregrasp, 3))
-        if key not in seen:
-            seen.add(key)
-            chosen.append(c)
-        if len(chosen) >= cfg.planner.goals:
-            break
-    ss = og.SimpleSetup(problem.si)
-    ss.setStartState(problem.state(problem.start))
-    ss.setGoal(pregrasp_goal(problem.si, problem.grasp_space, [c.pregrasp for c in chosen]))
-    objective = _approach_objective(problem, info.objective)
-    if objective is not None:
-        # the first solution satisfies: the time to the first reachable grasp is measured
-        objective.setCostThreshold(ob.Cost(math.inf))
-        ss.setOptimizationObjective(objective)
-    planner = make_planner(name, problem.si, cfg.planner.params)
-    ss.setPlanner(planner)
-    res.planner = planner.getName()
-    say(f"planning the approach to {len(chosen)} pre-grasps with {res.planner}")
-    timed = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
-    ptc = ob.plannerOrTerminationCondition(
-        timed, ob.exactSolnPlannerTerminationCondition(ss.getProblemDefinition())
-    )
-    ss.solve(ptc)
-    pdef = ss.getProblemDefinition()
-    res.stats["validity_checks"] = problem.validity.checks
-    if not pdef.hasExactSolution():
-        res.status = "timeout"
-        res.reason = f"{res.planner} reached no pre-grasp within the time limit"
-        return
-    approach = problem.grasp_space.path_to_array(ss.getSolutionPath())
-    pres = np.array([c.pregrasp for c in chosen])
-    end = approach[-1]
-    diff = pres - end
-    diff[:, 2] = (diff[:, 2] + math.pi) % (2 * math.pi) - math.pi
-    k = int(np.argmin(np.abs(diff).sum(axis=1)))
-    cand = chosen[k]
-    path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
-    check = problem.checker.check(cand.q)
-    if not check.stable or verify_path(problem, path) >= 0:
-        res.status = "timeout"
-        res.reason = "the closing motion from the pre-grasp reached is not valid"
-        return
-    res.status = "exact_solution"
-    res.grasps = [_grasp(problem, check)]
-    res.path = path
-    res.stats["first_grasp_s"] = time.perf_counter() - t0
-    say(f"reached a stable grasp; focus distance {res.grasps[0].focus_distance:g} cells")

@@ -108,15 +108,19 @@ class GraspSpace:
         self.set_state(s, q)
         return s
 
-    def path_to_array(self, path) -> np.ndarray:
+    @staticmethod
+    def path_to_array(path) -> np.ndarray:
         """(N, 4) array of the states of an ``og.PathGeometric``."""
-        return np.array([self.get_q(path.getState(i)) for i in range(path.getStateCount())], float)
+        qs = [GraspSpace.get_q(path.getState(i)) for i in range(path.getStateCount())]
+        return np.array(qs, float).reshape(-1, 4)
 
-    def array_to_path(self, si, qs) -> og.PathGeometric:
+    @staticmethod
+    def array_to_path(si, qs) -> og.PathGeometric:
+        """An ``og.PathGeometric`` of ``si`` through the rows of ``qs``."""
         path = og.PathGeometric(si)
         s = si.allocState()
         for q in qs:
-            self.set_state(s, q)
+            GraspSpace.set_state(s, q)
             path.append(s)
         return path
 

@@ -24,8 +24,18 @@ from ompl import geometric as og
 from ..errors import PlanningError
 from .potential_bfs import PARAMETERS as BFS_PARAMETERS
 from .potential_bfs import FoundGrasp, PotentialBestFirst
+from .two_phase import TwoPhasePlanner
 
-__all__ = ["PLANNERS", "PlannerInfo", "make_planner", "check_params", "PotentialBestFirst", "FoundGrasp"]
+__all__ = [
+    "PLANNERS",
+    "PlannerInfo",
+    "make_planner",
+    "make_pipeline",
+    "check_params",
+    "PotentialBestFirst",
+    "TwoPhasePlanner",
+    "FoundGrasp",
+]
 
 
 @dataclass(frozen=True)
@@ -128,3 +138,19 @@ def make_planner(name: str, si, params: dict | None = None):
         shown = ",".join(f"{k}={params[k]}" for k in sorted(params))
         planner.setName(f"{planner.getName()}[{shown}]")
     return planner
+
+
+def make_pipeline(name: str, si, params: dict | None = None, *, orientations: int = 36, goals: int = 50):
+    """The planner that ``plan`` runs for ``planner.name``: the paper's planner
+    itself, or the two-phase pipeline (:class:`TwoPhasePlanner`) around an OMPL planner."""
+    key = _lookup(name)
+    if key == "potential_bfs":
+        return make_planner(key, si, params)
+    make_planner(key, si, params)  # check the parameters before anything is built
+    return TwoPhasePlanner(
+        si,
+        lambda si_: make_planner(key, si_, params),
+        objective=PLANNERS[key].objective,
+        orientations=orientations,
+        goals=goals,
+    )

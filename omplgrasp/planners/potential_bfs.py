@@ -345,7 +345,7 @@ class PotentialBestFirst(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE if exhausted else ob.PlannerStatus.TIMEOUT)
         best = self.grasps()[0]
         path = self._tree.path(best.node)
-        gs = _grasp_space_of(self._si)
+        gs = GraspSpace
         if self._resolved["shortcut"]:
             path = self.shortcut_path(path, gs)
         pdef = self.getProblemDefinition()
@@ -362,7 +362,7 @@ class PotentialBestFirst(ob.Planner):
         self._stats["validity_checks"] += n
         return bool(free)
 
-    def shortcut_path(self, path: np.ndarray, gs: GraspSpace) -> np.ndarray:
+    def shortcut_path(self, path: np.ndarray, gs: type[GraspSpace]) -> np.ndarray:
         """The tree path shortened: greedy shortcuts, then OMPL's ``PathSimplifier``
         (``simplifyMax``); a result that fails the motion check is dropped."""
         path = np.ascontiguousarray(path, float)
@@ -378,12 +378,6 @@ class PotentialBestFirst(ob.Planner):
         if same_ends and lattice.path_free(*self._fargs(), np.ascontiguousarray(simple), self._seg) < 0:
             return simple
         return short
-
-
-def _grasp_space_of(si) -> GraspSpace:
-    checker = si.getStateValidityChecker()
-    scene = checker.collider.scene
-    return GraspSpace(scene.shape, checker.collider.gripper)
 
 
 class _Search:

@@ -1,0 +1,171 @@
+"""The classical two-phase grasp pipeline as one OMPL planner (the baseline).
+
+First choose grasps, then plan the motion: enumerate every stable grasp on a
+lattice (:func:`omplgrasp.candidates.enumerate_grasps`), give the open
+pre-grasps of the best ``goals`` of them to an OMPL planner as goal states,
+plan the approach until its first solution, then close the fingers.  The
+result is the grasp reached, with the path ``start -> pre-grasp -> grasp``.
+
+Wrapping the pipeline in an ``ob.Planner`` lets ``ompl.tools.Benchmark`` time
+it end to end beside the paper's one-phase planner.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from ompl import base as ob
+
+from ..candidates import Candidate, enumerate_grasps
+from ..errors import PlanningError
+from ..grasp import GraspChecker
+from ..ompl.goal import PathLengthObjective, pregrasp_goal
+from ..ompl.objective import PotentialObjective
+from ..ompl.space import GraspSpace, segment_lengths
+from ..ompl.validity import GridValidityChecker
+from . import lattice
+from .potential_bfs import FoundGrasp
+
+__all__ = ["TwoPhasePlanner"]
+
+
+class TwoPhasePlanner(ob.Planner):
+    """Grasp enumeration, then an OMPL planner to the pre-grasps, then closing.
+
+    Parameters
+    ----------
+    si : ob.SpaceInformation
+        With a :class:`~omplgrasp.ompl.GridValidityChecker`.
+    make_inner : callable
+        ``make_inner(si) -> ob.Planner``: the approach planner.
+    objective : {"cpp", "python", "none"}
+        What the approach optimises (see :class:`omplgrasp.planners.PlannerInfo`).
+    orientations, goals : int
+        Enumeration lattice orientations; pre-grasps handed over as goals.
+    """
+
+    def __init__(self, si, make_inner, *, objective: str = "cpp", orientations: int = 36, goals: int = 50):
+        super().__init__(si, "TwoPhase")
+        self._si = si
+        self._make_inner = make_inner
+        self._objective_kind = objective
+        self._orientations = int(orientations)
+        self._goals = int(goals)
+        inner = make_inner(si)
+        self._inner_name = inner.getName()
+        self.setName(f"TwoPhase[{self._inner_name}]")
+        self._inner = inner
+        self.clear()
+
+    def clear(self):
+        super().clear()
+        self._found: list[FoundGrasp] = []
+        self._path: np.ndarray | None = None
+        self._stats = {
+            "candidates": 0,
+            "enumeration_s": 0.0,
+            "first_grasp_s": None,
+            "solve_s": 0.0,
+            "validity_checks": 0,
+            "grasps_found": 0,
+            "expansions": 0,
+            "local_minima": 0,
+            "retractions": 0,
+        }
+
+    def grasps(self) -> list[FoundGrasp]:
+        return list(self._found)
+
+    def stats(self) -> dict:
+        return dict(self._stats)
+
+    def path(self) -> np.ndarray | None:
+        """The path ``start -> pre-grasp -> grasp`` of the last solve."""
+        return None if self._path is None else self._path.copy()
+
+    def _context(self):
+        checker = self._si.getStateValidityChecker()
+        pdef = self.getProblemDefinition()
+        objective = pdef.getOptimizationObjective() if pdef.hasOptimizationObjective() else None
+        if not isinstance(checker, GridValidityChecker) or not isinstance(objective, PotentialObjective):
+            raise PlanningError(
+                "two-phase pipeline: needs omplgrasp's GridValidityChecker and PotentialObjective; "
+                "build the problem with omplgrasp.build_problem"
+            )
+        return checker, objective.potential
+
+    def solve(self, ptc):
+        t0 = time.perf_counter()
+        checker, potential = self._context()
+        collider = checker.collider
+        scene, gripper = collider.scene, collider.gripper
+        pis = self.getPlannerInputStates()
+        pis.restart()
+        start = pis.nextStart()
+        if start is None:
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        gs = GraspSpace
+        grasp_checker = GraspChecker(scene, gripper, collider=collider)
+        goal = self.getProblemDefinition().getGoal()
+        if hasattr(goal, "checker"):
+            grasp_checker = goal.checker  # the goal's stability settings (min_overlap)
+        checks0 = checker.checks
+        candidates = enumerate_grasps(grasp_checker, potential.focus, orientations=self._orientations)
+        self._stats["enumeration_s"] = time.perf_counter() - t0
+        self._stats["candidates"] = len(candidates)
+        if not candidates:
+            self._stats["solve_s"] = time.perf_counter() - t0
+            return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
+        chosen: list[Candidate] = []
+        seen = set()
+        for c in candidates:
+            key = tuple(np.round(c.pregrasp, 3))
+            if key not in seen:
+                seen.add(key)
+                chosen.append(c)
+            if len(chosen) >= self._goals:
+                break
+        inner_pdef = ob.ProblemDefinition(self._si)
+        inner_pdef.addStartState(start)
+        inner_pdef.setGoal(pregrasp_goal(self._si, gs, [c.pregrasp for c in chosen]))
+        objective = None
+        if self._objective_kind == "python":
+            objective = PathLengthObjective(self._si)
+        elif self._objective_kind == "cpp":
+            objective = ob.PathLengthOptimizationObjective(self._si)
+        if objective is not None:
+            objective.setCostThreshold(ob.Cost(math.inf))  # the first solution satisfies
+            inner_pdef.setOptimizationObjective(objective)
+        inner = self._inner
+        inner.clear()
+        inner.setProblemDefinition(inner_pdef)
+        inner.setup()
+        stop = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(inner_pdef))
+        inner.solve(stop)
+        self._keep = (inner_pdef, objective)
+        self._stats["validity_checks"] = checker.checks - checks0
+        if not inner_pdef.hasExactSolution():
+            self._stats["solve_s"] = time.perf_counter() - t0
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        approach = gs.path_to_array(inner_pdef.getSolutionPath())
+        pres = np.array([c.pregrasp for c in chosen])
+        diff = pres - approach[-1]
+        diff[:, 2] = (diff[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        cand = chosen[int(np.argmin(np.abs(diff).sum(axis=1)))]
+        path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
+        t = gripper.templates
+        closing = np.ascontiguousarray(path[-2:])
+        if lattice.path_free(t.u0, t.sg, t.v, t.nv, collider.grid, closing, segment_lengths(self._si)) >= 0:
+            self._stats["solve_s"] = time.perf_counter() - t0
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        elapsed = time.perf_counter() - t0
+        self._stats["first_grasp_s"] = elapsed
+        self._stats["solve_s"] = elapsed
+        self._stats["grasps_found"] = 1
+        self._found = [FoundGrasp(cand.grasp, -1, potential.value(cand.q), cand.focus_distance, elapsed)]
+        self._path = path
+        solution = gs.array_to_path(self._si, path)
+        self.getProblemDefinition().addSolutionPath(solution, False, 0.0, self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
