@@ -85,7 +85,14 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--runs", type=int, help="runs per planner and scene")
     sp.add_argument("--time-limit", type=float, help="seconds per run")
     sp.add_argument("--out", default="out/benchmark", help="folder for the log, database and plots")
-    sp.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    sp.add_argument("--jobs", type=int, default=1, help="parallel processes (local executor)")
+    sp.add_argument(
+        "--executor",
+        choices=["local", "dask"],
+        default="local",
+        help="run units in local processes or on a Dask distributed cluster",
+    )
+    sp.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (default: a local cluster)")
     return p
 
 

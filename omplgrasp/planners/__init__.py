@@ -10,6 +10,12 @@ SE(2) x R space, measured with the ``ompl`` 2.0.1 wheel):
 
 * ``AORRTC``: its destructor segfaults when it is destroyed before ``setup()``
   has run (a planner dropped after a bad parameter takes the process down).
+* ``PRM``, ``PRMstar``: deadlock with a Python validity checker.  PRM checks
+  for a solution in a second thread that holds the roadmap's mutex while it
+  waits for Python's lock, and ``solve`` holds Python's lock while it waits
+  for the mutex (seen with ``py-spy dump --native``: ``PRM::addMilestone``
+  against ``PRM::checkForSolution``).  The checker here is Python, so PRM
+  would hang whenever the two threads meet.
 * ``LazyPRM``, ``SPARS``, ``EST``, ``SBL``, ``STRIDE``, ``TRRT``, ``SST`` and
   the others of OMPL's C++ library are not in the wheel.
 """
@@ -45,7 +51,7 @@ class PlannerInfo:
     ``objective``: what the two-phase approach optimises with it --
     ``"cpp"`` OMPL's path length, ``"python"`` a Python path-length objective
     (the wheel's informed samplers reject the compound space otherwise),
-    ``"none"`` no objective (PRM hangs with a Python objective in the wheel).
+    ``"none"`` no objective.
     """
 
     cls_name: str
@@ -61,8 +67,6 @@ PLANNERS: dict[str, PlannerInfo] = {
     "informedrrtstar": PlannerInfo("InformedRRTstar", "python", optimizing=True),
     "sorrtstar": PlannerInfo("SORRTstar", "python", optimizing=True),
     "bitstar": PlannerInfo("BITstar", "python", optimizing=True),
-    "prm": PlannerInfo("PRM", "none"),
-    "prmstar": PlannerInfo("PRMstar", "none", optimizing=True),
     "fmt": PlannerInfo("FMT", optimizing=True),
     "bfmt": PlannerInfo("BFMT", optimizing=True),
     "kpiece1": PlannerInfo("KPIECE1"),

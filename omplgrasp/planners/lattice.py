@@ -235,7 +235,8 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
     P_NTHETA,
     P_WALK,
     P_EPOCH_SPAN,
-) = range(21)
+    P_FINE_ALL,
+) = range(22)
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -262,7 +263,7 @@ def push_restart(hk, hn, counters, vg, node, span):
 @numba.njit(cache=True, nogil=True, inline="always")
 def _steps(near, par):
     fine = par[P_FINE]
-    if near <= par[P_NEAR]:
+    if near <= par[P_NEAR] or par[P_FINE_ALL] > 0:
         return fine, par[P_THETA], par[P_D], True
     kmax = par[P_COARSE] / fine
     if near > par[P_FAR]:

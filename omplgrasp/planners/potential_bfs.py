@@ -213,6 +213,11 @@ class PotentialBestFirst(ob.Planner):
         self._ready = False
         self.setName(self._display_name())
 
+    def reseed(self, seed: int) -> None:
+        """A new seed for the random walks (the name stays: a benchmark's runs differ by seed)."""
+        self._params["seed"] = self.check_param("seed", seed)
+        self._ready = False
+
     def params(self) -> dict:
         """The parameters in force (after ``setup()``, derived ones included)."""
         return dict(self._resolved) if self._ready else dict(self._params)
@@ -220,12 +225,10 @@ class PotentialBestFirst(ob.Planner):
     def _display_name(self) -> str:
         # The wheel binds no ParamSet: non-default values go into the name, so
         # that a benchmark log says what ran.
-        if not self._params:
+        shown = {k: v for k, v in self._params.items() if k != "seed"}
+        if not shown:
             return "PotentialBestFirst"
-        parts = [
-            f"{k}={self._params[k]:g}" if isinstance(self._params[k], float) else f"{k}={self._params[k]}"
-            for k in sorted(self._params)
-        ]
+        parts = [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in sorted(shown.items())]
         return "PotentialBestFirst[" + ",".join(parts) + "]"
 
     def setup(self):
@@ -293,6 +296,7 @@ class PotentialBestFirst(ob.Planner):
             "local_minima": 0,
             "retractions": 0,
             "stable_contacts": 0,
+            "refinements": 0,
             "contacts": 0,
             "unstable_contacts": 0,
             "grasps_found": 0,
@@ -622,7 +626,15 @@ class _Search:
                     self.info,
                 )
                 if event == lattice.EV_EMPTY:
-                    return True
+                    if pvec[lattice.P_FINE_ALL] > 0:
+                        return True  # the fine lattice is exhausted
+                    # The coarse steps may miss narrow passages: search again from
+                    # the start with fine steps everywhere (the paper's "higher
+                    # density" remedy), fingers free to close anywhere.
+                    pvec[lattice.P_FINE_ALL] = 1.0
+                    self.visited.clear()
+                    self.stats["refinements"] = 1
+                    best = self.restart_from(root)
                 if event == lattice.EV_GRASP:
                     self.record_grasp(node, self.info)
                     self.local_search(node, ptc)
@@ -644,7 +656,7 @@ class _Search:
 
     def kernel_params(self) -> np.ndarray:
         par, pot = self.par, self.pot
-        v = np.zeros(21)
+        v = np.zeros(22)
         v[lattice.P_FINE] = self.fine
         v[lattice.P_THETA] = par["theta_step"]
         v[lattice.P_D] = par["d_step"]

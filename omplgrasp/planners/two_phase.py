@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 from ompl import base as ob
+from ompl import geometric as og
 
 from ..candidates import Candidate, enumerate_grasps
 from ..errors import PlanningError
@@ -53,10 +54,8 @@ class TwoPhasePlanner(ob.Planner):
         self._objective_kind = objective
         self._orientations = int(orientations)
         self._goals = int(goals)
-        inner = make_inner(si)
-        self._inner_name = inner.getName()
-        self.setName(f"TwoPhase[{self._inner_name}]")
-        self._inner = inner
+        self.setName(f"TwoPhase[{make_inner(si).getName()}]")
+        self._keep = None
         self.clear()
 
     def clear(self):
@@ -127,9 +126,12 @@ class TwoPhasePlanner(ob.Planner):
                 chosen.append(c)
             if len(chosen) >= self._goals:
                 break
-        inner_pdef = ob.ProblemDefinition(self._si)
-        inner_pdef.addStartState(start)
-        inner_pdef.setGoal(pregrasp_goal(self._si, gs, [c.pregrasp for c in chosen]))
+        # The approach runs in a SimpleSetup of its own: its solve() lets go of
+        # Python's lock, which PRM's roadmap thread needs to call the Python
+        # validity checker (a planner's own solve() called from Python deadlocks).
+        inner_ss = og.SimpleSetup(self._si)
+        inner_ss.setStartState(start)
+        inner_ss.setGoal(pregrasp_goal(self._si, gs, [c.pregrasp for c in chosen]))
         objective = None
         if self._objective_kind == "python":
             objective = PathLengthObjective(self._si)
@@ -137,14 +139,13 @@ class TwoPhasePlanner(ob.Planner):
             objective = ob.PathLengthOptimizationObjective(self._si)
         if objective is not None:
             objective.setCostThreshold(ob.Cost(math.inf))  # the first solution satisfies
-            inner_pdef.setOptimizationObjective(objective)
-        inner = self._inner
-        inner.clear()
-        inner.setProblemDefinition(inner_pdef)
-        inner.setup()
+            inner_ss.setOptimizationObjective(objective)
+        inner = self._make_inner(self._si)
+        inner_ss.setPlanner(inner)
+        inner_pdef = inner_ss.getProblemDefinition()
         stop = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(inner_pdef))
-        inner.solve(stop)
-        self._keep = (inner_pdef, objective)
+        inner_ss.solve(stop)
+        self._keep = (inner_ss, inner, objective)
         self._stats["validity_checks"] = checker.checks - checks0
         if not inner_pdef.hasExactSolution():
             self._stats["solve_s"] = time.perf_counter() - t0
