@@ -1,0 +1,141 @@
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from omplgrasp.benchmark import EXTRA_COLUMNS, clutter_scene, format_summary, load_suite, run_suite
+from omplgrasp.config import parse_config
+from omplgrasp.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def small_suite(tmp_path):
+    suite_file = tmp_path / "suite.yaml"
+    suite_file.write_text(
+        f"""
+benchmark:
+  planners: [potential_bfs, rrtconnect]
+  runs: 2
+  time_limit: 2.0
+  experiments: [end_to_end, approach]
+  scenes:
+    - {{name: pegs, config: {ROOT / "configs" / "paper_fig3_over.yaml"}}}
+"""
+    )
+    return load_suite(suite_file)
+
+
+def runs_of(db):
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    rows = con.execute(
+        "SELECT experiments.name AS experiment, plannerConfigs.name AS planner, runs.* FROM runs "
+        "JOIN experiments ON runs.experimentid = experiments.id "
+        "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY experiments.name, runs.id"
+    ).fetchall()
+    con.close()
+    return [dict(r) for r in rows]
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    suite = small_suite(tmp)
+    summary = run_suite(suite, tmp / "out")
+    return tmp / "out", summary
+
+
+def test_suite_database_has_every_run_and_the_extra_columns(serial):
+    out, summary = serial
+    db = out / "benchmark.db"
+    runs = runs_of(db)
+    # end_to_end: 2 planners x 2 runs; approach: rrtconnect only (2 runs)
+    assert len(runs) == 6
+    cols = set(runs[0])
+    assert set(EXTRA_COLUMNS) <= cols
+    e2e = [r for r in runs if ".end_to_end." in r["experiment"]]
+    assert len(e2e) == 4
+    for r in e2e:
+        assert r["grasp_found"] == 1 and r["grasp_stable"] == 1
+        assert r["focus_distance"] is not None and r["time_to_first_grasp"] > 0
+        assert r["validity_checks"] > 0
+    approach = [r for r in runs if ".approach." in r["experiment"]]
+    assert all(r["solved"] == 1 for r in approach) and len(approach) == 2
+    assert {r["planner"] for r in e2e} == {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+
+
+def test_summary_plots_and_logs(serial):
+    out, summary = serial
+    rows = {(r["experiment"], r["planner"]): r for r in summary["rows"]}
+    assert rows[("end_to_end", "PotentialBestFirst")]["success_pct"] == 100.0
+    assert rows[("approach", "RRTConnect")]["median_path_length"] > 0
+    text = format_summary(summary)
+    assert "PotentialBestFirst" in text and "success" in text
+    for name in ("end_to_end_time_to_first_grasp.png", "end_to_end_success.png", "approach_time.png"):
+        assert (out / name).stat().st_size > 5000
+    logs = sorted((out / "logs").glob("*.log"))
+    assert len(logs) == 3
+    assert "Experiment pegs.end_to_end.potential_bfs" in logs[1].read_text() or any(
+        "pegs.end_to_end.potential_bfs" in p.read_text() for p in logs
+    )
+
+
+DETERMINISTIC = ("experiment", "planner", "solved", "solution_length", "grasp_found", "focus_distance")
+
+
+def test_parallel_jobs_give_the_serial_results(serial, tmp_path):
+    out, _ = serial
+    run_suite(small_suite(tmp_path), tmp_path / "par", jobs=2)
+    a = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(out / "benchmark.db")]
+    b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "par" / "benchmark.db")]
+    assert a == b
+
+
+def test_dask_executor_on_a_local_cluster_gives_the_serial_results(serial, tmp_path):
+    pytest.importorskip("dask.distributed")
+    from dask.distributed import LocalCluster
+
+    out, _ = serial
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        run_suite(small_suite(tmp_path), tmp_path / "dask", executor="dask", scheduler=address)
+    a = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(out / "benchmark.db")]
+    b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "dask" / "benchmark.db")]
+    assert a == b
+
+
+def test_shipped_suite_loads_with_at_least_eight_scenes():
+    suite = load_suite(ROOT / "configs" / "bench_suite.yaml")
+    assert len(suite["scenes"]) >= 8
+    assert suite["planners"][0] == "potential_bfs"
+    for scene in suite["scenes"]:
+        parse_config(scene["raw"])  # every scene is a valid config
+
+
+def test_a_single_config_is_a_one_scene_suite():
+    config = ROOT / "configs" / "paper_fig3_far.yaml"
+    suite = load_suite(config, planners=["rrtconnect"], runs=3, time_limit=1)
+    assert [s["name"] for s in suite["scenes"]] == ["paper_fig3_far"]
+    assert suite["planners"] == ["rrtconnect"] and suite["runs"] == 3 and suite["time_limit"] == 1.0
+
+
+def test_clutter_scenes_are_seeded_and_grow_denser():
+    a, b = clutter_scene(3, 40), clutter_scene(3, 40)
+    assert a == b
+    sparse, dense = clutter_scene(1, 10), clutter_scene(1, 40)
+    assert len(sparse["scene"]["polygons"]["obstacles"]) == 10
+    assert len(dense["scene"]["polygons"]["obstacles"]) == 40
+
+
+def test_bad_suite(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("benchmark: {planners: [prm], scenes: [{clutter: {}}]}\n")
+    with pytest.raises(ConfigError, match="benchmark.planners: 'prm' is not a planner"):
+        load_suite(f)
+    f.write_text("benchmark: {scenes: []}\n")
+    with pytest.raises(ConfigError, match="benchmark.scenes"):
+        load_suite(f)
+    f.write_text("benchmark: {scenes: [{clutter: {}}], runz: 3}\n")
+    with pytest.raises(ConfigError, match="benchmark.runz"):
+        load_suite(f)
