@@ -246,7 +246,7 @@ def test_planner_typo_lists_every_planner():
     with pytest.raises(ConfigError) as info:
         parse_config(merged({"planner": {"name": "rrtstr"}}))
     (line,) = info.value.problems
-    for name in ("potential_bfs", "rrtstar", "rrtconnect", "prm", "bitstar"):
+    for name in ("potential_bfs", "rrtstar", "rrtconnect", "kpiece1", "bitstar"):
         assert name in line.split("valid:", 1)[1]
 
 
