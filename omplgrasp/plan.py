@@ -158,6 +158,7 @@ def run_problem(
         cfg.planner.name, problem.si, params, orientations=cfg.planner.orientations, goals=cfg.planner.goals
     )
     problem.ss.setPlanner(planner)
+    problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
     status = problem.ss.solve(ob.timedPlannerTerminationCondition(_remaining(cfg, t0)))

@@ -23,13 +23,14 @@ class StableGraspGoal(ob.GoalRegion):
     """Satisfied by a stable grasp; distance = the border potential.
 
     The distance is 0 at a stable grasp and otherwise ``1 + sum of Vb`` over the
-    inner-face control points, so ``distanceGoal <= threshold (0)`` means
-    exactly "stable grasp" whichever of the two OMPL asks.
+    inner-face control points.  OMPL's own rule is ``distanceGoal < threshold``;
+    with the threshold at 1/2 that means exactly "stable grasp", whichever of
+    the two OMPL asks.
     """
 
     def __init__(self, si, checker: GraspChecker, potential: Potential):
         super().__init__(si)
-        self.setThreshold(0.0)
+        self.setThreshold(0.5)
         self.checker = checker
         border_only = Potential(
             checker.gripper, potential.border, np.zeros_like(potential.focus), alpha=1.0, beta=0.0

@@ -76,16 +76,25 @@ PLANNERS: dict[str, PlannerInfo] = {
 
 # Setters that are not parameters (or are unsafe to set by name).
 _NOT_PARAMS = {"setName", "setProblemDefinition", "setProjectionEvaluator"}
+# OMPL's ParamSet names where they are not the setter's name in snake case.
+_OMPL_NAMES = {"setDelayCC": "delay_collision_checking", "setKNearest": "use_k_nearest"}
 
 
 def _snake(setter: str) -> str:
-    return re.sub(r"(?<!^)(?=[A-Z])", "_", setter[3:]).lower()
+    """``setGoalBias`` -> ``goal_bias``, ``setCacheCC`` -> ``cache_cc`` (acronyms kept whole)."""
+    if setter in _OMPL_NAMES:
+        return _OMPL_NAMES[setter]
+    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])", "_", setter[3:]).lower()
 
 
 def ompl_params(name: str) -> dict[str, str]:
     """``{param_name: setter}`` of an OMPL planner, from its typed setters."""
     cls = getattr(og, PLANNERS[name].cls_name)
-    return {_snake(a): a for a in dir(cls) if a.startswith("set") and a not in _NOT_PARAMS and a != "set"}
+    return {
+        _snake(a): a
+        for a in dir(cls)
+        if re.match(r"set[A-Z]", a) and a not in _NOT_PARAMS and callable(getattr(cls, a))
+    }
 
 
 def _lookup(name: str) -> str:

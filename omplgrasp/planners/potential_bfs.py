@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from ompl import base as ob
-from ompl import geometric as og
 
 from ..candidates import focus_distance
 from ..errors import PlanningError
@@ -351,7 +350,7 @@ class PotentialBestFirst(ob.Planner):
         path = self._tree.path(best.node)
         gs = GraspSpace
         if self._resolved["shortcut"]:
-            path = self.shortcut_path(path, gs)
+            path = self.shortcut_path(path)
         pdef = self.getProblemDefinition()
         pdef.addSolutionPath(gs.array_to_path(self._si, path), False, 0.0, self.getName())
         return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
@@ -366,21 +365,18 @@ class PotentialBestFirst(ob.Planner):
         self._stats["validity_checks"] += n
         return bool(free)
 
-    def shortcut_path(self, path: np.ndarray, gs: type[GraspSpace]) -> np.ndarray:
-        """The tree path shortened: greedy shortcuts, then OMPL's ``PathSimplifier``
-        (``simplifyMax``); a result that fails the motion check is dropped."""
+    def shortcut_path(self, path: np.ndarray) -> np.ndarray:
+        """The tree path shortened by greedy shortcuts, from the start and then
+        from the end (deterministic; every kept motion is checked)."""
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
         short = path[lattice.shortcut(*self._fargs(), path, self._seg)]
+        back = np.ascontiguousarray(short[::-1])
+        short = back[lattice.shortcut(*self._fargs(), back, self._seg)][::-1]
+        short = np.ascontiguousarray(short)
         if lattice.path_free(*self._fargs(), short, self._seg) >= 0:
-            short = path  # cannot happen: every jump was checked
-        geometric = gs.array_to_path(self._si, short)
-        og.PathSimplifier(self._si).simplifyMax(geometric)
-        simple = gs.path_to_array(geometric)
-        same_ends = np.allclose(simple[0], short[0]) and np.allclose(simple[-1], short[-1])
-        if same_ends and lattice.path_free(*self._fargs(), np.ascontiguousarray(simple), self._seg) < 0:
-            return simple
+            return path  # cannot happen: every jump was checked
         return short
 
 
