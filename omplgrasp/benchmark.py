@@ -516,6 +516,49 @@ def summarize(db: Path, results: list[dict] | None = None) -> dict:
     return {"rows": rows}
 
 
+def scene_table(db: Path) -> list[dict]:
+    """Per scene and planner of the end-to-end experiment: success %, median
+    time to the first stable grasp and median focus distance of its grasp."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in _runs(db):
+        scene, kind, _ = r["experiment"].rsplit(".", 2)
+        if kind == "end_to_end":
+            groups.setdefault((scene, _short(r["planner"])), []).append(r)
+    rows = []
+    for (scene, planner), runs in groups.items():
+        ok = [r for r in runs if r.get("grasp_stable")]
+        rows.append(
+            {
+                "scene": scene,
+                "planner": planner,
+                "success_pct": 100.0 * len(ok) / len(runs),
+                "median_first_grasp_s": _median([r.get("time_to_first_grasp") for r in ok]),
+                "median_focus_distance": _median([r.get("focus_distance") for r in ok]),
+            }
+        )
+    return rows
+
+
+def format_scene_table(rows: list[dict]) -> str:
+    planners = sorted({r["planner"] for r in rows}, key=lambda p: (not p.startswith("Potential"), p))
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    cell = {(r["scene"], r["planner"]): r for r in rows}
+    head = f"{'scene':12} " + " ".join(f"{p[:22]:>22}" for p in planners)
+    lines = ["first stable grasp: median s / success % / median focus distance (cells)", head]
+    for sc in scenes:
+        parts = []
+        for p in planners:
+            r = cell.get((sc, p))
+            if r is None:
+                parts.append(f"{'-':>22}")
+                continue
+            t = "-" if r["median_first_grasp_s"] is None else f"{r['median_first_grasp_s']:.3f}"
+            fd = "-" if r["median_focus_distance"] is None else f"{r['median_focus_distance']:g}"
+            parts.append(f"{t + ' / ' + format(r['success_pct'], '.0f') + ' / ' + fd:>22}")
+        lines.append(f"{sc:12} " + " ".join(parts))
+    return "\n".join(lines)
+
+
 def _short(planner: str) -> str:
     return planner.removeprefix("geometric_")
 
@@ -630,6 +673,10 @@ def run_benchmark_cli(args, say) -> int:
     if hasattr(bar, "close"):
         bar.close()
     print(format_summary(summary))
+    db = Path(args.out) / "benchmark.db"
+    if db.exists():
+        print()
+        print(format_scene_table(scene_table(db)))
     say(
         f"wrote {Path(args.out) / 'benchmark.db'} (open it in Planner Arena) and plots in {args.out}; "
         f"{time.perf_counter() - t0:.0f} s"
