@@ -159,6 +159,24 @@ def expand(
 
 
 @numba.njit(cache=True, nogil=True)
+def wrap_all(a):
+    """:func:`wrap` of every angle of an array."""
+    out = np.empty_like(a)
+    for i in range(a.size):
+        out[i] = wrap(a[i])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s, seg):
+    """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``."""
+    out = np.empty(q1s.shape[0], np.bool_)
+    for i in range(q1s.shape[0]):
+        out[i], _ = motion_free(fu0, fsg, fv, fnv, grid, q1s[i], q2s[i], seg)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def path_free(fu0, fsg, fv, fnv, grid, qs, seg):
     """Index of the first colliding motion of a path of configurations, or -1."""
     for i in range(qs.shape[0] - 1):

@@ -67,7 +67,7 @@ PARAMETERS: dict[str, tuple[type, str]] = {
     "close_distance": (float, "border distance (cells) of an inner face at which the fingers close"),
     "alpha": (float, "weight of the border field (default: the objective's)"),
     "beta": (float, "weight of the focus field (default: the objective's)"),
-    "max_grasps": (int, "stop after this many stable grasps; default 8"),
+    "max_grasps": (int, "stop after this many stable grasps; default 16"),
     "retraction_steps": (int, "steps of retraction after a grasp; default 12"),
     "random_walk_length": (int, "steps of a random walk out of a local minimum; default 30"),
     "stall_expansions": (
@@ -75,6 +75,7 @@ PARAMETERS: dict[str, tuple[type, str]] = {
         "expansions without a new best potential that make a local minimum; default 60",
     ),
     "local_search_radius": (int, "half-width (lattice steps) of the local search around a grasp; default 2"),
+    "focus_descent_steps": (int, "moves of the local search towards the focus point; default 6"),
     "shortcut": (bool, "shortcut the returned path (every shortcut is checked); default true"),
     "grasp_separation": (
         float,
@@ -89,11 +90,12 @@ BATCH = 256
 
 _DEFAULTS = {
     "fine_step": 1.0,
-    "max_grasps": 8,
+    "max_grasps": 16,
     "retraction_steps": 12,
     "random_walk_length": 30,
     "stall_expansions": 60,
     "local_search_radius": 2,
+    "focus_descent_steps": 6,
     "shortcut": True,
     "seed": 1,
 }
@@ -480,28 +482,63 @@ class _Search:
         return True
 
     def local_search(self, gnode: int, ptc) -> None:
-        """Try closing from every configuration of a small lattice around a grasp."""
-        qg = self.tree.q[gnode].copy()
-        r = self.par["local_search_radius"]
-        opened = min(self.d_max, qg[3] + 2 * self.par["d_step"])
-        c, s = math.cos(qg[2]), math.sin(qg[2])
-        for dv in range(-r, r + 1):  # along the fingers
-            for du in range(-r, r + 1):  # along the closing axis
-                for dt in range(-r, r + 1):
-                    if ptc() or len(self.p._grasps) >= self.par["max_grasps"]:
-                        return
-                    if du == dv == dt == 0:
-                        continue
-                    u, v = du * self.fine, dv * self.fine
-                    q = (
-                        qg[0] + u * c - v * s,
-                        qg[1] + u * s + v * c,
-                        float(lattice.wrap(qg[2] + dt * self.par["theta_step"])),
-                        opened,
-                    )
-                    if not self.p.motion_free(qg, q):
-                        continue
-                    self.try_close(self.add(q, gnode))
+        """Local exhaustive search around a stable grasp, then down the focus field.
+
+        From every configuration of a small lattice around the grasp (``du``
+        across, ``dv`` along the fingers -- sliding up to half their length --
+        and ``dt`` in orientation, fingers a little open) close the fingers and
+        keep each stable grasp reached by free motions; then move to the one
+        nearest the focus point and search around it again while that improves.
+        """
+        par = self.par
+        r = par["local_search_radius"]
+        slide = max(r, int(0.5 * self.p._gripper.finger_length / self.fine))
+        offsets = np.array(
+            [
+                (du, dv, dt)
+                for dv in range(-slide, slide + 1)
+                for du in range(-r, r + 1)
+                for dt in range(-r, r + 1)
+                if (du, dv, dt) != (0, 0, 0)
+            ],
+            float,
+        )
+        current = gnode
+        fargs = self.p._fargs()
+        for _ in range(par["focus_descent_steps"]):
+            if ptc() or len(self.p._grasps) >= par["max_grasps"]:
+                return
+            qg = self.tree.q[current].copy()
+            c, s = math.cos(qg[2]), math.sin(qg[2])
+            u, v = offsets[:, 0] * self.fine, offsets[:, 1] * self.fine
+            pres = np.column_stack(
+                [
+                    qg[0] + u * c - v * s,
+                    qg[1] + u * s + v * c,
+                    lattice.wrap_all(qg[2] + offsets[:, 2] * par["theta_step"]),
+                    np.full(len(offsets), min(self.d_max, qg[3] + 2 * par["d_step"])),
+                ]
+            )
+            free = lattice.motions_free(*fargs, np.repeat(qg[None, :], len(pres), axis=0), pres, self.p._seg)
+            pres = pres[free]
+            codes, closed, info = self.checker.close_many(pres)
+            stable = np.flatnonzero(codes == 0)
+            if len(stable) == 0:
+                return
+            ok = lattice.motions_free(*fargs, pres[stable], closed[stable], self.p._seg)
+            stable = stable[ok]
+            best_node, best_vf = None, focus_distance(self.pot.focus, qg)
+            for i in stable:
+                vf = focus_distance(self.pot.focus, closed[i])
+                pre = self.add(pres[i], current)
+                g = self.add(closed[i], pre)
+                self.record_grasp(g, info[i])
+                if vf < best_vf:
+                    best_node, best_vf = g, vf
+            self.stats["validity_checks"] += int(2 * len(offsets))
+            if best_node is None:
+                return
+            current = best_node
 
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
