@@ -334,6 +334,49 @@ def heap_push(hk, hn, counters, key, node):
 
 
 @numba.njit(cache=True, nogil=True)
+def _expand_counted(
+    q, sxy, sth, sd, may_close, par, q0, n_theta, foot, grid, control, fields, n_face, counters
+):
+    """:func:`expand` with the steps given and the search's settings; counts the work."""
+    fu0, fsg, fv, fnv = foot
+    cu0, csg, cv = control
+    border, focus = fields
+    nbrs, ok, vg, near, keys, checks = expand(
+        q,
+        sxy,
+        sth,
+        sd,
+        may_close,
+        par[P_DMIN],
+        par[P_DMAX],
+        q0,
+        par[P_FINE],
+        par[P_THETA],
+        n_theta,
+        0.5 * par[P_D],
+        fu0,
+        fsg,
+        fv,
+        fnv,
+        grid,
+        cu0,
+        csg,
+        cv,
+        border,
+        focus,
+        par[P_ALPHA],
+        par[P_BETA],
+        par[P_PENALTY],
+        n_face,
+        par[P_SEG_XY : P_SEG_D + 1],
+    )
+    counters[C_EXP] += 1
+    counters[C_EVAL] += 8
+    counters[C_CHECKS] += checks
+    return nbrs, ok, vg, near, keys
+
+
+@numba.njit(cache=True, nogil=True)
 def best_first(
     tq,
     tparent,
@@ -449,38 +492,9 @@ def best_first(
                                 counters[C_NODES] += 1
                                 return EV_GRASP, g, best
         sxy, sth, sd, may_close = _steps(tnear[node], par)
-        nbrs, ok, vg, near, keys, checks = expand(
-            q,
-            sxy,
-            sth,
-            sd,
-            may_close,
-            par[P_DMIN],
-            par[P_DMAX],
-            q0,
-            fine,
-            theta_step,
-            n_theta,
-            d_unit,
-            fu0,
-            fsg,
-            fv,
-            fnv,
-            grid,
-            cu0,
-            csg,
-            cv,
-            border,
-            focus,
-            par[P_ALPHA],
-            par[P_BETA],
-            par[P_PENALTY],
-            n_face,
-            par[P_SEG_XY : P_SEG_D + 1],
+        nbrs, ok, vg, near, keys = _expand_counted(
+            q, sxy, sth, sd, may_close, par, q0, n_theta, foot, grid, control, fields, n_face, counters
         )
-        counters[C_EXP] += 1
-        counters[C_EVAL] += 8
-        counters[C_CHECKS] += checks
         for k in range(8):
             if not ok[k] or keys[k] in visited:
                 continue
@@ -504,38 +518,22 @@ def best_first(
                 kx = par[P_COARSE] / fine
                 end = node
                 for _ in range(walk):
-                    nbrs, ok, vg, near, keys, checks = expand(
+                    nbrs, ok, vg, near, keys = _expand_counted(
                         tq[end],
                         par[P_COARSE],
                         par[P_COARSE_THETA],
                         kx * par[P_D],
                         False,
-                        par[P_DMIN],
-                        par[P_DMAX],
+                        par,
                         q0,
-                        fine,
-                        theta_step,
                         n_theta,
-                        d_unit,
-                        fu0,
-                        fsg,
-                        fv,
-                        fnv,
+                        foot,
                         grid,
-                        cu0,
-                        csg,
-                        cv,
-                        border,
-                        focus,
-                        par[P_ALPHA],
-                        par[P_BETA],
-                        par[P_PENALTY],
+                        control,
+                        fields,
                         n_face,
-                        par[P_SEG_XY : P_SEG_D + 1],
+                        counters,
                     )
-                    counters[C_EXP] += 1
-                    counters[C_EVAL] += 8
-                    counters[C_CHECKS] += checks
                     n_ok = 0
                     for k in range(8):
                         if ok[k]:
