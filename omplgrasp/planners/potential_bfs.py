@@ -492,10 +492,13 @@ class _Search:
         """
         par = self.par
         r = par["local_search_radius"]
-        slide = max(r, int(0.5 * self.p._gripper.finger_length / self.fine))
+        # slide along the fingers up to half their length, in at most 15 steps a side
+        half = 0.5 * self.p._gripper.finger_length / self.fine
+        slide = max(r, min(15, int(half)))
+        dv_step = max(1.0, half / slide)
         offsets = np.array(
             [
-                (du, dv, dt)
+                (du, dv * dv_step, dt)
                 for dv in range(-slide, slide + 1)
                 for du in range(-r, r + 1)
                 for dt in range(-r, r + 1)
