@@ -329,11 +329,6 @@ def _heap_pop(hk, hn, size):
 
 
 @numba.njit(cache=True, nogil=True)
-def heap_push(hk, hn, counters, key, node):
-    counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], key, node)
-
-
-@numba.njit(cache=True, nogil=True)
 def _expand_counted(
     q, sxy, sth, sd, may_close, par, q0, n_theta, foot, grid, control, fields, n_face, counters
 ):

@@ -35,7 +35,6 @@ from ompl import base as ob
 
 from ..candidates import focus_distance
 from ..errors import PlanningError
-from ..grasp import _NOV as _NO_OVERLAP
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.objective import PotentialObjective
 from ..ompl.space import GraspSpace, segment_lengths
@@ -459,28 +458,6 @@ class _Search:
         return out[:5]
 
     # -- grasps ------------------------------------------------------------------
-    def try_close(self, node: int) -> bool:
-        """Close the fingers from ``node``; record a stable grasp.  True if one was found."""
-        q = self.tree.q[node]
-        codes, closed, info = self.checker.close_many(q)
-        self.stats["validity_checks"] += 1
-        code = int(codes[0])
-        if code not in (0, _NO_OVERLAP):
-            return False
-        k = self.key(closed[0])
-        if k in self.closed:
-            return False
-        self.closed[k] = True
-        self.stats["contacts"] += 1
-        if code != 0:
-            self.stats["unstable_contacts"] += 1  # passed by: the search goes on
-            return False
-        if not self.p.motion_free(q, closed[0]):
-            return False
-        gnode = self.add(closed[0], node)
-        self.record_grasp(gnode, info[0])
-        return True
-
     def local_search(self, gnode: int, ptc) -> None:
         """Local exhaustive search around a stable grasp, then down the focus field.
 
