@@ -8,6 +8,14 @@ needed) when the two contact segments, projected on a line parallel to the
 fingers (the ``v`` axis), overlap by at least ``min_overlap`` cells: the two
 opposed normal forces are then collinear and exert no torque.  A contact cell
 counts as one cell of length along ``v``.
+
+A finger pressed on the target only where the target widens past its tip
+(a corner or a wedge wider than the gap) touches it with the tip's edge, not
+its face: the force is not along the closing axis and the target slips out.
+So when target cells lie just past a fingertip, outside the gap, the contacts
+in the last cell of that face do not count (``Reason.TIP_CONTACT`` when none
+are left).  This is what keeps a target wider than ``max_opening`` in every
+direction from being "grasped" at a corner.
 """
 
 from __future__ import annotations
@@ -36,10 +44,11 @@ class Reason(enum.Enum):
     COLLISION_OBSTACLE = "COLLISION_OBSTACLE"
     NO_OVERLAP = "NO_OVERLAP"
     OUT_OF_BOUNDS = "OUT_OF_BOUNDS"
+    TIP_CONTACT = "TIP_CONTACT"
 
 
 # Integer codes of the compiled kernels (0 = stable grasp).
-_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB = range(7)
+_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB, _TIP = range(8)
 _REASONS = {
     _NC1: Reason.NO_CONTACT_FINGER_1,
     _NC2: Reason.NO_CONTACT_FINGER_2,
@@ -47,6 +56,7 @@ _REASONS = {
     _CO: Reason.COLLISION_OBSTACLE,
     _NOV: Reason.NO_OVERLAP,
     _OOB: Reason.OUT_OF_BOUNDS,
+    _TIP: Reason.TIP_CONTACT,
 }
 _FOOTPRINT_REASON = {
     Footprint.OUT_OF_BOUNDS: _OOB,
@@ -56,8 +66,8 @@ _FOOTPRINT_REASON = {
 
 
 @numba.njit(cache=True, nogil=True)
-def _band_contact(u0, sg, v, nv, x, y, theta, d, target):
-    """Target cells in one contact band: ``(count, v_min, v_max)`` of their centres."""
+def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
+    """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
     h, w = target.shape
     pts = np.empty((u0.shape[0], 2))
     raster.place(u0, sg, v, nv, x, y, theta, d, pts)
@@ -74,6 +84,8 @@ def _band_contact(u0, sg, v, nv, x, y, theta, d, target):
         for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
             if target[r, col]:
                 vv = -(col - x) * s + (r - y) * c
+                if vv > v_cap:
+                    continue
                 n += 1
                 vmin = min(vmin, vv)
                 vmax = max(vmax, vv)
@@ -115,6 +127,14 @@ def _evaluate(
         return _NC1
     if n2 == 0:
         return _NC2
+    if bnv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
+        cap = face_hi - 1.0
+        if b1 > cap and _band_contact(bu0[2], bsg[2], bv[2], bnv[2], x, y, theta, d, target)[0] > 0:
+            n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, cap)
+        if b2 > cap and _band_contact(bu0[3], bsg[3], bv[3], bnv[3], x, y, theta, d, target)[0] > 0:
+            n2, a2, b2 = _band_contact(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, cap)
+        if n1 == 0 or n2 == 0:
+            return _TIP
     lo1 = max(a1 - 0.5, face_lo)
     hi1 = min(b1 + 0.5, face_hi)
     lo2 = max(a2 - 0.5, face_lo)
@@ -307,7 +327,7 @@ class GraspChecker:
 
     def _result(self, q, code, info) -> GraspCheck:
         q = tuple(float(v) for v in q)
-        if code in (_CT, _CO, _OOB, _NC1, _NC2):
+        if code in (_CT, _CO, _OOB, _NC1, _NC2, _TIP):
             return GraspCheck(q, _REASONS[code])
         lo1, hi1, lo2, hi2, overlap = info
         x, y, theta, d = q

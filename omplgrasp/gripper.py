@@ -25,6 +25,11 @@ from .errors import GripperError
 
 __all__ = ["Gripper", "Templates"]
 
+#: The band past a fingertip starts this far outside the gap (cells: jagged
+#: straight edges stay within it) and reaches this far past the tip.
+TIP_MARGIN = 1.0
+TIP_DEPTH = 3.0
+
 
 @dataclass(frozen=True)
 class Templates:
@@ -193,19 +198,32 @@ class Gripper:
 
     @property
     def contact_bands(self) -> Templates:
-        """The one-cell bands in front of each inner face (finger 1, finger 2).
+        """The one-cell bands in front of each inner face (finger 1, finger 2),
+        then the bands just past each fingertip, outside the gap.
 
-        A target cell whose centre lies in a band touches that finger.
+        A target cell whose centre lies in a face band touches that finger; one
+        in a tip band means the target widens past that fingertip (see
+        :mod:`omplgrasp.grasp`).
         """
 
         def make():
             a, b = self.face_extent
-            return Templates.build(
-                [
-                    [(1.0, -1.0, a), (0.0, -1.0, a), (0.0, -1.0, b), (1.0, -1.0, b)],
-                    [(-1.0, 1.0, a), (0.0, 1.0, a), (0.0, 1.0, b), (-1.0, 1.0, b)],
-                ]
-            )
+            bands = [
+                [(1.0, -1.0, a), (0.0, -1.0, a), (0.0, -1.0, b), (1.0, -1.0, b)],
+                [(-1.0, 1.0, a), (0.0, 1.0, a), (0.0, 1.0, b), (-1.0, 1.0, b)],
+            ]
+            _, _, s1, tip = self._finger2().bounds
+            if s1 > TIP_MARGIN:
+                for sign in (-1.0, 1.0):
+                    bands.append(
+                        [
+                            (sign * TIP_MARGIN, sign, tip),
+                            (sign * s1, sign, tip),
+                            (sign * s1, sign, tip + TIP_DEPTH),
+                            (sign * TIP_MARGIN, sign, tip + TIP_DEPTH),
+                        ]
+                    )
+            return Templates.build(bands)
 
         return self._memo("bands", make)
 

@@ -23,6 +23,7 @@ from ompl import util as ou
 from . import __version__
 from .candidates import focus_distance
 from .config import Config
+from .feasibility import diagnose
 from .grasp import GraspCheck
 from .ompl.space import segment_lengths
 from .planners import PotentialBestFirst, TwoPhasePlanner, lattice, make_pipeline
@@ -151,6 +152,12 @@ def run_problem(
         start=problem.start,
     )
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
+    reason = diagnose(problem)
+    if reason is not None:
+        res.status, res.reason = "infeasible", reason
+        res.stats["time_s"] = time.perf_counter() - t0
+        say(f"infeasible: {reason}")
+        return res
     params = dict(cfg.planner.params)
     if cfg.planner.name == "potential_bfs":
         params.setdefault("seed", cfg.planner.seed)

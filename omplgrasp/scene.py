@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -302,41 +303,55 @@ def _focus_points(target: np.ndarray, focus) -> tuple[tuple[float, float], ...]:
     return tuple((float(x), float(y)) for x, y in pts)
 
 
-def _png_size(head: bytes) -> tuple[int, int] | None:
-    if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
-        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
-    return None
+def header_size(path: str) -> tuple[int, int] | None:
+    """``(width, height)`` from the image file's header, without decoding the
+    pixels (Pillow reads PNG, JPEG, TIFF, BMP, ... headers lazily); None when
+    Pillow does not know the format.  Sizes beyond Pillow's own decompression
+    bomb limit raise ``PIL.Image.DecompressionBombError``."""
+    from PIL import Image
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(path) as im:
+                return tuple(im.size)
+    except Image.DecompressionBombError:
+        raise
+    except Exception:  # not an image Pillow knows: OpenCV decides
+        return None
 
 
 def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
     """Read a PNG/JPEG/TIFF/... image as it is stored (gray or colour, 8 or 16 bit).
 
-    PNG sizes are read from the header first, so an image of more than
-    ``max_pixels`` pixels is refused before it is decoded.
+    The size is read from the file's header first, so an image of more than
+    ``max_pixels`` pixels is refused before it is decoded (a guard against
+    decompression bombs).
     """
+    from PIL import Image
+
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise SceneError(f"scene.image: {path!r} does not exist or is not a file")
-    with open(path, "rb") as f:
-        head = f.read(32)
-    size = _png_size(head)
+    if os.path.getsize(path) == 0:
+        raise SceneError(f"scene.image: {path!r} is an empty file (zero size)")
+    too_big = f"more than scene.max_pixels ({max_pixels}); downscale it or raise the limit"
+    try:
+        size = header_size(path)
+    except Image.DecompressionBombError:
+        raise SceneError(f"scene.image: {path!r} has more than {2 * Image.MAX_IMAGE_PIXELS} pixels, {too_big}")
     if size is not None:
-        if size[0] * size[1] == 0:
-            raise SceneError(f"scene.image: {path!r} has zero size ({size[0]}x{size[1]})")
-        if size[0] * size[1] > max_pixels:
-            raise SceneError(
-                f"scene.image: {path!r} is {size[0]}x{size[1]} pixels, more than "
-                f"scene.max_pixels ({max_pixels}); downscale it or raise the limit"
-            )
+        w, h = size
+        if w * h == 0:
+            raise SceneError(f"scene.image: {path!r} has zero size ({w}x{h})")
+        if w * h > max_pixels:
+            raise SceneError(f"scene.image: {path!r} is {w}x{h} pixels, {too_big}")
     data = np.fromfile(path, np.uint8)
     img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if img is None or img.size == 0:
         raise SceneError(f"scene.image: cannot decode {path!r} as an image (PNG, JPEG, TIFF, BMP)")
     if img.shape[0] * img.shape[1] > max_pixels:
-        raise SceneError(
-            f"scene.image: {path!r} has more than scene.max_pixels ({max_pixels}) pixels; "
-            "downscale it or raise the limit"
-        )
+        raise SceneError(f"scene.image: {path!r} is {img.shape[1]}x{img.shape[0]} pixels, {too_big}")
     return img
 
 

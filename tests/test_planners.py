@@ -258,7 +258,9 @@ def _paper_runs(config: str):
         runs = []
         for seed in SEEDS:
             params = dict(cfg.planner.params, max_grasps=1)
-            c = cfg.with_planner("potential_bfs", seed=seed, time_limit=5.0, params=params)
+            c = cfg.with_planner(
+                "potential_bfs", seed=seed, time_limit=max(5.0, cfg.planner.time_limit), params=params
+            )
             problem = build_problem(c)
             runs.append((problem, run_problem(problem, c)))
         _PAPER_RUNS[config] = runs
@@ -370,8 +372,12 @@ def test_same_seed_same_path(box_problem_cfg):
 
 
 def _ring_problem() -> GraspProblem:
-    """The target inside a closed obstacle ring no finger fits in; free space around the start."""
+    """The target inside an obstacle ring no finger fits in; free space around the start.
+
+    A one-cell slit in the ring lets the free space in (so no up-front test
+    proves the target unreachable) but no part of the gripper through."""
     ring = shapely.Point(150, 150).buffer(24).difference(shapely.Point(150, 150).buffer(20))
+    ring = ring.difference(shapely.box(149.5, 120, 150.5, 132))
     scene = Scene.from_polygons(shapely.box(144, 144, 156, 156), [ring], shape=(300, 300))
     gripper = Gripper(finger_length=16, finger_thickness=3, palm_thickness=4, min_opening=0, max_opening=30)
     return GraspProblem(scene, gripper, start=(60.0, 60.0, 0.0, 30.0))
@@ -414,8 +420,10 @@ def test_time_limit_is_honoured():
 
 
 def test_exhausted_search_is_infeasible():
-    """A tiny pocket walled in on every side: the search runs out of configurations."""
+    """A tiny pocket walled in on every side but for a one-cell slit (free space
+    leaks out, the gripper does not): the search runs out of configurations."""
     frame = shapely.box(2, 2, 22, 22).difference(shapely.box(4, 4, 20, 20))
+    frame = frame.difference(shapely.box(11.5, 1, 12.5, 5))
     scene = Scene.from_polygons(shapely.box(30, 30, 35, 35), [frame], shape=(40, 40))
     gripper = Gripper(finger_length=6, finger_thickness=1.5, palm_thickness=1.5, min_opening=0, max_opening=6)
     problem = GraspProblem(scene, gripper, start=(12.0, 12.0, 0.0, 6.0))
