@@ -317,8 +317,12 @@ def header_size(path: str) -> tuple[int, int] | None:
                 return tuple(im.size)
     except Image.DecompressionBombError:
         raise
-    except Exception:  # not an image Pillow knows: OpenCV decides
-        return None
+    except Exception:  # Pillow refuses the header (zero size) or does not know the format
+        with open(path, "rb") as f:
+            head = f.read(24)
+        if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+            return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+        return None  # OpenCV decides
 
 
 def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
@@ -347,7 +351,13 @@ def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS)
         if w * h > max_pixels:
             raise SceneError(f"scene.image: {path!r} is {w}x{h} pixels, {too_big}")
     data = np.fromfile(path, np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    log = cv2.utils.logging
+    level = log.getLogLevel()
+    log.setLogLevel(log.LOG_LEVEL_SILENT)  # a broken file is reported below, in one line
+    try:
+        img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+    finally:
+        log.setLogLevel(level)
     if img is None or img.size == 0:
         raise SceneError(f"scene.image: cannot decode {path!r} as an image (PNG, JPEG, TIFF, BMP)")
     if img.shape[0] * img.shape[1] > max_pixels:
