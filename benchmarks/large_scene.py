@@ -102,7 +102,8 @@ def main() -> None:
         rows = {kind: measure(kind, args, image) for kind in ("image", "polygons")}
     print(f"{args.size}x{args.size} clutter scene, 20 obstacles, seed {args.seed}")
     print(f"reference (omplgrasp loaded, kernels compiled): peak {ref['peak_mb']:.0f} MB")
-    print(f"{'input':>9} {'status':>15} {'fields s':>9} {'1st grasp s':>12} {'total s':>8} {'peak MB':>8} {'/ ref':>6}")
+    head = ("input", "status", "fields s", "1st grasp s", "total s", "peak MB", "/ ref")
+    print(" ".join(f"{h:>{n}}" for h, n in zip(head, (9, 15, 9, 12, 8, 8, 6))))
     for kind, r in rows.items():
         first = "-" if r["first_grasp_s"] is None else f"{r['first_grasp_s']:.2f}"
         print(

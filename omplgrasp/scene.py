@@ -343,7 +343,8 @@ def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS)
     try:
         size = header_size(path)
     except Image.DecompressionBombError:
-        raise SceneError(f"scene.image: {path!r} has more than {2 * Image.MAX_IMAGE_PIXELS} pixels, {too_big}")
+        limit = 2 * Image.MAX_IMAGE_PIXELS
+        raise SceneError(f"scene.image: {path!r} has more than {limit} pixels, {too_big}") from None
     if size is not None:
         w, h = size
         if w * h == 0:

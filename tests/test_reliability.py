@@ -24,7 +24,13 @@ from omplgrasp.feasibility import diagnose, narrowest_width
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.problem import build_problem
 
-GRIPPER = {"finger_length": 20, "finger_thickness": 4, "palm_thickness": 4, "min_opening": 0, "max_opening": 40}
+GRIPPER = {
+    "finger_length": 20,
+    "finger_thickness": 4,
+    "palm_thickness": 4,
+    "min_opening": 0,
+    "max_opening": 40,
+}
 BASE = {
     "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
     "gripper": GRIPPER,
@@ -124,9 +130,17 @@ BAD = {
     "binary config": (_binary, "config", []),
     "top level not a mapping": (_list, "config", ["mapping"]),
     "unknown key": (lambda p: config(p, {"planer": {}}), "planer", ["did you mean 'planner'"]),
-    "unknown nested key": (lambda p: config(p, {"gripper": {"finger_lenght": 20}}), "gripper.finger_lenght", []),
+    "unknown nested key": (
+        lambda p: config(p, {"gripper": {"finger_lenght": 20}}),
+        "gripper.finger_lenght",
+        [],
+    ),
     "wrong type": (lambda p: config(p, {"gripper": {"finger_length": "long"}}), "gripper.finger_length", []),
-    "negative size": (lambda p: config(p, {"gripper": {"finger_thickness": -2}}), "gripper.finger_thickness", []),
+    "negative size": (
+        lambda p: config(p, {"gripper": {"finger_thickness": -2}}),
+        "gripper.finger_thickness",
+        [],
+    ),
     "zero size": (lambda p: config(p, {"gripper": {"finger_length": 0}}), "gripper.finger_length", []),
     "zero time limit": (lambda p: config(p, {"planner": {"time_limit": 0}}), "planner.time_limit", []),
     "max below min opening": (
@@ -135,13 +149,19 @@ BAD = {
         ["min_opening"],
     ),
     "start out of bounds": (lambda p: config(p, {"start": [500, 20, 0.0, 40]}), "start", ["outside"]),
-    "start off the grid in part": (lambda p: config(p, {"start": [3, 20, 0.0, 40]}), "start", ["off the grid"]),
+    "start off the grid in part": (
+        lambda p: config(p, {"start": [3, 20, 0.0, 40]}),
+        "start",
+        ["off the grid"],
+    ),
     "start in collision": (lambda p: config(p, {"start": [60, 60, 0.0, 40]}), "start", ["target"]),
     "start on an obstacle": (
         lambda p: config(
             p,
             {
-                "scene": {"polygons": {**BASE["scene"]["polygons"], "obstacles": [[[50, 10], [70, 10], [70, 30]]]}},
+                "scene": {
+                    "polygons": {**BASE["scene"]["polygons"], "obstacles": [[[50, 10], [70, 10], [70, 30]]]}
+                },
             },
         ),
         "start",
@@ -189,7 +209,9 @@ BAD = {
         ["no object"],
     ),
     "target label matches nothing": (
-        lambda p: config(p, {"scene": {"polygons": None, "image": image(p, "a.png"), "target": {"label": 9}}}),
+        lambda p: config(
+            p, {"scene": {"polygons": None, "image": image(p, "a.png"), "target": {"label": 9}}}
+        ),
         "scene.target",
         ["label"],
     ),
@@ -247,7 +269,11 @@ def test_large_image_is_refused_before_decoding(tmp_path, monkeypatch, capsys, e
 def test_image_at_the_pixel_limit_is_read(tmp_path):
     name = image(tmp_path, "ok.tif", size=(80, 100))
     cfg = parse_config(
-        {**copy.deepcopy(BASE), "scene": {"image": str(tmp_path / name), "max_pixels": 8000}, "start": [50, 15, 0, 40]}
+        {
+            **copy.deepcopy(BASE),
+            "scene": {"image": str(tmp_path / name), "max_pixels": 8000},
+            "start": [50, 15, 0, 40],
+        }
     )
     assert build_problem(cfg).scene.shape == (80, 100)
 
@@ -264,15 +290,15 @@ def run_json(tmp_path: Path, changes: dict, capsys) -> tuple[int, dict]:
     return code, doc
 
 
-RING = (
-    "POLYGON ((40 40, 80 40, 80 80, 40 80, 40 40), (44 44, 76 44, 76 76, 44 76, 44 44))"  # a closed wall
-)
+RING = "POLYGON ((40 40, 80 40, 80 80, 40 80, 40 40), (44 44, 76 44, 76 76, 44 76, 44 44))"  # a closed wall
 
 
 def test_enclosed_target_is_infeasible_and_says_unreachable(tmp_path, capsys):
     target = [[55, 55], [65, 55], [65, 65], [55, 65]]
     code, doc = run_json(
-        tmp_path, {"scene": {"polygons": {"shape": [120, 120], "target": target, "obstacles": [RING]}}}, capsys
+        tmp_path,
+        {"scene": {"polygons": {"shape": [120, 120], "target": target, "obstacles": [RING]}}},
+        capsys,
     )
     assert code == 1 and doc["status"] == "infeasible" and doc["grasps"] == [] and doc["path"] == []
     assert doc["reason"].startswith("unreachable: the target is enclosed by obstacles")
@@ -318,7 +344,11 @@ def test_wide_target_with_a_narrow_part_is_not_called_too_wide():
     """A T: wider than the opening in every direction, but its stem can be grasped."""
     tee = [[10, 20], [110, 20], [110, 60], [75, 60], [75, 110], [45, 110], [45, 60], [10, 60]]
     cfg = parse_config(
-        {**copy.deepcopy(BASE), "scene": {"polygons": {"shape": [140, 120], "target": tee}}, "start": [60, 124, 3.14, 40]}
+        {
+            **copy.deepcopy(BASE),
+            "scene": {"polygons": {"shape": [140, 120], "target": tee}},
+            "start": [60, 124, 3.14, 40],
+        }
     )
     problem = build_problem(cfg)
     assert narrowest_width(problem.scene.target) > 40
@@ -377,7 +407,14 @@ def test_target_filling_the_border_row_cannot_be_grasped_across_it():
 
 def test_one_cell_target():
     problem, res = _plan(
-        {"scene": {"polygons": {"shape": [120, 120], "target": [[59.6, 59.6], [60.4, 59.6], [60.4, 60.4], [59.6, 60.4]]}}}
+        {
+            "scene": {
+                "polygons": {
+                    "shape": [120, 120],
+                    "target": [[59.6, 59.6], [60.4, 59.6], [60.4, 60.4], [59.6, 60.4]],
+                }
+            }
+        }
     )
     assert problem.scene.target_area == 1
     _assert_valid(problem, res)
