@@ -140,8 +140,15 @@ def run_problem(
     *,
     t0: float | None = None,
     progress: Callable[[str], None] | None = None,
+    termination: Callable[[], bool] | ob.PlannerTerminationCondition | None = None,
 ) -> PlanResult:
-    """Run the configured planner on a built problem; re-check what it found."""
+    """Run the configured planner on a built problem; re-check what it found.
+
+    ``termination`` (a function that says when to stop, or an OMPL
+    termination condition) replaces the default, ``planner.time_limit``
+    seconds from ``t0``: a count of calls, for example, makes the search the
+    same on every machine.
+    """
     t0 = time.perf_counter() if t0 is None else t0
     say = progress or (lambda _msg: None)
     res = PlanResult(
@@ -168,7 +175,13 @@ def run_problem(
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
-    status = problem.ss.solve(ob.timedPlannerTerminationCondition(_remaining(cfg, t0)))
+    if termination is None:
+        ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
+    elif isinstance(termination, ob.PlannerTerminationCondition):
+        ptc = termination
+    else:
+        ptc = ob.PlannerTerminationCondition(termination)
+    status = problem.ss.solve(ptc)
     st = planner.stats()
     for key in (
         "expansions",

@@ -22,14 +22,14 @@ import shapely
 import shapely.affinity
 from ompl import base as ob
 from ompl import geometric as og
+from support import checked_states, fcl_with_band
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.config import load_config, parse_config
 from omplgrasp.errors import PlanningError
 from omplgrasp.gripper import Gripper
 from omplgrasp.ompl import PathLengthObjective, pregrasp_goal
-from omplgrasp.ompl.space import interpolate, segment_lengths
-from omplgrasp.ompl.validity import FclCollider, mask_polygons
+from omplgrasp.ompl.validity import FclCollider
 from omplgrasp.plan import PlanResult, run_problem, verify_path
 from omplgrasp.planners import PLANNERS, PotentialBestFirst, TwoPhasePlanner, make_planner
 from omplgrasp.planners.potential_bfs import PARAMETERS as BFS_PARAMETERS
@@ -285,45 +285,16 @@ def test_paper_config_finds_a_stable_grasp_for_every_seed(config):
         assert verify_path(problem, res.path) == -1, (config, seed)
 
 
-def _checked_states(problem: GraspProblem, path: np.ndarray) -> np.ndarray:
-    """The path's states and those OMPL checks along each motion (its resolution)."""
-    seg = segment_lengths(problem.si)
-    out = [path[:1]]
-    for q1, q2 in zip(path[:-1], path[1:]):
-        n = max(
-            1,
-            math.ceil(math.hypot(q2[0] - q1[0], q2[1] - q1[1]) / seg[0]),
-            math.ceil(abs(math.remainder(q2[2] - q1[2], 2 * math.pi)) / seg[1]),
-            math.ceil(abs(q2[3] - q1[3]) / seg[2]),
-        )
-        out.append(interpolate(q1, q2, n)[1:])
-    return np.concatenate(out)
-
-
-def _fcl_with_band(problem: GraspProblem) -> FclCollider:
-    """FCL against the scene's polygons shrunk by one cell, on a grid one cell wider
-    all round: the grid and the polygons through the boundary cells' centres may
-    differ by up to a cell (see test_ompl_plugin), this allows exactly that."""
-    scene = problem.scene
-    h, w = scene.shape
-    polys = []
-    for p in mask_polygons(scene.target) + mask_polygons(scene.obstacles):
-        inner = p.buffer(-1.0)
-        polys += [q for q in getattr(inner, "geoms", [inner]) if not q.is_empty]
-    polys = [shapely.affinity.translate(p, 1.0, 1.0) for p in polys]
-    return FclCollider((h + 2, w + 2), problem.gripper, polys)
-
-
 @pytest.mark.parametrize("config", PAPER_CONFIGS)
 def test_paper_config_paths_are_collision_free_by_fcl(config):
     runs = _paper_runs(config)
     problem0 = runs[0][0]
-    fcl = _fcl_with_band(problem0)
+    fcl = fcl_with_band(problem0)
     exact = FclCollider.from_scene(problem0.scene, problem0.gripper)
     checked = near = 0
     for seed, (problem, res) in zip(SEEDS, runs):
         assert res.solved
-        for q in _checked_states(problem, res.path):
+        for q in checked_states(problem, res.path):
             checked += 1
             shifted = (q[0] + 1.0, q[1] + 1.0, q[2], q[3])
             assert fcl.is_free(shifted), (config, seed, tuple(q))

@@ -1,0 +1,43 @@
+"""Helpers shared by the tests: the states OMPL checks along a path, and an
+FCL collider independent of the grid that allows for its one-cell rounding."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+import shapely.affinity
+
+from omplgrasp.ompl.space import interpolate, segment_lengths
+from omplgrasp.ompl.validity import FclCollider, mask_polygons
+from omplgrasp.problem import GraspProblem
+
+
+def checked_states(problem: GraspProblem, path: np.ndarray) -> np.ndarray:
+    """The path's states and those OMPL checks along each motion (its resolution)."""
+    seg = segment_lengths(problem.si)
+    out = [path[:1]]
+    for q1, q2 in zip(path[:-1], path[1:]):
+        n = max(
+            1,
+            math.ceil(math.hypot(q2[0] - q1[0], q2[1] - q1[1]) / seg[0]),
+            math.ceil(abs(math.remainder(q2[2] - q1[2], 2 * math.pi)) / seg[1]),
+            math.ceil(abs(q2[3] - q1[3]) / seg[2]),
+        )
+        out.append(interpolate(q1, q2, n)[1:])
+    return np.concatenate(out)
+
+
+def fcl_with_band(problem: GraspProblem) -> FclCollider:
+    """FCL against the scene's polygons shrunk by one cell, on a grid one cell wider
+    all round: the grid and the polygons through the boundary cells' centres may
+    differ by up to a cell (see test_ompl_plugin), this allows exactly that."""
+    scene = problem.scene
+    h, w = scene.shape
+    polys = []
+    for p in mask_polygons(scene.target) + mask_polygons(scene.obstacles):
+        inner = p.buffer(-1.0)
+        polys += [q for q in getattr(inner, "geoms", [inner]) if not q.is_empty]
+    polys = [shapely.affinity.translate(p, 1.0, 1.0) for p in polys]
+    return FclCollider((h + 2, w + 2), problem.gripper, polys)

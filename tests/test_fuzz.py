@@ -1,0 +1,217 @@
+"""Invariants under fuzzing: random scenes, grippers and starts (hypothesis, seeded).
+
+Whatever the scene, planning either raises one of the typed errors or returns
+a result whose every grasp re-verifies as stable and collision-free, whose
+path runs from the start to the best grasp with every checked state free by
+FCL (independent of the grid), and which is the same for the same seed.  The
+search is stopped by a count of termination calls, not the clock, so each
+example does the same work on every machine.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from ompl import base as ob
+from shapely import affinity
+
+from omplgrasp.config import parse_config
+from omplgrasp.errors import OmplgraspError
+from omplgrasp.plan import run_problem, same_q, verify_path
+from omplgrasp.problem import build_problem
+from omplgrasp.warmup import warmup
+from support import checked_states, fcl_with_band
+
+STATUSES = {"exact_solution", "timeout", "infeasible"}
+FUZZ = settings(
+    max_examples=30,
+    derandomize=True,  # seeded: the same examples on every run
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    database=None,
+)
+
+
+@st.composite
+def shapes(draw, h: int, w: int, small: float, large: float):
+    kind = draw(st.sampled_from(["box", "disc", "hull"]))
+    cx = draw(st.floats(0.1 * w, 0.9 * w))
+    cy = draw(st.floats(0.1 * h, 0.9 * h))
+    a = draw(st.floats(small, large))
+    b = draw(st.floats(small, large))
+    if kind == "box":
+        g = shapely.box(cx - a / 2, cy - b / 2, cx + a / 2, cy + b / 2)
+    elif kind == "disc":
+        g = affinity.scale(shapely.Point(cx, cy).buffer(1.0, quad_segs=8), a / 2, b / 2)
+    else:
+        pts = draw(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=3, max_size=8))
+        g = shapely.MultiPoint([(cx + a * u / 2, cy + b * v / 2) for u, v in pts]).convex_hull.buffer(0.6)
+    return affinity.rotate(g, draw(st.floats(0, 180)), origin=(cx, cy))
+
+
+@st.composite
+def problems(draw):
+    h = draw(st.integers(48, 96))
+    w = draw(st.integers(48, 96))
+    t = draw(st.floats(1.5, 5))
+    length = draw(st.floats(4, 20))
+    max_opening = draw(st.floats(4, 36))
+    gripper = {
+        "finger_length": length,
+        "finger_thickness": t,
+        "palm_thickness": draw(st.floats(1.5, 5)),
+        "min_opening": draw(st.sampled_from([0.0, 0.25 * max_opening])),
+        "max_opening": max_opening,
+    }
+    target = draw(shapes(h, w, 1.5, 30))
+    obstacles = draw(st.lists(shapes(h, w, 2, 20), max_size=5))
+    start = [
+        draw(st.floats(0, w - 1)),
+        draw(st.floats(0, h - 1)),
+        draw(st.floats(-math.pi, math.pi)),
+        draw(st.floats(gripper["min_opening"], max_opening)),
+    ]
+    return {
+        "scene": {"polygons": {"shape": [h, w], "target": target.wkt, "obstacles": [o.wkt for o in obstacles]}},
+        "gripper": gripper,
+        # mostly a free start found by :func:`free_start`; else the drawn one, often invalid
+        "start": start if draw(st.integers(0, 3)) == 3 else "free",
+        "planner": {"name": "potential_bfs", "seed": draw(st.integers(1, 1000)), "time_limit": 60.0},
+    }
+
+
+def free_start(raw: dict) -> dict:
+    """``raw`` with ``start: free`` replaced by the first collision-free one of
+    a seeded sample of configurations (the drawn start kept if none is free)."""
+    if raw["start"] != "free":
+        return raw
+    from omplgrasp.collision import GridCollider
+    from omplgrasp.problem import build_gripper, build_scene
+
+    raw = copy.deepcopy(raw)
+    probe = parse_config({**raw, "start": None})
+    scene, gripper = build_scene(probe), build_gripper(probe)
+    h, w = scene.shape
+    rng = np.random.default_rng(raw["planner"]["seed"])
+    qs = rng.uniform([0, 0, -math.pi, gripper.min_opening], [w - 1, h - 1, math.pi, gripper.max_opening], (400, 4))
+    free = np.flatnonzero(GridCollider(scene, gripper).codes(qs) == 0)
+    raw["start"] = [float(v) for v in qs[free[0]]] if len(free) else [0.0, 0.0, 0.0, gripper.max_opening]
+    return raw
+
+
+def counted(n: int):
+    """A termination condition that says stop at its n-th call (and after)."""
+    calls = {"n": 0, "after": 0}
+
+    def stop() -> bool:
+        calls["n"] += 1
+        if calls["n"] > n:
+            calls["after"] += 1
+        return calls["n"] >= n
+
+    return stop, calls
+
+
+def solve(raw, calls: int = 40):
+    """(problem, result) or None when the config or scene is refused (typed error)."""
+    try:
+        cfg = parse_config(free_start(raw))
+        problem = build_problem(cfg)
+    except OmplgraspError as e:
+        assert str(e) and "\n" not in str(e)
+        return None
+    stop, _ = counted(calls)
+    return problem, run_problem(problem, cfg, termination=stop)
+
+
+def check_result(problem, res) -> None:
+    assert res.status in STATUSES
+    if not res.solved:
+        assert res.grasps == [] and len(res.path) == 0 and res.reason
+        return
+    h, w = problem.scene.shape
+    for g in res.grasps:
+        check = problem.checker.check(g.q)
+        assert check.stable, (g.q, check.reason)
+        assert problem.collider.is_free(g.q)
+    path = np.asarray(res.path)
+    assert same_q(path[0], problem.start)
+    assert same_q(path[-1], res.grasps[0].q)
+    assert ((path[:, 0] >= 0) & (path[:, 0] <= w - 1) & (path[:, 1] >= 0) & (path[:, 1] <= h - 1)).all()
+    assert verify_path(problem, path) == -1
+    fcl = fcl_with_band(problem)
+    for q in checked_states(problem, path):
+        assert fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3])), tuple(q)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _kernels():
+    warmup()
+
+
+@FUZZ
+@given(problems())
+def test_random_problems_keep_the_invariants(raw):
+    out = solve(raw)
+    if out is not None:
+        check_result(*out)
+
+
+@settings(FUZZ, max_examples=12)
+@given(problems())
+def test_same_seed_same_result(raw):
+    first = solve(copy.deepcopy(raw))
+    if first is None:
+        return
+    second = solve(copy.deepcopy(raw))
+    a, b = first[1], second[1]
+    assert (a.status, a.reason) == (b.status, b.reason)
+    assert [g.q for g in a.grasps] == [g.q for g in b.grasps]
+    assert np.array_equal(a.path, b.path)
+
+
+@settings(FUZZ, max_examples=12)
+@given(problems(), st.integers(1, 60))
+def test_solve_stops_when_told(raw, n):
+    """After the termination condition first says stop, the search asks once
+    more at most and expands nothing more (the time it then takes is measured
+    by benchmarks/termination.py)."""
+    try:
+        problem = build_problem(parse_config(free_start(raw)))
+    except OmplgraspError:
+        return
+    from omplgrasp.planners import make_planner
+
+    planner = make_planner("potential_bfs", problem.si, {"seed": 1})
+    problem.ss.setPlanner(planner)
+    stop, calls = counted(n)
+    seen = {}
+
+    def watch() -> bool:
+        done = stop()
+        if done and not seen:
+            seen["counters"] = planner._tree.counters.copy()
+        return done
+
+    problem.ss.solve(ob.PlannerTerminationCondition(watch))
+    assert calls["after"] <= 1
+    if seen:
+        assert np.array_equal(planner._tree.counters, seen["counters"])
+
+
+def test_fuzz_scenes_are_not_all_refused():
+    """The strategies make real problems: most examples plan, some find grasps."""
+    from hypothesis import find
+
+    solved = find(
+        problems(),
+        lambda raw: (out := solve(raw)) is not None and out[1].solved,
+        settings=settings(FUZZ, max_examples=200),
+    )
+    assert solved["scene"]["polygons"]["target"]
