@@ -13,7 +13,7 @@ A finger pressed on the target only where the target widens past its tip
 (a corner or a wedge wider than the gap) touches it with the tip's edge, not
 its face: the force is not along the closing axis and the target slips out.
 So when target cells lie just past a fingertip, outside the gap, the contacts
-in the last cell of that face do not count (``Reason.TIP_CONTACT`` when none
+within 1.5 cells of that fingertip do not count (``Reason.TIP_CONTACT`` when none
 are left).  This is what keeps a target wider than ``max_opening`` in every
 direction from being "grasped" at a corner.
 """
@@ -58,6 +58,9 @@ _REASONS = {
     _OOB: Reason.OUT_OF_BOUNDS,
     _TIP: Reason.TIP_CONTACT,
 }
+#: Contacts this close to a fingertip (cells) are the tip's, not the face's.
+TIP_ZONE = 1.5
+
 _FOOTPRINT_REASON = {
     Footprint.OUT_OF_BOUNDS: _OOB,
     Footprint.HITS_OBSTACLE: _CO,
@@ -128,7 +131,7 @@ def _evaluate(
     if n2 == 0:
         return _NC2
     if bnv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
-        cap = face_hi - 1.0
+        cap = face_hi - TIP_ZONE
         if b1 > cap and _band_contact(bu0[2], bsg[2], bv[2], bnv[2], x, y, theta, d, target)[0] > 0:
             n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, cap)
         if b2 > cap and _band_contact(bu0[3], bsg[3], bv[3], bnv[3], x, y, theta, d, target)[0] > 0:

@@ -28,7 +28,7 @@ __all__ = ["Gripper", "Templates"]
 #: The band past a fingertip starts this far outside the gap (cells: jagged
 #: straight edges stay within it) and reaches this far past the tip.
 TIP_MARGIN = 1.0
-TIP_DEPTH = 3.0
+TIP_DEPTH = 5.0
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@ import math
 
 import pytest
 import shapely
+import shapely.affinity
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.fields import focus_field
@@ -117,3 +118,62 @@ def test_enumeration_respects_obstacles(gripper):
         orientations=4,
     )
     assert any(abs(math.cos(c.q[2])) == pytest.approx(1.0) for c in free)
+
+
+# -- fingertips: a target that widens past the tips is pinched, not held -----------------------
+def _wedge(half_angle_deg: float, rot: float = 0.0) -> Scene:
+    """A wedge, apex (100, 60) towards the palm, opening along the rotated +v axis."""
+    a, apex, h = math.radians(half_angle_deg), (100, 60), 120
+    tri = shapely.Polygon([apex, (100 + h * math.tan(a), 60 + h), (100 - h * math.tan(a), 60 + h)])
+    return Scene.from_polygons(shapely.affinity.rotate(tri, math.degrees(rot), origin=apex), shape=(220, 200))
+
+
+def _close_past_apex(scene: Scene, gripper: Gripper, rot: float, depth: float):
+    """Close the fingers with their tips ``depth`` cells past the apex."""
+    vx, vy = -math.sin(rot), math.cos(rot)
+    x, y = 100 + (depth - gripper.finger_length / 2) * vx, 60 + (depth - gripper.finger_length / 2) * vy
+    return close_fingers(scene, gripper, (x, y, rot, gripper.max_opening))
+
+
+@pytest.mark.parametrize("rot", [0.0, 0.3, 0.7, 2.0])
+@pytest.mark.parametrize("depth", [5.0, 10.0, 15.0, 20.0])
+@pytest.mark.parametrize("half_angle", [30.0, 45.0])
+def test_corner_pinched_by_the_fingertips_is_not_stable(gripper, half_angle, rot, depth):
+    check = _close_past_apex(_wedge(half_angle, rot), gripper, rot, depth)
+    assert check.reason is Reason.TIP_CONTACT, check
+
+
+@pytest.mark.parametrize("rot", [0.0, 0.3, 0.7])
+@pytest.mark.parametrize("depth", [5.0, 10.0, 15.0, 20.0])
+def test_shallow_wedge_along_the_faces_is_stable(gripper, rot, depth):
+    """Nearly parallel sides (5 degrees): a face contact, the tip rule keeps out of it."""
+    assert _close_past_apex(_wedge(5.0, rot), gripper, rot, depth).stable
+
+
+@pytest.mark.parametrize("rot", [0.0, 0.4, 1.1, 2.5])
+def test_parallel_sides_continuing_past_the_tips_are_stable(gripper, rot):
+    """A long bar grasped across with its sides running on past the fingertips."""
+    # fingers along y from 55 to 85 (palm above), the bar from y = 60 on far past the tips
+    bar = shapely.affinity.rotate(shapely.box(90, 60, 110, 200), math.degrees(rot), origin=(100, 70))
+    scene = Scene.from_polygons(bar, shape=(280, 280))
+    check = close_fingers(scene, gripper, (100, 70, rot, 60.0))
+    assert check.stable, check
+    assert check.overlap >= 10
+
+
+def test_stem_under_a_crossbar_just_past_the_tips_is_stable(gripper):
+    """A T: the fingers hold the stem, their tips one cell short of the wide bar."""
+    tee = shapely.box(20, 20, 180, 50).union(shapely.box(90, 50, 110, 80))
+    scene = Scene.from_polygons(tee, shape=(160, 200))
+    # theta = pi: fingertips point up (-y) towards the bar, tips at y = 51; palm below the stem
+    check = close_fingers(scene, gripper, (100, 66, math.pi, 60.0))
+    assert check.stable, check
+    assert check.q[3] == pytest.approx(21.0)
+
+
+def test_big_square_has_no_stable_grasp_for_a_small_gripper():
+    scene = Scene.from_polygons(shapely.box(40, 40, 120, 120), shape=(160, 160))
+    g = Gripper(finger_length=20, finger_thickness=4, palm_thickness=4, min_opening=0, max_opening=40)
+    checker = GraspChecker(scene, g)
+    vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
+    assert enumerate_grasps(checker, vf) == []
