@@ -6,7 +6,11 @@ when it first returns true; the latency is the time from then until
 path to OMPL).  The target is at most 50 ms; the ratio printed is the worst
 latency over it.
 
-    python benchmarks/termination.py [--sizes 256,512,1024] [--stops 0.05,0.2,1] [--planners potential_bfs,rrtconnect]
+    python benchmarks/termination.py [--sizes 256,512,1024] [--stops 0.05,0.2,1]
+                                     [--planners potential_bfs,rrtconnect] [--seeds 3]
+
+Runs that finish before the stop time (the condition never said stop) are
+counted apart and left out of the latencies.
 """
 
 from __future__ import annotations
@@ -18,7 +22,9 @@ import time
 TARGET_S = 0.050
 
 
-def latency(raw: dict, planner_name: str, stop_after: float) -> tuple[float, str]:
+def latency(raw: dict, planner_name: str, stop_after: float) -> float | None:
+    """Seconds from the condition's first "stop" to the return of ``solve``;
+    None when ``solve`` returned before it said stop."""
     from ompl import base as ob
 
     from omplgrasp.config import parse_config
@@ -39,9 +45,9 @@ def latency(raw: dict, planner_name: str, stop_after: float) -> tuple[float, str
             return True
         return False
 
-    status = problem.ss.solve(ob.PlannerTerminationCondition(stop))
+    problem.ss.solve(ob.PlannerTerminationCondition(stop))
     end = time.perf_counter()
-    return (end - fired["t"] if fired else 0.0), str(status)
+    return end - fired["t"] if fired else None
 
 
 def main() -> None:
@@ -60,7 +66,7 @@ def main() -> None:
     ou.setLogLevel(ou.LOG_ERROR)
     warmup()
     worst = 0.0
-    print(f"{'planner':>14} {'grid':>6} {'stop s':>7} {'median ms':>10} {'max ms':>8}")
+    print(f"{'planner':>14} {'grid':>6} {'stop s':>7} {'stopped':>8} {'median ms':>10} {'max ms':>8}")
     for name in args.planners.split(","):
         for size in (int(v) for v in args.sizes.split(",")):
             for stop in (float(v) for v in args.stops.split(",")):
@@ -68,11 +74,13 @@ def main() -> None:
                 for seed in range(1, args.seeds + 1):
                     raw = scene(size / BASE, 20, seed)
                     raw["planner"]["params"] = {"max_grasps": 10**6} if name == "potential_bfs" else {}
-                    runs.append(latency(raw, name, stop)[0])
-                worst = max(worst, max(runs))
+                    runs.append(latency(raw, name, stop))
+                stopped = [r for r in runs if r is not None]
+                worst = max([worst, *stopped])
+                med = f"{1e3 * statistics.median(stopped):.1f}" if stopped else "-"
+                top = f"{1e3 * max(stopped):.1f}" if stopped else "-"
                 print(
-                    f"{name:>14} {size:>6} {stop:>7.2f} {1e3 * statistics.median(runs):>10.1f} "
-                    f"{1e3 * max(runs):>8.1f}"
+                    f"{name:>14} {size:>6} {stop:>7.2f} {len(stopped):>5}/{len(runs):<2} {med:>10} {top:>8}"
                 )
     verdict = "met" if worst <= TARGET_S else "MISSED"
     print(f"worst latency {1e3 * worst:.1f} ms = {worst / TARGET_S:.2f} x the 50 ms target: {verdict}")

@@ -361,7 +361,16 @@ def test_shipped_config_loads(path):
 def test_shipped_potential_config_finds_a_stable_grasp(path, tmp_path, capsys):
     json_path = tmp_path / "result.json"
     # the config's own time limit; the first grasp is enough here
-    argv = ["plan", str(path), "--set", "planner.params.max_grasps=1", *NO_PNG, "--json", str(json_path), "--quiet"]
+    argv = [
+        "plan",
+        str(path),
+        "--set",
+        "planner.params.max_grasps=1",
+        *NO_PNG,
+        "--json",
+        str(json_path),
+        "--quiet",
+    ]
     assert main(argv) == 0
     assert capsys.readouterr().err == ""
     doc = json.loads(json_path.read_text())

@@ -20,13 +20,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ompl import base as ob
 from shapely import affinity
+from support import checked_states, fcl_with_band
 
 from omplgrasp.config import parse_config
 from omplgrasp.errors import OmplgraspError
 from omplgrasp.plan import run_problem, same_q, verify_path
 from omplgrasp.problem import build_problem
 from omplgrasp.warmup import warmup
-from support import checked_states, fcl_with_band
 
 STATUSES = {"exact_solution", "timeout", "infeasible"}
 FUZZ = settings(
@@ -78,7 +78,9 @@ def problems(draw):
         draw(st.floats(gripper["min_opening"], max_opening)),
     ]
     return {
-        "scene": {"polygons": {"shape": [h, w], "target": target.wkt, "obstacles": [o.wkt for o in obstacles]}},
+        "scene": {
+            "polygons": {"shape": [h, w], "target": target.wkt, "obstacles": [o.wkt for o in obstacles]}
+        },
         "gripper": gripper,
         # mostly a free start found by :func:`free_start`; else the drawn one, often invalid
         "start": start if draw(st.integers(0, 3)) == 3 else "free",
@@ -99,7 +101,9 @@ def free_start(raw: dict) -> dict:
     scene, gripper = build_scene(probe), build_gripper(probe)
     h, w = scene.shape
     rng = np.random.default_rng(raw["planner"]["seed"])
-    qs = rng.uniform([0, 0, -math.pi, gripper.min_opening], [w - 1, h - 1, math.pi, gripper.max_opening], (400, 4))
+    qs = rng.uniform(
+        [0, 0, -math.pi, gripper.min_opening], [w - 1, h - 1, math.pi, gripper.max_opening], (400, 4)
+    )
     free = np.flatnonzero(GridCollider(scene, gripper).codes(qs) == 0)
     raw["start"] = [float(v) for v in qs[free[0]]] if len(free) else [0.0, 0.0, 0.0, gripper.max_opening]
     return raw
