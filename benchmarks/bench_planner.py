@@ -59,6 +59,8 @@ def search_throughput(seconds: float = 2.0) -> float:
     from omplgrasp.config import parse_config
 
     ring = shapely.box(110, 110, 210, 210).difference(shapely.box(116, 116, 204, 204))
+    # a one-cell slit: free space leaks in (no up-front proof of infeasibility), the gripper does not
+    ring = ring.difference(shapely.box(159.5, 100, 160.5, 120))
     cfg = parse_config(
         {
             "scene": {

@@ -322,6 +322,13 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         if mp is not None:
             scene_kw["max_pixels"] = mp
     scene = SceneConfig(**scene_kw)
+    shape = (scene.polygons or {}).get("shape")
+    if isinstance(shape, (list, tuple)) and len(shape) == 2 and all(isinstance(v, int) for v in shape):
+        if shape[0] * shape[1] > scene.max_pixels:
+            p.add(
+                f"scene.polygons.shape: {shape[0]}x{shape[1]} cells is more than scene.max_pixels "
+                f"({scene.max_pixels}); use a coarser grid or raise the limit"
+            )
 
     # -- gripper ------------------------------------------------------------------
     g = _section(p, raw.get("gripper"), "gripper", GripperConfig)
@@ -349,8 +356,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
                 gk["max_opening"] = v * scale
     if "face_points" in g:
         v = _number(p, "gripper.face_points", g["face_points"], integer=True)
-        if v is not None and v < 2:
-            p.add(f"gripper.face_points: {v} must be >= 2")
+        if v is not None and not 2 <= v <= 1000:
+            p.add(f"gripper.face_points: {v} must be 2 .. 1000")
         elif v is not None:
             gk["face_points"] = v
     if "min_overlap" in g:
@@ -423,7 +430,9 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     for k in ("orientations", "goals"):
         if k in pl:
             v = _number(p, f"planner.{k}", pl[k], positive=True, integer=True)
-            if v is not None:
+            if v is not None and v > 3600:
+                p.add(f"planner.{k}: {v} must be at most 3600")
+            elif v is not None:
                 pk[k] = v
     planner = PlannerConfig(**pk)
 

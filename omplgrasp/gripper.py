@@ -117,8 +117,8 @@ class Gripper:
                 f"gripper.max_opening: {self.max_opening!r} must be > gripper.min_opening "
                 f"({self.min_opening!r})"
             )
-        if not (isinstance(self.face_points, int) and self.face_points >= 2):
-            raise GripperError(f"gripper.face_points: {self.face_points!r} must be an integer >= 2")
+        if not (isinstance(self.face_points, int) and 2 <= self.face_points <= 1000):
+            raise GripperError(f"gripper.face_points: {self.face_points!r} must be an integer 2 .. 1000")
         if self.finger_polygon is not None:
             self._check_finger_polygon()
 

@@ -219,3 +219,83 @@ def test_fuzz_scenes_are_not_all_refused():
         settings=settings(FUZZ, max_examples=200),
     )
     assert solved["scene"]["polygons"]["target"]
+
+
+# -- random values for the config's keys -------------------------------------------------------
+KEYS = [
+    "units",
+    "scene.polygons.shape",
+    "scene.polygons.target",
+    "scene.polygons.obstacles",
+    "scene.focus",
+    "scene.exclude_contour",
+    "scene.resolution_m",
+    "scene.target",
+    "scene.max_pixels",
+    "gripper.finger_length",
+    "gripper.finger_thickness",
+    "gripper.palm_thickness",
+    "gripper.min_opening",
+    "gripper.max_opening",
+    "gripper.face_points",
+    "gripper.min_overlap",
+    "gripper.finger_polygon",
+    "fields.connectivity",
+    "fields.alpha",
+    "fields.beta",
+    "start",
+    "planner.name",
+    "planner.time_limit",
+    "planner.seed",
+    "planner.params",
+    "planner.orientations",
+    "planner.goals",
+    "output.json",
+]
+VALUES = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 400),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=6),
+    st.lists(st.one_of(st.integers(-5, 200), st.floats(-5, 200)), max_size=5),
+    st.lists(st.lists(st.integers(0, 120), min_size=2, max_size=2), max_size=5),
+    st.dictionaries(
+        st.sampled_from(["select", "label", "point", "max_grasps", "range", "x"]), st.integers(-2, 50)
+    ),
+)
+VALID = {
+    "scene": {"polygons": {"shape": [90, 90], "target": [[35, 40], [55, 40], [55, 60], [35, 60]]}},
+    "gripper": {
+        "finger_length": 16,
+        "finger_thickness": 3,
+        "palm_thickness": 3,
+        "min_opening": 0,
+        "max_opening": 30,
+    },
+    "start": [45, 12, 0.0, 30],
+    "planner": {"name": "potential_bfs", "time_limit": 5.0},
+}
+
+
+@settings(FUZZ, max_examples=150)
+@given(st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1, max_size=3))
+def test_random_config_values_give_typed_errors_or_a_plan(changes):
+    from omplgrasp.config import set_key
+    from omplgrasp.errors import ConfigError
+
+    raw = copy.deepcopy(VALID)
+    try:
+        for key, value in changes:
+            set_key(raw, key, value)
+        cfg = parse_config(raw)
+    except ConfigError as e:
+        assert e.problems and all(p and "\n" not in p for p in e.problems)
+        return
+    try:
+        problem = build_problem(cfg)
+    except OmplgraspError as e:
+        assert str(e) and "\n" not in str(e)
+        return
+    stop, _ = counted(5)
+    check_result(problem, run_problem(problem, cfg, termination=stop))

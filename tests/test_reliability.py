@@ -228,6 +228,30 @@ BAD = {
         ["100x80", "max_pixels"],
     ),
     "bad --set value": (lambda p: config(p), "gripper.max_opening", ["-3"]),
+    # sizes that would exhaust memory or time
+    "huge face_points": (
+        lambda p: config(p, {"gripper": {"face_points": 28703393142}}),
+        "gripper.face_points",
+        [],
+    ),
+    "huge grid": (
+        lambda p: config(
+            p, {"scene": {"polygons": {**BASE["scene"]["polygons"], "shape": [100000, 100000]}}}
+        ),
+        "scene.polygons.shape",
+        ["max_pixels"],
+    ),
+    "huge lattice": (lambda p: config(p, {"planner": {"orientations": 10**7}}), "planner.orientations", []),
+    "huge random walk": (
+        lambda p: config(p, {"planner": {"params": {"random_walk_length": 10**9}}}),
+        "planner.params.random_walk_length",
+        ["at most"],
+    ),
+    "tiny rotation step": (
+        lambda p: config(p, {"planner": {"params": {"theta_step": 1e-300}}}),
+        "planner.params.theta_step",
+        ["at least"],
+    ),
 }
 
 

@@ -83,6 +83,23 @@ PARAMETERS: dict[str, tuple[type, str]] = {
     "seed": (int, "seed of the random walks; default 1"),
 }
 
+#: Bounds that keep a parameter from exhausting memory or time: the largest
+#: integers, and the smallest steps (cells or radians).
+_INT_MAX = {
+    "retraction_steps": 1000,
+    "random_walk_length": 10_000,
+    "local_search_radius": 10,
+    "focus_descent_steps": 1000,
+    "seed": 2**31 - 1,
+}
+_STEP_MIN = {
+    "coarse_step": 0.1,
+    "fine_step": 0.1,
+    "d_step": 0.01,
+    "theta_step": 1e-3,
+    "coarse_theta_step": 1e-3,
+}
+
 #: expansions per call of the compiled loop (the termination condition is
 #: checked between calls: well under a millisecond apart)
 BATCH = 256
@@ -205,6 +222,10 @@ class PotentialBestFirst(ob.Planner):
         if not ok:
             want = {bool: "true or false", int: "an integer >= 0", float: "a number > 0"}[kind]
             raise PlanningError(f"planner.params.{name}: {value!r} must be {want}")
+        if name in _INT_MAX and value > _INT_MAX[name]:
+            raise PlanningError(f"planner.params.{name}: {value!r} must be at most {_INT_MAX[name]}")
+        if name in _STEP_MIN and value < _STEP_MIN[name]:
+            raise PlanningError(f"planner.params.{name}: {value!r} must be at least {_STEP_MIN[name]:g}")
         return kind(value)
 
     def set_param(self, name: str, value) -> None:
