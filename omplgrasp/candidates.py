@@ -16,7 +16,7 @@ import numpy as np
 
 from .grasp import GraspCheck, GraspChecker
 
-__all__ = ["Candidate", "enumerate_grasps", "focus_distance"]
+__all__ = ["Candidate", "enumerate_grasps", "focus_distance", "lattice_size"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,26 @@ def focus_distance(focus: np.ndarray, q) -> float:
     return float(focus[r, c])
 
 
+def _extent(checker: GraspChecker) -> tuple[float, float, float]:
+    rows, cols = np.nonzero(checker.scene.target)
+    cx, cy = float(cols.mean()), float(rows.mean())
+    return cx, cy, float(np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2).max()) + 1.0
+
+
+def _openings(g, openings: int) -> np.ndarray:
+    return np.linspace(g.max_opening, max(g.min_opening, g.max_opening / 3), openings)
+
+
+def lattice_size(checker: GraspChecker, *, orientations: int, spacing: float, openings: int) -> int:
+    """The number of poses :func:`lattice` makes, without making them."""
+    g = checker.gripper
+    _, _, radius = _extent(checker)
+    lo, hi = g.face_extent
+    nv = len(np.arange(-radius - hi, radius - lo + spacing, spacing))
+    nu = sum(math.ceil((2 * radius + d + 1e-9) / max(1.0, d / 4)) for d in _openings(g, openings))
+    return orientations * nv * nu
+
+
 def lattice(checker: GraspChecker, *, orientations: int, spacing: float, openings: int) -> np.ndarray:
     """Pre-grasp poses ``(x, y, theta, d)`` around the target, as an (N, 4) array.
 
@@ -48,12 +68,10 @@ def lattice(checker: GraspChecker, *, orientations: int, spacing: float, opening
     axis ``spacing`` cells apart (a quarter opening apart along each line),
     covering every pose whose gap can hold a target cell.
     """
-    scene, g = checker.scene, checker.gripper
-    rows, cols = np.nonzero(scene.target)
-    cx, cy = float(cols.mean()), float(rows.mean())
-    radius = float(np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2).max()) + 1.0
+    g = checker.gripper
+    cx, cy, radius = _extent(checker)
     lo, hi = g.face_extent
-    ds = np.linspace(g.max_opening, max(g.min_opening, g.max_opening / 3), openings)
+    ds = _openings(g, openings)
     out = []
     for k in range(orientations):
         theta = math.remainder(2 * math.pi * k / orientations, 2 * math.pi)  # in [-pi, pi]

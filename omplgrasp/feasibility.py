@@ -9,8 +9,8 @@ Two cheap tests turn what would be a search until the time limit into an
   part of the gripper).  A grasp touches the target, so if none of those
   regions comes within :data:`REACH` cells of the target, no grasp is
   reachable: the target (or the start) is enclosed.
-- **Too wide**: if the target is wider than ``max_opening`` in every
-  direction, only a narrower part of it (a stem, a handle) can be grasped.
+- **Too wide**: if a nearly convex target is wider than ``max_opening`` in
+  every direction, only a corner or a gently tapering part could be held.
   The exhaustive lattice enumeration looks for such a grasp; when it finds
   none, there is none to plan to.
 """
@@ -23,12 +23,19 @@ import cv2
 import numpy as np
 
 from . import raster
-from .candidates import enumerate_grasps
+from .candidates import enumerate_grasps, lattice_size
 
-__all__ = ["REACH", "diagnose", "narrowest_width", "start_regions"]
+__all__ = ["MAX_POSES", "MIN_SOLIDITY", "REACH", "diagnose", "narrowest_width", "solidity", "start_regions"]
 
 #: A finger's cells lie at most this many cells from the target cells it touches.
 REACH = 3
+
+#: The "too wide" proof enumerates the grasp lattice only for targets this
+#: close to convex (area / convex hull area; a T or a wrench has narrower
+#: parts worth searching for) and lattices of at most this many poses
+#: (about 2 s of work).
+MIN_SOLIDITY = 0.85
+MAX_POSES = 1_000_000
 
 
 def start_regions(problem) -> tuple[np.ndarray, np.ndarray]:
@@ -63,6 +70,16 @@ def narrowest_width(target: np.ndarray) -> float:
     return best + 1.0
 
 
+def solidity(target: np.ndarray) -> float:
+    """Area of the target over the area of its convex hull (of cell squares)."""
+    rows, cols = np.nonzero(target)
+    corners = np.concatenate(
+        [np.stack([cols + dx, rows + dy], axis=1) for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)]
+    )
+    hull = cv2.convexHull(corners.astype(np.float32))
+    return float(len(rows) / max(cv2.contourArea(hull), 1.0))
+
+
 def diagnose(problem) -> str | None:
     """Why the problem cannot be solved, or None when these tests find no reason."""
     scene, gripper = problem.scene, problem.gripper
@@ -82,7 +99,11 @@ def diagnose(problem) -> str | None:
             f"{h * w} cells and does not reach the target); move the start"
         )
     width = narrowest_width(scene.target)
-    if width > gripper.max_opening and not enumerate_grasps(problem.checker, problem.fields.focus):
+    if width <= gripper.max_opening or solidity(scene.target) < MIN_SOLIDITY:
+        return None  # it fits somewhere, or it has parts that may (the search decides)
+    if lattice_size(problem.checker, orientations=36, spacing=1.0, openings=3) > MAX_POSES:
+        return None  # too large a target to prove it here: the search decides
+    if not enumerate_grasps(problem.checker, problem.fields.focus):
         return (
             f"too wide: the target is wider than gripper.max_opening ({gripper.max_opening:g} cells) in "
             f"every direction (narrowest width {width:.1f} cells) and has no narrower part to grasp"

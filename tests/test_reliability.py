@@ -462,3 +462,22 @@ def test_focus_on_a_thin_part():
     best = res.grasps[0]
     assert best.focus_distance <= 20
     assert 90 <= best.q[0] <= 110 and best.q[1] >= 90  # on the handle
+
+
+def test_lattice_size_counts_the_poses_without_making_them():
+    from omplgrasp.candidates import lattice, lattice_size
+
+    problem = build_problem(parse_config(copy.deepcopy(BASE)))
+    for orientations, openings in ((36, 3), (8, 1), (5, 4)):
+        kw = dict(orientations=orientations, spacing=1.0, openings=openings)
+        assert lattice_size(problem.checker, **kw) == len(lattice(problem.checker, **kw))
+
+
+def test_solidity_tells_convex_targets_from_others():
+    from omplgrasp.feasibility import MIN_SOLIDITY, solidity
+
+    disc = build_problem(parse_config(copy.deepcopy(BASE))).scene.target
+    tee = np.zeros((60, 60), bool)
+    tee[5:15, 5:55] = True
+    tee[15:50, 25:35] = True
+    assert solidity(disc) >= MIN_SOLIDITY > solidity(tee)
