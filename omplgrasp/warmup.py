@@ -19,6 +19,7 @@ def warmup() -> float:
     from ompl import base as ob
 
     from .candidates import enumerate_grasps
+    from .feasibility import diagnose
     from .gripper import Gripper
     from .planners import make_planner
     from .problem import GraspProblem
@@ -32,10 +33,16 @@ def warmup() -> float:
     scene = Scene.from_masks(target, obstacles)
     gripper = Gripper(finger_length=8, finger_thickness=2, palm_thickness=2, min_opening=0, max_opening=16)
     problem = GraspProblem(scene, gripper, start=(32.0, 14.0, 0.0, 16.0))
+    diagnose(problem)
     enumerate_grasps(problem.checker, problem.fields.focus, orientations=2)
-    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 2})
+    # more grasps than the local searches find: retractions and restarts run too
+    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 64})
     problem.ss.setPlanner(planner)
-    problem.ss.solve(ob.timedPlannerTerminationCondition(10.0))
+    calls = iter(range(200))
+    problem.ss.solve(ob.PlannerTerminationCondition(lambda: next(calls, None) is None))
+    q = planner.grasps()[0].q if planner.grasps() else (32.0, 24.0, 0.0, 12.0)
+    problem.checker.check(q)
+    problem.potential.value(q)
     problem.objective.motionCost(
         problem.state((32.0, 14.0, 0.0, 16.0)), problem.state((30.0, 14.0, 0.1, 14.0))
     )

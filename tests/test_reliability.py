@@ -481,3 +481,49 @@ def test_solidity_tells_convex_targets_from_others():
     tee[5:15, 5:55] = True
     tee[15:50, 25:35] = True
     assert solidity(disc) >= MIN_SOLIDITY > solidity(tee)
+
+
+_COMPILES_NOTHING = """
+import copy, importlib, json, sys
+import numba.core.registry
+sys.path.insert(0, {tests!r})
+from test_reliability import BASE
+from omplgrasp.config import parse_config
+from omplgrasp.plan import plan
+from omplgrasp.warmup import warmup
+
+
+def signatures():
+    out = {{}}
+    for name in ("raster", "fields", "grasp", "planners.lattice", "collision", "potential", "candidates"):
+        for attr, obj in vars(importlib.import_module("omplgrasp." + name)).items():
+            if isinstance(obj, numba.core.registry.CPUDispatcher):
+                out[name + "." + attr] = len(obj.signatures)
+    return out
+
+
+warmup()
+before = signatures()
+wide = {{"polygons": {{"shape": [140, 140], "target": "POLYGON ((35 35, 95 35, 95 95, 35 95, 35 35))"}}}}
+for changes in ({{}}, {{"scene": wide, "start": [70, 20, 0.0, 40]}}, {{"planner": {{"name": "rrtconnect"}}}}):
+    raw = copy.deepcopy(BASE)
+    raw.update(changes)
+    plan(parse_config(raw))
+after = signatures()
+print(json.dumps({{"before": before, "new": {{k: v for k, v in after.items() if v != before[k]}}}}))
+"""
+
+
+def test_planning_after_warmup_compiles_nothing():
+    """Every kernel on the clock is compiled by warmup(), before the clock starts
+    (a kernel first compiled inside plan() eats the time limit on a new machine).
+    In a fresh process: in this one, earlier tests have compiled everything."""
+    import subprocess
+    import sys
+
+    code = _COMPILES_NOTHING.format(tests=str(Path(__file__).parent))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert sum(doc["before"].values()) >= 10  # the kernels called from Python (the rest are inlined)
+    assert doc["new"] == {}
