@@ -53,8 +53,12 @@ def build_scene(cfg: Config) -> Scene:
     if s.target_mask is not None:
         from .scene import read_image
 
-        target = read_image(s.target_mask, max_pixels=s.max_pixels)
-        obstacles = read_image(s.obstacle_mask, max_pixels=s.max_pixels) if s.obstacle_mask else None
+        target = read_image(s.target_mask, max_pixels=s.max_pixels, key="scene.target_mask")
+        obstacles = (
+            read_image(s.obstacle_mask, max_pixels=s.max_pixels, key="scene.obstacle_mask")
+            if s.obstacle_mask
+            else None
+        )
         return Scene.from_masks(target, obstacles, **common)
     poly = s.polygons
     scale = poly["scale"]

@@ -228,7 +228,7 @@ class Scene:
 # -- helpers ---------------------------------------------------------------
 def _as_mask(mask, key: str) -> np.ndarray:
     if not isinstance(mask, np.ndarray):
-        mask = read_image(mask)
+        mask = read_image(mask, key=key)
     if mask.ndim == 3:
         mask = mask.any(axis=2)
     if mask.ndim != 2 or mask.size == 0:
@@ -325,32 +325,34 @@ def header_size(path: str) -> tuple[int, int] | None:
         return None  # OpenCV decides
 
 
-def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
+def read_image(
+    path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS, key: str = "scene.image"
+) -> np.ndarray:
     """Read a PNG/JPEG/TIFF/... image as it is stored (gray or colour, 8 or 16 bit).
 
     The size is read from the file's header first, so an image of more than
     ``max_pixels`` pixels is refused before it is decoded (a guard against
-    decompression bombs).
+    decompression bombs).  Errors name the config ``key`` the file came from.
     """
     from PIL import Image
 
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise SceneError(f"scene.image: {path!r} does not exist or is not a file")
+        raise SceneError(f"{key}: {path!r} does not exist or is not a file")
     if os.path.getsize(path) == 0:
-        raise SceneError(f"scene.image: {path!r} is an empty file (zero size)")
+        raise SceneError(f"{key}: {path!r} is an empty file (zero size)")
     too_big = f"more than scene.max_pixels ({max_pixels}); downscale it or raise the limit"
     try:
         size = header_size(path)
     except Image.DecompressionBombError:
         limit = 2 * Image.MAX_IMAGE_PIXELS
-        raise SceneError(f"scene.image: {path!r} has more than {limit} pixels, {too_big}") from None
+        raise SceneError(f"{key}: {path!r} has more than {limit} pixels, {too_big}") from None
     if size is not None:
         w, h = size
         if w * h == 0:
-            raise SceneError(f"scene.image: {path!r} has zero size ({w}x{h})")
+            raise SceneError(f"{key}: {path!r} has zero size ({w}x{h})")
         if w * h > max_pixels:
-            raise SceneError(f"scene.image: {path!r} is {w}x{h} pixels, {too_big}")
+            raise SceneError(f"{key}: {path!r} is {w}x{h} pixels, {too_big}")
     data = np.fromfile(path, np.uint8)
     log = cv2.utils.logging
     level = log.getLogLevel()
@@ -360,9 +362,9 @@ def read_image(path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS)
     finally:
         log.setLogLevel(level)
     if img is None or img.size == 0:
-        raise SceneError(f"scene.image: cannot decode {path!r} as an image (PNG, JPEG, TIFF, BMP)")
+        raise SceneError(f"{key}: cannot decode {path!r} as an image (PNG, JPEG, TIFF, BMP)")
     if img.shape[0] * img.shape[1] > max_pixels:
-        raise SceneError(f"scene.image: {path!r} is {img.shape[1]}x{img.shape[0]} pixels, {too_big}")
+        raise SceneError(f"{key}: {path!r} is {img.shape[1]}x{img.shape[0]} pixels, {too_big}")
     return img
 
 

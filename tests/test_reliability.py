@@ -105,9 +105,13 @@ def _empty_image(tmp_path):
     return config(tmp_path, {"scene": {"polygons": None, "image": "empty.png"}})
 
 
-def _garbage_image(tmp_path):
+def _junk(tmp_path) -> str:
     (tmp_path / "junk.png").write_bytes(b"\x89PNG but not really an image at all")
-    return config(tmp_path, {"scene": {"polygons": None, "image": "junk.png"}})
+    return "junk.png"
+
+
+def _garbage_image(tmp_path):
+    return config(tmp_path, {"scene": {"polygons": None, "image": _junk(tmp_path)}})
 
 
 def _zero_width_png(tmp_path):
@@ -228,6 +232,16 @@ BAD = {
         ["100x80", "max_pixels"],
     ),
     "bad --set value": (lambda p: config(p), "gripper.max_opening", ["-3"]),
+    "mask over the pixel limit": (
+        lambda p: config(p, {"scene": {**masks(p, (120, 120), (120, 120)), "max_pixels": 10_000}}),
+        "scene.target_mask",
+        ["120x120", "max_pixels"],
+    ),
+    "mask that is not an image": (
+        lambda p: config(p, {"scene": {**masks(p, (120, 120)), "target_mask": _junk(p)}}),
+        "scene.target_mask",
+        ["decode"],
+    ),
     # sizes that would exhaust memory or time
     "huge face_points": (
         lambda p: config(p, {"gripper": {"face_points": 28703393142}}),
