@@ -10,12 +10,15 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from ompl import geometric as og
 
+from .candidates import enumerate_grasps, lattice_size
 from .collision import Footprint, GridCollider
 from .config import Config
 from .errors import PlanningError, SceneError
+from .feasibility import MIN_SOLIDITY, solidity
 from .fields import border_field, focus_field
 from .grasp import GraspChecker
 from .gripper import Gripper
@@ -38,11 +41,49 @@ class Fields:
     time_s: float
 
     @classmethod
-    def compute(cls, scene: Scene, connectivity: int = 4) -> Fields:
+    def compute(cls, scene: Scene, connectivity: int = 4, checker: GraspChecker | None = None) -> Fields:
+        """Both fields.  With a ``checker``, the border field of a non-convex
+        target attracts only to the parts of its contour that a stable grasp
+        touches (see :func:`graspable_contour`)."""
         t0 = time.perf_counter()
-        vb = border_field(scene.target, scene.obstacles, scene.excluded, connectivity)
         vf = focus_field(scene.target, scene.obstacles, scene.focus_points, connectivity)
+        excluded = scene.excluded
+        if checker is not None:
+            excluded = excluded | ~graspable_contour(checker, vf)
+        vb = border_field(scene.target, scene.obstacles, excluded, connectivity)
         return cls(vb, vf, time.perf_counter() - t0)
+
+
+#: Grasp lattice of :func:`graspable_contour`: orientations, and the largest size.
+CONTOUR_ORIENTATIONS = 12
+CONTOUR_MAX_POSES = 400_000
+
+
+def graspable_contour(checker: GraspChecker, focus: np.ndarray) -> np.ndarray:
+    """Target cells near a contact of some stable grasp of a coarse lattice
+    (all target cells when the target is nearly convex, the lattice too large,
+    or it holds no grasp).
+
+    On a non-convex target much of the contour may offer no stable grasp (a
+    wrench's curved head: only fingertip pinches); attracting the search there
+    costs it seconds of local minima.  The lattice (12 orientations) is coarse:
+    its grasps mark the regions, the search then finds the grasps itself.
+    """
+    scene = checker.scene
+    everything = np.ones(scene.shape, bool)
+    if solidity(scene.target) >= MIN_SOLIDITY:
+        return everything
+    kw = dict(orientations=CONTOUR_ORIENTATIONS, spacing=1.0, openings=3)
+    if lattice_size(checker, **kw) > CONTOUR_MAX_POSES:
+        return everything
+    found = enumerate_grasps(checker, focus, **kw)
+    if not found:
+        return everything
+    touched = np.zeros(scene.shape, np.uint8)
+    for cand in found:
+        for (x0, y0), (x1, y1) in cand.grasp.contacts:
+            cv2.line(touched, (round(x0), round(y0)), (round(x1), round(y1)), 1, 1)
+    return cv2.dilate(touched, np.ones((5, 5), np.uint8)) > 0
 
 
 def build_scene(cfg: Config) -> Scene:
@@ -126,12 +167,12 @@ class GraspProblem:
     ):
         self.scene = scene
         self.gripper = gripper
-        self.fields = fields or Fields.compute(scene, connectivity)
+        self.collider = GridCollider(scene, gripper)
+        self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
+        self.fields = fields or Fields.compute(scene, connectivity, self.checker)
         self.potential = Potential(
             gripper, self.fields.border, self.fields.focus, alpha=alpha, beta=beta, target=scene.target
         )
-        self.collider = GridCollider(scene, gripper)
-        self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
         self.grasp_space = GraspSpace(scene.shape, gripper)
         self.space = self.grasp_space.space
         self.ss = og.SimpleSetup(self.space)

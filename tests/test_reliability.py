@@ -541,3 +541,19 @@ def test_planning_after_warmup_compiles_nothing():
     doc = json.loads(proc.stdout.strip().splitlines()[-1])
     assert sum(doc["before"].values()) >= 10  # the kernels called from Python (the rest are inlined)
     assert doc["new"] == {}
+
+
+def test_graspable_contour_leaves_out_the_parts_only_pinched():
+    """The wrench: its curved head offers only fingertip pinches, so the border
+    field attracts to the rest of the contour; a convex target keeps it all."""
+    from omplgrasp.config import load_config
+    from omplgrasp.fields import border_cells
+    from omplgrasp.problem import graspable_contour
+
+    repo = Path(__file__).resolve().parents[1]
+    problem = build_problem(load_config(repo / "configs" / "paper_fig4_fine.yaml"))
+    border = border_cells(problem.scene.target)
+    kept = graspable_contour(problem.checker, problem.fields.focus) & border
+    assert 0.1 * border.sum() < kept.sum() < 0.9 * border.sum()
+    box = build_problem(parse_config(copy.deepcopy(BASE)))
+    assert graspable_contour(box.checker, box.fields.focus).all()
