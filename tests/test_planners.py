@@ -258,8 +258,8 @@ def _paper_runs(config: str):
         runs = []
         for seed in SEEDS:
             params = dict(cfg.planner.params, max_grasps=1)
-            # the first grasp ends the run; the limit is far above the slowest seed (fig4_fine: 16 s)
-            c = cfg.with_planner("potential_bfs", seed=seed, time_limit=60.0, params=params)
+            # the first grasp ends the run; the limit is far above the slowest seed (about 1.3 s)
+            c = cfg.with_planner("potential_bfs", seed=seed, time_limit=30.0, params=params)
             problem = build_problem(c)
             runs.append((problem, run_problem(problem, c)))
         _PAPER_RUNS[config] = runs
