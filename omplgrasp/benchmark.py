@@ -256,8 +256,8 @@ def _unit_main(unit: dict) -> dict:
     raw = json.loads(json.dumps(unit["raw"]))
     raw.setdefault("planner", {})["time_limit"] = unit["time_limit"]
     cfg = parse_config(raw)
-    problem = build_problem(cfg)
     name, experiment = unit["planner"], unit["experiment"]
+    problem = build_problem(cfg, graspable_contour=name == "potential_bfs" and experiment == "end_to_end")
     extras: list[dict] = []
     if experiment == "end_to_end":
         ss = problem.ss

@@ -164,12 +164,15 @@ class GraspProblem:
         beta: float = 1.0,
         min_overlap: float = 1.0,
         fields: Fields | None = None,
+        graspable_contour: bool = True,
     ):
         self.scene = scene
         self.gripper = gripper
         self.collider = GridCollider(scene, gripper)
         self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
-        self.fields = fields or Fields.compute(scene, connectivity, self.checker)
+        self.fields = fields or Fields.compute(
+            scene, connectivity, self.checker if graspable_contour else None
+        )
         self.potential = Potential(
             gripper, self.fields.border, self.fields.focus, alpha=alpha, beta=beta, target=scene.target
         )
@@ -208,8 +211,14 @@ class GraspProblem:
         return self.grasp_space.state(self.si, q)
 
 
-def build_problem(cfg: Config) -> GraspProblem:
-    """The problem of a config: scene, gripper, fields and the OMPL setup."""
+def build_problem(cfg: Config, *, graspable_contour: bool | None = None) -> GraspProblem:
+    """The problem of a config: scene, gripper, fields and the OMPL setup.
+
+    ``graspable_contour`` (default: when the config's planner is the paper's,
+    the one that descends the border field) narrows the border field of a
+    non-convex target to the contour parts a stable grasp touches; the
+    two-phase pipelines do not descend it and need not pay for it.
+    """
     scene = build_scene(cfg)
     gripper = build_gripper(cfg)
     if cfg.start is None:
@@ -231,4 +240,7 @@ def build_problem(cfg: Config) -> GraspProblem:
         alpha=cfg.fields.alpha,
         beta=cfg.fields.beta,
         min_overlap=cfg.gripper.min_overlap,
+        graspable_contour=cfg.planner.name == "potential_bfs"
+        if graspable_contour is None
+        else graspable_contour,
     )
