@@ -1,17 +1,42 @@
-"""Helpers shared by the tests: the states OMPL checks along a path, and an
-FCL collider independent of the grid that allows for its one-cell rounding."""
+"""Helpers shared by the tests: two grippers, writing a config, the states
+OMPL checks along a path, and an FCL collider independent of the grid that
+allows for its one-cell rounding."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import shapely
 import shapely.affinity
+import yaml
 
 from omplgrasp.ompl.space import interpolate, segment_lengths
 from omplgrasp.ompl.validity import FclCollider, mask_polygons
 from omplgrasp.problem import GraspProblem
+
+#: The default gripper (cells), and a smaller one for small scenes.  Copy before changing.
+GRIPPER = {
+    "finger_length": 30,
+    "finger_thickness": 6,
+    "palm_thickness": 8,
+    "min_opening": 0,
+    "max_opening": 60,
+}
+SMALL_GRIPPER = {
+    "finger_length": 20,
+    "finger_thickness": 4,
+    "palm_thickness": 4,
+    "min_opening": 0,
+    "max_opening": 40,
+}
+
+
+def write_yaml(path: Path, raw) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
 
 
 def checked_states(problem: GraspProblem, path: np.ndarray) -> np.ndarray:

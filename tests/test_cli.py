@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from support import SMALL_GRIPPER, write_yaml
 
 import omplgrasp
 from omplgrasp.cli import main
@@ -39,21 +40,6 @@ POTENTIAL = [
 
 
 # -- helpers --------------------------------------------------
-def write_yaml(path: Path, raw) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
-    return path
-
-
-SMALL_GRIPPER = {
-    "finger_length": 20,
-    "finger_thickness": 4,
-    "palm_thickness": 4,
-    "min_opening": 0,
-    "max_opening": 40,
-}
-
-
 def ring_config(tmp_path: Path, **planner) -> Path:
     """A 21x21 target enclosed by a closed square ring obstacle: no grasp is reachable."""
     return write_yaml(

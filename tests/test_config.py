@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
+from support import GRIPPER, write_yaml
 
 from omplgrasp.config import Config, apply_override, load_config, parse_config
 from omplgrasp.errors import ConfigError
@@ -26,13 +26,7 @@ BASE = {
             "target": [[40, 40], [60, 40], [60, 60], [40, 60]],
         }
     },
-    "gripper": {
-        "finger_length": 30,
-        "finger_thickness": 6,
-        "palm_thickness": 8,
-        "min_opening": 0,
-        "max_opening": 60,
-    },
+    "gripper": GRIPPER,
     "start": [50, 15, 0.0, 60],
     "planner": {"name": "potential_bfs", "time_limit": 1.0},
 }
@@ -49,12 +43,6 @@ def merged(changes: dict) -> dict:
         else:
             raw[key] = value
     return raw
-
-
-def write_yaml(path: Path, raw) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
-    return path
 
 
 def assert_one_line_each(exc: ConfigError) -> None:

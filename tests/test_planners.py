@@ -22,7 +22,7 @@ import shapely
 import shapely.affinity
 from ompl import base as ob
 from ompl import geometric as og
-from support import checked_states, fcl_with_band
+from support import GRIPPER, checked_states, fcl_with_band
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.config import load_config, parse_config
@@ -58,13 +58,7 @@ def _polygon_config(obstacles):
     return parse_config(
         {
             "scene": {"polygons": {"target": _BOX, "obstacles": obstacles, "shape": [140, 140]}},
-            "gripper": {
-                "finger_length": 30,
-                "finger_thickness": 6,
-                "palm_thickness": 8,
-                "min_opening": 0,
-                "max_opening": 60,
-            },
+            "gripper": dict(GRIPPER),
             # above the box, the fingers pointing at it
             "start": [70, 112, math.pi, 60],
             "planner": {"orientations": 12, "goals": 20},

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import shapely
 import yaml
+from support import SMALL_GRIPPER
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.cli import main
@@ -24,16 +25,9 @@ from omplgrasp.feasibility import diagnose, narrowest_width
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.problem import build_problem
 
-GRIPPER = {
-    "finger_length": 20,
-    "finger_thickness": 4,
-    "palm_thickness": 4,
-    "min_opening": 0,
-    "max_opening": 40,
-}
 BASE = {
     "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
-    "gripper": GRIPPER,
+    "gripper": SMALL_GRIPPER,
     "start": [60, 20, 0.0, 40],
     "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
 }
@@ -77,27 +71,20 @@ def masks(tmp_path, target_shape, obstacle_shape=None, box=(50, 50, 70, 70)) -> 
     return scene
 
 
-def _not_yaml(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("scene: {polygons: [1, 2\ngripper: x\n", encoding="utf-8")
-    return p
+def _config_file(content: bytes):
+    """A maker of a config file holding ``content`` as it is."""
+
+    def make(tmp_path):
+        path = tmp_path / "c.yaml"
+        path.write_bytes(content)
+        return path
+
+    return make
 
 
 def _directory(tmp_path):
     (tmp_path / "c.yaml").mkdir()
     return tmp_path / "c.yaml"
-
-
-def _binary(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_bytes(b"\xff\xfe\x00\x81garbage")
-    return p
-
-
-def _list(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("- 1\n- 2\n", encoding="utf-8")
-    return p
 
 
 def _empty_image(tmp_path):
@@ -130,9 +117,9 @@ BAD = {
     # case: (make config path, key the message starts with, words it must contain)
     "missing config": (lambda p: p / "nope.yaml", "config", ["nope.yaml"]),
     "config is a directory": (_directory, "config", ["c.yaml"]),
-    "not YAML": (_not_yaml, "config", ["YAML"]),
-    "binary config": (_binary, "config", []),
-    "top level not a mapping": (_list, "config", ["mapping"]),
+    "not YAML": (_config_file(b"scene: {polygons: [1, 2\ngripper: x\n"), "config", ["YAML"]),
+    "binary config": (_config_file(b"\xff\xfe\x00\x81garbage"), "config", []),
+    "top level not a mapping": (_config_file(b"- 1\n- 2\n"), "config", ["mapping"]),
     "unknown key": (lambda p: config(p, {"planer": {}}), "planer", ["did you mean 'planner'"]),
     "unknown nested key": (
         lambda p: config(p, {"gripper": {"finger_lenght": 20}}),
