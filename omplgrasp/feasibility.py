@@ -86,14 +86,14 @@ def diagnose(problem) -> str | None:
     labels, ids = start_regions(problem)
     near = cv2.dilate(scene.target.astype(np.uint8), np.ones((2 * REACH + 1,) * 2, np.uint8)) > 0
     if not np.isin(labels[near], ids).any():
-        size = int(np.isin(labels, ids).sum())
-        h, w = scene.shape
         edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
         if np.isin(edge, ids).any():
             return (
                 "unreachable: the target is enclosed by obstacles; no collision-free motion from the "
                 "start comes near it"
             )
+        size = int(np.isin(labels, ids).sum())
+        h, w = scene.shape
         return (
             f"unreachable: the start is enclosed by obstacles (its free region has {size} of the "
             f"{h * w} cells and does not reach the target); move the start"
