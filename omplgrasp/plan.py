@@ -25,8 +25,7 @@ from .candidates import focus_distance
 from .config import Config
 from .feasibility import diagnose
 from .grasp import GraspCheck
-from .ompl.space import segment_lengths
-from .planners import PotentialBestFirst, TwoPhasePlanner, lattice, make_pipeline
+from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 
 __all__ = ["Grasp", "PlanResult", "plan", "run_problem"]
@@ -266,25 +265,7 @@ def same_q(a, b, tol: float = 1e-6) -> bool:
 
 
 def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
-    """Index of the first invalid motion of ``path``, or -1: every state OMPL's
-    motion validator checks, on the grid, then OMPL's own ``checkMotion``."""
-    path = np.ascontiguousarray(path, float)
-    t = problem.gripper.templates
-    bad = lattice.path_free(
-        t.u0,
-        t.sg,
-        t.v,
-        t.nv,
-        problem.collider.grid,
-        path,
-        segment_lengths(problem.si),
-    )
-    if bad >= 0:
-        return int(bad)
-    a, b = problem.si.allocState(), problem.si.allocState()
-    for i in range(len(path) - 1):
-        problem.grasp_space.set_state(a, path[i])
-        problem.grasp_space.set_state(b, path[i + 1])
-        if not (problem.si.satisfiesBounds(b) and problem.si.checkMotion(a, b)):
-            return i
-    return -1
+    """Index of the first invalid motion of ``path``, or -1 (see :func:`omplgrasp.motion.verify_path`)."""
+    from .motion import verify_path as verify
+
+    return verify(problem, path)

@@ -25,7 +25,7 @@ from .gripper import Gripper
 from .ompl.goal import StableGraspGoal
 from .ompl.objective import PotentialObjective
 from .ompl.space import GraspSpace
-from .ompl.validity import GridValidityChecker
+from .ompl.validity import GridMotionValidator, GridValidityChecker
 from .potential import Potential
 from .scene import Scene
 
@@ -182,10 +182,11 @@ class GraspProblem:
         self.si = self.ss.getSpaceInformation()
         self.validity = GridValidityChecker(self.si, self.collider)
         self.si.setStateValidityChecker(self.validity)
-        self.max_motion_cells = max(0.5, min(gripper.finger_thickness, gripper.palm_thickness) - 1.0)
-        # Checked every max_motion_cells of footprint travel, a motion cannot
-        # jump through an obstacle as thin as a cell (set before si.setup()).
-        self.grasp_space.set_validity_resolution(self.si, self.max_motion_cells)
+        # Motions are free when their swept footprint is (exact on the grid);
+        # OMPL's own subdivisions move the footprint by at most a cell.
+        self.motion_validator = GridMotionValidator(self.si, self.collider)
+        self.si.setMotionValidator(self.motion_validator)
+        self.grasp_space.set_validity_resolution(self.si, 1.0)
         self.objective = PotentialObjective(self.si, self.grasp_space, self.potential)
         self.goal = StableGraspGoal(self.si, self.checker, self.potential)
         self.ss.setOptimizationObjective(self.objective)

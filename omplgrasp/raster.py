@@ -135,6 +135,75 @@ def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
     return FREE
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _band_interval(pts, nv, ya, yb):
+    """Closed x-interval of a convex polygon over the band ``ya <= y <= yb``
+    (the union of its row intervals there); ``lo > hi`` when the band misses it."""
+    ymin = np.inf
+    ymax = -np.inf
+    for k in range(nv):
+        ymin = min(ymin, pts[k, 1])
+        ymax = max(ymax, pts[k, 1])
+    a = max(ya, ymin)
+    b = min(yb, ymax)
+    if a > b:
+        return np.inf, -np.inf
+    # on a convex polygon the extremes over the band lie at its two ends or at a vertex inside
+    lo, hi = row_interval(pts, nv, a)
+    lo2, hi2 = row_interval(pts, nv, b)
+    lo = min(lo, lo2)
+    hi = max(hi, hi2)
+    for k in range(nv):
+        if a <= pts[k, 1] <= b:
+            lo = min(lo, pts[k, 0])
+            hi = max(hi, pts[k, 0])
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def footprint_code_dilated(U0, SG, V, NV, x, y, theta, d, grid, r):
+    """:func:`footprint_code` (early) of the footprint at ``q`` grown by ``r`` cells.
+
+    Each part is replaced by its Minkowski sum with the square ``[-r, r]^2``,
+    which holds every point within ``r`` of the part: when the grown footprint
+    covers no occupied (or off-grid) cell centre, no footprint whose points
+    each lie within ``r`` of their place at ``q`` covers one either.
+    ``r = 0`` is the plain test.
+    """
+    tpre, opre, clearance, radius = grid
+    h = tpre.shape[0]
+    w = tpre.shape[1] - 1
+    reach = radius + r
+    if reach - 1.0 < x < w - reach and reach - 1.0 < y < h - reach:
+        cx = int(math.floor(x + 0.5))
+        cy = int(math.floor(y + 0.5))
+        if clearance[cy, cx] > reach + 0.75:
+            return FREE
+    pts = np.empty((U0.shape[1], 2))
+    for p in range(U0.shape[0]):
+        nv = place(U0[p], SG[p], V[p], NV[p], x, y, theta, d, pts)
+        ymin = np.inf
+        ymax = -np.inf
+        for k in range(nv):
+            ymin = min(ymin, pts[k, 1])
+            ymax = max(ymax, pts[k, 1])
+        for row in range(math.ceil(ymin - r - _EPS), math.floor(ymax + r + _EPS) + 1):
+            lo, hi = _band_interval(pts, nv, row - r - _EPS, row + r + _EPS)
+            if lo > hi:
+                continue
+            c0 = math.ceil(lo - r - _EPS)
+            c1 = math.floor(hi + r + _EPS)
+            if c0 > c1:
+                continue
+            if row < 0 or row >= h or c0 < 0 or c1 >= w:
+                return OUT_OF_BOUNDS
+            if opre[row, c1 + 1] - opre[row, c0] > 0:
+                return HITS_OBSTACLE
+            if tpre[row, c1 + 1] - tpre[row, c0] > 0:
+                return HITS_TARGET
+    return FREE
+
+
 @numba.njit(cache=True, nogil=True)
 def footprint_codes(U0, SG, V, NV, Q, grid, early):
     """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``."""

@@ -488,9 +488,8 @@ def test_potential_bfs_search_tree_is_readable_without_planner_data(box_problem)
 def test_validity_resolution_is_in_force_after_setup(box_problem):
     p = box_problem
     g = p.gripper
-    step = p.max_motion_cells / 3.0
+    step = 1.0 / 3.0  # OMPL's subdivisions move no footprint point more than a cell
     h, w = p.scene.shape
-    assert p.max_motion_cells == max(0.5, min(g.finger_thickness, g.palm_thickness) - 1.0)
     assert p.si.getStateValidityCheckingResolution() == pytest.approx(step / math.hypot(w - 1, h - 1))
     d_range = g.max_opening - g.min_opening
     seg = segment_lengths(p.si)
@@ -517,7 +516,6 @@ def wall_problem():
 
 def test_motion_through_a_one_cell_wall_is_rejected(wall_problem):
     p = wall_problem
-    assert p.max_motion_cells == 1.0
     a, b = (90.0, 100.0, 0.0, 6.0), (110.0, 100.0, 0.0, 6.0)
     assert p.collider.is_free(a) and p.collider.is_free(b)
     assert not p.si.checkMotion(p.state(a), p.state(b))

@@ -69,25 +69,31 @@ class GraspSpace:
         self.space = space
         self._keep = (se2, opening, bounds, ob_bounds)
 
-    def set_validity_resolution(self, si, max_step_cells: float) -> None:
-        """Check motions so that no footprint point moves more than
-        ``max_step_cells`` between two checked states (call before ``si.setup()``).
+    def set_validity_resolution(self, si, max_step_cells: float = 1.0) -> None:
+        """Subdivide motions so that no footprint point moves more than
+        ``max_step_cells`` between two of OMPL's intermediate states (call
+        before ``si.setup()``).
 
-        OMPL splits a motion into as many segments as the subspace that needs
-        most asks for, each by its own longest valid segment: here (x, y) gets
-        ``max_step_cells / 3`` cells, yaw the angle that moves the farthest
-        footprint point (``R`` cells from the centre) by as much, and the
-        opening twice as much (a finger moves half of it).  A motion may move
-        all three at once, hence the thirds.
+        This is the resolution of OMPL's own subdivisions (``PathGeometric.
+        interpolate``, ``validSegmentCount``); whether a motion is free is
+        decided by the space's motion validator
+        (:class:`~omplgrasp.ompl.validity.GridMotionValidator`), which sweeps
+        the footprint exactly.  OMPL splits a motion into as many segments as
+        the subspace that needs most asks for, each by its own longest valid
+        segment: here (x, y) gets ``max_step_cells / 3`` cells, yaw the angle
+        that moves the farthest footprint point (``R`` cells from the centre)
+        by as much, and the opening twice as much (a finger moves half of it).
+        A motion may move all three at once, hence the thirds.  OMPL takes
+        fractions of a subspace's extent strictly between 0 and 1.
         """
         step = max_step_cells / 3.0
         h, w = self.shape
-        diag = math.hypot(w - 1, h - 1)
+        diag = max(1.0, math.hypot(w - 1, h - 1))
         d_range = self.gripper.max_opening - self.gripper.min_opening
-        si.setStateValidityCheckingResolution(step / diag)
+        si.setStateValidityCheckingResolution(_fraction(step / diag))
         se2, opening = self._keep[0], self._keep[1]
-        se2.getSubspace(1).setLongestValidSegmentFraction(step / self.radius / math.pi)
-        opening.setLongestValidSegmentFraction(min(1.0, 2 * step / d_range))
+        se2.getSubspace(1).setLongestValidSegmentFraction(_fraction(step / self.radius / math.pi))
+        opening.setLongestValidSegmentFraction(_fraction(2 * step / d_range))
 
     # -- converters --------------------------------------------------------
     @staticmethod
@@ -123,6 +129,11 @@ class GraspSpace:
             GraspSpace.set_state(s, q)
             path.append(s)
         return path
+
+
+def _fraction(f: float) -> float:
+    """A longest-valid-segment fraction as OMPL accepts it: in (0, 1)."""
+    return min(max(f, 1e-9), 0.999)
 
 
 def interpolate(q1, q2, n: int) -> np.ndarray:

@@ -13,12 +13,13 @@ import shapely
 from ompl import base as ob
 from shapely.geometry import Polygon
 
+from .. import motion
 from ..collision import GridCollider
 from ..gripper import Gripper
 from ..scene import Scene
 from .space import GraspSpace
 
-__all__ = ["GridValidityChecker", "FclValidityChecker", "FclCollider", "mask_polygons"]
+__all__ = ["GridValidityChecker", "GridMotionValidator", "FclValidityChecker", "FclCollider", "mask_polygons"]
 
 
 class GridValidityChecker(ob.StateValidityChecker):
@@ -36,6 +37,36 @@ class GridValidityChecker(ob.StateValidityChecker):
     def isValid(self, state) -> bool:
         self.checks += 1
         return self.collider.is_free(GraspSpace.get_q(state))
+
+
+class GridMotionValidator(ob.MotionValidator):
+    """``checkMotion`` = the swept footprint of the straight motion is free
+    (:func:`omplgrasp.motion.motion_free`: exact on the grid whatever the
+    sizes of the gripper, the obstacles and the motion) and the end is in bounds.
+
+    Installed on the problem's ``SpaceInformation``, it is the test every
+    OMPL planner and ``si.checkMotion`` use, the same one the paper's planner
+    and the path verification use.
+    """
+
+    def __init__(self, si, collider: GridCollider):
+        super().__init__(si)
+        self._si = si
+        self._grid = collider.grid
+        t = collider.gripper.templates
+        self._foot = (t.u0, t.sg, t.v, t.nv)
+        self.motions = 0
+        self.tests = 0
+
+    def checkMotion(self, s1, s2, *_last_valid) -> bool:
+        self.motions += 1
+        if not self._si.satisfiesBounds(s2):
+            return False
+        free, tests = motion.motion_free(
+            *self._foot, self._grid, np.array(GraspSpace.get_q(s1)), np.array(GraspSpace.get_q(s2))
+        )
+        self.tests += tests
+        return bool(free)
 
 
 def mask_polygons(mask: np.ndarray) -> list[Polygon]:

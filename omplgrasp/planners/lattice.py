@@ -1,10 +1,9 @@
 """Compiled inner loop of the best-first search: neighbours, motions, potentials.
 
-One call evaluates every lattice neighbour of a configuration: the move is
-split into the sub-steps OMPL's motion validator checks (at the space's
-validity resolution, chosen so that no motion jumps through an obstacle
-thinner than a finger), every sub-step's footprint is tested on the grid, and
-the control-point potential of the end is computed.
+One call evaluates every lattice neighbour of a configuration: the motion to
+it is checked for a free swept footprint (:func:`omplgrasp.motion.motion_free`,
+the test OMPL's motion validator makes too) and the control-point potential
+of the end is computed.
 """
 
 from __future__ import annotations
@@ -14,52 +13,11 @@ import math
 import numba
 import numpy as np
 
-from .. import raster
 from ..grasp import _NOV as _GRASP_NO_OVERLAP
 from ..grasp import _close as _grasp_close
 from ..grasp import _evaluate as _grasp_eval
+from ..motion import motion_free, wrap
 from ..potential import _potential
-
-TWO_PI = 2.0 * math.pi
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def wrap(a):
-    return (a + math.pi) % TWO_PI - math.pi
-
-
-@numba.njit(cache=True, nogil=True)
-def motion_free(fu0, fsg, fv, fnv, grid, q1, q2, seg):
-    """Every state OMPL's motion validator checks on ``q1 -> q2`` is free.
-
-    ``seg`` = (x-y, yaw, d) longest valid segments of the subspaces: as in
-    OMPL the motion has as many steps as the subspace that needs most, and
-    the states at ``k / n``, ``k = 1..n``, are tested (the start is not).
-    """
-    dth = wrap(q2[2] - q1[2])
-    n = max(
-        1,
-        int(math.ceil(math.hypot(q2[0] - q1[0], q2[1] - q1[1]) / seg[0])),
-        int(math.ceil(abs(dth) / seg[1])),
-        int(math.ceil(abs(q2[3] - q1[3]) / seg[2])),
-    )
-    for k in range(1, n + 1):
-        t = k / n
-        code = raster.footprint_code(
-            fu0,
-            fsg,
-            fv,
-            fnv,
-            q1[0] + t * (q2[0] - q1[0]),
-            q1[1] + t * (q2[1] - q1[1]),
-            wrap(q1[2] + t * dth),
-            q1[3] + t * (q2[3] - q1[3]),
-            grid,
-            True,
-        )
-        if code != raster.FREE:
-            return False, k
-    return True, n
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -101,7 +59,6 @@ def expand(
     beta,
     penalty,
     n_face,
-    seg,
 ):
     """The 8 lattice neighbours of ``q`` (plus and minus a step in x, y, theta, d).
 
@@ -134,7 +91,7 @@ def expand(
                 nbrs[k, 3] = d_max
             if nbrs[k, 3] < d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(fu0, fsg, fv, fnv, grid, q, nbrs[k], seg)
+        free, n = motion_free(fu0, fsg, fv, fnv, grid, q, nbrs[k])
         checks += n
         if not free:
             continue
@@ -167,66 +124,6 @@ def wrap_all(a):
     return out
 
 
-@numba.njit(cache=True, nogil=True)
-def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s, seg):
-    """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``."""
-    out = np.empty(q1s.shape[0], np.bool_)
-    for i in range(q1s.shape[0]):
-        out[i], _ = motion_free(fu0, fsg, fv, fnv, grid, q1s[i], q2s[i], seg)
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def path_free(fu0, fsg, fv, fnv, grid, qs, seg):
-    """Index of the first colliding motion of a path of configurations, or -1."""
-    for i in range(qs.shape[0] - 1):
-        free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + 1], seg)
-        if not free:
-            return i
-    return -1
-
-
-@numba.njit(cache=True, nogil=True)
-def shortcut(fu0, fsg, fv, fnv, grid, qs, seg):
-    """Greedy shortcutting of a valid path: from each kept state jump to a far
-    state reachable by one free straight motion (exponential then binary
-    search over the index).  Returns the kept indices; every jump is checked."""
-    n = qs.shape[0]
-    keep = np.empty(n, np.int64)
-    m = 0
-    i = 0
-    keep[m] = 0
-    m += 1
-    while i < n - 1:
-        good = i + 1  # a motion of the path itself
-        span = 2
-        bad = n
-        while i + span < n:
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + span], seg)
-            if not free:
-                bad = i + span
-                break
-            good = i + span
-            span *= 2
-        if bad == n and good < n - 1:
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[n - 1], seg)
-            if free:
-                good = n - 1
-            else:
-                bad = n - 1
-        while bad - good > 1:
-            mid = (good + bad) // 2
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[mid], seg)
-            if free:
-                good = mid
-            else:
-                bad = mid
-        keep[m] = good
-        m += 1
-        i = good
-    return keep[:m]
-
-
 # -- the best-first loop -------------------------------------------------------------
 # Events that hand control back to Python.
 EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
@@ -242,9 +139,6 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
     P_CLOSE,
     P_DMIN,
     P_DMAX,
-    P_SEG_XY,
-    P_SEG_TH,
-    P_SEG_D,
     P_ALPHA,
     P_BETA,
     P_PENALTY,
@@ -254,7 +148,8 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
     P_WALK,
     P_EPOCH_SPAN,
     P_FINE_ALL,
-) = range(22)
+) = range(19)
+N_PARAMS = 19
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -363,7 +258,6 @@ def _expand_counted(
         par[P_BETA],
         par[P_PENALTY],
         n_face,
-        par[P_SEG_XY : P_SEG_D + 1],
     )
     counters[C_EXP] += 1
     counters[C_EVAL] += 8
@@ -461,9 +355,7 @@ def best_first(
                         if code != 0:
                             counters[C_UNSTABLE] += 1
                         else:
-                            free, n = motion_free(
-                                fu0, fsg, fv, fnv, grid, q, closedq, par[P_SEG_XY : P_SEG_D + 1]
-                            )
+                            free, n = motion_free(fu0, fsg, fv, fnv, grid, q, closedq)
                             counters[C_CHECKS] += n
                             if free:
                                 g = counters[C_NODES]

@@ -33,11 +33,12 @@ import numba
 import numpy as np
 from ompl import base as ob
 
+from .. import motion
 from ..candidates import focus_distance
 from ..errors import PlanningError
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.objective import PotentialObjective
-from ..ompl.space import GraspSpace, segment_lengths
+from ..ompl.space import GraspSpace
 from ..ompl.validity import GridValidityChecker
 from ..potential import Potential
 from . import lattice
@@ -303,7 +304,6 @@ class PotentialBestFirst(ob.Planner):
         self._checker = GraspChecker(scene, gripper, collider=collider)
         self._gripper = gripper
         self._radius = radius
-        self._seg = segment_lengths(self._si)
         self._ready = True
 
     def clear(self):
@@ -383,7 +383,7 @@ class PotentialBestFirst(ob.Planner):
         return t.u0, t.sg, t.v, t.nv, self._collider.grid
 
     def motion_free(self, q1, q2) -> bool:
-        free, n = lattice.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float), self._seg)
+        free, n = motion.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float))
         self._stats["validity_checks"] += n
         return bool(free)
 
@@ -393,11 +393,11 @@ class PotentialBestFirst(ob.Planner):
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
-        short = path[lattice.shortcut(*self._fargs(), path, self._seg)]
+        short = path[motion.shortcut(*self._fargs(), path)]
         back = np.ascontiguousarray(short[::-1])
-        short = back[lattice.shortcut(*self._fargs(), back, self._seg)][::-1]
+        short = back[motion.shortcut(*self._fargs(), back)][::-1]
         short = np.ascontiguousarray(short)
-        if lattice.path_free(*self._fargs(), short, self._seg) >= 0:
+        if motion.path_free(*self._fargs(), short) >= 0:
             return path  # cannot happen: every jump was checked
         return short
 
@@ -441,7 +441,6 @@ class _Search:
             self.pot.beta,
             self.pot.penalty,
             self.pot.n_face,
-            planner._seg,
         )
 
     def key(self, q) -> int:
@@ -520,13 +519,13 @@ class _Search:
                     np.full(len(offsets), min(self.d_max, qg[3] + 2 * par["d_step"])),
                 ]
             )
-            free = lattice.motions_free(*fargs, np.repeat(qg[None, :], len(pres), axis=0), pres, self.p._seg)
+            free = motion.motions_free(*fargs, np.repeat(qg[None, :], len(pres), axis=0), pres)
             pres = pres[free]
             codes, closed, info = self.checker.close_many(pres)
             stable = np.flatnonzero(codes == 0)
             if len(stable) == 0:
                 return
-            ok = lattice.motions_free(*fargs, pres[stable], closed[stable], self.p._seg)
+            ok = motion.motions_free(*fargs, pres[stable], closed[stable])
             stable = stable[ok]
             best_node, best_vf = None, focus_distance(self.pot.focus, qg)
             for i in stable:
@@ -602,7 +601,7 @@ class _Search:
         radius = self.p._radius
         for i, old in enumerate(self.p._grasps):
             dq = np.asarray(old.q) - q
-            if math.hypot(dq[0], dq[1]) + radius * abs(float(lattice.wrap(dq[2]))) < sep:
+            if math.hypot(dq[0], dq[1]) + radius * abs(float(motion.wrap(dq[2]))) < sep:
                 if (vf, found.potential) < (old.focus_distance, old.potential):
                     self.p._grasps[i] = found
                 return
@@ -690,7 +689,7 @@ class _Search:
 
     def kernel_params(self) -> np.ndarray:
         par, pot = self.par, self.pot
-        v = np.zeros(22)
+        v = np.zeros(lattice.N_PARAMS)
         v[lattice.P_FINE] = self.fine
         v[lattice.P_THETA] = par["theta_step"]
         v[lattice.P_D] = par["d_step"]
@@ -701,7 +700,6 @@ class _Search:
         v[lattice.P_CLOSE] = par["close_distance"]
         v[lattice.P_DMIN] = self.d_min
         v[lattice.P_DMAX] = self.d_max
-        v[lattice.P_SEG_XY : lattice.P_SEG_D + 1] = self.p._seg
         v[lattice.P_ALPHA] = pot.alpha
         v[lattice.P_BETA] = pot.beta
         v[lattice.P_PENALTY] = pot.penalty

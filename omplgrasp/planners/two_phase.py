@@ -22,11 +22,11 @@ from ompl import geometric as og
 from ..candidates import Candidate, enumerate_grasps
 from ..errors import PlanningError
 from ..grasp import GraspChecker
+from ..motion import path_free
 from ..ompl.goal import PathLengthObjective, pregrasp_goal
 from ..ompl.objective import PotentialObjective
-from ..ompl.space import GraspSpace, segment_lengths
+from ..ompl.space import GraspSpace
 from ..ompl.validity import GridValidityChecker
-from . import lattice
 from .potential_bfs import FoundGrasp
 
 __all__ = ["TwoPhasePlanner"]
@@ -158,7 +158,7 @@ class TwoPhasePlanner(ob.Planner):
         path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
         t = gripper.templates
         closing = np.ascontiguousarray(path[-2:])
-        if lattice.path_free(t.u0, t.sg, t.v, t.nv, collider.grid, closing, segment_lengths(self._si)) >= 0:
+        if path_free(t.u0, t.sg, t.v, t.nv, collider.grid, closing) >= 0:
             self._stats["solve_s"] = time.perf_counter() - t0
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         elapsed = time.perf_counter() - t0

@@ -1,0 +1,192 @@
+"""Motions of the gripper: exact swept-footprint checks on the grid, paths, shortcuts.
+
+A motion ``q1 -> q2`` is the straight segment OMPL interpolates (x, y and d
+linearly, theta along the shorter arc).  It is *free* when no footprint along
+it, at any instant, covers an occupied or off-grid cell centre -- whatever the
+size of the gripper's parts, of the obstacles and of the motion.
+
+The test bisects the motion.  Over a piece ``[ta, tb]`` of it no point of the
+footprint moves farther from its place at the midpoint than
+
+    r = (tb - ta) / 2 * (|dxy| + R |dtheta| + |dd| / 2)
+
+(``R`` the footprint's radius: a rotation moves no point faster; a finger
+moves by half the change of opening).  So when the midpoint's footprint, grown
+by ``r`` (:func:`omplgrasp.raster.footprint_code_dilated`), covers no occupied
+cell centre, the whole piece is free; otherwise the piece is halved, and a
+midpoint footprint that itself collides proves the motion colliding.  Pieces
+stop halving at ``r <= TOLERANCE``: a motion that passes within
+``TOLERANCE`` cells of an occupied cell centre without touching it may be
+refused, never one that touches accepted.  Far from everything the clearance
+map answers a whole motion in one look.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import raster
+
+__all__ = [
+    "TOLERANCE",
+    "motion_free",
+    "motions_free",
+    "path_free",
+    "shortcut",
+    "sweep_bound",
+    "verify_path",
+    "wrap",
+]
+
+#: Cells: pieces of a motion are not halved below a growth of this much.
+TOLERANCE = 1.0 / 16.0
+_STACK = 128
+TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def wrap(a):
+    """An angle (radians) wrapped to ``[-pi, pi)``."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sweep_bound(q1, q2, radius):
+    """Largest distance (cells) any footprint point travels on ``q1 -> q2``."""
+    return (
+        math.hypot(q2[0] - q1[0], q2[1] - q1[1])
+        + radius * abs(wrap(q2[2] - q1[2]))
+        + 0.5 * abs(q2[3] - q1[3])
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
+    """Whether the motion ``q1 -> q2`` is free (``q1`` itself is taken as checked).
+
+    Returns ``(free, tests)``, ``tests`` the footprint tests made.
+    """
+    dth = wrap(q2[2] - q1[2])
+    length = sweep_bound(q1, q2, grid[3])
+    ta = np.empty(_STACK)
+    tb = np.empty(_STACK)
+    ta[0] = 0.0
+    tb[0] = 1.0
+    top = 1
+    tests = 0
+    end_checked = False
+    while top > 0:
+        top -= 1
+        a = ta[top]
+        b = tb[top]
+        t = 0.5 * (a + b)
+        r = 0.5 * (b - a) * length
+        x = q1[0] + t * (q2[0] - q1[0])
+        y = q1[1] + t * (q2[1] - q1[1])
+        th = wrap(q1[2] + t * dth)
+        d = q1[3] + t * (q2[3] - q1[3])
+        tests += 1
+        if raster.footprint_code_dilated(fu0, fsg, fv, fnv, x, y, th, d, grid, r) == raster.FREE:
+            continue
+        if not end_checked:  # the commonest way to collide: the end
+            end_checked = True
+            tests += 1
+            if (
+                raster.footprint_code(fu0, fsg, fv, fnv, q2[0], q2[1], q2[2], q2[3], grid, True)
+                != raster.FREE
+            ):
+                return False, tests
+        tests += 1
+        if raster.footprint_code(fu0, fsg, fv, fnv, x, y, th, d, grid, True) != raster.FREE:
+            return False, tests
+        if r <= TOLERANCE or top + 2 > _STACK:
+            return False, tests
+        ta[top] = t
+        tb[top] = b
+        ta[top + 1] = a
+        tb[top + 1] = t
+        top += 2
+    return True, tests
+
+
+@numba.njit(cache=True, nogil=True)
+def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s):
+    """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``."""
+    out = np.empty(q1s.shape[0], np.bool_)
+    for i in range(q1s.shape[0]):
+        out[i], _ = motion_free(fu0, fsg, fv, fnv, grid, q1s[i], q2s[i])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def path_free(fu0, fsg, fv, fnv, grid, qs):
+    """Index of the first colliding motion of a path of configurations, or -1."""
+    for i in range(qs.shape[0] - 1):
+        free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + 1])
+        if not free:
+            return i
+    return -1
+
+
+@numba.njit(cache=True, nogil=True)
+def shortcut(fu0, fsg, fv, fnv, grid, qs):
+    """Greedy shortcutting of a valid path: from each kept state jump to a far
+    state reachable by one free straight motion (exponential then binary
+    search over the index).  Returns the kept indices; every jump is checked."""
+    n = qs.shape[0]
+    keep = np.empty(n, np.int64)
+    m = 0
+    i = 0
+    keep[m] = 0
+    m += 1
+    while i < n - 1:
+        good = i + 1  # a motion of the path itself
+        span = 2
+        bad = n
+        while i + span < n:
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + span])
+            if not free:
+                bad = i + span
+                break
+            good = i + span
+            span *= 2
+        if bad == n and good < n - 1:
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[n - 1])
+            if free:
+                good = n - 1
+            else:
+                bad = n - 1
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[mid])
+            if free:
+                good = mid
+            else:
+                bad = mid
+        keep[m] = good
+        m += 1
+        i = good
+    return keep[:m]
+
+
+def verify_path(problem, path: np.ndarray) -> int:
+    """Index of the first invalid motion of ``path`` (a :class:`~omplgrasp.problem.GraspProblem`'s
+    configurations), or -1: the swept footprints on the grid, then OMPL's own
+    ``checkMotion`` and bounds (the same test, through the space's motion validator)."""
+    path = np.ascontiguousarray(path, float)
+    if len(path) and not problem.collider.is_free(path[0]):
+        return 0
+    t = problem.gripper.templates
+    bad = path_free(t.u0, t.sg, t.v, t.nv, problem.collider.grid, path)
+    if bad >= 0:
+        return int(bad)
+    a, b = problem.si.allocState(), problem.si.allocState()
+    for i in range(len(path) - 1):
+        problem.grasp_space.set_state(a, path[i])
+        problem.grasp_space.set_state(b, path[i + 1])
+        if not (problem.si.satisfiesBounds(b) and problem.si.checkMotion(a, b)):
+            return i
+    return -1
