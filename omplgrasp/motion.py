@@ -5,20 +5,19 @@ linearly, theta along the shorter arc).  It is *free* when no footprint along
 it, at any instant, covers an occupied or off-grid cell centre -- whatever the
 size of the gripper's parts, of the obstacles and of the motion.
 
-The test bisects the motion.  Over a piece ``[ta, tb]`` of it no point of the
-footprint moves farther from its place at the midpoint than
-
-    r = (tb - ta) / 2 * (|dxy| + R |dtheta| + |dd| / 2)
-
-(``R`` the footprint's radius: a rotation moves no point faster; a finger
-moves by half the change of opening).  So when the midpoint's footprint, grown
-by ``r`` (:func:`omplgrasp.raster.footprint_code_dilated`), covers no occupied
-cell centre, the whole piece is free; otherwise the piece is halved, and a
-midpoint footprint that itself collides proves the motion colliding.  Pieces
-stop halving at ``r <= TOLERANCE``: a motion that passes within
-``TOLERANCE`` cells of an occupied cell centre without touching it may be
-refused, never one that touches accepted.  Far from everything the clearance
-map answers a whole motion in one look.
+Each part of the footprint (a convex polygon) moves rigidly.  Without
+rotation it translates, and the area it sweeps is exactly the convex hull of
+its places at the two ends: one hull test per part decides the motion.  With
+a rotation, a point's path bends away from the chord between its two places
+by at most ``|p''| / 8``, where ``|p''| <= dtheta^2 R + |dtheta| |dd|``
+(``R`` the footprint's radius); the hulls grown by that much
+(:func:`omplgrasp.raster.swept_code`) hold the swept area, and exceed it by
+at most that growth plus ``R |dtheta|`` (where the edges of the two places
+cross).  When they cover an occupied cell centre the motion is halved until
+that excess is at most ``TOLERANCE``; then the motion is refused.  So a
+motion that touches an occupied cell centre is never accepted, and one that
+passes within ``TOLERANCE`` cells of one while rotating may be refused.  Far
+from everything the clearance map answers a whole motion at once.
 """
 
 from __future__ import annotations
@@ -63,47 +62,48 @@ def sweep_bound(q1, q2, radius):
     )
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _at(q1, q2, dth, t, out):
+    """The configuration at ``t`` of ``q1 -> q2`` (theta unwrapped from ``q1``'s)."""
+    out[0] = q1[0] + t * (q2[0] - q1[0])
+    out[1] = q1[1] + t * (q2[1] - q1[1])
+    out[2] = q1[2] + t * dth
+    out[3] = q1[3] + t * (q2[3] - q1[3])
+
+
 @numba.njit(cache=True, nogil=True)
 def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
     """Whether the motion ``q1 -> q2`` is free (``q1`` itself is taken as checked).
 
-    Returns ``(free, tests)``, ``tests`` the footprint tests made.
+    Returns ``(free, tests)``, ``tests`` the swept-hull tests made.
     """
     dth = wrap(q2[2] - q1[2])
-    length = sweep_bound(q1, q2, grid[3])
+    # |p''| <= dth^2 R + |dth| |dd| for every footprint point p(t), t in [0, 1]
+    bend = dth * dth * grid[3] + abs(dth) * abs(q2[3] - q1[3])
+    turn = grid[3] * abs(dth)
     ta = np.empty(_STACK)
     tb = np.empty(_STACK)
     ta[0] = 0.0
     tb[0] = 1.0
     top = 1
     tests = 0
-    end_checked = False
+    qa = np.empty(4)
+    qb = np.empty(4)
     while top > 0:
         top -= 1
         a = ta[top]
         b = tb[top]
-        t = 0.5 * (a + b)
-        r = 0.5 * (b - a) * length
-        x = q1[0] + t * (q2[0] - q1[0])
-        y = q1[1] + t * (q2[1] - q1[1])
-        th = wrap(q1[2] + t * dth)
-        d = q1[3] + t * (q2[3] - q1[3])
+        _at(q1, q2, dth, a, qa)
+        _at(q1, q2, dth, b, qb)
+        # a point's curve strays from its chord by at most |p''| (b - a)^2 / 8
+        s = bend * (b - a) * (b - a) / 8.0
         tests += 1
-        if raster.footprint_code_dilated(fu0, fsg, fv, fnv, x, y, th, d, grid, r) == raster.FREE:
+        if raster.swept_code(fu0, fsg, fv, fnv, qa, qb, grid, s) == raster.FREE:
             continue
-        if not end_checked:  # the commonest way to collide: the end
-            end_checked = True
-            tests += 1
-            if (
-                raster.footprint_code(fu0, fsg, fv, fnv, q2[0], q2[1], q2[2], q2[3], grid, True)
-                != raster.FREE
-            ):
-                return False, tests
-        tests += 1
-        if raster.footprint_code(fu0, fsg, fv, fnv, x, y, th, d, grid, True) != raster.FREE:
+        # the grown hulls exceed the swept area by at most s + R |dtheta| (b - a)
+        if s + turn * (b - a) <= TOLERANCE or top + 2 > _STACK:
             return False, tests
-        if r <= TOLERANCE or top + 2 > _STACK:
-            return False, tests
+        t = 0.5 * (a + b)
         ta[top] = t
         tb[top] = b
         ta[top + 1] = a

@@ -136,71 +136,141 @@ def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _band_interval(pts, nv, ya, yb):
-    """Closed x-interval of a convex polygon over the band ``ya <= y <= yb``
-    (the union of its row intervals there); ``lo > hi`` when the band misses it."""
-    ymin = np.inf
-    ymax = -np.inf
-    for k in range(nv):
-        ymin = min(ymin, pts[k, 1])
-        ymax = max(ymax, pts[k, 1])
+def _band_interval(pts, nv, ymin, ymax, ya, yb):
+    """Closed x-interval of a convex polygon (spanning ``ymin .. ymax``) over
+    the band ``ya <= y <= yb`` (the union of its row intervals there);
+    ``lo > hi`` when the band misses it."""
     a = max(ya, ymin)
     b = min(yb, ymax)
     if a > b:
         return np.inf, -np.inf
     # on a convex polygon the extremes over the band lie at its two ends or at a vertex inside
     lo, hi = row_interval(pts, nv, a)
-    lo2, hi2 = row_interval(pts, nv, b)
-    lo = min(lo, lo2)
-    hi = max(hi, hi2)
-    for k in range(nv):
-        if a <= pts[k, 1] <= b:
-            lo = min(lo, pts[k, 0])
-            hi = max(hi, pts[k, 0])
+    if b > a:
+        lo2, hi2 = row_interval(pts, nv, b)
+        lo = min(lo, lo2)
+        hi = max(hi, hi2)
+        for k in range(nv):
+            if a < pts[k, 1] < b:
+                lo = min(lo, pts[k, 0])
+                hi = max(hi, pts[k, 0])
     return lo, hi
 
 
-@numba.njit(cache=True, nogil=True)
-def footprint_code_dilated(U0, SG, V, NV, x, y, theta, d, grid, r):
-    """:func:`footprint_code` (early) of the footprint at ``q`` grown by ``r`` cells.
+@numba.njit(cache=True, nogil=True, inline="always")
+def _grown_code(pts, nv, r, tpre, opre):
+    """Footprint code of one convex polygon grown by the square ``[-r, r]^2``
+    (its Minkowski sum: every point within ``r`` of it); the first hit."""
+    h = tpre.shape[0]
+    w = tpre.shape[1] - 1
+    ymin = np.inf
+    ymax = -np.inf
+    for k in range(nv):
+        ymin = min(ymin, pts[k, 1])
+        ymax = max(ymax, pts[k, 1])
+    for row in range(math.ceil(ymin - r - _EPS), math.floor(ymax + r + _EPS) + 1):
+        lo, hi = _band_interval(pts, nv, ymin, ymax, row - r, row + r)
+        if lo > hi:
+            continue
+        c0 = math.ceil(lo - r - _EPS)
+        c1 = math.floor(hi + r + _EPS)
+        if c0 > c1:
+            continue
+        if row < 0 or row >= h or c0 < 0 or c1 >= w:
+            return OUT_OF_BOUNDS
+        if opre[row, c1 + 1] - opre[row, c0] > 0:
+            return HITS_OBSTACLE
+        if tpre[row, c1 + 1] - tpre[row, c0] > 0:
+            return HITS_TARGET
+    return FREE
 
-    Each part is replaced by its Minkowski sum with the square ``[-r, r]^2``,
-    which holds every point within ``r`` of the part: when the grown footprint
-    covers no occupied (or off-grid) cell centre, no footprint whose points
-    each lie within ``r`` of their place at ``q`` covers one either.
-    ``r = 0`` is the plain test.
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def convex_hull(pts, n, out):
+    """Convex hull (Andrew's monotone chain) of the first ``n`` rows of ``pts``
+    into ``out`` (room for ``n + 1`` rows); returns its vertex count."""
+    order = np.arange(n)
+    for i in range(1, n):  # insertion sort by (x, y): a few points
+        j = i
+        while j > 0 and (
+            pts[order[j - 1], 0] > pts[order[j], 0]
+            or (pts[order[j - 1], 0] == pts[order[j], 0] and pts[order[j - 1], 1] > pts[order[j], 1])
+        ):
+            order[j - 1], order[j] = order[j], order[j - 1]
+            j -= 1
+    m = 0
+    for idx in range(n):  # lower chain
+        i = order[idx]
+        while m >= 2 and (
+            (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
+            - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
+        ) <= 0.0:
+            m -= 1
+        out[m, 0] = pts[i, 0]
+        out[m, 1] = pts[i, 1]
+        m += 1
+    lower = m + 1
+    for idx in range(n - 2, -1, -1):  # upper chain
+        i = order[idx]
+        while m >= lower and (
+            (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
+            - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
+        ) <= 0.0:
+            m -= 1
+        out[m, 0] = pts[i, 0]
+        out[m, 1] = pts[i, 1]
+        m += 1
+    return max(1, m - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def swept_code(U0, SG, V, NV, qa, qb, grid, s):
+    """Whether the footprint sweeps an occupied or off-grid cell centre between
+    ``qa`` and ``qb`` (x, y, theta, d arrays; theta of ``qb`` unwrapped next to
+    ``qa``'s), through the hull of each part's two places grown by ``s``.
+
+    Each part moves rigidly; a point of it runs from its place at ``qa`` to
+    its place at ``qb`` along a curve that stays within ``s`` of the chord
+    between them (the caller bounds ``s`` by the motion's curvature: 0 for a
+    motion without rotation, where the hull *is* the swept area), and the
+    chord lies in the hull of the part's two places.  Returns FREE, or the
+    code of the first hit (OUT_OF_BOUNDS, HITS_OBSTACLE, HITS_TARGET).
     """
     tpre, opre, clearance, radius = grid
     h = tpre.shape[0]
     w = tpre.shape[1] - 1
-    reach = radius + r
+    # every swept point lies within radius of a centre on the segment qa-qb
+    x = 0.5 * (qa[0] + qb[0])
+    y = 0.5 * (qa[1] + qb[1])
+    reach = radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])
     if reach - 1.0 < x < w - reach and reach - 1.0 < y < h - reach:
-        cx = int(math.floor(x + 0.5))
-        cy = int(math.floor(y + 0.5))
-        if clearance[cy, cx] > reach + 0.75:
+        if clearance[int(math.floor(y + 0.5)), int(math.floor(x + 0.5))] > reach + 0.75:
             return FREE
-    pts = np.empty((U0.shape[1], 2))
+    k = U0.shape[1]
+    both = np.empty((2 * k, 2))
+    hull = np.empty((2 * k + 1, 2))
     for p in range(U0.shape[0]):
-        nv = place(U0[p], SG[p], V[p], NV[p], x, y, theta, d, pts)
-        ymin = np.inf
-        ymax = -np.inf
-        for k in range(nv):
-            ymin = min(ymin, pts[k, 1])
-            ymax = max(ymax, pts[k, 1])
-        for row in range(math.ceil(ymin - r - _EPS), math.floor(ymax + r + _EPS) + 1):
-            lo, hi = _band_interval(pts, nv, row - r - _EPS, row + r + _EPS)
-            if lo > hi:
+        nv = place(U0[p], SG[p], V[p], NV[p], qa[0], qa[1], qa[2], qa[3], both)
+        place(U0[p], SG[p], V[p], NV[p], qb[0], qb[1], qb[2], qb[3], both[nv:])
+        m = convex_hull(both, 2 * nv, hull)
+        # far from everything a part needs no scan: its hull's bounding disc
+        hx = 0.0
+        hy = 0.0
+        for j in range(m):
+            hx += hull[j, 0]
+            hy += hull[j, 1]
+        hx /= m
+        hy /= m
+        hr = 0.0
+        for j in range(m):
+            hr = max(hr, math.hypot(hull[j, 0] - hx, hull[j, 1] - hy))
+        hr += s
+        if hr - 1.0 < hx < w - hr and hr - 1.0 < hy < h - hr:
+            if clearance[int(math.floor(hy + 0.5)), int(math.floor(hx + 0.5))] > hr + 0.75:
                 continue
-            c0 = math.ceil(lo - r - _EPS)
-            c1 = math.floor(hi + r + _EPS)
-            if c0 > c1:
-                continue
-            if row < 0 or row >= h or c0 < 0 or c1 >= w:
-                return OUT_OF_BOUNDS
-            if opre[row, c1 + 1] - opre[row, c0] > 0:
-                return HITS_OBSTACLE
-            if tpre[row, c1 + 1] - tpre[row, c0] > 0:
-                return HITS_TARGET
+        code = _grown_code(hull, m, s, tpre, opre)
+        if code != FREE:
+            return code
     return FREE
 
 

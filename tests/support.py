@@ -1,6 +1,7 @@
 """Helpers shared by the tests: two grippers, writing a config, the states
-OMPL checks along a path, and an FCL collider independent of the grid that
-allows for its one-cell rounding."""
+OMPL checks along a path, states every half cell of footprint travel along
+it, and an FCL collider independent of the grid that allows for its one-cell
+rounding."""
 
 from __future__ import annotations
 
@@ -52,6 +53,27 @@ def checked_states(problem: GraspProblem, path: np.ndarray) -> np.ndarray:
         )
         out.append(interpolate(q1, q2, n)[1:])
     return np.concatenate(out)
+
+
+def dense_states(problem: GraspProblem, path: np.ndarray, step: float = 0.5) -> np.ndarray:
+    """The path's states and, along each motion, states at which no footprint
+    point has moved more than ``step`` cells since the one before."""
+    radius = problem.gripper.radius
+    out = [np.asarray(path[:1], float)]
+    for q1, q2 in zip(path[:-1], path[1:]):
+        travel = (
+            math.hypot(q2[0] - q1[0], q2[1] - q1[1])
+            + radius * abs(math.remainder(q2[2] - q1[2], 2 * math.pi))
+            + 0.5 * abs(q2[3] - q1[3])
+        )
+        out.append(interpolate(q1, q2, max(1, math.ceil(travel / step)))[1:])
+    return np.concatenate(out)
+
+
+def dense_collisions(problem: GraspProblem, path: np.ndarray, step: float = 0.5) -> np.ndarray:
+    """The states of :func:`dense_states` whose footprint is not free on the grid."""
+    qs = dense_states(problem, path, step)
+    return qs[problem.collider.codes(qs, early=True) != 0]
 
 
 def fcl_with_band(problem: GraspProblem) -> FclCollider:
