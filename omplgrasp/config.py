@@ -8,6 +8,14 @@ polygon coordinates; metres are divided by ``scene.resolution_m``).
 Every problem is one line naming the dotted key, the bad value and what is
 allowed; unknown keys get a "did you mean".  Relative paths resolve against
 the config file's folder.
+
+Hostile input is refused before anything is built: a file larger than
+:data:`MAX_CONFIG_BYTES` (from its size, before reading), YAML nested deeper
+than :data:`MAX_YAML_DEPTH`, aliases that expand to more than
+:data:`MAX_ALIAS_NODES` nodes ("billion laughs") or a document of more than
+:data:`MAX_YAML_NODES` nodes (:class:`BoundedLoader`, also used for ``--set``
+values); every number must be finite and within the range it is used at
+(lengths and coordinates at most :data:`MAX_CELLS` cells, ...).
 """
 
 from __future__ import annotations
@@ -15,16 +23,56 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
+import reprlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
+from yaml.composer import Composer
+from yaml.constructor import ConstructorError, SafeConstructor
+from yaml.events import AliasEvent
+from yaml.nodes import ScalarNode
+from yaml.resolver import Resolver
 
 from .errors import ConfigError
 
-__all__ = ["Config", "load_config", "parse_config", "apply_override", "planner_names"]
+__all__ = [
+    "Config",
+    "load_config",
+    "parse_config",
+    "apply_override",
+    "planner_names",
+    "safe_load",
+    "BoundedLoader",
+]
+
+#: A config file larger than this (bytes) is refused from its size, before it is read.
+MAX_CONFIG_BYTES = 10_000_000
+#: Collections nested deeper than this are refused while the YAML is composed.
+MAX_YAML_DEPTH = 100
+#: Aliases may add at most this many nodes in all (the anchored subtrees they repeat).
+MAX_ALIAS_NODES = 10_000
+#: A document of more nodes than this (aliases expanded) is refused.
+MAX_YAML_NODES = 1_000_000
+#: Every length and coordinate (after the metres conversion) is at most this many cells.
+MAX_CELLS = 1_000_000.0
+#: The start's angle is at most this many radians either way.
+MAX_ANGLE = 1000.0
+#: ``scene.resolution_m`` range (metres per cell): a nanometre to a kilometre.
+RESOLUTION_RANGE = (1e-9, 1e3)
+#: ``planner.time_limit`` upper bound (seconds; OMPL's clock overflows near 1e10).
+MAX_TIME_LIMIT = 1e6
+#: ``fields.alpha`` and ``fields.beta`` upper bound (only their ratio matters).
+MAX_WEIGHT = 1e6
+#: ``planner.seed`` upper bound: OMPL's generator takes 32 bits, the paper's planner 31.
+MAX_SEED = 2**31 - 1
+#: ``scene.max_pixels`` upper bound: OpenCV's own default limit of an image (2**30 pixels).
+MAX_PIXELS_LIMIT = 2**30
+#: At most this many problems are listed in one error (the rest are counted).
+MAX_PROBLEMS = 20
 
 SEGMENTATION_DEFAULTS = {
     "polarity": "auto",
@@ -128,28 +176,63 @@ class _Problems:
         self.lines.append(line)
 
     def unknown(self, key: str, name: str, allowed):
+        name = name if len(name) <= 60 else name[:57] + "..."
         near = difflib.get_close_matches(name, list(allowed), n=1)
         hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
         self.add(f"{key}{name}: unknown key{hint}")
 
 
+class _Short(reprlib.Repr):
+    """A bounded repr for messages: long lists, strings and integers are cut
+    short (a hostile value is never expanded or printed in full)."""
+
+    def __init__(self):
+        super().__init__()
+        self.maxlevel, self.maxlist, self.maxtuple, self.maxdict = 3, 6, 6, 6
+        self.maxstring, self.maxother = 60, 60
+
+    def repr_int(self, x, level):
+        if x.bit_length() > 64:  # str() of a huge int is slow, and refused past 4300 digits
+            return f"{'-' if x < 0 else ''}~1e{int(x.bit_length() * math.log10(2))}"
+        return str(x)
+
+
+_SHORT = _Short()
+
+
 def _fmt(v) -> str:
-    if isinstance(v, str):
-        return repr(v)
+    """A value as shown in a message: short, on one line (a float alone as ``%g``)."""
     if isinstance(v, float):
         return f"{v:g}"
-    return str(v)
+    return _SHORT.repr(v)
 
 
-def _number(p: _Problems, key: str, v, *, positive=False, nonneg=False, integer=False):
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, (int, float))
-        or (isinstance(v, float) and not math.isfinite(v))
-    ):
-        p.add(f"{key}: {_fmt(v)} must be a {'whole ' if integer else ''}number")
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _finite(v, limit: float = MAX_CELLS) -> bool:
+    """``v`` is a number (not a bool), finite and at most ``limit`` in magnitude."""
+    return _is_number(v) and (math.isfinite(v) if isinstance(v, float) else True) and abs(v) <= limit
+
+
+def _number(
+    p: _Problems, key: str, v, *, positive=False, nonneg=False, integer=False, lo=None, hi=None, unit=""
+):
+    """``v`` as a float (an int with ``integer``), or None after adding the problem.
+
+    Refused: bools, non-numbers, NaN and infinities, fractions where a whole
+    number is wanted, values <= 0 (``positive``), < 0 (``nonneg``), outside
+    ``lo .. hi``.  Integers of any size are compared exactly (no OverflowError).
+    """
+    kind = "whole number" if integer else "number"
+    if not _is_number(v):
+        p.add(f"{key}: {_fmt(v)} must be a {kind}")
         return None
-    if integer and not float(v).is_integer():
+    if isinstance(v, float) and not math.isfinite(v):
+        p.add(f"{key}: {_fmt(v)} must be a finite {kind}")
+        return None
+    if integer and isinstance(v, float) and not v.is_integer():
         p.add(f"{key}: {_fmt(v)} must be a whole number")
         return None
     if positive and v <= 0:
@@ -158,7 +241,32 @@ def _number(p: _Problems, key: str, v, *, positive=False, nonneg=False, integer=
     if nonneg and v < 0:
         p.add(f"{key}: {_fmt(v)} must be >= 0")
         return None
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        p.add(f"{key}: {_fmt(v)} must be {_range_text(positive, nonneg, lo, hi)}{unit}")
+        return None
+    if isinstance(v, int) and not integer and abs(v) > 1e300:
+        p.add(f"{key}: {_fmt(v)} is too large")
+        return None
     return int(v) if integer else float(v)
+
+
+def _range_text(positive: bool, nonneg: bool, lo, hi) -> str:
+    """``"in 0 .. 10"``, ``"> 0 and at most 10"``, ``"at least 2"``: the allowed range in words."""
+    if lo is None and nonneg:
+        lo = 0
+    if lo is not None and hi is not None:
+        return f"in {_fmt(lo)} .. {_fmt(hi)}"
+    if hi is not None:
+        return f"> 0 and at most {_fmt(hi)}" if positive else f"at most {_fmt(hi)}"
+    return f"at least {_fmt(lo)}"
+
+
+def _length(p: _Problems, key: str, v, scale: float, *, positive=False, nonneg=False):
+    """A gripper length in cells (``v * scale``), checked finite and at most
+    :data:`MAX_CELLS` cells; None after adding the problem."""
+    unit = " cells" if scale == 1.0 else f" m ({MAX_CELLS:g} cells at scene.resolution_m)"
+    x = _number(p, key, v, positive=positive, nonneg=nonneg, hi=MAX_CELLS / scale, unit=unit)
+    return None if x is None else x * scale
 
 
 def _resolve(base: Path | None, v: str) -> str:
@@ -169,12 +277,19 @@ def _resolve(base: Path | None, v: str) -> str:
 
 
 def _points(p: _Problems, key: str, v, scale: float):
-    try:
-        pts = [(float(a) * scale, float(b) * scale) for a, b in v]
-    except (TypeError, ValueError):
+    """A list of ``[x, y]`` points in cells; every coordinate finite and at
+    most :data:`MAX_CELLS` cells; None after adding the problem."""
+    if not isinstance(v, (list, tuple)) or not all(isinstance(q, (list, tuple)) and len(q) == 2 for q in v):
         p.add(f"{key}: {_fmt(v)} must be a list of [x, y] points")
         return None
-    return tuple(pts)
+    for i, pt in enumerate(v):
+        if not all(_finite(a, MAX_CELLS / scale) for a in pt):
+            p.add(
+                f"{key}[{i}]: {_fmt(pt)} must be two finite numbers of at most {MAX_CELLS / scale:g} "
+                f"{'cells' if scale == 1.0 else 'm'}"
+            )
+            return None
+    return tuple((float(a) * scale, float(b) * scale) for a, b in v)
 
 
 def _section(p: _Problems, raw, name: str, cls) -> dict:
@@ -212,7 +327,9 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     # -- scene ---------------------------------------------------------------
     s = _section(p, raw.get("scene"), "scene", SceneConfig)
     res = s.get("resolution_m", SceneConfig.resolution_m)
-    res = _number(p, "scene.resolution_m", res, positive=True) or SceneConfig.resolution_m
+    lo, hi = RESOLUTION_RANGE
+    res = _number(p, "scene.resolution_m", res, positive=True, lo=lo, hi=hi, unit=" metres per cell")
+    res = res or SceneConfig.resolution_m
     scale = 1.0 / res if units == "m" else 1.0
     scene_kw: dict = {"resolution_m": res}
     sources = [k for k in ("image", "target_mask", "polygons") if s.get(k) is not None]
@@ -280,12 +397,13 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         p.add(f"scene.exclude_contour: {_fmt(boxes)} must be a list of boxes [x0, y0, x1, y1]")
     else:
         for i, b in enumerate(boxes):
-            if (
-                not isinstance(b, (list, tuple))
-                or len(b) != 4
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in b)
-            ):
+            if not isinstance(b, (list, tuple)) or len(b) != 4 or not all(_is_number(v) for v in b):
                 p.add(f"scene.exclude_contour[{i}]: {_fmt(b)} must be a box [x0, y0, x1, y1]")
+            elif not all(_finite(v, MAX_CELLS / scale) for v in b):
+                p.add(
+                    f"scene.exclude_contour[{i}]: {_fmt(b)} must be finite, at most "
+                    f"{MAX_CELLS / scale:g} {'cells' if scale == 1.0 else 'm'}"
+                )
             else:
                 ok_boxes.append(tuple(float(v) * scale for v in b))
     scene_kw["exclude_contour"] = tuple(ok_boxes)
@@ -301,15 +419,12 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
             p.add(f"scene.segmentation.polarity: {_fmt(v)} must be auto, dark or bright")
         elif k == "background" and v not in ("none", "flatten"):
             p.add(f"scene.segmentation.background: {_fmt(v)} must be none or flatten")
-        elif (
-            k == "threshold"
-            and v != "otsu"
-            and (_number(p, "scene.segmentation.threshold", v) is None or not 0 <= v <= 255)
-        ):
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
-                p.add(f"scene.segmentation.threshold: {v} must be in 0..255 or 'otsu'")
+        elif k == "threshold" and v != "otsu":
+            if _number(p, "scene.segmentation.threshold", v, lo=0, hi=255, unit=" or 'otsu'") is not None:
+                seg[k] = float(v)
         elif k in ("kernel", "min_area"):
-            if _number(p, f"scene.segmentation.{k}", v, nonneg=True, integer=True) is not None:
+            top = 1000 if k == "kernel" else 2**31 - 1  # a kernel wider than 1000 cells, an area past int32
+            if _number(p, f"scene.segmentation.{k}", v, nonneg=True, integer=True, hi=top) is not None:
                 seg[k] = int(v)
             continue
         elif k == "fill_holes" and not isinstance(v, bool):
@@ -318,7 +433,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
             seg[k] = v
     scene_kw["segmentation"] = seg
     if "max_pixels" in s:
-        mp = _number(p, "scene.max_pixels", s["max_pixels"], positive=True, integer=True)
+        mp = _number(p, "scene.max_pixels", s["max_pixels"], positive=True, integer=True, hi=MAX_PIXELS_LIMIT)
         if mp is not None:
             scene_kw["max_pixels"] = mp
     scene = SceneConfig(**scene_kw)
@@ -335,35 +450,33 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     gk: dict = {}
     for k in ("finger_length", "finger_thickness", "palm_thickness"):
         if k in g:
-            v = _number(p, f"gripper.{k}", g[k], positive=True)
+            v = _length(p, f"gripper.{k}", g[k], scale, positive=True)
             if v is not None:
-                gk[k] = v * scale
+                gk[k] = v
     if "min_opening" in g:
-        v = _number(p, "gripper.min_opening", g["min_opening"], nonneg=True)
+        v = _length(p, "gripper.min_opening", g["min_opening"], scale, nonneg=True)
         if v is not None:
-            gk["min_opening"] = v * scale
+            gk["min_opening"] = v
     if "max_opening" in g:
-        v = _number(p, "gripper.max_opening", g["max_opening"])
+        v = _length(p, "gripper.max_opening", g["max_opening"], scale)
         if v is not None:
             lo = gk.get("min_opening", GripperConfig.min_opening)
-            if v * scale <= lo:
+            if v <= lo:
                 shown = g.get("min_opening", GripperConfig.min_opening)
                 p.add(
                     f"gripper.max_opening: {_fmt(g['max_opening'])} must be > "
                     f"gripper.min_opening ({_fmt(shown)})"
                 )
             else:
-                gk["max_opening"] = v * scale
+                gk["max_opening"] = v
     if "face_points" in g:
-        v = _number(p, "gripper.face_points", g["face_points"], integer=True)
-        if v is not None and not 2 <= v <= 1000:
-            p.add(f"gripper.face_points: {v} must be 2 .. 1000")
-        elif v is not None:
+        v = _number(p, "gripper.face_points", g["face_points"], integer=True, lo=2, hi=1000)
+        if v is not None:
             gk["face_points"] = v
     if "min_overlap" in g:
-        v = _number(p, "gripper.min_overlap", g["min_overlap"], nonneg=True)
+        v = _length(p, "gripper.min_overlap", g["min_overlap"], scale, nonneg=True)
         if v is not None:
-            gk["min_overlap"] = v * scale
+            gk["min_overlap"] = v
     if g.get("finger_polygon") is not None:
         gk["finger_polygon"] = _points(p, "gripper.finger_polygon", g["finger_polygon"], scale)
     gripper = GripperConfig(**gk)
@@ -374,8 +487,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     if conn not in (4, 8) or isinstance(conn, bool):
         p.add(f"fields.connectivity: {_fmt(conn)} must be 4 or 8")
         conn = 4
-    alpha = _number(p, "fields.alpha", f.get("alpha", 1.0), nonneg=True)
-    beta = _number(p, "fields.beta", f.get("beta", 1.0), nonneg=True)
+    alpha = _number(p, "fields.alpha", f.get("alpha", 1.0), nonneg=True, hi=MAX_WEIGHT)
+    beta = _number(p, "fields.beta", f.get("beta", 1.0), nonneg=True, hi=MAX_WEIGHT)
     if alpha == 0 and beta == 0:
         p.add("fields: alpha and beta are both 0; at least one field must weigh")
     fields_cfg = FieldsConfig(conn, alpha if alpha is not None else 1.0, beta if beta is not None else 1.0)
@@ -383,14 +496,20 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     # -- start ---------------------------------------------------------------------------
     start = raw.get("start")
     if start is not None:
+        limits = (MAX_CELLS / scale, MAX_CELLS / scale, MAX_ANGLE, MAX_CELLS / scale)
         if (
             not isinstance(start, (list, tuple))
             or len(start) != 4
-            or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in start
-            )
+            or not all(_is_number(v) and (not isinstance(v, float) or math.isfinite(v)) for v in start)
         ):
             p.add(f"start: {_fmt(start)} must be [x, y, theta, d] (cells or metres, radians)")
+            start = None
+        elif not all(abs(v) <= limit for v, limit in zip(start, limits)):
+            unit = "cells" if scale == 1.0 else "m"
+            p.add(
+                f"start: {_fmt(start)} must have x, y, d at most {limits[0]:g} {unit} and theta "
+                f"within -{MAX_ANGLE:g} .. {MAX_ANGLE:g} radians"
+            )
             start = None
         else:
             x, y, th, d = (float(v) for v in start)
@@ -413,9 +532,10 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         p.add(f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {', '.join(names)}")
         name = "potential_bfs"
     pk["name"] = name.lower()
-    tl = _number(p, "planner.time_limit", pl.get("time_limit", 5.0), positive=True)
+    tl = pl.get("time_limit", 5.0)
+    tl = _number(p, "planner.time_limit", tl, positive=True, hi=MAX_TIME_LIMIT, unit=" seconds")
     pk["time_limit"] = tl if tl is not None else 5.0
-    seed = _number(p, "planner.seed", pl.get("seed", 1), nonneg=True, integer=True)
+    seed = _number(p, "planner.seed", pl.get("seed", 1), nonneg=True, integer=True, hi=MAX_SEED)
     pk["seed"] = seed if seed is not None else 1
     params = pl.get("params", {}) or {}
     if not isinstance(params, Mapping):
@@ -429,10 +549,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     pk["params"] = dict(params)
     for k in ("orientations", "goals"):
         if k in pl:
-            v = _number(p, f"planner.{k}", pl[k], positive=True, integer=True)
-            if v is not None and v > 3600:
-                p.add(f"planner.{k}: {v} must be at most 3600")
-            elif v is not None:
+            v = _number(p, f"planner.{k}", pl[k], positive=True, integer=True, hi=3600)
+            if v is not None:
                 pk[k] = v
     planner = PlannerConfig(**pk)
 
@@ -453,7 +571,9 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     output = OutputConfig(**ok)
 
     if p.lines:
-        raise ConfigError("; ".join(p.lines), p.lines)
+        shown = p.lines[:MAX_PROBLEMS]
+        more = len(p.lines) - len(shown)
+        raise ConfigError("; ".join(shown) + (f"; and {more} more problems" if more else ""), p.lines)
     return Config(
         scene, gripper, fields_cfg, start, planner, output, units, str(path) if path is not None else None
     )
@@ -475,17 +595,16 @@ def _target_selection(p: _Problems, target):
             return "center"
         return v
     if k == "label":
-        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+        if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= 2**31 - 1:
             p.add(f"scene.target.label: {_fmt(v)} must be a component number >= 1")
             return "center"
         return {"label": v}
     if k == "point":
-        if (
-            not isinstance(v, (list, tuple))
-            or len(v) != 2
-            or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
-        ):
+        if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(_is_number(a) for a in v):
             p.add(f"scene.target.point: {_fmt(v)} must be [x, y] (pixels)")
+            return "center"
+        if not all(_finite(a) for a in v):
+            p.add(f"scene.target.point: {_fmt(v)} must be two finite numbers of at most {MAX_CELLS:g} pixels")
             return "center"
         return {"point": [float(a) for a in v]}
     p.unknown("scene.target.", str(k), ["select", "label", "point"])
@@ -500,10 +619,14 @@ def apply_override(raw: dict, assignment: str) -> None:
     key = key.strip()
     if not key or any(not part for part in key.split(".")):
         raise ConfigError(f"--set {assignment!r}: the key must be a dotted path like planner.time_limit")
+    if len(text) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"--set {key}: the value is {len(text)} characters, more than {MAX_CONFIG_BYTES}")
     try:
-        value = yaml.safe_load(text) if text.strip() else None
+        value = safe_load(text) if text.strip() else None
+    except YamlRefused as exc:
+        raise ConfigError(f"--set {key}: {_fmt(text)} is refused: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {key}: {text!r} is not a YAML value ({_yaml_problem(exc)})") from None
+        raise ConfigError(f"--set {key}: {_fmt(text)} is not a YAML value ({_yaml_problem(exc)})") from None
     set_key(raw, key, value)
 
 
@@ -538,16 +661,169 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
     return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark else problem
 
 
+# -- a YAML loader with limits ------------------------------------------------------------------
+try:  # libyaml's scanner and parser (fast); the composer below stays in Python, with the limits
+    from yaml.cyaml import CParser as _CParser
+
+    _PARSER_BASES: tuple = (_CParser,)
+except ImportError:  # PyYAML built without libyaml
+    from yaml.parser import Parser
+    from yaml.reader import Reader
+    from yaml.scanner import Scanner
+
+    _CParser = None
+    _PARSER_BASES = (Reader, Scanner, Parser)
+
+
+class YamlRefused(yaml.YAMLError):
+    """The YAML is refused by a limit of :class:`BoundedLoader` (its message
+    says which, where, and what to do instead)."""
+
+    def __init__(self, problem: str, mark=None, fix: str = ""):
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        super().__init__(f"{problem}{where}{'; ' + fix if fix else ''}")
+
+
+class _BoundedComposer(Composer):
+    """PyYAML's composer with limits, checked as each node is composed (before
+    any Python object is built):
+
+    * collections nest at most :data:`MAX_YAML_DEPTH` deep;
+    * an alias adds the size of the subtree it repeats; the aliases of a
+      document add at most :data:`MAX_ALIAS_NODES` nodes (a "billion laughs"
+      of aliases of aliases is refused at its first large alias, in
+      microseconds, and never expanded);
+    * a document has at most :data:`MAX_YAML_NODES` nodes, aliases expanded;
+    * an alias inside its own anchor (a recursive structure) is refused.
+    """
+
+    def _start_limits(self):
+        self._depth = 0
+        self._nodes = 0
+        self._aliased = 0
+        self._sizes: dict[int, int] = {}  # id(anchored node) -> its size, once composed
+
+    def compose_node(self, parent, index):
+        if self.check_event(AliasEvent):
+            event = self.peek_event()
+            node = self.anchors.get(event.anchor)
+            if node is not None:  # an undefined alias is PyYAML's own error
+                size = self._sizes.get(id(node))
+                if size is None:
+                    raise YamlRefused(
+                        f"alias *{event.anchor} lies inside its own anchor (a recursive structure)",
+                        event.start_mark,
+                        "write the value out",
+                    )
+                self._aliased += size
+                self._nodes += size
+                if self._aliased > MAX_ALIAS_NODES:
+                    raise YamlRefused(
+                        f"aliases expand to more than {MAX_ALIAS_NODES} nodes (an alias bomb?)",
+                        event.start_mark,
+                        "write the values out, or alias smaller parts",
+                    )
+                self._count_nodes(event)
+            return super().compose_node(parent, index)
+        event = self.peek_event()
+        self._depth += 1
+        if self._depth > MAX_YAML_DEPTH:
+            raise YamlRefused(
+                f"collections nest deeper than {MAX_YAML_DEPTH} levels", event.start_mark, "flatten it"
+            )
+        self._nodes += 1
+        self._count_nodes(event)
+        before = self._nodes
+        node = super().compose_node(parent, index)
+        self._depth -= 1
+        if event.anchor is not None:
+            self._sizes[id(node)] = self._nodes - before + 1
+        return node
+
+    def _count_nodes(self, event):
+        if self._nodes > MAX_YAML_NODES:
+            raise YamlRefused(
+                f"more than {MAX_YAML_NODES} values (aliases expanded)",
+                event.start_mark,
+                "a config holds a few hundred; give large shapes as WKT or as image files",
+            )
+
+
+class _Resolver(Resolver):
+    """PyYAML's YAML 1.1 resolver, and exponents without a dot or a sign are
+    floats too, as in YAML 1.2 (``1e10``, ``1.5e-3``; YAML 1.1 reads them as
+    strings, and ``time_limit: 1e10`` would be "not a number")."""
+
+
+_Resolver.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+class BoundedLoader(_BoundedComposer, *_PARSER_BASES, SafeConstructor, _Resolver):
+    """``yaml.SafeLoader`` with the limits of :class:`_BoundedComposer`, on
+    libyaml's parser when PyYAML has it, and YAML 1.2's exponent floats
+    (:class:`_Resolver`).  A value the safe constructor cannot build (a
+    5000-digit integer, a 13th month) is a ``ConstructorError`` with its
+    place, not a ``ValueError``."""
+
+    def __init__(self, stream):
+        if _CParser is not None:
+            _CParser.__init__(self, stream)
+        else:
+            Reader.__init__(self, stream)
+            Scanner.__init__(self)
+            Parser.__init__(self)
+        Composer.__init__(self)
+        SafeConstructor.__init__(self)
+        _Resolver.__init__(self)
+        self._start_limits()
+
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, OverflowError, TypeError) as exc:
+            reason = str(exc).split(";")[0].splitlines()[0] if str(exc) else type(exc).__name__
+            shown = _fmt(node.value) if isinstance(node, ScalarNode) else node.tag
+            problem = f"cannot read the value {shown} ({reason})"
+            raise ConstructorError(None, None, problem, node.start_mark) from None
+
+
+def safe_load(text: str):
+    """``yaml.safe_load`` with the limits of :class:`BoundedLoader`; raises
+    :class:`YamlRefused` (a ``yaml.YAMLError``) past one of them."""
+    loader = BoundedLoader(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def read_yaml(path: str | os.PathLike) -> dict:
+    """The raw mapping of a YAML config file, within the limits: the file's
+    size first (:data:`MAX_CONFIG_BYTES`, from ``stat`` before reading), then
+    :func:`safe_load`."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config: {str(path)!r} does not exist or is not a file")
+    too_big = f"more than {MAX_CONFIG_BYTES} bytes, the limit of a config file; give large shapes as files"
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"config: {str(path)!r} is {size} bytes, {too_big}")
+        with open(path, "rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)  # the file may grow after stat()
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"config: {str(path)!r} is {too_big}")
+        text = data.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"config: cannot read {str(path)!r} ({exc.__class__.__name__})") from None
     try:
-        raw = yaml.safe_load(text)
+        raw = safe_load(text)
+    except YamlRefused as exc:
+        raise ConfigError(f"config: {str(path)!r} is refused: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"config: {str(path)!r} is not valid YAML ({_yaml_problem(exc)})") from None
     if raw is None:

@@ -8,8 +8,18 @@ and how to fix it.  The command line turns these into exit code 2.
 from __future__ import annotations
 
 
+def one_line(text: str) -> str:
+    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces."""
+    return " ".join(text.splitlines()) if isinstance(text, str) else text
+
+
 class OmplgraspError(Exception):
-    """Base class of every error caused by bad input."""
+    """Base class of every error caused by bad input.  Its message is always
+    one line: a line break in it (from a key or a value of the input, or an
+    exception text quoted) is made a space."""
+
+    def __init__(self, message="", *args):
+        super().__init__(one_line(message), *args)
 
 
 class ConfigError(OmplgraspError, ValueError):
@@ -18,7 +28,7 @@ class ConfigError(OmplgraspError, ValueError):
     def __init__(self, message: str, problems: list[str] | None = None):
         super().__init__(message)
         #: every problem found, one line each (the message joins them)
-        self.problems = problems if problems is not None else [message]
+        self.problems = [one_line(line) for line in problems] if problems is not None else [str(self)]
 
 
 class SceneError(OmplgraspError, ValueError):

@@ -4,6 +4,11 @@ Cells are pixels: ``x`` = column, ``y`` = row, origin at the top-left pixel's
 centre.  A scene holds the target, the obstacles, the excluded (fragile)
 contour cells, the focus points and the grid resolution in metres per cell.
 It is built from a camera image (segmented), from bitmaps, or from polygons.
+
+Images are read only in formats whose size Pillow reads from the header
+(:data:`HEADER_FORMATS`), so that an image larger than ``max_pixels`` is
+refused before it is decoded.  Coordinates (polygons, focus points, contour
+boxes, the target point) must be finite and at most :data:`MAX_CELLS` cells.
 """
 
 from __future__ import annotations
@@ -19,13 +24,45 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from .config import MAX_CELLS
 from .errors import SceneError
 from .fields import border_cells
 
-__all__ = ["Scene", "read_image", "segment", "DEFAULT_MAX_PIXELS"]
+__all__ = ["Scene", "read_image", "segment", "DEFAULT_MAX_PIXELS", "HEADER_FORMATS"]
 
 #: Images with more pixels than this are refused before decoding.
 DEFAULT_MAX_PIXELS = 64_000_000
+
+#: Formats (Pillow's names) read: Pillow reads their size from the header
+#: and OpenCV, which decodes them, tells them by the same signature.  Others
+#: (Radiance HDR, PFM, PAM, EXR, ... that only OpenCV reads) are refused
+#: before decoding, as their size cannot be checked first.
+HEADER_FORMATS = {
+    "PNG": "PNG",
+    "JPEG": "JPEG",
+    "MPO": "JPEG",
+    "TIFF": "TIFF",
+    "BMP": "BMP",
+    "DIB": "BMP",
+    "PPM": "PPM/PGM",
+    "WEBP": "WebP",
+    "JPEG2000": "JPEG 2000",
+    "SUN": "Sun raster",
+    "GIF": "GIF",
+    "AVIF": "AVIF",
+}
+_FORMAT_NAMES = ", ".join(dict.fromkeys(HEADER_FORMATS.values()))
+
+
+def _check_points(points: np.ndarray, key: str, what: str) -> None:
+    """Every coordinate finite and at most :data:`MAX_CELLS` cells, else a :class:`SceneError`."""
+    bad = ~(np.abs(points) <= MAX_CELLS)  # NaN compares False
+    if bad.any():
+        i = int(np.flatnonzero(bad.reshape(len(points), -1).any(axis=1))[0]) if points.ndim > 1 else 0
+        shown = ", ".join(f"{v:g}" for v in np.atleast_1d(points[i]))
+        raise SceneError(
+            f"{key}: {what} [{shown}] is not finite or beyond {MAX_CELLS:g} cells; give finite coordinates"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +104,7 @@ class Scene:
         if not self.focus_points:
             raise SceneError("scene.focus: needs at least one focus point")
         h, w = self.shape
+        _check_points(np.asarray(self.focus_points, float).reshape(-1, 2), "scene.focus", "point")
         for x, y in self.focus_points:
             c, r = int(round(x)), int(round(y))
             if not (0 <= r < h and 0 <= c < w) or not self.target[r, c]:
@@ -227,8 +265,14 @@ class Scene:
 
 # -- helpers ---------------------------------------------------------------
 def _as_mask(mask, key: str) -> np.ndarray:
+    """A bitmap as a bool mask: non-zero = occupied.  Of a 4-channel bitmap
+    whose alpha varies, the alpha is the mask (a transparent cell is free);
+    else the colour channels are."""
     if not isinstance(mask, np.ndarray):
         mask = read_image(mask, key=key)
+    if mask.ndim == 3 and mask.shape[2] == 4:
+        alpha = mask[:, :, 3]
+        mask = alpha if alpha.min() != alpha.max() else mask[:, :, :3]
     if mask.ndim == 3:
         mask = mask.any(axis=2)
     if mask.ndim != 2 or mask.size == 0:
@@ -237,16 +281,24 @@ def _as_mask(mask, key: str) -> np.ndarray:
 
 
 def as_geometry(g, key: str, scale: float = 1.0) -> BaseGeometry:
-    """A shapely geometry from a geometry, WKT text or a list of [x, y] points."""
+    """A shapely geometry from a geometry, WKT text or a list of [x, y] points.
+
+    Every coordinate must be finite and, after ``scale``, at most
+    :data:`MAX_CELLS` cells (a NaN vertex would otherwise be planned on).
+    """
     try:
-        if isinstance(g, BaseGeometry):
-            geom = g
-        elif isinstance(g, str):
-            geom = shapely.from_wkt(g)
-        else:
-            geom = shapely.Polygon(np.asarray(g, float))
+        with warnings.catch_warnings():  # shapely warns (on stderr) of NaN coordinates: refused below
+            warnings.simplefilter("ignore", RuntimeWarning)
+            if isinstance(g, BaseGeometry):
+                geom = g
+            elif isinstance(g, str):
+                geom = shapely.from_wkt(g)
+            else:
+                geom = shapely.Polygon(np.asarray(g, float))
     except Exception as exc:  # shapely raises several types for bad input
-        raise SceneError(f"{key}: not a polygon ({exc}); give [[x, y], ...] or WKT") from None
+        reason = " ".join(str(exc).split())[:120]
+        raise SceneError(f"{key}: not a polygon ({reason}); give [[x, y], ...] or WKT") from None
+    _check_points(shapely.get_coordinates(geom) * scale, key, "vertex")
     if geom.is_empty or geom.area <= 0:
         raise SceneError(f"{key}: the polygon is empty or has no area")
     if scale != 1.0:
@@ -274,6 +326,7 @@ def _excluded_cells(target: np.ndarray, boxes: Iterable[Sequence[float]]) -> np.
     for i, box in enumerate(boxes):
         if len(box) != 4:
             raise SceneError(f"scene.exclude_contour[{i}]: {list(box)} must be a box [x0, y0, x1, y1]")
+        _check_points(np.asarray(box, float), f"scene.exclude_contour[{i}]", "box")
         if border is None:
             border = border_cells(target)
         x0, y0, x1, y1 = box
@@ -298,31 +351,38 @@ def _focus_points(target: np.ndarray, focus) -> tuple[tuple[float, float], ...]:
         return ((cx, cy),)
     try:
         pts = np.asarray(focus, float).reshape(-1, 2)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise SceneError(f"scene.focus: {focus!r} must be 'centroid' or a list of [x, y] points") from None
+    _check_points(pts, "scene.focus", "point")
     return tuple((float(x), float(y)) for x, y in pts)
 
 
-def header_size(path: str) -> tuple[int, int] | None:
-    """``(width, height)`` from the image file's header, without decoding the
-    pixels (Pillow reads PNG, JPEG, TIFF, BMP, ... headers lazily); None when
-    Pillow does not know the format.  Sizes beyond Pillow's own decompression
-    bomb limit raise ``PIL.Image.DecompressionBombError``."""
+def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
+    """``(format, (width, height))`` from the image file's header, without
+    decoding the pixels (Pillow reads headers lazily); ``(None, None)`` when
+    Pillow does not know the format.  A PNG header Pillow refuses (zero size)
+    is read here.  Sizes beyond Pillow's own decompression bomb limit raise
+    ``PIL.Image.DecompressionBombError``."""
     from PIL import Image
 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             with Image.open(path) as im:
-                return tuple(im.size)
+                return im.format, tuple(im.size)
     except Image.DecompressionBombError:
         raise
     except Exception:  # Pillow refuses the header (zero size) or does not know the format
         with open(path, "rb") as f:
             head = f.read(24)
         if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
-            return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
-        return None  # OpenCV decides
+            return "PNG", (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
+        return None, None
+
+
+def header_size(path: str) -> tuple[int, int] | None:
+    """``(width, height)`` from the image file's header (see :func:`header_info`), or None."""
+    return header_info(path)[1]
 
 
 def read_image(
@@ -332,7 +392,9 @@ def read_image(
 
     The size is read from the file's header first, so an image of more than
     ``max_pixels`` pixels is refused before it is decoded (a guard against
-    decompression bombs).  Errors name the config ``key`` the file came from.
+    decompression bombs); a format whose header Pillow does not read (not in
+    :data:`HEADER_FORMATS`) is refused before decoding too.  Errors name the
+    config ``key`` the file came from.
     """
     from PIL import Image
 
@@ -343,16 +405,21 @@ def read_image(
         raise SceneError(f"{key}: {path!r} is an empty file (zero size)")
     too_big = f"more than scene.max_pixels ({max_pixels}); downscale it or raise the limit"
     try:
-        size = header_size(path)
+        fmt, size = header_info(path)
     except Image.DecompressionBombError:
         limit = 2 * Image.MAX_IMAGE_PIXELS
         raise SceneError(f"{key}: {path!r} has more than {limit} pixels, {too_big}") from None
-    if size is not None:
-        w, h = size
-        if w * h == 0:
-            raise SceneError(f"{key}: {path!r} has zero size ({w}x{h})")
-        if w * h > max_pixels:
-            raise SceneError(f"{key}: {path!r} is {w}x{h} pixels, {too_big}")
+    if size is None or fmt not in HEADER_FORMATS:
+        seen = f" (a {fmt} file)" if fmt else ""
+        raise SceneError(
+            f"{key}: cannot decode {path!r}{seen}: not an image format whose size is read before "
+            f"decoding; supported: {_FORMAT_NAMES}; convert it to PNG"
+        )
+    w, h = size
+    if w * h == 0:
+        raise SceneError(f"{key}: {path!r} has zero size ({w}x{h})")
+    if w * h > max_pixels:
+        raise SceneError(f"{key}: {path!r} is {w}x{h} pixels, {too_big}")
     data = np.fromfile(path, np.uint8)
     log = cv2.utils.logging
     level = log.getLogLevel()
@@ -362,17 +429,24 @@ def read_image(
     finally:
         log.setLogLevel(level)
     if img is None or img.size == 0:
-        raise SceneError(f"{key}: cannot decode {path!r} as an image (PNG, JPEG, TIFF, BMP)")
+        raise SceneError(f"{key}: cannot decode {path!r} as an image ({_FORMAT_NAMES})")
     if img.shape[0] * img.shape[1] > max_pixels:
         raise SceneError(f"{key}: {path!r} is {img.shape[1]}x{img.shape[0]} pixels, {too_big}")
     return img
 
 
 def to_gray8(image: np.ndarray) -> np.ndarray:
-    """Gray uint8 from a gray/BGR/BGRA image of 8 or 16 bits (or floats)."""
+    """Gray uint8 from a gray/BGR/BGRA image of 8 or 16 bits (or floats).
+
+    A BGRA image whose alpha varies is first seen over a plain background
+    (:func:`over_background`): transparent pixels are background, so objects
+    that differ only in alpha are told apart by it.
+    """
     img = np.asarray(image)
     if img.size == 0 or img.ndim not in (2, 3):
         raise SceneError(f"scene.image: must be a non-empty 2-D gray or colour image, got shape {img.shape}")
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = over_background(img)
     if img.ndim == 3:
         if img.shape[2] == 1:
             img = img[:, :, 0]
@@ -390,6 +464,33 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
     if hi <= lo:
         return np.zeros(img.shape, np.uint8)
     return np.round((f - lo) * (255.0 / (hi - lo))).astype(np.uint8)
+
+
+def over_background(bgra: np.ndarray) -> np.ndarray:
+    """The BGR image a BGRA image shows over a plain background.
+
+    The background is black when the opaque parts (weighted by alpha) are
+    bright on average, white when they are dark, so that what is opaque
+    stands out from what is transparent.  An image of uniform alpha (opaque)
+    is returned as its colour channels.  The result has the input's dtype;
+    full scale is 255 for 8 bits, 65535 for 16 bits, 1 for floats up to 1.
+    """
+    colour, alpha = bgra[:, :, :3], bgra[:, :, 3]
+    if alpha.min() == alpha.max():
+        return colour
+    if np.issubdtype(bgra.dtype, np.integer):
+        full = float(np.iinfo(bgra.dtype).max)
+    else:
+        full = max(1.0, float(np.nanmax(bgra)))
+    a = np.clip(alpha.astype(np.float64) / full, 0.0, 1.0)[:, :, None]
+    c = colour.astype(np.float64)
+    gray = c @ np.array([0.114, 0.587, 0.299])  # BGR weights
+    level = float((gray * a[:, :, 0]).sum() / a.sum())
+    background = 0.0 if level >= full / 2 else full
+    out = c * a + background * (1.0 - a)
+    if np.issubdtype(bgra.dtype, np.integer):
+        return np.clip(np.round(out), 0, full).astype(bgra.dtype)
+    return out.astype(bgra.dtype)
 
 
 def segment(
@@ -516,8 +617,9 @@ def select_component(labels: np.ndarray, select) -> int:
         if key == "point":
             try:
                 x, y = (float(v) for v in value)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise SceneError(f"scene.target.point: {value!r} must be [x, y]") from None
+            _check_points(np.array([x, y]), "scene.target.point", "point")
             if not (0 <= round(x) < w and 0 <= round(y) < h):
                 raise SceneError(f"scene.target.point: [{x:g}, {y:g}] lies outside the {w}x{h} image")
             return _nearest_component(labels, x, y)

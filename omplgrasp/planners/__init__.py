@@ -3,7 +3,9 @@
 ``make_planner(name, si, params)`` builds one.  Parameters of OMPL planners
 are named as OMPL's ParamSet names them (``range``, ``goal_bias``,
 ``rewire_factor``, ...) and applied through the planner's typed setters (the
-wheel binds no ParamSet).
+wheel binds no ParamSet).  Each value is checked against its type and range
+first (:data:`OMPL_PARAM_RULES`; the setters take NaN, negative ranges and
+goal biases past 1 without a word, or throw a C++ exception).
 
 Planners of the wheel that are not offered, and why (all on this package's
 SE(2) x R space, measured with the ``ompl`` 2.0.1 wheel):
@@ -22,7 +24,9 @@ SE(2) x R space, measured with the ``ompl`` 2.0.1 wheel):
 
 from __future__ import annotations
 
+import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ompl import geometric as og
@@ -38,6 +42,7 @@ __all__ = [
     "make_planner",
     "make_pipeline",
     "check_params",
+    "OMPL_PARAM_RULES",
     "PotentialBestFirst",
     "TwoPhasePlanner",
     "FoundGrasp",
@@ -80,6 +85,120 @@ _NOT_PARAMS = {"setName", "setProblemDefinition", "setProjectionEvaluator"}
 _OMPL_NAMES = {"setDelayCC": "delay_collision_checking", "setKNearest": "use_k_nearest"}
 
 
+def _num(x: float) -> str:
+    """A bound for a message: whole numbers in full (``1000000``), others as ``%g``."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+@dataclass(frozen=True)
+class ParamRule:
+    """The values an OMPL planner parameter takes: ``kind`` is ``bool``,
+    ``int`` or ``float``; numbers lie in ``lo .. hi`` (``lo_open``: ``lo``
+    itself excluded) and are finite."""
+
+    kind: type
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+
+    def describe(self) -> str:
+        if self.kind is bool:
+            return "true or false"
+        what = "a whole number" if self.kind is int else "a finite number"
+        lo = None if self.lo is None else _num(self.lo)
+        hi = None if self.hi is None else _num(self.hi)
+        if lo is not None and hi is not None:
+            return f"{what} in {'(' if self.lo_open else '['}{lo}, {hi}]"
+        if lo is not None:
+            return f"{what} {'>' if self.lo_open else '>='} {lo}"
+        return what
+
+    def check(self, value) -> bool:
+        if self.kind is bool:
+            return isinstance(value, bool)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False
+        if self.kind is int and not isinstance(value, int):
+            return False
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
+        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
+            return False
+        return self.hi is None or value <= self.hi
+
+
+_COUNT = ParamRule(int, 1, 1_000_000)  # samples, batches, attempts: each allocates or loops that often
+_FRACTION = ParamRule(float, 0.0, 1.0)
+_OPEN_FRACTION = ParamRule(float, 0.0, 1.0, lo_open=True)
+_POSITIVE = ParamRule(float, 0.0, None, lo_open=True)
+_FACTOR = ParamRule(float, 0.0, 1000.0, lo_open=True)  # neighbour counts and radii scale with it
+
+#: Values of the numeric parameters of the OMPL planners offered (from OMPL's
+#: documentation and its own checks); every other parameter is a bool, or
+#: takes what its setter's type says (finite; counts >= 0).
+OMPL_PARAM_RULES: dict[str, ParamRule] = {
+    "range": _POSITIVE,  # the longest motion added at once (0 would be "derive it", not allowed here)
+    "goal_bias": _FRACTION,
+    "rewire_factor": _FACTOR,
+    "radius_multiplier": _FACTOR,
+    "free_space_volume": _POSITIVE,
+    "border_fraction": _OPEN_FRACTION,
+    "failed_expansion_cell_score_factor": _OPEN_FRACTION,
+    "min_valid_path_fraction": _FRACTION,
+    "prune_threshold": _FRACTION,
+    "prune_threshold_fraction": _FRACTION,
+    "batch_size": _COUNT,
+    "num_samples": _COUNT,
+    "num_sampling_attempts": _COUNT,
+    "samples_per_batch": _COUNT,
+}
+
+#: Bounds of the paper's planner's parameters, checked beside its own (see
+#: ``PotentialBestFirst.check_param``; the upper bound first, so that a huge
+#: integer is shown short): counts that would run without end or overflow the
+#: compiled loop's float parameters, lengths past any grid.  The integer
+#: bounds of its ``_INT_MAX`` are repeated here.
+_BFS_EXTRA: dict[str, tuple[float, float]] = {
+    "max_grasps": (1, 10_000),
+    "retraction_steps": (0, 1000),
+    "random_walk_length": (0, 10_000),
+    "local_search_radius": (0, 10),
+    "focus_descent_steps": (0, 1000),
+    "seed": (0, 2**31 - 1),
+    "stall_expansions": (1, 1_000_000),
+    "coarse_step": (0, 1e6),
+    "fine_step": (0, 1e6),
+    "d_step": (0, 1e6),
+    "near_distance": (0, 1e6),
+    "far_distance": (0, 1e6),
+    "close_distance": (0, 1e6),
+    "grasp_separation": (0, 1e6),
+    "theta_step": (0, 2 * math.pi),
+    "coarse_theta_step": (0, 2 * math.pi),
+    "alpha": (0, 1e6),
+    "beta": (0, 1e6),
+}
+
+
+def _setter_rule(planner_cls, setter: str) -> ParamRule:
+    """The rule of a parameter from its setter's signature (``(self, x: float)``)."""
+    doc = (getattr(planner_cls, setter).__doc__ or "").splitlines()
+    head = doc[0] if doc else ""
+    if ": bool)" in head:
+        return ParamRule(bool)
+    if ": int)" in head:
+        return ParamRule(int, 0, 2**31 - 1)
+    return ParamRule(float)
+
+
+def param_rule(name: str, pname: str) -> ParamRule:
+    """The :class:`ParamRule` of parameter ``pname`` of OMPL planner ``name``."""
+    if pname in OMPL_PARAM_RULES:
+        return OMPL_PARAM_RULES[pname]
+    cls = getattr(og, PLANNERS[name].cls_name)
+    return _setter_rule(cls, ompl_params(name)[pname])
+
+
 def _snake(setter: str) -> str:
     """``setGoalBias`` -> ``goal_bias``, ``setCacheCC`` -> ``cache_cc`` (acronyms kept whole)."""
     if setter in _OMPL_NAMES:
@@ -104,23 +223,59 @@ def _lookup(name: str) -> str:
     return key
 
 
-def check_params(name: str, params: dict) -> list[str]:
-    """One line per unknown parameter or wrong type (empty if all is well)."""
+def _shown(value) -> str:
+    """A parameter value for a message: short, on one line."""
+    from ..config import _fmt
+
+    return _fmt(value)
+
+
+def _check_bfs(pname: str, value) -> str | None:
+    """The problem with a value of the paper's planner's parameter, or None:
+    :data:`_BFS_EXTRA`'s upper bound (first: a huge integer is not converted),
+    then ``PotentialBestFirst.check_param``, then the lower bound."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    lo, hi = _BFS_EXTRA.get(pname, (None, None))
+    if number and hi is not None and (isinstance(value, int) or math.isfinite(value)) and value > hi:
+        return f"planner.params.{pname}: {_shown(value)} must be at most {_num(hi)}"
+    try:
+        PotentialBestFirst.check_param(pname, value)
+    except PlanningError as exc:
+        return str(exc)
+    except (TypeError, ValueError, OverflowError):
+        return f"planner.params.{pname}: {_shown(value)} is not a value of this parameter"
+    if number and lo is not None and value < lo:
+        return f"planner.params.{pname}: {_shown(value)} must be at least {_num(lo)}"
+    return None
+
+
+def check_params(name: str, params) -> list[str]:
+    """One line per unknown parameter, wrong type or value out of range (empty
+    if all is well).  ``params`` must be a mapping of name: value."""
     key = _lookup(name)
+    if not isinstance(params, Mapping):
+        return [f"planner.params: {_shown(params)} must be a mapping of parameter: value"]
     problems = []
     valid = list(BFS_PARAMETERS) if key == "potential_bfs" else list(ompl_params(key))
     for pname, value in params.items():
         if pname not in valid:
+            shown = pname if isinstance(pname, str) and len(pname) <= 60 else _shown(pname)
             problems.append(
-                f"planner.params.{pname}: unknown parameter of {key}; valid: {', '.join(sorted(valid))}"
+                f"planner.params.{shown}: unknown parameter of {key}; valid: {', '.join(sorted(valid))}"
             )
         elif key == "potential_bfs":
-            try:
-                PotentialBestFirst.check_param(pname, value)
-            except PlanningError as exc:
-                problems.append(str(exc))
-        elif isinstance(value, (dict, list)) or value is None:
-            problems.append(f"planner.params.{pname}: {value!r} must be a number or true/false")
+            problem = _check_bfs(pname, value)
+            if problem:
+                problems.append(problem)
+        else:
+            rule = param_rule(key, pname)
+            if not isinstance(value, (bool, int, float)):
+                problems.append(
+                    f"planner.params.{pname}: {_shown(value)} must be a number or true/false; "
+                    f"{pname} takes {rule.describe()}"
+                )
+            elif not rule.check(value):
+                problems.append(f"planner.params.{pname}: {_shown(value)} must be {rule.describe()}")
     return problems
 
 
@@ -128,13 +283,16 @@ def make_planner(name: str, si, params: dict | None = None):
     """A planner by registry name, its parameters applied.
 
     Raises :class:`~omplgrasp.errors.PlanningError` naming the valid planners
-    or parameters when one is unknown, or a value the setter refuses.
+    or parameters when one is unknown, ``params`` is not a mapping, or a
+    value is of the wrong type or out of range (:func:`check_params`), or the
+    setter refuses it.
     """
     key = _lookup(name)
-    params = dict(params or {})
+    params = {} if params is None else params
     problems = check_params(key, params)
     if problems:
         raise PlanningError(problems[0])
+    params = dict(params)
     if key == "potential_bfs":
         return PotentialBestFirst(si, params)
     planner = getattr(og, PLANNERS[key].cls_name)(si)
@@ -144,8 +302,13 @@ def make_planner(name: str, si, params: dict | None = None):
             getattr(planner, setters[pname])(value)
         except TypeError:
             raise PlanningError(
-                f"planner.params.{pname}: {value!r} has the wrong type for {PLANNERS[key].cls_name}."
+                f"planner.params.{pname}: {_shown(value)} has the wrong type for {PLANNERS[key].cls_name}."
                 f"{setters[pname]}"
+            ) from None
+        except RuntimeError as exc:  # OMPL's own check (an ompl::Exception)
+            reason = " ".join(str(exc).split())
+            raise PlanningError(
+                f"planner.params.{pname}: {_shown(value)} is refused by OMPL ({reason})"
             ) from None
     if params:
         shown = ",".join(f"{k}={params[k]}" for k in sorted(params))
@@ -160,6 +323,7 @@ def make_pipeline(name: str, si, params: dict | None = None, *, orientations: in
     if key == "potential_bfs":
         return make_planner(key, si, params)
     make_planner(key, si, params)  # check the parameters before anything is built
+    params = dict(params or {})
     return TwoPhasePlanner(
         si,
         lambda si_: make_planner(key, si_, params),

@@ -1,0 +1,538 @@
+"""Hostile input is refused: YAML bombs, deep nesting, huge files, numbers out
+of range, OMPL parameters out of range, images whose size cannot be read first.
+
+Every case, through the command line, is exit code 2 and one line on stderr
+naming the key, no traceback and no output file; through the library a typed
+error (a ``ValueError``).  The YAML cases run in a fresh process with a
+generous timeout: today's loader would expand them for minutes.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+from support import SMALL_GRIPPER
+
+from omplgrasp import config as config_module
+from omplgrasp.cli import main
+from omplgrasp.config import MAX_CONFIG_BYTES, YamlRefused, load_config, parse_config, safe_load
+from omplgrasp.errors import ConfigError, PlanningError, SceneError
+from omplgrasp.scene import Scene, read_image
+
+BASE = {
+    "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
+    "gripper": SMALL_GRIPPER,
+    "start": [60, 20, 0.0, 40],
+    "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
+}
+
+
+def write_config(tmp_path: Path, changes: dict | None = None, prefix: str = "") -> Path:
+    """``BASE`` with ``changes`` merged one level deep (None removes a key), as YAML
+    after ``prefix`` (text put before it as it is)."""
+    raw = copy.deepcopy(BASE)
+    for key, value in (changes or {}).items():
+        if value is None:
+            raw.pop(key)
+        elif isinstance(value, dict) and isinstance(raw.get(key), dict):
+            raw[key] = {**raw[key], **value}
+        else:
+            raw[key] = value
+    path = tmp_path / "c.yaml"
+    path.write_text(prefix + yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def assert_one_line(err: str, key: str, words=()) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    msg = lines[0].removeprefix("omplgrasp: error: ")
+    assert msg.startswith(key), msg
+    for word in words:
+        assert word in msg, msg
+    return msg
+
+
+def run_cli(tmp_path: Path, cfg: Path, capsys, extra=()) -> str:
+    """``omplgrasp plan`` in this process: exit 2, no output written; the stderr text."""
+    out = tmp_path / "out"
+    code = main(["plan", str(cfg), "--json", str(out / "r.json"), "--png", str(out / "r.png"), *extra])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert not out.exists() or not any(out.iterdir())
+    return err
+
+
+# -- hostile YAML, in a fresh process --------------------------------------------------------
+
+LOL = "[lol, lol, lol, lol, lol, lol, lol, lol, lol]"
+
+
+def laughs(levels: int = 9) -> list[str]:
+    """The anchors of a "billion laughs": ``&l1`` is 9 strings, each ``&lN`` 9 aliases of ``&l(N-1)``."""
+    out = [f"&l1 {LOL}"]
+    for i in range(2, levels + 1):
+        out.append(f"&l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]")
+    return out
+
+
+def bomb_file(where: str):
+    """A config whose ``where`` (a dotted key) is the last alias of a billion laughs (9**9 strings)."""
+
+    def make(tmp_path):
+        defs = "".join(f"- {a}\n" for a in laughs())
+        raw = copy.deepcopy(BASE)
+        node = raw
+        *parents, last = where.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[last] = "BOMB"
+        if where.startswith("planner.params"):
+            raw["planner"]["name"] = "rrtconnect"  # whose check shows the value
+        text = "laughs:\n" + defs + yaml.safe_dump(raw, sort_keys=False).replace("BOMB", "*l9")
+        assert len(text) < 1500
+        path = tmp_path / "c.yaml"
+        path.write_text(text, encoding="utf-8")
+        return path, []
+
+    return make
+
+
+def set_bomb(tmp_path):
+    """A ``--set`` value that is a billion laughs in flow style."""
+    return write_config(tmp_path), ["--set", "start=[" + ", ".join(laughs()) + "]"]
+
+
+def recursive_alias(tmp_path):
+    return write_config(tmp_path, prefix="loop: &loop [1, *loop]\n"), []
+
+
+def deep_block(tmp_path):
+    """3000 nested block sequences (today: RecursionError)."""
+    path = write_config(tmp_path, {"start": None})
+    path.write_text(path.read_text() + "start:\n" + "- " * 3000 + "1\n", encoding="utf-8")
+    return path, []
+
+
+def deep_lines(tmp_path):
+    """3000 nested lines, each one indented one more."""
+    path = write_config(tmp_path, {"start": None})
+    lines = "".join(" " * i + "-\n" for i in range(1, 3001))
+    path.write_text(path.read_text() + "start:\n" + lines, encoding="utf-8")
+    return path, []
+
+
+def deep_set(tmp_path):
+    return write_config(tmp_path), ["--set", "planner.params=" + "[" * 3000 + "]" * 3000]
+
+
+def huge_file(tmp_path):
+    """50 MB (sparse: the size is checked before anything is read)."""
+    path = write_config(tmp_path)
+    with open(path, "r+b") as f:
+        f.truncate(50_000_000)
+    return path, []
+
+
+HOSTILE_YAML = {
+    # case: (make (config, extra arguments), key the message starts with, words it must contain)
+    "bomb in start": (bomb_file("start"), "config", ["aliases expand", "line"]),
+    "bomb in scene.target": (bomb_file("scene.target"), "config", ["aliases expand"]),
+    "bomb in gripper.finger_polygon": (bomb_file("gripper.finger_polygon"), "config", ["aliases expand"]),
+    "bomb in planner.params": (bomb_file("planner.params.range"), "config", ["aliases expand"]),
+    "bomb in a --set value": (set_bomb, "--set start", ["aliases expand"]),
+    "recursive alias": (recursive_alias, "config", ["recursive"]),
+    "3000 nested sequences": (deep_block, "config", ["deeper than 100"]),
+    "3000 nested lines": (deep_lines, "config", ["deeper than 100"]),
+    "3000 nested brackets in --set": (deep_set, "--set planner.params", ["nest"]),  # libyaml: 1000
+    "50 MB file": (huge_file, "config", ["50000000 bytes", str(MAX_CONFIG_BYTES)]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_YAML))
+def test_hostile_yaml_is_refused_at_once(tmp_path, case):
+    make, key, words = HOSTILE_YAML[case]
+    cfg, extra = make(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "omplgrasp", "plan", str(cfg), "--json", str(out / "r.json"), *extra]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert_one_line(proc.stderr, key, words)
+    assert not out.exists()
+
+
+def test_the_bombs_are_refused_by_the_loader_in_the_library():
+    for text in ("a: [" + ", ".join(laughs()) + "]", "a: &a [*a]", "- " * 500 + "1"):
+        with pytest.raises(YamlRefused):
+            safe_load(text)
+    with pytest.raises(ConfigError, match=r"^--set start: .* is refused: aliases expand"):
+        config_module.apply_override({}, "start=[" + ", ".join(laughs()) + "]")
+
+
+def test_aliases_within_the_budget_still_work(tmp_path):
+    path = write_config(tmp_path)
+    path.write_text(path.read_text() + "fields: {alpha: &w 2.0, beta: *w}\n", encoding="utf-8")
+    assert load_config(path).fields.beta == 2.0
+    assert safe_load("a: &a [1, 2]\nb: [*a, *a]\nc: {<<: {x: 1}, y: 2}") == {
+        "a": [1, 2],
+        "b": [[1, 2], [1, 2]],
+        "c": {"x": 1, "y": 2},
+    }
+
+
+def test_too_many_values_are_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(config_module, "MAX_YAML_NODES", 1000)
+    cfg = write_config(tmp_path, {"scene": {"exclude_contour": [[0, 0, 1, i] for i in range(300)]}})
+    assert_one_line(run_cli(tmp_path, cfg, capsys), "config", ["more than 1000 values"])
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("start: [" + "9" * 5000 + ", 20, 0, 40]\n", ["cannot read the value", "digits"]),
+        ("planner: {seed: 2001-13-45}\n", ["cannot read the value '2001-13-45'"]),
+    ],
+    ids=["5000-digit integer", "13th month"],
+)
+def test_values_yaml_cannot_build_are_one_line(tmp_path, capsys, text, words):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump(BASE) + text, encoding="utf-8")
+    assert_one_line(run_cli(tmp_path, cfg, capsys), "config", words)
+
+
+# -- numbers -------------------------------------------------------------------------------------
+
+
+def _image(tmp_path: Path) -> str:
+    img = np.full((80, 100), 200, np.uint8)
+    cv2.circle(img, (50, 45), 12, 40, -1)
+    cv2.imwrite(str(tmp_path / "a.png"), img)
+    return "a.png"
+
+
+NAN, INF = math.nan, math.inf
+POLY = BASE["scene"]["polygons"]
+SQUARE = [[50, 50], [70, 50], [70, 70], [50, 70]]
+
+NUMBERS = {
+    # case: (changes, key the message starts with, words it must contain)
+    "target point NaN": (
+        lambda p: {"scene": {"polygons": None, "image": _image(p), "target": {"point": [NAN, 5]}}},
+        "scene.target.point",
+        ["nan"],
+    ),
+    "target label 10**400": (
+        lambda p: {"scene": {"polygons": None, "image": _image(p), "target": {"label": 10**400}}},
+        "scene.target.label",
+        [],
+    ),
+    "focus NaN": ({"scene": {"focus": [[NAN, 60]]}}, "scene.focus", ["nan"]),
+    "focus inf": ({"scene": {"focus": [[60, INF]]}}, "scene.focus", ["inf"]),
+    "exclude_contour NaN": (
+        {"scene": {"exclude_contour": [[NAN, 0, 10, 10]]}},
+        "scene.exclude_contour[0]",
+        [],
+    ),
+    "exclude_contour inf": (
+        {"scene": {"exclude_contour": [[0, 0, INF, 10]]}},
+        "scene.exclude_contour[0]",
+        [],
+    ),
+    "exclude_contour 1e300": (
+        {"scene": {"exclude_contour": [[0, 0, 1e300, 10]]}},
+        "scene.exclude_contour[0]",
+        ["1e+06"],
+    ),
+    "resolution NaN": ({"scene": {"resolution_m": NAN}}, "scene.resolution_m", []),
+    "resolution denormal": ({"scene": {"resolution_m": 1e-320}}, "scene.resolution_m", ["1e-09 .. 1000"]),
+    "start NaN": ({"start": [NAN, 20, 0.0, 40]}, "start", []),
+    "start inf": ({"start": [60, INF, 0.0, 40]}, "start", []),
+    "start 10**400": ({"start": [10**400, 20, 0.0, 40]}, "start", ["~1e400"]),
+    "start theta 1e300": ({"start": [60, 20, 1e300, 40]}, "start", ["theta"]),
+    "finger_length NaN": ({"gripper": {"finger_length": NAN}}, "gripper.finger_length", ["finite"]),
+    "finger_length inf": ({"gripper": {"finger_length": INF}}, "gripper.finger_length", ["finite"]),
+    "finger_length 10**400": ({"gripper": {"finger_length": 10**400}}, "gripper.finger_length", ["at most"]),
+    "finger_length 1e300": ({"gripper": {"finger_length": 1e300}}, "gripper.finger_length", ["at most"]),
+    "finger_thickness inf": ({"gripper": {"finger_thickness": INF}}, "gripper.finger_thickness", []),
+    "palm_thickness 10**400": ({"gripper": {"palm_thickness": 10**400}}, "gripper.palm_thickness", []),
+    "min_opening inf": ({"gripper": {"min_opening": INF}}, "gripper.min_opening", []),
+    "max_opening NaN": ({"gripper": {"max_opening": NAN}}, "gripper.max_opening", []),
+    "max_opening 1e300": ({"gripper": {"max_opening": 1e300}}, "gripper.max_opening", ["at most"]),
+    "min_overlap NaN": ({"gripper": {"min_overlap": NAN}}, "gripper.min_overlap", []),
+    "face_points 10**400": ({"gripper": {"face_points": 10**400}}, "gripper.face_points", ["2 .. 1000"]),
+    "finger_polygon NaN": (
+        {"gripper": {"finger_polygon": [[0, -10], [4, -10], [4, NAN], [0, 10]]}},
+        "gripper.finger_polygon[2]",
+        [],
+    ),
+    "alpha NaN": ({"fields": {"alpha": NAN}}, "fields.alpha", []),
+    "beta inf": ({"fields": {"beta": INF}}, "fields.beta", []),
+    "alpha 1e308": ({"fields": {"alpha": 1e308}}, "fields.alpha", ["1e+06"]),
+    "time_limit 1e10": ({"planner": {"time_limit": 1e10}}, "planner.time_limit", ["at most 1e+06"]),
+    "time_limit inf": ({"planner": {"time_limit": INF}}, "planner.time_limit", []),
+    "time_limit NaN": ({"planner": {"time_limit": NAN}}, "planner.time_limit", []),
+    "time_limit 10**400": ({"planner": {"time_limit": 10**400}}, "planner.time_limit", ["at most"]),
+    "seed 1e308": ({"planner": {"seed": 1e308}}, "planner.seed", ["2147483647"]),
+    "seed 2**64": ({"planner": {"seed": 2**64}}, "planner.seed", ["2147483647"]),
+    "seed 2**31": ({"planner": {"seed": 2**31}}, "planner.seed", ["2147483647"]),
+    "seed negative": ({"planner": {"seed": -1}}, "planner.seed", []),
+    "max_pixels 10**400": ({"scene": {"max_pixels": 10**400}}, "scene.max_pixels", ["1073741824"]),
+    "orientations 10**400": ({"planner": {"orientations": 10**400}}, "planner.orientations", []),
+    "segmentation kernel 10**9": (
+        lambda p: {"scene": {"polygons": None, "image": _image(p), "segmentation": {"kernel": 10**9}}},
+        "scene.segmentation.kernel",
+        ["1000"],
+    ),
+    "segmentation threshold NaN": (
+        lambda p: {"scene": {"polygons": None, "image": _image(p), "segmentation": {"threshold": NAN}}},
+        "scene.segmentation.threshold",
+        [],
+    ),
+    "WKT with NaN": (
+        {"scene": {"polygons": {**POLY, "target": "POLYGON ((50 50, 70 50, 70 70, nan 70, 50 50))"}}},
+        "scene.polygons.target",
+        ["nan"],
+    ),
+    "WKT with inf": (
+        {"scene": {"polygons": {**POLY, "target": "POLYGON ((50 50, 70 50, 70 70, inf 70, 50 50))"}}},
+        "scene.polygons.target",
+        ["inf"],
+    ),
+    "polygon with NaN": (
+        {"scene": {"polygons": {**POLY, "target": [[50, 50], [70, 50], [70, 70], [NAN, 70]]}}},
+        "scene.polygons.target",
+        ["nan"],
+    ),
+    "obstacle with NaN": (
+        {"scene": {"polygons": {**POLY, "obstacles": [SQUARE, [[1, 1], [5, 1], [NAN, 5]]]}}},
+        "scene.polygons.obstacles[1]",
+        ["nan"],
+    ),
+    "polygon far away": (
+        {"scene": {"polygons": {**POLY, "obstacles": [[[1, 1], [5, 1], [1e300, 5]]]}}},
+        "scene.polygons.obstacles[0]",
+        ["1e+06"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NUMBERS))
+def test_numbers_out_of_range_are_one_line(tmp_path, capsys, case):
+    changes, key, words = NUMBERS[case]
+    changes = changes(tmp_path) if callable(changes) else changes
+    cfg = write_config(tmp_path, changes)
+    assert_one_line(run_cli(tmp_path, cfg, capsys), key, words)
+
+
+def test_numbers_in_metres_are_checked_after_the_conversion():
+    raw = {**copy.deepcopy(BASE), "units": "m", "scene": {**BASE["scene"], "resolution_m": 1e-9}}
+    raw["gripper"] = {**SMALL_GRIPPER, "finger_length": 0.01}  # 1e7 cells
+    with pytest.raises(ConfigError, match=r"gripper.finger_length: 0.01 must be > 0 and at most 0.001 m"):
+        parse_config(raw)
+
+
+def test_bad_set_values_are_one_line(tmp_path, capsys):
+    cfg = write_config(tmp_path)
+    err = run_cli(tmp_path, cfg, capsys, ["--set", "planner.time_limit=1e10"])
+    assert_one_line(err, "planner.time_limit", ["at most"])
+    err = run_cli(tmp_path, cfg, capsys, ["--set", "start=[.nan, 20, 0, 40]"])
+    assert_one_line(err, "start")
+
+
+def test_library_number_errors_are_typed():
+    raw = copy.deepcopy(BASE)
+    raw["start"] = [10**400, 20, 0.0, 40]
+    with pytest.raises(ConfigError) as info:
+        parse_config(raw)
+    assert isinstance(info.value, ValueError) and info.value.problems[0].startswith("start:")
+    target = np.zeros((60, 60), bool)
+    target[20:40, 20:40] = True
+    for focus in ([[NAN, 30]], [[30, INF]]):
+        with pytest.raises(SceneError, match="^scene.focus"):
+            Scene.from_masks(target, focus=focus)
+    with pytest.raises(SceneError, match=r"^scene.exclude_contour\[0\]"):
+        Scene.from_masks(target, exclude_contour=[[NAN, 0, 5, 5]])
+    with pytest.raises(SceneError, match="^scene.polygons.target"):
+        Scene.from_polygons("POLYGON ((5 5, 50 5, 50 50, nan 50, 5 5))", shape=(60, 60))
+
+
+def test_many_problems_are_counted_not_all_listed():
+    raw = copy.deepcopy(BASE)
+    raw["scene"] = {**raw["scene"], "exclude_contour": [[NAN, 0, 1, 1]] * 500}
+    with pytest.raises(ConfigError) as info:
+        parse_config(raw)
+    assert len(info.value.problems) == 500
+    assert str(info.value).endswith("; and 480 more problems")
+
+
+# -- planner parameters ---------------------------------------------------------------------
+
+
+def _planner(name, params):
+    return {"planner": {"name": name, "time_limit": 2.0, "params": params}}
+
+
+PARAMS = {
+    # case: (planner, params, key the message starts with, words it must contain)
+    "range NaN": ("rrtconnect", {"range": NAN}, "planner.params.range", ["> 0"]),
+    "range negative": ("rrtconnect", {"range": -5}, "planner.params.range", ["> 0"]),
+    "range zero": ("rrt", {"range": 0}, "planner.params.range", ["> 0"]),
+    "goal_bias 7": ("rrt", {"goal_bias": 7}, "planner.params.goal_bias", ["[0, 1]"]),
+    "goal_bias true": ("rrtstar", {"goal_bias": True}, "planner.params.goal_bias", ["[0, 1]"]),
+    "rewire_factor 0": ("rrtstar", {"rewire_factor": 0}, "planner.params.rewire_factor", ["(0, 1000]"]),
+    "rewire_factor 1e300": ("bitstar", {"rewire_factor": 1e300}, "planner.params.rewire_factor", []),
+    "border_fraction 5": ("kpiece1", {"border_fraction": 5.0}, "planner.params.border_fraction", ["(0, 1]"]),
+    "prune_threshold_fraction 5": (
+        "bitstar",
+        {"prune_threshold_fraction": 5.0},
+        "planner.params.prune_threshold_fraction",
+        [],
+    ),
+    "radius_multiplier negative": (
+        "fmt",
+        {"radius_multiplier": -1.0},
+        "planner.params.radius_multiplier",
+        [],
+    ),
+    "num_samples 0": ("fmt", {"num_samples": 0}, "planner.params.num_samples", ["[1, 1000000]"]),
+    "num_samples 2**40": ("fmt", {"num_samples": 2**40}, "planner.params.num_samples", []),
+    "samples_per_batch 2.5": ("bitstar", {"samples_per_batch": 2.5}, "planner.params.samples_per_batch", []),
+    "batch_size 10**400": ("rrtstar", {"batch_size": 10**400}, "planner.params.batch_size", []),
+    "intermediate_states 1": ("rrt", {"intermediate_states": 1}, "planner.params.intermediate_states", []),
+    "params a list": ("rrtconnect", [["range", 3]], "planner.params", ["mapping"]),
+    "bfs max_grasps 0": ("potential_bfs", {"max_grasps": 0}, "planner.params.max_grasps", ["at least 1"]),
+    "bfs stall 10**400": (
+        "potential_bfs",
+        {"stall_expansions": 10**400},
+        "planner.params.stall_expansions",
+        [],
+    ),
+    "bfs coarse_step 1e300": ("potential_bfs", {"coarse_step": 1e300}, "planner.params.coarse_step", []),
+    "bfs alpha 1e308": ("potential_bfs", {"alpha": 1e308}, "planner.params.alpha", ["at most"]),
+    "bfs seed 10**400": ("potential_bfs", {"seed": 10**400}, "planner.params.seed", ["~1e400"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PARAMS))
+def test_planner_parameters_out_of_range_are_one_line(tmp_path, capsys, case):
+    name, params, key, words = PARAMS[case]
+    cfg = write_config(tmp_path, _planner(name, params))
+    assert_one_line(run_cli(tmp_path, cfg, capsys), key, words)
+
+
+@pytest.fixture(scope="module")
+def si():
+    from omplgrasp.problem import build_problem
+
+    return build_problem(parse_config(copy.deepcopy(BASE))).si
+
+
+@pytest.mark.parametrize("name", ["potential_bfs", "rrtconnect", "bitstar"])
+@pytest.mark.parametrize("params", [[("range", 3.0)], ["range"], "range=3", 5])
+def test_make_planner_wants_a_mapping(si, name, params):
+    from omplgrasp.planners import make_pipeline, make_planner
+
+    with pytest.raises(PlanningError, match="^planner.params: .* must be a mapping"):
+        make_planner(name, si, params=params)
+    with pytest.raises(PlanningError, match="^planner.params: "):
+        make_pipeline(name, si, params)
+
+
+def test_make_planner_refuses_values_ompl_would_take(si):
+    from omplgrasp.planners import make_planner
+
+    for name, params in [(n, p) for n, p, _, _ in PARAMS.values() if isinstance(p, dict)]:
+        with pytest.raises(PlanningError, match=r"^planner\.params\."):
+            make_planner(name, si, params)
+    planner = make_planner("rrtstar", si, {"range": 5, "goal_bias": 0.1, "rewire_factor": 1.1})
+    assert planner.getRange() == 5.0 and planner.getGoalBias() == pytest.approx(0.1)
+
+
+# -- images -----------------------------------------------------------------------------------
+
+
+def _hdr(tmp_path: Path) -> str:
+    """A Radiance HDR header that says 40000 x 40000 (3.5 GB decoded), and no pixels."""
+    (tmp_path / "big.hdr").write_bytes(
+        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 40000 +X 40000\n" + b"\x00" * 64
+    )
+    return "big.hdr"
+
+
+def _opencv_only(ext: str):
+    def make(tmp_path: Path) -> str:
+        img = np.full((30, 40, 3), 0.5, np.float32)
+        if ext == ".pam":
+            img = (img * 255).astype(np.uint8)
+        assert cv2.imwrite(str(tmp_path / ("small" + ext)), img)
+        return "small" + ext
+
+    return make
+
+
+@pytest.mark.parametrize(
+    "make",
+    [_hdr, _opencv_only(".hdr"), _opencv_only(".pfm"), _opencv_only(".pam")],
+    ids=["huge hdr", "small hdr", "pfm", "pam"],
+)
+@pytest.mark.parametrize("key", ["image", "target_mask"])
+def test_images_whose_size_cannot_be_read_first_are_refused(tmp_path, monkeypatch, capsys, make, key):
+    name = make(tmp_path)
+
+    def no_decoding(*args, **kwargs):
+        raise AssertionError("the image was decoded")
+
+    monkeypatch.setattr(cv2, "imdecode", no_decoding)
+    monkeypatch.setattr(cv2, "imread", no_decoding)
+    cfg = write_config(tmp_path, {"scene": {"polygons": None, key: name}})
+    assert_one_line(run_cli(tmp_path, cfg, capsys), f"scene.{key}", [name, "PNG", "TIFF"])
+    with pytest.raises(SceneError):
+        read_image(tmp_path / name)
+
+
+def _rgba(tmp_path: Path, colour: int, second: bool) -> str:
+    """A disc (and a smaller one) of the colour of the background: only alpha tells them apart."""
+    img = np.zeros((80, 100, 4), np.uint8)
+    img[:, :, :3] = colour
+    cv2.circle(img, (50, 45), 12, (colour, colour, colour, 255), -1)
+    if second:
+        cv2.circle(img, (88, 70), 5, (colour, colour, colour, 255), -1)
+    cv2.imwrite(str(tmp_path / "rgba.png"), img)
+    return "rgba.png"
+
+
+@pytest.mark.parametrize("colour", [0, 30, 230, 255])
+@pytest.mark.parametrize("key", ["image", "target_mask"])
+def test_rgba_objects_told_apart_by_alpha_are_planned(tmp_path, capsys, colour, key):
+    name = _rgba(tmp_path, colour, second=key == "image")  # the second disc is an obstacle
+    scene = {"polygons": None, key: name}
+    if key == "image":
+        scene["segmentation"] = {"min_area": 5}
+    cfg = write_config(tmp_path, {"scene": scene, "start": [50, 15, 0.0, 40]})
+    out = tmp_path / "r.json"
+    code = main(["plan", str(cfg), "--json", str(out), "--quiet"])
+    assert capsys.readouterr().err == ""
+    doc = json.loads(out.read_text())
+    assert code == 0 and doc["status"] == "exact_solution", doc.get("reason")
+    assert doc["scene"]["focus_points"] == [[50.0, 45.0]] and doc["scene"]["target_area_px"] == 441
+
+
+def test_rgba_image_keeps_its_colours_where_alpha_is_uniform():
+    from omplgrasp.scene import to_gray8
+
+    img = np.zeros((20, 20, 4), np.uint8)
+    img[:, :, 3] = 255
+    img[5:10, 5:10, :3] = 200
+    gray = to_gray8(img)
+    assert gray[7, 7] == 200 and gray[0, 0] == 0
+    labels = Scene.from_image(img, min_area=1, kernel=0).labels
+    assert labels[7, 7] == 1 and labels[0, 0] == 0
