@@ -159,7 +159,7 @@ BAD_CONFIGS = [
     ),
     pytest.param(
         {"planner": {"params": {"fine_step": -1.0}}},
-        "planner.params.fine_step: -1.0 must be a number > 0",
+        "planner.params.fine_step: -1 must be a number > 0",
         id="bfs-param-range",
     ),
     pytest.param(

@@ -153,33 +153,6 @@ OMPL_PARAM_RULES: dict[str, ParamRule] = {
     "samples_per_batch": _COUNT,
 }
 
-#: Bounds of the paper's planner's parameters, checked beside its own (see
-#: ``PotentialBestFirst.check_param``; the upper bound first, so that a huge
-#: integer is shown short): counts that would run without end or overflow the
-#: compiled loop's float parameters, lengths past any grid.  The integer
-#: bounds of its ``_INT_MAX`` are repeated here.
-_BFS_EXTRA: dict[str, tuple[float, float]] = {
-    "max_grasps": (1, 10_000),
-    "retraction_steps": (0, 1000),
-    "random_walk_length": (0, 10_000),
-    "local_search_radius": (0, 10),
-    "focus_descent_steps": (0, 1000),
-    "seed": (0, 2**31 - 1),
-    "stall_expansions": (1, 1_000_000),
-    "coarse_step": (0, 1e6),
-    "fine_step": (0, 1e6),
-    "d_step": (0, 1e6),
-    "near_distance": (0, 1e6),
-    "far_distance": (0, 1e6),
-    "close_distance": (0, 1e6),
-    "grasp_separation": (0, 1e6),
-    "theta_step": (0, 2 * math.pi),
-    "coarse_theta_step": (0, 2 * math.pi),
-    "alpha": (0, 1e6),
-    "beta": (0, 1e6),
-}
-
-
 def _setter_rule(planner_cls, setter: str) -> ParamRule:
     """The rule of a parameter from its setter's signature (``(self, x: float)``)."""
     doc = (getattr(planner_cls, setter).__doc__ or "").splitlines()
@@ -231,21 +204,14 @@ def _shown(value) -> str:
 
 
 def _check_bfs(pname: str, value) -> str | None:
-    """The problem with a value of the paper's planner's parameter, or None:
-    :data:`_BFS_EXTRA`'s upper bound (first: a huge integer is not converted),
-    then ``PotentialBestFirst.check_param``, then the lower bound."""
-    number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    lo, hi = _BFS_EXTRA.get(pname, (None, None))
-    if number and hi is not None and (isinstance(value, int) or math.isfinite(value)) and value > hi:
-        return f"planner.params.{pname}: {_shown(value)} must be at most {_num(hi)}"
+    """The problem with a value of the paper's planner's parameter, or None
+    (``PotentialBestFirst.check_param``: type and :data:`~.potential_bfs.BOUNDS`)."""
     try:
         PotentialBestFirst.check_param(pname, value)
     except PlanningError as exc:
         return str(exc)
     except (TypeError, ValueError, OverflowError):
         return f"planner.params.{pname}: {_shown(value)} is not a value of this parameter"
-    if number and lo is not None and value < lo:
-        return f"planner.params.{pname}: {_shown(value)} must be at least {_num(lo)}"
     return None
 
 

@@ -86,19 +86,28 @@ PARAMETERS: dict[str, tuple[type, str]] = {
 
 #: Bounds that keep a parameter from exhausting memory or time: the largest
 #: integers, and the smallest steps (cells or radians).
-_INT_MAX = {
-    "retraction_steps": 1000,
-    "random_walk_length": 10_000,
-    "local_search_radius": 10,
-    "focus_descent_steps": 1000,
-    "seed": 2**31 - 1,
-}
-_STEP_MIN = {
-    "coarse_step": 0.1,
-    "fine_step": 0.1,
-    "d_step": 0.01,
-    "theta_step": 1e-3,
-    "coarse_theta_step": 1e-3,
+#: (lowest, highest) value of each bounded parameter: counts that would run
+#: without end or overflow the compiled loop's float parameters, steps too
+#: small to make progress, lengths past any grid.
+BOUNDS: dict[str, tuple[float, float]] = {
+    "max_grasps": (1, 10_000),
+    "retraction_steps": (0, 1000),
+    "random_walk_length": (0, 10_000),
+    "local_search_radius": (0, 10),
+    "focus_descent_steps": (0, 1000),
+    "seed": (0, 2**31 - 1),
+    "stall_expansions": (1, 1_000_000),
+    "coarse_step": (0.1, 1e6),
+    "fine_step": (0.1, 1e6),
+    "d_step": (0.01, 1e6),
+    "theta_step": (1e-3, 2 * math.pi),
+    "coarse_theta_step": (1e-3, 2 * math.pi),
+    "near_distance": (0, 1e6),
+    "far_distance": (0, 1e6),
+    "close_distance": (0, 1e6),
+    "grasp_separation": (0, 1e6),
+    "alpha": (0, 1e6),
+    "beta": (0, 1e6),
 }
 
 #: expansions per call of the compiled loop (the termination condition is
@@ -208,7 +217,10 @@ class PotentialBestFirst(ob.Planner):
             raise PlanningError(
                 f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
             )
+        from ..config import _fmt
+
         kind = PARAMETERS[name][0]
+        shown = _fmt(value)
         if kind is bool:
             ok = isinstance(value, bool)
         elif kind is int:
@@ -217,16 +229,17 @@ class PotentialBestFirst(ob.Planner):
             ok = (
                 isinstance(value, (int, float))
                 and not isinstance(value, bool)
-                and math.isfinite(value)
+                and (isinstance(value, int) or math.isfinite(value))
                 and value > 0
             )
         if not ok:
             want = {bool: "true or false", int: "an integer >= 0", float: "a number > 0"}[kind]
-            raise PlanningError(f"planner.params.{name}: {value!r} must be {want}")
-        if name in _INT_MAX and value > _INT_MAX[name]:
-            raise PlanningError(f"planner.params.{name}: {value!r} must be at most {_INT_MAX[name]}")
-        if name in _STEP_MIN and value < _STEP_MIN[name]:
-            raise PlanningError(f"planner.params.{name}: {value!r} must be at least {_STEP_MIN[name]:g}")
+            raise PlanningError(f"planner.params.{name}: {shown} must be {want}")
+        lo, hi = BOUNDS.get(name, (-math.inf, math.inf))
+        if value > hi:
+            raise PlanningError(f"planner.params.{name}: {shown} must be at most {_fmt(hi)}")
+        if value < lo:
+            raise PlanningError(f"planner.params.{name}: {shown} must be at least {_fmt(lo)}")
         return kind(value)
 
     def set_param(self, name: str, value) -> None:
