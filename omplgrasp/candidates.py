@@ -5,18 +5,34 @@ classical two-phase baseline: for every orientation of a lattice and every
 grasp-centre position near the target, open the gripper (pre-grasp), and if
 that pose is collision-free close the fingers there and test the grasp.
 Stable grasps are deduplicated and ranked by closeness to the focus point.
+
+The lattice is finite: a lattice without a stable grasp proves nothing about
+the poses between its orientations and lines (:class:`Enumeration` says what
+was covered).  The enumeration runs in batches and asks a ``stop`` condition
+(an OMPL termination condition, or any function) between them.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .grasp import GraspCheck, GraspChecker
 
-__all__ = ["Candidate", "enumerate_grasps", "focus_distance", "lattice_size"]
+__all__ = [
+    "Candidate",
+    "Enumeration",
+    "enumerate_grasps",
+    "enumerate_lattice",
+    "focus_distance",
+    "lattice_size",
+]
+
+#: Poses tested per batch of :func:`enumerate_lattice`; ``stop`` is asked before each batch.
+BATCH_POSES = 20_000
 
 
 @dataclass(frozen=True)
@@ -41,8 +57,41 @@ def focus_distance(focus: np.ndarray, q) -> float:
     return float(focus[r, c])
 
 
+@dataclass(frozen=True)
+class Enumeration:
+    """What :func:`enumerate_lattice` searched, and the grasps it found.
+
+    ``covered`` orientations (the first ones, ``theta = 2 pi k / orientations``
+    for ``k < covered``) were searched in full, ``poses`` pre-grasp poses in
+    all; ``complete`` when the ``stop`` condition did not cut the enumeration
+    short.  An empty complete lattice is *not* a proof that no stable grasp
+    exists: the grasps between its orientations and lines are not tried.
+    """
+
+    candidates: list[Candidate] = field(repr=False)
+    orientations: int
+    spacing: float
+    openings: int
+    covered: int
+    poses: int
+    complete: bool
+
+    def describe(self) -> str:
+        """What was covered, e.g. ``36 orientations, spacing 1 cell, 3 openings, 81234 poses tried``."""
+        orient = f"{self.orientations} orientations"
+        if not self.complete:
+            orient = f"{self.covered} of {self.orientations} orientations"
+        cells = "cell" if self.spacing == 1 else "cells"
+        spacing = f"spacing {self.spacing:g} {cells}"
+        return f"{orient}, {spacing}, {self.openings} openings, {self.poses} poses tried"
+
+
 def _extent(checker: GraspChecker) -> tuple[float, float, float]:
-    rows, cols = np.nonzero(checker.scene.target)
+    target = checker.scene.target
+    r0 = int(np.argmax(target.any(axis=1)))  # crop to the rows holding the target (large grids)
+    r1 = len(target) - int(np.argmax(target[::-1].any(axis=1)))
+    rows, cols = np.nonzero(target[r0:r1])
+    rows = rows + r0
     cx, cy = float(cols.mean()), float(rows.mean())
     return cx, cy, float(np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2).max()) + 1.0
 
@@ -68,22 +117,31 @@ def lattice(checker: GraspChecker, *, orientations: int, spacing: float, opening
     axis ``spacing`` cells apart (a quarter opening apart along each line),
     covering every pose whose gap can hold a target cell.
     """
+    return np.concatenate(
+        list(_orientation_poses(checker, orientations=orientations, spacing=spacing, openings=openings))
+    )
+
+
+def _orientation_poses(
+    checker: GraspChecker, *, orientations: int, spacing: float, openings: int
+) -> Iterator[np.ndarray]:
+    """The poses of :func:`lattice`, one (N, 4) array per orientation."""
     g = checker.gripper
     cx, cy, radius = _extent(checker)
     lo, hi = g.face_extent
     ds = _openings(g, openings)
-    out = []
+    vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
     for k in range(orientations):
         theta = math.remainder(2 * math.pi * k / orientations, 2 * math.pi)  # in [-pi, pi]
         c, s = math.cos(theta), math.sin(theta)
-        vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
+        out = []
         for d in ds:
             us = np.arange(-radius - d / 2, radius + d / 2 + 1e-9, max(1.0, d / 4))
             uu, vv = np.meshgrid(us, vs)
             x = cx + uu.ravel() * c - vv.ravel() * s
             y = cy + uu.ravel() * s + vv.ravel() * c
             out.append(np.stack([x, y, np.full_like(x, theta), np.full_like(x, d)], axis=1))
-    return np.concatenate(out)
+        yield np.concatenate(out)
 
 
 def enumerate_grasps(
@@ -94,8 +152,38 @@ def enumerate_grasps(
     spacing: float = 1.0,
     openings: int = 3,
     dedupe_cells: float = 1.0,
+    stop: Callable[[], bool] | None = None,
 ) -> list[Candidate]:
-    """Every stable, collision-free grasp closed from a collision-free pre-grasp.
+    """Every stable, collision-free grasp closed from a collision-free pre-grasp
+    of the lattice: ``enumerate_lattice(...).candidates`` (see there).
+
+    Returns
+    -------
+    list of Candidate, ranked by focus distance (then by the overlap, larger first).
+    """
+    return enumerate_lattice(
+        checker,
+        focus,
+        orientations=orientations,
+        spacing=spacing,
+        openings=openings,
+        dedupe_cells=dedupe_cells,
+        stop=stop,
+    ).candidates
+
+
+def enumerate_lattice(
+    checker: GraspChecker,
+    focus: np.ndarray,
+    *,
+    orientations: int = 36,
+    spacing: float = 1.0,
+    openings: int = 3,
+    dedupe_cells: float = 1.0,
+    stop: Callable[[], bool] | None = None,
+) -> Enumeration:
+    """Every stable, collision-free grasp closed from a collision-free pre-grasp
+    of the lattice, and what the lattice covered.
 
     Parameters
     ----------
@@ -111,17 +199,42 @@ def enumerate_grasps(
     dedupe_cells : float
         Grasps whose centres round to the same ``dedupe_cells`` cell, at the
         same orientation, count once.
+    stop : callable, optional
+        Asked before each batch of at most :data:`BATCH_POSES` poses (an
+        ``ob.PlannerTerminationCondition`` is such a function); when it says
+        True the enumeration ends there, ``complete`` False, with the grasps
+        found so far.
 
     Returns
     -------
-    list of Candidate, ranked by focus distance (then by the overlap, larger first).
+    Enumeration
+        ``candidates`` ranked by focus distance (then by the overlap, larger first).
     """
-    pre = lattice(checker, orientations=orientations, spacing=spacing, openings=openings)
+    found: dict[tuple, Candidate] = {}
+    covered = poses = 0
+    stopped = False
+    blocks = _orientation_poses(checker, orientations=orientations, spacing=spacing, openings=openings)
+    for block in blocks:
+        for i in range(0, len(block), BATCH_POSES):
+            if stop is not None and stop():
+                stopped = True
+                break
+            pre = block[i : i + BATCH_POSES]
+            poses += len(pre)
+            _close(checker, focus, pre, dedupe_cells, found)
+        if stopped:
+            break
+        covered += 1
+    ranked = sorted(found.values(), key=lambda c: (c.focus_distance, -c.grasp.overlap, c.q))
+    return Enumeration(ranked, int(orientations), float(spacing), int(openings), covered, poses, not stopped)
+
+
+def _close(checker: GraspChecker, focus: np.ndarray, pre: np.ndarray, dedupe_cells: float, found: dict):
+    """Close the fingers from the free poses of ``pre``; add the stable grasps to ``found``."""
     pre = pre[checker.collider.codes(pre, early=True) == 0]
     if len(pre) == 0:
-        return []
+        return
     codes, closed, info = checker.close_many(pre)
-    found: dict[tuple, Candidate] = {}
     for i in np.flatnonzero(codes == 0):
         q = closed[i]
         key = (round(q[0] / dedupe_cells), round(q[1] / dedupe_cells), round(q[2], 6))
@@ -130,4 +243,3 @@ def enumerate_grasps(
         old = found.get(key)
         if old is None or cand.grasp.overlap > old.grasp.overlap:
             found[key] = cand
-    return sorted(found.values(), key=lambda c: (c.focus_distance, -c.grasp.overlap, c.q))

@@ -1,41 +1,91 @@
-"""Proofs that a problem has no solution, checked before any search.
+"""Up-front tests that end a run before any search, each with its reason.
 
-Two cheap tests turn what would be a search until the time limit into an
-``infeasible`` result with a reason that says what is wrong:
+Two cheap tests turn what would be a search until the time limit into a
+result with a reason that says what is wrong:
 
-- **Unreachable**: every part of the gripper stays inside the free region
-  (8-connected free cells) its footprint starts in, since no motion can pass
-  through an obstacle cell (the motion resolution is finer than the thinnest
-  part of the gripper).  A grasp touches the target, so if none of those
-  regions comes within :data:`REACH` cells of the target, no grasp is
-  reachable: the target (or the start) is enclosed.
-- **Too wide**: if a nearly convex target is wider than ``max_opening`` in
-  every direction, only a corner or a gently tapering part could be held.
-  The exhaustive lattice enumeration looks for such a grasp; when it finds
-  none, there is none to plan to.
+- **Unreachable** (a proof: status ``infeasible``): every part of the
+  gripper stays inside the free region (8-connected free cells) its
+  footprint starts in, since no motion can pass through an obstacle cell
+  (the motion resolution is finer than the thinnest part of the gripper).  A
+  grasp touches the target, so if none of those regions comes within
+  :data:`REACH` cells of the target, no grasp is reachable: the target (or
+  the start) is enclosed.  The labelling (seconds on a 8000 x 8000 grid)
+  runs only when the problem's border field, which spreads from the
+  target's border over free cells, reaches no cell of the start's
+  footprint: where it reaches one, that region touches the target.
+- **Too wide** (not a proof: status ``exhausted``): if a nearly convex
+  target is wider than ``max_opening`` in every direction, only a corner or
+  a gently tapering part could be held.  The grasp lattice enumeration
+  (:func:`omplgrasp.candidates.enumerate_lattice`) looks for such a grasp;
+  when it finds none, the run ends there.  That proves nothing: the grid's
+  stability test takes a wedge shallower than about 20 degrees (half angle)
+  for parallel sides, so such a target may have stable grasps, and they may
+  lie between the lattice's orientations.  The reason says what the lattice
+  covered.
+
+Both watch the ``stop`` condition of the run (the planner's termination
+condition): it is asked before the reachability labelling and between the
+batches of the lattice, and a ``timeout`` diagnosis says where it came.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from . import raster
-from .candidates import enumerate_grasps, lattice_size
+from .candidates import enumerate_lattice, lattice_size
 
-__all__ = ["MAX_POSES", "MIN_SOLIDITY", "REACH", "diagnose", "narrowest_width", "solidity", "start_regions"]
+__all__ = [
+    "MAX_POSES",
+    "MIN_SOLIDITY",
+    "ORIENTATIONS",
+    "REACH",
+    "Diagnosis",
+    "diagnose",
+    "narrowest_width",
+    "solidity",
+    "start_regions",
+]
 
 #: A finger's cells lie at most this many cells from the target cells it touches.
 REACH = 3
 
-#: The "too wide" proof enumerates the grasp lattice only for targets this
+#: The "too wide" test enumerates the grasp lattice only for targets this
 #: close to convex (area / convex hull area; a T or a wrench has narrower
 #: parts worth searching for) and lattices of at most this many poses
-#: (about 2 s of work).
+#: (about 2 s of work), of :data:`ORIENTATIONS` orientations by default.
 MIN_SOLIDITY = 0.85
 MAX_POSES = 1_000_000
+ORIENTATIONS = 36
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """The outcome of an up-front test that ends the run.
+
+    ``status`` is ``infeasible`` (proved: no grasp can be reached),
+    ``exhausted`` (a finite grasp lattice holds none; not a proof) or
+    ``timeout`` (the stop condition came during the tests); ``reason`` says
+    which test and what it covered.
+    """
+
+    status: str
+    reason: str
+
+
+def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` of the cells of the start's footprint."""
+    rows, cols = [], []
+    for pts in problem.gripper.templates.place(problem.start):
+        cells = raster.polygon_cells(np.ascontiguousarray(pts), len(pts))
+        cols.append(cells[:, 0])
+        rows.append(cells[:, 1])
+    return np.concatenate(rows), np.concatenate(cols)
 
 
 def start_regions(problem) -> tuple[np.ndarray, np.ndarray]:
@@ -44,19 +94,23 @@ def start_regions(problem) -> tuple[np.ndarray, np.ndarray]:
     scene = problem.scene
     free = ~(scene.target | scene.obstacles)
     _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-    ids = set()
-    for pts in problem.gripper.templates.place(problem.start):
-        cells = raster.polygon_cells(np.ascontiguousarray(pts), len(pts))
-        cols, rows = cells[:, 0], cells[:, 1]
-        ids.update(np.unique(labels[rows, cols]).tolist())
+    rows, cols = _start_cells(problem)
+    ids = set(np.unique(labels[rows, cols]).tolist())
     ids.discard(0)
     return labels, np.array(sorted(ids), np.int32)
+
+
+def _crop(mask: np.ndarray) -> np.ndarray:
+    """The bounding box of the set cells of a non-empty mask (a view)."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
+    return mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
 
 
 def narrowest_width(target: np.ndarray) -> float:
     """Smallest width (cells) of the target over all directions, as the
     fingers measure it: the extent of the cell centres plus one cell."""
-    rows, cols = np.nonzero(target)
+    rows, cols = np.nonzero(_crop(target))
     pts = np.stack([cols, rows], axis=1).astype(np.float32)
     hull = cv2.convexHull(pts).reshape(-1, 2).astype(np.float64)
     if len(hull) < 3:  # a cell, or cells on a line
@@ -72,7 +126,7 @@ def narrowest_width(target: np.ndarray) -> float:
 
 def solidity(target: np.ndarray) -> float:
     """Area of the target over the area of its convex hull (of cell squares)."""
-    rows, cols = np.nonzero(target)
+    rows, cols = np.nonzero(_crop(target))
     corners = np.concatenate(
         [np.stack([cols + dx, rows + dy], axis=1) for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)]
     )
@@ -80,32 +134,79 @@ def solidity(target: np.ndarray) -> float:
     return float(len(rows) / max(cv2.contourArea(hull), 1.0))
 
 
-def diagnose(problem) -> str | None:
-    """Why the problem cannot be solved, or None when these tests find no reason."""
-    scene, gripper = problem.scene, problem.gripper
+def _unreachable(problem) -> str | None:
+    """The reason the target is proved unreachable, or None."""
+    scene = problem.scene
     labels, ids = start_regions(problem)
     near = cv2.dilate(scene.target.astype(np.uint8), np.ones((2 * REACH + 1,) * 2, np.uint8)) > 0
-    if not np.isin(labels[near], ids).any():
-        edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
-        if np.isin(edge, ids).any():
-            return (
-                "unreachable: the target is enclosed by obstacles; no collision-free motion from the "
-                "start comes near it"
-            )
-        size = int(np.isin(labels, ids).sum())
-        h, w = scene.shape
+    if np.isin(labels[near], ids).any():
+        return None
+    edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    if np.isin(edge, ids).any():
         return (
-            f"unreachable: the start is enclosed by obstacles (its free region has {size} of the "
-            f"{h * w} cells and does not reach the target); move the start"
+            "unreachable: the target is enclosed by obstacles; no collision-free motion from the "
+            "start comes near it"
         )
+    size = int(np.isin(labels, ids).sum())
+    h, w = scene.shape
+    return (
+        f"unreachable: the start is enclosed by obstacles (its free region has {size} of the "
+        f"{h * w} cells and does not reach the target); move the start"
+    )
+
+
+def diagnose(
+    problem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
+) -> Diagnosis | None:
+    """Why the problem is not worth a search, or None when these tests find no reason.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+    stop : callable, optional
+        The run's termination condition (an ``ob.PlannerTerminationCondition``
+        or any function): asked before each costly step.
+    orientations : int
+        Orientations of the "too wide" grasp lattice (the two-phase pipeline
+        passes its own, so that the test covers what its enumeration would).
+    """
+    scene, gripper = problem.scene, problem.gripper
+    stop = stop or (lambda: False)
+    # The border field spreads from the target's border over free cells only:
+    # where it reaches a cell of the start's footprint, the start's free region
+    # touches the target and the labelling below cannot prove anything.
+    rows, cols = _start_cells(problem)
+    if not (problem.fields.border[rows, cols] >= 0).any():
+        if stop():
+            return Diagnosis(
+                "timeout",
+                "no stable grasp within the time limit: it came before the up-front test that the "
+                "target is reachable",
+            )
+        reason = _unreachable(problem)
+        if reason is not None:
+            return Diagnosis("infeasible", reason)
     width = narrowest_width(scene.target)
     if width <= gripper.max_opening or solidity(scene.target) < MIN_SOLIDITY:
         return None  # it fits somewhere, or it has parts that may (the search decides)
-    if lattice_size(problem.checker, orientations=36, spacing=1.0, openings=3) > MAX_POSES:
-        return None  # too large a target to prove it here: the search decides
-    if not enumerate_grasps(problem.checker, problem.fields.focus):
-        return (
-            f"too wide: the target is wider than gripper.max_opening ({gripper.max_opening:g} cells) in "
-            f"every direction (narrowest width {width:.1f} cells) and has no narrower part to grasp"
+    kw = dict(orientations=max(1, int(orientations)), spacing=1.0, openings=3)
+    if lattice_size(problem.checker, **kw) > MAX_POSES:
+        return None  # too large a target to search here: the search decides
+    enum = enumerate_lattice(problem.checker, problem.fields.focus, stop=stop, **kw)
+    if enum.candidates:
+        return None
+    wide = (
+        f"the target is wider than gripper.max_opening ({gripper.max_opening:g} cells) in every "
+        f"direction (narrowest width {width:.1f} cells)"
+    )
+    if not enum.complete:
+        return Diagnosis(
+            "timeout",
+            f"no stable grasp within the time limit: it came during the up-front grasp lattice search "
+            f"for a target too wide for the gripper ({enum.describe()}); {wide}",
         )
-    return None
+    return Diagnosis(
+        "exhausted",
+        f"too wide: {wide}, and the grasp lattice holds no grasp of it ({enum.describe()}); "
+        "this does not prove that none exists",
+    )

@@ -6,14 +6,24 @@ pipeline runs as the baseline: enumerate stable grasps, plan the approach to
 their pre-grasps with that planner, then the closing motion.  Either way every
 grasp is re-checked and every motion of the path re-verified before it is
 reported.
+
+Without a grasp, ``status`` says how far the result can be trusted:
+``infeasible`` only with a proof (the up-front reachability test of
+:mod:`omplgrasp.feasibility`); ``exhausted`` when a planner, or the up-front
+"too wide" test, searched all of its finite lattice without a stable grasp
+(more time would not help, a finer lattice might: not a proof); ``timeout``
+when the termination condition came first.  ``reason`` names the test or
+says what was searched.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +33,7 @@ from ompl import util as ou
 from . import __version__
 from .candidates import focus_distance
 from .config import Config
-from .feasibility import diagnose
+from .feasibility import ORIENTATIONS, diagnose
 from .grasp import GraspCheck
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
@@ -31,6 +41,9 @@ from .problem import GraspProblem, build_problem
 __all__ = ["Grasp", "PlanResult", "plan", "run_problem"]
 
 SCHEMA = "omplgrasp.result/1"
+
+#: Every ``status`` of a result (``approximate_solution`` is never produced).
+STATUSES = ("exact_solution", "timeout", "exhausted", "infeasible", "invalid_start")
 
 
 @dataclass(frozen=True)
@@ -115,22 +128,49 @@ def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanR
     The clock of ``planner.time_limit`` starts after the compiled kernels are
     loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
     the fields, the grasp enumeration of the two-phase pipeline and the search.
+    OMPL's log level is ``LOG_ERROR`` while it runs (see :func:`_quiet_ompl`).
     """
     from .warmup import warmup
 
-    level = ou.getLogLevel()
-    # OMPL's info lines and its expected warning that a stable-grasp goal
-    # cannot be sampled say nothing to a user of this function.
-    ou.setLogLevel(ou.LOG_ERROR)
-    try:
+    with _quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
         problem = build_problem(cfg)
         result = run_problem(problem, cfg, t0=t0, progress=progress)
-    finally:
-        ou.setLogLevel(level)
     result.stats["warmup_s"] = warm
     return result
+
+
+_log_lock = threading.Lock()
+_log_users = 0  # plan() calls inside _quiet_ompl, in every thread
+_log_saved = None  # the level before the first of them entered
+
+
+@contextmanager
+def _quiet_ompl() -> Iterator[None]:
+    """OMPL's log level at ``LOG_ERROR`` while any :func:`plan` of the process runs.
+
+    OMPL's info lines and its expected warning that a stable-grasp goal cannot
+    be sampled say nothing to a user of :func:`plan`.  The level is one for
+    the whole process, so the calls share it under a lock: the first to enter
+    saves the level and lowers it, the last to leave restores it (concurrent
+    calls in threads never restore it while another one runs).  A level set by
+    other code while a :func:`plan` runs is replaced by the saved one when the
+    last call leaves.
+    """
+    global _log_users, _log_saved
+    with _log_lock:
+        if _log_users == 0:
+            _log_saved = ou.getLogLevel()
+            ou.setLogLevel(ou.LOG_ERROR)
+        _log_users += 1
+    try:
+        yield
+    finally:
+        with _log_lock:
+            _log_users -= 1
+            if _log_users == 0:
+                ou.setLogLevel(_log_saved)
 
 
 def run_problem(
@@ -146,7 +186,8 @@ def run_problem(
     ``termination`` (a function that says when to stop, or an OMPL
     termination condition) replaces the default, ``planner.time_limit``
     seconds from ``t0``: a count of calls, for example, makes the search the
-    same on every machine.
+    same on every machine.  The up-front tests (:func:`omplgrasp.feasibility.diagnose`)
+    and the two-phase enumeration ask it too.
     """
     t0 = time.perf_counter() if t0 is None else t0
     say = progress or (lambda _msg: None)
@@ -158,11 +199,19 @@ def run_problem(
         start=problem.start,
     )
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
-    reason = diagnose(problem)
-    if reason is not None:
-        res.status, res.reason = "infeasible", reason
+    if termination is None:
+        ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
+    elif isinstance(termination, ob.PlannerTerminationCondition):
+        ptc = termination
+    else:
+        ptc = ob.PlannerTerminationCondition(termination)
+    # the two-phase pipeline's "too wide" test covers the lattice its enumeration would
+    two_phase = cfg.planner.name != "potential_bfs"
+    found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
+    if found is not None:
+        res.status, res.reason = found.status, found.reason
         res.stats["time_s"] = time.perf_counter() - t0
-        say(f"infeasible: {reason}")
+        say(f"{found.status}: {found.reason}")
         return res
     params = dict(cfg.planner.params)
     if cfg.planner.name == "potential_bfs":
@@ -174,12 +223,6 @@ def run_problem(
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
-    if termination is None:
-        ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
-    elif isinstance(termination, ob.PlannerTerminationCondition):
-        ptc = termination
-    else:
-        ptc = ob.PlannerTerminationCondition(termination)
     status = problem.ss.solve(ptc)
     st = planner.stats()
     for key in (
@@ -191,6 +234,8 @@ def run_problem(
         "contacts",
         "unstable_contacts",
         "candidates",
+        "poses",
+        "orientations_searched",
     ):
         if key in st:
             res.stats[key] = st[key]
@@ -212,21 +257,7 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult) -> None:
             grasps.append(_grasp(problem, check))
             found.append(g)
     if not grasps:
-        kind = status.getStatus()
-        if kind == ob.PlannerStatus.INFEASIBLE:
-            res.status = "infeasible"
-            res.reason = (
-                "no stable grasp of the target exists for this gripper (the lattice enumeration found none)"
-                if isinstance(planner, TwoPhasePlanner)
-                else "the search exhausted the reachable configurations without a stable grasp"
-            )
-        else:
-            res.status = "timeout"
-            res.reason = (
-                "the approach planner reached no pre-grasp within the time limit"
-                if isinstance(planner, TwoPhasePlanner)
-                else "no stable grasp within the time limit"
-            )
+        res.status, res.reason = _no_grasp(planner, status.getStatus())
         return
     path = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
     if not same_q(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
@@ -238,6 +269,36 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult) -> None:
     res.grasps = grasps
     res.path = path
     res.stats["first_grasp_s"] = res.stats["fields_s"] + min(g.time_s for g in found)
+
+
+def _no_grasp(planner, kind) -> tuple[str, str]:
+    """``(status, reason)`` of a solve without a re-checked stable grasp.
+
+    A planner's ``INFEASIBLE`` is the end of its finite lattice (``exhausted``),
+    never a proof.
+    """
+    if kind == ob.PlannerStatus.INVALID_START:
+        return "invalid_start", "the planner found no valid start state"
+    n = len(planner.grasps())
+    if n:
+        return "timeout", f"no stable grasp: the planner's {n} grasp(s) failed the re-check"
+    exhausted = kind == ob.PlannerStatus.INFEASIBLE
+    if isinstance(planner, TwoPhasePlanner):
+        return ("exhausted" if exhausted else "timeout"), planner.reason() or "no stable grasp"
+    st, par = planner.stats(), planner.params()
+    if not exhausted:
+        return "timeout", f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
+    steps = (
+        f"x, y steps {par['coarse_step']:g} far from the target and {par['fine_step']:g} near it, then "
+        f"{par['fine_step']:g} everywhere; rotation steps {par['coarse_theta_step']:.3g} and "
+        f"{par['theta_step']:.3g} rad; opening step {par['d_step']:g}; lengths in cells; "
+        f"{st.get('expansions', 0)} expansions"
+    )
+    return (
+        "exhausted",
+        f"the search exhausted the configurations reachable on its lattice without a stable grasp ({steps}); "
+        "this does not prove that none exists",
+    )
 
 
 def _remaining(cfg: Config, t0: float) -> float:

@@ -170,7 +170,7 @@ def test_plan_exit_1_when_no_grasp_is_reachable(tmp_path, capsys):
     doc = json.loads(json_path.read_text())
     assert doc["schema"] == "omplgrasp.result/1"
     assert doc["status"] != "exact_solution"
-    assert doc["status"] in ("approximate_solution", "timeout", "infeasible")
+    assert doc["status"] in ("timeout", "exhausted", "infeasible")
     assert isinstance(doc.get("reason"), str) and doc["reason"]
     assert doc["grasps"] == []
     assert doc["stats"]["first_grasp_s"] is None

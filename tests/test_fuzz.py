@@ -28,7 +28,7 @@ from omplgrasp.plan import run_problem, same_q, verify_path
 from omplgrasp.problem import build_problem
 from omplgrasp.warmup import warmup
 
-STATUSES = {"exact_solution", "timeout", "infeasible"}
+STATUSES = {"exact_solution", "timeout", "exhausted", "infeasible"}
 FUZZ = settings(
     max_examples=30,
     derandomize=True,  # seeded: the same examples on every run

@@ -152,7 +152,7 @@ def test_planner_contract(name, scene):
     problem = build_problem(cfg)
     res = run_problem(problem, cfg)
     assert isinstance(res, PlanResult)
-    assert res.status in ("exact_solution", "timeout", "infeasible")
+    assert res.status in ("exact_solution", "timeout", "exhausted", "infeasible")
     if expected:
         assert res.solved, (res.status, res.reason)
     if res.solved:
@@ -403,7 +403,7 @@ def test_exhausted_search_is_infeasible():
         {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
     ).with_planner("potential_bfs", time_limit=30.0)
     res = run_problem(GraspProblem(scene, gripper, start=(12.0, 12.0, 0.0, 6.0)), cfg)
-    assert res.status == "infeasible" and not res.solved and "exhausted" in res.reason
+    assert res.status == "exhausted" and not res.solved and "does not prove" in res.reason
 
 
 def test_no_grasp_results_from_run_problem():
@@ -414,7 +414,7 @@ def test_no_grasp_results_from_run_problem():
     res = run_problem(problem, base.with_planner("potential_bfs", time_limit=0.3))
     assert res.status == "timeout" and not res.solved and res.reason and len(res.path) == 0
     res = run_problem(_ring_problem(), base.with_planner("rrt", time_limit=2.0, orientations=12))
-    assert res.status == "infeasible" and not res.solved and "no stable grasp" in res.reason
+    assert res.status == "exhausted" and not res.solved and "no stable grasp" in res.reason
 
 
 # -- 5. make_planner errors and typed setters ------------------------------------------------------

@@ -358,10 +358,10 @@ def test_no_free_space_around_the_start(tmp_path, capsys):
     ],
     ids=["square", "diamond", "disc"],
 )
-def test_target_wider_than_the_opening_is_infeasible_and_says_so(tmp_path, capsys, target):
+def test_target_wider_than_the_opening_is_exhausted_and_says_so(tmp_path, capsys, target):
     shape = {"polygons": {"shape": [140, 140], "target": target}}
     code, doc = run_json(tmp_path, {"scene": shape, "start": [70, 20, 0.0, 40]}, capsys)
-    assert code == 1 and doc["status"] == "infeasible"
+    assert code == 1 and doc["status"] == "exhausted"
     assert doc["reason"].startswith("too wide: the target is wider than gripper.max_opening (40 cells)")
 
 
@@ -427,7 +427,7 @@ def test_target_filling_the_border_row_cannot_be_grasped_across_it():
             "start": [60, 60, 0.0, 40],
         }
     )
-    assert res.status in ("infeasible", "timeout") and not res.grasps and res.reason
+    assert res.status in ("infeasible", "exhausted", "timeout") and not res.grasps and res.reason
 
 
 def test_one_cell_target():

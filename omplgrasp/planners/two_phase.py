@@ -1,13 +1,20 @@
 """The classical two-phase grasp pipeline as one OMPL planner (the baseline).
 
 First choose grasps, then plan the motion: enumerate every stable grasp on a
-lattice (:func:`omplgrasp.candidates.enumerate_grasps`), give the open
+lattice (:func:`omplgrasp.candidates.enumerate_lattice`), give the open
 pre-grasps of the best ``goals`` of them to an OMPL planner as goal states,
 plan the approach until its first solution, then close the fingers.  The
 result is the grasp reached, with the path ``start -> pre-grasp -> grasp``.
 
 Wrapping the pipeline in an ``ob.Planner`` lets ``ompl.tools.Benchmark`` time
 it end to end beside the paper's one-phase planner.
+
+The enumeration asks the termination condition between its batches (a
+``TIMEOUT`` then says how much of the lattice it covered).  ``INFEASIBLE``
+means what OMPL's planners mean by it, that the planner has nothing left to
+try: its lattice holds no stable grasp.  That proves nothing about the grasps
+between the lattice's poses; :meth:`TwoPhasePlanner.reason` says what was
+searched.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
-from ..candidates import Candidate, enumerate_grasps
+from ..candidates import Candidate, enumerate_lattice
 from ..errors import PlanningError
 from ..grasp import GraspChecker
 from ..motion import path_free
@@ -62,8 +69,11 @@ class TwoPhasePlanner(ob.Planner):
         super().clear()
         self._found: list[FoundGrasp] = []
         self._path: np.ndarray | None = None
+        self._reason: str | None = None
         self._stats = {
             "candidates": 0,
+            "poses": 0,
+            "orientations_searched": 0,
             "enumeration_s": 0.0,
             "first_grasp_s": None,
             "solve_s": 0.0,
@@ -79,6 +89,10 @@ class TwoPhasePlanner(ob.Planner):
 
     def stats(self) -> dict:
         return dict(self._stats)
+
+    def reason(self) -> str | None:
+        """Why the last solve found no grasp, and what it searched (None after a grasp)."""
+        return self._reason
 
     def path(self) -> np.ndarray | None:
         """The path ``start -> pre-grasp -> grasp`` of the last solve."""
@@ -97,6 +111,7 @@ class TwoPhasePlanner(ob.Planner):
 
     def solve(self, ptc):
         t0 = time.perf_counter()
+        self._reason = None
         checker, potential = self._context()
         collider = checker.collider
         scene, gripper = collider.scene, collider.gripper
@@ -111,11 +126,25 @@ class TwoPhasePlanner(ob.Planner):
         if hasattr(goal, "checker"):
             grasp_checker = goal.checker  # the goal's stability settings (min_overlap)
         checks0 = checker.checks
-        candidates = enumerate_grasps(grasp_checker, potential.focus, orientations=self._orientations)
+        enum = enumerate_lattice(grasp_checker, potential.focus, orientations=self._orientations, stop=ptc)
+        candidates = enum.candidates
         self._stats["enumeration_s"] = time.perf_counter() - t0
         self._stats["candidates"] = len(candidates)
+        self._stats["poses"] = enum.poses
+        self._stats["orientations_searched"] = enum.covered
+        if not enum.complete:
+            self._stats["solve_s"] = time.perf_counter() - t0
+            self._reason = (
+                "no stable grasp within the time limit: it came during the grasp enumeration "
+                f"({enum.describe()}; {len(candidates)} stable grasps so far)"
+            )
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         if not candidates:
             self._stats["solve_s"] = time.perf_counter() - t0
+            self._reason = (
+                f"no stable grasp on the enumeration lattice ({enum.describe()}); "
+                "this does not prove that none exists"
+            )
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
         chosen: list[Candidate] = []
         seen = set()
@@ -149,6 +178,11 @@ class TwoPhasePlanner(ob.Planner):
         self._stats["validity_checks"] = checker.checks - checks0
         if not inner_pdef.hasExactSolution():
             self._stats["solve_s"] = time.perf_counter() - t0
+            self._reason = (
+                "the approach planner reached no pre-grasp within the time limit "
+                f"({len(candidates)} stable grasps enumerated, {enum.describe()}; "
+                f"the pre-grasps of {len(chosen)} of them given as goals)"
+            )
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         approach = gs.path_to_array(inner_pdef.getSolutionPath())
         pres = np.array([c.pregrasp for c in chosen])
@@ -160,6 +194,7 @@ class TwoPhasePlanner(ob.Planner):
         closing = np.ascontiguousarray(path[-2:])
         if path_free(t.u0, t.sg, t.v, t.nv, collider.grid, closing) >= 0:
             self._stats["solve_s"] = time.perf_counter() - t0
+            self._reason = "the approach reached a pre-grasp whose closing motion to its grasp collides"
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         elapsed = time.perf_counter() - t0
         self._stats["first_grasp_s"] = elapsed
