@@ -71,11 +71,16 @@ def _at(q1, q2, dth, t, out):
     out[3] = q1[3] + t * (q2[3] - q1[3])
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _free_at(fu0, fsg, fv, fnv, grid, q):
+    return raster.footprint_code(fu0, fsg, fv, fnv, q[0], q[1], q[2], q[3], grid, True) == raster.FREE
+
+
 @numba.njit(cache=True, nogil=True)
 def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
     """Whether the motion ``q1 -> q2`` is free (``q1`` itself is taken as checked).
 
-    Returns ``(free, tests)``, ``tests`` the swept-hull tests made.
+    Returns ``(free, tests)``, ``tests`` the swept-hull and footprint tests made.
     """
     dth = wrap(q2[2] - q1[2])
     # |p''| <= dth^2 R + |dth| |dd| for every footprint point p(t), t in [0, 1]
@@ -87,6 +92,7 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
     tb[0] = 1.0
     top = 1
     tests = 0
+    end_checked = False
     qa = np.empty(4)
     qb = np.empty(4)
     while top > 0:
@@ -103,7 +109,18 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
         # the grown hulls exceed the swept area by at most s + R |dtheta| (b - a)
         if s + turn * (b - a) <= TOLERANCE or top + 2 > _STACK:
             return False, tests
+        # before halving, a footprint that collides ends the test at once: the
+        # end first (where a motion into an obstacle collides), then the middle
+        if not end_checked:
+            end_checked = True
+            tests += 1
+            if not _free_at(fu0, fsg, fv, fnv, grid, q2):
+                return False, tests
         t = 0.5 * (a + b)
+        _at(q1, q2, dth, t, qa)
+        tests += 1
+        if not _free_at(fu0, fsg, fv, fnv, grid, qa):
+            return False, tests
         ta[top] = t
         tb[top] = b
         ta[top + 1] = a

@@ -201,10 +201,14 @@ def convex_hull(pts, n, out):
     m = 0
     for idx in range(n):  # lower chain
         i = order[idx]
-        while m >= 2 and (
-            (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
-            - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
-        ) <= 0.0:
+        while (
+            m >= 2
+            and (
+                (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
+                - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
+            )
+            <= 0.0
+        ):
             m -= 1
         out[m, 0] = pts[i, 0]
         out[m, 1] = pts[i, 1]
@@ -212,10 +216,14 @@ def convex_hull(pts, n, out):
     lower = m + 1
     for idx in range(n - 2, -1, -1):  # upper chain
         i = order[idx]
-        while m >= lower and (
-            (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
-            - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
-        ) <= 0.0:
+        while (
+            m >= lower
+            and (
+                (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
+                - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
+            )
+            <= 0.0
+        ):
             m -= 1
         out[m, 0] = pts[i, 0]
         out[m, 1] = pts[i, 1]

@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ompl import base as ob
 from shapely import affinity
-from support import checked_states, fcl_with_band
+from support import dense_collisions, dense_states, fcl_with_band
 
 from omplgrasp.config import parse_config
 from omplgrasp.errors import OmplgraspError
@@ -88,6 +88,40 @@ def problems(draw):
     }
 
 
+@st.composite
+def thick_problems(draw):
+    """Thick fingers and palm (as a camera at fine resolution sees them) among
+    debris of one to four cells, for either kind of planner."""
+    h = draw(st.integers(110, 160))
+    w = draw(st.integers(110, 160))
+    t = draw(st.floats(6, 16))
+    max_opening = draw(st.floats(16, 44))
+    gripper = {
+        "finger_length": draw(st.floats(16, 40)),
+        "finger_thickness": t,
+        "palm_thickness": draw(st.floats(6, 16)),
+        "min_opening": 0.0,
+        "max_opening": max_opening,
+    }
+    target = draw(shapes(h, w, 6, 0.8 * max_opening))
+    debris = draw(
+        st.lists(
+            st.tuples(st.floats(0, w - 1), st.floats(0, h - 1), st.floats(0.6, 4.0)), min_size=4, max_size=30
+        )
+    )
+    obstacles = [shapely.box(x, y, x + s, y + s) for x, y, s in debris]
+    obstacles = [o for o in obstacles if o.distance(target) > 1.0]
+    planner = draw(st.sampled_from(["potential_bfs", "potential_bfs", "rrtconnect"]))
+    return {
+        "scene": {
+            "polygons": {"shape": [h, w], "target": target.wkt, "obstacles": [o.wkt for o in obstacles]}
+        },
+        "gripper": gripper,
+        "start": "free",
+        "planner": {"name": planner, "seed": draw(st.integers(1, 1000)), "time_limit": 60.0},
+    }
+
+
 def free_start(raw: dict) -> dict:
     """``raw`` with ``start: free`` replaced by the first collision-free one of
     a seeded sample of configurations (the drawn start kept if none is free)."""
@@ -149,8 +183,10 @@ def check_result(problem, res) -> None:
     assert same_q(path[-1], res.grasps[0].q)
     assert ((path[:, 0] >= 0) & (path[:, 0] <= w - 1) & (path[:, 1] >= 0) & (path[:, 1] <= h - 1)).all()
     assert verify_path(problem, path) == -1
+    # free at every half cell of footprint travel, on the grid and by FCL
+    assert len(dense_collisions(problem, path, 0.5)) == 0
     fcl = fcl_with_band(problem)
-    for q in checked_states(problem, path):
+    for q in dense_states(problem, path, 0.5):
         assert fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3])), tuple(q)
 
 
@@ -163,6 +199,14 @@ def _kernels():
 @given(problems())
 def test_random_problems_keep_the_invariants(raw):
     out = solve(raw)
+    if out is not None:
+        check_result(*out)
+
+
+@settings(FUZZ, max_examples=20)
+@given(thick_problems())
+def test_thick_parts_among_debris_keep_the_invariants(raw):
+    out = solve(raw, calls=200 if raw["planner"]["name"] == "potential_bfs" else 4000)
     if out is not None:
         check_result(*out)
 
