@@ -9,6 +9,7 @@ contact, not a collision.
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 
@@ -51,8 +52,10 @@ class GridCollider:
         )
 
     def code(self, q, *, early: bool = False) -> Footprint:
-        """The footprint test at ``q = (x, y, theta, d)``."""
+        """The footprint test at ``q = (x, y, theta, d)``; a non-finite ``q`` is off the grid."""
         x, y, theta, d = map(float, q)
+        if not math.isfinite(x + y + theta + d):
+            return Footprint.OUT_OF_BOUNDS
         t = self._t
         return Footprint(raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.grid, early))
 
@@ -60,7 +63,12 @@ class GridCollider:
         """int8 :class:`Footprint` codes of every row of an (N, 4) array."""
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
         t = self._t
-        return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early)
+        finite = np.isfinite(qs).all(axis=1)
+        if finite.all():
+            return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early)
+        out = np.full(len(qs), np.int8(Footprint.OUT_OF_BOUNDS))
+        out[finite] = raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs[finite], self.grid, early)
+        return out
 
     def is_free(self, q) -> bool:
         return self.code(q, early=True) == Footprint.FREE

@@ -135,7 +135,7 @@ def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanR
     with _quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
-        problem = build_problem(cfg)
+        problem = build_problem(cfg, stop=lambda: _remaining(cfg, t0) <= 0)
         result = run_problem(problem, cfg, t0=t0, progress=progress)
     result.stats["warmup_s"] = warm
     return result

@@ -7,14 +7,16 @@ stable-grasp goal and the potential objective, in an ``og.SimpleSetup``.
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from ompl import geometric as og
 
-from .candidates import enumerate_grasps, lattice_size
+from .candidates import enumerate_lattice, lattice_size
 from .collision import Footprint, GridCollider
 from .config import Config
 from .errors import PlanningError, SceneError
@@ -41,15 +43,21 @@ class Fields:
     time_s: float
 
     @classmethod
-    def compute(cls, scene: Scene, connectivity: int = 4, checker: GraspChecker | None = None) -> Fields:
+    def compute(
+        cls,
+        scene: Scene,
+        connectivity: int = 4,
+        checker: GraspChecker | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> Fields:
         """Both fields.  With a ``checker``, the border field of a non-convex
         target attracts only to the parts of its contour that a stable grasp
-        touches (see :func:`graspable_contour`)."""
+        touches (see :func:`graspable_contour`; ``stop`` cuts its lattice short)."""
         t0 = time.perf_counter()
         vf = focus_field(scene.target, scene.obstacles, scene.focus_points, connectivity)
         excluded = scene.excluded
         if checker is not None:
-            excluded = excluded | ~graspable_contour(checker, vf)
+            excluded = excluded | ~graspable_contour(checker, vf, stop)
         vb = border_field(scene.target, scene.obstacles, excluded, connectivity)
         return cls(vb, vf, time.perf_counter() - t0)
 
@@ -59,10 +67,12 @@ CONTOUR_ORIENTATIONS = 12
 CONTOUR_MAX_POSES = 400_000
 
 
-def graspable_contour(checker: GraspChecker, focus: np.ndarray) -> np.ndarray:
+def graspable_contour(
+    checker: GraspChecker, focus: np.ndarray, stop: Callable[[], bool] | None = None
+) -> np.ndarray:
     """Target cells near a contact of some stable grasp of a coarse lattice
     (all target cells when the target is nearly convex, the lattice too large,
-    or it holds no grasp).
+    ``stop`` says stop before it is done, or it holds no grasp).
 
     On a non-convex target much of the contour may offer no stable grasp (a
     wrench's curved head: only fingertip pinches); attracting the search there
@@ -76,9 +86,10 @@ def graspable_contour(checker: GraspChecker, focus: np.ndarray) -> np.ndarray:
     kw = dict(orientations=CONTOUR_ORIENTATIONS, spacing=1.0, openings=3)
     if lattice_size(checker, **kw) > CONTOUR_MAX_POSES:
         return everything
-    found = enumerate_grasps(checker, focus, **kw)
-    if not found:
+    done = enumerate_lattice(checker, focus, stop=stop, **kw)
+    if not done.complete or not done.candidates:
         return everything
+    found = done.candidates
     touched = np.zeros(scene.shape, np.uint8)
     for cand in found:
         for (x0, y0), (x1, y1) in cand.grasp.contacts:
@@ -165,13 +176,14 @@ class GraspProblem:
         min_overlap: float = 1.0,
         fields: Fields | None = None,
         graspable_contour: bool = True,
+        stop: Callable[[], bool] | None = None,
     ):
         self.scene = scene
         self.gripper = gripper
         self.collider = GridCollider(scene, gripper)
         self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
         self.fields = fields or Fields.compute(
-            scene, connectivity, self.checker if graspable_contour else None
+            scene, connectivity, self.checker if graspable_contour else None, stop
         )
         self.potential = Potential(
             gripper, self.fields.border, self.fields.focus, alpha=alpha, beta=beta, target=scene.target
@@ -198,7 +210,13 @@ class GraspProblem:
 
     def set_start(self, q) -> None:
         """Set the start; a :class:`PlanningError` if it is not a valid configuration."""
-        q = tuple(float(v) for v in q)
+        try:
+            q = tuple(float(v) for v in q)
+        except (TypeError, ValueError):
+            raise PlanningError(f"start: {q!r} must be [x, y, theta, d], four numbers") from None
+        if len(q) != 4 or not all(math.isfinite(v) for v in q):
+            shown = ", ".join(f"{v:g}" for v in q)
+            raise PlanningError(f"start: [{shown}] must be four finite numbers [x, y, theta, d]")
         code = self.collider.code(q)
         if code != Footprint.FREE:
             shown = ", ".join(f"{v:g}" for v in q)
@@ -212,13 +230,16 @@ class GraspProblem:
         return self.grasp_space.state(self.si, q)
 
 
-def build_problem(cfg: Config, *, graspable_contour: bool | None = None) -> GraspProblem:
+def build_problem(
+    cfg: Config, *, graspable_contour: bool | None = None, stop: Callable[[], bool] | None = None
+) -> GraspProblem:
     """The problem of a config: scene, gripper, fields and the OMPL setup.
 
     ``graspable_contour`` (default: when the config's planner is the paper's,
     the one that descends the border field) narrows the border field of a
     non-convex target to the contour parts a stable grasp touches; the
-    two-phase pipelines do not descend it and need not pay for it.
+    two-phase pipelines do not descend it and need not pay for it.  ``stop``
+    (say, the time limit) cuts that lattice short: the whole contour attracts.
     """
     scene = build_scene(cfg)
     gripper = build_gripper(cfg)
@@ -244,4 +265,5 @@ def build_problem(cfg: Config, *, graspable_contour: bool | None = None) -> Gras
         graspable_contour=cfg.planner.name == "potential_bfs"
         if graspable_contour is None
         else graspable_contour,
+        stop=stop,
     )

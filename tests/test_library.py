@@ -1,0 +1,67 @@
+"""The library refuses bad arguments with typed errors and stops when told."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omplgrasp.collision import Footprint
+from omplgrasp.config import load_config
+from omplgrasp.errors import PlanningError
+from omplgrasp.planners import make_planner
+from omplgrasp.problem import build_problem
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return build_problem(load_config(CONFIGS / "paper_fig3_far.yaml"))
+
+
+@pytest.mark.parametrize(
+    "start", [(math.nan, 100, 0, 30), (100, math.inf, 0, 30), (100, 100, 0), ("a", 1, 2, 3), None, 5]
+)
+def test_a_start_that_is_not_four_finite_numbers_is_a_planning_error(problem, start):
+    with pytest.raises(PlanningError, match=r"^start: .* (four|4)") as info:
+        problem.set_start(start)
+    assert "\n" not in str(info.value)
+
+
+def test_non_finite_configurations_are_off_the_grid(problem):
+    assert problem.collider.code((math.nan, 100, 0, 30)) == Footprint.OUT_OF_BOUNDS
+    codes = problem.collider.codes(np.array([[math.nan, 1, 0, 1], [100, 100, 0, math.inf], problem.start]))
+    assert codes.tolist() == [Footprint.OUT_OF_BOUNDS, Footprint.OUT_OF_BOUNDS, Footprint.FREE]
+
+
+def test_a_non_finite_start_given_to_ompl_is_an_invalid_start(problem):
+    from ompl import base as ob
+
+    p = build_problem(load_config(CONFIGS / "paper_fig3_far.yaml"))
+    state = p.si.allocState()
+    p.grasp_space.set_state(state, (math.nan, 100.0, 0.0, 30.0))
+    p.ss.clearStartStates()
+    p.ss.setStartState(state)
+    p.ss.setPlanner(make_planner("potential_bfs", p.si, {}))
+    status = p.ss.solve(ob.PlannerTerminationCondition(lambda: False))
+    assert status.getStatus() == ob.PlannerStatus.INVALID_START
+
+
+@pytest.mark.parametrize("params", [[1, 2], "max_grasps=3", 3])
+def test_planner_params_that_are_not_a_mapping_are_a_planning_error(problem, params):
+    with pytest.raises(PlanningError, match="planner.params"):
+        make_planner("potential_bfs", problem.si, params)
+
+
+def test_the_graspable_contour_lattice_stops_when_told():
+    """Stopped before it is done, the wrench's lattice narrows nothing: the whole contour attracts."""
+    cfg = load_config(CONFIGS / "paper_fig4_coarse.yaml")
+    full = build_problem(cfg)
+    cut = build_problem(cfg, stop=lambda: True)
+    border = cut.scene.target & ~cut.scene.excluded
+    assert ((full.fields.border == 0) != border).any()  # the lattice narrowed the contour
+    reached = cut.fields.border == 0
+    assert reached.sum() > (full.fields.border == 0).sum()
