@@ -4,9 +4,10 @@ Two cheap tests turn what would be a search until the time limit into a
 result with a reason that says what is wrong:
 
 - **Unreachable** (a proof: status ``infeasible``): every part of the
-  gripper stays inside the free region (8-connected free cells) its
-  footprint starts in, since no motion can pass through an obstacle cell
-  (the motion resolution is finer than the thinnest part of the gripper).  A
+  gripper stays inside the free regions (8-connected free cells) its
+  footprint starts in, since motions are free at every instant and a part
+  cannot slip between two occupied cells (see :func:`proof_applies`; the
+  test is skipped for grippers it does not hold for).  A
   grasp touches the target, so if none of those regions comes within
   :data:`REACH` cells of the target, no grasp is reachable: the target (or
   the start) is enclosed.  The labelling (seconds on a 8000 x 8000 grid)
@@ -155,6 +156,23 @@ def _unreachable(problem) -> str | None:
     )
 
 
+def proof_applies(gripper) -> bool:
+    """Whether the reachability proof holds for this gripper: rectangular
+    fingers and palm at least sqrt(2) cells across.
+
+    A cell centre that comes into such a part has a neighbour (of its 8) in
+    the part too (a 90-degree corner reaches two of the eight directions, the
+    farther at sqrt(2)), so as the gripper moves, the cells it covers grow
+    only by neighbours of covered cells and never leave the free regions
+    they started in.  A thinner part, or the sharp corner of a custom
+    finger, could slip between two occupied cells.
+    """
+    least = math.sqrt(2.0)
+    return gripper.finger_polygon is None and min(
+        gripper.finger_length, gripper.finger_thickness, gripper.palm_thickness
+    ) >= least
+
+
 def diagnose(
     problem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
 ) -> Diagnosis | None:
@@ -176,7 +194,7 @@ def diagnose(
     # where it reaches a cell of the start's footprint, the start's free region
     # touches the target and the labelling below cannot prove anything.
     rows, cols = _start_cells(problem)
-    if not (problem.fields.border[rows, cols] >= 0).any():
+    if proof_applies(gripper) and not (problem.fields.border[rows, cols] >= 0).any():
         if stop():
             return Diagnosis(
                 "timeout",

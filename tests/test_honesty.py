@@ -132,6 +132,22 @@ def test_enclosed_target_is_infeasible_with_its_proof(name):
     assert NOT_A_PROOF not in res.reason
 
 
+def test_enclosure_is_not_claimed_for_a_gripper_the_proof_does_not_cover():
+    """Parts under sqrt(2) cells across could slip between two occupied cells:
+    no "unreachable" proof for them, the search decides."""
+    from omplgrasp.feasibility import proof_applies
+
+    target = [[55, 55], [65, 55], [65, 65], [55, 65]]
+    cfg = _small_config({"target": target, "obstacles": [_RING]})
+    problem = build_problem(cfg)
+    assert proof_applies(problem.gripper)
+    assert diagnose(problem) is not None
+    thin = copy.deepcopy(SMALL_GRIPPER) | {"finger_thickness": 1.2}
+    problem = GraspProblem(problem.scene, Gripper(**thin), start=cfg.start)
+    assert not proof_applies(problem.gripper)
+    assert diagnose(problem) is None
+
+
 def test_too_wide_target_is_exhausted_and_says_what_was_searched():
     cfg = _wide_config("POLYGON ((35 35, 95 35, 95 95, 35 95, 35 35))")
     res = run_problem(build_problem(cfg), cfg)

@@ -32,10 +32,8 @@ class StableGraspGoal(ob.GoalRegion):
         super().__init__(si)
         self.setThreshold(0.5)
         self.checker = checker
-        border_only = Potential(
-            checker.gripper, potential.border, np.zeros_like(potential.focus), alpha=1.0, beta=0.0
-        )
-        self._border = border_only
+        self._potential = potential
+        self._border = None  # the border-only potential, built when OMPL first asks a distance
 
     def isSatisfied(self, state) -> bool:
         return self.checker.check(GraspSpace.get_q(state)).stable
@@ -44,6 +42,11 @@ class StableGraspGoal(ob.GoalRegion):
         q = GraspSpace.get_q(state)
         if self.checker.check(q).stable:
             return 0.0
+        if self._border is None:
+            p = self._potential
+            self._border = Potential(
+                self.checker.gripper, p.border, np.zeros_like(p.focus), alpha=1.0, beta=0.0
+            )
         return 1.0 + self._border.value(q)
 
 
