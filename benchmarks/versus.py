@@ -26,15 +26,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = [
-    "paper_fig2",
-    "paper_fig3_over",
-    "paper_fig3_far",
-    "paper_fig3_other",
-    "paper_fig4_coarse",
-    "paper_fig4_fine",
-    "rrtstar",
-]
+#: the shipped configs (the suite file is a benchmark, not a config)
+CONFIGS = sorted(p.stem for p in (ROOT / "configs").glob("*.yaml") if p.stem != "bench_suite")
 
 
 def plan(tree: Path, config: str, out: Path) -> dict:

@@ -144,32 +144,11 @@ def _orientation_poses(
         yield np.concatenate(out)
 
 
-def enumerate_grasps(
-    checker: GraspChecker,
-    focus: np.ndarray,
-    *,
-    orientations: int = 36,
-    spacing: float = 1.0,
-    openings: int = 3,
-    dedupe_cells: float = 1.0,
-    stop: Callable[[], bool] | None = None,
-) -> list[Candidate]:
+def enumerate_grasps(checker: GraspChecker, focus: np.ndarray, **lattice) -> list[Candidate]:
     """Every stable, collision-free grasp closed from a collision-free pre-grasp
-    of the lattice: ``enumerate_lattice(...).candidates`` (see there).
-
-    Returns
-    -------
-    list of Candidate, ranked by focus distance (then by the overlap, larger first).
-    """
-    return enumerate_lattice(
-        checker,
-        focus,
-        orientations=orientations,
-        spacing=spacing,
-        openings=openings,
-        dedupe_cells=dedupe_cells,
-        stop=stop,
-    ).candidates
+    of the lattice, ranked by focus distance (then by the overlap, larger
+    first): ``enumerate_lattice(checker, focus, **lattice).candidates``."""
+    return enumerate_lattice(checker, focus, **lattice).candidates
 
 
 def enumerate_lattice(

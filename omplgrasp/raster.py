@@ -186,6 +186,22 @@ def _grown_code(pts, nv, r, tpre, opre):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _hull_push(out, m, floor, p):
+    """Append point ``p`` to the chain ``out[:m]``, first dropping the points
+    (down to ``floor``) where the chain would not turn left; the new length."""
+    while (
+        m >= floor
+        and (out[m - 1, 0] - out[m - 2, 0]) * (p[1] - out[m - 2, 1])
+        - (out[m - 1, 1] - out[m - 2, 1]) * (p[0] - out[m - 2, 0])
+        <= 0.0
+    ):
+        m -= 1
+    out[m, 0] = p[0]
+    out[m, 1] = p[1]
+    return m + 1
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def convex_hull(pts, n, out):
     """Convex hull (Andrew's monotone chain) of the first ``n`` rows of ``pts``
     into ``out`` (room for ``n + 1`` rows); returns its vertex count."""
@@ -200,34 +216,10 @@ def convex_hull(pts, n, out):
             j -= 1
     m = 0
     for idx in range(n):  # lower chain
-        i = order[idx]
-        while (
-            m >= 2
-            and (
-                (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
-                - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
-            )
-            <= 0.0
-        ):
-            m -= 1
-        out[m, 0] = pts[i, 0]
-        out[m, 1] = pts[i, 1]
-        m += 1
+        m = _hull_push(out, m, 2, pts[order[idx]])
     lower = m + 1
     for idx in range(n - 2, -1, -1):  # upper chain
-        i = order[idx]
-        while (
-            m >= lower
-            and (
-                (out[m - 1, 0] - out[m - 2, 0]) * (pts[i, 1] - out[m - 2, 1])
-                - (out[m - 1, 1] - out[m - 2, 1]) * (pts[i, 0] - out[m - 2, 0])
-            )
-            <= 0.0
-        ):
-            m -= 1
-        out[m, 0] = pts[i, 0]
-        out[m, 1] = pts[i, 1]
-        m += 1
+        m = _hull_push(out, m, lower, pts[order[idx]])
     return max(1, m - 1)
 
 

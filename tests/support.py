@@ -33,6 +33,14 @@ SMALL_GRIPPER = {
     "max_opening": 40,
 }
 
+#: A small valid config: a 20-cell box on a 120 x 120 grid, the small gripper.
+BOX_CONFIG = {
+    "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
+    "gripper": SMALL_GRIPPER,
+    "start": [60, 20, 0.0, 40],
+    "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
+}
+
 
 def write_yaml(path: Path, raw) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-from support import SMALL_GRIPPER
+from support import BOX_CONFIG, SMALL_GRIPPER
 
 from omplgrasp import config as config_module
 from omplgrasp.cli import main
@@ -28,12 +28,7 @@ from omplgrasp.config import MAX_CONFIG_BYTES, YamlRefused, load_config, parse_c
 from omplgrasp.errors import ConfigError, PlanningError, SceneError
 from omplgrasp.scene import Scene, read_image
 
-BASE = {
-    "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
-    "gripper": SMALL_GRIPPER,
-    "start": [60, 20, 0.0, 40],
-    "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
-}
+BASE = BOX_CONFIG
 
 
 def write_config(tmp_path: Path, changes: dict | None = None, prefix: str = "") -> Path:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import shapely
 import yaml
-from support import SMALL_GRIPPER
+from support import BOX_CONFIG
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.cli import main
@@ -25,12 +25,7 @@ from omplgrasp.feasibility import diagnose, narrowest_width
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.problem import build_problem
 
-BASE = {
-    "scene": {"polygons": {"shape": [120, 120], "target": [[50, 50], [70, 50], [70, 70], [50, 70]]}},
-    "gripper": SMALL_GRIPPER,
-    "start": [60, 20, 0.0, 40],
-    "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
-}
+BASE = BOX_CONFIG
 
 
 def config(tmp_path: Path, changes: dict | None = None, name: str = "c.yaml") -> Path:
