@@ -35,10 +35,11 @@ from .candidates import focus_distance
 from .config import Config
 from .feasibility import ORIENTATIONS, diagnose
 from .grasp import GraspCheck
+from .motion import verify_path
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 
-__all__ = ["Grasp", "PlanResult", "plan", "run_problem"]
+__all__ = ["Grasp", "PlanResult", "plan", "run_problem", "verify_path"]
 
 SCHEMA = "omplgrasp.result/1"
 
@@ -323,10 +324,3 @@ def same_q(a, b, tol: float = 1e-6) -> bool:
     d = np.asarray(a, float) - np.asarray(b, float)
     d[2] = math.remainder(d[2], 2 * math.pi)
     return bool(np.all(np.abs(d) <= tol))
-
-
-def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
-    """Index of the first invalid motion of ``path``, or -1 (see :func:`omplgrasp.motion.verify_path`)."""
-    from .motion import verify_path as verify
-
-    return verify(problem, path)
