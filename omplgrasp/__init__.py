@@ -9,6 +9,10 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .io import exit_at_once_on_signals_if_command_line  # noqa: E402
+
+exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
+
 from . import planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, SceneError  # noqa: E402

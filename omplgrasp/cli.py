@@ -1,8 +1,10 @@
 """The ``omplgrasp`` command line.
 
 Exit codes: 0 a stable grasp was found, 1 none was found (the JSON is still
-written, its ``status`` says why), 2 bad input (one line on stderr, no
-traceback).
+written, its ``status`` says why), 2 bad input or an output that cannot be
+written (one line on stderr, no traceback), 130 / 143 interrupted by SIGINT /
+SIGTERM (one line; no output replaced).  The outputs are checked before the
+run and written as one transaction (:mod:`omplgrasp.io`).
 """
 
 from __future__ import annotations
@@ -11,12 +13,24 @@ import argparse
 import functools
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
 from .errors import OmplgraspError
+from .io import (
+    Interrupted,
+    OutputError,
+    catch_signals,
+    check_outputs,
+    encode_png,
+    finish_signals,
+    raise_if_signalled,
+    reset_signals,
+    write_outputs,
+)
 
 EXAMPLES = """examples:
   omplgrasp plan configs/paper_fig3_far.yaml --json out/result.json --png out/result.png
@@ -120,30 +134,67 @@ def _seeded(seed: int) -> int:
     return seed
 
 
+def _png_option(args) -> str | None:
+    """``--png``, refused when it is ``-``: pictures do not go to standard output."""
+    if args.png == "-":
+        raise OutputError("--png: '-' (standard output) is only for --json; give the picture a file name")
+    return args.png
+
+
+def _outputs(args, cfg) -> dict:
+    """The run's outputs, by the name a message gives them: the option, else the config key."""
+    return {
+        "--json" if args.json else "output.json": args.json or cfg.output.json,
+        "--png" if _png_option(args) else "output.png": args.png or cfg.output.png,
+    }
+
+
+def _inputs(cfg) -> dict:
+    """The files a run reads, by what they are (an output must be none of them)."""
+    return {
+        "the config file": cfg.path,
+        "the scene.image file": cfg.scene.image,
+        "the scene.target_mask file": cfg.scene.target_mask,
+        "the scene.obstacle_mask file": cfg.scene.obstacle_mask,
+    }
+
+
+def _write(outputs: dict, inputs: dict, files: dict, say) -> None:
+    """Check the outputs again (the disk may have changed since the run began) and write
+    them as one transaction, the run's last act (:func:`omplgrasp.io.write_outputs`)."""
+    check_outputs(outputs, inputs)
+    labels = {path: label for label, path in outputs.items() if path}
+    raise_if_signalled()
+    write_outputs(files, labels=labels, final=True)
+    for path in files:
+        if path != "-":
+            say(f"wrote {path}")
+
+
 def cmd_plan(args) -> int:
-    from .io import atomic_write_bytes
     from .plan import plan
+    from .warmup import warmup
 
     say = _Reporter(args.quiet)
     cfg = _load(args)
+    outputs, inputs = _outputs(args, cfg), _inputs(cfg)
+    check_outputs(outputs, inputs)  # a bad output path costs nothing
+    json_path, png_path = outputs.values()
     _seed_ompl(cfg.planner.seed)
-    json_path = args.json or cfg.output.json
-    png_path = args.png or cfg.output.png
     t0 = time.perf_counter()
     say(f"{cfg.path}: planner {cfg.planner.name}, time limit {cfg.planner.time_limit:g} s")
+    warmup()  # plan() would: a signal numba swallows while it loads the kernels is seen here
+    raise_if_signalled()
     result = plan(cfg, progress=say)
+    raise_if_signalled()
     doc = result.to_dict()
     doc["config"] = str(Path(cfg.path).resolve()) if cfg.path else None
-    text = json.dumps(doc, indent=2) + "\n"
-    if json_path == "-":
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    elif json_path:
-        atomic_write_bytes(json_path, text.encode())
-        say(f"wrote {json_path}")
-    if png_path:
-        _render_result(cfg, doc, png_path, tree=args.tree or cfg.output.tree, result=result)
-        say(f"wrote {png_path}")
+    files = {}
+    if json_path:
+        files[json_path] = (json.dumps(doc, indent=2) + "\n").encode()
+    if png_path:  # rendered before anything is written
+        files[png_path] = _picture(cfg, doc, tree=args.tree or cfg.output.tree, result=result)
+    _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
     say(
         f"{result.planner}: {result.status}, {len(result.grasps)} stable grasp(s)"
@@ -154,27 +205,31 @@ def cmd_plan(args) -> int:
     return 0 if result.solved else 1
 
 
-def _render_result(cfg, doc, png_path, *, tree=False, result=None):
+def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
+    """The PNG file of a result over its scene."""
     from .problem import build_gripper, build_scene
-    from .render import render_result, save_png
+    from .render import render_result
 
     scene = build_scene(cfg)
     gripper = build_gripper(cfg)
     tree_xy = None
     if tree and result is not None and getattr(result, "tree", None) is not None:
         tree_xy = result.tree[:, :2]
-    save_png(png_path, render_result(scene, gripper, doc, tree=tree_xy))
+    return encode_png(render_result(scene, gripper, doc, tree=tree_xy))
 
 
 def cmd_fields(args) -> int:
     from .problem import Fields, build_scene
-    from .render import render_fields, save_png
+    from .render import render_fields
 
     say = _Reporter(args.quiet)
     cfg = _load(args)
+    outputs, inputs = {"--png": _png_option(args)}, _inputs(cfg)
+    check_outputs(outputs, inputs)
     scene = build_scene(cfg)
     f = Fields.compute(scene, cfg.fields.connectivity)
-    save_png(args.png, render_fields(scene, f.border, f.focus))
+    png = encode_png(render_fields(scene, f.border, f.focus))
+    _write(outputs, inputs, {args.png: png}, lambda _msg: None)
     say(f"fields in {f.time_s * 1e3:.1f} ms; wrote {args.png}")
     return 0
 
@@ -184,6 +239,7 @@ def cmd_render(args) -> int:
     from .errors import ConfigError
 
     say = _Reporter(args.quiet)
+    _png_option(args)
     try:
         doc = json.loads(Path(args.result).read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -198,8 +254,9 @@ def cmd_render(args) -> int:
     if not config:
         raise ConfigError("render: the result names no config; pass --config CONFIG")
     cfg = load_config(config)
-    _render_result(cfg, doc, args.png)
-    say(f"wrote {args.png}")
+    outputs, inputs = {"--png": args.png}, {"the result JSON": args.result, **_inputs(cfg)}
+    check_outputs(outputs, inputs)
+    _write(outputs, inputs, {args.png: _picture(cfg, doc)}, say)
     return 0
 
 
@@ -210,28 +267,60 @@ def cmd_benchmark(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    if args.command is None:
-        _parser().print_help(sys.stderr)
-        return 2
-    handlers = {"plan": cmd_plan, "fields": cmd_fields, "render": cmd_render, "benchmark": cmd_benchmark}
+    """Run one command; returns its exit code (see the module's docstring).
+
+    A signal caught by the handlers of :func:`entry` wins over whatever
+    exception it became on its way up (or over none, if a library swallowed
+    it): the code is then 130 (SIGINT) or 143 (SIGTERM).
+    """
+    reset_signals()
     try:
+        args = _parser().parse_args(argv)
+        if args.command is None:
+            _parser().print_help(sys.stderr)
+            return 2
+        handlers = {"plan": cmd_plan, "fields": cmd_fields, "render": cmd_render, "benchmark": cmd_benchmark}
         code = handlers[args.command](args)
-    except OmplgraspError as exc:
-        print(f"omplgrasp: error: {exc}", file=sys.stderr)
-        code = 2
-    except KeyboardInterrupt:
-        print("omplgrasp: interrupted", file=sys.stderr)
-        code = 130
+        raise_if_signalled()
+        finish_signals()
+    except BaseException as exc:
+        return _failed(exc)
     return code
+
+
+def _failed(exc: BaseException) -> int:
+    """The exit code and the one stderr line of a run that raised ``exc``; re-raises a bug."""
+    signum = finish_signals()  # from here on, a signal changes nothing
+    if signum is None and isinstance(exc, Interrupted):
+        signum = exc.signum
+    if signum is None and isinstance(exc, KeyboardInterrupt):
+        signum = signal.SIGINT
+    if signum is not None:
+        print(f"omplgrasp: {'terminated' if signum == signal.SIGTERM else 'interrupted'}", file=sys.stderr)
+        return 128 + signum
+    if isinstance(exc, OmplgraspError):
+        print(f"omplgrasp: error: {exc}", file=sys.stderr)
+        return 2
+    raise exc
 
 
 def entry() -> None:
     """Console-script entry: run, then leave without the wheel's exit-time
-    "nanobind: leaked ..." lines (OMPL objects still alive at interpreter exit)."""
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    "nanobind: leaked ..." lines (OMPL objects still alive at interpreter exit).
+
+    SIGINT and SIGTERM get their handlers first thing (:func:`omplgrasp.io.catch_signals`),
+    so that either one, at any moment of the run, ends it with 130 or 143 and one line.
+    """
+    catch_signals()
+    try:
+        code = main()
+    except Interrupted as exc:  # landed outside main's own handling
+        code = _failed(exc)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # stdout on a full device or a closed pipe: already reported
+            pass
     os._exit(code)
 
 

@@ -3,6 +3,14 @@
 The first call of a numba kernel compiles it -- seconds on a new machine, a
 second or so to load from the cache after that.  Planning calls this before
 its clock starts, so that time limits and timings measure planning only.
+
+A signal while the kernels load may not come out as the exception its
+handler raised: loading a cached kernel calls back into Python from C (a
+``KeyboardInterrupt`` raised there comes out as a ``SystemError``), Python
+only prints an exception raised in a ``__del__`` or a callback that cannot
+pass it on, and the search here runs inside OMPL's C++ ``solve``.  The
+command line therefore records the signal in its handler and looks at the
+record after this returns (:func:`omplgrasp.io.signalled`).
 """
 
 from __future__ import annotations
