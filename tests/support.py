@@ -5,7 +5,10 @@ rounding."""
 
 from __future__ import annotations
 
+import copy
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +43,48 @@ BOX_CONFIG = {
     "start": [60, 20, 0.0, 40],
     "planner": {"name": "potential_bfs", "time_limit": 2.0, "seed": 1},
 }
+
+
+def write_box_config(
+    tmp_path: Path, changes: dict | None = None, name: str = "c.yaml", prefix: str = ""
+) -> Path:
+    """:data:`BOX_CONFIG` with ``changes`` merged one level deep (None removes a
+    key), written as YAML after ``prefix`` (text put before it as it is)."""
+    raw = copy.deepcopy(BOX_CONFIG)
+    for key, value in (changes or {}).items():
+        if value is None:
+            raw.pop(key)
+        elif isinstance(value, dict) and isinstance(raw.get(key), dict):
+            raw[key] = {**raw[key], **value}
+        else:
+            raw[key] = value
+    path = tmp_path / name
+    path.write_text(prefix + yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def run_cli(*args: str, cwd: Path, **kwargs) -> subprocess.CompletedProcess:
+    """``python -m omplgrasp ARGS`` in a fresh process, its output captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "omplgrasp", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        **kwargs,
+    )
+
+
+def assert_one_line(err: str, key: str, words=()) -> str:
+    """The one error line of ``err`` (after ``omplgrasp: error: ``): it starts with ``key``
+    and holds every one of ``words``; no traceback."""
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    msg = lines[0].removeprefix("omplgrasp: error: ")
+    assert msg.startswith(key), msg
+    for word in words:
+        assert word in msg, msg
+    return msg
 
 
 def write_yaml(path: Path, raw) -> Path:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-from support import SMALL_GRIPPER, write_yaml
+from support import SMALL_GRIPPER, run_cli, write_yaml
 
 import omplgrasp
 from omplgrasp.cli import main
@@ -108,14 +107,7 @@ def one_error_line(err: str) -> str:
     return lines[0][len("omplgrasp: error: ") :]
 
 
-def run_process(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "omplgrasp", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+run_process = run_cli
 
 
 # -- plan: the paper's Fig. 3 "over the peg" --------------------------------------------------

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-from support import BOX_CONFIG, SMALL_GRIPPER
+from support import BOX_CONFIG, SMALL_GRIPPER, assert_one_line, write_box_config
 
 from omplgrasp import config as config_module
 from omplgrasp.cli import main
@@ -32,29 +32,7 @@ BASE = BOX_CONFIG
 
 
 def write_config(tmp_path: Path, changes: dict | None = None, prefix: str = "") -> Path:
-    """``BASE`` with ``changes`` merged one level deep (None removes a key), as YAML
-    after ``prefix`` (text put before it as it is)."""
-    raw = copy.deepcopy(BASE)
-    for key, value in (changes or {}).items():
-        if value is None:
-            raw.pop(key)
-        elif isinstance(value, dict) and isinstance(raw.get(key), dict):
-            raw[key] = {**raw[key], **value}
-        else:
-            raw[key] = value
-    path = tmp_path / "c.yaml"
-    path.write_text(prefix + yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
-    return path
-
-
-def assert_one_line(err: str, key: str, words=()) -> str:
-    lines = err.splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    msg = lines[0].removeprefix("omplgrasp: error: ")
-    assert msg.startswith(key), msg
-    for word in words:
-        assert word in msg, msg
-    return msg
+    return write_box_config(tmp_path, changes, prefix=prefix)
 
 
 def run_cli(tmp_path: Path, cfg: Path, capsys, extra=()) -> str:

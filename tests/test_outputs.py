@@ -29,7 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from support import SMALL_GRIPPER, write_yaml
+from support import SMALL_GRIPPER, run_cli, write_yaml
 
 from omplgrasp import io as oio
 from omplgrasp.cli import main
@@ -419,15 +419,7 @@ def test_plan_writes_both_outputs(tmp_path, capsys):
 
 
 # -- standard output on a full device or a closed pipe ----------------------------------------
-def run(*args: str, cwd: Path, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "omplgrasp", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        **kwargs,
-    )
+run = run_cli
 
 
 def test_json_to_a_full_stdout(tmp_path):

@@ -15,8 +15,7 @@ import cv2
 import numpy as np
 import pytest
 import shapely
-import yaml
-from support import BOX_CONFIG
+from support import BOX_CONFIG, assert_one_line, write_box_config
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.cli import main
@@ -29,17 +28,7 @@ BASE = BOX_CONFIG
 
 
 def config(tmp_path: Path, changes: dict | None = None, name: str = "c.yaml") -> Path:
-    raw = copy.deepcopy(BASE)
-    for key, value in (changes or {}).items():
-        if value is None:
-            raw.pop(key)
-        elif isinstance(value, dict) and isinstance(raw.get(key), dict):
-            raw[key] = {**raw[key], **value}
-        else:
-            raw[key] = value
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
-    return path
+    return write_box_config(tmp_path, changes, name)
 
 
 def image(tmp_path: Path, name: str, size=(80, 100), blob: bool = True) -> str:
@@ -260,12 +249,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, case):
     code = main(["plan", str(cfg), "--json", str(out), "--png", str(tmp_path / "out" / "r.png"), *extra])
     err = capsys.readouterr().err
     assert code == 2, err
-    lines = err.splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    msg = lines[0].removeprefix("omplgrasp: error: ")
-    assert msg.startswith(key), msg
-    for word in words:
-        assert word in msg, msg
+    assert_one_line(err, key, words)
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
