@@ -73,7 +73,7 @@ def main() -> None:
                 runs = []
                 for seed in range(1, args.seeds + 1):
                     raw = scene(size / BASE, 20, seed)
-                    raw["planner"]["params"] = {"max_grasps": 10**6} if name == "potential_bfs" else {}
+                    raw["planner"]["params"] = {"max_grasps": 10_000} if name == "potential_bfs" else {}
                     runs.append(latency(raw, name, stop))
                 stopped = [r for r in runs if r is not None]
                 worst = max([worst, *stopped])
