@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import parse_config, read_yaml
+from .config import MAX_TIME_LIMIT, _number, _Problems, parse_config, read_yaml
 from .errors import ConfigError
 
 __all__ = ["load_suite", "run_unit", "run_suite", "summarize", "DEFAULT_PLANNERS"]
@@ -80,14 +80,27 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
         scene = _scene_entry(entry, i, path.parent)
         if scene is not None:
             scenes.append(scene)
+    p = _Problems()
+
+    def given(cli, key, default, **bounds):
+        """The command line's value, else the suite's, else the default; checked."""
+        value, where = (
+            (cli, f"--{key.replace('_', '-')}")
+            if cli is not None
+            else (suite.get(key, default), f"benchmark.{key}")
+        )
+        return _number(p, where, value, **bounds)
+
     out = {
         "planners": list(planners or suite.get("planners") or DEFAULT_PLANNERS),
-        "runs": int(runs or suite.get("runs") or 10),
-        "time_limit": float(time_limit or suite.get("time_limit") or 5.0),
+        "runs": given(runs, "runs", 10, integer=True, lo=1, hi=100_000),
+        "time_limit": given(time_limit, "time_limit", 5.0, positive=True, hi=MAX_TIME_LIMIT, unit=" seconds"),
         "experiments": list(suite.get("experiments") or EXPERIMENTS),
-        "seed": int(suite.get("seed", 1)),
+        "seed": given(None, "seed", 1, integer=True, lo=0, hi=2**31 - 1),
         "scenes": scenes,
     }
+    if p.lines:
+        raise ConfigError("; ".join(p.lines), p.lines)
     from .planners import PLANNERS
 
     for name in out["planners"]:
@@ -98,8 +111,6 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
     for e in out["experiments"]:
         if e not in EXPERIMENTS:
             raise ConfigError(f"benchmark.experiments: {e!r} must be one of {', '.join(EXPERIMENTS)}")
-    if out["runs"] < 1 or out["time_limit"] <= 0:
-        raise ConfigError("benchmark: runs must be >= 1 and time_limit > 0")
     return out
 
 

@@ -1,3 +1,4 @@
+import re
 import sqlite3
 from pathlib import Path
 
@@ -139,3 +140,19 @@ def test_bad_suite(tmp_path):
     f.write_text("benchmark: {scenes: [{clutter: {}}], runz: 3}\n")
     with pytest.raises(ConfigError, match="benchmark.runz"):
         load_suite(f)
+
+
+@pytest.mark.parametrize(
+    ("kw", "words"),
+    [
+        ({"runs": 0}, "--runs: 0"),
+        ({"runs": -2}, "--runs: -2"),
+        ({"time_limit": 0.0}, "--time-limit: 0"),
+        ({"time_limit": float("nan")}, "--time-limit: nan"),
+        ({"time_limit": 1e10}, "--time-limit"),
+    ],
+)
+def test_non_positive_or_non_finite_runs_and_limits_are_errors(kw, words):
+    """Zero runs or a zero limit is an error, not the suite's defaults."""
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        load_suite(ROOT / "configs" / "paper_fig2.yaml", **kw)
