@@ -32,7 +32,7 @@ from ompl import util as ou
 
 from . import __version__
 from .candidates import focus_distance
-from .config import Config
+from .config import MAX_TIME_LIMIT, Config
 from .feasibility import ORIENTATIONS, diagnose
 from .grasp import GraspCheck
 from .motion import verify_path
@@ -303,7 +303,9 @@ def _no_grasp(planner, kind) -> tuple[str, str]:
 
 
 def _remaining(cfg: Config, t0: float) -> float:
-    return max(0.0, cfg.planner.time_limit - (time.perf_counter() - t0))
+    """Seconds left of the time limit (a limit set past the config's bound, through
+    ``Config.with_planner``, is held at it: OMPL's timer overflows near 9.2e9 s)."""
+    return max(0.0, min(cfg.planner.time_limit, MAX_TIME_LIMIT) - (time.perf_counter() - t0))
 
 
 def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:

@@ -65,3 +65,12 @@ def test_the_graspable_contour_lattice_stops_when_told():
     assert ((full.fields.border == 0) != border).any()  # the lattice narrowed the contour
     reached = cut.fields.border == 0
     assert reached.sum() > (full.fields.border == 0).sum()
+
+
+def test_a_huge_time_limit_set_through_the_library_is_held_at_the_bound():
+    """OMPL's timer overflows near 9.2e9 s (it then stops at once); the library holds the limit at 1e6 s."""
+    from omplgrasp.plan import plan
+
+    cfg = load_config(CONFIGS / "paper_fig3_over.yaml")
+    res = plan(cfg.with_planner("potential_bfs", time_limit=1e10, params={"max_grasps": 1}))
+    assert res.solved, res.reason
