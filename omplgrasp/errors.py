@@ -42,3 +42,9 @@ class GripperError(OmplgraspError, ValueError):
 class PlanningError(OmplgraspError, ValueError):
     """The planning problem is malformed: start out of bounds or in collision,
     unknown planner or parameter."""
+
+
+class OutputError(OmplgraspError, OSError):
+    """An output cannot be written where it was asked for (the message names the
+    option, the path and the fix); the command line turns it into exit code 2.
+    An ``OSError`` too, as the failures of a plain write are."""

@@ -31,7 +31,7 @@ import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-from .errors import OmplgraspError
+from .errors import OutputError
 
 __all__ = [
     "Interrupted",
@@ -52,12 +52,6 @@ __all__ = [
 
 #: The signals that stop a run; exit code 128 + the signal's number.
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-class OutputError(OmplgraspError, OSError):
-    """An output cannot be written where it was asked for (the message names the
-    option, the path and the fix); the command line turns it into exit code 2.
-    An ``OSError`` too, as the failures of a plain write are."""
 
 
 class Interrupted(BaseException):
