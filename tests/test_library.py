@@ -74,3 +74,20 @@ def test_a_huge_time_limit_set_through_the_library_is_held_at_the_bound():
     cfg = load_config(CONFIGS / "paper_fig3_over.yaml")
     res = plan(cfg.with_planner("potential_bfs", time_limit=1e10, params={"max_grasps": 1}))
     assert res.solved, res.reason
+
+
+@pytest.mark.parametrize("min_overlap", [0.0, 1.0, 8.0])
+def test_the_papers_planner_keeps_the_configured_stability_test(min_overlap):
+    """Every grasp the planner reports passes the configured ``gripper.min_overlap``,
+    and ``plan()`` drops none of them on its re-check."""
+    from omplgrasp.plan import run_problem
+
+    cfg = load_config(CONFIGS / "paper_fig3_far.yaml", overrides={"gripper.min_overlap": min_overlap})
+    problem = build_problem(cfg)
+    calls = iter(range(60))
+    res = run_problem(problem, cfg, termination=lambda: next(calls, None) is None)
+    found = problem.ss.getPlanner().grasps()
+    assert found and res.solved
+    assert all(problem.checker.check(g.q).stable for g in found)
+    assert all(g.overlap >= min_overlap - 1e-9 for g in res.grasps)
+    assert len(res.grasps) == len(found)

@@ -37,6 +37,7 @@ from .. import motion
 from ..candidates import focus_distance
 from ..errors import PlanningError
 from ..grasp import GraspCheck, GraspChecker
+from ..ompl.goal import StableGraspGoal
 from ..ompl.objective import PotentialObjective
 from ..ompl.space import GraspSpace
 from ..ompl.validity import GridValidityChecker
@@ -314,7 +315,12 @@ class PotentialBestFirst(ob.Planner):
             self._potential = base
         else:
             self._potential = Potential(gripper, base.border, base.focus, alpha=p["alpha"], beta=p["beta"])
-        self._checker = GraspChecker(scene, gripper, collider=collider)
+        # the stability test of the problem's goal (its min_overlap), else the default one
+        goal = pdef.getGoal() if pdef is not None else None
+        if isinstance(goal, StableGraspGoal):
+            self._checker = goal.checker
+        else:
+            self._checker = GraspChecker(scene, gripper, collider=collider)
         self._gripper = gripper
         self._radius = radius
         self._ready = True
