@@ -137,7 +137,15 @@ def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanR
         warm = warmup()
         t0 = time.perf_counter()
         problem = build_problem(cfg, stop=lambda: _remaining(cfg, t0) <= 0)
+        built = time.perf_counter() - t0
         result = run_problem(problem, cfg, t0=t0, progress=progress)
+    if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
+        # the scene, the fields and the collision grid are built whole, whatever the clock says
+        result.reason = (
+            f"no stable grasp within the time limit: it came while the problem was built "
+            f"({built:.2f} s for the scene, the fields and the collision grid against "
+            f"planner.time_limit {cfg.planner.time_limit:g} s); raise planner.time_limit"
+        )
     result.stats["warmup_s"] = warm
     return result
 

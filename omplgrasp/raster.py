@@ -319,7 +319,18 @@ def clearance(occupied: np.ndarray) -> np.ndarray:
 
 def prefix_rows(mask: np.ndarray) -> np.ndarray:
     """(H, W + 1) int32 row prefix sums: ``P[r, c]`` = set cells in row r before c."""
-    m = np.asarray(mask, bool)
-    out = np.zeros((m.shape[0], m.shape[1] + 1), np.int32)
-    np.cumsum(m, axis=1, dtype=np.int32, out=out[:, 1:])
+    m = np.ascontiguousarray(mask, dtype=bool)
+    out = np.empty((m.shape[0], m.shape[1] + 1), np.int32)
+    _prefix_rows(m, out)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _prefix_rows(mask, out):
+    # one pass in memory order (numpy's cumsum into the strided columns 1.. is 10x slower)
+    for r in range(mask.shape[0]):
+        total = 0
+        out[r, 0] = 0
+        for c in range(mask.shape[1]):
+            total += mask[r, c]
+            out[r, c + 1] = total

@@ -91,3 +91,12 @@ def test_the_papers_planner_keeps_the_configured_stability_test(min_overlap):
     assert all(problem.checker.check(g.q).stable for g in found)
     assert all(g.overlap >= min_overlap - 1e-9 for g in res.grasps)
     assert len(res.grasps) == len(found)
+
+
+def test_a_limit_spent_building_the_problem_says_so():
+    from omplgrasp.plan import plan
+
+    cfg = load_config(CONFIGS / "paper_fig3_far.yaml").with_planner("potential_bfs", time_limit=1e-9)
+    res = plan(cfg)
+    assert res.status == "timeout" and not res.grasps
+    assert "while the problem was built" in res.reason and "planner.time_limit" in res.reason

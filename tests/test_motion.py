@@ -320,3 +320,12 @@ def test_every_offered_planner_gets_the_swept_test():
     assert "rrtconnect" in PLANNERS
     p = GraspProblem(debris_scene(5, n=20), THICK, graspable_contour=False)
     assert p.si.getMotionValidator() is p.motion_validator
+
+
+@pytest.mark.parametrize("shape", [(3, 5), (0, 4), (4, 0), (257, 131)])
+def test_row_prefix_sums_are_numpys(shape):
+    mask = np.random.default_rng(0).random(shape) < 0.3
+    expected = np.zeros((shape[0], shape[1] + 1), np.int32)
+    np.cumsum(mask, axis=1, dtype=np.int32, out=expected[:, 1:])
+    assert np.array_equal(raster.prefix_rows(mask), expected)
+    assert np.array_equal(raster.prefix_rows(mask[:, ::-1]), raster.prefix_rows(mask[:, ::-1].copy()))
