@@ -329,3 +329,16 @@ def test_row_prefix_sums_are_numpys(shape):
     np.cumsum(mask, axis=1, dtype=np.int32, out=expected[:, 1:])
     assert np.array_equal(raster.prefix_rows(mask), expected)
     assert np.array_equal(raster.prefix_rows(mask[:, ::-1]), raster.prefix_rows(mask[:, ::-1].copy()))
+
+
+def test_every_enumerated_grasp_closes_by_a_free_motion():
+    """The two-phase candidates: the closing from the pre-grasp (the hand follows
+    the first finger to touch) is free as a motion, not only at its ends, by the
+    way the fingers close (nothing lies between the faces but the contacts)."""
+    from omplgrasp.candidates import enumerate_grasps
+
+    p = GraspProblem(debris_scene(1, n=60), THICK, graspable_contour=False)
+    found = enumerate_grasps(p.checker, p.fields.focus, orientations=12)
+    assert found
+    for cand in found:
+        assert verify_path(p, np.array([cand.pregrasp, cand.q])) == -1
