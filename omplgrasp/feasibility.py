@@ -168,9 +168,10 @@ def proof_applies(gripper) -> bool:
     finger, could slip between two occupied cells.
     """
     least = math.sqrt(2.0)
-    return gripper.finger_polygon is None and min(
-        gripper.finger_length, gripper.finger_thickness, gripper.palm_thickness
-    ) >= least
+    return (
+        gripper.finger_polygon is None
+        and min(gripper.finger_length, gripper.finger_thickness, gripper.palm_thickness) >= least
+    )
 
 
 def diagnose(

@@ -153,6 +153,7 @@ OMPL_PARAM_RULES: dict[str, ParamRule] = {
     "samples_per_batch": _COUNT,
 }
 
+
 def _setter_rule(planner_cls, setter: str) -> ParamRule:
     """The rule of a parameter from its setter's signature (``(self, x: float)``)."""
     doc = (getattr(planner_cls, setter).__doc__ or "").splitlines()
