@@ -16,6 +16,7 @@ import shapely
 import shapely.affinity
 import yaml
 
+from omplgrasp.motion import sweep_bound
 from omplgrasp.ompl.space import interpolate, segment_lengths
 from omplgrasp.ompl.validity import FclCollider, mask_polygons
 from omplgrasp.problem import GraspProblem
@@ -111,14 +112,10 @@ def checked_states(problem: GraspProblem, path: np.ndarray) -> np.ndarray:
 def dense_states(problem: GraspProblem, path: np.ndarray, step: float = 0.5) -> np.ndarray:
     """The path's states and, along each motion, states at which no footprint
     point has moved more than ``step`` cells since the one before."""
-    radius = problem.gripper.radius
-    out = [np.asarray(path[:1], float)]
+    path = np.asarray(path, float)
+    out = [path[:1]]
     for q1, q2 in zip(path[:-1], path[1:]):
-        travel = (
-            math.hypot(q2[0] - q1[0], q2[1] - q1[1])
-            + radius * abs(math.remainder(q2[2] - q1[2], 2 * math.pi))
-            + 0.5 * abs(q2[3] - q1[3])
-        )
+        travel = sweep_bound(q1, q2, problem.gripper.radius)
         out.append(interpolate(q1, q2, max(1, math.ceil(travel / step)))[1:])
     return np.concatenate(out)
 
