@@ -355,7 +355,9 @@ def write_outputs(
     jobs = [(labels.get(key, os.fspath(key)), os.fspath(key), data) for key, data in files.items()]
     temps: list[str] = []  # every temporary file made, removed at the end unless renamed
     moves: list[tuple[str, Path, str]] = []  # (temporary file, target, label)
+    made: list[Path] = []  # folders made for the outputs, removed again if the write fails
     written: list[Path | None] = []
+    done = False
     try:
         for label, path, data in jobs:
             if path == "-":
@@ -363,7 +365,7 @@ def write_outputs(
                 continue
             target = check_output_path(label, path)
             try:
-                target.parent.mkdir(parents=True, exist_ok=True)
+                _make_folder(target.parent, made)
                 moves.append((_write_temp(target, data, temps), target, label))
             except OSError as exc:
                 raise _write_error(label, path, exc) from None
@@ -377,6 +379,7 @@ def write_outputs(
                 if signum is not None:
                     raise Interrupted(signum)
                 _replace_all(moves)
+                done = True
                 if final:
                     finish_signals()
             finally:
@@ -384,7 +387,31 @@ def write_outputs(
     finally:
         with held_signals():  # a second signal must not cut the clean-up short
             _remove_all(temps)
+            if not done:
+                _remove_folders(made)
     return written
+
+
+def _make_folder(folder: Path, made: list[Path]) -> None:
+    """Make ``folder`` and its missing parents; append each one made to ``made``."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        if folder.parent == folder:
+            break
+        folder = folder.parent
+    for f in reversed(missing):
+        f.mkdir(exist_ok=True)
+        made.append(f)
+
+
+def _remove_folders(made: list[Path]) -> None:
+    """Remove the folders of ``made`` that are still empty, deepest first."""
+    for f in reversed(made):
+        try:
+            f.rmdir()
+        except OSError:
+            pass
 
 
 def _fresh_name(target: Path, kind: str) -> str:

@@ -364,6 +364,18 @@ def test_a_failed_write_replaces_nothing(tmp_path, capsys, monkeypatch, case):
     assert snapshot(out) == before
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc")
+def test_a_failed_write_leaves_no_folder_it_made(tmp_path, capsys, monkeypatch):
+    cfg = make_config(tmp_path)
+    name, err, when, _ = WRITE_FAILURES["full disk writing the picture"]
+    _failing(monkeypatch, name, err, when)
+    new = tmp_path / "new" / "deeper"
+    code = main(["plan", str(cfg), "--json", str(new / "r.json"), "--png", str(new / "r.png"), "--quiet"])
+    one_error(capsys.readouterr().err)
+    assert code == 2
+    assert not (tmp_path / "new").exists()
+
+
 def test_a_failed_rename_puts_the_old_files_back(tmp_path, monkeypatch):
     """The second rename fails: the first target gets its old content back."""
     before = old_outputs(tmp_path)
