@@ -671,6 +671,9 @@ def run_benchmark_cli(args, say) -> int:
         for scene in suite["scenes"]:
             for item in args.overrides:
                 apply_override(scene["raw"], item)
+    _output_folder(args.out)
+    if not isinstance(args.jobs, int) or args.jobs < 1:
+        raise ConfigError(f"--jobs: {args.jobs!r} must be a whole number >= 1")
     n = len(units_of(suite))
     say(
         f"{len(suite['scenes'])} scenes x {len(suite['planners'])} planners x {suite['runs']} runs "
@@ -693,6 +696,23 @@ def run_benchmark_cli(args, say) -> int:
         f"{time.perf_counter() - t0:.0f} s"
     )
     return 0
+
+
+def _output_folder(out: str) -> None:
+    """Make the benchmark's output folder, or a one-line :class:`OutputError`
+    (a regular file, a folder under a file, no permission)."""
+    from .errors import OutputError
+
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out: {out!r} is not a folder; give a folder for the logs, database and plots")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        (path / "logs").mkdir(exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out: cannot make the folder {out!r} ({exc.strerror}); choose another") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"--out: {out!r} is not a folder you can write to; choose another")
 
 
 def _progress_bar(total: int, *, quiet: bool):

@@ -156,3 +156,23 @@ def test_non_positive_or_non_finite_runs_and_limits_are_errors(kw, words):
     """Zero runs or a zero limit is an error, not the suite's defaults."""
     with pytest.raises(ConfigError, match=re.escape(words)):
         load_suite(ROOT / "configs" / "paper_fig2.yaml", **kw)
+
+
+@pytest.mark.parametrize(
+    ("out", "extra", "words"),
+    [
+        ("f.txt", [], "is not a folder"),
+        ("f.txt/sub", [], "cannot make the folder"),
+        ("o", ["--jobs", "0"], "--jobs: 0"),
+    ],
+)
+def test_bad_benchmark_outputs_are_one_line_errors(tmp_path, capsys, out, extra, words):
+    from omplgrasp.cli import main
+
+    (tmp_path / "f.txt").write_text("kept")
+    code = main(
+        ["benchmark", str(ROOT / "configs" / "paper_fig3_over.yaml"), "--out", str(tmp_path / out), *extra]
+    )
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2 and len(err) == 1 and words in err[0], err
+    assert (tmp_path / "f.txt").read_text() == "kept"
