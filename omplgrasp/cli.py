@@ -234,6 +234,10 @@ def cmd_fields(args) -> int:
     return 0
 
 
+#: A result JSON larger than this is refused before it is read.
+MAX_RESULT_BYTES = 200_000_000
+
+
 def cmd_render(args) -> int:
     from .config import load_config
     from .errors import ConfigError
@@ -241,10 +245,14 @@ def cmd_render(args) -> int:
     say = _Reporter(args.quiet)
     _png_option(args)
     try:
+        if Path(args.result).stat().st_size > MAX_RESULT_BYTES:
+            raise ConfigError(
+                f"render: {args.result!r} is larger than {MAX_RESULT_BYTES} bytes; not a result JSON"
+            )
         doc = json.loads(Path(args.result).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"render: {args.result!r} does not exist") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ConfigError(
             f"render: {args.result!r} is not a result JSON ({exc.__class__.__name__})"
         ) from None
@@ -253,6 +261,8 @@ def cmd_render(args) -> int:
     config = args.config or doc.get("config")
     if not config:
         raise ConfigError("render: the result names no config; pass --config CONFIG")
+    if not isinstance(config, str):
+        raise ConfigError(f"render: the result's config {config!r} is not a path; pass --config CONFIG")
     cfg = load_config(config)
     outputs, inputs = {"--png": args.png}, {"the result JSON": args.result, **_inputs(cfg)}
     check_outputs(outputs, inputs)

@@ -670,3 +670,20 @@ def test_a_signal_ignored_at_start_stays_ignored(monkeypatch):
             signal.signal(s, h)
         sys.unraisablehook = hook
         oio.reset_signals()
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("[" * 100_000 + "]" * 100_000, "RecursionError"),
+        ('{"schema": "omplgrasp.result/1", "config": 5}', "is not a path"),
+        ('{"schema": "omplgrasp.result/2"}', "not an omplgrasp.result/1"),
+    ],
+)
+def test_render_refuses_a_hostile_result(tmp_path, capsys, text, words):
+    result = tmp_path / "r.json"
+    result.write_text(text)
+    code = main(["render", str(result), "--png", str(tmp_path / "x.png")])
+    msg = one_error(capsys.readouterr().err)
+    assert code == 2 and words in msg, msg
+    assert not (tmp_path / "x.png").exists()
