@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sqlite3
 import statistics
 import subprocess
@@ -64,6 +65,11 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
     path = Path(path).resolve()
     raw = read_yaml(path)
     if "benchmark" in raw:
+        if len(raw) > 1:
+            other = sorted(k for k in map(str, raw) if k != "benchmark")[0]
+            raise ConfigError(
+                f"{other}: a suite file holds only 'benchmark:'; put scenes under benchmark.scenes"
+            )
         suite = raw["benchmark"]
         if not isinstance(suite, dict):
             raise ConfigError("benchmark: must be a mapping with scenes, planners, runs, time_limit")
@@ -79,6 +85,10 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
     for i, entry in enumerate(entries):
         scene = _scene_entry(entry, i, path.parent)
         if scene is not None:
+            if any(s["name"] == scene["name"] for s in scenes):
+                raise ConfigError(
+                    f"benchmark.scenes[{i}].name: {scene['name']!r} is used twice; names are unique"
+                )
             scenes.append(scene)
     p = _Problems()
 
@@ -92,7 +102,7 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
         return _number(p, where, value, **bounds)
 
     out = {
-        "planners": list(planners or suite.get("planners") or DEFAULT_PLANNERS),
+        "planners": list(planners or suite.get("planners", DEFAULT_PLANNERS)),
         "runs": given(runs, "runs", 10, integer=True, lo=1, hi=100_000),
         "time_limit": given(time_limit, "time_limit", 5.0, positive=True, hi=MAX_TIME_LIMIT, unit=" seconds"),
         "experiments": list(suite.get("experiments") or EXPERIMENTS),
@@ -103,6 +113,8 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
         raise ConfigError("; ".join(p.lines), p.lines)
     from .planners import PLANNERS
 
+    if not out["planners"]:
+        raise ConfigError("benchmark.planners: empty; name at least one planner (or leave the key out)")
     for name in out["planners"]:
         if name not in PLANNERS:
             raise ConfigError(
@@ -114,10 +126,39 @@ def load_suite(path: str | os.PathLike, *, planners=None, runs=None, time_limit=
     return out
 
 
+#: A scene's name becomes part of its log files' names: letters, digits, ``_ . -``.
+_SCENE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+_SCENE_KEYS = {"name", "config", "set", "clutter", "coins"}
+_KIND_KEYS = {"clutter": {"seed", "obstacles", "size"}, "coins": {"start"}}
+
+
 def _scene_entry(entry, i: int, base: Path) -> dict | None:
+    """One scene of a suite, checked: its keys, its one kind, its name."""
     key = f"benchmark.scenes[{i}]"
     if not isinstance(entry, dict):
         raise ConfigError(f"{key}: must be a mapping with config, clutter or coins")
+    unknown = sorted(set(map(str, entry)) - _SCENE_KEYS)
+    if unknown:
+        raise ConfigError(f"{key}.{unknown[0]}: unknown key; allowed: {', '.join(sorted(_SCENE_KEYS))}")
+    kinds = [k for k in ("config", "clutter", "coins") if k in entry]
+    if len(kinds) != 1:
+        raise ConfigError(f"{key}: needs exactly one of config, clutter or coins (has {len(kinds)})")
+    for kind, allowed in _KIND_KEYS.items():
+        opts = entry.get(kind)
+        if kind in entry and opts is not None:
+            bad = sorted(set(map(str, opts)) - allowed) if isinstance(opts, dict) else ["(not a mapping)"]
+            if bad:
+                raise ConfigError(f"{key}.{kind}: {bad[0]} is not an option; allowed: {sorted(allowed)}")
+    scene = _scene_of(entry, key, base)
+    if scene is not None and not _SCENE_NAME.fullmatch(str(scene["name"])):
+        raise ConfigError(
+            f"{key}.name: {scene['name']!r} must be 1-100 letters, digits, '_', '.' or '-' "
+            "(it names the scene's log files), not starting with '.' or '-'"
+        )
+    return scene
+
+
+def _scene_of(entry: dict, key: str, base: Path) -> dict | None:
     if "config" in entry:
         cpath = Path(entry["config"])
         cpath = cpath if cpath.is_absolute() else base / cpath
@@ -133,9 +174,13 @@ def _scene_entry(entry, i: int, base: Path) -> dict | None:
         return {"name": entry.get("name", cpath.stem), "raw": raw, "config_dir": str(cpath.parent)}
     if "clutter" in entry:
         opts = entry["clutter"] or {}
-        raw = clutter_scene(
-            int(opts.get("seed", 1)), int(opts.get("obstacles", 20)), int(opts.get("size", 320))
-        )
+        p = _Problems()
+        seed = _number(p, f"{key}.clutter.seed", opts.get("seed", 1), integer=True, lo=0, hi=2**31 - 1)
+        count = _number(p, f"{key}.clutter.obstacles", opts.get("obstacles", 20), integer=True, lo=0, hi=1000)
+        size = _number(p, f"{key}.clutter.size", opts.get("size", 320), integer=True, lo=160, hi=8192)
+        if p.lines:
+            raise ConfigError("; ".join(p.lines), p.lines)
+        raw = clutter_scene(seed, count, size)
         return {
             "name": entry.get("name", f"clutter_{opts.get('obstacles', 20)}"),
             "raw": raw,

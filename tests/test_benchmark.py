@@ -176,3 +176,36 @@ def test_bad_benchmark_outputs_are_one_line_errors(tmp_path, capsys, out, extra,
     err = capsys.readouterr().err.splitlines()
     assert code == 2 and len(err) == 1 and words in err[0], err
     assert (tmp_path / "f.txt").read_text() == "kept"
+
+
+@pytest.mark.parametrize(
+    ("scenes", "words"),
+    [
+        ('[{name: "../../victim", config: %s}]', "benchmark.scenes[0].name"),
+        ('[{name: "a/b", config: %s}]', "benchmark.scenes[0].name"),
+        ('[{name: "", config: %s}]', "benchmark.scenes[0].name"),
+        ("[{name: a, config: %s}, {name: a, clutter: {}}]", "used twice"),
+        ("[{name: a, config: %s, clutter: {}}]", "exactly one of"),
+        ("[{name: a, clutter: {seed: -1}}]", "clutter.seed"),
+        ("[{name: a, clutter: {obstacles: 1.5}}]", "clutter.obstacles"),
+        ("[{name: a, coins: {bogus: 1}}]", "coins: bogus"),
+        ("[{name: a, clutter: {}, bogus: 1}]", "scenes[0].bogus"),
+    ],
+)
+def test_suite_scenes_are_checked_before_anything_is_written(tmp_path, scenes, words):
+    """A scene's name names its log files: nothing that leaves --out, nothing twice."""
+    victim = tmp_path / "victim.end_to_end.potential_bfs.log"
+    victim.write_text("kept")
+    suite = tmp_path / "suite.yaml"
+    cfg = ROOT / "configs" / "paper_fig3_over.yaml"
+    suite.write_text("benchmark:\n  scenes: " + (scenes % cfg if "%s" in scenes else scenes) + "\n")
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        load_suite(suite)
+    assert victim.read_text() == "kept"
+
+
+def test_an_empty_planner_list_is_an_error(tmp_path):
+    suite = tmp_path / "suite.yaml"
+    suite.write_text("benchmark: {planners: [], scenes: [{clutter: {}}]}\n")
+    with pytest.raises(ConfigError, match="benchmark.planners: empty"):
+        load_suite(suite)
