@@ -82,6 +82,8 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
 
     Returns ``(free, tests)``, ``tests`` the swept-hull and footprint tests made.
     """
+    if not (math.isfinite(q2[0]) and math.isfinite(q2[1]) and math.isfinite(q2[2]) and math.isfinite(q2[3])):
+        return False, 0  # a non-finite end is off every grid
     dth = wrap(q2[2] - q1[2])
     # |p''| <= dth^2 R + |dth| |dd| for every footprint point p(t), t in [0, 1]
     bend = dth * dth * grid[3] + abs(dth) * abs(q2[3] - q1[3])
@@ -194,6 +196,11 @@ def verify_path(problem, path: np.ndarray) -> int:
     configurations), or -1: the swept footprints on the grid, then OMPL's own
     ``checkMotion`` and bounds (the same test, through the space's motion validator)."""
     path = np.ascontiguousarray(path, float)
+    if path.ndim != 2 or path.shape[1] != 4:
+        raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")
+    finite = np.isfinite(path).all(axis=1)
+    if not finite.all():
+        return max(0, int(np.argmin(finite)) - 1)  # the motion into the first non-finite state
     if len(path) and not problem.collider.is_free(path[0]):
         return 0
     t = problem.gripper.templates

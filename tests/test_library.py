@@ -11,6 +11,7 @@ import pytest
 from omplgrasp.collision import Footprint
 from omplgrasp.config import load_config
 from omplgrasp.errors import PlanningError
+from omplgrasp.motion import verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
 
@@ -100,3 +101,13 @@ def test_a_limit_spent_building_the_problem_says_so():
     res = plan(cfg)
     assert res.status == "timeout" and not res.grasps
     assert "while the problem was built" in res.reason and "planner.time_limit" in res.reason
+
+
+def test_a_path_with_a_non_finite_state_is_not_free(problem):
+    q = list(problem.start)
+    for bad in ([math.nan, q[1], q[2], q[3]], [math.nan] * 4, [math.inf, q[1], q[2], q[3]]):
+        assert verify_path(problem, np.array([q, bad])) == 0
+        assert verify_path(problem, np.array([q, q, bad])) == 1
+    assert verify_path(problem, np.array([[math.nan] * 4, q])) == 0
+    with pytest.raises(ValueError, match=r"\(N, 4\)"):
+        verify_path(problem, np.zeros((3, 3)))
