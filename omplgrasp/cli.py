@@ -52,8 +52,16 @@ class _Reporter:
             print(f"omplgrasp: {msg}", file=sys.stderr, flush=True)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors (exit code 2): the usage
+    block stays with ``--help``."""
+
+    def error(self, message: str):
+        self.exit(2, f"omplgrasp: error: {message}; see '{self.prog} --help'\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="omplgrasp",
         description="Plan a collision-free motion of a parallel gripper to a stable grasp of a planar "
         "object (artificial grid fields, on OMPL).",
@@ -211,6 +219,14 @@ def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
     from .render import render_result
 
     scene = build_scene(cfg)
+    shape = (doc.get("scene") or {}).get("shape")
+    if shape is not None and shape != list(scene.shape):
+        from .errors import ConfigError
+
+        raise ConfigError(
+            f"render: the result's grid (scene.shape {shape!r}) is not the config's "
+            f"{list(scene.shape)}; pass the config the result came from (--config)"
+        )
     gripper = build_gripper(cfg)
     tree_xy = None
     if tree and result is not None and getattr(result, "tree", None) is not None:
@@ -232,6 +248,32 @@ def cmd_fields(args) -> int:
     _write(outputs, inputs, {args.png: png}, lambda _msg: None)
     say(f"fields in {f.time_s * 1e3:.1f} ms; wrote {args.png}")
     return 0
+
+
+def _check_result_doc(name: str, doc: dict) -> None:
+    """The geometry a picture of a result draws: finite configurations within
+    reach of a grid (``start``, ``path``, every grasp's ``q``), or a one-line error."""
+    from .errors import ConfigError
+
+    def configurations(key, value, many):
+        rows = value if many else [value]
+        if value is None and not many:
+            return
+        if not isinstance(rows, list) or not all(
+            isinstance(q, list)
+            and len(q) == 4
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) <= 1e6 for v in q)
+            for q in rows
+        ):
+            what = "a list of [x, y, theta, d]" if many else "[x, y, theta, d]"
+            raise ConfigError(f"render: {name!r}: {key} must be {what}, finite numbers within 1e6")
+
+    configurations("start", doc.get("start"), False)
+    configurations("path", doc.get("path", []), True)
+    grasps = doc.get("grasps", [])
+    if not isinstance(grasps, list) or not all(isinstance(g, dict) for g in grasps):
+        raise ConfigError(f"render: {name!r}: grasps must be a list of grasp records")
+    configurations("grasps[].q", [g.get("q") for g in grasps], True)
 
 
 #: A result JSON larger than this is refused before it is read.
@@ -264,6 +306,7 @@ def cmd_render(args) -> int:
     if not isinstance(config, str):
         raise ConfigError(f"render: the result's config {config!r} is not a path; pass --config CONFIG")
     cfg = load_config(config)
+    _check_result_doc(args.result, doc)
     outputs, inputs = {"--png": args.png}, {"the result JSON": args.result, **_inputs(cfg)}
     check_outputs(outputs, inputs)
     _write(outputs, inputs, {args.png: _picture(cfg, doc)}, say)
@@ -287,7 +330,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         if args.command is None:
-            _parser().print_help(sys.stderr)
+            print(
+                "omplgrasp: error: give a command: plan, fields, render or benchmark; see 'omplgrasp --help'",
+                file=sys.stderr,
+            )
             return 2
         handlers = {"plan": cmd_plan, "fields": cmd_fields, "render": cmd_render, "benchmark": cmd_benchmark}
         code = handlers[args.command](args)
@@ -311,6 +357,8 @@ def _failed(exc: BaseException) -> int:
     if isinstance(exc, OmplgraspError):
         print(f"omplgrasp: error: {exc}", file=sys.stderr)
         return 2
+    if isinstance(exc, SystemExit):  # argparse: --help, --version, or its one-line error
+        return exc.code if isinstance(exc.code, int) else 2
     raise exc
 
 

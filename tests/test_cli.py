@@ -436,4 +436,21 @@ def test_help_shows_examples():
 
 def test_no_command_exit_2(capsys):
     assert main([]) == 2
-    assert "usage" in capsys.readouterr().err
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "give a command" in err[0] and "--help" in err[0]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["plan"],
+        ["plan", "x.yaml", "--bogus"],
+        ["bogus"],
+        ["render", "r.json"],
+        ["benchmark", "x", "--runs", "a"],
+    ],
+)
+def test_argument_errors_are_one_line(capsys, argv):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("omplgrasp: error: ") and "--help" in err[0], err

@@ -687,3 +687,28 @@ def test_render_refuses_a_hostile_result(tmp_path, capsys, text, words):
     msg = one_error(capsys.readouterr().err)
     assert code == 2 and words in msg, msg
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"path": "abc"}, "path must be"),
+        ({"path": [[1e300, 1e300, 0, 60]]}, "path must be"),
+        ({"path": [[1, 2], [3, 4, 5, 6, 7]]}, "path must be"),
+        ({"grasps": [{"q": [1, 2]}]}, "grasps[].q"),
+        ({"start": [float("nan")] * 4}, "start must be"),
+        ({"scene": {"shape": [77, 66]}}, "not the config's"),
+    ],
+)
+def test_render_refuses_a_result_it_cannot_draw(tmp_path, capsys, change, words):
+    cfg = make_config(tmp_path)
+    good = tmp_path / "good.json"
+    assert main(["plan", str(cfg), "--json", str(good), "--quiet"]) in (0, 1)
+    capsys.readouterr()
+    doc = json.loads(good.read_text()) | change
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    code = main(["render", str(bad), "--png", str(tmp_path / "x.png")])
+    msg = one_error(capsys.readouterr().err)
+    assert code == 2 and words in msg, msg
+    assert not (tmp_path / "x.png").exists()
