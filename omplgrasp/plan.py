@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -32,7 +33,8 @@ from ompl import util as ou
 
 from . import __version__
 from .candidates import focus_distance
-from .config import MAX_TIME_LIMIT, Config
+from .config import MAX_TIME_LIMIT, Config, load_config
+from .errors import ConfigError
 from .feasibility import ORIENTATIONS, diagnose
 from .grasp import GraspCheck
 from .motion import verify_path
@@ -123,8 +125,8 @@ class PlanResult:
         return json.dumps(self.to_dict(), indent=indent)
 
 
-def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanResult:
-    """Plan a grasp for a config (see :mod:`omplgrasp.config`).
+def plan(cfg: Config | str | os.PathLike, *, progress: Callable[[str], None] | None = None) -> PlanResult:
+    """Plan a grasp for a config (see :mod:`omplgrasp.config`), or the path of a config file.
 
     The clock of ``planner.time_limit`` starts after the compiled kernels are
     loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
@@ -133,6 +135,7 @@ def plan(cfg: Config, *, progress: Callable[[str], None] | None = None) -> PlanR
     """
     from .warmup import warmup
 
+    cfg = as_config(cfg)
     with _quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
@@ -180,6 +183,18 @@ def _quiet_ompl() -> Iterator[None]:
             _log_users -= 1
             if _log_users == 0:
                 ou.setLogLevel(_log_saved)
+
+
+def as_config(cfg) -> Config:
+    """A :class:`Config`, or the one loaded from a path; a :class:`ConfigError` otherwise."""
+    if isinstance(cfg, Config):
+        return cfg
+    if isinstance(cfg, (str, os.PathLike)):
+        return load_config(cfg)
+    raise ConfigError(
+        f"plan: {type(cfg).__name__} is not a config; give a Config (omplgrasp.load_config, "
+        "omplgrasp.config.parse_config for a dict) or the path of a YAML config"
+    )
 
 
 def run_problem(

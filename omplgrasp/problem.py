@@ -241,6 +241,10 @@ def build_problem(
     two-phase pipelines do not descend it and need not pay for it.  ``stop``
     (say, the time limit) cuts that lattice short: the whole contour attracts.
     """
+    if not isinstance(cfg, Config):
+        raise PlanningError(
+            f"build_problem: {type(cfg).__name__} is not a Config; load one with omplgrasp.load_config"
+        )
     scene = build_scene(cfg)
     gripper = build_gripper(cfg)
     if cfg.start is None:

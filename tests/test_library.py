@@ -111,3 +111,16 @@ def test_a_path_with_a_non_finite_state_is_not_free(problem):
     assert verify_path(problem, np.array([[math.nan] * 4, q])) == 0
     with pytest.raises(ValueError, match=r"\(N, 4\)"):
         verify_path(problem, np.zeros((3, 3)))
+
+
+def test_plan_takes_a_path_and_refuses_what_is_not_a_config():
+    from omplgrasp.errors import ConfigError
+    from omplgrasp.plan import plan
+
+    res = plan(CONFIGS / "paper_fig3_over.yaml")
+    assert res.solved
+    for bad in (None, {"scene": {}}, 5):
+        with pytest.raises(ConfigError, match="not a config"):
+            plan(bad)
+        with pytest.raises(PlanningError, match="not a Config"):
+            build_problem(bad)
