@@ -21,10 +21,12 @@ values); every number must be finite and within the range it is used at
 from __future__ import annotations
 
 import difflib
+import errno
 import math
 import os
 import re
 import reprlib
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -34,7 +36,7 @@ import yaml
 from yaml.composer import Composer
 from yaml.constructor import ConstructorError, SafeConstructor
 from yaml.events import AliasEvent
-from yaml.nodes import ScalarNode
+from yaml.nodes import MappingNode, ScalarNode
 from yaml.resolver import Resolver
 
 from .errors import ConfigError
@@ -276,6 +278,30 @@ def _resolve(base: Path | None, v: str) -> str:
     return str(path)
 
 
+def file_problem(path: str | os.PathLike) -> str | None:
+    """Why ``path`` is not a regular file that can be read, as the end of a
+    sentence ("does not exist (looked for ...)", "is a directory; ..."), or
+    None when it is one."""
+    path = os.fspath(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        if os.path.islink(path):
+            return f"is a broken symbolic link (to {os.readlink(path)!r}); point it at an existing file"
+        return f"does not exist (looked for {path}); check the path"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return f"is a symbolic link loop ({path}); point the link at a file, or give the file's own path"
+        if exc.errno == errno.ENOTDIR:
+            return f"does not exist (looked for {path}; a part of the path is not a directory)"
+        return f"cannot be read ({exc.strerror or exc.__class__.__name__}: {path})"
+    if stat.S_ISDIR(st.st_mode):
+        return f"is a directory ({path}); give the path of a file in it"
+    if not stat.S_ISREG(st.st_mode):
+        return f"is not a regular file (a device, pipe or socket: {path}); give the path of a file"
+    return None
+
+
 def _points(p: _Problems, key: str, v, scale: float):
     """A list of ``[x, y]`` points in cells; every coordinate finite and at
     most :data:`MAX_CELLS` cells; None after adding the problem."""
@@ -346,8 +372,9 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
                 p.add(f"scene.{k}: {_fmt(s[k])} must be a file path")
                 continue
             resolved = _resolve(base, s[k])
-            if not os.path.isfile(resolved):
-                p.add(f"scene.{k}: {s[k]!r} does not exist (looked for {resolved})")
+            problem = file_problem(resolved)
+            if problem is not None:
+                p.add(f"scene.{k}: {s[k]!r} {problem}")
             scene_kw[k] = resolved
     if s.get("obstacle_mask") is not None and s.get("target_mask") is None:
         p.add("scene.obstacle_mask: needs scene.target_mask beside it")
@@ -684,6 +711,13 @@ class YamlRefused(yaml.YAMLError):
         super().__init__(f"{problem}{where}{'; ' + fix if fix else ''}")
 
 
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+#: Key tags compared as the values they construct; other keys by their text.
+_PLAIN_TAGS = frozenset(
+    f"tag:yaml.org,2002:{t}" for t in ("null", "bool", "int", "float", "str", "timestamp", "binary")
+)
+
+
 class _BoundedComposer(Composer):
     """PyYAML's composer with limits, checked as each node is composed (before
     any Python object is built):
@@ -694,7 +728,10 @@ class _BoundedComposer(Composer):
       of aliases of aliases is refused at its first large alias, in
       microseconds, and never expanded);
     * a document has at most :data:`MAX_YAML_NODES` nodes, aliases expanded;
-    * an alias inside its own anchor (a recursive structure) is refused.
+    * an alias inside its own anchor (a recursive structure) is refused;
+    * a key given twice in one mapping is refused (PyYAML would keep the last
+      silently); keys are compared as the values they construct (``1`` and
+      ``0x1`` are the same key), merge keys (``<<``) may be overridden.
     """
 
     def _start_limits(self):
@@ -702,8 +739,45 @@ class _BoundedComposer(Composer):
         self._nodes = 0
         self._aliased = 0
         self._sizes: dict[int, int] = {}  # id(anchored node) -> its size, once composed
+        self._keys: dict[int, dict] = {}  # id(mapping node) -> {key value: its key node}
+        self._path: list[str] = []  # the keys (and indices) of the values being composed
+
+    def _check_key(self, mapping, key_node):
+        """Refuse ``key_node`` when ``mapping`` already has that key."""
+        if not isinstance(key_node, ScalarNode) or key_node.tag == _MERGE_TAG:
+            return
+        key = self.construct_object(key_node, deep=True) if key_node.tag in _PLAIN_TAGS else key_node.value
+        seen = self._keys.setdefault(id(mapping), {})
+        try:
+            first = seen.get((key_node.tag in _PLAIN_TAGS, key))
+        except TypeError:  # not hashable: the constructor reports it
+            return
+        if first is not None:
+            name = ".".join([*self._path, str(key)]).replace(".[", "[")
+            raise YamlRefused(
+                f"key {_fmt(name)} is given twice (first at line {first.start_mark.line + 1})",
+                key_node.start_mark,
+                "keep only one of them",
+            )
+        seen[(key_node.tag in _PLAIN_TAGS, key)] = key_node
 
     def compose_node(self, parent, index):
+        if isinstance(parent, MappingNode) and index is not None:  # a value, ``index`` its key
+            self._check_key(parent, index)
+            self._path.append(str(index.value) if isinstance(index, ScalarNode) else "?")
+            try:
+                return self._compose_node(parent, index)
+            finally:
+                self._path.pop()
+        if isinstance(index, int):  # an item of a sequence
+            self._path.append(f"[{index}]")
+            try:
+                return self._compose_node(parent, index)
+            finally:
+                self._path.pop()
+        return self._compose_node(parent, index)
+
+    def _compose_node(self, parent, index):
         if self.check_event(AliasEvent):
             event = self.peek_event()
             node = self.anchors.get(event.anchor)
@@ -806,8 +880,9 @@ def read_yaml(path: str | os.PathLike) -> dict:
     size first (:data:`MAX_CONFIG_BYTES`, from ``stat`` before reading), then
     :func:`safe_load`."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config: {str(path)!r} does not exist or is not a file")
+    problem = file_problem(path)
+    if problem is not None:
+        raise ConfigError(f"config: {str(path)!r} {problem}")
     too_big = f"more than {MAX_CONFIG_BYTES} bytes, the limit of a config file; give large shapes as files"
     try:
         size = path.stat().st_size
@@ -839,9 +914,18 @@ def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | list[str
     ``overrides`` is a mapping ``{"planner.name": "rrtstar"}`` of values or a
     list of ``"KEY=VALUE"`` strings (YAML values), as ``--set`` takes them.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(
+            f"config: {type(path).__name__} is not the path of a YAML config; "
+            "for a dict of values use omplgrasp.config.parse_config"
+        )
     raw = read_yaml(path)
     if isinstance(overrides, Mapping):
         for key, value in overrides.items():
+            if not isinstance(key, str):
+                raise ConfigError(
+                    f"overrides: the key {key!r} is not a dotted config key like 'planner.name'"
+                )
             set_key(raw, key, _plain(value))
     elif overrides:
         for item in overrides:

@@ -13,8 +13,10 @@ boxes, the target point) must be finite and at most :data:`MAX_CELLS` cells.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import sys
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -24,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .config import MAX_CELLS
+from .config import MAX_CELLS, file_problem
 from .errors import SceneError
 from .fields import border_cells
 
@@ -299,6 +301,15 @@ def as_geometry(g, key: str, scale: float = 1.0) -> BaseGeometry:
         reason = " ".join(str(exc).split())[:120]
         raise SceneError(f"{key}: not a polygon ({reason}); give [[x, y], ...] or WKT") from None
     _check_points(shapely.get_coordinates(geom) * scale, key, "vertex")
+    if not geom.is_empty and not geom.is_valid:
+        reason = shapely.is_valid_reason(geom)
+        if reason.startswith("Self-intersection"):
+            where = reason.partition("[")[2].rstrip("]").split()
+            at = f" at ({', '.join(f'{float(a):g}' for a in where)})" if len(where) == 2 else ""
+            raise SceneError(
+                f"{key}: not a simple polygon: its edges cross{at} (self-intersecting); list the "
+                "vertices in order around the outline, e.g. [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]"
+            )
     if geom.is_empty or geom.area <= 0:
         raise SceneError(f"{key}: the polygon is empty or has no area")
     if scale != 1.0:
@@ -385,6 +396,40 @@ def header_size(path: str) -> tuple[int, int] | None:
     return header_info(path)[1]
 
 
+@contextlib.contextmanager
+def _silent_fd2():
+    """File descriptor 2 points at the null device meanwhile (restored after,
+    also when the body raises): the C decoders OpenCV uses (libpng "Not enough
+    image data", libjpeg, libtiff) print to it directly, bypassing Python and
+    OpenCV's log level.  Other threads' stderr is muted meanwhile too.  Without
+    a usable fd 2 or null device, nothing is redirected."""
+    try:
+        sys.stderr.flush()
+    except (AttributeError, OSError, ValueError):
+        pass
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        try:
+            null = os.open(os.devnull, os.O_WRONLY)
+        except OSError:
+            yield
+            return
+        try:
+            os.dup2(null, 2)
+        finally:
+            os.close(null)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+    finally:
+        os.close(saved)
+
+
 def read_image(
     path: str | os.PathLike, *, max_pixels: int = DEFAULT_MAX_PIXELS, key: str = "scene.image"
 ) -> np.ndarray:
@@ -399,8 +444,9 @@ def read_image(
     from PIL import Image
 
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise SceneError(f"{key}: {path!r} does not exist or is not a file")
+    problem = file_problem(path)
+    if problem is not None:
+        raise SceneError(f"{key}: {path!r} {problem}")
     if os.path.getsize(path) == 0:
         raise SceneError(f"{key}: {path!r} is an empty file (zero size)")
     too_big = f"more than scene.max_pixels ({max_pixels}); downscale it or raise the limit"
@@ -425,11 +471,15 @@ def read_image(
     level = log.getLogLevel()
     log.setLogLevel(log.LOG_LEVEL_SILENT)  # a broken file is reported below, in one line
     try:
-        img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        with _silent_fd2():  # libpng & co. write their own errors to fd 2
+            img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     finally:
         log.setLogLevel(level)
     if img is None or img.size == 0:
-        raise SceneError(f"{key}: cannot decode {path!r} as an image ({_FORMAT_NAMES})")
+        raise SceneError(
+            f"{key}: cannot decode {path!r} as an image ({_FORMAT_NAMES}): the file is truncated "
+            "or damaged; save or export it again"
+        )
     if img.shape[0] * img.shape[1] > max_pixels:
         raise SceneError(f"{key}: {path!r} is {img.shape[1]}x{img.shape[0]} pixels, {too_big}")
     return img

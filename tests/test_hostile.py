@@ -12,6 +12,8 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -178,7 +180,8 @@ def test_too_many_values_are_refused(tmp_path, monkeypatch, capsys):
 )
 def test_values_yaml_cannot_build_are_one_line(tmp_path, capsys, text, words):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text(yaml.safe_dump(BASE) + text, encoding="utf-8")
+    base = {k: v for k, v in BASE.items() if not text.startswith(k + ":")}  # no key given twice
+    cfg.write_text(yaml.safe_dump(base) + text, encoding="utf-8")
     assert_one_line(run_cli(tmp_path, cfg, capsys), "config", words)
 
 
@@ -509,3 +512,105 @@ def test_rgba_image_keeps_its_colours_where_alpha_is_uniform():
     assert gray[7, 7] == 200 and gray[0, 0] == 0
     labels = Scene.from_image(img, min_area=1, kernel=0).labels
     assert labels[7, 7] == 1 and labels[0, 0] == 0
+
+
+# -- duplicate keys, decoder noise, the cause of a bad path or polygon ---------------------------
+
+
+def test_a_key_given_twice_is_refused_with_its_line(tmp_path, capsys):
+    cfg = write_config(
+        tmp_path, {"start": None}, prefix="start: [45, 45, 0.0, 60]\nstart: [45, 45, 0.0, 50]\n"
+    )
+    msg = assert_one_line(
+        run_cli(tmp_path, cfg, capsys), "config", ["'start' is given twice", "line 1", "line 2"]
+    )
+    assert "keep only one" in msg
+    extra = ["--set", "planner.params={max_grasps: 1, max_grasps: 2}"]
+    msg = assert_one_line(run_cli(tmp_path, write_config(tmp_path), capsys, extra), "--set planner.params")
+    assert "'max_grasps' is given twice" in msg and "line 1, column 17" in msg
+    with pytest.raises(YamlRefused, match=r"'a\.b\[0\]\.x' is given twice"):
+        safe_load("a: {b: [{x: 1, x: 2}]}")
+    with pytest.raises(YamlRefused, match="'1' is given twice"):
+        safe_load("1: a\n0x1: b")  # the same integer key
+    assert safe_load("a: &a {x: 1}\nb: {<<: *a, x: 3}") == {"a": {"x": 1}, "b": {"x": 3}}  # merge keys
+
+
+def _truncated_png(tmp_path: Path) -> str:
+    data = (Path(__file__).parent.parent / "examples" / "data" / "fig3_pegs.png").read_bytes()
+    (tmp_path / "trunc.png").write_bytes(data[: len(data) // 2])
+    return "trunc.png"
+
+
+def _short_idat_png(tmp_path: Path) -> str:
+    """A PNG whose header says 7000 x 7000 and whose pixels are 100 bytes."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    ihdr = struct.pack(">IIBBBBB", 7000, 7000, 8, 0, 0, 0, 0)
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 100))
+    (tmp_path / "short.png").write_bytes(png + chunk(b"IEND", b""))
+    return "short.png"
+
+
+@pytest.mark.parametrize("make", [_truncated_png, _short_idat_png], ids=["truncated", "short IDAT"])
+def test_broken_pngs_are_one_line_without_libpng_noise(tmp_path, make):
+    name = make(tmp_path)
+    cfg = write_config(tmp_path, {"scene": {"polygons": None, "image": name}})
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "omplgrasp", "plan", str(cfg), "--json", str(out / "r.json")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    msg = assert_one_line(proc.stderr, "scene.image", [name, "cannot decode", "truncated or damaged"])
+    assert "libpng" not in msg and not out.exists()
+
+
+def test_stderr_is_restored_when_the_decoder_raises(tmp_path, monkeypatch, capfd):
+    name = _truncated_png(tmp_path)
+
+    def broken(*args, **kwargs):
+        raise cv2.error("boom")
+
+    monkeypatch.setattr(cv2, "imdecode", broken)
+    with pytest.raises(cv2.error):
+        read_image(tmp_path / name)
+    os.write(2, b"still here\n")
+    assert capfd.readouterr().err == "still here\n"
+
+
+def _loop(tmp_path: Path) -> str:
+    (tmp_path / "a.png").symlink_to(tmp_path / "b.png")
+    (tmp_path / "b.png").symlink_to(tmp_path / "a.png")
+    return "a.png"
+
+
+def _folder(tmp_path: Path) -> str:
+    (tmp_path / "pics").mkdir()
+    return "pics"
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (_folder, ["'pics' is a directory", "give the path of a file"]),
+        (_loop, ["'a.png' is a symbolic link loop", "point the link at a file"]),
+        (lambda tmp_path: "/dev/zero", ["'/dev/zero' is not a regular file", "give the path of a file"]),
+        (lambda tmp_path: "none.png", ["'none.png' does not exist (looked for", "check the path"]),
+    ],
+    ids=["directory", "symlink loop", "device", "missing"],
+)
+def test_an_image_path_that_is_no_file_says_what_it_is(tmp_path, capsys, make, words):
+    name = make(tmp_path)
+    cfg = write_config(tmp_path, {"scene": {"polygons": None, "image": name}})
+    assert_one_line(run_cli(tmp_path, cfg, capsys), "scene.image", words)
+    with pytest.raises(SceneError, match=re.escape(words[0].partition("' ")[2])):
+        read_image(tmp_path / name)
+
+
+def test_a_self_intersecting_polygon_is_named_so(tmp_path, capsys):
+    bow_tie = [[50, 50], [70, 70], [70, 50], [50, 70]]
+    cfg = write_config(tmp_path, {"scene": {"polygons": {"shape": [120, 120], "target": bow_tie}}})
+    words = ["not a simple polygon", "self-intersecting", "(60, 60)", "in order around the outline"]
+    assert_one_line(run_cli(tmp_path, cfg, capsys), "scene.polygons.target", words)

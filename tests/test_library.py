@@ -124,3 +124,11 @@ def test_plan_takes_a_path_and_refuses_what_is_not_a_config():
             plan(bad)
         with pytest.raises(PlanningError, match="not a Config"):
             build_problem(bad)
+
+
+@pytest.mark.parametrize("args", [(None,), ({"scene": {}},), (CONFIGS / "paper_fig2.yaml", {1: 2})])
+def test_load_config_refuses_what_is_not_a_path_or_a_key(args):
+    from omplgrasp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not"):
+        load_config(*args)
