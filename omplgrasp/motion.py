@@ -193,8 +193,9 @@ def shortcut(fu0, fsg, fv, fnv, grid, qs):
 
 def verify_path(problem, path: np.ndarray) -> int:
     """Index of the first invalid motion of ``path`` (a :class:`~omplgrasp.problem.GraspProblem`'s
-    configurations), or -1: the swept footprints on the grid, then OMPL's own
-    ``checkMotion`` and bounds (the same test, through the space's motion validator)."""
+    configurations), or -1: every state within the space's bounds (the opening's
+    range too), every motion's swept footprint free on the grid (the test the
+    space's motion validator makes for OMPL)."""
     path = np.ascontiguousarray(path, float)
     if path.ndim != 2 or path.shape[1] != 4:
         raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")
@@ -205,12 +206,9 @@ def verify_path(problem, path: np.ndarray) -> int:
         return 0
     t = problem.gripper.templates
     bad = path_free(t.u0, t.sg, t.v, t.nv, problem.collider.grid, path)
-    if bad >= 0:
-        return int(bad)
-    a, b = problem.si.allocState(), problem.si.allocState()
-    for i in range(len(path) - 1):
-        problem.grasp_space.set_state(a, path[i])
-        problem.grasp_space.set_state(b, path[i + 1])
-        if not (problem.si.satisfiesBounds(b) and problem.si.checkMotion(a, b)):
-            return i
-    return -1
+    state = problem.si.allocState()
+    for i in range(1, len(path) if bad < 0 else bad + 1):
+        problem.grasp_space.set_state(state, path[i])
+        if not problem.si.satisfiesBounds(state):
+            return i - 1
+    return int(bad)

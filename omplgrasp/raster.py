@@ -82,6 +82,18 @@ def row_span(pts, nv):
     return math.ceil(ymin - _EPS), math.floor(ymax + _EPS)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def clear_disc(clearance, x, y, reach):
+    """Whether the disc of radius ``reach`` about ``(x, y)`` holds no occupied
+    and no off-grid cell centre: it lies on the grid, and the occupied cell
+    nearest to the cell of ``(x, y)`` is farther than ``reach`` + 0.71 (the
+    cell-centre offset) from ``(x, y)``."""
+    h, w = clearance.shape
+    if reach - 1.0 < x < w - reach and reach - 1.0 < y < h - reach:
+        return clearance[int(math.floor(y + 0.5)), int(math.floor(x + 0.5))] > reach + 0.75
+    return False
+
+
 @numba.njit(cache=True, nogil=True)
 def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
     """Footprint test of the template polygons at ``q`` on the grid.
@@ -97,13 +109,8 @@ def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
     tpre, opre, clearance, radius = grid
     h = tpre.shape[0]
     w = tpre.shape[1] - 1
-    cx = int(math.floor(x + 0.5))
-    cy = int(math.floor(y + 0.5))
-    if radius - 1.0 < x < w - radius and radius - 1.0 < y < h - radius:
-        # every covered cell is on the grid; the occupied cell nearest to
-        # (cx, cy) lies farther than radius + 0.71 (cell-centre offset) from q
-        if clearance[cy, cx] > radius + 0.75:
-            return FREE
+    if clear_disc(clearance, x, y, radius):
+        return FREE
     pts = np.empty((U0.shape[1], 2))
     hit_t = False
     hit_o = False
@@ -237,15 +244,11 @@ def swept_code(U0, SG, V, NV, qa, qb, grid, s):
     code of the first hit (OUT_OF_BOUNDS, HITS_OBSTACLE, HITS_TARGET).
     """
     tpre, opre, clearance, radius = grid
-    h = tpre.shape[0]
-    w = tpre.shape[1] - 1
     # every swept point lies within radius of a centre on the segment qa-qb
     x = 0.5 * (qa[0] + qb[0])
     y = 0.5 * (qa[1] + qb[1])
-    reach = radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])
-    if reach - 1.0 < x < w - reach and reach - 1.0 < y < h - reach:
-        if clearance[int(math.floor(y + 0.5)), int(math.floor(x + 0.5))] > reach + 0.75:
-            return FREE
+    if clear_disc(clearance, x, y, radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])):
+        return FREE
     k = U0.shape[1]
     both = np.empty((2 * k, 2))
     hull = np.empty((2 * k + 1, 2))
@@ -264,10 +267,8 @@ def swept_code(U0, SG, V, NV, qa, qb, grid, s):
         hr = 0.0
         for j in range(m):
             hr = max(hr, math.hypot(hull[j, 0] - hx, hull[j, 1] - hy))
-        hr += s
-        if hr - 1.0 < hx < w - hr and hr - 1.0 < hy < h - hr:
-            if clearance[int(math.floor(hy + 0.5)), int(math.floor(hx + 0.5))] > hr + 0.75:
-                continue
+        if clear_disc(clearance, hx, hy, hr + s):
+            continue
         code = _grown_code(hull, m, s, tpre, opre)
         if code != FREE:
             return code
