@@ -110,6 +110,7 @@ class GripperConfig:
     face_points: int = 5
     finger_polygon: tuple | None = None
     min_overlap: float = 1.0
+    friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,29 @@ class PlannerConfig:
     # classical two-phase pipeline (OMPL planners): grasp enumeration lattice
     orientations: int = 36
     goals: int = 50
+
+
+#: ``quality.rank`` values: how ``grasps`` are ordered.
+RANKS = ("focus", "epsilon", "robust")
+#: The largest ``quality.samples`` (perturbed closings per grasp).
+MAX_SAMPLES = 10_000
+#: The largest friction coefficient (a pad that never slips is mu = inf; 1000 is as good).
+MAX_FRICTION = 1000.0
+
+
+@dataclass(frozen=True)
+class QualityConfig:
+    """How grasps are measured and ranked (DESIGN, "Grasp physics and quality").
+
+    ``noise_xy`` (cells) and ``noise_theta`` (radians) are the standard
+    deviations of the grasp-centre and orientation errors of the perturbed
+    closings that measure ``robust``; ``samples`` of them per grasp.
+    """
+
+    rank: str = "focus"
+    noise_xy: float = 1.0
+    noise_theta: float = 0.035
+    samples: int = 32
 
 
 @dataclass(frozen=True)
@@ -149,6 +173,7 @@ class Config:
     output: OutputConfig
     units: str = "px"
     path: str | None = None  # the config file, if any
+    quality: QualityConfig = field(default_factory=QualityConfig)
 
     def with_planner(self, name: str, **changes) -> Config:
         return replace(self, planner=replace(self.planner, name=name, **changes))
@@ -161,7 +186,7 @@ SECTIONS = {
     "planner": PlannerConfig,
     "output": OutputConfig,
 }
-TOP_KEYS = [*SECTIONS, "start", "units"]
+TOP_KEYS = [*SECTIONS, "quality", "start", "units"]
 
 
 def planner_names() -> list[str]:
@@ -504,6 +529,10 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         v = _length(p, "gripper.min_overlap", g["min_overlap"], scale, nonneg=True)
         if v is not None:
             gk["min_overlap"] = v
+    if "friction" in g:
+        v = _number(p, "gripper.friction", g["friction"], nonneg=True, hi=MAX_FRICTION)
+        if v is not None:
+            gk["friction"] = v
     if g.get("finger_polygon") is not None:
         gk["finger_polygon"] = _points(p, "gripper.finger_polygon", g["finger_polygon"], scale)
     gripper = GripperConfig(**gk)
@@ -597,13 +626,61 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
             ok["tree"] = o["tree"]
     output = OutputConfig(**ok)
 
+    quality = _quality(p, raw.get("quality"), scale)
+
     if p.lines:
         shown = p.lines[:MAX_PROBLEMS]
         more = len(p.lines) - len(shown)
         raise ConfigError("; ".join(shown) + (f"; and {more} more problems" if more else ""), p.lines)
     return Config(
-        scene, gripper, fields_cfg, start, planner, output, units, str(path) if path is not None else None
+        scene,
+        gripper,
+        fields_cfg,
+        start,
+        planner,
+        output,
+        units,
+        str(path) if path is not None else None,
+        quality,
     )
+
+
+def _quality(p: _Problems, raw, scale: float) -> QualityConfig:
+    """The ``quality`` section: ``{rank, noise: {xy, theta}, samples}``."""
+    if raw is None:
+        return QualityConfig()
+    if not isinstance(raw, Mapping):
+        p.add(f"quality: must be a mapping of keys, got {_fmt(raw)}")
+        return QualityConfig()
+    out: dict = {}
+    for k, v in raw.items():
+        if k == "rank":
+            if not isinstance(v, str) or v not in RANKS:
+                p.add(f"quality.rank: {_fmt(v)} must be one of {', '.join(RANKS)}")
+            else:
+                out["rank"] = v
+        elif k == "samples":
+            n = _number(p, "quality.samples", v, integer=True, lo=0, hi=MAX_SAMPLES)
+            if n is not None:
+                out["samples"] = n
+        elif k == "noise":
+            if not isinstance(v, Mapping):
+                p.add(f"quality.noise: {_fmt(v)} must be a mapping {{xy: ..., theta: ...}}")
+                continue
+            for nk, nv in v.items():
+                if nk == "xy":
+                    x = _length(p, "quality.noise.xy", nv, scale, nonneg=True)
+                    if x is not None:
+                        out["noise_xy"] = x
+                elif nk == "theta":
+                    x = _number(p, "quality.noise.theta", nv, nonneg=True, hi=math.pi, unit=" radians")
+                    if x is not None:
+                        out["noise_theta"] = x
+                else:
+                    p.unknown("quality.noise.", str(nk), ["xy", "theta"])
+        else:
+            p.unknown("quality.", str(k), ["rank", "noise", "samples"])
+    return QualityConfig(**out)
 
 
 def _target_selection(p: _Problems, target):

@@ -1,4 +1,4 @@
-"""Contact and frictionless stability of a parallel grasp.
+"""Contact and stability of a parallel grasp, frictionless or with friction.
 
 A grasp configuration has both inner faces touching the target: target cells
 lie in the one-cell band in front of each face, and nothing of the gripper
@@ -16,6 +16,16 @@ So when target cells lie just past a fingertip, outside the gap, the contacts
 within 1.5 cells of that fingertip do not count (``Reason.TIP_CONTACT`` when none
 are left).  This is what keeps a target wider than ``max_opening`` in every
 direction from being "grasped" at a corner.
+
+**Friction** (Coulomb coefficient ``mu`` of the pads, ``gripper.friction``)
+widens both rules.  The grasp is stable when ``overlap + mu * d >=
+min_overlap``, ``overlap`` being negative (minus the gap) when the contact
+intervals miss each other: the line between the nearest contact points then
+lies inside both friction cones (Nguyen's two-contact force closure).  And
+the contacts at a fingertip's edge hold when the target's surface there
+(its normal fitted to the contour, :func:`surface_normals`) lies within
+``atan(mu)`` of the closing axis.  ``mu = 0`` is the paper's test, bit for
+bit.
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ import enum
 import math
 from dataclasses import dataclass
 
+import cv2
 import numba
 import numpy as np
 
@@ -32,7 +43,7 @@ from .collision import Footprint, GridCollider
 from .gripper import Gripper
 from .scene import Scene
 
-__all__ = ["Reason", "GraspCheck", "GraspChecker", "check_grasp", "close_fingers"]
+__all__ = ["Reason", "GraspCheck", "GraspChecker", "check_grasp", "close_fingers", "surface_normals"]
 
 
 class Reason(enum.Enum):
@@ -60,6 +71,8 @@ _REASONS = {
 }
 #: Contacts this close to a fingertip (cells) are the tip's, not the face's.
 TIP_ZONE = 1.5
+#: Contour points on each side of a point in the line fit of its normal.
+NORMAL_WINDOW = 4
 
 _FOOTPRINT_REASON = {
     Footprint.OUT_OF_BOUNDS: _OOB,
@@ -96,6 +109,31 @@ def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
 
 
 @numba.njit(cache=True, nogil=True)
+def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
+    """The target cells of one face band past ``v_min`` (the tip zone) lie on a
+    surface whose mean normal is within ``atan(friction)`` of the closing axis."""
+    if friction <= 0.0:
+        return False
+    h, w = target.shape
+    pts = np.empty((u0.shape[0], 2))
+    raster.place(u0, sg, v, nv, x, y, theta, d, pts)
+    r0, r1 = raster.row_span(pts, nv)
+    c = math.cos(theta)
+    s = math.sin(theta)
+    n = 0
+    acc = 0.0
+    for r in range(max(r0, 0), min(r1, h - 1) + 1):
+        lo, hi = raster.row_interval(pts, nv, r)
+        if lo > hi:
+            continue
+        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
+            if target[r, col] and -(col - x) * s + (r - y) * c > v_min and not math.isnan(normals[r, col, 0]):
+                acc += abs(normals[r, col, 0] * c + normals[r, col, 1] * s)
+                n += 1
+    return n > 0 and acc / n >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12
+
+
+@numba.njit(cache=True, nogil=True)
 def _evaluate(
     fu0,
     fsg,
@@ -113,10 +151,14 @@ def _evaluate(
     d,
     target,
     grid,
-    min_overlap,
+    physics,
     out,
 ):
-    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code."""
+    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code.
+
+    ``physics`` = ``(min_overlap, friction, normals)`` (see :class:`GraspChecker`).
+    """
+    min_overlap, friction, normals = physics
     code = raster.footprint_code(fu0, fsg, fv, fnv, x, y, theta, d, grid, False)
     if code == raster.OUT_OF_BOUNDS:
         return _OOB
@@ -132,9 +174,17 @@ def _evaluate(
         return _NC2
     if bnv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
         cap = face_hi - TIP_ZONE
-        if b1 > cap and _band_contact(bu0[2], bsg[2], bv[2], bnv[2], x, y, theta, d, target)[0] > 0:
+        if (
+            b1 > cap
+            and _band_contact(bu0[2], bsg[2], bv[2], bnv[2], x, y, theta, d, target)[0] > 0
+            and not _tip_holds(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, normals, cap, friction)
+        ):
             n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, cap)
-        if b2 > cap and _band_contact(bu0[3], bsg[3], bv[3], bnv[3], x, y, theta, d, target)[0] > 0:
+        if (
+            b2 > cap
+            and _band_contact(bu0[3], bsg[3], bv[3], bnv[3], x, y, theta, d, target)[0] > 0
+            and not _tip_holds(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, normals, cap, friction)
+        ):
             n2, a2, b2 = _band_contact(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, cap)
         if n1 == 0 or n2 == 0:
             return _TIP
@@ -148,7 +198,7 @@ def _evaluate(
     out[2] = lo2
     out[3] = hi2
     out[4] = overlap
-    if overlap < min_overlap - 1e-9:
+    if overlap + friction * d < min_overlap - 1e-9:
         return _NOV
     return _STABLE
 
@@ -241,7 +291,7 @@ def _close_and_evaluate_batch(
     target,
     obstacles,
     grid,
-    min_overlap,
+    physics,
 ):
     n = Q.shape[0]
     codes = np.empty(n, np.int8)
@@ -274,7 +324,7 @@ def _close_and_evaluate_batch(
             q[3],
             target,
             grid,
-            min_overlap,
+            physics,
             info[i],
         )
     return codes, closed, info
@@ -305,7 +355,13 @@ class GraspCheck:
 
 
 class GraspChecker:
-    """Contact, stability and finger closing for one gripper on one scene."""
+    """Contact, stability and finger closing for one gripper on one scene.
+
+    ``min_overlap`` (cells) and ``friction`` (``mu``, >= 0) set the stability
+    test (see the module docstring); every planner, the goal, the grasp
+    enumeration and the re-check of a result use the one checker of a
+    problem, so they all apply the same test.
+    """
 
     def __init__(
         self,
@@ -313,14 +369,23 @@ class GraspChecker:
         gripper: Gripper,
         *,
         min_overlap: float = 1.0,
+        friction: float = 0.0,
         collider: GridCollider | None = None,
     ):
+        friction = float(friction)
+        if not (math.isfinite(friction) and friction >= 0):
+            raise ValueError(f"friction: {friction!r} must be a finite number >= 0")
         self.scene = scene
         self.gripper = gripper
         self.min_overlap = float(min_overlap)
+        self.friction = friction
         self.collider = collider or GridCollider(scene, gripper)
         self._target = np.ascontiguousarray(scene.target)
         self._obstacles = np.ascontiguousarray(scene.obstacles)
+        # the contour's normals matter only to fingertip contacts with friction
+        normals = surface_normals(scene.target) if friction > 0 else np.full((1, 1, 2), np.nan)
+        #: ``(min_overlap, friction, normals)``: the stability settings the compiled kernels take
+        self.physics = (self.min_overlap, self.friction, normals)
 
     def _args(self):
         g = self.gripper
@@ -354,7 +419,7 @@ class GraspChecker:
             d,
             self._target,
             self.collider.grid,
-            self.min_overlap,
+            self.physics,
             info,
         )
         return self._result((x, y, theta, d), code, info)
@@ -386,7 +451,7 @@ class GraspChecker:
             self._target,
             self._obstacles,
             self.collider.grid,
-            self.min_overlap,
+            self.physics,
         )
 
     def result(self, q, code: int, info) -> GraspCheck:
@@ -394,13 +459,54 @@ class GraspChecker:
         return self._result(q, int(code), info)
 
 
-def check_grasp(scene: Scene, gripper: Gripper, q, *, min_overlap: float = 1.0) -> GraspCheck:
+def check_grasp(
+    scene: Scene, gripper: Gripper, q, *, min_overlap: float = 1.0, friction: float = 0.0
+) -> GraspCheck:
     """The grasp test at ``q`` (see :class:`GraspChecker`)."""
-    return GraspChecker(scene, gripper, min_overlap=min_overlap).check(q)
+    return GraspChecker(scene, gripper, min_overlap=min_overlap, friction=friction).check(q)
 
 
 def close_fingers(
-    scene: Scene, gripper: Gripper, q, *, recenter: bool = True, min_overlap: float = 1.0
+    scene: Scene,
+    gripper: Gripper,
+    q,
+    *,
+    recenter: bool = True,
+    min_overlap: float = 1.0,
+    friction: float = 0.0,
 ) -> GraspCheck:
     """Close the fingers from ``q`` and test the grasp (see :meth:`GraspChecker.close`)."""
-    return GraspChecker(scene, gripper, min_overlap=min_overlap).close(q, recenter=recenter)
+    checker = GraspChecker(scene, gripper, min_overlap=min_overlap, friction=friction)
+    return checker.close(q, recenter=recenter)
+
+
+def surface_normals(target: np.ndarray, window: int = NORMAL_WINDOW) -> np.ndarray:
+    """Unit normals of the target's contour cells, ``(H, W, 2)`` as ``(nx, ny)``; NaN elsewhere.
+
+    Each contour point's normal is perpendicular to the line fitted (least
+    squares) to the ``2 * window + 1`` contour points around it
+    (``cv2.findContours``, outer borders and holes), so it is sub-cell
+    accurate on straight and gently curved faces.  Its sign is not fixed: the
+    tests use ``|n . u|``.  Contours of fewer than 3 points give no normal.
+    """
+    h, w = target.shape
+    out = np.full((h, w, 2), np.nan)
+    mask = np.ascontiguousarray(target, np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    for contour in contours:
+        pts = contour[:, 0, :].astype(np.float64)  # (x, y)
+        n = len(pts)
+        if n < 3:
+            continue
+        k = min(window, (n - 1) // 2)
+        idx = (np.arange(n)[:, None] + np.arange(-k, k + 1)[None, :]) % n
+        win = pts[idx]  # (n, 2k+1, 2)
+        dev = win - win.mean(axis=1, keepdims=True)
+        sxx = (dev[..., 0] ** 2).sum(axis=1)
+        syy = (dev[..., 1] ** 2).sum(axis=1)
+        sxy = (dev[..., 0] * dev[..., 1]).sum(axis=1)
+        along = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # direction of the fitted line
+        out[pts[:, 1].astype(int), pts[:, 0].astype(int)] = np.column_stack(
+            [-np.sin(along), np.cos(along)]
+        )
+    return out

@@ -40,6 +40,7 @@ from .grasp import GraspCheck
 from .motion import verify_path
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
+from .quality import Quality, QualityModel
 
 __all__ = ["Grasp", "PlanResult", "plan", "run_problem", "verify_path"]
 
@@ -61,6 +62,7 @@ class Grasp:
     palm: tuple
     contacts: tuple
     stable: bool = True
+    quality: Quality | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -72,6 +74,7 @@ class Grasp:
             "fingers": [[[float(a), float(b)] for a, b in f] for f in self.fingers],
             "palm": [[float(a), float(b)] for a, b in self.palm],
             "contacts": [[[float(a), float(b)] for a, b in seg] for seg in self.contacts],
+            "quality": None if self.quality is None else self.quality.to_dict(),
         }
 
     def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
@@ -222,6 +225,7 @@ def run_problem(
         gripper=problem.gripper.as_dict(),
         start=problem.start,
     )
+    res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
     if termination is None:
         ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
@@ -265,34 +269,73 @@ def run_problem(
             res.stats[key] = st[key]
     if isinstance(planner, PotentialBestFirst):
         res.tree = planner.search_tree()[0]
-    _collect(problem, planner, status, res)
+    _collect(problem, planner, status, res, cfg)
     res.stats["time_s"] = time.perf_counter() - t0
     if res.grasps:
         say(f"{len(res.grasps)} stable grasp(s); best focus distance {res.grasps[0].focus_distance:g} cells")
     return res
 
 
-def _collect(problem: GraspProblem, planner, status, res: PlanResult) -> None:
-    """Re-check the planner's grasps and its path; fill the result."""
-    grasps, found = [], []
+def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Config) -> None:
+    """Re-check the planner's grasps, measure and rank them, verify the path; fill the result.
+
+    ``grasps`` are ordered by ``quality.rank`` and ``grasps[0]`` is the end
+    of ``path``: the best-ranked grasp that has a verified path (the planner's
+    solution, or its tree path for the paper's planner).
+    """
+    q = cfg.quality
+    model = QualityModel(
+        problem.checker,
+        noise_xy=q.noise_xy,
+        noise_theta=q.noise_theta,
+        samples=q.samples,
+        seed=cfg.planner.seed,
+    )
+    pairs = []
     for g in planner.grasps():
         check = problem.checker.check(g.q)
         if check.stable and problem.collider.is_free(g.q):
-            grasps.append(_grasp(problem, check))
-            found.append(g)
-    if not grasps:
+            pairs.append((_grasp(problem, check, model.measure(check)), g))
+    if not pairs:
         res.status, res.reason = _no_grasp(planner, status.getStatus())
         return
-    path = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
-    if not same_q(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
-        path = planner.path_to(found[0].node) if isinstance(planner, PotentialBestFirst) else path
-        if not same_q(path[-1], grasps[0].q) or verify_path(problem, path) >= 0:
-            res.status, res.reason = "timeout", "no verified path to the grasp"
-            return
+    pairs.sort(key=lambda pair: rank_key(pair[0], q.rank))  # stable: ties keep the planner's order
+    solution = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
+    for i, (grasp, found) in enumerate(pairs):
+        path = _path_to(problem, planner, solution, grasp, found)
+        if path is not None:
+            pairs.insert(0, pairs.pop(i))
+            break
+    else:
+        res.status, res.reason = "timeout", "no verified path to the grasp"
+        return
     res.status = "exact_solution"
-    res.grasps = grasps
+    res.grasps = [grasp for grasp, _ in pairs]
     res.path = path
-    res.stats["first_grasp_s"] = res.stats["fields_s"] + min(g.time_s for g in found)
+    res.stats["first_grasp_s"] = res.stats["fields_s"] + min(found.time_s for _, found in pairs)
+
+
+def rank_key(grasp: Grasp, rank: str) -> tuple:
+    """The sort key of ``quality.rank``: ``focus`` keeps the planner's order
+    (by focus distance), ``epsilon`` and ``robust`` put the best first, ties
+    by focus distance."""
+    if rank == "focus" or grasp.quality is None:
+        return ()
+    value = grasp.quality.epsilon if rank == "epsilon" else grasp.quality.robust
+    return (-(value or 0.0), grasp.focus_distance)
+
+
+def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp, found) -> np.ndarray | None:
+    """A verified path from the start to ``grasp``, or None."""
+    if len(solution) and same_q(solution[-1], grasp.q) and verify_path(problem, solution) < 0:
+        return solution
+    if isinstance(planner, PotentialBestFirst) and found.node >= 0:
+        path = planner.path_to(found.node)
+        if planner.params().get("shortcut", True):
+            path = planner.shortcut_path(path)
+        if same_q(path[-1], grasp.q) and verify_path(problem, path) < 0:
+            return path
+    return None
 
 
 def _no_grasp(planner, kind) -> tuple[str, str]:
@@ -331,7 +374,7 @@ def _remaining(cfg: Config, t0: float) -> float:
     return max(0.0, min(cfg.planner.time_limit, MAX_TIME_LIMIT) - (time.perf_counter() - t0))
 
 
-def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:
+def _grasp(problem: GraspProblem, check: GraspCheck, quality: Quality | None = None) -> Grasp:
     f1, f2, palm = problem.gripper.polygons(check.q)
     return Grasp(
         q=check.q,
@@ -341,6 +384,7 @@ def _grasp(problem: GraspProblem, check: GraspCheck) -> Grasp:
         fingers=(tuple(map(tuple, f1)), tuple(map(tuple, f2))),
         palm=tuple(map(tuple, palm)),
         contacts=check.contacts,
+        quality=quality,
     )
 
 

@@ -174,6 +174,7 @@ class GraspProblem:
         alpha: float = 1.0,
         beta: float = 1.0,
         min_overlap: float = 1.0,
+        friction: float = 0.0,
         fields: Fields | None = None,
         graspable_contour: bool = True,
         stop: Callable[[], bool] | None = None,
@@ -181,7 +182,9 @@ class GraspProblem:
         self.scene = scene
         self.gripper = gripper
         self.collider = GridCollider(scene, gripper)
-        self.checker = GraspChecker(scene, gripper, min_overlap=min_overlap, collider=self.collider)
+        self.checker = GraspChecker(
+            scene, gripper, min_overlap=min_overlap, friction=friction, collider=self.collider
+        )
         self.fields = fields or Fields.compute(
             scene, connectivity, self.checker if graspable_contour else None, stop
         )
@@ -266,6 +269,7 @@ def build_problem(
         alpha=cfg.fields.alpha,
         beta=cfg.fields.beta,
         min_overlap=cfg.gripper.min_overlap,
+        friction=cfg.gripper.friction,
         graspable_contour=cfg.planner.name == "potential_bfs"
         if graspable_contour is None
         else graspable_contour,

@@ -144,7 +144,7 @@ BAD_CONFIGS = [
     ),
     pytest.param(
         {"planner": {"params": {"fine_stepp": 1.0}}},
-        "planner.params.fine_stepp: unknown parameter of potential_bfs; valid: alpha, beta,",
+        "planner.params.fine_stepp: unknown parameter of potential_bfs; valid: alpha, best_grasp,",
         id="unknown-bfs-param",
     ),
     pytest.param(

@@ -143,13 +143,12 @@ EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
     P_BETA,
     P_PENALTY,
     P_STALL,
-    P_MIN_OVERLAP,
     P_NTHETA,
     P_WALK,
     P_EPOCH_SPAN,
     P_FINE_ALL,
-) = range(19)
-N_PARAMS = 19
+) = range(18)
+N_PARAMS = 18
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -287,6 +286,7 @@ def best_first(
     gap,
     bands,
     face,
+    physics,
     info,
 ):
     """Best-first expansion until an event; returns ``(event, node, best)``.
@@ -344,7 +344,7 @@ def best_first(
                     closedq[3],
                     target,
                     grid,
-                    par[P_MIN_OVERLAP],
+                    physics,
                     info,
                 )
                 if code == 0 or code == _GRASP_NO_OVERLAP:

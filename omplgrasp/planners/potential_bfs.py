@@ -11,6 +11,10 @@ from local minima, specialised for grasping:
 * a configuration where both inner faces touch the target is a grasp; it is
   tested for frictionless stability and an unstable one is passed by;
 * after a stable grasp, a local exhaustive search around it collects more;
+* after the first one, the best-grasp phase: the stable grasps of a lattice
+  over the whole target (:func:`omplgrasp.candidates.enumerate_lattice`) that
+  are nearer the focus point than the best found are joined to the search
+  tree by free motions, best first (``best_grasp``);
 * then retraction (the fields repel: the neighbour of highest potential, for a
   number of steps, fingers opening to the maximum) and best-first again, until
   the termination condition or ``max_grasps``;
@@ -27,14 +31,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
 from ompl import base as ob
 
 from .. import motion
-from ..candidates import focus_distance
+from ..candidates import enumerate_lattice, focus_distance, lattice_size
 from ..errors import PlanningError
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.goal import StableGraspGoal
@@ -83,6 +87,16 @@ PARAMETERS: dict[str, tuple[type, str]] = {
         "grasps closer than this (cells of footprint travel) count as one; default: the finger thickness",
     ),
     "seed": (int, "seed of the random walks; default 1"),
+    "first_grasp_only": (
+        bool,
+        "stop at the first stable grasp (no local search, retraction or best-grasp phase); default false",
+    ),
+    "best_grasp": (
+        bool,
+        "after the first grasp, join the better grasps of a lattice over the whole target "
+        "to the search tree; default true",
+    ),
+    "best_tries": (int, "grasps of the best-grasp phase tried for a connection; default 64"),
 }
 
 #: Bounds that keep a parameter from exhausting memory or time: the largest
@@ -92,6 +106,7 @@ PARAMETERS: dict[str, tuple[type, str]] = {
 #: small to make progress, lengths past any grid.
 BOUNDS: dict[str, tuple[float, float]] = {
     "max_grasps": (1, 10_000),
+    "best_tries": (0, 100_000),
     "retraction_steps": (0, 1000),
     "random_walk_length": (0, 10_000),
     "local_search_radius": (0, 10),
@@ -111,6 +126,12 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "beta": (0, 1e6),
 }
 
+#: The best-grasp phase's lattice has at most this many poses (about a second of work).
+BEST_POSES = 600_000
+BEST_LATTICE = {"spacing": 1.0, "openings": 3}
+#: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
+JOIN_NEIGHBOURS = 8
+
 #: expansions per call of the compiled loop (the termination condition is
 #: checked between calls: well under a millisecond apart)
 BATCH = 256
@@ -125,6 +146,9 @@ _DEFAULTS = {
     "focus_descent_steps": 6,
     "shortcut": True,
     "seed": 1,
+    "first_grasp_only": False,
+    "best_grasp": True,
+    "best_tries": 64,
 }
 
 
@@ -559,6 +583,64 @@ class _Search:
                 return
             current = best_node
 
+    def best_grasps(self, ptc) -> None:
+        """The best-grasp phase: join better grasps of the whole target to the tree.
+
+        The stable grasps of a lattice over the whole target (36 orientations,
+        fewer for targets whose lattice would pass
+        :data:`BEST_POSES`; 1-cell lines) that lie nearer the focus point than
+        the best grasp found are tried best first, ``best_tries`` of them: a
+        grasp joins the tree when the motion from one of the tree's nodes
+        nearest its open pre-grasp to that pre-grasp, and the closing, are free.
+        """
+        checker = self.checker
+        orientations = 36
+        size = lattice_size(checker, orientations=1, **BEST_LATTICE)  # poses per orientation
+        while orientations > 4 and orientations * size > BEST_POSES:
+            orientations //= 2
+        enum = enumerate_lattice(checker, self.pot.focus, orientations=orientations, stop=ptc, **BEST_LATTICE)
+        self.stats["best_candidates"] = len(enum.candidates)
+        best = min(g.focus_distance for g in self.p._grasps)
+        tried = joined = 0
+        for cand in enum.candidates:
+            if tried >= self.par["best_tries"] or cand.focus_distance >= best or ptc():
+                break
+            if len(self.p._grasps) >= self.par["max_grasps"] and cand.focus_distance >= self._worst():
+                break
+            tried += 1
+            if self.join(cand):
+                joined += 1
+        self.stats["best_tried"] = tried
+        self.stats["best_joined"] = joined
+        # better grasps replace the worst ones past max_grasps
+        kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
+        del kept[self.par["max_grasps"] :]
+        self.p._grasps[:] = kept
+        self.stats["grasps_found"] = len(kept)
+
+    def _worst(self) -> float:
+        return max(g.focus_distance for g in self.p._grasps)
+
+    def join(self, cand) -> bool:
+        """Join a grasp and its pre-grasp to the tree by free motions; True if it joined."""
+        pre = np.asarray(cand.pregrasp, float)
+        q = np.asarray(cand.q, float)
+        if not self.p.motion_free(pre, q):
+            return False
+        n = self.tree.n
+        nodes = self.tree.q[:n]
+        dq = nodes - pre
+        dist = np.hypot(dq[:, 0], dq[:, 1]) + self.p._radius * np.abs(lattice.wrap_all(dq[:, 2]))
+        dist += 0.5 * np.abs(dq[:, 3])
+        k = min(n, JOIN_NEIGHBOURS)
+        near = np.argpartition(dist, k - 1)[:k]
+        for i in near[np.argsort(dist[near])]:
+            if self.p.motion_free(nodes[i], pre):
+                p = self.add(pre, int(i))
+                self.record_grasp(self.add(q, p), cand.grasp)
+                return True
+        return False
+
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
         self.stats["retractions"] += 1
@@ -602,14 +684,16 @@ class _Search:
             )
         )
 
-    def record_grasp(self, gnode: int, info: np.ndarray) -> None:
+    def record_grasp(self, gnode: int, info: np.ndarray | GraspCheck) -> None:
         """Keep a stable grasp: a new one, or a better twin of one already kept.
 
-        Grasps closer than ``grasp_separation`` (footprint travel, cells) are
-        twins; of twins the one nearer the focus point is kept.
+        ``info`` is the contact row of the compiled test, or the grasp's
+        :class:`GraspCheck`.  Grasps closer than ``grasp_separation``
+        (footprint travel, cells) are twins; of twins the one nearer the focus
+        point is kept (the larger overlap when they are as near).
         """
         q = self.tree.q[gnode]
-        check = self.checker.result(q, 0, info)
+        check = info if isinstance(info, GraspCheck) else self.checker.result(q, 0, info)
         vf = focus_distance(self.pot.focus, q)
         elapsed = time.perf_counter() - self.t0
         found = FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed)
@@ -621,8 +705,12 @@ class _Search:
         for i, old in enumerate(self.p._grasps):
             dq = np.asarray(old.q) - q
             if math.hypot(dq[0], dq[1]) + radius * abs(float(motion.wrap(dq[2]))) < sep:
-                if (vf, found.potential) < (old.focus_distance, old.potential):
-                    self.p._grasps[i] = found
+                if (vf, -check.overlap, found.potential) < (
+                    old.focus_distance,
+                    -old.check.overlap,
+                    old.potential,
+                ):  # the twin's time stays that of the first of them
+                    self.p._grasps[i] = replace(found, time_s=old.time_s)
                 return
         self.p._grasps.append(found)
         self.stats["grasps_found"] = len(self.p._grasps)
@@ -652,6 +740,7 @@ class _Search:
             (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0])),
             (bands.u0, bands.sg, bands.v, bands.nv),
             g.face_extent,
+            self.checker.physics,
         )
         self.info = np.full(5, np.nan)
         k0 = counters.copy()
@@ -688,8 +777,13 @@ class _Search:
                     self.stats["refinements"] = 1
                     best = self.restart_from(root)
                 if event == lattice.EV_GRASP:
+                    first = not self.p._grasps
                     self.record_grasp(node, self.info)
+                    if par["first_grasp_only"]:
+                        return False
                     self.local_search(node, ptc)
+                    if first and par["best_grasp"]:
+                        self.best_grasps(ptc)
                     if ptc() or len(self.p._grasps) >= par["max_grasps"]:
                         return False
                     best = self.restart_from(self.retract(node))
@@ -723,7 +817,6 @@ class _Search:
         v[lattice.P_BETA] = pot.beta
         v[lattice.P_PENALTY] = pot.penalty
         v[lattice.P_STALL] = par["stall_expansions"]
-        v[lattice.P_MIN_OVERLAP] = self.checker.min_overlap
         v[lattice.P_NTHETA] = self.n_theta
         v[lattice.P_WALK] = par["random_walk_length"]
         v[lattice.P_EPOCH_SPAN] = self.span

@@ -1,0 +1,244 @@
+"""Force closure and the Ferrari-Canny quality of a planar parallel grasp with friction.
+
+Each finger touches the target along a contact segment on its inner face;
+the two ends of each segment are taken as point contacts with Coulomb
+friction.  A point contact with unit normal force spans a planar friction cone
+whose two edges give two wrenches ``(fx, fy, tau / rho)``, where ``rho``
+(a length, usually :func:`target_rho`) makes the torque commensurate with the
+force.  The grasp is in force closure when the origin lies strictly inside the
+convex hull of all the edge wrenches, and its L1 quality ``epsilon`` is the
+radius of the largest ball around the origin inside that hull: the smallest
+disturbance wrench the grasp fails to resist when the normal forces add up to
+one.
+
+References
+----------
+C. Ferrari and J. Canny, "Planning optimal grasps", Proc. IEEE ICRA, 1992.
+V.-D. Nguyen, "Constructing force-closure grasps", Int. J. Robotics Research
+7(3), 1988.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+__all__ = [
+    "Quality",
+    "QualityModel",
+    "contact_wrenches",
+    "ferrari_canny_l1",
+    "grasp_quality",
+    "target_rho",
+]
+
+_TINY = 1e-12
+
+
+def contact_wrenches(contacts, theta: float, centroid, rho: float, mu: float) -> np.ndarray:
+    """Friction-cone edge wrenches of the four segment ends of a grasp.
+
+    Parameters
+    ----------
+    contacts : ((p1a, p1b), (p2a, p2b))
+        For each finger, the two end points ``(x, y)`` (image coordinates) of
+        its contact segment.  Finger 1 pushes along ``+u``, finger 2 along
+        ``-u``, with ``u = (cos theta, sin theta)``.
+    theta : float
+        Grasp orientation (rad).
+    centroid : (x, y)
+        Point about which torques are taken.
+    rho : float
+        Torque scale (> 0): the third wrench component is ``tau / rho``.
+    mu : float
+        Friction coefficient (>= 0).
+
+    Returns
+    -------
+    np.ndarray, shape (8, 3)
+        Rows ``(fx, fy, tau / rho)`` with ``f = n + e * mu * t`` (``n`` the
+        inward normal, ``t = (-sin theta, cos theta)``, ``e = +1, -1``) and
+        ``tau = rx * fy - ry * fx``, ``r = p - centroid``; ordered by finger,
+        then segment end, then ``e``.  With ``mu == 0`` the two edges of each
+        contact coincide and both rows are kept.
+    """
+    if not rho > 0:
+        raise ValueError(f"rho must be > 0, got {rho!r}")
+    if not mu >= 0:
+        raise ValueError(f"mu must be >= 0, got {mu!r}")
+    u = np.array([math.cos(theta), math.sin(theta)])
+    t = np.array([-math.sin(theta), math.cos(theta)])
+    c = np.asarray(centroid, dtype=float)
+    rows = []
+    for finger, normal in zip(contacts, (u, -u)):
+        for p in finger:
+            r = np.asarray(p, dtype=float) - c
+            for e in (1.0, -1.0):
+                f = normal + e * mu * t
+                tau = r[0] * f[1] - r[1] * f[0]
+                rows.append((f[0], f[1], tau / rho))
+    return np.array(rows, dtype=float)
+
+
+def ferrari_canny_l1(wrenches) -> float:
+    """L1 Ferrari-Canny measure of a set of planar wrenches.
+
+    Parameters
+    ----------
+    wrenches : array_like, shape (K, 3)
+
+    Returns
+    -------
+    float
+        The distance from the origin to the nearest facet plane of the convex
+        hull of ``wrenches`` when the origin lies strictly inside it, else 0.0.
+        A degenerate hull (fewer than 4 affinely independent wrenches) gives 0.0.
+    """
+    w = np.asarray(wrenches, dtype=float)
+    if w.ndim != 2 or w.shape[1] != 3 or len(w) < 4 or not np.all(np.isfinite(w)):
+        return 0.0
+    try:
+        hull = ConvexHull(w)
+    except QhullError:
+        return 0.0
+    # Rows (n, off) with unit n and n . x + off <= 0 inside: the origin's
+    # distance to each facet plane is -off.
+    offsets = hull.equations[:, 3]
+    if not np.all(offsets < -_TINY):
+        return 0.0
+    return float(np.min(-offsets))
+
+
+def grasp_quality(contacts, theta: float, centroid, rho: float, mu: float) -> tuple[bool, float]:
+    """Force closure and L1 quality of a planar parallel grasp.
+
+    Parameters are those of :func:`contact_wrenches`.
+
+    Returns
+    -------
+    (bool, float)
+        ``(force_closure, epsilon)``: ``epsilon`` is :func:`ferrari_canny_l1`
+        of the contact wrenches and ``force_closure`` is ``epsilon > 1e-12``.
+        With ``mu == 0`` it is ``(False, 0.0)``: without friction the two
+        fingers cannot resist a force along ``v``.
+    """
+    if mu == 0:
+        return False, 0.0
+    epsilon = ferrari_canny_l1(contact_wrenches(contacts, theta, centroid, rho, mu))
+    return epsilon > _TINY, epsilon
+
+
+def target_rho(target: np.ndarray, centroid) -> float:
+    """Torque scale of a target: its largest distance from ``centroid``.
+
+    Parameters
+    ----------
+    target : np.ndarray, shape (H, W), bool
+        Target mask; cell ``[r, c]`` has its centre at ``(x=c, y=r)``.
+    centroid : (x, y)
+
+    Returns
+    -------
+    float
+        The largest distance from ``centroid`` to the centre of an outer
+        contour cell of ``target`` (``cv2.findContours``, ``RETR_EXTERNAL``,
+        ``CHAIN_APPROX_NONE``), and at least 0.5 (half a cell).
+
+    Raises
+    ------
+    ValueError
+        If the mask is empty.
+    """
+    mask = np.ascontiguousarray(np.asarray(target, dtype=bool), dtype=np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        raise ValueError("target mask is empty")
+    pts = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(float)
+    dist = np.hypot(pts[:, 0] - centroid[0], pts[:, 1] - centroid[1])
+    return max(0.5, float(dist.max()))
+
+
+@dataclass(frozen=True)
+class Quality:
+    """The quality record of one grasp (``"quality"`` in the result JSON)."""
+
+    friction: float
+    force_closure: bool
+    epsilon: float
+    #: fraction of the perturbed closings still stable and free; None without samples
+    robust: float | None
+
+    def to_dict(self) -> dict:
+        return {
+            "friction": float(self.friction),
+            "force_closure": bool(self.force_closure),
+            "epsilon": float(self.epsilon),
+            "robust": None if self.robust is None else float(self.robust),
+        }
+
+
+class QualityModel:
+    """Force closure, ``epsilon`` and ``robust`` of the grasps of one problem.
+
+    ``robust`` closes the fingers again from ``samples`` perturbed open poses:
+    the grasp centre moved by normal noise of ``noise_xy`` cells in ``x`` and
+    ``y``, ``theta`` by ``noise_theta`` radians, the fingers opened to
+    :meth:`open_width`.  A sample counts when the open pose is free, the
+    closing ends in a stable grasp and the closing motion is free.  The noise
+    is drawn once from ``seed``, so every grasp meets the same perturbations
+    (grasps compare fairly, and a seed gives the same numbers).
+    """
+
+    def __init__(
+        self, checker, *, noise_xy: float = 1.0, noise_theta: float = 0.035, samples: int = 32, seed=1
+    ):
+        self.checker = checker
+        target = checker.scene.target
+        rows, cols = np.nonzero(target)
+        self.centroid = (float(cols.mean()), float(rows.mean()))
+        self.rho = target_rho(target, self.centroid)
+        self.noise_xy = float(noise_xy)
+        self.samples = int(samples)
+        rng = np.random.default_rng(seed)
+        self._noise = rng.standard_normal((self.samples, 3)) * np.array([noise_xy, noise_xy, noise_theta])
+
+    def open_width(self, d: float) -> float:
+        """The opening the perturbed closings start from: ``d`` plus three noise
+        deviations and a cell on each side, at most ``max_opening``."""
+        return float(min(self.checker.gripper.max_opening, d + 2 * (3 * self.noise_xy + 1)))
+
+    def robust(self, q) -> float | None:
+        """The fraction of perturbed closings from around ``q`` that end stable and free."""
+        if self.samples == 0:
+            return None
+        from .motion import motions_free
+
+        x, y, theta, d = (float(v) for v in q)
+        n = self._noise
+        pre = np.column_stack(
+            [
+                x + n[:, 0],
+                y + n[:, 1],
+                np.remainder(theta + n[:, 2] + math.pi, 2 * math.pi) - math.pi,
+                np.full(len(n), self.open_width(d)),
+            ]
+        )
+        checker = self.checker
+        pre = pre[checker.collider.codes(pre, early=True) == 0]
+        if len(pre) == 0:
+            return 0.0
+        codes, closed, _ = checker.close_many(pre)
+        ok = np.flatnonzero(codes == 0)
+        t = checker.gripper.templates
+        free = motions_free(t.u0, t.sg, t.v, t.nv, checker.collider.grid, pre[ok], closed[ok])
+        return int(np.count_nonzero(free)) / self.samples
+
+    def measure(self, check) -> Quality:
+        """The quality of a stable grasp (a :class:`~omplgrasp.grasp.GraspCheck` with contacts)."""
+        mu = self.checker.friction
+        closure, epsilon = grasp_quality(check.contacts, check.q[2], self.centroid, self.rho, mu)
+        return Quality(mu, closure, epsilon, self.robust(check.q))
