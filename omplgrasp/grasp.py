@@ -72,7 +72,7 @@ _REASONS = {
 #: Contacts this close to a fingertip (cells) are the tip's, not the face's.
 TIP_ZONE = 1.5
 #: Contour points on each side of a point in the line fit of its normal.
-NORMAL_WINDOW = 4
+NORMAL_WINDOW = 6
 
 _FOOTPRINT_REASON = {
     Footprint.OUT_OF_BOUNDS: _OOB,
@@ -506,7 +506,5 @@ def surface_normals(target: np.ndarray, window: int = NORMAL_WINDOW) -> np.ndarr
         syy = (dev[..., 1] ** 2).sum(axis=1)
         sxy = (dev[..., 0] * dev[..., 1]).sum(axis=1)
         along = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # direction of the fitted line
-        out[pts[:, 1].astype(int), pts[:, 0].astype(int)] = np.column_stack(
-            [-np.sin(along), np.cos(along)]
-        )
+        out[pts[:, 1].astype(int), pts[:, 0].astype(int)] = np.column_stack([-np.sin(along), np.cos(along)])
     return out
