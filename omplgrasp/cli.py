@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import os
 import signal
 import sys
@@ -204,9 +205,12 @@ def cmd_plan(args) -> int:
         files[png_path] = _picture(cfg, doc, tree=args.tree or cfg.output.tree, result=result)
     _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
+    quality = result.grasps[0].quality if result.grasps else None
     say(
         f"{result.planner}: {result.status}, {len(result.grasps)} stable grasp(s)"
         + (f", best focus distance {best:g} cells" if best is not None else "")
+        + (f", epsilon {quality.epsilon:.3g}" if quality is not None else "")
+        + (f", robust {quality.robust:.3g}" if quality is not None and quality.robust is not None else "")
         + f", {time.perf_counter() - t0:.2f} s"
         + (f" ({result.reason})" if result.reason else "")
     )
@@ -274,6 +278,24 @@ def _check_result_doc(name: str, doc: dict) -> None:
     if not isinstance(grasps, list) or not all(isinstance(g, dict) for g in grasps):
         raise ConfigError(f"render: {name!r}: grasps must be a list of grasp records")
     configurations("grasps[].q", [g.get("q") for g in grasps], True)
+
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    for i, g in enumerate(grasps):
+        quality = g.get("quality")
+        if quality is None:
+            continue  # results of older versions have none
+        robust = quality.get("robust") if isinstance(quality, dict) else None
+        if not (
+            isinstance(quality, dict)
+            and all(number(quality.get(k)) for k in ("friction", "epsilon"))
+            and (robust is None or number(robust))
+        ):
+            raise ConfigError(
+                f"render: {name!r}: grasps[{i}].quality must be a mapping with numbers friction, "
+                "epsilon and robust (or null)"
+            )
 
 
 #: A result JSON larger than this is refused before it is read.

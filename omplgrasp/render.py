@@ -63,6 +63,7 @@ OTHER = (0, 150, 255)
 BEST = (200, 0, 200)
 CONTACT = (0, 235, 255)
 OVERLAP = (255, 255, 0)
+FRICTION = (0, 0, 255)
 UNREACHED = (150, 150, 150)
 OBSTACLE_FIELD = (55, 55, 55)
 
@@ -523,6 +524,44 @@ def _overlap_bracket(img, q, contacts, s, style, width):
     return True
 
 
+def _friction_of(result: dict, grasp: dict) -> float:
+    """The friction coefficient the cones of ``grasp`` are drawn with: its quality
+    record's ``friction`` (else the result gripper's), 0.0 without a quality
+    record or for anything but a finite number > 0."""
+    quality = grasp.get("quality")
+    if not isinstance(quality, dict):
+        return 0.0
+    mu = quality.get("friction")
+    if mu is None:
+        gripper = result.get("gripper")
+        mu = gripper.get("friction") if isinstance(gripper, dict) else None
+    if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu <= 0:
+        return 0.0
+    return float(mu)
+
+
+def _friction_cones(img, q, contacts, mu, s, style, width):
+    """The friction cone at each end of the two contact segments: two rays into the target.
+
+    Finger 1 (``contacts[0]``) pushes along ``+u = (cos theta, sin theta)``,
+    finger 2 along ``-u``; each ray is that inward normal turned by
+    ``+-atan(mu)``, a third of the opening long and at least ``8 style.unit``
+    pixels; thin lines ``width`` pixels wide.
+    """
+    _, _, theta, d = q
+    u = np.array([math.cos(theta), math.sin(theta)])
+    t = np.array([-u[1], u[0]])
+    length = max(d * s / 3.0, 8.0 * style.unit) / s
+    rays = []
+    for (a, b), sign in zip(contacts, (1.0, -1.0)):
+        for e in (1.0, -1.0):
+            f = sign * u + e * mu * t
+            f = f * (length / float(np.hypot(*f)))
+            rays += [(p, p + f) for p in (np.asarray(a, float), np.asarray(b, float))]
+    for p, q2 in rays:
+        _line(img, p, q2, s, FRICTION, width)
+
+
 def _legend_entries(has):
     out = [("target", "fill", TARGET)]
     if has["obstacles"]:
@@ -540,6 +579,8 @@ def _legend_entries(has):
         out.append(("best grasp", "bold", BEST))
         if has["contacts"]:
             out.append(("contacts", "contact", CONTACT))
+        if has.get("friction"):
+            out.append((f"friction cone (mu = {_fmt(has['friction'])})", "cone", FRICTION))
         if has["overlap"]:
             out.append(("projection overlap", "overlap", OVERLAP))
     if has["others"]:
@@ -584,6 +625,9 @@ def _legend_box(entries, style: _Style) -> np.ndarray:
         elif kind == "contact":
             cv2.line(img, (xa, yc), (xb, yc), INK, 3 * lw + 2, cv2.LINE_AA)
             cv2.line(img, (xa, yc), (xb, yc), color, 3 * lw, cv2.LINE_AA)
+        elif kind == "cone":
+            for end in ((xb, top), (xb, bot)):
+                cv2.line(img, (xa + 1, yc), end, color, lw, cv2.LINE_AA)
         elif kind == "overlap":
             segs = (((xa, yc), (xb, yc)), ((xa + 1, top), (xa + 1, bot)), ((xb - 1, top), (xb - 1, bot)))
             for width, col in ((lw + 3, INK), (lw + 1, color)):
@@ -653,6 +697,17 @@ def _wrap(parts: Sequence[str], width: int, style: _Style, sep: str = "   |   ")
     return lines
 
 
+def _quality_text(quality) -> str:
+    """``", epsilon 0.12, robust 0.94"`` of a grasp's quality record (``robust``
+    left out when null); ``""`` without a record."""
+    if not isinstance(quality, dict) or "epsilon" not in quality:
+        return ""
+    text = f", epsilon {_fmt(quality['epsilon'])}"
+    if quality.get("robust") is not None:
+        text += f", robust {_fmt(quality['robust'])}"
+    return text
+
+
 def _caption(result: dict, grasps: list) -> list[str]:
     stats = result.get("stats") or {}
     best = grasps[0] if grasps else None
@@ -661,7 +716,8 @@ def _caption(result: dict, grasps: list) -> list[str]:
         f"planner {result.get('planner', '?')}",
         f"status {result.get('status', '?')}",
         f"grasps {len(grasps)}" + (f" ({stable} stable)" if stable != len(grasps) else ""),
-        "best focus distance " + (_cells(best.get("focus_distance")) if best else "-"),
+        "best focus distance "
+        + (_cells(best.get("focus_distance")) + _quality_text(best.get("quality")) if best else "-"),
         "time " + _fmt(stats.get("time_s"), " s"),
     ]
     return parts
@@ -683,11 +739,14 @@ def render_result(
     spread states, thin translucent teal outlines) and the dark teal line of
     grasp centres; the start footprint in blue; every other stable grasp as a
     thin orange outline; the best grasp (``grasps[0]``) bold magenta, its
-    contact segments thick yellow on the fingers' inner faces, and the
-    projection overlap of the two segments as a cyan bracket between the
-    fingers, parallel to them.  A legend box sits in the emptiest corner and a
-    caption strip at the bottom gives planner, status, number of grasps, best
-    focus distance (cells) and planning time (s).
+    contact segments thick yellow on the fingers' inner faces, with friction
+    (its quality record's ``friction`` > 0) a thin red friction cone at each
+    segment end (two thin rays into the target, a third of the opening long),
+    and the projection overlap of the two segments as a cyan bracket between
+    the fingers, parallel to them.  A legend box sits in the emptiest corner
+    and a caption strip at the bottom gives planner, status, number of
+    grasps, best focus distance (cells) with the best grasp's ``epsilon`` and
+    ``robust`` when it has a quality record, and planning time (s).
 
     Parameters
     ----------
@@ -730,6 +789,7 @@ def render_result(
         "tree": False,
         "best": bool(grasps),
         "contacts": False,
+        "friction": 0.0,
         "overlap": False,
         "others": 0,
     }
@@ -805,6 +865,10 @@ def render_result(
             for a, b in contacts:
                 _line(img, a, b, s, CONTACT, 4 * lw)
             has["contacts"] = True
+            mu = _friction_of(result, best)
+            if q is not None and mu > 0:
+                _friction_cones(img, q, contacts, mu, s, style, lw)
+                has["friction"] = mu
             if q is not None:
                 has["overlap"] = _overlap_bracket(img, q, contacts, s, style, max(1, lw + 1))
         if q is not None:

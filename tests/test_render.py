@@ -229,6 +229,135 @@ def test_render_result_options(scene, gripper):
     assert has_colour(img, render.BEST, pixel(at(q, -q[3] / 2 - 6, 0), 5), 1)
 
 
+def with_quality(result, mu, epsilon=0.12, robust=0.94):
+    """``result`` with a quality record on every grasp and the gripper's friction, as plan() writes them."""
+    result["gripper"] = {**result["gripper"], "friction": mu, "min_overlap": 1.0}
+    for g in result["grasps"]:
+        g["quality"] = {"friction": mu, "force_closure": mu > 0, "epsilon": epsilon, "robust": robust}
+    return result
+
+
+def cone_points(q, contacts, mu, r):
+    """Points ``r`` cells along each friction-cone edge from each contact segment end, and
+    the points ``r`` cells along the straight inward normal (between the edges)."""
+    u = np.array([math.cos(q[2]), math.sin(q[2])])
+    t = np.array([-u[1], u[0]])
+    edges, normals = [], []
+    for seg, sign in zip(contacts, (1.0, -1.0)):
+        for p in np.asarray(seg, float):
+            normals.append(p + r * sign * u)
+            for e in (1.0, -1.0):
+                f = sign * u + e * mu * t
+                edges.append(p + r * f / np.hypot(*f))
+    return edges, normals
+
+
+def changed_to(new, old, colour, centre, radius=1, tol=120):
+    """A pixel of the window that differs between the pictures and is near ``colour`` in ``new``."""
+    x, y = centre
+    win = (slice(y - radius, y + radius + 1), slice(x - radius, x + radius + 1))
+    a, b = new[win].astype(int), old[win].astype(int)
+    near = np.abs(a - np.asarray(colour)).sum(axis=-1) < tol
+    return bool((np.any(a != b, axis=-1) & near).any())
+
+
+def n_near(img, colour, tol=60):
+    """How many pixels are within ``tol`` (sum of channel differences) of ``colour``."""
+    return int((np.abs(img.astype(int) - np.asarray(colour)).sum(axis=-1) < tol).sum())
+
+
+def test_friction_cones_at_the_contacts(scene, gripper):
+    s = 5
+    plain = render.render_result(scene, gripper, make_result(scene, gripper), scale=s)
+    result = with_quality(make_result(scene, gripper), 0.3)
+    img = render.render_result(scene, gripper, result, scale=s)
+    best = result["grasps"][0]
+    q, contacts = best["q"], best["contacts"]
+    d = q[3]
+    assert d == pytest.approx(21)
+    pic, ref = img[: 120 * s, : 120 * s], plain[: 120 * s, : 120 * s]
+    edges, normals = cone_points(q, contacts, 0.3, d / 6)  # half way along each edge
+    assert len(edges) == 8
+    for p in edges:
+        assert changed_to(pic, ref, render.FRICTION, pixel(p, s)), p
+    for p in normals:  # the two edges of a cone open by +-atan(mu) about the normal
+        assert not changed_to(pic, ref, render.FRICTION, pixel(p, s)), p
+    # Into the target, not out of it: nothing on the mirror image of an edge.
+    u = np.array([math.cos(q[2]), math.sin(q[2])])
+    for (a, _), sign in zip(contacts, (1.0, -1.0)):
+        out = np.asarray(a, float) - sign * u * d / 6
+        assert not changed_to(pic, ref, render.FRICTION, pixel(out, s), radius=2)
+    # About a third of the opening long: nothing just past the edge's end.
+    far, _ = cone_points(q, contacts, 0.3, d / 3 + 1.5)
+    for p in far[4:6]:  # finger 2's upper end, clear of the rest
+        assert not changed_to(pic, ref, render.FRICTION, pixel(p, s), radius=2)
+    # A quality record without its own friction takes the result gripper's.
+    for g in result["grasps"]:
+        del g["quality"]["friction"]
+    assert np.array_equal(render.render_result(scene, gripper, result, scale=s), img)
+    # Only near the contacts; the rest of the picture outside the legend is untouched.
+    changed = np.any(pic != ref, axis=-1)
+    ys, xs = np.nonzero(changed[:, : 100 * s])
+    assert len(xs) and xs.min() >= (contacts[0][0][0] - 2) * s and xs.max() <= (contacts[1][0][0] + 2) * s
+    # The legend names the cone and its friction coefficient.
+    has = dict(
+        obstacles=True, excluded=True, start=True, path=True, tree=False, best=True,
+        contacts=True, friction=0.3, overlap=True, others=1,
+    )  # fmt: skip
+    entries = [text for text, _, _ in render._legend_entries(has)]
+    assert "friction cone (mu = 0.3)" in entries
+    assert entries.index("friction cone (mu = 0.3)") == entries.index("contacts") + 1
+    assert not any("friction" in e for e in render._legend_entries({**has, "friction": 0.0}))
+    # The legend (a panel at the right here) has the cone's swatch, the plain picture's has not.
+    assert n_near(img[: 120 * s, 120 * s :], render.FRICTION) > 5
+    assert n_near(plain[: 120 * s, 120 * s :], render.FRICTION) == 0
+
+
+def test_no_friction_cones_without_friction(scene, gripper):
+    s = 5
+    plain = render.render_result(scene, gripper, make_result(scene, gripper), scale=s)
+    result = with_quality(make_result(scene, gripper), 0.0, epsilon=0.0)
+    img = render.render_result(scene, gripper, result, scale=s)
+    # mu = 0: the same picture (only the caption tells epsilon and robust).
+    assert np.array_equal(img[: 120 * s], plain[: 120 * s])
+    # Friction in the gripper but no quality record (a hand-made result): no cones either.
+    result = make_result(scene, gripper)
+    result["gripper"] = {**result["gripper"], "friction": 0.5}
+    assert np.array_equal(render.render_result(scene, gripper, result, scale=s), plain)
+    # A malformed quality record draws nothing and breaks nothing.
+    for bad in ("junk", [0.3], {"friction": "0.3", "epsilon": "x"}, {"friction": float("nan")}):
+        result = make_result(scene, gripper)
+        result["grasps"][0]["quality"] = bad
+        img = render.render_result(scene, gripper, result, scale=s)
+        assert np.array_equal(img[: 120 * s], plain[: 120 * s])
+
+
+def test_caption_gives_epsilon_and_robust(scene, gripper):
+    result = with_quality(make_result(scene, gripper), 0.3)
+    line = "   |   ".join(render._caption(result, result["grasps"]))
+    assert "best focus distance 0 cells, epsilon 0.12, robust 0.94" in line
+    result["grasps"][0]["quality"]["robust"] = None  # no perturbed samples
+    line = "   |   ".join(render._caption(result, result["grasps"]))
+    assert "epsilon 0.12" in line and "robust" not in line
+    plain = make_result(scene, gripper)  # an old result: no quality record
+    line = "   |   ".join(render._caption(plain, plain["grasps"]))
+    assert "best focus distance 0 cells   |" in line and "epsilon" not in line
+    # The caption strip of the picture holds the longer text: it differs from the plain one's.
+    s = 5
+    no_friction = with_quality(make_result(scene, gripper), 0.0, epsilon=0.0)
+    a = render.render_result(scene, gripper, no_friction, scale=s)
+    b = render.render_result(scene, gripper, plain, scale=s)
+    assert not np.array_equal(a[120 * s :], b[120 * s :])
+
+
+def test_result_documents_with_and_without_quality_pass_validation(scene, gripper):
+    from omplgrasp.cli import _check_result_doc
+
+    _check_result_doc("r.json", make_result(scene, gripper))
+    _check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3))
+    _check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3, robust=None))
+
+
 def test_ghosts_are_about_twenty():
     for n in (1, 5, 20, 21, 60, 500, 10_000):
         idx = render._ghost_indices(n)
@@ -332,3 +461,18 @@ def test_tiny_pictures_at_scale_one_keep_legible_strips(gripper):
     img = render.render_result(scene, gripper, result, scale=1)
     assert img.shape[0] > 10 and img.shape[1] > 10
     assert render.render_scene(scene, scale=1).shape == (10, 10, 3)
+
+
+@pytest.mark.parametrize(
+    "quality",
+    [3, {"friction": "a", "epsilon": 0.1}, {"friction": 0.1, "epsilon": float("nan")}, {"friction": 0.1}],
+)
+def test_render_refuses_a_malformed_quality_record(tmp_path, quality):
+    from omplgrasp.cli import _check_result_doc
+    from omplgrasp.errors import ConfigError
+
+    doc = {"start": [1, 2, 0, 3], "path": [], "grasps": [{"q": [1, 2, 0, 3], "quality": quality}]}
+    with pytest.raises(ConfigError, match=r"grasps\[0\]\.quality must be a mapping"):
+        _check_result_doc("r.json", doc)
+    doc["grasps"][0]["quality"] = {"friction": 0.1, "epsilon": 0.2, "robust": None}
+    _check_result_doc("r.json", doc)

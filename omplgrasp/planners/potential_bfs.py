@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 from ompl import base as ob
+from scipy.spatial import cKDTree
 
 from .. import motion
 from ..candidates import enumerate_lattice, focus_distance, lattice_size
@@ -96,7 +97,17 @@ PARAMETERS: dict[str, tuple[type, str]] = {
         "after the first grasp, join the better grasps of a lattice over the whole target "
         "to the search tree; default true",
     ),
-    "best_tries": (int, "grasps of the best-grasp phase tried for a connection; default 64"),
+    "best_tries": (int, "grasps of the best-grasp phase tried for a connection per attempt; default 64"),
+    "connect_time": (
+        float,
+        "seconds of RRTConnect from the start to the lattice's pre-grasps when the search has "
+        "found no grasp (0: never); default 0.5",
+    ),
+    "join_after": (
+        int,
+        "expansions without a grasp after which the best-grasp phase joins the lattice's grasps "
+        "to the tree (and again after as many more); default 20000",
+    ),
 }
 
 #: Bounds that keep a parameter from exhausting memory or time: the largest
@@ -107,6 +118,8 @@ PARAMETERS: dict[str, tuple[type, str]] = {
 BOUNDS: dict[str, tuple[float, float]] = {
     "max_grasps": (1, 10_000),
     "best_tries": (0, 100_000),
+    "join_after": (1, 10**9),
+    "connect_time": (0, 1e6),
     "retraction_steps": (0, 1000),
     "random_walk_length": (0, 10_000),
     "local_search_radius": (0, 10),
@@ -149,6 +162,8 @@ _DEFAULTS = {
     "first_grasp_only": False,
     "best_grasp": True,
     "best_tries": 64,
+    "join_after": 20_000,
+    "connect_time": 0.5,
 }
 
 
@@ -361,6 +376,10 @@ class PotentialBestFirst(ob.Planner):
             "retractions": 0,
             "stable_contacts": 0,
             "refinements": 0,
+            "best_candidates": 0,
+            "best_tried": 0,
+            "best_joined": 0,
+            "connects": 0,
             "contacts": 0,
             "unstable_contacts": 0,
             "grasps_found": 0,
@@ -464,6 +483,8 @@ class _Search:
         self.n_theta = round(2 * math.pi / self.par["theta_step"])
         # epochs of best-first (restarts) are kept apart in one heap by this key offset
         self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
+        self._enum = None  # the best-grasp phase's lattice grasps, made when first needed
+        self._joined: set[int] = set()
         self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         t = g.templates
@@ -583,59 +604,132 @@ class _Search:
                 return
             current = best_node
 
-    def best_grasps(self, ptc) -> None:
-        """The best-grasp phase: join better grasps of the whole target to the tree.
+    def enumeration(self, ptc):
+        """The stable grasps of a lattice over the whole target, ranked by focus
+        distance (made once per search; 36 orientations, fewer for targets whose
+        lattice would pass :data:`BEST_POSES`; 1-cell lines)."""
+        if self._enum is None:
+            checker = self.checker
+            orientations = 36
+            size = lattice_size(checker, orientations=1, **BEST_LATTICE)  # poses per orientation
+            while orientations > 4 and orientations * size > BEST_POSES:
+                orientations //= 2
+            enum = enumerate_lattice(
+                checker, self.pot.focus, orientations=orientations, stop=ptc, **BEST_LATTICE
+            )
+            if not enum.complete:
+                return []  # cut short by the termination condition: the search ends anyway
+            self._enum = enum.candidates
+            self.stats["best_candidates"] = len(enum.candidates)
+        return self._enum
 
-        The stable grasps of a lattice over the whole target (36 orientations,
-        fewer for targets whose lattice would pass
-        :data:`BEST_POSES`; 1-cell lines) that lie nearer the focus point than
-        the best grasp found are tried best first, ``best_tries`` of them: a
-        grasp joins the tree when the motion from one of the tree's nodes
-        nearest its open pre-grasp to that pre-grasp, and the closing, are free.
+    def best_grasps(self, ptc) -> None:
+        """The best-grasp phase: join the lattice's grasps nearer the focus point
+        than the best grasp found (all of them before the first) to the tree.
+
+        They are tried best first, at most ``best_tries`` per call, each once
+        it has joined; one that does not join now may later, from a larger tree.
         """
-        checker = self.checker
-        orientations = 36
-        size = lattice_size(checker, orientations=1, **BEST_LATTICE)  # poses per orientation
-        while orientations > 4 and orientations * size > BEST_POSES:
-            orientations //= 2
-        enum = enumerate_lattice(checker, self.pot.focus, orientations=orientations, stop=ptc, **BEST_LATTICE)
-        self.stats["best_candidates"] = len(enum.candidates)
-        best = min(g.focus_distance for g in self.p._grasps)
-        tried = joined = 0
-        for cand in enum.candidates:
-            if tried >= self.par["best_tries"] or cand.focus_distance >= best or ptc():
+        cands = self.enumeration(ptc)
+        best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
+        todo = [i for i, c in enumerate(cands) if i not in self._joined and c.focus_distance < best]
+        todo = todo[: self.par["best_tries"]]
+        if not todo:
+            return
+        near = self._tree_index()
+        for i in todo:
+            if ptc():
                 break
-            if len(self.p._grasps) >= self.par["max_grasps"] and cand.focus_distance >= self._worst():
+            if len(self.p._grasps) >= self.par["max_grasps"] and cands[i].focus_distance >= self._worst():
                 break
-            tried += 1
-            if self.join(cand):
-                joined += 1
-        self.stats["best_tried"] = tried
-        self.stats["best_joined"] = joined
+            self.stats["best_tried"] += 1
+            if self.join(cands[i], near):
+                self._joined.add(i)
+                self.stats["best_joined"] += 1
+        if not self.p._grasps and self.par["connect_time"] > 0:
+            self.connect([cands[i] for i in todo if i not in self._joined], ptc)
         # better grasps replace the worst ones past max_grasps
         kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
         del kept[self.par["max_grasps"] :]
         self.p._grasps[:] = kept
         self.stats["grasps_found"] = len(kept)
 
+    def connect(self, cands, ptc) -> None:
+        """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
+        (all of them goals at once, ``connect_time`` seconds at most) and join
+        the grasp reached: for a search that has found no grasp, as the
+        two-phase pipeline's approach would."""
+        from ompl import geometric as og
+
+        from ..ompl.goal import pregrasp_goal
+
+        cands = cands[: self.par["best_tries"]]
+        if not cands:
+            return
+        si = self.p._si
+        ss = og.SimpleSetup(si)
+        ss.setStartState(self._state(si, self.q0))
+        ss.setGoal(pregrasp_goal(si, GraspSpace, [c.pregrasp for c in cands]))
+        ss.setPlanner(og.RRTConnect(si))
+        limit = ob.timedPlannerTerminationCondition(self.par["connect_time"])
+        stop = ob.plannerOrTerminationCondition(ptc, limit)
+        self.stats["connects"] += 1
+        ss.solve(stop)
+        pdef = ss.getProblemDefinition()
+        if not pdef.hasExactSolution():
+            return
+        path = GraspSpace.path_to_array(pdef.getSolutionPath())
+        pres = np.array([c.pregrasp for c in cands])
+        diff = pres - path[-1]
+        diff[:, 2] = lattice.wrap_all(np.ascontiguousarray(diff[:, 2]))
+        cand = cands[int(np.argmin(np.abs(diff).sum(axis=1)))]
+        chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
+        chain = np.ascontiguousarray(chain)
+        if motion.path_free(*self.p._fargs(), chain) >= 0:
+            return
+        node = 0  # the root: the search tree's start
+        for q in chain[1:-1]:
+            node = self.add(q, node)
+        self.record_grasp(self.add(chain[-1], node), cand.grasp)
+        self.stats["best_joined"] += 1
+
+    @staticmethod
+    def _state(si, q):
+        state = si.allocState()
+        GraspSpace.set_state(state, q)
+        return state
+
     def _worst(self) -> float:
         return max(g.focus_distance for g in self.p._grasps)
 
-    def join(self, cand) -> bool:
-        """Join a grasp and its pre-grasp to the tree by free motions; True if it joined."""
+    def _tree_index(self):
+        """The tree's nodes near the target (border distance within ``far_distance``),
+        with a k-d tree of their positions."""
+        n = self.tree.n
+        nodes = np.flatnonzero(self.tree.near[:n] <= self.par["far_distance"])
+        if len(nodes) == 0:
+            nodes = np.arange(n)
+        return nodes, cKDTree(self.tree.q[nodes, :2])
+
+    def join(self, cand, index) -> bool:
+        """Join a grasp and its pre-grasp to the tree by free motions; True if it joined.
+
+        The pre-grasp is reached from one of the :data:`JOIN_NEIGHBOURS` tree
+        nodes nearest it (footprint travel) among the nearest in position.
+        """
         pre = np.asarray(cand.pregrasp, float)
         q = np.asarray(cand.q, float)
         if not self.p.motion_free(pre, q):
             return False
-        n = self.tree.n
-        nodes = self.tree.q[:n]
-        dq = nodes - pre
+        nodes, kd = index
+        k = min(len(nodes), 4 * JOIN_NEIGHBOURS)
+        _, idx = kd.query(pre[:2], k=k)
+        near = nodes[np.atleast_1d(idx)]
+        dq = self.tree.q[near] - pre
         dist = np.hypot(dq[:, 0], dq[:, 1]) + self.p._radius * np.abs(lattice.wrap_all(dq[:, 2]))
         dist += 0.5 * np.abs(dq[:, 3])
-        k = min(n, JOIN_NEIGHBOURS)
-        near = np.argpartition(dist, k - 1)[:k]
-        for i in near[np.argsort(dist[near])]:
-            if self.p.motion_free(nodes[i], pre):
+        for i in near[np.argsort(dist)[:JOIN_NEIGHBOURS]]:
+            if self.p.motion_free(self.tree.q[i], pre):
                 p = self.add(pre, int(i))
                 self.record_grasp(self.add(q, p), cand.grasp)
                 return True
@@ -744,6 +838,7 @@ class _Search:
         )
         self.info = np.full(5, np.nan)
         k0 = counters.copy()
+        since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
         try:
             while not ptc():
                 if len(self.p._grasps) >= par["max_grasps"]:
@@ -766,6 +861,17 @@ class _Search:
                     *args,
                     self.info,
                 )
+                stalled = counters[lattice.C_EXP] - since >= par["join_after"]
+                if stalled and not self.p._grasps and par["best_grasp"]:
+                    # no grasp yet: join the lattice's grasps to what the search has covered
+                    since = counters[lattice.C_EXP]
+                    self.best_grasps(ptc)
+                    if self.p._grasps:  # on from the best of them, as from a grasp of the search
+                        self.local_search(self.p.grasps()[0].node, ptc)
+                        if par["first_grasp_only"] or ptc() or len(self.p._grasps) >= par["max_grasps"]:
+                            return False
+                        best = self.restart_from(self.retract(self.p.grasps()[0].node))
+                        continue
                 if event == lattice.EV_EMPTY:
                     if pvec[lattice.P_FINE_ALL] > 0:
                         return True  # the fine lattice is exhausted
@@ -784,6 +890,7 @@ class _Search:
                     self.local_search(node, ptc)
                     if first and par["best_grasp"]:
                         self.best_grasps(ptc)
+                    since = counters[lattice.C_EXP]
                     if ptc() or len(self.p._grasps) >= par["max_grasps"]:
                         return False
                     best = self.restart_from(self.retract(node))
