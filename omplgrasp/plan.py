@@ -352,6 +352,8 @@ def _no_grasp(planner, kind) -> tuple[str, str]:
     exhausted = kind == ob.PlannerStatus.INFEASIBLE
     if isinstance(planner, TwoPhasePlanner):
         return ("exhausted" if exhausted else "timeout"), planner.reason() or "no stable grasp"
+    if exhausted and planner.reason():
+        return "exhausted", planner.reason()
     st, par = planner.stats(), planner.params()
     if not exhausted:
         return "timeout", f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"

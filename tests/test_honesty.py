@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import threading
 import time
@@ -285,3 +286,16 @@ def test_plan_restores_the_log_level():
         assert ou.getLogLevel() == ou.LOG_WARN
     finally:
         ou.setLogLevel(level)
+
+
+def test_papers_planner_stops_when_the_whole_target_lattice_holds_no_grasp():
+    """An L of arms 50 cells wide (the opening is 40): not nearly convex, so the up-front
+    "too wide" test passes it by; the best-grasp phase's lattice over the whole target
+    finds no grasp and the search ends there, not at the time limit."""
+    ell = "POLYGON ((10 10, 60 10, 60 80, 130 80, 130 130, 10 130, 10 10))"
+    cfg = _wide_config(ell).with_planner("potential_bfs", time_limit=60.0)
+    cfg = dataclasses.replace(cfg, start=(105.0, 30.0, 0.0, 40.0))
+    res = run_problem(build_problem(cfg), cfg)
+    assert res.status == "exhausted" and not res.grasps
+    assert res.reason.startswith("no stable grasp on a lattice over the whole target (36 orientations")
+    assert NOT_A_PROOF in res.reason

@@ -41,6 +41,7 @@ from scipy.spatial import cKDTree
 from .. import motion
 from ..candidates import enumerate_lattice, focus_distance, lattice_size
 from ..errors import PlanningError
+from ..feasibility import MAX_POSES
 from ..grasp import GraspCheck, GraspChecker
 from ..ompl.goal import StableGraspGoal
 from ..ompl.objective import PotentialObjective
@@ -139,8 +140,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "beta": (0, 1e6),
 }
 
-#: The best-grasp phase's lattice has at most this many poses (about a second of work).
-BEST_POSES = 600_000
+#: The best-grasp phase's lattice has at most this many poses (as the up-front "too wide" test's).
+BEST_POSES = MAX_POSES
 BEST_LATTICE = {"spacing": 1.0, "openings": 3}
 #: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
 JOIN_NEIGHBOURS = 8
@@ -368,6 +369,7 @@ class PotentialBestFirst(ob.Planner):
         super().clear()
         self._tree = _Tree()
         self._grasps: list[FoundGrasp] = []
+        self._reason: str | None = None
         self._stats = {
             "expansions": 0,
             "evaluations": 0,
@@ -393,6 +395,10 @@ class PotentialBestFirst(ob.Planner):
     def grasps(self) -> list[FoundGrasp]:
         """Every stable grasp found, best (closest to the focus point) first."""
         return sorted(self._grasps, key=lambda g: (g.focus_distance, g.potential, g.node))
+
+    def reason(self) -> str | None:
+        """Why the last solve ended without a grasp, when the planner knows more than its status."""
+        return self._reason
 
     def stats(self) -> dict:
         """Counters of the last solve: expansions, evaluations, validity_checks,
@@ -484,6 +490,8 @@ class _Search:
         # epochs of best-first (restarts) are kept apart in one heap by this key offset
         self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
         self._enum = None  # the best-grasp phase's lattice grasps, made when first needed
+        self._enum_full = False
+        self._enum_text = ""
         self._joined: set[int] = set()
         self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
@@ -620,6 +628,8 @@ class _Search:
             if not enum.complete:
                 return []  # cut short by the termination condition: the search ends anyway
             self._enum = enum.candidates
+            self._enum_full = orientations == 36
+            self._enum_text = enum.describe()
             self.stats["best_candidates"] = len(enum.candidates)
         return self._enum
 
@@ -866,6 +876,14 @@ class _Search:
                     # no grasp yet: join the lattice's grasps to what the search has covered
                     since = counters[lattice.C_EXP]
                     self.best_grasps(ptc)
+                    if self._enum is not None and not self._enum and self._enum_full:
+                        done = self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
+                        self.p._reason = (
+                            f"no stable grasp on a lattice over the whole target ({self._enum_text}); "
+                            f"the search stopped there after {done} expansions without one; "
+                            "this does not prove that none exists"
+                        )
+                        return True
                     if self.p._grasps:  # on from the best of them, as from a grasp of the search
                         self.local_search(self.p.grasps()[0].node, ptc)
                         if par["first_grasp_only"] or ptc() or len(self.p._grasps) >= par["max_grasps"]:
