@@ -142,7 +142,6 @@ BOUNDS: dict[str, tuple[float, float]] = {
 
 #: The best-grasp phase's lattice has at most this many poses (as the up-front "too wide" test's).
 BEST_POSES = MAX_POSES
-BEST_LATTICE = {"spacing": 1.0, "openings": 3}
 #: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
 JOIN_NEIGHBOURS = 8
 
@@ -614,21 +613,31 @@ class _Search:
 
     def enumeration(self, ptc):
         """The stable grasps of a lattice over the whole target, ranked by focus
-        distance (made once per search; 36 orientations, fewer for targets whose
-        lattice would pass :data:`BEST_POSES`; 1-cell lines)."""
+        distance (made once per search).
+
+        36 orientations and 1-cell lines, fewer orientations for targets whose
+        lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
+        small round target holds few) is refined, twice the orientations and
+        half the spacing, while the finer one stays within :data:`BEST_POSES`.
+        """
         if self._enum is None:
             checker = self.checker
-            orientations = 36
-            size = lattice_size(checker, orientations=1, **BEST_LATTICE)  # poses per orientation
+            orientations, spacing = 36, 1.0
+            size = lattice_size(checker, orientations=1, spacing=spacing, openings=3)  # poses per orientation
             while orientations > 4 and orientations * size > BEST_POSES:
                 orientations //= 2
-            enum = enumerate_lattice(
-                checker, self.pot.focus, orientations=orientations, stop=ptc, **BEST_LATTICE
-            )
-            if not enum.complete:
-                return []  # cut short by the termination condition: the search ends anyway
-            self._enum = enum.candidates
             self._enum_full = orientations == 36
+            while True:
+                enum = enumerate_lattice(
+                    checker, self.pot.focus, orientations=orientations, spacing=spacing, openings=3, stop=ptc
+                )
+                if not enum.complete:
+                    return []  # cut short by the termination condition: the search ends anyway
+                finer = lattice_size(checker, orientations=2 * orientations, spacing=spacing / 2, openings=3)
+                if enum.candidates or finer > BEST_POSES:
+                    break
+                orientations, spacing = 2 * orientations, spacing / 2
+            self._enum = enum.candidates
             self._enum_text = enum.describe()
             self.stats["best_candidates"] = len(enum.candidates)
         return self._enum
