@@ -15,8 +15,24 @@ parallel and distributed runs give the same results for the same seeds).
 Each unit writes an OMPL ``.log``; the wheel's own
 ``ompl_benchmark_statistics`` turns the logs into one SQLite database that
 Planner Arena opens, and the extra run properties (grasp found, grasp
-stable, focus distance, time to first grasp, validity checks) are added as
-columns of its ``runs`` table, keyed by run.
+stable, focus distance, time to first grasp, validity checks, and the
+overlap and quality of the run's best grasp: ``overlap``, ``epsilon``,
+``robust``, ``force_closure``) are added as columns of its ``runs`` table,
+keyed by run.
+
+The best grasp of an end-to-end run is the first of the planner's grasps,
+the one ``grasp_stable`` and ``focus_distance`` describe.  Its quality is
+measured after the run (outside OMPL's clock) with a
+:class:`~omplgrasp.quality.QualityModel` of the run's problem checker and the
+scene's ``quality`` settings, seeded with the run's seed (the suite's seed
+plus the run's index, the seed the paper's planner runs with), so the numbers
+are those :func:`omplgrasp.plan` reports for that grasp with that
+``planner.seed``.  The quality columns are NULL when the run found no grasp
+or its grasp fails the re-check; ``robust`` is also NULL with
+``quality.samples: 0``.  Every :func:`run_suite` writes a new database;
+:func:`add_extras` adds the columns a database lacks, and the summaries read
+a database without them (say, from an older version) with "-" for the
+missing medians.
 """
 
 from __future__ import annotations
@@ -52,6 +68,11 @@ EXTRA_COLUMNS = {
     "focus_distance": "REAL",
     "time_to_first_grasp": "REAL",
     "validity_checks": "INTEGER",
+    # the best grasp of the run (NULL without one): overlap (cells) and quality
+    "overlap": "REAL",
+    "epsilon": "REAL",
+    "robust": "REAL",
+    "force_closure": "INTEGER",
 }
 
 
@@ -355,12 +376,14 @@ def _unit_main(unit: dict) -> dict:
             planner.reseed(unit["seed"] + run_index[0])
 
     def post(planner, run):
+        seed = unit["seed"] + run_index[0]  # the run's seed (the paper's planner's, see pre)
         run_index[0] += 1
         extra = {"validity_checks": problem.validity.checks - checks[0]}
         if experiment == "end_to_end":
             st = planner.stats()
             found = planner.grasps()
-            stable = bool(found) and problem.checker.check(found[0].q).stable
+            check = problem.checker.check(found[0].q) if found else None
+            stable = check is not None and check.stable
             extra.update(
                 grasp_found=int(bool(found)),
                 grasp_stable=int(stable),
@@ -370,6 +393,7 @@ def _unit_main(unit: dict) -> dict:
                 else None,
             )
             extra["validity_checks"] += int(st.get("validity_checks", 0)) if name == "potential_bfs" else 0
+            extra.update(_best_grasp_quality(problem, cfg, check if stable else None, seed))
         extras.append(extra)
 
     bench.addPlannerAllocator(allocate)
@@ -388,6 +412,34 @@ def _unit_main(unit: dict) -> dict:
         bench.saveResultsToFile(str(log))
         text = log.read_text()
     return {"log": text, "extras": extras, "skipped": None}
+
+
+def _best_grasp_quality(problem, cfg, check, seed: int) -> dict:
+    """The ``overlap``, ``epsilon``, ``robust`` and ``force_closure`` columns of a run
+    whose best grasp re-checked as ``check`` (a stable :class:`~omplgrasp.grasp.GraspCheck`,
+    or None: all NULL): measured as :func:`omplgrasp.plan` measures it, with
+    ``planner.seed = seed``."""
+    if check is None:
+        return {"overlap": None, "epsilon": None, "robust": None, "force_closure": None}
+    from .quality import QualityModel
+
+    q = cfg.quality
+    model = QualityModel(
+        problem.checker, noise_xy=q.noise_xy, noise_theta=q.noise_theta, samples=q.samples, seed=seed
+    )
+    quality = model.measure(check)
+    return {
+        "overlap": _real(check.overlap),
+        "epsilon": float(quality.epsilon),
+        "robust": None if quality.robust is None else float(quality.robust),
+        "force_closure": int(quality.force_closure),
+    }
+
+
+def _real(v) -> float | None:
+    """A finite float, or None (NULL in the database, null in JSON)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
 
 
 def experiment_name(unit: dict) -> str:
@@ -547,9 +599,20 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
+def _grasp_medians(ok: list[dict]) -> dict:
+    """Median ``epsilon``, ``robust`` and ``overlap`` of the best grasps of the
+    successful runs (None where no run has the value, or the database lacks the column)."""
+    return {
+        "median_epsilon": _median([r.get("epsilon") for r in ok]),
+        "median_robust": _median([r.get("robust") for r in ok]),
+        "median_overlap": _median([r.get("overlap") for r in ok]),
+    }
+
+
 def summarize(db: Path, results: list[dict] | None = None) -> dict:
     """Per experiment kind and planner: success %, median time, path length,
-    focus distance and time to the first grasp."""
+    focus distance, time to the first grasp, and the median epsilon, robust
+    and overlap of the best grasp (end-to-end runs; None for the approach)."""
     groups: dict[tuple, list[dict]] = {}
     for r in _runs(db):
         kind = r["experiment"].split(".")[-2]
@@ -567,6 +630,7 @@ def summarize(db: Path, results: list[dict] | None = None) -> dict:
                 "median_first_grasp_s": _median([r.get("time_to_first_grasp") for r in ok]),
                 "median_path_length": _median([r.get("solution_length") for r in ok]),
                 "median_focus_distance": _median([r.get("focus_distance") for r in ok]),
+                **_grasp_medians(ok),
             }
         )
     return {"rows": rows}
@@ -574,7 +638,8 @@ def summarize(db: Path, results: list[dict] | None = None) -> dict:
 
 def scene_table(db: Path) -> list[dict]:
     """Per scene and planner of the end-to-end experiment: success %, median
-    time to the first stable grasp and median focus distance of its grasp."""
+    time to the first stable grasp, median focus distance of its grasp and
+    the median epsilon, robust and overlap of the best grasp."""
     groups: dict[tuple, list[dict]] = {}
     for r in _runs(db):
         scene, kind, _ = r["experiment"].rsplit(".", 2)
@@ -590,28 +655,48 @@ def scene_table(db: Path) -> list[dict]:
                 "success_pct": 100.0 * len(ok) / len(runs),
                 "median_first_grasp_s": _median([r.get("time_to_first_grasp") for r in ok]),
                 "median_focus_distance": _median([r.get("focus_distance") for r in ok]),
+                **_grasp_medians(ok),
             }
         )
     return rows
 
 
 def format_scene_table(rows: list[dict]) -> str:
+    """Two blocks, a row per scene and a column per planner: the first stable
+    grasp (median time / success / focus distance), then the quality of the
+    best grasp (median epsilon / robust / overlap)."""
     planners = sorted({r["planner"] for r in rows}, key=lambda p: (not p.startswith("Potential"), p))
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     cell = {(r["scene"], r["planner"]): r for r in rows}
     head = f"{'scene':12} " + " ".join(f"{p[:22]:>22}" for p in planners)
-    lines = ["first stable grasp: median s / success % / median focus distance (cells)", head]
-    for sc in scenes:
-        parts = []
-        for p in planners:
-            r = cell.get((sc, p))
-            if r is None:
-                parts.append(f"{'-':>22}")
-                continue
-            t = "-" if r["median_first_grasp_s"] is None else f"{r['median_first_grasp_s']:.3f}"
-            fd = "-" if r["median_focus_distance"] is None else f"{r['median_focus_distance']:g}"
-            parts.append(f"{t + ' / ' + format(r['success_pct'], '.0f') + ' / ' + fd:>22}")
-        lines.append(f"{sc:12} " + " ".join(parts))
+
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    blocks = (
+        (
+            "first stable grasp: median s / success % / median focus distance (cells)",
+            lambda r: (
+                f"{f(r['median_first_grasp_s'], '.3f')} / {r['success_pct']:.0f} / "
+                f"{f(r['median_focus_distance'], 'g')}"
+            ),
+        ),
+        (
+            "best grasp: median epsilon / median robust / median overlap (cells)",
+            lambda r: (
+                f"{f(r.get('median_epsilon'), '.4f')} / {f(r.get('median_robust'), '.2f')} / "
+                f"{f(r.get('median_overlap'), '.1f')}"
+            ),
+        ),
+    )
+    lines = []
+    for title, text in blocks:
+        if lines:
+            lines.append("")
+        lines += [title, head]
+        for sc in scenes:
+            parts = [f"{'-' if cell.get((sc, p)) is None else text(cell[(sc, p)]):>22}" for p in planners]
+            lines.append(f"{sc:12} " + " ".join(parts))
     return "\n".join(lines)
 
 
@@ -622,7 +707,7 @@ def _short(planner: str) -> str:
 def format_summary(summary: dict) -> str:
     head = (
         f"{'experiment':11} {'planner':34} {'runs':>4} {'success':>8} {'time s':>8} {'1st grasp s':>11} "
-        f"{'path len':>9} {'focus d':>8}"
+        f"{'path len':>9} {'focus d':>8} {'epsilon':>8} {'robust':>6} {'overlap':>7}"
     )
     lines = [head, "-" * len(head)]
 
@@ -633,7 +718,9 @@ def format_summary(summary: dict) -> str:
         lines.append(
             f"{r['experiment']:11} {r['planner'][:34]:34} {r['runs']:>4} {r['success_pct']:>7.0f}% "
             f"{f(r['median_time_s'], '.3f'):>8} {f(r['median_first_grasp_s'], '.3f'):>11} "
-            f"{f(r['median_path_length'], '.1f'):>9} {f(r['median_focus_distance'], '.1f'):>8}"
+            f"{f(r['median_path_length'], '.1f'):>9} {f(r['median_focus_distance'], '.1f'):>8} "
+            f"{f(r.get('median_epsilon'), '.4f'):>8} {f(r.get('median_robust'), '.2f'):>6} "
+            f"{f(r.get('median_overlap'), '.1f'):>7}"
         )
     for s in summary.get("skipped", []):
         lines.append(f"skipped: {s}")

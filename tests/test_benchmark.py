@@ -1,10 +1,22 @@
+import json
 import re
+import shutil
 import sqlite3
 from pathlib import Path
 
 import pytest
 
-from omplgrasp.benchmark import EXTRA_COLUMNS, clutter_scene, format_summary, load_suite, run_suite
+from omplgrasp.benchmark import (
+    EXTRA_COLUMNS,
+    add_extras,
+    clutter_scene,
+    format_scene_table,
+    format_summary,
+    load_suite,
+    run_suite,
+    scene_table,
+    summarize,
+)
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
 
@@ -12,13 +24,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def small_suite(tmp_path):
+    """Two runs per unit.  The paper's planner ends its first run on its own in
+    about 1.6 s here; the time limit stays well above that, so a loaded machine
+    (parallel jobs, other tests) does not cut a run short and change its grasp."""
     suite_file = tmp_path / "suite.yaml"
     suite_file.write_text(
         f"""
 benchmark:
   planners: [potential_bfs, rrtconnect]
   runs: 2
-  time_limit: 2.0
+  time_limit: 6.0
   experiments: [end_to_end, approach]
   scenes:
     - {{name: pegs, config: {ROOT / "configs" / "paper_fig3_over.yaml"}}}
@@ -63,7 +78,22 @@ def test_suite_database_has_every_run_and_the_extra_columns(serial):
         assert r["validity_checks"] > 0
     approach = [r for r in runs if ".approach." in r["experiment"]]
     assert all(r["solved"] == 1 for r in approach) and len(approach) == 2
+    assert all(r[k] is None for r in approach for k in QUALITY_COLUMNS)  # no grasp: NULL
     assert {r["planner"] for r in e2e} == {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+
+
+QUALITY_COLUMNS = ("overlap", "epsilon", "robust", "force_closure")
+
+
+def test_best_grasp_quality_columns_without_friction(serial):
+    """The pegs config has no gripper.friction: no force closure, epsilon 0, robust a fraction."""
+    out, _ = serial
+    e2e = [r for r in runs_of(out / "benchmark.db") if ".end_to_end." in r["experiment"]]
+    assert len(e2e) == 4
+    for r in e2e:
+        assert r["overlap"] >= 1.0  # a stable grasp overlaps by min_overlap at least
+        assert r["epsilon"] == 0.0 and r["force_closure"] == 0
+        assert 0.0 <= r["robust"] <= 1.0
 
 
 def test_summary_plots_and_logs(serial):
@@ -73,6 +103,20 @@ def test_summary_plots_and_logs(serial):
     assert rows[("approach", "RRTConnect")]["median_path_length"] > 0
     text = format_summary(summary)
     assert "PotentialBestFirst" in text and "success" in text
+    head = text.splitlines()[0].split()
+    assert head[-3:] == ["epsilon", "robust", "overlap"]
+    pbf = rows[("end_to_end", "PotentialBestFirst")]
+    assert pbf["median_epsilon"] == 0.0 and 0.0 <= pbf["median_robust"] <= 1.0 and pbf["median_overlap"] > 0
+    line = next(ln for ln in text.splitlines() if ln.startswith("end_to_end  PotentialBestFirst"))
+    assert line.split()[-3:] == ["0.0000", f"{pbf['median_robust']:.2f}", f"{pbf['median_overlap']:.1f}"]
+    approach = rows[("approach", "RRTConnect")]
+    assert approach["median_epsilon"] is None and approach["median_robust"] is None
+    assert next(ln for ln in text.splitlines() if ln.startswith("approach")).split()[-3:] == ["-", "-", "-"]
+    written = json.loads((out / "summary.json").read_text())
+    assert {"median_epsilon", "median_robust", "median_overlap"} <= set(written["rows"][0])
+    scenes = format_scene_table(scene_table(out / "benchmark.db"))
+    assert "best grasp: median epsilon / median robust / median overlap" in scenes
+    assert re.search(r"^pegs +0\.0000 / [01]\.\d\d / \d+\.\d", scenes, re.M), scenes
     for name in ("end_to_end_time_to_first_grasp.png", "end_to_end_success.png", "approach_time.png"):
         assert (out / name).stat().st_size > 5000
     logs = sorted((out / "logs").glob("*.log"))
@@ -82,7 +126,89 @@ def test_summary_plots_and_logs(serial):
     )
 
 
-DETERMINISTIC = ("experiment", "planner", "solved", "solution_length", "grasp_found", "focus_distance")
+DETERMINISTIC = (
+    "experiment",
+    "planner",
+    "solved",
+    "solution_length",
+    "grasp_found",
+    "focus_distance",
+    *QUALITY_COLUMNS,
+)
+
+
+@pytest.fixture(scope="module")
+def with_friction(tmp_path_factory):
+    """One run of the paper's planner on the pegs with gripper.friction set by the suite."""
+    tmp = tmp_path_factory.mktemp("friction")
+    suite_file = tmp / "suite.yaml"
+    config = ROOT / "configs" / "paper_fig3_over.yaml"
+    suite_file.write_text(
+        f"""
+benchmark:
+  planners: [potential_bfs]
+  runs: 1
+  time_limit: 6.0
+  experiments: [end_to_end]
+  seed: 3
+  scenes:
+    - {{name: pegs_mu, config: {config}, set: {{gripper.friction: 0.5}}}}
+"""
+    )
+    suite = load_suite(suite_file)
+    summary = run_suite(suite, tmp / "out")
+    return suite, tmp / "out", summary
+
+
+def test_best_grasp_quality_with_friction(with_friction):
+    suite, out, summary = with_friction
+    (r,) = runs_of(out / "benchmark.db")
+    assert r["grasp_stable"] == 1
+    assert r["epsilon"] > 0 and r["force_closure"] == 1
+    assert 0.0 <= r["robust"] <= 1.0 and r["overlap"] > 0
+    (row,) = summary["rows"]
+    assert row["median_epsilon"] == pytest.approx(r["epsilon"])
+    assert row["median_robust"] == pytest.approx(r["robust"])
+    assert row["median_overlap"] == pytest.approx(r["overlap"])
+    assert f"{r['epsilon']:.4f}" in format_summary(summary)
+
+
+def test_best_grasp_quality_is_what_plan_reports(with_friction):
+    """The benchmark measures its run's best grasp as plan() does with planner.seed = the run's seed."""
+    from omplgrasp import plan
+
+    suite, out, _ = with_friction
+    (r,) = runs_of(out / "benchmark.db")
+    raw = json.loads(json.dumps(suite["scenes"][0]["raw"]))
+    raw["planner"].update(name="potential_bfs", seed=3, time_limit=6.0)
+    best = plan(parse_config(raw)).grasps[0]
+    assert best.focus_distance == pytest.approx(r["focus_distance"])
+    assert best.overlap == pytest.approx(r["overlap"])
+    assert best.quality.friction == 0.5
+    assert best.quality.epsilon == pytest.approx(r["epsilon"])
+    assert best.quality.robust == pytest.approx(r["robust"])
+    assert best.quality.force_closure == bool(r["force_closure"])
+
+
+def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_path):
+    """A database of an older version (no quality columns): '-' in the tables; add_extras adds them."""
+    out, _ = serial
+    db = tmp_path / "old.db"
+    shutil.copy(out / "benchmark.db", db)
+    con = sqlite3.connect(db)
+    for name in QUALITY_COLUMNS:
+        con.execute(f"ALTER TABLE runs DROP COLUMN {name}")
+    con.commit()
+    con.close()
+    assert not set(QUALITY_COLUMNS) & set(runs_of(db)[0])
+    summary = summarize(db)
+    assert all(r["median_epsilon"] is None and r["median_robust"] is None for r in summary["rows"])
+    assert all(r["median_overlap"] is None for r in summary["rows"])
+    assert "epsilon" in format_summary(summary)
+    assert "- / - / -" in format_scene_table(scene_table(db))
+    add_extras(db, [])
+    runs = runs_of(db)
+    assert set(QUALITY_COLUMNS) <= set(runs[0]) and all(r["epsilon"] is None for r in runs)
 
 
 def test_parallel_jobs_give_the_serial_results(serial, tmp_path):
