@@ -411,8 +411,12 @@ def test_no_grasp_results_from_run_problem():
     base = parse_config(
         {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
     )
-    res = run_problem(problem, base.with_planner("potential_bfs", time_limit=0.3))
+    # without the best-grasp phase (whose lattice would end the search as exhausted) the clock stops it
+    cfg = base.with_planner("potential_bfs", time_limit=0.3, params={"best_grasp": False})
+    res = run_problem(problem, cfg)
     assert res.status == "timeout" and not res.solved and res.reason and len(res.path) == 0
+    res = run_problem(_ring_problem(), base.with_planner("potential_bfs", time_limit=60.0))
+    assert res.status == "exhausted" and res.reason.startswith("no stable grasp on a lattice over the whole")
     res = run_problem(_ring_problem(), base.with_planner("rrt", time_limit=2.0, orientations=12))
     assert res.status == "exhausted" and not res.solved and "no stable grasp" in res.reason
 

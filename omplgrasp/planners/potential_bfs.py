@@ -144,6 +144,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
 BEST_POSES = MAX_POSES
 #: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
 JOIN_NEIGHBOURS = 8
+#: Poses backed off from a pre-grasp (half finger lengths) tried as its entry from the tree.
+JOIN_BACKOFFS = 4
 
 #: expansions per call of the compiled loop (the termination condition is
 #: checked between calls: well under a millisecond apart)
@@ -615,18 +617,18 @@ class _Search:
         """The stable grasps of a lattice over the whole target, ranked by focus
         distance (made once per search).
 
-        36 orientations and 1-cell lines, fewer orientations for targets whose
+        72 orientations and 1-cell lines, fewer orientations for targets whose
         lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
         small round target holds few) is refined, twice the orientations and
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
         """
         if self._enum is None:
             checker = self.checker
-            orientations, spacing = 36, 1.0
+            orientations, spacing = 72, 1.0
             size = lattice_size(checker, orientations=1, spacing=spacing, openings=3)  # poses per orientation
             while orientations > 4 and orientations * size > BEST_POSES:
                 orientations //= 2
-            self._enum_full = orientations == 36
+            self._enum_full = orientations >= 36
             while True:
                 enum = enumerate_lattice(
                     checker, self.pot.focus, orientations=orientations, spacing=spacing, openings=3, stop=ptc
@@ -666,6 +668,7 @@ class _Search:
                 self._joined.add(i)
                 self.stats["best_joined"] += 1
         if not self.p._grasps and self.par["connect_time"] > 0:
+            # none of them joins what the search has covered: RRTConnect from the start
             self.connect([cands[i] for i in todo if i not in self._joined], ptc)
         # better grasps replace the worst ones past max_grasps
         kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
@@ -676,8 +679,10 @@ class _Search:
     def connect(self, cands, ptc) -> None:
         """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
         (all of them goals at once, ``connect_time`` seconds at most) and join
-        the grasp reached: for a search that has found no grasp, as the
-        two-phase pipeline's approach would."""
+        the grasp reached, as the two-phase pipeline's approach would (for a
+        search that has found no grasp).  RRTConnect draws from OMPL's random
+        generator: such a run repeats only in a process that seeds it first
+        (``ompl.util.RNG.setSeed``, as the command line and the benchmark do)."""
         from ompl import geometric as og
 
         from ..ompl.goal import pregrasp_goal
@@ -733,26 +738,43 @@ class _Search:
     def join(self, cand, index) -> bool:
         """Join a grasp and its pre-grasp to the tree by free motions; True if it joined.
 
-        The pre-grasp is reached from one of the :data:`JOIN_NEIGHBOURS` tree
-        nodes nearest it (footprint travel) among the nearest in position.
+        The pre-grasp, or a pose backed off from it along the approach axis
+        (up to :data:`JOIN_BACKOFFS` half finger lengths, reached from it by one
+        straight free motion), is reached from one of the :data:`JOIN_NEIGHBOURS`
+        tree nodes nearest it (footprint travel) among the nearest in position.
         """
         pre = np.asarray(cand.pregrasp, float)
         q = np.asarray(cand.q, float)
         if not self.p.motion_free(pre, q):
             return False
         nodes, kd = index
+        step = 0.5 * self.p._gripper.finger_length
+        away = np.array([math.sin(pre[2]), -math.cos(pre[2]), 0.0, 0.0]) * step  # -v: back, palm first
+        for k in range(JOIN_BACKOFFS + 1):
+            entry = pre + k * away
+            if k and not (self.p._collider.is_free(entry) and self.p.motion_free(entry, pre)):
+                break
+            start = self._nearest_joinable(entry, nodes, kd)
+            if start is not None:
+                node = self.add(entry, start)
+                if k:
+                    node = self.add(pre, node)
+                self.record_grasp(self.add(q, node), cand.grasp)
+                return True
+        return False
+
+    def _nearest_joinable(self, target: np.ndarray, nodes, kd) -> int | None:
+        """A tree node near ``target`` with a free motion to it, or None."""
         k = min(len(nodes), 4 * JOIN_NEIGHBOURS)
-        _, idx = kd.query(pre[:2], k=k)
+        _, idx = kd.query(target[:2], k=k)
         near = nodes[np.atleast_1d(idx)]
-        dq = self.tree.q[near] - pre
+        dq = self.tree.q[near] - target
         dist = np.hypot(dq[:, 0], dq[:, 1]) + self.p._radius * np.abs(lattice.wrap_all(dq[:, 2]))
         dist += 0.5 * np.abs(dq[:, 3])
         for i in near[np.argsort(dist)[:JOIN_NEIGHBOURS]]:
-            if self.p.motion_free(self.tree.q[i], pre):
-                p = self.add(pre, int(i))
-                self.record_grasp(self.add(q, p), cand.grasp)
-                return True
-        return False
+            if self.p.motion_free(self.tree.q[i], target):
+                return int(i)
+        return None
 
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
