@@ -825,7 +825,7 @@ class _Search:
         ``info`` is the contact row of the compiled test, or the grasp's
         :class:`GraspCheck`.  Grasps closer than ``grasp_separation``
         (footprint travel, cells) are twins; of twins the one nearer the focus
-        point is kept (the larger overlap when they are as near).
+        point is kept (with ``best_grasp``, the larger overlap when they are as near).
         """
         q = self.tree.q[gnode]
         check = info if isinstance(info, GraspCheck) else self.checker.result(q, 0, info)
@@ -840,9 +840,11 @@ class _Search:
         for i, old in enumerate(self.p._grasps):
             dq = np.asarray(old.q) - q
             if math.hypot(dq[0], dq[1]) + radius * abs(float(motion.wrap(dq[2]))) < sep:
-                if (vf, -check.overlap, found.potential) < (
+                # with the best-grasp phase off, the paper's planner as it was: no overlap tie-break
+                wide = 1.0 if self.par["best_grasp"] else 0.0
+                if (vf, -wide * check.overlap, found.potential) < (
                     old.focus_distance,
-                    -old.check.overlap,
+                    -wide * old.check.overlap,
                     old.potential,
                 ):  # the twin's time stays that of the first of them
                     self.p._grasps[i] = replace(found, time_s=old.time_s)
