@@ -16,7 +16,7 @@ gripper):
   returned grasps, the time to the first grasp and the whole time.
 
     python benchmarks/grasp_quality.py [configs/bench_suite.yaml] [--seeds 3] [--extra]
-        [--tree PATH]
+        [--tree PATH] [--set gripper.friction=0.3 ...]
 
 ``--tree PATH`` imports ``omplgrasp`` from another checkout (say, a
 ``git worktree`` of an older commit) to measure it the same way.
@@ -125,6 +125,7 @@ def main() -> None:
     ap.add_argument("--extra", action="store_true", help="add the ragged polygon and the horse")
     ap.add_argument("--only", nargs="*", help="scene names to run")
     ap.add_argument("--tree", help="import omplgrasp from this checkout")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, e.g. a.b=1")
     args = ap.parse_args()
     if args.tree:
         sys.path.insert(0, str(Path(args.tree).resolve()))
@@ -157,8 +158,17 @@ def main() -> None:
     def f(v, fmt="g"):
         return "-" if v is None else format(v, fmt)
 
+    import copy
+
+    import yaml
+
+    from omplgrasp.config import set_key
+
     for scene in scenes:
-        raw = scene["raw"]
+        raw = copy.deepcopy(scene["raw"])
+        for item in args.set:
+            key, _, value = item.partition("=")
+            set_key(raw, key, yaml.safe_load(value))
         problem = build_problem(parse_config(raw))
         area = int(problem.scene.target.sum())
         tol = max(3.0, 0.1 * math.sqrt(area / math.pi))

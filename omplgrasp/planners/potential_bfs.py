@@ -144,6 +144,10 @@ BOUNDS: dict[str, tuple[float, float]] = {
 BEST_POSES = MAX_POSES
 #: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
 JOIN_NEIGHBOURS = 8
+#: Pre-grasps (the best ones) that RRTConnect is given first, before the others.
+CONNECT_FIRST = 8
+#: Rounds of RRTConnect of a search without a grasp (each for better pre-grasps than the last).
+CONNECT_ROUNDS = 3
 #: Poses backed off from a pre-grasp (half finger lengths) tried as its entry from the tree.
 JOIN_BACKOFFS = 4
 
@@ -494,6 +498,8 @@ class _Search:
         self._enum_full = False
         self._enum_text = ""
         self._joined: set[int] = set()
+        #: the search has found no grasp itself (the best-grasp phase runs for want of one)
+        self.rescue = False
         self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         t = g.templates
@@ -667,16 +673,26 @@ class _Search:
             if self.join(cands[i], near):
                 self._joined.add(i)
                 self.stats["best_joined"] += 1
-        if not self.p._grasps and self.par["connect_time"] > 0:
-            # none of them joins what the search has covered: RRTConnect from the start
-            self.connect([cands[i] for i in todo if i not in self._joined], ptc)
+        if self.rescue and self.par["connect_time"] > 0:
+            # the search has found no grasp itself: RRTConnect from the start,
+            # the best few pre-grasps first (it returns the first one it reaches), then the
+            # others; then again for those better than the one reached
+            rest = [cands[i] for i in todo if i not in self._joined]
+            for _ in range(CONNECT_ROUNDS):
+                best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
+                better = [c for c in rest if c.focus_distance < best]
+                if not better or ptc():
+                    break
+                first, others = better[:CONNECT_FIRST], better[CONNECT_FIRST:]
+                if not self.connect(first, ptc) and not self.connect(others, ptc):
+                    break
         # better grasps replace the worst ones past max_grasps
         kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
         del kept[self.par["max_grasps"] :]
         self.p._grasps[:] = kept
         self.stats["grasps_found"] = len(kept)
 
-    def connect(self, cands, ptc) -> None:
+    def connect(self, cands, ptc) -> bool:
         """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
         (all of them goals at once, ``connect_time`` seconds at most) and join
         the grasp reached, as the two-phase pipeline's approach would (for a
@@ -689,7 +705,7 @@ class _Search:
 
         cands = cands[: self.par["best_tries"]]
         if not cands:
-            return
+            return False
         si = self.p._si
         ss = og.SimpleSetup(si)
         ss.setStartState(self._state(si, self.q0))
@@ -701,7 +717,7 @@ class _Search:
         ss.solve(stop)
         pdef = ss.getProblemDefinition()
         if not pdef.hasExactSolution():
-            return
+            return False
         path = GraspSpace.path_to_array(pdef.getSolutionPath())
         pres = np.array([c.pregrasp for c in cands])
         diff = pres - path[-1]
@@ -710,12 +726,13 @@ class _Search:
         chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
         chain = np.ascontiguousarray(chain)
         if motion.path_free(*self.p._fargs(), chain) >= 0:
-            return
+            return False
         node = 0  # the root: the search tree's start
         for q in chain[1:-1]:
             node = self.add(q, node)
         self.record_grasp(self.add(chain[-1], node), cand.grasp)
         self.stats["best_joined"] += 1
+        return True
 
     @staticmethod
     def _state(si, q):
@@ -908,7 +925,9 @@ class _Search:
                 if stalled and not self.p._grasps and par["best_grasp"]:
                     # no grasp yet: join the lattice's grasps to what the search has covered
                     since = counters[lattice.C_EXP]
+                    self.rescue = True
                     self.best_grasps(ptc)
+                    self.rescue = False
                     if self._enum is not None and not self._enum and self._enum_full:
                         done = self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
                         self.p._reason = (
