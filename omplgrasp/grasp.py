@@ -74,6 +74,9 @@ TIP_ZONE = 1.5
 #: Contour points on each side of a point in the line fit of its normal.
 NORMAL_WINDOW = 6
 
+#: The placeholder of the normals where friction is 0 (no cell has one).
+_NO_NORMALS = np.full((1, 1, 2), np.nan)
+
 _FOOTPRINT_REASON = {
     Footprint.OUT_OF_BOUNDS: _OOB,
     Footprint.HITS_OBSTACLE: _CO,
@@ -82,17 +85,22 @@ _FOOTPRINT_REASON = {
 
 
 @numba.njit(cache=True, nogil=True)
-def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
-    """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
+def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals):
+    """The target cells of one band with centres at ``v_lo < v <= v_hi``:
+    ``(count, v_min, v_max, mean |n . u|)``, the last over the cells that have a
+    contour normal (NaN without one, or when ``normals`` is the 1 x 1 placeholder)."""
     h, w = target.shape
     pts = np.empty((u0.shape[0], 2))
     raster.place(u0, sg, v, nv, x, y, theta, d, pts)
     r0, r1 = raster.row_span(pts, nv)
     c = math.cos(theta)
     s = math.sin(theta)
+    with_normals = normals.shape[0] == h and normals.shape[1] == w
     n = 0
     vmin = np.inf
     vmax = -np.inf
+    acc = 0.0
+    n_acc = 0
     for r in range(max(r0, 0), min(r1, h - 1) + 1):
         lo, hi = raster.row_interval(pts, nv, r)
         if lo > hi:
@@ -100,11 +108,21 @@ def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
         for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
             if target[r, col]:
                 vv = -(col - x) * s + (r - y) * c
-                if vv > v_cap:
+                if vv <= v_lo or vv > v_hi:
                     continue
                 n += 1
                 vmin = min(vmin, vv)
                 vmax = max(vmax, vv)
+                if with_normals and not math.isnan(normals[r, col, 0]):
+                    acc += abs(normals[r, col, 0] * c + normals[r, col, 1] * s)
+                    n_acc += 1
+    return n, vmin, vmax, (acc / n_acc if n_acc else np.nan)
+
+
+@numba.njit(cache=True, nogil=True)
+def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
+    """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
+    n, vmin, vmax, _ = _band_scan(u0, sg, v, nv, x, y, theta, d, target, -np.inf, v_cap, _NO_NORMALS)
     return n, vmin, vmax
 
 
@@ -114,23 +132,8 @@ def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
     surface whose mean normal is within ``atan(friction)`` of the closing axis."""
     if friction <= 0.0:
         return False
-    h, w = target.shape
-    pts = np.empty((u0.shape[0], 2))
-    raster.place(u0, sg, v, nv, x, y, theta, d, pts)
-    r0, r1 = raster.row_span(pts, nv)
-    c = math.cos(theta)
-    s = math.sin(theta)
-    n = 0
-    acc = 0.0
-    for r in range(max(r0, 0), min(r1, h - 1) + 1):
-        lo, hi = raster.row_interval(pts, nv, r)
-        if lo > hi:
-            continue
-        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
-            if target[r, col] and -(col - x) * s + (r - y) * c > v_min and not math.isnan(normals[r, col, 0]):
-                acc += abs(normals[r, col, 0] * c + normals[r, col, 1] * s)
-                n += 1
-    return n > 0 and acc / n >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12
+    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_min, np.inf, normals)[3]
+    return cos >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12  # False for NaN
 
 
 @numba.njit(cache=True, nogil=True)
@@ -383,7 +386,7 @@ class GraspChecker:
         self._target = np.ascontiguousarray(scene.target)
         self._obstacles = np.ascontiguousarray(scene.obstacles)
         # the contour's normals matter only to fingertip contacts with friction
-        normals = surface_normals(scene.target) if friction > 0 else np.full((1, 1, 2), np.nan)
+        normals = surface_normals(scene.target) if friction > 0 else _NO_NORMALS
         #: ``(min_overlap, friction, normals)``: the stability settings the compiled kernels take
         self.physics = (self.min_overlap, self.friction, normals)
 
