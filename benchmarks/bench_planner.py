@@ -71,7 +71,8 @@ def search_throughput(seconds: float = 2.0) -> float:
                 }
             },
             "start": [40, 40, 0.0, 60],
-            "planner": {"name": "potential_bfs", "time_limit": seconds},
+            # the search alone: without the best-grasp phase (which would try to join and connect)
+            "planner": {"name": "potential_bfs", "time_limit": seconds, "params": {"best_grasp": False}},
         }
     )
     r = plan(cfg)

@@ -101,13 +101,13 @@ PARAMETERS: dict[str, tuple[type, str]] = {
     "best_tries": (int, "grasps of the best-grasp phase tried for a connection per attempt; default 64"),
     "connect_time": (
         float,
-        "seconds of RRTConnect from the start to the lattice's pre-grasps when the search has "
-        "found no grasp (0: never); default 0.5",
+        "seconds of RRTConnect from the start to the lattice's pre-grasps per round of a search "
+        "that has found no grasp (0: never); default 0.5",
     ),
     "join_after": (
         int,
         "expansions without a grasp after which the best-grasp phase joins the lattice's grasps "
-        "to the tree (and again after as many more); default 20000",
+        "to the tree (and again after twice as many more, and so on); default 20000",
     ),
 }
 
@@ -684,7 +684,8 @@ class _Search:
                 if not better or ptc():
                     break
                 first, others = better[:CONNECT_FIRST], better[CONNECT_FIRST:]
-                if not self.connect(first, ptc) and not self.connect(others, ptc):
+                half = 0.5 * self.par["connect_time"]
+                if not self.connect(first, ptc, half) and not self.connect(others, ptc, half):
                     break
         # better grasps replace the worst ones past max_grasps
         kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
@@ -692,9 +693,9 @@ class _Search:
         self.p._grasps[:] = kept
         self.stats["grasps_found"] = len(kept)
 
-    def connect(self, cands, ptc) -> bool:
+    def connect(self, cands, ptc, seconds: float) -> bool:
         """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
-        (all of them goals at once, ``connect_time`` seconds at most) and join
+        (all of them goals at once, ``seconds`` at most) and join
         the grasp reached, as the two-phase pipeline's approach would (for a
         search that has found no grasp).  RRTConnect draws from OMPL's random
         generator: such a run repeats only in a process that seeds it first
@@ -711,7 +712,7 @@ class _Search:
         ss.setStartState(self._state(si, self.q0))
         ss.setGoal(pregrasp_goal(si, GraspSpace, [c.pregrasp for c in cands]))
         ss.setPlanner(og.RRTConnect(si))
-        limit = ob.timedPlannerTerminationCondition(self.par["connect_time"])
+        limit = ob.timedPlannerTerminationCondition(seconds)
         stop = ob.plannerOrTerminationCondition(ptc, limit)
         self.stats["connects"] += 1
         ss.solve(stop)
@@ -899,6 +900,7 @@ class _Search:
         self.info = np.full(5, np.nan)
         k0 = counters.copy()
         since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
+        join_after = par["join_after"]
         try:
             while not ptc():
                 if len(self.p._grasps) >= par["max_grasps"]:
@@ -921,10 +923,12 @@ class _Search:
                     *args,
                     self.info,
                 )
-                stalled = counters[lattice.C_EXP] - since >= par["join_after"]
+                stalled = counters[lattice.C_EXP] - since >= join_after
                 if stalled and not self.p._grasps and par["best_grasp"]:
                     # no grasp yet: join the lattice's grasps to what the search has covered
+                    # (again after twice as many expansions, so that the search keeps most of the time)
                     since = counters[lattice.C_EXP]
+                    join_after *= 2
                     self.rescue = True
                     self.best_grasps(ptc)
                     self.rescue = False
