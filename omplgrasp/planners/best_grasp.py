@@ -1,0 +1,226 @@
+"""The best-grasp phase of the paper's planner: the best grasps, not the first ones near it.
+
+After its first grasp (or after a stretch of search without one), the search
+enumerates the stable grasps of a lattice over the whole target
+(:func:`omplgrasp.candidates.enumerate_lattice`) and joins those nearer the
+focus point than its best grasp to its tree by free motions, best first.  A
+search that has found no grasp itself also gets RRTConnect from the start to
+the lattice's pre-grasps, and a lattice without any grasp ends it
+(``exhausted``, not a proof).  :class:`BestGraspPhase` is mixed into the
+search of :mod:`omplgrasp.planners.potential_bfs`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ompl import base as ob
+from scipy.spatial import cKDTree
+
+from .. import motion
+from ..candidates import enumerate_lattice, lattice_size
+from ..feasibility import MAX_POSES
+from ..ompl.space import GraspSpace
+from . import lattice
+
+__all__ = ["BestGraspPhase"]
+
+#: The best-grasp phase's lattice has at most this many poses (as the up-front "too wide" test's).
+BEST_POSES = MAX_POSES
+#: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
+JOIN_NEIGHBOURS = 8
+#: Pre-grasps (the best ones) that RRTConnect is given first, before the others.
+CONNECT_FIRST = 8
+#: Rounds of RRTConnect of a search without a grasp (each for better pre-grasps than the last).
+CONNECT_ROUNDS = 3
+#: Poses backed off from a pre-grasp (half finger lengths) tried as its entry from the tree.
+JOIN_BACKOFFS = 4
+
+
+class BestGraspPhase:
+    """The best-grasp phase of a search (``self`` is the search: its tree,
+    parameters, checker, potential and statistics)."""
+
+    def init_best_grasps(self) -> None:
+        self._enum = None  # the lattice's grasps, made when first needed
+        self._enum_full = False  # that lattice has at least 36 orientations
+        self._enum_text = ""
+        self._joined: set[int] = set()
+        #: the search has found no grasp itself (the phase runs for want of one)
+        self.rescue = False
+
+    def enumeration(self, ptc):
+        """The stable grasps of a lattice over the whole target, ranked by focus
+        distance (made once per search).
+
+        72 orientations and 1-cell lines, fewer orientations for targets whose
+        lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
+        small round target holds few) is refined, twice the orientations and
+        half the spacing, while the finer one stays within :data:`BEST_POSES`.
+        """
+        if self._enum is None:
+            checker = self.checker
+            orientations, spacing = 72, 1.0
+            size = lattice_size(checker, orientations=1, spacing=spacing, openings=3)  # poses per orientation
+            while orientations > 4 and orientations * size > BEST_POSES:
+                orientations //= 2
+            self._enum_full = orientations >= 36
+            while True:
+                enum = enumerate_lattice(
+                    checker, self.pot.focus, orientations=orientations, spacing=spacing, openings=3, stop=ptc
+                )
+                if not enum.complete:
+                    return []  # cut short by the termination condition: the search ends anyway
+                finer = lattice_size(checker, orientations=2 * orientations, spacing=spacing / 2, openings=3)
+                if enum.candidates or finer > BEST_POSES:
+                    break
+                orientations, spacing = 2 * orientations, spacing / 2
+            self._enum = enum.candidates
+            self._enum_text = enum.describe()
+            self.stats["best_candidates"] = len(enum.candidates)
+        return self._enum
+
+    def best_grasps(self, ptc) -> None:
+        """The best-grasp phase: join the lattice's grasps nearer the focus point
+        than the best grasp found (all of them before the first) to the tree.
+
+        They are tried best first, at most ``best_tries`` per call, each once
+        it has joined; one that does not join now may later, from a larger tree.
+        """
+        cands = self.enumeration(ptc)
+        best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
+        todo = [i for i, c in enumerate(cands) if i not in self._joined and c.focus_distance < best]
+        todo = todo[: self.par["best_tries"]]
+        if not todo:
+            return
+        near = self._tree_index()
+        for i in todo:
+            if ptc():
+                break
+            if len(self.p._grasps) >= self.par["max_grasps"] and cands[i].focus_distance >= self._worst():
+                break
+            self.stats["best_tried"] += 1
+            if self.join(cands[i], near):
+                self._joined.add(i)
+                self.stats["best_joined"] += 1
+        if self.rescue and self.par["connect_time"] > 0:
+            # the search has found no grasp itself: RRTConnect from the start,
+            # the best few pre-grasps first (it returns the first one it reaches), then the
+            # others; then again for those better than the one reached
+            rest = [cands[i] for i in todo if i not in self._joined]
+            for _ in range(CONNECT_ROUNDS):
+                best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
+                better = [c for c in rest if c.focus_distance < best]
+                if not better or ptc():
+                    break
+                first, others = better[:CONNECT_FIRST], better[CONNECT_FIRST:]
+                half = 0.5 * self.par["connect_time"]
+                if not self.connect(first, ptc, half) and not self.connect(others, ptc, half):
+                    break
+        # better grasps replace the worst ones past max_grasps
+        kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
+        del kept[self.par["max_grasps"] :]
+        self.p._grasps[:] = kept
+        self.stats["grasps_found"] = len(kept)
+
+    def connect(self, cands, ptc, seconds: float) -> bool:
+        """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
+        (all of them goals at once, ``seconds`` at most) and join
+        the grasp reached, as the two-phase pipeline's approach would (for a
+        search that has found no grasp).  RRTConnect draws from OMPL's random
+        generator: such a run repeats only in a process that seeds it first
+        (``ompl.util.RNG.setSeed``, as the command line and the benchmark do)."""
+        from ompl import geometric as og
+
+        from ..ompl.goal import pregrasp_goal
+
+        cands = cands[: self.par["best_tries"]]
+        if not cands:
+            return False
+        si = self.p._si
+        ss = og.SimpleSetup(si)
+        ss.setStartState(self._state(si, self.q0))
+        ss.setGoal(pregrasp_goal(si, GraspSpace, [c.pregrasp for c in cands]))
+        ss.setPlanner(og.RRTConnect(si))
+        limit = ob.timedPlannerTerminationCondition(seconds)
+        stop = ob.plannerOrTerminationCondition(ptc, limit)
+        self.stats["connects"] += 1
+        ss.solve(stop)
+        pdef = ss.getProblemDefinition()
+        if not pdef.hasExactSolution():
+            return False
+        path = GraspSpace.path_to_array(pdef.getSolutionPath())
+        pres = np.array([c.pregrasp for c in cands])
+        diff = pres - path[-1]
+        diff[:, 2] = lattice.wrap_all(np.ascontiguousarray(diff[:, 2]))
+        cand = cands[int(np.argmin(np.abs(diff).sum(axis=1)))]
+        chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
+        chain = np.ascontiguousarray(chain)
+        if motion.path_free(*self.p._fargs(), chain) >= 0:
+            return False
+        node = 0  # the root: the search tree's start
+        for q in chain[1:-1]:
+            node = self.add(q, node)
+        self.record_grasp(self.add(chain[-1], node), cand.grasp)
+        self.stats["best_joined"] += 1
+        return True
+
+    @staticmethod
+    def _state(si, q):
+        state = si.allocState()
+        GraspSpace.set_state(state, q)
+        return state
+
+    def _worst(self) -> float:
+        return max(g.focus_distance for g in self.p._grasps)
+
+    def _tree_index(self):
+        """The tree's nodes near the target (border distance within ``far_distance``),
+        with a k-d tree of their positions."""
+        n = self.tree.n
+        nodes = np.flatnonzero(self.tree.near[:n] <= self.par["far_distance"])
+        if len(nodes) == 0:
+            nodes = np.arange(n)
+        return nodes, cKDTree(self.tree.q[nodes, :2])
+
+    def join(self, cand, index) -> bool:
+        """Join a grasp and its pre-grasp to the tree by free motions; True if it joined.
+
+        The pre-grasp, or a pose backed off from it along the approach axis
+        (up to :data:`JOIN_BACKOFFS` half finger lengths, reached from it by one
+        straight free motion), is reached from one of the :data:`JOIN_NEIGHBOURS`
+        tree nodes nearest it (footprint travel) among the nearest in position.
+        """
+        pre = np.asarray(cand.pregrasp, float)
+        q = np.asarray(cand.q, float)
+        if not self.p.motion_free(pre, q):
+            return False
+        nodes, kd = index
+        step = 0.5 * self.p._gripper.finger_length
+        away = np.array([math.sin(pre[2]), -math.cos(pre[2]), 0.0, 0.0]) * step  # -v: back, palm first
+        for k in range(JOIN_BACKOFFS + 1):
+            entry = pre + k * away
+            if k and not (self.p._collider.is_free(entry) and self.p.motion_free(entry, pre)):
+                break
+            start = self._nearest_joinable(entry, nodes, kd)
+            if start is not None:
+                node = self.add(entry, start)
+                if k:
+                    node = self.add(pre, node)
+                self.record_grasp(self.add(q, node), cand.grasp)
+                return True
+        return False
+
+    def _nearest_joinable(self, target: np.ndarray, nodes, kd) -> int | None:
+        """A tree node near ``target`` with a free motion to it, or None."""
+        k = min(len(nodes), 4 * JOIN_NEIGHBOURS)
+        _, idx = kd.query(target[:2], k=k)
+        near = nodes[np.atleast_1d(idx)]
+        dq = self.tree.q[near] - target
+        dist = np.hypot(dq[:, 0], dq[:, 1]) + self.p._radius * np.abs(lattice.wrap_all(dq[:, 2]))
+        dist += 0.5 * np.abs(dq[:, 3])
+        for i in near[np.argsort(dist)[:JOIN_NEIGHBOURS]]:
+            if self.p.motion_free(self.tree.q[i], target):
+                return int(i)
+        return None
