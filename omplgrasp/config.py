@@ -155,6 +155,16 @@ class QualityConfig:
 
 
 @dataclass(frozen=True)
+class CameraConfig:
+    """The frame poses are given in (DESIGN, "Robot frame"); ``transform`` None is
+    ``[[r, 0, 0], [0, r, 0]]`` with ``r = scene.resolution_m`` (frame ``image``)."""
+
+    frame: str = "image"
+    transform: tuple | None = None
+    z: float = 0.0
+
+
+@dataclass(frozen=True)
 class OutputConfig:
     json: str | None = None
     png: str | None = None
@@ -174,6 +184,7 @@ class Config:
     units: str = "px"
     path: str | None = None  # the config file, if any
     quality: QualityConfig = field(default_factory=QualityConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
 
     def with_planner(self, name: str, **changes) -> Config:
         return replace(self, planner=replace(self.planner, name=name, **changes))
@@ -186,7 +197,7 @@ SECTIONS = {
     "planner": PlannerConfig,
     "output": OutputConfig,
 }
-TOP_KEYS = [*SECTIONS, "quality", "start", "units"]
+TOP_KEYS = [*SECTIONS, "quality", "camera", "start", "units"]
 
 
 def planner_names() -> list[str]:
@@ -627,6 +638,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     output = OutputConfig(**ok)
 
     quality = _quality(p, raw.get("quality"), scale)
+    camera = _camera(p, raw.get("camera"))
 
     if p.lines:
         shown = p.lines[:MAX_PROBLEMS]
@@ -642,7 +654,50 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         units,
         str(path) if path is not None else None,
         quality,
+        camera,
     )
+
+
+def _camera(p: _Problems, raw) -> CameraConfig:
+    """The ``camera`` section: ``{frame, transform: [[a, b, tx], [c, e, ty]], z}``."""
+    if raw is None:
+        return CameraConfig()
+    if not isinstance(raw, Mapping):
+        p.add(f"camera: must be a mapping of keys, got {_fmt(raw)}")
+        return CameraConfig()
+    out: dict = {}
+    for k, v in raw.items():
+        if k == "frame":
+            if not isinstance(v, str) or not v.strip() or len(v) > 256:
+                p.add(f"camera.frame: {_fmt(v)} must be a frame name (a non-empty string)")
+            else:
+                out["frame"] = v
+        elif k == "transform":
+            rows = v if isinstance(v, (list, tuple)) else None
+            ok = (
+                rows is not None
+                and len(rows) == 2
+                and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in rows)
+                and all(_is_number(x) and _finite(x, 1e12) for r in rows for x in r)
+            )
+            if not ok:
+                p.add(
+                    f"camera.transform: {_fmt(v)} must be [[a, b, tx], [c, e, ty]], six finite numbers "
+                    "(pixel x, y to metres)"
+                )
+                continue
+            (a, b, _), (c, e, _) = rows
+            if not abs(a * e - b * c) > 0:
+                p.add(f"camera.transform: {_fmt(v)} maps the image to a line (a e - b c = 0)")
+                continue
+            out["transform"] = tuple(tuple(float(x) for x in r) for r in rows)
+        elif k == "z":
+            z = _number(p, "camera.z", v, lo=-1e6, hi=1e6, unit=" m")
+            if z is not None:
+                out["z"] = z
+        else:
+            p.unknown("camera.", str(k), ["frame", "transform", "z"])
+    return CameraConfig(**out)
 
 
 def _quality(p: _Problems, raw, scale: float) -> QualityConfig:

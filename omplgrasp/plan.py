@@ -36,6 +36,7 @@ from .candidates import focus_distance
 from .config import MAX_TIME_LIMIT, Config, load_config
 from .errors import ConfigError
 from .feasibility import ORIENTATIONS, diagnose
+from .frames import RobotFrame
 from .grasp import GraspCheck
 from .motion import verify_path
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
@@ -63,6 +64,9 @@ class Grasp:
     contacts: tuple
     stable: bool = True
     quality: Quality | None = None
+    #: the pose in the robot's frame (DESIGN, "Robot frame") and the opening in metres
+    pose: dict | None = None
+    width_m: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -75,6 +79,8 @@ class Grasp:
             "palm": [[float(a), float(b)] for a, b in self.palm],
             "contacts": [[[float(a), float(b)] for a, b in seg] for seg in self.contacts],
             "quality": None if self.quality is None else self.quality.to_dict(),
+            "pose": self.pose,
+            "width_m": None if self.width_m is None else float(self.width_m),
         }
 
     def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
@@ -102,6 +108,8 @@ class PlanResult:
     reason: str | None = None
     #: explored configurations (N, 4) of the search, for pictures (not in the JSON)
     tree: np.ndarray | None = field(default=None, repr=False)
+    #: the frame of the grasps' poses (``camera.frame``)
+    frame: str = "image"
 
     @property
     def solved(self) -> bool:
@@ -118,6 +126,8 @@ class PlanResult:
             "grasps": [g.to_dict() for g in self.grasps],
             "path": [[float(v) for v in q] for q in self.path],
             "stats": {k: (_finite(v) if isinstance(v, float) else v) for k, v in self.stats.items()},
+            "frame": self.frame,
+            "units": {"q": "cells, rad", "pose": "m"},
             "version": __version__,
         }
         if self.reason:
@@ -224,6 +234,7 @@ def run_problem(
         scene=problem.scene.summary(),
         gripper=problem.gripper.as_dict(),
         start=problem.start,
+        frame=cfg.camera.frame,
     )
     res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
@@ -291,11 +302,13 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
         samples=q.samples,
         seed=cfg.planner.seed,
     )
+    frame = RobotFrame.of(cfg.camera, problem.scene.resolution_m)
+    res.frame = frame.frame
     pairs = []
     for g in planner.grasps():
         check = problem.checker.check(g.q)
         if check.stable and problem.collider.is_free(g.q):
-            pairs.append((_grasp(problem, check, model.measure(check)), g))
+            pairs.append((_grasp(problem, check, model.measure(check), frame), g))
     if not pairs:
         res.status, res.reason = _no_grasp(planner, status.getStatus())
         return
@@ -376,7 +389,9 @@ def _remaining(cfg: Config, t0: float) -> float:
     return max(0.0, min(cfg.planner.time_limit, MAX_TIME_LIMIT) - (time.perf_counter() - t0))
 
 
-def _grasp(problem: GraspProblem, check: GraspCheck, quality: Quality | None = None) -> Grasp:
+def _grasp(
+    problem: GraspProblem, check: GraspCheck, quality: Quality | None = None, frame: RobotFrame | None = None
+) -> Grasp:
     f1, f2, palm = problem.gripper.polygons(check.q)
     return Grasp(
         q=check.q,
@@ -387,6 +402,8 @@ def _grasp(problem: GraspProblem, check: GraspCheck, quality: Quality | None = N
         palm=tuple(map(tuple, palm)),
         contacts=check.contacts,
         quality=quality,
+        pose=None if frame is None else frame.pose(check.q),
+        width_m=None if frame is None else frame.width_m(check.q),
     )
 
 

@@ -1,0 +1,116 @@
+"""Grasp poses in the robot's frame (DESIGN, "Robot frame"), against hand-computed transforms."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from support import BOX_CONFIG
+
+from omplgrasp.config import parse_config
+from omplgrasp.errors import ConfigError
+from omplgrasp.frames import RobotFrame
+from omplgrasp.plan import plan
+
+
+def _columns(quaternion) -> np.ndarray:
+    return Rotation.from_quat(quaternion).as_matrix()
+
+
+def test_image_frame_pose():
+    # theta = 0: the fingers close along +x, the fingertips point along +y (image down)
+    pose = RobotFrame.default(0.001).pose((100, 50, 0.0, 30))
+    assert pose["frame"] == "image"
+    assert pose["position"] == pytest.approx([0.1, 0.05, 0.0])
+    assert pose["approach"] == pytest.approx([0, 1, 0]) and pose["closing"] == pytest.approx([1, 0, 0])
+    m = _columns(pose["orientation"])
+    # columns: approach, closing, approach x closing = (0, 1, 0) x (1, 0, 0) = (0, 0, -1)
+    assert m == pytest.approx(np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]]).T, abs=1e-12)
+    assert RobotFrame.default(0.001).width_m((100, 50, 0.0, 30)) == pytest.approx(0.03)
+
+
+def test_mirrored_camera_keeps_a_right_handed_pose():
+    # y flipped (det A < 0): the table's Y points up the image
+    frame = RobotFrame("table", ((0.002, 0.0, 0.1), (0.0, -0.002, 0.5)), 0.3)
+    q = (100, 50, math.pi / 2, 20)  # u = (0, 1) image, v = (-1, 0)
+    pose = frame.pose(q)
+    assert pose["position"] == pytest.approx([0.1 + 0.2, 0.5 - 0.1, 0.3])
+    assert pose["closing"] == pytest.approx([0, -1, 0])  # A u = (0, -0.002)
+    assert pose["approach"] == pytest.approx([-1, 0, 0])  # A v = (-0.002, 0)
+    m = _columns(pose["orientation"])
+    assert np.linalg.det(m) == pytest.approx(1.0)
+    assert m[:, 0] == pytest.approx([-1, 0, 0], abs=1e-12) and m[:, 1] == pytest.approx([0, -1, 0], abs=1e-12)
+    assert m[:, 2] == pytest.approx([0, 0, 1], abs=1e-12)  # (-1, 0, 0) x (0, -1, 0)
+    assert frame.width_m(q) == pytest.approx(20 * 0.002)
+
+
+def test_rotated_and_scaled_camera():
+    r, a = 0.0005, math.radians(30)
+    c, s = math.cos(a), math.sin(a)
+    frame = RobotFrame("base", ((r * c, -r * s, 1.0), (r * s, r * c, -2.0)), 0.05)
+    q = (40, 20, 0.25, 36)
+    pose = frame.pose(q)
+    assert pose["position"] == pytest.approx(
+        [1.0 + r * (c * 40 - s * 20), -2.0 + r * (s * 40 + c * 20), 0.05]
+    )
+    # a rotation of the image turns both axes by 30 degrees
+    assert pose["closing"][:2] == pytest.approx([math.cos(0.25 + a), math.sin(0.25 + a)])
+    assert pose["approach"][:2] == pytest.approx([-math.sin(0.25 + a), math.cos(0.25 + a)])
+    assert frame.width_m(q) == pytest.approx(36 * r)
+    m = _columns(pose["orientation"])
+    assert m[:, 0] == pytest.approx(pose["approach"], abs=1e-12)
+    assert m[:, 1] == pytest.approx(pose["closing"], abs=1e-12)
+
+
+def test_sheared_camera_keeps_the_approach_and_a_rotation():
+    frame = RobotFrame("table", ((0.001, 0.0004, 0.0), (0.0, 0.002, 0.0)), 0.0)
+    pose = frame.pose((10, 10, 0.7, 12))
+    m = _columns(pose["orientation"])
+    assert m.T @ m == pytest.approx(np.eye(3), abs=1e-12) and np.linalg.det(m) == pytest.approx(1.0)
+    assert m[:, 0] == pytest.approx(pose["approach"], abs=1e-12)
+    a, c = np.array(pose["approach"]), np.array(pose["closing"])
+    perpendicular = c - (c @ a) * a  # the closing axis' part perpendicular to the approach
+    assert m[:, 1] == pytest.approx(perpendicular / np.linalg.norm(perpendicular), abs=1e-12)
+
+
+def test_plan_gives_every_grasp_a_pose_in_the_configured_frame():
+    raw = {
+        **BOX_CONFIG,
+        "camera": {"frame": "table", "transform": [[0.002, 0, 0.1], [0, -0.002, 0.5]], "z": 0.3},
+    }
+    result = plan(parse_config(raw))
+    doc = result.to_dict()
+    assert doc["frame"] == "table" and doc["units"] == {"q": "cells, rad", "pose": "m"}
+    frame = RobotFrame("table", ((0.002, 0, 0.1), (0, -0.002, 0.5)), 0.3)
+    assert doc["grasps"]
+    for g in doc["grasps"]:
+        want = frame.pose(g["q"])
+        assert g["pose"]["frame"] == "table"
+        for key in ("position", "orientation", "approach", "closing"):
+            assert g["pose"][key] == pytest.approx(want[key])
+        assert g["width_m"] == pytest.approx(0.002 * g["q"][3])
+
+
+def test_default_frame_is_the_image_in_metres():
+    doc = plan(parse_config(BOX_CONFIG)).to_dict()
+    g = doc["grasps"][0]
+    assert doc["frame"] == "image" and g["pose"]["frame"] == "image"
+    assert g["pose"]["position"][:2] == pytest.approx([0.001 * g["q"][0], 0.001 * g["q"][1]])
+
+
+@pytest.mark.parametrize(
+    "camera, expected",
+    [
+        ({"transform": [[1, 0], [0, 1]]}, "camera.transform: "),
+        ({"transform": [[0.001, 0.002, 0], [0.002, 0.004, 0]]}, "maps the image to a line"),
+        ({"transform": [[0.001, 0, "a"], [0, 0.001, 0]]}, "six finite numbers"),
+        ({"frame": ""}, "camera.frame: '' must be a frame name"),
+        ({"z": float("nan")}, "camera.z: nan must be a finite number"),
+        ({"frames": "x"}, "camera.frames: unknown key; did you mean 'frame'?"),
+        (3, "camera: must be a mapping"),
+    ],
+)
+def test_bad_camera_sections_are_named(camera, expected):
+    with pytest.raises(ConfigError) as info:
+        parse_config({**BOX_CONFIG, "camera": camera})
+    assert expected in str(info.value)
