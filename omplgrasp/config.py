@@ -155,6 +155,15 @@ class QualityConfig:
 
 
 @dataclass(frozen=True)
+class TranslationConfig:
+    """A straight motion along the approach axis (moveit_msgs/GripperTranslation):
+    the pre-grasp approach or the post-grasp retreat, in metres of the robot's frame."""
+
+    desired_distance: float = 0.02
+    min_distance: float = 0.01
+
+
+@dataclass(frozen=True)
 class CameraConfig:
     """The frame poses are given in (DESIGN, "Robot frame"); ``transform`` None is
     ``[[r, 0, 0], [0, r, 0]]`` with ``r = scene.resolution_m`` (frame ``image``)."""
@@ -185,6 +194,8 @@ class Config:
     path: str | None = None  # the config file, if any
     quality: QualityConfig = field(default_factory=QualityConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    approach: TranslationConfig = field(default_factory=TranslationConfig)
+    retreat: TranslationConfig = field(default_factory=TranslationConfig)
 
     def with_planner(self, name: str, **changes) -> Config:
         return replace(self, planner=replace(self.planner, name=name, **changes))
@@ -197,7 +208,7 @@ SECTIONS = {
     "planner": PlannerConfig,
     "output": OutputConfig,
 }
-TOP_KEYS = [*SECTIONS, "quality", "camera", "start", "units"]
+TOP_KEYS = [*SECTIONS, "quality", "camera", "approach", "retreat", "start", "units"]
 
 
 def planner_names() -> list[str]:
@@ -639,6 +650,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
 
     quality = _quality(p, raw.get("quality"), scale)
     camera = _camera(p, raw.get("camera"))
+    approach = _translation(p, raw.get("approach"), "approach")
+    retreat = _translation(p, raw.get("retreat"), "retreat")
 
     if p.lines:
         shown = p.lines[:MAX_PROBLEMS]
@@ -655,7 +668,34 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         str(path) if path is not None else None,
         quality,
         camera,
+        approach,
+        retreat,
     )
+
+
+def _translation(p: _Problems, raw, name: str) -> TranslationConfig:
+    """An ``approach`` or ``retreat`` section: ``{desired_distance, min_distance}`` (metres)."""
+    if raw is None:
+        return TranslationConfig()
+    if not isinstance(raw, Mapping):
+        p.add(f"{name}: must be a mapping of keys, got {_fmt(raw)}")
+        return TranslationConfig()
+    out: dict = {}
+    for k, v in raw.items():
+        if k in ("desired_distance", "min_distance"):
+            x = _number(p, f"{name}.{k}", v, nonneg=True, hi=1000.0, unit=" m")
+            if x is not None:
+                out[k] = x
+        else:
+            p.unknown(f"{name}.", str(k), ["desired_distance", "min_distance"])
+    got = TranslationConfig(**out)
+    if got.min_distance > got.desired_distance:
+        p.add(
+            f"{name}.min_distance: {_fmt(got.min_distance)} m must be at most {name}.desired_distance "
+            f"({_fmt(got.desired_distance)} m)"
+        )
+        return TranslationConfig()
+    return got
 
 
 def _camera(p: _Problems, raw) -> CameraConfig:

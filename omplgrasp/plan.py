@@ -32,6 +32,7 @@ from ompl import base as ob
 from ompl import util as ou
 
 from . import __version__
+from .approach import Approach, pre_grasp, through_pre_grasp
 from .candidates import focus_distance
 from .config import MAX_TIME_LIMIT, Config, load_config
 from .errors import ConfigError
@@ -67,6 +68,11 @@ class Grasp:
     #: the pose in the robot's frame (DESIGN, "Robot frame") and the opening in metres
     pose: dict | None = None
     width_m: float | None = None
+    #: the pre-grasp and the straight approach to the grasp (DESIGN, "Robot frame")
+    approach: Approach | None = None
+    pre_grasp_width_m: float | None = None
+    retreat: tuple[float, float] | None = None  # (desired, min) metres
+    approach_min_m: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -81,6 +87,28 @@ class Grasp:
             "quality": None if self.quality is None else self.quality.to_dict(),
             "pose": self.pose,
             "width_m": None if self.width_m is None else float(self.width_m),
+            **self._approach_records(),
+        }
+
+    def _approach_records(self) -> dict:
+        if self.approach is None:  # no free straight approach of approach.min_distance
+            return {"pre_grasp": None, "pre_grasp_approach": None, "post_grasp_retreat": None}
+        desired, least = self.retreat
+        return {
+            "pre_grasp": {
+                "q": [float(v) for v in self.approach.pre_grasp],
+                "width_m": self.pre_grasp_width_m,
+            },
+            "pre_grasp_approach": {
+                "direction": [1.0, 0.0, 0.0],
+                "desired_distance": self.approach.distance_m,
+                "min_distance": self.approach_min_m,
+            },
+            "post_grasp_retreat": {
+                "direction": [-1.0, 0.0, 0.0],
+                "desired_distance": desired,
+                "min_distance": least,
+            },
         }
 
     def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
@@ -291,8 +319,11 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
     """Re-check the planner's grasps, measure and rank them, verify the path; fill the result.
 
     ``grasps`` are ordered by ``quality.rank`` and ``grasps[0]`` is the end
-    of ``path``: the best-ranked grasp that has a verified path (the planner's
-    solution, or its tree path for the paper's planner).
+    of ``path``: the best-ranked grasp that has a verified path through its
+    pre-grasp (the planner's solution, or its tree path for the paper's
+    planner, re-routed to end with the straight approach and the closing).
+    A grasp without a free straight approach of ``approach.min_distance``
+    has null ``pre_grasp`` records and comes first only when no grasp has one.
     """
     q = cfg.quality
     model = QualityModel(
@@ -308,20 +339,28 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
     for g in planner.grasps():
         check = problem.checker.check(g.q)
         if check.stable and problem.collider.is_free(g.q):
-            pairs.append((_grasp(problem, check, model.measure(check), frame), g))
+            ap = pre_grasp(problem, frame, g.q, cfg.approach.desired_distance, cfg.approach.min_distance)
+            pairs.append((_grasp(problem, check, model.measure(check), frame, ap, cfg), g))
     if not pairs:
         res.status, res.reason = _no_grasp(planner, status.getStatus())
         return
     pairs.sort(key=lambda pair: rank_key(pair[0], q.rank))  # stable: ties keep the planner's order
     solution = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
-    for i, (grasp, found) in enumerate(pairs):
-        path = _path_to(problem, planner, solution, grasp, found)
-        if path is not None:
-            pairs.insert(0, pairs.pop(i))
+    # the best-ranked grasp with a path through its pre-grasp; without any, the best with a path
+    chosen = None
+    for straight in (True, False):
+        for i, (grasp, found) in enumerate(pairs):
+            if straight == (grasp.approach is not None):
+                path = _path_to(problem, planner, solution, grasp, found)
+                if path is not None:
+                    chosen = i
+                    break
+        if chosen is not None:
             break
-    else:
+    if chosen is None:
         res.status, res.reason = "timeout", "no verified path to the grasp"
         return
+    pairs.insert(0, pairs.pop(chosen))
     res.status = "exact_solution"
     res.grasps = [grasp for grasp, _ in pairs]
     res.path = path
@@ -339,16 +378,39 @@ def rank_key(grasp: Grasp, rank: str) -> tuple:
 
 
 def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp, found) -> np.ndarray | None:
-    """A verified path from the start to ``grasp``, or None."""
-    if len(solution) and same_q(solution[-1], grasp.q) and verify_path(problem, solution) < 0:
-        return solution
+    """A verified path from the start to ``grasp`` that ends with its straight
+    approach and the closing, or None."""
+    paths = []
+    if len(solution) and same_q(solution[-1], grasp.q):
+        paths.append(solution)
+    tree_paths = []
     if isinstance(planner, PotentialBestFirst) and found.node >= 0:
         path = planner.path_to(found.node)
         if planner.params().get("shortcut", True):
             path = planner.shortcut_path(path)
-        if same_q(path[-1], grasp.q) and verify_path(problem, path) < 0:
-            return path
+        paths.append(path)
+        if grasp.approach is not None:
+            tree_paths = _tree_paths_near(planner, grasp.approach.pre_grasp)
+    for path in paths:
+        if grasp.approach is None:
+            routed = path
+        else:
+            routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, tree_paths)
+        if routed is not None and verify_path(problem, routed) < 0:
+            return routed
     return None
+
+
+def _tree_paths_near(planner, q, k: int = 8) -> list[np.ndarray]:
+    """The tree paths of the paper's planner to its ``k`` nodes nearest ``q``."""
+    states, _ = planner.search_tree()
+    if len(states) == 0:
+        return []
+    dq = states - np.asarray(q, float)
+    dq[:, 2] = np.remainder(dq[:, 2] + math.pi, 2 * math.pi) - math.pi
+    dist = np.hypot(dq[:, 0], dq[:, 1]) + 10.0 * np.abs(dq[:, 2]) + 0.5 * np.abs(dq[:, 3])
+    near = np.argsort(dist)[:k]
+    return [planner.path_to(int(i)) for i in near]
 
 
 def _no_grasp(planner, kind) -> tuple[str, str]:
@@ -390,7 +452,12 @@ def _remaining(cfg: Config, t0: float) -> float:
 
 
 def _grasp(
-    problem: GraspProblem, check: GraspCheck, quality: Quality | None = None, frame: RobotFrame | None = None
+    problem: GraspProblem,
+    check: GraspCheck,
+    quality: Quality | None = None,
+    frame: RobotFrame | None = None,
+    approach: Approach | None = None,
+    cfg: Config | None = None,
 ) -> Grasp:
     f1, f2, palm = problem.gripper.polygons(check.q)
     return Grasp(
@@ -404,6 +471,12 @@ def _grasp(
         quality=quality,
         pose=None if frame is None else frame.pose(check.q),
         width_m=None if frame is None else frame.width_m(check.q),
+        approach=approach,
+        pre_grasp_width_m=None if approach is None or frame is None else frame.width_m(approach.pre_grasp),
+        retreat=None if cfg is None else (cfg.retreat.desired_distance, cfg.retreat.min_distance),
+        approach_min_m=None
+        if cfg is None or approach is None
+        else min(cfg.approach.min_distance, approach.distance_m),
     )
 
 

@@ -1,0 +1,84 @@
+"""Pre-grasp, straight approach and retreat of a grasp (DESIGN, "Robot frame").
+
+A manipulation stack's pick (MoveIt's, say) moves the open hand to a
+pre-grasp, approaches in a straight line along the approach axis, closes and
+retreats.  :func:`pre_grasp` finds the pre-grasp of a grasp ``q = (x, y,
+theta, d)``: ``theta`` kept, the centre moved back along the approach axis by
+the approach's desired distance (metres of the robot's frame; shorter, down
+to its minimum distance, where that is not free), the fingers open wider
+than ``d``; the straight motion from it to the grasp centre at that opening,
+and the closing to ``d``, are free.  :func:`through_pre_grasp` makes a path
+end with exactly those two motions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import motion
+from .frames import RobotFrame
+
+__all__ = ["Approach", "pre_grasp", "through_pre_grasp"]
+
+#: Extra opening (cells, both fingers together) tried for the pre-grasp, smallest first.
+OPENINGS = (4.0, 8.0, 16.0)
+#: Distances tried between the desired and the minimum one (the desired first).
+DISTANCES = 5
+
+
+@dataclass(frozen=True)
+class Approach:
+    """The pre-grasp of a grasp and the distance (metres) of its straight approach."""
+
+    pre_grasp: tuple[float, float, float, float]
+    distance_m: float
+
+    def entry(self, q) -> tuple[float, float, float, float]:
+        """The end of the approach: the grasp centre at the pre-grasp's opening."""
+        return (float(q[0]), float(q[1]), float(q[2]), self.pre_grasp[3])
+
+
+def _free(problem, q1, q2) -> bool:
+    t = problem.gripper.templates
+    free, _ = motion.motion_free(
+        t.u0, t.sg, t.v, t.nv, problem.collider.grid, np.asarray(q1, float), np.asarray(q2, float)
+    )
+    return bool(free)
+
+
+def pre_grasp(problem, frame: RobotFrame, q, desired_m: float, min_m: float) -> Approach | None:
+    """The pre-grasp of the grasp ``q``, or None when no approach of at least
+    ``min_m`` metres is free (see the module docstring)."""
+    x, y, theta, d = (float(v) for v in q)
+    v = np.array([-math.sin(theta), math.cos(theta)])
+    metres_per_cell = float(np.linalg.norm(frame.linear @ v))
+    top = float(problem.gripper.max_opening)
+    openings = sorted({min(top, d + extra) for extra in OPENINGS} | {top})
+    openings = [o for o in openings if o > d] or [d]
+    for dist in np.linspace(desired_m, min_m, DISTANCES) if desired_m > min_m else [desired_m]:
+        back = dist / metres_per_cell
+        for opening in openings:
+            pre = (x - back * v[0], y - back * v[1], theta, opening)
+            entry = (x, y, theta, opening)
+            if problem.collider.is_free(pre) and _free(problem, pre, entry) and _free(problem, entry, q):
+                return Approach(tuple(float(c) for c in pre), float(dist))
+    return None
+
+
+def through_pre_grasp(problem, path: np.ndarray, q, approach: Approach, extra_starts=()) -> np.ndarray | None:
+    """``path`` (from the start to ``q``) re-routed to end with the straight
+    approach and the closing: the latest state of ``path`` (or else of
+    ``extra_starts``: ``(path to a state)`` arrays, tried in order) with a free
+    motion to the pre-grasp, then the pre-grasp, the approach's end and ``q``.
+    None when no such state exists."""
+    tail = np.array([approach.pre_grasp, approach.entry(q), tuple(float(v) for v in q)])
+    for k in range(len(path) - 1, -1, -1):
+        if _free(problem, path[k], approach.pre_grasp):
+            return np.vstack([path[: k + 1], tail])
+    for prefix in extra_starts:
+        if len(prefix) and _free(problem, prefix[-1], approach.pre_grasp):
+            return np.vstack([prefix, tail])
+    return None
