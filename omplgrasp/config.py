@@ -455,7 +455,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
                 "scale": scale,
             }
     target = s.get("target", {"select": "center"})
-    scene_kw["target"] = _target_selection(p, target)
+    scene_kw["target"] = _target_selection(p, target, scale)
     focus = s.get("focus", "centroid")
     if focus != "centroid":
         pts = _points(p, "scene.focus", focus, scale) if isinstance(focus, (list, tuple)) else None
@@ -778,7 +778,8 @@ def _quality(p: _Problems, raw, scale: float) -> QualityConfig:
     return QualityConfig(**out)
 
 
-def _target_selection(p: _Problems, target):
+def _target_selection(p: _Problems, target, scale: float = 1.0):
+    """``scene.target``; a point is given in the config's units (``scale`` cells per unit)."""
     if isinstance(target, str):
         target = {"select": target}
     if not isinstance(target, Mapping) or len(target) != 1:
@@ -799,13 +800,15 @@ def _target_selection(p: _Problems, target):
             return "center"
         return {"label": v}
     if k == "point":
+        unit = "pixels" if scale == 1.0 else "metres"
         if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(_is_number(a) for a in v):
-            p.add(f"scene.target.point: {_fmt(v)} must be [x, y] (pixels)")
+            p.add(f"scene.target.point: {_fmt(v)} must be [x, y] ({unit})")
             return "center"
-        if not all(_finite(a) for a in v):
-            p.add(f"scene.target.point: {_fmt(v)} must be two finite numbers of at most {MAX_CELLS:g} pixels")
+        if not all(_finite(a, MAX_CELLS / scale) for a in v):
+            most = MAX_CELLS / scale
+            p.add(f"scene.target.point: {_fmt(v)} must be two finite numbers of at most {most:g} {unit}")
             return "center"
-        return {"point": [float(a) for a in v]}
+        return {"point": [float(a) * scale for a in v]}
     p.unknown("scene.target.", str(k), ["select", "label", "point"])
     return "center"
 

@@ -114,3 +114,21 @@ def test_bad_camera_sections_are_named(camera, expected):
     with pytest.raises(ConfigError) as info:
         parse_config({**BOX_CONFIG, "camera": camera})
     assert expected in str(info.value)
+
+
+def test_target_point_follows_the_units():
+    # two boxes; the point picks the right one in pixels and, as the same place, in metres
+    boxes = {
+        "shape": [120, 120],
+        "target": [[10, 10], [30, 10], [30, 30], [10, 30]],
+        "obstacles": [[[80, 80], [100, 80], [100, 100], [80, 100]]],
+    }
+    px = parse_config({**BOX_CONFIG, "scene": {"polygons": boxes, "target": {"point": [90, 90]}}})
+    m = {
+        "units": "m",
+        "scene": {"polygons": boxes, "target": {"point": [0.09, 0.09]}, "resolution_m": 0.001},
+        "gripper": {k: v / 1000 for k, v in BOX_CONFIG["gripper"].items()},
+        "start": [0.06, 0.02, 0.0, 0.04],
+    }
+    assert px.scene.target == {"point": [90.0, 90.0]}
+    assert parse_config(m).scene.target == {"point": pytest.approx([90.0, 90.0])}
