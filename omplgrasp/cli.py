@@ -91,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", metavar="FILE", help="write the result JSON here ('-' for stdout)")
     sp.add_argument("--png", metavar="FILE", help="write a picture of the result here")
     sp.add_argument("--tree", action="store_true", help="draw the search tree in the picture")
+    sp.add_argument(
+        "--moveit", metavar="FILE", help="write the grasps as moveit_msgs/Grasp records (YAML) here"
+    )
 
     sp = sub.add_parser("fields", help="picture of the border and focus fields")
     common(sp)
@@ -152,10 +155,13 @@ def _png_option(args) -> str | None:
 
 def _outputs(args, cfg) -> dict:
     """The run's outputs, by the name a message gives them: the option, else the config key."""
-    return {
+    out = {
         "--json" if args.json else "output.json": args.json or cfg.output.json,
         "--png" if _png_option(args) else "output.png": args.png or cfg.output.png,
     }
+    if getattr(args, "moveit", None):
+        out["--moveit"] = args.moveit
+    return out
 
 
 def _inputs(cfg) -> dict:
@@ -188,7 +194,7 @@ def cmd_plan(args) -> int:
     cfg = _load(args)
     outputs, inputs = _outputs(args, cfg), _inputs(cfg)
     check_outputs(outputs, inputs)  # a bad output path costs nothing
-    json_path, png_path = outputs.values()
+    json_path, png_path = list(outputs.values())[:2]
     _seed_ompl(cfg.planner.seed)
     t0 = time.perf_counter()
     say(f"{cfg.path}: planner {cfg.planner.name}, time limit {cfg.planner.time_limit:g} s")
@@ -203,6 +209,10 @@ def cmd_plan(args) -> int:
         files[json_path] = (json.dumps(doc, indent=2) + "\n").encode()
     if png_path:  # rendered before anything is written
         files[png_path] = _picture(cfg, doc, tree=args.tree or cfg.output.tree, result=result)
+    if args.moveit:
+        from .export import moveit_yaml
+
+        files[args.moveit] = moveit_yaml(doc).encode()
     _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
     quality = result.grasps[0].quality if result.grasps else None
