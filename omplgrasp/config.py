@@ -573,14 +573,19 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
 
     # -- start ---------------------------------------------------------------------------
     start = raw.get("start")
-    if start is not None:
+    if start == "auto" or (isinstance(start, Mapping) and set(start) == {"near"}):
+        start = _auto_start(p, start, scale)
+    elif start is not None:
         limits = (MAX_CELLS / scale, MAX_CELLS / scale, MAX_ANGLE, MAX_CELLS / scale)
         if (
             not isinstance(start, (list, tuple))
             or len(start) != 4
             or not all(_is_number(v) and (not isinstance(v, float) or math.isfinite(v)) for v in start)
         ):
-            p.add(f"start: {_fmt(start)} must be [x, y, theta, d] (cells or metres, radians)")
+            p.add(
+                f"start: {_fmt(start)} must be [x, y, theta, d] (cells or metres, radians), auto, "
+                "or {near: [x, y, theta]}"
+            )
             start = None
         elif not all(abs(v) <= limit for v, limit in zip(start, limits)):
             unit = "cells" if scale == 1.0 else "m"
@@ -671,6 +676,24 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         approach,
         retreat,
     )
+
+
+def _auto_start(p: _Problems, start, scale: float):
+    """``start: auto`` (a free start nearest the image border) or ``{near: [x, y, theta]}``
+    (the free start nearest that home pose): ``("auto", None)`` or ``("auto", (x, y, theta))``,
+    resolved when the scene is built (:func:`omplgrasp.problem.find_start`)."""
+    if start == "auto":
+        return ("auto", None)
+    home = start["near"]
+    if (
+        not isinstance(home, (list, tuple))
+        or len(home) != 3
+        or not all(_finite(v, MAX_CELLS / scale) for v in home)
+        or abs(home[2]) > MAX_ANGLE
+    ):
+        p.add(f"start.near: {_fmt(home)} must be [x, y, theta], finite (cells or metres, radians)")
+        return None
+    return ("auto", (float(home[0]) * scale, float(home[1]) * scale, float(home[2])))
 
 
 def _translation(p: _Problems, raw, name: str) -> TranslationConfig:

@@ -23,7 +23,7 @@ import math
 import os
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -166,8 +166,11 @@ class PlanResult:
         return json.dumps(self.to_dict(), indent=indent)
 
 
-def plan(cfg: Config | str | os.PathLike, *, progress: Callable[[str], None] | None = None) -> PlanResult:
-    """Plan a grasp for a config (see :mod:`omplgrasp.config`), or the path of a config file.
+def plan(
+    cfg: Config | Mapping | str | os.PathLike, *, progress: Callable[[str], None] | None = None
+) -> PlanResult:
+    """Plan a grasp for a config (see :mod:`omplgrasp.config`), a mapping of its
+    sections, or the path of a config file.
 
     The clock of ``planner.time_limit`` starts after the compiled kernels are
     loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
@@ -227,14 +230,20 @@ def _quiet_ompl() -> Iterator[None]:
 
 
 def as_config(cfg) -> Config:
-    """A :class:`Config`, or the one loaded from a path; a :class:`ConfigError` otherwise."""
+    """A :class:`Config`, the one loaded from a path, or the one a mapping (as a YAML
+    config would read, paths relative to the working folder) describes; a
+    :class:`ConfigError` otherwise."""
     if isinstance(cfg, Config):
         return cfg
     if isinstance(cfg, (str, os.PathLike)):
         return load_config(cfg)
+    if isinstance(cfg, Mapping):
+        from .config import parse_config
+
+        return parse_config(dict(cfg))
     raise ConfigError(
-        f"plan: {type(cfg).__name__} is not a config; give a Config (omplgrasp.load_config, "
-        "omplgrasp.config.parse_config for a dict) or the path of a YAML config"
+        f"plan: {type(cfg).__name__} is not a config; give a Config (omplgrasp.load_config), "
+        "a mapping of config sections, or the path of a YAML config"
     )
 
 

@@ -251,20 +251,26 @@ def build_problem(
     scene = build_scene(cfg)
     gripper = build_gripper(cfg)
     if cfg.start is None:
-        raise PlanningError("start: missing; give [x, y, theta, d] (cells, radians)")
+        raise PlanningError(
+            "start: missing; give [x, y, theta, d] (cells, radians), auto or {near: [x, y, theta]}"
+        )
+    auto = cfg.start[0] == "auto"
     h, w = scene.shape
-    x, y = cfg.start[0], cfg.start[1]
-    if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
-        raise PlanningError(f"start: x, y = {x:g}, {y:g} lie outside the {w}x{h} grid; give a point on it")
+    if not auto:
+        x, y = cfg.start[0], cfg.start[1]
+        if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
+            raise PlanningError(
+                f"start: x, y = {x:g}, {y:g} lie outside the {w}x{h} grid; give a point on it"
+            )
     if gripper.max_opening >= max(h, w):
         raise SceneError(
             f"gripper.max_opening: {gripper.max_opening:g} cells does not fit the {w}x{h} grid; "
             "check gripper sizes and units"
         )
-    return GraspProblem(
+    problem = GraspProblem(
         scene,
         gripper,
-        start=cfg.start,
+        start=None if auto else cfg.start,
         connectivity=cfg.fields.connectivity,
         alpha=cfg.fields.alpha,
         beta=cfg.fields.beta,
@@ -275,3 +281,49 @@ def build_problem(
         else graspable_contour,
         stop=stop,
     )
+    if auto:
+        problem.set_start(find_start(problem, cfg.start[1]))
+    return problem
+
+
+#: At most this many positions are tried by :func:`find_start`.
+START_POSITIONS = 40_000
+#: Orientations tried by :func:`find_start`.
+START_ORIENTATIONS = 16
+
+
+def find_start(problem: GraspProblem, near=None) -> tuple[float, float, float, float]:
+    """A free start, fully open: the one nearest ``near = (x, y, theta)`` (cells,
+    radians; footprint travel), or else the one nearest the image border, among
+    the poses of a lattice (:data:`START_POSITIONS` positions, at least a cell
+    apart, :data:`START_ORIENTATIONS` orientations) whose centre the border
+    field reaches (free space connected to the target); a :class:`PlanningError`
+    when none is free."""
+    h, w = problem.scene.shape
+    step = max(1.0, math.sqrt(h * w / START_POSITIONS))
+    xs, ys = np.arange(0, w, step), np.arange(0, h, step)
+    gx, gy = (a.ravel() for a in np.meshgrid(xs, ys))
+    reached = problem.fields.border[np.round(gy).astype(int), np.round(gx).astype(int)] >= 0
+    gx, gy = gx[reached], gy[reached]
+    thetas = np.linspace(-math.pi, math.pi, START_ORIENTATIONS, endpoint=False)
+    n = len(gx)
+    poses = np.column_stack(
+        [
+            np.tile(gx, len(thetas)),
+            np.tile(gy, len(thetas)),
+            np.repeat(thetas, n),
+            np.full(n * len(thetas), float(problem.gripper.max_opening)),
+        ]
+    )
+    poses = poses[problem.collider.codes(poses, early=True) == 0]
+    if len(poses) == 0:
+        raise PlanningError(
+            "start: auto found no free start (every pose of a "
+            f"{step:.3g}-cell lattice, {START_ORIENTATIONS} orientations, fully open, collides); give one"
+        )
+    if near is not None:
+        dth = np.abs(np.remainder(poses[:, 2] - near[2] + math.pi, 2 * math.pi) - math.pi)
+        cost = np.hypot(poses[:, 0] - near[0], poses[:, 1] - near[1]) + problem.gripper.radius * dth
+    else:
+        cost = np.minimum.reduce([poses[:, 0], poses[:, 1], w - 1 - poses[:, 0], h - 1 - poses[:, 1]])
+    return tuple(float(v) for v in poses[int(np.argmin(cost))])

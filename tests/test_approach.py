@@ -102,3 +102,32 @@ def test_bad_approach_sections_are_named(section, expected):
     with pytest.raises(ConfigError) as info:
         parse_config({**BOX_CONFIG, **section})
     assert expected in str(info.value)
+
+
+@pytest.mark.parametrize("start", ["auto", {"near": [100, 100, 0.5]}])
+def test_start_auto_is_a_free_start_and_is_reported(start):
+    raw = {**BOX_CONFIG, "start": start}
+    problem = build_problem(parse_config(raw))
+    assert problem.start is not None and problem.collider.is_free(problem.start)
+    assert problem.start[3] == problem.gripper.max_opening
+    if isinstance(start, dict):  # near the home pose: within a few lattice steps of it
+        assert math.hypot(problem.start[0] - 100, problem.start[1] - 100) < 15
+    result = run_problem(problem, parse_config(raw))
+    assert result.solved and result.to_dict()["start"] == list(problem.start)
+    assert np.allclose(result.path[0], problem.start)
+
+
+@pytest.mark.parametrize(
+    "start, expected",
+    [({"near": [1, 2]}, "start.near: [1, 2] must be [x, y, theta]"), ("nowhere", "start: 'nowhere' must be")],
+)
+def test_bad_automatic_starts_are_named(start, expected):
+    with pytest.raises(ConfigError) as info:
+        parse_config({**BOX_CONFIG, "start": start})
+    assert expected in str(info.value)
+
+
+def test_plan_takes_a_mapping():
+    from omplgrasp.plan import plan
+
+    assert plan(BOX_CONFIG).solved

@@ -119,11 +119,15 @@ def test_plan_takes_a_path_and_refuses_what_is_not_a_config():
 
     res = plan(CONFIGS / "paper_fig3_over.yaml")
     assert res.solved
-    for bad in (None, {"scene": {}}, 5):
+    for bad in (None, 5, [1]):
         with pytest.raises(ConfigError, match="not a config"):
             plan(bad)
+    for bad in (None, {"scene": {}}, 5):
         with pytest.raises(PlanningError, match="not a Config"):
             build_problem(bad)
+    # a mapping is a config's sections, checked as a YAML config is
+    with pytest.raises(ConfigError, match="scene: needs one of scene.image"):
+        plan({"scene": {}})
 
 
 @pytest.mark.parametrize("args", [(None,), ({"scene": {}},), (CONFIGS / "paper_fig2.yaml", {1: 2})])
