@@ -678,6 +678,17 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     )
 
 
+def _mapping(p: _Problems, raw, name: str) -> Mapping:
+    """A section's mapping: empty (the defaults) when it is absent or, after adding
+    the problem, when it is not a mapping."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        p.add(f"{name}: must be a mapping of keys, got {_fmt(raw)}")
+        return {}
+    return raw
+
+
 def _auto_start(p: _Problems, start, scale: float):
     """``start: auto`` (a free start nearest the image border) or ``{near: [x, y, theta]}``
     (the free start nearest that home pose): ``("auto", None)`` or ``("auto", (x, y, theta))``,
@@ -698,13 +709,8 @@ def _auto_start(p: _Problems, start, scale: float):
 
 def _translation(p: _Problems, raw, name: str) -> TranslationConfig:
     """An ``approach`` or ``retreat`` section: ``{desired_distance, min_distance}`` (metres)."""
-    if raw is None:
-        return TranslationConfig()
-    if not isinstance(raw, Mapping):
-        p.add(f"{name}: must be a mapping of keys, got {_fmt(raw)}")
-        return TranslationConfig()
     out: dict = {}
-    for k, v in raw.items():
+    for k, v in _mapping(p, raw, name).items():
         if k in ("desired_distance", "min_distance"):
             x = _number(p, f"{name}.{k}", v, nonneg=True, hi=1000.0, unit=" m")
             if x is not None:
@@ -723,13 +729,8 @@ def _translation(p: _Problems, raw, name: str) -> TranslationConfig:
 
 def _camera(p: _Problems, raw) -> CameraConfig:
     """The ``camera`` section: ``{frame, transform: [[a, b, tx], [c, e, ty]], z}``."""
-    if raw is None:
-        return CameraConfig()
-    if not isinstance(raw, Mapping):
-        p.add(f"camera: must be a mapping of keys, got {_fmt(raw)}")
-        return CameraConfig()
     out: dict = {}
-    for k, v in raw.items():
+    for k, v in _mapping(p, raw, "camera").items():
         if k == "frame":
             if not isinstance(v, str) or not v.strip() or len(v) > 256:
                 p.add(f"camera.frame: {_fmt(v)} must be a frame name (a non-empty string)")
@@ -765,13 +766,8 @@ def _camera(p: _Problems, raw) -> CameraConfig:
 
 def _quality(p: _Problems, raw, scale: float) -> QualityConfig:
     """The ``quality`` section: ``{rank, noise: {xy, theta}, samples}``."""
-    if raw is None:
-        return QualityConfig()
-    if not isinstance(raw, Mapping):
-        p.add(f"quality: must be a mapping of keys, got {_fmt(raw)}")
-        return QualityConfig()
     out: dict = {}
-    for k, v in raw.items():
+    for k, v in _mapping(p, raw, "quality").items():
         if k == "rank":
             if not isinstance(v, str) or v not in RANKS:
                 p.add(f"quality.rank: {_fmt(v)} must be one of {', '.join(RANKS)}")

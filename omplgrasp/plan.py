@@ -18,6 +18,7 @@ says what was searched.
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import os
@@ -44,12 +45,28 @@ from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 
-__all__ = ["Grasp", "PlanResult", "plan", "run_problem", "verify_path"]
+__all__ = ["Grasp", "PlanResult", "Status", "plan", "run_problem", "verify_path"]
 
 SCHEMA = "omplgrasp.result/1"
 
+class Status(str, enum.Enum):
+    """The ``status`` of a result: a string too (``result.status == "timeout"``, JSON)."""
+
+    EXACT_SOLUTION = "exact_solution"  #: stable grasps and a verified path
+    TIMEOUT = "timeout"  #: the termination condition came first
+    EXHAUSTED = "exhausted"  #: a finite search found no grasp (not a proof)
+    INFEASIBLE = "infeasible"  #: proved: no grasp can be reached
+    INVALID_START = "invalid_start"  #: the planner found no valid start state
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
 #: Every ``status`` of a result (``approximate_solution`` is never produced).
-STATUSES = ("exact_solution", "timeout", "exhausted", "infeasible", "invalid_start")
+STATUSES = tuple(s.value for s in Status)
 
 
 @dataclass(frozen=True)
@@ -139,14 +156,19 @@ class PlanResult:
     #: the frame of the grasps' poses (``camera.frame``)
     frame: str = "image"
 
+    def __setattr__(self, name, value):
+        if name == "status":
+            value = Status(value)  # a status that is not one is a bug: ValueError
+        super().__setattr__(name, value)
+
     @property
     def solved(self) -> bool:
-        return self.status == "exact_solution" and bool(self.grasps)
+        return self.status == Status.EXACT_SOLUTION and bool(self.grasps)
 
     def to_dict(self) -> dict:
         out = {
             "schema": SCHEMA,
-            "status": self.status,
+            "status": self.status.value,
             "planner": self.planner,
             "scene": self.scene,
             "gripper": self.gripper,

@@ -209,7 +209,10 @@ def test_pipeline_is_an_ompl_planner(box_problem_cfg):
     assert isinstance(planner, TwoPhasePlanner)
     assert planner.getName() == res.planner == "TwoPhase[RRTConnect]"
     own = planner.path()
-    assert own.shape == res.path.shape and all(_same_q(a, b) for a, b in zip(own, res.path))
+    # the result leaves the planner's path for the straight approach from the pre-grasp (3 last states)
+    kept = len(res.path) - 3
+    assert 1 <= kept <= len(own) and all(_same_q(a, b) for a, b in zip(own[:kept], res.path[:kept]))
+    assert _same_q(own[-1], res.path[-1])
     assert planner.stats()["candidates"] > 0
 
 
