@@ -20,3 +20,12 @@ def box_scene():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """The compiled kernels loaded (or built, on a fresh install) once, before any test
+    runs against a time limit: a test's clock then measures planning only."""
+    from omplgrasp.warmup import warmup
+
+    return warmup()
