@@ -31,10 +31,12 @@ DISTANCES = 5
 
 @dataclass(frozen=True)
 class Approach:
-    """The pre-grasp of a grasp and the distance (metres) of its straight approach."""
+    """The pre-grasp of a grasp, the distance (metres) of its straight approach and
+    the least distance that was acceptable (``approach.min_distance``)."""
 
     pre_grasp: tuple[float, float, float, float]
     distance_m: float
+    min_distance_m: float
 
     def entry(self, q) -> tuple[float, float, float, float]:
         """The end of the approach: the grasp centre at the pre-grasp's opening."""
@@ -64,7 +66,7 @@ def pre_grasp(problem, frame: RobotFrame, q, desired_m: float, min_m: float) -> 
             pre = (x - back * v[0], y - back * v[1], theta, opening)
             entry = (x, y, theta, opening)
             if problem.collider.is_free(pre) and _free(problem, pre, entry) and _free(problem, entry, q):
-                return Approach(tuple(float(c) for c in pre), float(dist))
+                return Approach(tuple(float(c) for c in pre), float(dist), float(min_m))
     return None
 
 

@@ -41,6 +41,7 @@ from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
 from .grasp import GraspCheck
 from .motion import verify_path
+from .ompl.space import motion_distances
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
@@ -48,6 +49,7 @@ from .quality import Quality, QualityModel
 __all__ = ["Grasp", "PlanResult", "Status", "plan", "run_problem", "verify_path"]
 
 SCHEMA = "omplgrasp.result/1"
+
 
 class Status(str, enum.Enum):
     """The ``status`` of a result: a string too (``result.status == "timeout"``, JSON)."""
@@ -89,7 +91,6 @@ class Grasp:
     approach: Approach | None = None
     pre_grasp_width_m: float | None = None
     retreat: tuple[float, float] | None = None  # (desired, min) metres
-    approach_min_m: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -119,7 +120,7 @@ class Grasp:
             "pre_grasp_approach": {
                 "direction": [1.0, 0.0, 0.0],
                 "desired_distance": self.approach.distance_m,
-                "min_distance": self.approach_min_m,
+                "min_distance": self.approach.min_distance_m,
             },
             "post_grasp_retreat": {
                 "direction": [-1.0, 0.0, 0.0],
@@ -414,34 +415,32 @@ def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp,
     paths = []
     if len(solution) and same_q(solution[-1], grasp.q):
         paths.append(solution)
-    tree_paths = []
-    if isinstance(planner, PotentialBestFirst) and found.node >= 0:
+    tree = isinstance(planner, PotentialBestFirst) and found.node >= 0
+    if tree:
         path = planner.path_to(found.node)
         if planner.params().get("shortcut", True):
             path = planner.shortcut_path(path)
         paths.append(path)
-        if grasp.approach is not None:
-            tree_paths = _tree_paths_near(planner, grasp.approach.pre_grasp)
     for path in paths:
         if grasp.approach is None:
             routed = path
-        else:
-            routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, tree_paths)
+        else:  # the tree's paths are made only if the path has no state that reaches the pre-grasp
+            near = _tree_paths_near(planner, grasp.approach.pre_grasp) if tree else ()
+            routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, near)
         if routed is not None and verify_path(problem, routed) < 0:
             return routed
     return None
 
 
-def _tree_paths_near(planner, q, k: int = 8) -> list[np.ndarray]:
-    """The tree paths of the paper's planner to its ``k`` nodes nearest ``q``."""
+#: Cells per radian of the nearness of a tree node to a pre-grasp (:func:`_tree_paths_near`).
+TREE_YAW_WEIGHT = 10.0
+
+
+def _tree_paths_near(planner, q, k: int = 8) -> Iterator[np.ndarray]:
+    """The tree paths of the paper's planner to its ``k`` nodes nearest ``q``, made as they are asked for."""
     states, _ = planner.search_tree()
-    if len(states) == 0:
-        return []
-    dq = states - np.asarray(q, float)
-    dq[:, 2] = np.remainder(dq[:, 2] + math.pi, 2 * math.pi) - math.pi
-    dist = np.hypot(dq[:, 0], dq[:, 1]) + 10.0 * np.abs(dq[:, 2]) + 0.5 * np.abs(dq[:, 3])
-    near = np.argsort(dist)[:k]
-    return [planner.path_to(int(i)) for i in near]
+    for i in np.argsort(motion_distances(states, q, TREE_YAW_WEIGHT))[:k]:
+        yield planner.path_to(int(i))
 
 
 def _no_grasp(planner, kind) -> tuple[str, str]:
@@ -485,10 +484,10 @@ def _remaining(cfg: Config, t0: float) -> float:
 def _grasp(
     problem: GraspProblem,
     check: GraspCheck,
-    quality: Quality | None = None,
-    frame: RobotFrame | None = None,
-    approach: Approach | None = None,
-    cfg: Config | None = None,
+    quality: Quality,
+    frame: RobotFrame,
+    approach: Approach | None,
+    cfg: Config,
 ) -> Grasp:
     f1, f2, palm = problem.gripper.polygons(check.q)
     return Grasp(
@@ -500,14 +499,11 @@ def _grasp(
         palm=tuple(map(tuple, palm)),
         contacts=check.contacts,
         quality=quality,
-        pose=None if frame is None else frame.pose(check.q),
-        width_m=None if frame is None else frame.width_m(check.q),
+        pose=frame.pose(check.q),
+        width_m=frame.width_m(check.q),
         approach=approach,
-        pre_grasp_width_m=None if approach is None or frame is None else frame.width_m(approach.pre_grasp),
-        retreat=None if cfg is None else (cfg.retreat.desired_distance, cfg.retreat.min_distance),
-        approach_min_m=None
-        if cfg is None or approach is None
-        else min(cfg.approach.min_distance, approach.distance_m),
+        pre_grasp_width_m=None if approach is None else frame.width_m(approach.pre_grasp),
+        retreat=(cfg.retreat.desired_distance, cfg.retreat.min_distance),
     )
 
 

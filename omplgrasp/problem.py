@@ -26,7 +26,7 @@ from .grasp import GraspChecker
 from .gripper import Gripper
 from .ompl.goal import StableGraspGoal
 from .ompl.objective import PotentialObjective
-from .ompl.space import GraspSpace
+from .ompl.space import GraspSpace, motion_distances
 from .ompl.validity import GridMotionValidator, GridValidityChecker
 from .potential import Potential
 from .scene import Scene
@@ -321,9 +321,9 @@ def find_start(problem: GraspProblem, near=None) -> tuple[float, float, float, f
             "start: auto found no free start (every pose of a "
             f"{step:.3g}-cell lattice, {START_ORIENTATIONS} orientations, fully open, collides); give one"
         )
-    if near is not None:
-        dth = np.abs(np.remainder(poses[:, 2] - near[2] + math.pi, 2 * math.pi) - math.pi)
-        cost = np.hypot(poses[:, 0] - near[0], poses[:, 1] - near[1]) + problem.gripper.radius * dth
+    if near is not None:  # every pose is fully open: the opening adds nothing
+        home = (near[0], near[1], near[2], float(problem.gripper.max_opening))
+        cost = motion_distances(poses, home, problem.gripper.radius)
     else:
         cost = np.minimum.reduce([poses[:, 0], poses[:, 1], w - 1 - poses[:, 0], h - 1 - poses[:, 1]])
     return tuple(float(v) for v in poses[int(np.argmin(cost))])

@@ -27,6 +27,9 @@ import cv2
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .motion import motions_free
+from .ompl.space import wrap_angle
+
 __all__ = [
     "Quality",
     "QualityModel",
@@ -215,15 +218,13 @@ class QualityModel:
         """The fraction of perturbed closings from around ``q`` that end stable and free."""
         if self.samples == 0:
             return None
-        from .motion import motions_free
-
         x, y, theta, d = (float(v) for v in q)
         n = self._noise
         pre = np.column_stack(
             [
                 x + n[:, 0],
                 y + n[:, 1],
-                np.remainder(theta + n[:, 2] + math.pi, 2 * math.pi) - math.pi,
+                wrap_angle(theta + n[:, 2]),
                 np.full(len(n), self.open_width(d)),
             ]
         )

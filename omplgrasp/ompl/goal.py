@@ -14,7 +14,7 @@ from ompl import base as ob
 
 from ..grasp import GraspChecker
 from ..potential import Potential
-from .space import GraspSpace
+from .space import GraspSpace, wrap_angle
 
 __all__ = ["StableGraspGoal", "pregrasp_goal", "PathLengthObjective"]
 
@@ -61,6 +61,14 @@ def pregrasp_goal(
         grasp_space.set_state(s, q)
         goal.addState(s)
     return goal
+
+
+def reached_pregrasp(pregrasps: Sequence[Sequence[float]], q) -> int:
+    """The index of the pre-grasp a path of a :func:`pregrasp_goal` reached, its
+    end being ``q``: the nearest (sum of the coordinates' differences, angles wrapped)."""
+    diff = np.asarray(pregrasps, float) - np.asarray(q, float)
+    diff[:, 2] = wrap_angle(diff[:, 2])
+    return int(np.argmin(np.abs(diff).sum(axis=1)))
 
 
 class PathLengthObjective(ob.OptimizationObjective):

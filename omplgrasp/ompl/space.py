@@ -108,10 +108,11 @@ class GraspSpace:
         s0 = state[0]
         return (s0.getX(), s0.getY(), s0.getYaw(), state[1][0])
 
-    def state(self, si, q):
-        """A new OMPL state (owned by Python; never free it) set to ``q``."""
+    @staticmethod
+    def state(si, q):
+        """A new OMPL state of ``si`` (owned by Python; never free it) set to ``q``."""
         s = si.allocState()
-        self.set_state(s, q)
+        GraspSpace.set_state(s, q)
         return s
 
     @staticmethod
@@ -154,6 +155,15 @@ def motion_distance(gs: GraspSpace, q1, q2) -> float:
     dx, dy = q2[0] - q1[0], q2[1] - q1[1]
     dth = abs(float(wrap_angle(q2[2] - q1[2])))
     return math.hypot(dx, dy) + gs.yaw_weight * dth + gs.d_weight * abs(q2[3] - q1[3])
+
+
+def motion_distances(qs, q, yaw_weight: float, d_weight: float = 0.5) -> np.ndarray:
+    """:func:`motion_distance` from each row of ``qs`` (N, 4) to ``q``, with the
+    space's weights given (``yaw_weight`` cells per radian, ``d_weight`` per cell of opening)."""
+    dq = np.asarray(qs, float) - np.asarray(q, float)
+    return (
+        np.hypot(dq[:, 0], dq[:, 1]) + yaw_weight * np.abs(wrap_angle(dq[:, 2])) + d_weight * np.abs(dq[:, 3])
+    )
 
 
 def segment_lengths(si) -> np.ndarray:

@@ -21,8 +21,7 @@ from scipy.spatial import cKDTree
 from .. import motion
 from ..candidates import enumerate_lattice, lattice_size
 from ..feasibility import MAX_POSES
-from ..ompl.space import GraspSpace
-from . import lattice
+from ..ompl.space import GraspSpace, motion_distances
 
 __all__ = ["BestGraspPhase"]
 
@@ -47,8 +46,6 @@ class BestGraspPhase:
         self._enum_full = False  # that lattice has at least 36 orientations
         self._enum_text = ""
         self._joined: set[int] = set()
-        #: the search has found no grasp itself (the phase runs for want of one)
-        self.rescue = False
 
     def enumeration(self, ptc):
         """The stable grasps of a lattice over the whole target, ranked by focus
@@ -81,12 +78,14 @@ class BestGraspPhase:
             self.stats["best_candidates"] = len(enum.candidates)
         return self._enum
 
-    def best_grasps(self, ptc) -> None:
+    def best_grasps(self, ptc, *, rescue: bool = False) -> None:
         """The best-grasp phase: join the lattice's grasps nearer the focus point
         than the best grasp found (all of them before the first) to the tree.
 
         They are tried best first, at most ``best_tries`` per call, each once
         it has joined; one that does not join now may later, from a larger tree.
+        With ``rescue`` (the search has found no grasp itself) RRTConnect from
+        the start then reaches for the pre-grasps that did not join.
         """
         cands = self.enumeration(ptc)
         best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
@@ -104,7 +103,7 @@ class BestGraspPhase:
             if self.join(cands[i], near):
                 self._joined.add(i)
                 self.stats["best_joined"] += 1
-        if self.rescue and self.par["connect_time"] > 0:
+        if rescue and self.par["connect_time"] > 0:
             # the search has found no grasp itself: RRTConnect from the start,
             # the best few pre-grasps first (it returns the first one it reaches), then the
             # others; then again for those better than the one reached
@@ -133,14 +132,14 @@ class BestGraspPhase:
         (``ompl.util.RNG.setSeed``, as the command line and the benchmark do)."""
         from ompl import geometric as og
 
-        from ..ompl.goal import pregrasp_goal
+        from ..ompl.goal import pregrasp_goal, reached_pregrasp
 
         cands = cands[: self.par["best_tries"]]
         if not cands:
             return False
         si = self.p._si
         ss = og.SimpleSetup(si)
-        ss.setStartState(self._state(si, self.q0))
+        ss.setStartState(GraspSpace.state(si, self.q0))
         ss.setGoal(pregrasp_goal(si, GraspSpace, [c.pregrasp for c in cands]))
         ss.setPlanner(og.RRTConnect(si))
         limit = ob.timedPlannerTerminationCondition(seconds)
@@ -151,10 +150,7 @@ class BestGraspPhase:
         if not pdef.hasExactSolution():
             return False
         path = GraspSpace.path_to_array(pdef.getSolutionPath())
-        pres = np.array([c.pregrasp for c in cands])
-        diff = pres - path[-1]
-        diff[:, 2] = lattice.wrap_all(np.ascontiguousarray(diff[:, 2]))
-        cand = cands[int(np.argmin(np.abs(diff).sum(axis=1)))]
+        cand = cands[reached_pregrasp([c.pregrasp for c in cands], path[-1])]
         chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
         chain = np.ascontiguousarray(chain)
         if motion.path_free(*self.p._fargs(), chain) >= 0:
@@ -165,12 +161,6 @@ class BestGraspPhase:
         self.record_grasp(self.add(chain[-1], node), cand.grasp)
         self.stats["best_joined"] += 1
         return True
-
-    @staticmethod
-    def _state(si, q):
-        state = si.allocState()
-        GraspSpace.set_state(state, q)
-        return state
 
     def _worst(self) -> float:
         return max(g.focus_distance for g in self.p._grasps)
@@ -217,9 +207,7 @@ class BestGraspPhase:
         k = min(len(nodes), 4 * JOIN_NEIGHBOURS)
         _, idx = kd.query(target[:2], k=k)
         near = nodes[np.atleast_1d(idx)]
-        dq = self.tree.q[near] - target
-        dist = np.hypot(dq[:, 0], dq[:, 1]) + self.p._radius * np.abs(lattice.wrap_all(dq[:, 2]))
-        dist += 0.5 * np.abs(dq[:, 3])
+        dist = motion_distances(self.tree.q[near], target, self.p._radius)
         for i in near[np.argsort(dist)[:JOIN_NEIGHBOURS]]:
             if self.p.motion_free(self.tree.q[i], target):
                 return int(i)

@@ -737,9 +737,7 @@ class _Search(BestGraspPhase):
                     # (again after twice as many expansions, so that the search keeps most of the time)
                     since = counters[lattice.C_EXP]
                     join_after *= 2
-                    self.rescue = True
-                    self.best_grasps(ptc)
-                    self.rescue = False
+                    self.best_grasps(ptc, rescue=True)
                     if self._enum is not None and not self._enum and self._enum_full:
                         done = self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
                         self.p._reason = (

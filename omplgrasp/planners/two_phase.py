@@ -30,7 +30,7 @@ from ..candidates import Candidate, enumerate_lattice
 from ..errors import PlanningError
 from ..grasp import GraspChecker
 from ..motion import path_free
-from ..ompl.goal import PathLengthObjective, pregrasp_goal
+from ..ompl.goal import PathLengthObjective, pregrasp_goal, reached_pregrasp
 from ..ompl.objective import PotentialObjective
 from ..ompl.space import GraspSpace
 from ..ompl.validity import GridValidityChecker
@@ -185,10 +185,7 @@ class TwoPhasePlanner(ob.Planner):
             )
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         approach = gs.path_to_array(inner_pdef.getSolutionPath())
-        pres = np.array([c.pregrasp for c in chosen])
-        diff = pres - approach[-1]
-        diff[:, 2] = (diff[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        cand = chosen[int(np.argmin(np.abs(diff).sum(axis=1)))]
+        cand = chosen[reached_pregrasp([c.pregrasp for c in chosen], approach[-1])]
         path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
         t = gripper.templates
         closing = np.ascontiguousarray(path[-2:])
