@@ -56,7 +56,7 @@ def pre_grasp(problem, frame: RobotFrame, q, desired_m: float, min_m: float) -> 
     ``min_m`` metres is free (see the module docstring)."""
     x, y, theta, d = (float(v) for v in q)
     v = np.array([-math.sin(theta), math.cos(theta)])
-    metres_per_cell = float(np.linalg.norm(frame.linear @ v))
+    metres_per_cell = float(np.linalg.norm(frame.jacobian(x, y) @ v))
     top = float(problem.gripper.max_opening)
     openings = sorted({min(top, d + extra) for extra in OPENINGS} | {top})
     openings = [o for o in openings if o > d] or [d]

@@ -27,7 +27,9 @@ import os
 import re
 import reprlib
 import stat
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -199,6 +201,58 @@ class Config:
 
     def with_planner(self, name: str, **changes) -> Config:
         return replace(self, planner=replace(self.planner, name=name, **changes))
+
+
+#: Metres per cell while the config being built is in metres (see :func:`shown`).
+_METRES_PER_CELL: ContextVar[float | None] = ContextVar("omplgrasp_metres_per_cell", default=None)
+
+
+@contextmanager
+def in_user_units(cfg: Config) -> Iterator[None]:
+    """Messages inside speak the units of ``cfg`` (:func:`shown`)."""
+    token = _METRES_PER_CELL.set(cfg.scene.resolution_m if cfg.units == "m" else None)
+    try:
+        yield
+    finally:
+        _METRES_PER_CELL.reset(token)
+
+
+def shown(*cells: float, unit: bool = True) -> str:
+    """Lengths or coordinates (cells) as the config gives them, for messages:
+    ``"30, 20"`` (cells), or ``"0.03, 0.02 m"`` inside :func:`in_user_units` of a
+    config in metres (without the ``" m"`` when ``unit`` is False)."""
+    r = _METRES_PER_CELL.get()
+    if r is None:
+        return ", ".join(f"{float(c):g}" for c in cells)
+    text = ", ".join(f"{float(c) * r:.6g}" for c in cells)
+    return f"{text} m" if unit else text
+
+
+def shown_point(x: float, y: float) -> str:
+    """A point (cells) for messages: ``"[30, 20]"`` or, in metres, ``"[0.03, 0.02] m"``."""
+    text = f"[{shown(x, y, unit=False)}]"
+    return f"{text} m" if _METRES_PER_CELL.get() is not None else text
+
+
+def shown_q(q) -> str:
+    """A configuration ``(x, y, theta, d)`` (cells, radians) for messages:
+    ``"[30, 20, 0, 40]"`` or, in metres, ``"[0.03, 0.02, 0, 0.04] (m, rad)"``."""
+    x, y, theta, d = (float(v) for v in q)
+    text = f"[{shown(x, y, unit=False)}, {theta:g}, {shown(d, unit=False)}]"
+    return f"{text} (m, rad)" if _METRES_PER_CELL.get() is not None else text
+
+
+def shown_length(v: float) -> str:
+    """A length (cells) for messages: ``"30 cells"`` or, in metres, ``"0.03 m"``."""
+    return shown(v) if _METRES_PER_CELL.get() is not None else f"{float(v):g} cells"
+
+
+def shown_size(w: float, h: float) -> str:
+    """``""`` or, inside :func:`in_user_units` of a config in metres, the grid's
+    size in metres (``" (0.1 x 0.08 m)"``), to follow a size in cells."""
+    if _METRES_PER_CELL.get() is None:
+        return ""
+    return f" ({shown(w, unit=False)} x {shown(h)})"
 
 
 SECTIONS = {
@@ -728,7 +782,7 @@ def _translation(p: _Problems, raw, name: str) -> TranslationConfig:
 
 
 def _camera(p: _Problems, raw) -> CameraConfig:
-    """The ``camera`` section: ``{frame, transform: [[a, b, tx], [c, e, ty]], z}``."""
+    """The ``camera`` section: ``{frame, transform: [[a, b, tx], [c, e, ty]] or 3 x 3, z}``."""
     out: dict = {}
     for k, v in _mapping(p, raw, "camera").items():
         if k == "frame":
@@ -740,19 +794,20 @@ def _camera(p: _Problems, raw) -> CameraConfig:
             rows = v if isinstance(v, (list, tuple)) else None
             ok = (
                 rows is not None
-                and len(rows) == 2
+                and len(rows) in (2, 3)
                 and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in rows)
                 and all(_is_number(x) and _finite(x, 1e12) for r in rows for x in r)
             )
             if not ok:
                 p.add(
-                    f"camera.transform: {_fmt(v)} must be [[a, b, tx], [c, e, ty]], six finite numbers "
-                    "(pixel x, y to metres)"
+                    f"camera.transform: {_fmt(v)} must be [[a, b, tx], [c, e, ty]] (pixel x, y to "
+                    "metres) or a 3 x 3 homography of the table plane, finite numbers"
                 )
                 continue
-            (a, b, _), (c, e, _) = rows
-            if not abs(a * e - b * c) > 0:
-                p.add(f"camera.transform: {_fmt(v)} maps the image to a line (a e - b c = 0)")
+            (a, b, c), (d, e, f), (g, h, i) = [*rows, *([[0, 0, 1]] if len(rows) == 2 else [])]
+            if not abs(a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)) > 0:
+                what = "a e - b c = 0" if len(rows) == 2 else "its determinant is 0"
+                p.add(f"camera.transform: {_fmt(v)} maps the image to a line ({what})")
                 continue
             out["transform"] = tuple(tuple(float(x) for x in r) for r in rows)
         elif k == "z":

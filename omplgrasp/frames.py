@@ -3,8 +3,9 @@
 A planar grasp ``q = (x, y, theta, d)`` in image cells becomes a 6-D pose in
 the frame the ``camera`` section names: the pixel ``(x, y)`` maps to the
 frame's ``(X, Y)`` (metres) by the affine ``transform`` ``[[a, b, tx], [c, e,
-ty]]``, and the gripper frame's origin sits at height ``z``.  With ``A`` the
-linear part, the approach axis is ``A v`` and the closing axis ``A u``
+ty]]`` or by a homography of the table plane (three rows), and the gripper
+frame's origin sits at height ``z``.  With ``A`` the linear part (the map's
+Jacobian at the grasp centre, for a homography), the approach axis is ``A v`` and the closing axis ``A u``
 (normalised; ``u = (cos theta, sin theta)`` from finger 1 to finger 2, ``v =
 (-sin theta, cos theta)`` towards the fingertips), and the orientation is the
 rotation whose columns are the approach axis, the closing axis and their
@@ -28,10 +29,16 @@ __all__ = ["RobotFrame", "rotation_quaternion"]
 
 @dataclass(frozen=True)
 class RobotFrame:
-    """The pixel-to-frame map of a scene: ``frame`` name, ``transform`` (2 x 3), ``z``."""
+    """The pixel-to-frame map of a scene: ``frame`` name, ``transform`` and ``z``.
+
+    ``transform`` is the config's matrix: two rows ``[[a, b, tx], [c, e, ty]]``
+    (affine) or three (a homography of the table plane, ``(X w, Y w, w) = H
+    (x, y, 1)``).  Directions and lengths at a pixel use the map's Jacobian
+    there (:meth:`jacobian`), the same everywhere for an affine map.
+    """
 
     frame: str
-    transform: tuple[tuple[float, float, float], tuple[float, float, float]]
+    transform: tuple[tuple[float, float, float], ...]
     z: float = 0.0
 
     @classmethod
@@ -50,22 +57,43 @@ class RobotFrame:
         return cls(camera.frame, camera.transform, float(camera.z))
 
     @property
-    def linear(self) -> np.ndarray:
-        return np.array([row[:2] for row in self.transform], float)
+    def matrix(self) -> np.ndarray:
+        """The 3 x 3 homogeneous matrix (last row ``[0, 0, 1]`` for an affine map)."""
+        rows = [list(r) for r in self.transform]
+        if len(rows) == 2:
+            rows.append([0.0, 0.0, 1.0])
+        return np.array(rows, float)
 
     @property
-    def offset(self) -> np.ndarray:
-        return np.array([row[2] for row in self.transform], float)
+    def is_affine(self) -> bool:
+        return len(self.transform) == 2 or tuple(self.transform[2]) == (0.0, 0.0, 1.0)
+
+    def horizon_problem(self, shape: tuple[int, int]) -> str | None:
+        """Why the map is not one of the table plane seen in an image of
+        ``shape`` (H, W): the homography's horizon (``w = 0``) crosses the
+        image, or the map is singular there; None when it is fine."""
+        h, w = shape
+        corners = np.array([[-0.5, -0.5, 1], [w - 0.5, -0.5, 1], [-0.5, h - 0.5, 1], [w - 0.5, h - 0.5, 1]])
+        ws = corners @ self.matrix[2]
+        if not (np.all(ws > 0) or np.all(ws < 0)):
+            return "puts the horizon (w = 0) inside the image; give the homography of the table plane"
+        return None
 
     def point(self, x: float, y: float) -> tuple[float, float]:
         """The frame's ``(X, Y)`` (metres) of the pixel ``(x, y)``."""
-        X, Y = self.linear @ np.array([x, y], float) + self.offset
-        return float(X), float(Y)
+        X, Y, w = self.matrix @ np.array([x, y, 1.0])
+        return float(X / w), float(Y / w)
+
+    def jacobian(self, x: float, y: float) -> np.ndarray:
+        """The 2 x 2 derivative of :meth:`point` at the pixel ``(x, y)`` (metres per cell)."""
+        H = self.matrix
+        X, Y, w = H @ np.array([x, y, 1.0])
+        return (H[:2, :2] - np.outer([X / w, Y / w], H[2, :2])) / w
 
     def pose(self, q) -> dict:
         """The ``pose`` record of a grasp at ``q = (x, y, theta, d)``."""
         x, y, theta, _ = (float(v) for v in q)
-        A = self.linear
+        A = self.jacobian(x, y)
         u = np.array([math.cos(theta), math.sin(theta)])
         v = np.array([-math.sin(theta), math.cos(theta)])
         approach = _unit(A @ v)
@@ -80,9 +108,13 @@ class RobotFrame:
         }
 
     def width_m(self, q) -> float:
-        """The opening ``d`` in metres of the frame: ``d |A u|``."""
-        theta, d = float(q[2]), float(q[3])
-        return float(d * np.linalg.norm(self.linear @ np.array([math.cos(theta), math.sin(theta)])))
+        """The opening ``d`` in metres of the frame: the distance between the
+        images of the two finger faces' centres (``d |A u|`` for an affine map)."""
+        x, y, theta, d = (float(v) for v in q)
+        half = 0.5 * d * np.array([math.cos(theta), math.sin(theta)])
+        a = np.array(self.point(x - half[0], y - half[1]))
+        b = np.array(self.point(x + half[0], y + half[1]))
+        return float(np.linalg.norm(b - a))
 
 
 def _unit(w: np.ndarray) -> np.ndarray:

@@ -18,10 +18,11 @@ from ompl import geometric as og
 
 from .candidates import enumerate_lattice, lattice_size
 from .collision import Footprint, GridCollider
-from .config import Config
-from .errors import PlanningError, SceneError
+from .config import Config, in_user_units, shown_length, shown_point, shown_q, shown_size
+from .errors import ConfigError, PlanningError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .fields import border_field, focus_field
+from .frames import RobotFrame
 from .grasp import GraspChecker
 from .gripper import Gripper
 from .ompl.goal import StableGraspGoal
@@ -222,9 +223,8 @@ class GraspProblem:
             raise PlanningError(f"start: [{shown}] must be four finite numbers [x, y, theta, d]")
         code = self.collider.code(q)
         if code != Footprint.FREE:
-            shown = ", ".join(f"{v:g}" for v in q)
             raise PlanningError(
-                f"start: [{shown}] {_START_REASON[code]} ({code.name}); move it into free space"
+                f"start: {shown_q(q)} {_START_REASON[code]} ({code.name}); move it into free space"
             )
         self.start = q
         self.ss.setStartState(self.grasp_space.state(self.si, q))
@@ -248,7 +248,17 @@ def build_problem(
         raise PlanningError(
             f"build_problem: {type(cfg).__name__} is not a Config; load one with omplgrasp.load_config"
         )
+    with in_user_units(cfg):
+        return _build_problem(cfg, graspable_contour, stop)
+
+
+def _build_problem(
+    cfg: Config, graspable_contour: bool | None, stop: Callable[[], bool] | None
+) -> GraspProblem:
     scene = build_scene(cfg)
+    horizon = RobotFrame.of(cfg.camera, scene.resolution_m).horizon_problem(scene.shape)
+    if horizon is not None:
+        raise ConfigError(f"camera.transform: {horizon}")
     gripper = build_gripper(cfg)
     if cfg.start is None:
         raise PlanningError(
@@ -260,12 +270,13 @@ def build_problem(
         x, y = cfg.start[0], cfg.start[1]
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise PlanningError(
-                f"start: x, y = {x:g}, {y:g} lie outside the {w}x{h} grid; give a point on it"
+                f"start: x, y = {shown_point(x, y)} lie outside the {w}x{h} grid{shown_size(w, h)}; "
+                "give a point on it"
             )
     if gripper.max_opening >= max(h, w):
         raise SceneError(
-            f"gripper.max_opening: {gripper.max_opening:g} cells does not fit the {w}x{h} grid; "
-            "check gripper sizes and units"
+            f"gripper.max_opening: {shown_length(gripper.max_opening)} does not fit the {w}x{h} grid"
+            f"{shown_size(w, h)}; check gripper sizes and units"
         )
     problem = GraspProblem(
         scene,

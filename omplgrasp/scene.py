@@ -26,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .config import MAX_CELLS, file_problem
+from .config import MAX_CELLS, file_problem, shown_point, shown_size
 from .errors import SceneError
 from .fields import border_cells
 
@@ -111,7 +111,7 @@ class Scene:
             c, r = int(round(x)), int(round(y))
             if not (0 <= r < h and 0 <= c < w) or not self.target[r, c]:
                 raise SceneError(
-                    f"scene.focus: point [{x:g}, {y:g}] is not on the target; "
+                    f"scene.focus: point {shown_point(x, y)} is not on the target; "
                     "give a point inside the target's outline"
                 )
         if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
@@ -671,7 +671,8 @@ def select_component(labels: np.ndarray, select) -> int:
                 raise SceneError(f"scene.target.point: {value!r} must be [x, y]") from None
             _check_points(np.array([x, y]), "scene.target.point", "point")
             if not (0 <= round(x) < w and 0 <= round(y) < h):
-                raise SceneError(f"scene.target.point: [{x:g}, {y:g}] lies outside the {w}x{h} image")
+                size = f"{w}x{h} image{shown_size(w, h)}"
+                raise SceneError(f"scene.target.point: {shown_point(x, y)} lies outside the {size}")
             return _nearest_component(labels, x, y)
     raise SceneError(
         f"scene.target: {select!r} must be select: center | largest, or label: N, or point: [x, y]"

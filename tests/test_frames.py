@@ -103,7 +103,8 @@ def test_default_frame_is_the_image_in_metres():
     [
         ({"transform": [[1, 0], [0, 1]]}, "camera.transform: "),
         ({"transform": [[0.001, 0.002, 0], [0.002, 0.004, 0]]}, "maps the image to a line"),
-        ({"transform": [[0.001, 0, "a"], [0, 0.001, 0]]}, "six finite numbers"),
+        ({"transform": [[0.001, 0, "a"], [0, 0.001, 0]]}, "or a 3 x 3 homography"),
+        ({"transform": [[1, 0, 0], [0, 1, 0], [1, 0, 0]]}, "its determinant is 0"),
         ({"frame": ""}, "camera.frame: '' must be a frame name"),
         ({"z": float("nan")}, "camera.z: nan must be a finite number"),
         ({"frames": "x"}, "camera.frames: unknown key; did you mean 'frame'?"),
@@ -132,3 +133,71 @@ def test_target_point_follows_the_units():
     }
     assert px.scene.target == {"point": [90.0, 90.0]}
     assert parse_config(m).scene.target == {"point": pytest.approx([90.0, 90.0])}
+
+
+def _homography() -> np.ndarray:
+    """A camera looking at the table at a slant: a rotation and scale, then perspective."""
+    r, a = 0.001, math.radians(20)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[r * c, -r * s, 0.2], [r * s, r * c, -0.1], [0.0004, 0.0002, 1.0]])
+
+
+def test_homography_maps_points_and_directions_through_its_jacobian():
+    H = _homography()
+    frame = RobotFrame("table", tuple(tuple(row) for row in H), 0.02)
+    q = (60, 40, 0.4, 30)
+
+    def project(x, y):
+        X, Y, w = H @ (x, y, 1.0)
+        return np.array([X / w, Y / w])
+
+    pose = frame.pose(q)
+    assert pose["position"] == pytest.approx([*project(60, 40), 0.02])
+    # directions: finite differences of the projection at the grasp centre
+    u = np.array([math.cos(0.4), math.sin(0.4)])
+    v = np.array([-math.sin(0.4), math.cos(0.4)])
+    h = 1e-4
+    for key, w in (("closing", u), ("approach", v)):
+        along = project(*(np.array([60, 40]) + h * w)) - project(*(np.array([60, 40]) - h * w))
+        assert pose[key][:2] == pytest.approx(along / np.linalg.norm(along), abs=1e-6)
+    assert np.linalg.det(_columns(pose["orientation"])) == pytest.approx(1.0)
+    # the width is the distance between the images of the two finger faces
+    ends = [project(*(np.array([60, 40]) + t * 15 * u)) for t in (-1, 1)]
+    assert frame.width_m(q) == pytest.approx(float(np.linalg.norm(ends[1] - ends[0])))
+    # an affine matrix written with three rows is the affine map
+    affine = RobotFrame("t", ((0.002, 0, 0.1), (0, 0.002, 0.2), (0, 0, 1)))
+    assert affine.is_affine and affine.jacobian(5, 7) == pytest.approx(0.002 * np.eye(2))
+
+
+def test_plan_with_a_homography_camera():
+    H = _homography()
+    doc = plan(parse_config({**BOX_CONFIG, "camera": {"frame": "table", "transform": H.tolist()}})).to_dict()
+    g = doc["grasps"][0]
+    X, Y, w = H @ (g["q"][0], g["q"][1], 1.0)
+    assert g["pose"]["frame"] == "table" and g["pose"]["position"][:2] == pytest.approx([X / w, Y / w])
+    assert g["pre_grasp"] is not None and g["width_m"] > 0
+
+
+def test_homography_whose_horizon_crosses_the_image_is_refused():
+    # w = 1 - x / 60 changes sign at x = 60, inside the 120-cell-wide scene
+    H = [[0.001, 0, 0], [0, 0.001, 0], [-1 / 60, 0, 1]]
+    with pytest.raises(ConfigError, match="camera.transform: puts the horizon"):
+        plan(parse_config({**BOX_CONFIG, "camera": {"transform": H}}))
+
+
+def test_messages_speak_the_config_units():
+    m = {
+        "units": "m",
+        "scene": {
+            "polygons": {"shape": [120, 120], "target": [[0.05, 0.05], [0.07, 0.05], [0.07, 0.07], [0.05, 0.07]]},
+            "focus": [[0.01, 0.01]],
+            "resolution_m": 0.001,
+        },
+        "gripper": {k: v / 1000 for k, v in BOX_CONFIG["gripper"].items()},
+        "start": [0.06, 0.02, 0.0, 0.04],
+    }
+    with pytest.raises(Exception, match=r"scene.focus: point \[0.01, 0.01\] m is not on the target"):
+        plan(parse_config(m))
+    on_target = {**m, "scene": {**m["scene"], "focus": "centroid"}, "start": [0.06, 0.06, 0.0, 0.04]}
+    with pytest.raises(Exception, match=r"start: \[0.06, 0.06, 0, 0.04\] \(m, rad\) puts the gripper on the"):
+        plan(parse_config(on_target))
