@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from yaml.composer import Composer
 from yaml.constructor import ConstructorError, SafeConstructor
@@ -90,9 +91,9 @@ SEGMENTATION_DEFAULTS = {
 
 @dataclass(frozen=True)
 class SceneConfig:
-    image: str | None = None
-    target_mask: str | None = None
-    obstacle_mask: str | None = None
+    image: str | np.ndarray | None = None  # a path, or the image itself (library calls)
+    target_mask: str | np.ndarray | None = None
+    obstacle_mask: str | np.ndarray | None = None
     polygons: dict | None = None
     target: Any = "center"  # center | largest | {"label": N} | {"point": [x, y]}
     resolution_m: float = 0.001
@@ -202,6 +203,15 @@ class Config:
     def with_planner(self, name: str, **changes) -> Config:
         return replace(self, planner=replace(self.planner, name=name, **changes))
 
+    @classmethod
+    def from_dict(cls, raw: Mapping, **keywords) -> Config:
+        """The checked config of a mapping of sections, as a YAML file holds them
+        (relative paths from the working folder), with the entries of
+        ``keywords`` (:func:`config_mapping`) over it.  ``scene.image``,
+        ``scene.target_mask`` and ``scene.obstacle_mask`` may be arrays: a camera
+        frame needs no file."""
+        return parse_config(config_mapping(raw, **keywords))
+
 
 #: Metres per cell while the config being built is in metres (see :func:`shown`).
 _METRES_PER_CELL: ContextVar[float | None] = ContextVar("omplgrasp_metres_per_cell", default=None)
@@ -263,6 +273,54 @@ SECTIONS = {
     "output": OutputConfig,
 }
 TOP_KEYS = [*SECTIONS, "quality", "camera", "approach", "retreat", "start", "units"]
+
+
+#: :func:`config_mapping` keywords that are entries of the ``scene`` section.
+SCENE_KEYWORDS = (
+    "image",
+    "polygons",
+    "resolution_m",
+    "focus",
+    "exclude_contour",
+    "segmentation",
+    "max_pixels",
+)
+
+
+def config_mapping(raw: Mapping | None = None, **keywords) -> dict:
+    """A config mapping: ``raw`` with the entries ``keywords`` give over it.
+
+    A keyword is a top-level section (``gripper={...}``, ``start=[...]``,
+    ``planner="rrtconnect"`` for ``{name: ...}``, ...; a mapping is merged
+    into the section, key by key) or an entry of ``scene``: ``image``,
+    ``polygons``, ``resolution_m``, ``focus``, ... (:data:`SCENE_KEYWORDS`);
+    ``target`` is ``scene.target_mask`` when it is an array and the target
+    selection (``"center"``, ``{"point": [x, y]}``, ...) otherwise;
+    ``obstacles`` is ``scene.obstacle_mask``.
+    """
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in (raw or {}).items()}
+    scene = dict(out.get("scene") or {})
+    for key, value in keywords.items():
+        if key == "target":
+            scene["target_mask" if isinstance(value, np.ndarray) else "target"] = value
+        elif key == "obstacles":
+            scene["obstacle_mask"] = value
+        elif key in SCENE_KEYWORDS:
+            scene[key] = value
+        elif key in TOP_KEYS:
+            if key == "planner" and isinstance(value, str):
+                value = {"name": value}
+            if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+                value = {**out[key], **value}
+            out[key] = dict(value) if isinstance(value, Mapping) else value
+        else:
+            allowed = ["target", "obstacles", *SCENE_KEYWORDS, *TOP_KEYS]
+            near = difflib.get_close_matches(key, allowed, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f"; give one of {', '.join(allowed)}"
+            raise ConfigError(f"{key}: unknown keyword{hint}")
+    if scene:
+        out["scene"] = scene
+    return out
 
 
 def planner_names() -> list[str]:
@@ -469,8 +527,15 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         )
     for k in ("image", "target_mask", "obstacle_mask"):
         if s.get(k) is not None:
+            if isinstance(s[k], np.ndarray):
+                problem = _array_problem(s[k])
+                if problem is not None:
+                    p.add(f"scene.{k}: {problem}")
+                else:
+                    scene_kw[k] = s[k][:, :, 0] if s[k].ndim == 3 and s[k].shape[2] == 1 else s[k]
+                continue
             if not isinstance(s[k], str):
-                p.add(f"scene.{k}: {_fmt(s[k])} must be a file path")
+                p.add(f"scene.{k}: {_fmt(s[k])} must be a file path or an image array")
                 continue
             resolved = _resolve(base, s[k])
             problem = file_problem(resolved)
@@ -565,6 +630,13 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         if mp is not None:
             scene_kw["max_pixels"] = mp
     scene = SceneConfig(**scene_kw)
+    for k in ("image", "target_mask", "obstacle_mask"):
+        a = getattr(scene, k)
+        if isinstance(a, np.ndarray) and a.shape[0] * a.shape[1] > scene.max_pixels:
+            p.add(
+                f"scene.{k}: the array is {a.shape[1]}x{a.shape[0]} pixels, more than scene.max_pixels "
+                f"({scene.max_pixels}); downscale it or raise the limit"
+            )
     shape = (scene.polygons or {}).get("shape")
     if isinstance(shape, (list, tuple)) and len(shape) == 2 and all(isinstance(v, int) for v in shape):
         if shape[0] * shape[1] > scene.max_pixels:
@@ -578,7 +650,8 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     gk: dict = {}
     for k in ("finger_length", "finger_thickness", "palm_thickness"):
         if k in g:
-            v = _length(p, f"gripper.{k}", g[k], scale, positive=True)
+            palm = k == "palm_thickness"  # 0: no palm in the plane (a top-down pick)
+            v = _length(p, f"gripper.{k}", g[k], scale, positive=not palm, nonneg=palm)
             if v is not None:
                 gk[k] = v
     if "min_opening" in g:
@@ -730,6 +803,22 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         approach,
         retreat,
     )
+
+
+def _array_problem(a: np.ndarray) -> str | None:
+    """Why ``a`` is not an image or bitmap a scene can come from (the end of a
+    sentence), or None: ``(H, W)`` or ``(H, W, 1 | 3 | 4)`` (gray, BGR, BGRA as
+    OpenCV reads files) of booleans or numbers, finite."""
+    shape = " x ".join(str(n) for n in a.shape)
+    if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (1, 3, 4))):
+        return f"an array of shape ({shape}) must be (H, W) or (H, W, 1 | 3 | 4)"
+    if a.shape[0] == 0 or a.shape[1] == 0:
+        return f"the array of shape {shape} is empty"
+    if not (a.dtype == bool or np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)):
+        return f"an array of {a.dtype} must hold booleans or numbers"
+    if np.issubdtype(a.dtype, np.floating) and not np.isfinite(a).all():
+        return "the array holds NaN or infinite values"
+    return None
 
 
 def _mapping(p: _Problems, raw, name: str) -> Mapping:

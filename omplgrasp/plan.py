@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
@@ -35,7 +36,7 @@ from ompl import util as ou
 from . import __version__
 from .approach import Approach, pre_grasp, through_pre_grasp
 from .candidates import focus_distance
-from .config import MAX_TIME_LIMIT, Config, load_config
+from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
 from .errors import ConfigError
 from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
@@ -80,7 +81,7 @@ class Grasp:
     potential: float
     focus_distance: float
     fingers: tuple
-    palm: tuple
+    palm: tuple  # () for a gripper without a palm (palm_thickness 0)
     contacts: tuple
     stable: bool = True
     quality: Quality | None = None
@@ -190,11 +191,34 @@ class PlanResult:
 
 
 def plan(
-    cfg: Config | Mapping | str | os.PathLike, *, progress: Callable[[str], None] | None = None
+    cfg: Config | Mapping | str | os.PathLike | None = None,
+    *,
+    progress: Callable[[str], None] | None = None,
+    **keywords: Any,
 ) -> PlanResult:
-    """Plan a grasp for a config (see :mod:`omplgrasp.config`), a mapping of its
-    sections, or the path of a config file.
+    """Plan a grasp for a config.
 
+    Parameters
+    ----------
+    cfg : Config, mapping, path or None
+        A :class:`Config`, a mapping of config sections (as a YAML config
+        holds them), or the path of a YAML config.
+    progress : callable, optional
+        Called with a line of text at each stage.
+    **keywords
+        Config entries over ``cfg`` (a mapping or a path), or the whole
+        config: :func:`omplgrasp.config.config_mapping`.  For a camera frame
+        held in memory, ``plan(image=frame, target={"point": [x, y]},
+        gripper={...}, start="auto")``; for bitmaps, ``plan(target=mask,
+        obstacles=mask2, ...)``.
+
+    Returns
+    -------
+    PlanResult
+        Its grasps re-checked and its path verified.
+
+    Notes
+    -----
     The clock of ``planner.time_limit`` starts after the compiled kernels are
     loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
     the fields, the grasp enumeration of the two-phase pipeline and the search.
@@ -202,7 +226,7 @@ def plan(
     """
     from .warmup import warmup
 
-    cfg = as_config(cfg)
+    cfg = as_config(cfg, **keywords)
     with _quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
@@ -252,21 +276,27 @@ def _quiet_ompl() -> Iterator[None]:
                 ou.setLogLevel(_log_saved)
 
 
-def as_config(cfg) -> Config:
-    """A :class:`Config`, the one loaded from a path, or the one a mapping (as a YAML
-    config would read, paths relative to the working folder) describes; a
-    :class:`ConfigError` otherwise."""
+def as_config(cfg, **keywords) -> Config:
+    """A :class:`Config`: the one given, the one loaded from a path, or the one a
+    mapping (as a YAML config would read, paths relative to the working folder)
+    describes, with ``keywords`` (:func:`omplgrasp.config.config_mapping`) over
+    a path or a mapping; a :class:`ConfigError` otherwise."""
     if isinstance(cfg, Config):
+        if keywords:
+            raise ConfigError(
+                f"plan: {', '.join(keywords)} cannot change a checked Config; give the config's "
+                "mapping or path with them, or change the Config with dataclasses.replace"
+            )
         return cfg
     if isinstance(cfg, (str, os.PathLike)):
-        return load_config(cfg)
-    if isinstance(cfg, Mapping):
-        from .config import parse_config
-
-        return parse_config(dict(cfg))
+        if not keywords:
+            return load_config(cfg)
+        return parse_config(config_mapping(read_yaml(cfg), **keywords), path=cfg)
+    if cfg is None or isinstance(cfg, Mapping):
+        return parse_config(config_mapping(cfg, **keywords))
     raise ConfigError(
         f"plan: {type(cfg).__name__} is not a config; give a Config (omplgrasp.load_config), "
-        "a mapping of config sections, or the path of a YAML config"
+        "a mapping of config sections, the path of a YAML config, or keywords"
     )
 
 

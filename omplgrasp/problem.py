@@ -106,12 +106,11 @@ def build_scene(cfg: Config) -> Scene:
     if s.target_mask is not None:
         from .scene import read_image
 
-        target = read_image(s.target_mask, max_pixels=s.max_pixels, key="scene.target_mask")
-        obstacles = (
-            read_image(s.obstacle_mask, max_pixels=s.max_pixels, key="scene.obstacle_mask")
-            if s.obstacle_mask
-            else None
-        )
+        def mask(v, key):
+            return v if isinstance(v, np.ndarray) else read_image(v, max_pixels=s.max_pixels, key=key)
+
+        target = mask(s.target_mask, "scene.target_mask")
+        obstacles = None if s.obstacle_mask is None else mask(s.obstacle_mask, "scene.obstacle_mask")
         return Scene.from_masks(target, obstacles, **common)
     poly = s.polygons
     scale = poly["scale"]

@@ -189,7 +189,10 @@ def test_messages_speak_the_config_units():
     m = {
         "units": "m",
         "scene": {
-            "polygons": {"shape": [120, 120], "target": [[0.05, 0.05], [0.07, 0.05], [0.07, 0.07], [0.05, 0.07]]},
+            "polygons": {
+                "shape": [120, 120],
+                "target": [[0.05, 0.05], [0.07, 0.05], [0.07, 0.07], [0.05, 0.07]],
+            },
             "focus": [[0.01, 0.01]],
             "resolution_m": 0.001,
         },

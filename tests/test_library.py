@@ -119,9 +119,11 @@ def test_plan_takes_a_path_and_refuses_what_is_not_a_config():
 
     res = plan(CONFIGS / "paper_fig3_over.yaml")
     assert res.solved
-    for bad in (None, 5, [1]):
+    for bad in (5, [1]):
         with pytest.raises(ConfigError, match="not a config"):
             plan(bad)
+    with pytest.raises(ConfigError, match="scene: needs one of scene.image"):
+        plan()  # no config and no keywords
     for bad in (None, {"scene": {}}, 5):
         with pytest.raises(PlanningError, match="not a Config"):
             build_problem(bad)
