@@ -18,7 +18,7 @@ exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
 from . import planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, SceneError  # noqa: E402
-from .plan import Grasp, PlanResult, Status, plan  # noqa: E402
+from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "OmplgraspError",
     "PlanResult",
     "PlanningError",
+    "Reason",
     "Status",
     "SceneError",
     "build_problem",

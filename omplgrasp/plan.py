@@ -47,7 +47,7 @@ from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 
-__all__ = ["Grasp", "PlanResult", "Status", "plan", "run_problem", "verify_path"]
+__all__ = ["Grasp", "PlanResult", "Reason", "Status", "plan", "run_problem", "verify_path"]
 
 SCHEMA = "omplgrasp.result/1"
 
@@ -70,6 +70,34 @@ class Status(str, enum.Enum):
 
 #: Every ``status`` of a result (``approximate_solution`` is never produced).
 STATUSES = tuple(s.value for s in Status)
+
+
+class Reason(str, enum.Enum):
+    """What ended a run without a grasp (``result.reason_code``, a string too);
+    ``result.reason`` says it in words, with what was searched."""
+
+    TIME_LIMIT = "time_limit"  #: the termination condition came during the search
+    BUILD_TIME = "build_time"  #: the time limit passed while the scene and fields were built
+    UNREACHABLE = "unreachable"  #: proved: no footprint touching the target is reachable
+    TOO_WIDE = "too_wide"  #: the target is wider than the opening, and the lattice holds no grasp
+    LATTICE_EXHAUSTED = "lattice_exhausted"  #: the planner searched all of its finite lattice
+    RECHECK_FAILED = "recheck_failed"  #: the planner's grasps failed the re-check
+    NO_VERIFIED_PATH = "no_verified_path"  #: grasps, but no verified path to one of them
+    INVALID_START = "invalid_start"  #: the planner found no valid start state
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+#: The reason code of each status of an up-front test (:class:`omplgrasp.feasibility.Diagnosis`).
+_DIAGNOSIS_CODES = {
+    "infeasible": Reason.UNREACHABLE,
+    "exhausted": Reason.TOO_WIDE,
+    "timeout": Reason.TIME_LIMIT,
+}
 
 
 @dataclass(frozen=True)
@@ -153,6 +181,8 @@ class PlanResult:
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     stats: dict = field(default_factory=dict)
     reason: str | None = None
+    #: what ended the run without a grasp, as a code
+    reason_code: Reason | None = None
     #: explored configurations (N, 4) of the search, for pictures (not in the JSON)
     tree: np.ndarray | None = field(default=None, repr=False)
     #: the frame of the grasps' poses (``camera.frame``)
@@ -161,6 +191,8 @@ class PlanResult:
     def __setattr__(self, name, value):
         if name == "status":
             value = Status(value)  # a status that is not one is a bug: ValueError
+        elif name == "reason_code" and value is not None:
+            value = Reason(value)
         super().__setattr__(name, value)
 
     @property
@@ -184,6 +216,8 @@ class PlanResult:
         }
         if self.reason:
             out["reason"] = self.reason
+        if self.reason_code is not None:
+            out["reason_code"] = self.reason_code.value
         return out
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -235,6 +269,7 @@ def plan(
         result = run_problem(problem, cfg, t0=t0, progress=progress)
     if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
         # the scene, the fields and the collision grid are built whole, whatever the clock says
+        result.reason_code = Reason.BUILD_TIME
         result.reason = (
             f"no stable grasp within the time limit: it came while the problem was built "
             f"({built:.2f} s for the scene, the fields and the collision grid against "
@@ -339,6 +374,7 @@ def run_problem(
     found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
     if found is not None:
         res.status, res.reason = found.status, found.reason
+        res.reason_code = _DIAGNOSIS_CODES[found.status]
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
         return res
@@ -404,7 +440,7 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
             ap = pre_grasp(problem, frame, g.q, cfg.approach.desired_distance, cfg.approach.min_distance)
             pairs.append((_grasp(problem, check, model.measure(check), frame, ap, cfg), g))
     if not pairs:
-        res.status, res.reason = _no_grasp(planner, status.getStatus())
+        res.status, res.reason_code, res.reason = _no_grasp(planner, status.getStatus())
         return
     pairs.sort(key=lambda pair: rank_key(pair[0], q.rank))  # stable: ties keep the planner's order
     solution = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
@@ -420,7 +456,11 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
         if chosen is not None:
             break
     if chosen is None:
-        res.status, res.reason = "timeout", "no verified path to the grasp"
+        res.status, res.reason_code, res.reason = (
+            "timeout",
+            Reason.NO_VERIFIED_PATH,
+            "no verified path to the grasp",
+        )
         return
     pairs.insert(0, pairs.pop(chosen))
     res.status = "exact_solution"
@@ -473,25 +513,35 @@ def _tree_paths_near(planner, q, k: int = 8) -> Iterator[np.ndarray]:
         yield planner.path_to(int(i))
 
 
-def _no_grasp(planner, kind) -> tuple[str, str]:
-    """``(status, reason)`` of a solve without a re-checked stable grasp.
+def _no_grasp(planner, kind) -> tuple[str, Reason, str]:
+    """``(status, reason code, reason)`` of a solve without a re-checked stable grasp.
 
     A planner's ``INFEASIBLE`` is the end of its finite lattice (``exhausted``),
     never a proof.
     """
     if kind == ob.PlannerStatus.INVALID_START:
-        return "invalid_start", "the planner found no valid start state"
+        return "invalid_start", Reason.INVALID_START, "the planner found no valid start state"
     n = len(planner.grasps())
     if n:
-        return "timeout", f"no stable grasp: the planner's {n} grasp(s) failed the re-check"
+        return (
+            "timeout",
+            Reason.RECHECK_FAILED,
+            f"no stable grasp: the planner's {n} grasp(s) failed the re-check",
+        )
     exhausted = kind == ob.PlannerStatus.INFEASIBLE
     if isinstance(planner, TwoPhasePlanner):
-        return ("exhausted" if exhausted else "timeout"), planner.reason() or "no stable grasp"
+        code = Reason.LATTICE_EXHAUSTED if exhausted else Reason.TIME_LIMIT
+        return ("exhausted" if exhausted else "timeout"), code, planner.reason() or "no stable grasp"
     if exhausted and planner.reason():
-        return "exhausted", planner.reason()
+        return "exhausted", Reason.LATTICE_EXHAUSTED, planner.reason()
     st, par = planner.stats(), planner.params()
     if not exhausted:
-        return "timeout", f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
+        expansions = st.get("expansions", 0)
+        return (
+            "timeout",
+            Reason.TIME_LIMIT,
+            f"no stable grasp within the time limit ({expansions} expansions)",
+        )
     steps = (
         f"x, y steps {par['coarse_step']:g} far from the target and {par['fine_step']:g} near it, then "
         f"{par['fine_step']:g} everywhere; rotation steps {par['coarse_theta_step']:.3g} and "
@@ -500,6 +550,7 @@ def _no_grasp(planner, kind) -> tuple[str, str]:
     )
     return (
         "exhausted",
+        Reason.LATTICE_EXHAUSTED,
         f"the search exhausted the configurations reachable on its lattice without a stable grasp ({steps}); "
         "this does not prove that none exists",
     )

@@ -23,6 +23,7 @@ from ompl import base as ob
 from ompl import util as ou
 from support import GRIPPER, SMALL_GRIPPER, write_yaml
 
+import omplgrasp
 from omplgrasp.candidates import BATCH_POSES, enumerate_grasps, enumerate_lattice
 from omplgrasp.cli import main
 from omplgrasp.config import parse_config
@@ -94,6 +95,7 @@ def test_command_line_exit_code_of_an_exhausted_lattice_is_1(tmp_path, capsys):
     assert main(["plan", str(path), "--json", str(out), "--quiet"]) == 1
     doc = json.loads(out.read_text())
     assert doc["status"] == "exhausted" and NOT_A_PROOF in doc["reason"]
+    assert doc["reason_code"] in ("too_wide", "lattice_exhausted")
     assert capsys.readouterr().err == ""
 
 
@@ -199,6 +201,7 @@ def test_enumeration_stops_on_the_time_limit():
     cfg = _small_config(name="rrtconnect", orientations=3600, time_limit=0.2)
     res = run_problem(build_problem(cfg), cfg)
     assert res.status == "timeout" and "of 3600 orientations" in res.reason
+    assert res.reason_code == "time_limit" and res.reason_code is omplgrasp.Reason.TIME_LIMIT
     assert res.stats["orientations_searched"] < 3600
 
 

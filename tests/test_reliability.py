@@ -306,6 +306,7 @@ def test_enclosed_target_is_infeasible_and_says_unreachable(tmp_path, capsys):
     )
     assert code == 1 and doc["status"] == "infeasible" and doc["grasps"] == [] and doc["path"] == []
     assert doc["reason"].startswith("unreachable: the target is enclosed by obstacles")
+    assert doc["reason_code"] == "unreachable"
 
 
 def test_enclosed_start_is_infeasible_and_says_so(tmp_path, capsys):
