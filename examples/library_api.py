@@ -7,6 +7,9 @@ closing axes) and its opening in metres.  Seen from above, the image's axes
 are a mirror image of the table's (x right, y down against X, Y with Z up):
 the transform's determinant is negative, and the pose stays right-handed.
 
+The second part plans on a camera frame held in memory (an array, no
+config file), with the start chosen automatically.
+
     python examples/library_api.py
 """
 
@@ -14,6 +17,8 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+
+import cv2
 
 import omplgrasp
 
@@ -48,6 +53,25 @@ def main() -> None:
         f"robot ({pose['frame']} frame): gripper at X = {X:.4f} m, Y = {Y:.4f} m, Z = {Z:.3f} m, "
         f"quaternion (x, y, z, w) = ({', '.join(f'{v:.4f}' for v in pose['orientation'])}), "
         f"approaching along {math.degrees(math.atan2(ay, ax)):.1f} deg, opening {best.width_m * 1000:.1f} mm"
+    )
+
+    # a camera frame as an array (here read from disk, in a stack from the camera driver)
+    frame = cv2.imread(str(ROOT / "examples" / "data" / "fig3_pegs.png"), cv2.IMREAD_UNCHANGED)
+    h, w = frame.shape[:2]
+    again = omplgrasp.plan(
+        image=frame,
+        segmentation={"background": "flatten", "polarity": "dark"},
+        target={"point": [w / 2, h / 2]},
+        gripper={"finger_length": 30, "finger_thickness": 6, "palm_thickness": 8, "max_opening": 60},
+        start="auto",
+        camera=CAMERA,
+        planner={"time_limit": 2.0, "params": {"first_grasp_only": True}},
+    )
+    print(
+        f"from an array: {again.status}, start {tuple(round(v, 2) for v in again.start)}, "
+        f"grasp at {tuple(round(v, 4) for v in again.grasps[0].pose['position'])} m"
+        if again.solved
+        else f"from an array: {again.status} ({again.reason})"
     )
 
 
