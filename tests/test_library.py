@@ -138,3 +138,21 @@ def test_load_config_refuses_what_is_not_a_path_or_a_key(args):
 
     with pytest.raises(ConfigError, match="not"):
         load_config(*args)
+
+
+def test_library_example_runs_and_reports_poses():
+    """examples/library_api.py, as a newcomer runs it: both plans solved, poses printed."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [sys.executable, str(root / "examples" / "library_api.py")],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "status exact_solution" in proc.stdout and "robot (table frame)" in proc.stdout
+    assert "from an array: exact_solution" in proc.stdout
