@@ -11,6 +11,10 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import logging  # noqa: E402
+
+logging.getLogger(__name__).addHandler(logging.NullHandler())  # progress lines: the application's choice
+
 from .io import exit_at_once_on_signals_if_command_line  # noqa: E402
 
 exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
@@ -18,6 +22,7 @@ exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
 from . import planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, SceneError  # noqa: E402
+from .pick import PickResult, plan_all  # noqa: E402
 from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
 
@@ -28,6 +33,7 @@ __all__ = [
     "GraspProblem",
     "GripperError",
     "OmplgraspError",
+    "PickResult",
     "PlanResult",
     "PlanningError",
     "Reason",
@@ -36,5 +42,6 @@ __all__ = [
     "build_problem",
     "load_config",
     "plan",
+    "plan_all",
     "planners",
 ]

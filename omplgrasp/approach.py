@@ -8,7 +8,9 @@ the approach's desired distance (metres of the robot's frame; shorter, down
 to its minimum distance, where that is not free), the fingers open wider
 than ``d``; the straight motion from it to the grasp centre at that opening,
 and the closing to ``d``, are free.  :func:`through_pre_grasp` makes a path
-end with exactly those two motions.
+end with exactly those two motions, and :func:`steady_opening` keeps the
+opening of its transit steady wherever that is free, so that the hand
+changes its opening only to pass a gap and to take the pre-grasp's.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from . import motion
 from .frames import RobotFrame
 
-__all__ = ["Approach", "pre_grasp", "through_pre_grasp"]
+__all__ = ["Approach", "pre_grasp", "steady_opening", "through_pre_grasp"]
 
 #: Extra opening (cells, both fingers together) tried for the pre-grasp, smallest first.
 OPENINGS = (4.0, 8.0, 16.0)
@@ -84,3 +86,33 @@ def through_pre_grasp(problem, path: np.ndarray, q, approach: Approach, extra_st
         if len(prefix) and _free(problem, prefix[-1], approach.pre_grasp):
             return np.vstack([prefix, tail])
     return None
+
+
+def steady_opening(problem, path: np.ndarray, tail: int = 3) -> np.ndarray:
+    """``path`` with the opening of its transit changed only where it must be.
+
+    The transit is every state before the last ``tail`` ones (the pre-grasp,
+    the approach's end and the grasp: :func:`through_pre_grasp`).  Each of its
+    states after the start, in order, takes the opening of the state before
+    it (as already changed), else the pre-grasp's, when that state is free
+    and the motions from the state before it and to the state after it (as
+    it is) are free; otherwise it keeps its own opening, the one the planner
+    found to pass there.  Every motion of the result was checked, so a valid
+    ``path`` stays valid.
+    """
+    path = np.array(path, float)
+    last = len(path) - tail  # the pre-grasp
+    for i in range(1, max(last, 0)):
+        for opening in (path[i - 1, 3], path[last, 3]):
+            if path[i, 3] == opening:
+                break
+            q = path[i].copy()
+            q[3] = opening
+            if (
+                problem.collider.is_free(q)
+                and _free(problem, path[i - 1], q)
+                and _free(problem, q, path[i + 1])
+            ):
+                path[i] = q
+                break
+    return path

@@ -10,13 +10,16 @@ run and written as one transaction (:mod:`omplgrasp.io`).
 from __future__ import annotations
 
 import argparse
+import difflib
 import functools
 import json
+import logging
 import math
 import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from . import __version__
@@ -33,24 +36,61 @@ from .io import (
     write_outputs,
 )
 
-EXAMPLES = """examples:
-  omplgrasp plan configs/paper_fig3_far.yaml --json out/result.json --png out/result.png
-  omplgrasp plan configs/paper_fig3_far.yaml --set planner.name=rrtstar --json -
-  omplgrasp fields configs/paper_fig2.yaml --png out/fields.png
-  omplgrasp render out/result.json --png out/again.png
-  omplgrasp benchmark configs/bench_suite.yaml --runs 5 --out out/bench
-"""
+#: Each command's examples, for its ``--help``; all of them for ``omplgrasp --help``.
+EXAMPLES = {
+    "plan": [
+        "omplgrasp plan configs/paper_fig3_far.yaml --json out/result.json --png out/result.png",
+        "omplgrasp plan configs/paper_fig3_far.yaml --set planner.name=rrtstar --json -",
+        "omplgrasp plan configs/paper_fig3_far.yaml --all --json out/picks.json --png out/picks.png",
+    ],
+    "fields": ["omplgrasp fields configs/paper_fig2.yaml --png out/fields.png"],
+    "render": ["omplgrasp render out/result.json --png out/again.png"],
+    "benchmark": ["omplgrasp benchmark configs/bench_suite.yaml --runs 5 --out out/bench"],
+}
 
 
-class _Reporter:
-    """Progress and summary lines on stderr, only for a terminal and without --quiet."""
+def _examples(*commands: str) -> str:
+    lines = [line for c in commands or EXAMPLES for line in EXAMPLES[c]]
+    return "examples:\n" + "".join(f"  {line}\n" for line in lines)
 
-    def __init__(self, quiet: bool):
-        self.on = not quiet and sys.stderr.isatty()
 
-    def __call__(self, msg: str) -> None:
-        if self.on:
-            print(f"omplgrasp: {msg}", file=sys.stderr, flush=True)
+log = logging.getLogger("omplgrasp")
+
+
+class _StderrHandler(logging.Handler):
+    """The ``omplgrasp`` logger's lines on the stderr of the moment (a test may swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(f"omplgrasp: {self.format(record)}", file=sys.stderr, flush=True)
+        except Exception:
+            self.handleError(record)
+
+
+_HANDLER = _StderrHandler()
+
+
+def _reporter(args) -> Callable[[str], None]:
+    """Set the ``omplgrasp`` logger's level for this run and return its ``info``.
+
+    Progress and the summary are ``INFO`` lines: shown on a terminal, or
+    anywhere with ``-v``; ``-vv`` adds ``DEBUG`` lines and OMPL's own log;
+    ``-q`` leaves only warnings.
+    """
+    verbose = getattr(args, "verbose", 0) or 0
+    if args.quiet:
+        level = logging.WARNING
+    elif verbose >= 2:
+        level = logging.DEBUG
+    elif verbose == 1 or sys.stderr.isatty():
+        level = logging.INFO
+    else:
+        level = logging.WARNING
+    if _HANDLER not in log.handlers:
+        log.addHandler(_HANDLER)
+    log.propagate = False
+    log.setLevel(level)
+    return log.info
 
 
 class _Parser(argparse.ArgumentParser):
@@ -58,7 +98,31 @@ class _Parser(argparse.ArgumentParser):
     block stays with ``--help``."""
 
     def error(self, message: str):
-        self.exit(2, f"omplgrasp: error: {message}; see '{self.prog} --help'\n")
+        hint = ""
+        if message.startswith("unrecognized arguments: "):
+            known = [o for parser in self._parsers() for a in parser._actions for o in a.option_strings]
+            for word in message.split(": ", 1)[1].split():
+                near = difflib.get_close_matches(word.split("=")[0], known, n=1, cutoff=0.6)
+                if word.startswith("-") and near:
+                    hint = f" (did you mean {near[0]}?)"
+                    break
+        self.exit(2, f"omplgrasp: error: {message}{hint}; see '{self.prog} --help'\n")
+
+    def _parsers(self) -> list[argparse.ArgumentParser]:
+        """This parser and its subcommands' parsers."""
+        subs = [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+        return [self, *(p for a in subs for p in a.choices.values())]
+
+
+def _verbosity(sp) -> None:
+    sp.add_argument("-q", "--quiet", action="store_true", help="no progress or summary on stderr")
+    sp.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="progress even when stderr is not a terminal; twice: debug lines and OMPL's own log",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -66,7 +130,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="omplgrasp",
         description="Plan a collision-free motion of a parallel gripper to a stable grasp of a planar "
         "object (artificial grid fields, on OMPL).",
-        epilog=EXAMPLES,
+        epilog=_examples(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"omplgrasp {__version__}")
@@ -82,30 +146,62 @@ def _parser() -> argparse.ArgumentParser:
             metavar="KEY=VALUE",
             help="override one config key (dotted path, YAML value); repeatable",
         )
-        sp.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+        _verbosity(sp)
 
     sp = sub.add_parser(
-        "plan", help="plan a grasp", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter
+        "plan",
+        help="plan a grasp",
+        description="Plan a grasp.  Outputs named here (--json, --png, --moveit, --bag) replace the "
+        "config's output section as a whole.",
+        epilog=_examples("plan"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     common(sp)
     sp.add_argument("--json", metavar="FILE", help="write the result JSON here ('-' for stdout)")
     sp.add_argument("--png", metavar="FILE", help="write a picture of the result here")
     sp.add_argument("--tree", action="store_true", help="draw the search tree in the picture")
     sp.add_argument(
+        "--all",
+        action="store_true",
+        help="grasp every object of the scene in turn; --json writes an omplgrasp.pick/1 document "
+        "and --png the pick order",
+    )
+    sp.add_argument(
         "--moveit", metavar="FILE", help="write the grasps as moveit_msgs/Grasp records (YAML) here"
     )
+    sp.add_argument(
+        "--bag",
+        metavar="DIR",
+        help="write the grasps as moveit_msgs/msg/Grasp messages in a new ROS 2 bag here "
+        "(pip install omplgrasp[ros])",
+    )
 
-    sp = sub.add_parser("fields", help="picture of the border and focus fields")
+    sp = sub.add_parser(
+        "fields",
+        help="picture of the border and focus fields",
+        epilog=_examples("fields"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common(sp)
     sp.add_argument("--png", metavar="FILE", required=True, help="the PNG to write")
 
-    sp = sub.add_parser("render", help="picture of a result JSON")
+    sp = sub.add_parser(
+        "render",
+        help="picture of a result JSON",
+        epilog=_examples("render"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sp.add_argument("result", help="a result JSON written by 'omplgrasp plan'")
     sp.add_argument("--png", metavar="FILE", required=True, help="the PNG to write")
     sp.add_argument("--config", help="the config the result came from (default: the one it names)")
-    sp.add_argument("--quiet", action="store_true")
+    _verbosity(sp)
 
-    sp = sub.add_parser("benchmark", help="benchmark planners with ompl.tools.Benchmark")
+    sp = sub.add_parser(
+        "benchmark",
+        help="benchmark planners with ompl.tools.Benchmark",
+        epilog=_examples("benchmark"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common(sp)
     sp.add_argument("--planners", help="comma-separated planner names (default: the suite's)")
     sp.add_argument("--runs", type=int, help="runs per planner and scene")
@@ -154,11 +250,16 @@ def _png_option(args) -> str | None:
 
 
 def _outputs(args, cfg) -> dict:
-    """The run's outputs, by the name a message gives them: the option, else the config key."""
-    out = {
-        "--json" if args.json else "output.json": args.json or cfg.output.json,
-        "--png" if _png_option(args) else "output.png": args.png or cfg.output.png,
-    }
+    """The run's outputs, by the name a message gives them.
+
+    Outputs named on the command line replace the config's ``output`` section
+    as a whole: ``--json`` alone writes no ``output.png`` of the config.
+    """
+    named = any(getattr(args, k, None) for k in ("json", "png", "moveit", "bag"))
+    if named:
+        out = {"--json": args.json, "--png": _png_option(args)}
+    else:
+        out = {"output.json": cfg.output.json, "output.png": cfg.output.png}
     if getattr(args, "moveit", None):
         out["--moveit"] = args.moveit
     return out
@@ -190,10 +291,16 @@ def cmd_plan(args) -> int:
     from .plan import plan
     from .warmup import warmup
 
-    say = _Reporter(args.quiet)
+    if args.all:
+        return cmd_plan_all(args)
+    say = _reporter(args)
     cfg = _load(args)
     outputs, inputs = _outputs(args, cfg), _inputs(cfg)
     check_outputs(outputs, inputs)  # a bad output path costs nothing
+    if args.bag:
+        from .export import check_bag
+
+        check_bag(args.bag, outputs, inputs)  # rosbags installed, a new folder, no other output
     json_path, png_path = list(outputs.values())[:2]
     _seed_ompl(cfg.planner.seed)
     t0 = time.perf_counter()
@@ -213,7 +320,10 @@ def cmd_plan(args) -> int:
         from .export import moveit_yaml
 
         files[args.moveit] = moveit_yaml(doc).encode()
-    _write(outputs, inputs, files, say)
+    from .export import bag_output
+
+    with bag_output(doc, args.bag):  # the bag first, removed again if the files fail
+        _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
     quality = result.grasps[0].quality if result.grasps else None
     say(
@@ -225,6 +335,40 @@ def cmd_plan(args) -> int:
         + (f" ({result.reason})" if result.reason else "")
     )
     return 0 if result.solved else 1
+
+
+def cmd_plan_all(args) -> int:
+    """``plan --all``: every object in turn (:func:`omplgrasp.pick.plan_all`); 0 when every
+    object was picked, else 1.  It writes ``--json`` and ``--png`` only: the config's
+    ``output`` section names the files of one plan."""
+    from .errors import ConfigError
+    from .pick import plan_all
+    from .problem import build_gripper, build_scene
+    from .render import render_picks
+    from .warmup import warmup
+
+    for option in ("tree", "moveit", "bag"):
+        if getattr(args, option, None):
+            raise ConfigError(f"--{option}: is for one plan, not for --all; leave it out")
+    say = _reporter(args)
+    cfg = _load(args)
+    outputs, inputs = {"--json": args.json, "--png": _png_option(args)}, _inputs(cfg)
+    check_outputs(outputs, inputs)  # a bad output path costs nothing
+    _seed_ompl(cfg.planner.seed)
+    say(f"{cfg.path}: every object in turn; planner {cfg.planner.name}, {cfg.planner.time_limit:g} s a plan")
+    warmup()  # as in cmd_plan: a signal numba swallows while it loads the kernels is seen here
+    raise_if_signalled()
+    result = plan_all(cfg, progress=say)
+    raise_if_signalled()
+    doc = result.to_dict()
+    doc["config"] = str(Path(cfg.path).resolve()) if cfg.path else None
+    files = {}
+    if args.json:
+        files[args.json] = (json.dumps(doc, indent=2) + "\n").encode()
+    if args.png:
+        files[args.png] = encode_png(render_picks(build_scene(cfg), build_gripper(cfg), doc))
+    _write(outputs, inputs, files, say)
+    return 0 if result.complete else 1
 
 
 def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
@@ -252,7 +396,7 @@ def cmd_fields(args) -> int:
     from .problem import Fields, build_scene
     from .render import render_fields
 
-    say = _Reporter(args.quiet)
+    say = _reporter(args)
     cfg = _load(args)
     outputs, inputs = {"--png": _png_option(args)}, _inputs(cfg)
     check_outputs(outputs, inputs)
@@ -316,7 +460,7 @@ def cmd_render(args) -> int:
     from .config import load_config
     from .errors import ConfigError
 
-    say = _Reporter(args.quiet)
+    say = _reporter(args)
     _png_option(args)
     try:
         if Path(args.result).stat().st_size > MAX_RESULT_BYTES:
@@ -348,7 +492,7 @@ def cmd_render(args) -> int:
 def cmd_benchmark(args) -> int:
     from .benchmark import run_benchmark_cli
 
-    return run_benchmark_cli(args, _Reporter(args.quiet))
+    return run_benchmark_cli(args, _reporter(args))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,13 +17,42 @@ into the fields of ``moveit_msgs/msg/Grasp``, in the order of the result:
 
 Grasps without a free straight approach (``pre_grasp`` null) are left out: a
 pick pipeline cannot execute them.
+
+:func:`moveit_yaml` writes them as YAML; :func:`write_bag` (and
+:func:`bag_output`, the command line's ``--bag DIR``) as ``moveit_msgs/msg/Grasp``
+messages on :data:`BAG_TOPIC` in a ROS 2 bag, with the optional dependency
+``rosbags`` (``pip install omplgrasp[ros]``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import secrets
+import shutil
+import time
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import numpy as np
 import yaml
 
-__all__ = ["FINGER_JOINTS", "GRIPPER_FRAME", "moveit_grasps", "moveit_yaml"]
+from .errors import OutputError
+from .io import _make_folder, _remove_folders, _write_error, check_outputs, held_signals
+
+__all__ = [
+    "BAG_TOPIC",
+    "FINGER_JOINTS",
+    "GRASP_TYPE",
+    "GRIPPER_FRAME",
+    "MSG_DEFINITIONS",
+    "bag_output",
+    "bag_typestore",
+    "check_bag",
+    "moveit_grasps",
+    "moveit_yaml",
+    "write_bag",
+]
 
 #: The frame of the approach and retreat directions: the gripper frame, x = approach.
 GRIPPER_FRAME = "gripper"
@@ -89,3 +118,244 @@ def moveit_grasps(doc: dict, *, target_id: str = "target") -> list[dict]:
 def moveit_yaml(doc: dict, *, target_id: str = "target") -> str:
     """:func:`moveit_grasps` as a YAML document: ``{grasps: [...]}``."""
     return yaml.safe_dump({"grasps": moveit_grasps(doc, target_id=target_id)}, sort_keys=False)
+
+
+# -- ROS 2 bag ------------------------------------------------------------------------------------
+#: The topic of the grasps in a bag, and their message type.
+BAG_TOPIC = "/omplgrasp/grasps"
+GRASP_TYPE = "moveit_msgs/msg/Grasp"
+
+#: The ``.msg`` definitions of the moveit_msgs types (not in rosbags' typestores);
+#: geometry_msgs and trajectory_msgs are.
+MSG_DEFINITIONS = {
+    "moveit_msgs/msg/GripperTranslation": """\
+# defines a translation for the gripper, used in pickup or place tasks
+# for example for lifting an object off a table or approaching the table for placing
+
+# the direction of the translation
+geometry_msgs/Vector3Stamped direction
+
+# the desired translation distance
+float32 desired_distance
+
+# the min distance that must be considered feasible before the
+# grasp is even attempted
+float32 min_distance
+""",
+    GRASP_TYPE: """\
+# This message contains a description of a grasp that would be used
+# with a particular end-effector to grasp an object, including how to
+# approach it, grip it, etc.  This message does not contain any
+# information about a "grasp point" (a position ON the object).
+# Whatever generates this message should have already combined
+# information about grasp points with information about the geometry
+# of the end-effector to compute the grasp_pose in this message.
+
+# A name for this grasp
+string id
+
+# The internal posture of the hand for the pre-grasp
+# only positions are used
+trajectory_msgs/JointTrajectory pre_grasp_posture
+
+# The internal posture of the hand for the grasp
+# positions and efforts are used
+trajectory_msgs/JointTrajectory grasp_posture
+
+# The position of the end-effector for the grasp.  This is the pose of
+# the "parent_link" of the end-effector, not actually the pose of any
+# link *in* the end-effector.  Typically this would be the pose of the
+# most distal wrist link before the hand (end-effector) links began.
+geometry_msgs/PoseStamped grasp_pose
+
+# The estimated probability of success for this grasp, or some other
+# measure of how "good" it is.
+float64 grasp_quality
+
+# The approach direction to take before picking an object
+GripperTranslation pre_grasp_approach
+
+# The retreat direction to take after a grasp has been completed (object is attached)
+GripperTranslation post_grasp_retreat
+
+# The retreat motion to perform when releasing the object; this information
+# is not necessary for the grasp itself, but when releasing the object,
+# the information will be necessary. The grasp used to perform a pickup
+# is returned as part of the result, so this information is available for
+# later use.
+GripperTranslation post_place_retreat
+
+# the maximum contact force to use while grasping (<=0 to disable)
+float32 max_contact_force
+
+# an optional list of obstacles that we have semantic information about
+# and that can be touched/pushed/moved in the course of grasping
+string[] allowed_touch_objects
+""",
+}
+
+
+def _rosbags(label: str = "--bag"):
+    """The ``rosbags`` package, or a one-line :class:`OutputError` saying how to install it."""
+    try:
+        import rosbags.rosbag2
+        import rosbags.typesys
+    except ImportError:
+        raise OutputError(
+            f"{label}: needs the optional package rosbags; pip install omplgrasp[ros]"
+        ) from None
+    return rosbags
+
+
+def bag_typestore():
+    """rosbags' latest ROS 2 typestore with :data:`MSG_DEFINITIONS` registered."""
+    typesys = _rosbags().typesys
+    store = typesys.get_typestore(typesys.Stores.LATEST)
+    types = {}
+    for name, text in MSG_DEFINITIONS.items():
+        types.update(typesys.get_types_from_msg(text, name))
+    store.register(types)
+    return store
+
+
+def _message(store, msgtype: str, value: Mapping):
+    """A message of ``store``'s class ``msgtype`` from a mapping of its fields (as
+    :func:`moveit_grasps` gives them); a field not in the mapping gets its zero value."""
+    from rosbags.interfaces import Nodetype
+
+    def field(desc, v):
+        kind, arg = desc
+        if kind == Nodetype.NAME:
+            return _message(store, arg, v or {})
+        if kind == Nodetype.BASE:
+            if v is not None:
+                return v
+            return "" if arg[0] in ("string", "wstring") else False if arg[0] == "bool" else 0
+        (sub_kind, sub_arg), length = arg  # an array (fixed length) or a sequence
+        items = list(v) if v is not None else [None] * (length if kind == Nodetype.ARRAY else 0)
+        if sub_kind == Nodetype.BASE and sub_arg[0] not in ("string", "wstring"):
+            dtype = {"byte": np.uint8, "char": np.uint8, "bool": np.bool_}.get(sub_arg[0], sub_arg[0])
+            return np.array([0 if x is None else x for x in items], dtype=dtype)
+        return [field((sub_kind, sub_arg), x) for x in items]
+
+    _, fields = store.fielddefs[msgtype]
+    return store.types[msgtype](**{name: field(desc, value.get(name)) for name, desc in fields})
+
+
+def check_bag(
+    path: str | os.PathLike,
+    outputs: Mapping[str, str | os.PathLike | None] | None = None,
+    inputs: Mapping[str, str | os.PathLike | None] | None = None,
+    *,
+    label: str = "--bag",
+) -> None:
+    """Refuse, before any work, a bag that cannot be written: ``rosbags`` missing,
+    ``path`` already there (a bag is a new folder, never merged into or replaced),
+    in a folder that cannot be written, or one of ``outputs`` or ``inputs``
+    (:func:`omplgrasp.io.check_outputs`).  Raises :class:`OutputError` (one line)."""
+    _rosbags(label)
+    if os.path.lexists(path):
+        raise OutputError(
+            f"{label}: {os.fspath(path)!r} already exists; a bag is written as a new folder: "
+            "choose a new name or remove the old bag"
+        )
+    check_outputs({**(outputs or {}), label: path}, inputs)
+
+
+@contextlib.contextmanager
+def bag_output(
+    doc: dict,
+    path: str | os.PathLike | None,
+    *,
+    topic: str = BAG_TOPIC,
+    target_id: str = "target",
+    timestamp: int | None = None,
+    label: str = "--bag",
+) -> Iterator[Path | None]:
+    """Write the bag of :func:`write_bag`, then run the block; if the block raises, remove the bag.
+
+    The bag is written complete into a hidden folder beside ``path`` and renamed
+    into place, so ``path`` never holds half a bag; the block (the writing of the
+    run's other outputs) then decides: on its failure, or on a signal, the bag
+    goes again.  ``path`` None writes nothing.  Yields the bag's path.
+    """
+    if path is None:
+        yield None
+        return
+    check_bag(path, label=label)
+    target = Path(os.path.abspath(path))
+    made: list[Path] = []
+    staging = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+    placed = False
+    try:
+        try:
+            _make_folder(target.parent, made)
+            staging.mkdir(mode=0o700)
+            _write_bag(doc, staging / target.name, topic, target_id, timestamp)
+        except OSError as exc:
+            raise _write_error(label, os.fspath(path), exc) from None
+        with held_signals():
+            if os.path.lexists(target):  # made since the check
+                raise OutputError(f"{label}: {os.fspath(path)!r} appeared since the check; not replaced")
+            os.rename(staging / target.name, target)
+            placed = True
+        staging.rmdir()
+        yield target
+    except BaseException:
+        with held_signals():
+            if placed:
+                shutil.rmtree(target, ignore_errors=True)
+            shutil.rmtree(staging, ignore_errors=True)
+            _remove_folders(made)
+        raise
+
+
+def write_bag(
+    doc: dict,
+    path: str | os.PathLike,
+    *,
+    topic: str = BAG_TOPIC,
+    target_id: str = "target",
+    timestamp: int | None = None,
+) -> Path:
+    """Write the grasps of a result document as a ROS 2 bag (rosbags' default storage, sqlite3).
+
+    Parameters
+    ----------
+    doc : dict
+        A result document (``omplgrasp.result/1``).
+    path : path-like
+        The bag's folder; it must not exist (:func:`check_bag`).  Written complete
+        or not at all.
+    topic : str
+        The topic of the ``moveit_msgs/msg/Grasp`` messages, one per grasp of
+        :func:`moveit_grasps`, in rank order (``post_place_retreat`` zero; header
+        stamps 0, "the latest transform").
+    target_id : str
+        ``allowed_touch_objects`` of every grasp.
+    timestamp : int, optional
+        Bag time (ns) of the first message, the next ones 1 ns apart; default now.
+
+    Returns
+    -------
+    Path
+        The bag's folder.
+
+    Raises
+    ------
+    OutputError
+        ``rosbags`` missing, ``path`` already there or not writable.
+    """
+    with bag_output(doc, path, topic=topic, target_id=target_id, timestamp=timestamp) as out:
+        return out
+
+
+def _write_bag(doc: dict, path: Path, topic: str, target_id: str, timestamp: int | None) -> None:
+    rosbag2 = _rosbags().rosbag2
+    store = bag_typestore()
+    start = time.time_ns() if timestamp is None else int(timestamp)
+    with rosbag2.Writer(path, version=rosbag2.Writer.VERSION_LATEST) as writer:
+        conn = writer.add_connection(topic, GRASP_TYPE, typestore=store)
+        for i, grasp in enumerate(moveit_grasps(doc, target_id=target_id)):
+            data = store.serialize_cdr(_message(store, GRASP_TYPE, grasp), GRASP_TYPE)
+            writer.write(conn, start + i, data)

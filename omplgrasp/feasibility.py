@@ -158,7 +158,7 @@ def _unreachable(problem) -> str | None:
 
 def proof_applies(gripper) -> bool:
     """Whether the reachability proof holds for this gripper: rectangular
-    fingers and palm at least sqrt(2) cells across.
+    fingers and palm (if any) at least sqrt(2) cells across.
 
     A cell centre that comes into such a part has a neighbour (of its 8) in
     the part too (a 90-degree corner reaches two of the eight directions, the
@@ -168,10 +168,10 @@ def proof_applies(gripper) -> bool:
     finger, could slip between two occupied cells.
     """
     least = math.sqrt(2.0)
-    return (
-        gripper.finger_polygon is None
-        and min(gripper.finger_length, gripper.finger_thickness, gripper.palm_thickness) >= least
-    )
+    sizes = [gripper.finger_length, gripper.finger_thickness]
+    if gripper.has_palm:
+        sizes.append(gripper.palm_thickness)
+    return gripper.finger_polygon is None and min(sizes) >= least
 
 
 def diagnose(

@@ -87,6 +87,8 @@ class Gripper:
         ``t``, along ``u``.
     palm_thickness : float
         Along ``v``, behind the fingers; the palm spans the widest opening.
+        0 means no palm in the plane (a top-down pick, the palm above the
+        table): the footprint is the two fingers alone.
     min_opening, max_opening : float
         Range of ``d``, the distance between the inner faces.
     face_points : int
@@ -108,8 +110,14 @@ class Gripper:
     def __post_init__(self):
         for name in ("finger_length", "finger_thickness", "palm_thickness"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise GripperError(f"gripper.{name}: {value!r} must be a positive number of cells")
+            may_be_0 = name == "palm_thickness"  # no palm in the plane
+            if not (
+                isinstance(value, (int, float))
+                and math.isfinite(value)
+                and (value > 0 or (may_be_0 and value == 0))
+            ):
+                bound = ">= 0" if may_be_0 else "> 0"
+                raise GripperError(f"gripper.{name}: {value!r} must be a number of cells {bound}")
         if not (math.isfinite(self.min_opening) and self.min_opening >= 0):
             raise GripperError(f"gripper.min_opening: {self.min_opening!r} must be >= 0")
         if not (math.isfinite(self.max_opening) and self.max_opening > self.min_opening):
@@ -152,11 +160,23 @@ class Gripper:
             return Polygon([(0, -half), (t, -half), (t, half), (0, half)])
         return Polygon(self.finger_polygon)
 
+    @property
+    def has_palm(self) -> bool:
+        """Whether the palm lies in the plane (``palm_thickness > 0``)."""
+        return self.palm_thickness > 0
+
     def _palm_box(self) -> tuple[float, float, float, float]:
         finger = self._finger2()
         reach = self.max_opening / 2 + finger.bounds[2]
         v_back = finger.bounds[1]
         return -reach, v_back - self.palm_thickness, reach, v_back
+
+    def _palm_parts(self) -> list[list[tuple[float, float, float]]]:
+        """The palm as template polygons: one rectangle, or none without a palm."""
+        if not self.has_palm:
+            return []
+        u0, v0, u1, v1 = self._palm_box()
+        return [[(u0, 0.0, v0), (u1, 0.0, v0), (u1, 0.0, v1), (u0, 0.0, v1)]]
 
     def _memo(self, key, make):
         if key not in self._cache:
@@ -165,7 +185,7 @@ class Gripper:
 
     @property
     def templates(self) -> Templates:
-        """Footprint: convex parts of finger 1, finger 2, then the palm."""
+        """Footprint: convex parts of finger 1, finger 2, then the palm (if any)."""
 
         def make():
             parts = []
@@ -173,26 +193,18 @@ class Gripper:
                 for piece in _convex_parts(self._finger2()):
                     ring = list(piece.exterior.coords)[:-1]
                     parts.append([(sign * s, sign, v) for s, v in ring])
-            u0, v0, u1, v1 = self._palm_box()
-            parts.append([(u0, 0.0, v0), (u1, 0.0, v0), (u1, 0.0, v1), (u0, 0.0, v1)])
-            return Templates.build(parts)
+            return Templates.build(parts + self._palm_parts())
 
         return self._memo("templates", make)
 
     @property
     def outline_templates(self) -> Templates:
-        """Whole outlines (not convex parts): finger 1, finger 2, palm."""
+        """Whole outlines (not convex parts): finger 1, finger 2, then the palm (if any)."""
 
         def make():
             ring = list(shapely.geometry.polygon.orient(self._finger2()).exterior.coords)[:-1]
-            u0, v0, u1, v1 = self._palm_box()
-            return Templates.build(
-                [
-                    [(-s, -1.0, v) for s, v in ring],
-                    [(s, 1.0, v) for s, v in ring],
-                    [(u0, 0.0, v0), (u1, 0.0, v0), (u1, 0.0, v1), (u0, 0.0, v1)],
-                ]
-            )
+            fingers = [[(-s, -1.0, v) for s, v in ring], [(s, 1.0, v) for s, v in ring]]
+            return Templates.build(fingers + self._palm_parts())
 
         return self._memo("outline", make)
 
@@ -259,14 +271,23 @@ class Gripper:
         return self._memo("control", make)
 
     # -- at a configuration ----------------------------------------------
+    def outlines(self, q) -> list[np.ndarray]:
+        """The footprint's outlines in image coordinates at ``q``: finger 1,
+        finger 2, then the palm when the gripper has one."""
+        return self.outline_templates.place(q)
+
     def polygons(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(finger1, finger2, palm)`` outlines in image coordinates at ``q``."""
-        f1, f2, palm = self.outline_templates.place(q)
-        return f1, f2, palm
+        """``(finger1, finger2, palm)`` outlines in image coordinates at ``q``.
+
+        Without a palm (``palm_thickness`` 0) ``palm`` is an empty ``(0, 2)`` array.
+        """
+        f1, f2, *palm = self.outlines(q)
+        return f1, f2, palm[0] if palm else np.empty((0, 2))
 
     def shapely_footprint(self, q) -> shapely.Geometry:
-        """The footprint at ``q`` as one shapely geometry (image coordinates)."""
-        return shapely.union_all([Polygon(p) for p in self.polygons(q)])
+        """The footprint at ``q`` as one shapely geometry (image coordinates);
+        without a palm, a MultiPolygon of the two fingers unless they touch."""
+        return shapely.union_all([Polygon(p) for p in self.outlines(q)])
 
     def footprint_cells(self, q) -> np.ndarray:
         """(N, 2) int array of the cells (x, y) covered at ``q`` (any grid)."""

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import enum
 import json
+import logging
 import math
 import os
 import threading
@@ -34,7 +35,7 @@ from ompl import base as ob
 from ompl import util as ou
 
 from . import __version__
-from .approach import Approach, pre_grasp, through_pre_grasp
+from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
 from .candidates import focus_distance
 from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
 from .errors import ConfigError
@@ -50,6 +51,8 @@ from .quality import Quality, QualityModel
 __all__ = ["Grasp", "PlanResult", "Reason", "Status", "plan", "run_problem", "verify_path"]
 
 SCHEMA = "omplgrasp.result/1"
+
+log = logging.getLogger(__name__)
 
 
 class Status(str, enum.Enum):
@@ -238,7 +241,8 @@ def plan(
         A :class:`Config`, a mapping of config sections (as a YAML config
         holds them), or the path of a YAML config.
     progress : callable, optional
-        Called with a line of text at each stage.
+        Called with a line of text at each stage; by default the lines are
+        ``INFO`` records of the ``omplgrasp.plan`` logger.
     **keywords
         Config entries over ``cfg`` (a mapping or a path), or the whole
         config: :func:`omplgrasp.config.config_mapping`.  For a camera frame
@@ -266,6 +270,12 @@ def plan(
         t0 = time.perf_counter()
         problem = build_problem(cfg, stop=lambda: _remaining(cfg, t0) <= 0)
         built = time.perf_counter() - t0
+        log.debug(
+            "problem built in %.3f s (fields %.3f s); compiled kernels loaded in %.2f s",
+            built,
+            problem.fields.time_s,
+            warm,
+        )
         result = run_problem(problem, cfg, t0=t0, progress=progress)
     if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
         # the scene, the fields and the collision grid are built whole, whatever the clock says
@@ -289,7 +299,8 @@ def _quiet_ompl() -> Iterator[None]:
     """OMPL's log level at ``LOG_ERROR`` while any :func:`plan` of the process runs.
 
     OMPL's info lines and its expected warning that a stable-grasp goal cannot
-    be sampled say nothing to a user of :func:`plan`.  The level is one for
+    be sampled say nothing to a user of :func:`plan`; with the ``omplgrasp``
+    logger at ``DEBUG`` (``-vv``) OMPL's level is left as it is.  The level is one for
     the whole process, so the calls share it under a lock: the first to enter
     saves the level and lowers it, the last to leave restores it (concurrent
     calls in threads never restore it while another one runs).  A level set by
@@ -297,6 +308,9 @@ def _quiet_ompl() -> Iterator[None]:
     last call leaves.
     """
     global _log_users, _log_saved
+    if logging.getLogger("omplgrasp").isEnabledFor(logging.DEBUG):
+        yield  # asked for: OMPL's own lines too
+        return
     with _log_lock:
         if _log_users == 0:
             _log_saved = ou.getLogLevel()
@@ -352,7 +366,7 @@ def run_problem(
     and the two-phase enumeration ask it too.
     """
     t0 = time.perf_counter() if t0 is None else t0
-    say = progress or (lambda _msg: None)
+    say = progress or log.info
     res = PlanResult(
         status="timeout",
         planner=cfg.planner.name,
@@ -408,6 +422,10 @@ def run_problem(
         res.tree = planner.search_tree()[0]
     _collect(problem, planner, status, res, cfg)
     res.stats["time_s"] = time.perf_counter() - t0
+    log.debug(
+        "stats: %s",
+        ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in res.stats.items()),
+    )
     if res.grasps:
         say(f"{len(res.grasps)} stable grasp(s); best focus distance {res.grasps[0].focus_distance:g} cells")
     return res
@@ -497,6 +515,7 @@ def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp,
         else:  # the tree's paths are made only if the path has no state that reaches the pre-grasp
             near = _tree_paths_near(planner, grasp.approach.pre_grasp) if tree else ()
             routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, near)
+            routed = None if routed is None else steady_opening(problem, routed)
         if routed is not None and verify_path(problem, routed) < 0:
             return routed
     return None

@@ -15,6 +15,7 @@ Public functions
 :func:`render_scene`   the scene: target, obstacles, excluded contour, focus points.
 :func:`render_fields`  the border and focus fields side by side as heat maps.
 :func:`render_result`  a planning result (``omplgrasp.result/1``) over the scene.
+:func:`render_picks`   every object's pick (``omplgrasp.pick/1``), numbered in pick order.
 :func:`save_png`       write a picture atomically.
 """
 
@@ -23,6 +24,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -32,7 +34,15 @@ from .gripper import Gripper
 from .io import atomic_write_png
 from .scene import Scene
 
-__all__ = ["render_scene", "render_fields", "render_result", "save_png", "choose_scale", "iso_step"]
+__all__ = [
+    "render_scene",
+    "render_fields",
+    "render_result",
+    "render_picks",
+    "save_png",
+    "choose_scale",
+    "iso_step",
+]
 
 #: Default upscaling aims at a longer side of at least this many pixels ...
 MIN_LONG_SIDE_PX = 600
@@ -474,15 +484,17 @@ def _q(value) -> tuple[float, float, float, float] | None:
 
 
 def _grasp_polygons(gripper: Gripper, grasp: dict) -> list[np.ndarray]:
-    """Finger 1, finger 2 and palm of a result grasp: its own polygons, else from its ``q``."""
+    """Finger 1, finger 2 and palm (none for an empty ``palm``) of a result grasp: its own
+    polygons, else from its ``q``."""
     fingers, palm = grasp.get("fingers"), grasp.get("palm")
     if fingers and palm is not None and len(fingers) == 2:
         try:
-            return [np.asarray(p, float).reshape(-1, 2) for p in (*fingers, palm)]
+            polys = [np.asarray(p, float).reshape(-1, 2) for p in (*fingers, palm)]
+            return [p for p in polys if len(p)]
         except ValueError:
             pass
     q = _q(grasp.get("q"))
-    return list(gripper.polygons(q)) if q is not None else []
+    return gripper.outlines(q) if q is not None else []
 
 
 def _ghost_indices(n: int, *, target: int = 20) -> list[int]:
@@ -752,7 +764,7 @@ def render_result(
     ----------
     scene : Scene
     gripper : Gripper
-        Draws the footprints of path states (``gripper.polygons(q)``) and of
+        Draws the footprints of path states (``gripper.outlines(q)``) and of
         grasps without their own polygons.
     result : dict
         A result in the ``omplgrasp.result/1`` schema (``start``, ``path``,
@@ -816,7 +828,7 @@ def render_result(
     if show_path and path:
         layer = img.copy()
         for i in _ghost_indices(len(path)):
-            for poly in gripper.polygons(path[i]):
+            for poly in gripper.outlines(path[i]):
                 _poly(layer, poly, s, PATH, lw)
         img = _blend(img, layer, 0.45 if scene.image is None else 0.7)
         centres = np.asarray([(q[0], q[1]) for q in path])
@@ -834,7 +846,7 @@ def render_result(
 
     # The start footprint.
     if start is not None:
-        polys = gripper.polygons(start)
+        polys = gripper.outlines(start)
         layer = img.copy()
         for poly in polys:
             _fill(layer, poly, s, START)
@@ -882,6 +894,94 @@ def render_result(
     ).astype(bool)
     img = _place_legend(img, _legend_box(_legend_entries(has), style), busy, style.pad)
     caption = _strip(img.shape[1], _wrap(_caption(result, grasps), img.shape[1], style), style)
+    return np.vstack([img, caption])
+
+
+def _badge(img, point, text: str, colour, s: int, style: _Style) -> None:
+    """``text`` in white on a disc of ``colour`` with a white rim, centred on ``point`` (cells);
+    the disc covers a focus dot of :func:`render_scene` there."""
+    tw, th, _ = style.text_size(text)
+    dot = int(np.clip(max(img.shape[:2]) / 120.0, 3, 12))
+    r = max(tw // 2 + style.pad // 2, th // 2 + style.pad // 2, dot + dot // 3 + 2)
+    c = _pix(point, s)
+    cv2.circle(img, c, r + max(1, style.unit), WHITE, -1, cv2.LINE_AA)
+    cv2.circle(img, c, r, colour, -1, cv2.LINE_AA)
+    _text(img, text, (c[0] - tw // 2, c[1] + th // 2), style, WHITE)
+
+
+def render_picks(scene: Scene, gripper: Gripper, picks: dict, *, scale: int | None = None) -> np.ndarray:
+    """The picks of every object (``omplgrasp.pick/1``) over the scene they began in.
+
+    On :func:`render_scene` with every object tinted alike: the first
+    start's footprint in blue; each pick's path as the dark teal line of its
+    grasp centres and its grasp outlined in magenta; on each object, at its
+    plan's focus point, a badge with its pick order (white on dark), or a red
+    one with ``x`` when it was not picked.  A legend box sits in the emptiest
+    corner and a caption strip gives the objects picked, the planner, the
+    plans made and the time.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene before the first pick (every object in it).
+    gripper : Gripper
+    picks : dict
+        An ``omplgrasp.pick/1`` document (:meth:`omplgrasp.pick.PickResult.to_dict`);
+        missing keys draw nothing.
+    scale : int, optional
+        Pixels per cell; default :func:`choose_scale`.
+
+    Returns
+    -------
+    (H s + caption, W s, 3) uint8 array
+        BGR picture.
+    """
+    entries = [e for e in (picks.get("objects") or []) if isinstance(e, dict)]
+    results = [e.get("result") if isinstance(e.get("result"), dict) else {} for e in entries]
+    badges = []  # (focus point, text, colour) of each object
+    for entry, result in zip(entries, results):
+        points = (result.get("scene") or {}).get("focus_points")
+        picked = entry.get("order") is not None
+        if points:
+            x, y = points[0]
+            badges.append(((x, y), str(entry["order"]) if picked else "x", INK if picked else EXCLUDED))
+    occupied = scene.target | scene.obstacles
+    points = tuple(point for point, _, _ in badges) or scene.focus_points
+    alike = replace(scene, target=occupied, obstacles=np.zeros_like(occupied), focus_points=points)
+    s = choose_scale(scene.shape, scale=scale)
+    base = render_scene(alike, scale=s)
+    img = base.copy()
+    style = _Style(max(img.shape[:2]), gripper_px=gripper.size * s)
+    lw = style.unit
+    start = _q(picks.get("start"))
+    if start is not None:
+        for poly in gripper.outlines(start):
+            _poly(img, poly, s, START, 2 * lw)
+    for entry, result in zip(entries, results):
+        if entry.get("order") is None:
+            continue
+        centres = [q[:2] for q in (_q(p) for p in (result.get("path") or [])) if q is not None]
+        if len(centres) > 1:
+            _poly(img, np.asarray(centres), s, PATH_LINE, lw, closed=False)
+        grasps = [g for g in (result.get("grasps") or []) if isinstance(g, dict)]
+        for poly in _grasp_polygons(gripper, grasps[0]) if grasps else []:
+            _poly(img, poly, s, BEST, 2 * lw)
+    for point, text, colour in badges:
+        _badge(img, point, text, colour, s, style)
+    legend = [("object", "fill", TARGET), ("path (grasp centre)", "path", PATH), ("grasp", "bold", BEST)]
+    if start is not None:
+        legend.insert(1, ("start", "bold", START))
+    busy = np.any(img != base, axis=2) | _upscale(occupied.astype(np.uint8), s).astype(bool)
+    img = _place_legend(img, _legend_box(legend, style), busy, style.pad)
+    planner = next((r["planner"] for r in results if r.get("planner")), "?")
+    parts = [
+        f"picked {picks.get('picked', '?')} of {len(entries)} objects",
+        f"planner {planner}",
+        f"plans {(picks.get('stats') or {}).get('plans', '?')}",
+        "time " + _fmt((picks.get("stats") or {}).get("time_s"), " s"),
+        "numbers: pick order, x: not picked",
+    ]
+    caption = _strip(img.shape[1], _wrap(parts, img.shape[1], style), style)
     return np.vstack([img, caption])
 
 

@@ -58,7 +58,7 @@ def test_path_ends_with_the_straight_approach_and_the_closing(planner, scale):
         back = np.array([x - px, y - py])
         v = np.array([-math.sin(theta), math.cos(theta)])
         assert back[0] * v[1] - back[1] * v[0] == pytest.approx(0, abs=1e-9) and back @ v > 0
-        assert np.linalg.norm(frame.linear @ back) == pytest.approx(dist)
+        assert np.linalg.norm(np.subtract(frame.point(x, y), frame.point(px, py))) == pytest.approx(dist)
         assert g["pre_grasp"]["width_m"] == pytest.approx(frame.width_m(g["pre_grasp"]["q"]))
         entry = (x, y, theta, pd)
         assert problem.collider.is_free(g["pre_grasp"]["q"])
@@ -131,3 +131,63 @@ def test_plan_takes_a_mapping():
     from omplgrasp.plan import plan
 
     assert plan(BOX_CONFIG).solved
+
+
+def _opening_changes(path) -> int:
+    d = np.asarray(path)[:, 3]
+    return int(np.count_nonzero(np.abs(np.diff(d)) > 1e-9))
+
+
+def test_steady_opening_keeps_the_transit_opening_where_it_is_free():
+    from omplgrasp.approach import steady_opening
+
+    problem = build_problem(parse_config(BOX_CONFIG))
+    # a transit over the free floor below the box, its opening going back and forth
+    path = np.array(
+        [
+            [60, 20, 0.0, 36],
+            [40, 20, 0.0, 10],
+            [30, 20, 0.0, 30],
+            [45, 20, 0.0, 16],
+            [60, 22, 0.0, 40],  # the pre-grasp, the approach's end, the grasp: kept
+            [60, 24, 0.0, 40],
+            [60, 24, 0.0, 30],
+        ]
+    )
+    assert verify_path(problem, path) == -1
+    steady = steady_opening(problem, path)
+    assert verify_path(problem, steady) == -1
+    assert np.array_equal(steady[:, :3], path[:, :3]) and np.array_equal(steady[-3:], path[-3:])
+    assert (steady[:4, 3] == 36).all()  # the start's opening held up to the pre-grasp
+    assert _opening_changes(path) == 5 and _opening_changes(steady) == 2
+
+
+def test_steady_opening_keeps_the_opening_a_post_between_the_fingers_asks_for():
+    from omplgrasp.approach import steady_opening
+
+    # a 16-cell post below the box: the hand straddles it only opened wider than 16 cells
+    post = [[[52, 36], [68, 36], [68, 42], [52, 42]]]
+    raw = {
+        **BOX_CONFIG,
+        "scene": {"polygons": {**BOX_CONFIG["scene"]["polygons"], "obstacles": post}},
+        "start": [60, 15, 0.0, 10],
+    }
+    problem = build_problem(parse_config(raw))
+    path = np.array(
+        [
+            [60, 15, 0.0, 10],
+            [60, 18, 0.0, 30],
+            [60, 28, 0.0, 30],  # the post between the fingers
+            [60, 18, 0.0, 30],
+            [30, 18, 0.0, 12],  # the pre-grasp, the approach's end, the grasp
+            [30, 20, 0.0, 12],
+            [30, 20, 0.0, 8],
+        ]
+    )
+    assert verify_path(problem, path) == -1
+    q = path[2].copy()
+    q[3] = 12
+    assert not problem.collider.is_free(q)  # the pre-grasp's opening does not straddle the post
+    steady = steady_opening(problem, path)
+    assert verify_path(problem, steady) == -1
+    assert steady[1, 3] == 10 and steady[2, 3] == 30  # opened only where the post asks for it

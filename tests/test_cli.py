@@ -454,3 +454,49 @@ def test_argument_errors_are_one_line(capsys, argv):
     assert main(argv) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("omplgrasp: error: ") and "--help" in err[0], err
+
+
+def test_verbose_shows_progress_in_a_pipe_and_twice_the_debug_lines(tmp_path, capsys):
+    assert _quick_plan(tmp_path, "-v") == 0
+    lines = capsys.readouterr().err.splitlines()
+    assert any("planning with" in line for line in lines) and "exact_solution" in lines[-1]
+    assert not any("problem built in" in line for line in lines)  # a debug line
+    assert _quick_plan(tmp_path, "-vv") == 0
+    lines = capsys.readouterr().err.splitlines()
+    assert any("problem built in" in line for line in lines) and any("stats: " in line for line in lines)
+    assert _quick_plan(tmp_path, "-q") == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_library_progress_goes_to_the_omplgrasp_logger(caplog):
+    import logging
+
+    from support import BOX_CONFIG
+
+    with caplog.at_level(logging.INFO, logger="omplgrasp"):
+        assert omplgrasp.plan(BOX_CONFIG).solved
+    assert any(r.name.startswith("omplgrasp") and "planning with" in r.getMessage() for r in caplog.records)
+
+
+def test_command_line_outputs_replace_the_config_output_section(tmp_path, capsys):
+    raw = yaml.safe_load(FIG3_OVER.read_text())
+    raw["scene"]["image"] = str((CONFIGS / raw["scene"]["image"]).resolve())
+    raw["output"] = {"json": "own.json", "png": "own.png"}
+    path = write_yaml(tmp_path / "c.yaml", raw)
+    assert main(["plan", str(path), *ONE_GRASP, "--json", str(tmp_path / "r.json")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml", "r.json"]
+    assert main(["plan", str(path), *ONE_GRASP]) == 0  # without options, the config's own outputs
+    assert {"own.json", "own.png"} <= {p.name for p in tmp_path.iterdir()}
+
+
+@pytest.mark.parametrize("typo, option", [("--jsn", "--json"), ("--pgn", "--png"), ("--quite", "--quiet")])
+def test_mistyped_option_gets_a_suggestion(capsys, typo, option):
+    assert main(["plan", "x.yaml", typo, "f"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and f"(did you mean {option}?)" in err[0], err
+
+
+def test_each_command_help_shows_only_its_examples():
+    proc = run_process("render", "--help", cwd=REPO)
+    assert proc.returncode == 0
+    assert "omplgrasp render out/result.json" in proc.stdout and "omplgrasp plan " not in proc.stdout

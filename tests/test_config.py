@@ -126,7 +126,7 @@ BAD_CONFIGS = [
     pytest.param(
         {"gripper": {"finger_thickness": -1}}, "gripper.finger_thickness: -1 must be > 0", id="negative-size"
     ),
-    pytest.param({"gripper": {"palm_thickness": 0}}, "gripper.palm_thickness: 0 must be > 0", id="zero-size"),
+    pytest.param({"gripper": {"finger_length": 0}}, "gripper.finger_length: 0 must be > 0", id="zero-size"),
     pytest.param(
         {"gripper": {"min_opening": -2}}, "gripper.min_opening: -2 must be >= 0", id="negative-min-opening"
     ),

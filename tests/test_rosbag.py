@@ -1,0 +1,135 @@
+"""The ROS 2 bag export (``omplgrasp plan ... --bag DIR``, the ``[ros]`` extra)."""
+
+import json
+import sys
+
+import numpy as np
+import pytest
+from support import BOX_CONFIG, assert_one_line, run_cli, write_box_config
+
+from omplgrasp import export
+from omplgrasp.cli import main
+from omplgrasp.config import parse_config
+from omplgrasp.errors import OutputError
+from omplgrasp.export import BAG_TOPIC, FINGER_JOINTS, GRASP_TYPE, GRIPPER_FRAME, bag_output, write_bag
+from omplgrasp.plan import plan
+
+CAMERA = {"frame": "table", "transform": [[0, -0.001, 0.4], [-0.001, 0, 0.1]], "z": 0.2}
+
+
+@pytest.fixture(scope="module")
+def any_reader():
+    return pytest.importorskip("rosbags.highlevel").AnyReader
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return plan(parse_config({**BOX_CONFIG, "camera": CAMERA})).to_dict()
+
+
+def read_bag(any_reader, path) -> list:
+    """``(topic, type, bag time, message)`` of every message, the types from the bag's own definitions."""
+    with any_reader([path]) as reader:
+        return [
+            (conn.topic, conn.msgtype, t, reader.deserialize(raw, conn.msgtype))
+            for conn, t, raw in reader.messages()
+        ]
+
+
+def assert_bag_holds(any_reader, path, doc) -> None:
+    """The bag at ``path`` holds the grasps of ``doc`` that have a pre-grasp, in rank order."""
+    records = [(i, g) for i, g in enumerate(doc["grasps"]) if g["pre_grasp"] is not None]
+    messages = read_bag(any_reader, path)
+    assert len(messages) == len(records) > 0
+    for (topic, msgtype, _, msg), (i, g) in zip(messages, records):
+        assert (topic, msgtype) == (BAG_TOPIC, GRASP_TYPE)
+        assert msg.id == f"grasp_{i}"
+        assert msg.grasp_pose.header.frame_id == g["pose"]["frame"] == "table"
+        p, o = msg.grasp_pose.pose.position, msg.grasp_pose.pose.orientation
+        assert [p.x, p.y, p.z] == g["pose"]["position"]
+        assert [o.x, o.y, o.z, o.w] == g["pose"]["orientation"]
+        assert msg.grasp_quality == g["quality"]["robust"]
+        assert list(msg.grasp_posture.joint_names) == list(FINGER_JOINTS)
+        assert msg.grasp_posture.points[0].positions.sum() == pytest.approx(g["width_m"])
+        assert msg.pre_grasp_posture.points[0].positions.sum() == pytest.approx(g["pre_grasp"]["width_m"])
+        approach = msg.pre_grasp_approach
+        assert approach.direction.header.frame_id == GRIPPER_FRAME
+        assert [approach.direction.vector.x, approach.direction.vector.y] == [1.0, 0.0]
+        assert approach.desired_distance == pytest.approx(g["pre_grasp_approach"]["desired_distance"])
+        assert msg.post_grasp_retreat.direction.vector.x == -1.0
+        assert list(msg.allowed_touch_objects) == ["target"]
+
+
+def test_a_bag_round_trips(any_reader, doc, tmp_path):
+    out = write_bag(doc, tmp_path / "grasps", timestamp=1_000_000_000)
+    assert out == tmp_path / "grasps" and (out / "metadata.yaml").is_file()
+    assert_bag_holds(any_reader, out, doc)
+    times = [t for *_, t, _ in read_bag(any_reader, out)]
+    assert times == list(range(1_000_000_000, 1_000_000_000 + len(times)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grasps"]  # no staging folder left
+
+
+def test_an_existing_folder_is_refused(doc, tmp_path):
+    pytest.importorskip("rosbags")
+    (tmp_path / "grasps").mkdir()
+    (tmp_path / "grasps" / "keep.txt").write_text("old")
+    with pytest.raises(OutputError, match="already exists"):
+        write_bag(doc, tmp_path / "grasps")
+    assert [p.name for p in (tmp_path / "grasps").iterdir()] == ["keep.txt"]
+
+
+def test_a_failure_leaves_no_bag(doc, tmp_path, monkeypatch):
+    pytest.importorskip("rosbags")
+
+    def broken(*args):
+        raise RuntimeError("serialisation failed")
+
+    monkeypatch.setattr(export, "_message", broken)
+    with pytest.raises(RuntimeError):
+        write_bag(doc, tmp_path / "sub" / "grasps")
+    assert list(tmp_path.iterdir()) == []  # neither the bag, its staging folder nor the folder made
+
+
+def test_a_failing_block_removes_the_bag(doc, tmp_path):
+    pytest.importorskip("rosbags")
+    with pytest.raises(OutputError):
+        with bag_output(doc, tmp_path / "grasps") as out:
+            assert (out / "metadata.yaml").is_file()
+            raise OutputError("--json: cannot write")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_command_line_writes_the_bag(any_reader, tmp_path):
+    cfg = write_box_config(tmp_path, {"camera": CAMERA})
+    proc = run_cli("plan", str(cfg), "--json", "r.json", "--bag", "bags/grasps", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert_bag_holds(any_reader, tmp_path / "bags" / "grasps", doc)
+
+    # a second run refuses the bag before any work and writes nothing
+    proc = run_cli("plan", str(cfg), "--json", "r2.json", "--bag", "bags/grasps", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert_one_line(proc.stderr, "--bag: 'bags/grasps' already exists")
+    assert not (tmp_path / "r2.json").exists()
+
+
+def test_without_rosbags_the_option_says_how_to_install_it(tmp_path, monkeypatch, capsys):
+    for name in ("rosbags", "rosbags.rosbag2", "rosbags.typesys"):
+        monkeypatch.setitem(sys.modules, name, None)  # import fails as if not installed
+    cfg = write_box_config(tmp_path)
+    code = main(["plan", str(cfg), "--json", str(tmp_path / "r.json"), "--bag", str(tmp_path / "b")])
+    assert code == 2
+    assert_one_line(capsys.readouterr().err, "--bag", ["pip install omplgrasp[ros]"])
+    assert list(tmp_path.iterdir()) == [cfg]
+
+
+def test_zero_fields_are_filled(doc):
+    """``post_place_retreat`` and the arrays moveit_grasps leaves out get their zero values."""
+    pytest.importorskip("rosbags")
+    store = export.bag_typestore()
+    msg = export._message(store, GRASP_TYPE, export.moveit_grasps(doc)[0])
+    retreat = msg.post_place_retreat
+    assert retreat.desired_distance == 0 and retreat.direction.header.frame_id == ""
+    point = msg.grasp_posture.points[0]
+    assert point.velocities.dtype == np.float64 and len(point.velocities) == 0
+    assert store.deserialize_cdr(store.serialize_cdr(msg, GRASP_TYPE), GRASP_TYPE).id == msg.id
