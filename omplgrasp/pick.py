@@ -26,8 +26,11 @@ must be planned again.  Hence:
    without a grasp.
 
 With the paper's planner each plan stops at its first stable grasp
-(``first_grasp_only``, unless the config sets it); every plan keeps
-``planner.time_limit``.
+(``first_grasp_only``) and turns to the grasp lattice over the whole target
+after :data:`PICK_JOIN_AFTER` expansions without one (``join_after``), unless
+the config sets them: one good grasp per object is the job, and on objects
+whose contacts keep failing the stability test (round, frictionless) the
+lattice gives it sooner.  Every plan keeps ``planner.time_limit``.
 """
 
 from __future__ import annotations
@@ -53,6 +56,10 @@ from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
 __all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
+
+#: ``join_after`` of the paper's planner in :func:`plan_all` (its default is 20000):
+#: eight frictionless coins took 16.2 s with 20000 and 6.6 s with 3000, the same 7 picked.
+PICK_JOIN_AFTER = 3000
 
 SCHEMA = "omplgrasp.pick/1"
 
@@ -211,7 +218,8 @@ def plan_all(
 
     cfg = as_config(cfg)
     if cfg.planner.name == "potential_bfs":
-        cfg = cfg.with_planner(cfg.planner.name, params={"first_grasp_only": True, **cfg.planner.params})
+        params = {"first_grasp_only": True, "join_after": PICK_JOIN_AFTER, **cfg.planner.params}
+        cfg = cfg.with_planner(cfg.planner.name, params=params)
     with _quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
