@@ -651,25 +651,10 @@ def _legend_box(entries, style: _Style) -> np.ndarray:
 
 
 def _place_legend(img: np.ndarray, legend: np.ndarray, busy: np.ndarray, pad: int) -> np.ndarray:
-    """Put the legend in a corner of ``img`` that hides (almost) nothing, else in a panel at the right."""
+    """Put the legend in a white panel beside ``img`` (at the right), so that it hides
+    nothing of the scene.  ``busy`` is unused (kept for the callers' symmetry)."""
     H, W = img.shape[:2]
     bh, bw = legend.shape[:2]
-    if bw + 2 * pad <= W and bh + 2 * pad <= H:
-        integ = cv2.integral(busy.astype(np.uint8))
-        corners = [(pad, pad), (W - bw - pad, pad), (pad, H - bh - pad), (W - bw - pad, H - bh - pad)]
-
-        def cost(c):
-            x, y = c
-            return int(integ[y + bh, x + bw] - integ[y, x + bw] - integ[y + bh, x] + integ[y, x])
-
-        x0, y0 = min(corners, key=cost)
-        if cost((x0, y0)) <= 0.01 * bw * bh:
-            out = img.copy()
-            box = out[y0 : y0 + bh, x0 : x0 + bw]
-            white = np.all(legend == 255, axis=2)
-            box[white] = (0.2 * box[white] + 0.8 * 255).astype(np.uint8)
-            box[~white] = legend[~white]
-            return out
     panel = np.full((max(H, bh + 2 * pad), bw + 2 * pad, 3), 255, np.uint8)
     panel[pad : pad + bh, pad : pad + bw] = legend
     if panel.shape[0] > H:  # a legend taller than the picture: extend the picture with white
@@ -696,16 +681,24 @@ def _cells(v) -> str:
 
 
 def _wrap(parts: Sequence[str], width: int, style: _Style, sep: str = "   |   ") -> list[str]:
-    """``parts`` joined by ``sep`` on one line, or on several when one line would need a tiny font."""
+    """``parts`` joined by ``sep`` on one line, or on several when one line would need a
+    tiny font; a part too long for a line of its own is broken between words."""
     line = sep.join(parts)
     if _fit_font([line], width, style) >= 0.75 * style.font:
         return [line]
+    room = width - 2 * style.pad
     lines: list[str] = []
     for part in parts:
-        if lines and style.text_size(lines[-1] + sep + part)[0] <= width - 2 * style.pad:
+        if lines and style.text_size(lines[-1] + sep + part)[0] <= room:
             lines[-1] += sep + part
-        else:
-            lines.append(part)
+            continue
+        words = part.split(" ")
+        lines.append(words[0])
+        for word in words[1:]:
+            if style.text_size(lines[-1] + " " + word)[0] <= room:
+                lines[-1] += " " + word
+            else:
+                lines.append(word)
     return lines
 
 
@@ -732,6 +725,9 @@ def _caption(result: dict, grasps: list) -> list[str]:
         + (_cells(best.get("focus_distance")) + _quality_text(best.get("quality")) if best else "-"),
         "time " + _fmt(stats.get("time_s"), " s"),
     ]
+    if not grasps and result.get("reason"):  # why there is none, in the words of the result
+        code = result.get("reason_code")
+        parts.append(f"reason{f' ({code})' if code else ''}: {result['reason']}")
     return parts
 
 

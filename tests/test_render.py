@@ -476,3 +476,33 @@ def test_render_refuses_a_malformed_quality_record(tmp_path, quality):
         _check_result_doc("r.json", doc)
     doc["grasps"][0]["quality"] = {"friction": 0.1, "epsilon": 0.2, "robust": None}
     _check_result_doc("r.json", doc)
+
+
+def test_legend_is_beside_the_scene_never_over_it(scene, gripper):
+    s = 5
+    base = render.render_scene(scene, scale=s)
+    img = render.render_result(scene, gripper, make_result(scene, gripper), scale=s, show_path=False)
+    h, w = base.shape[:2]
+    assert img.shape[1] > w  # a panel at the right
+    # the panel's left edge is a dark line at x = w, and its inside is mostly white
+    panel = img[:h, w + 1 :]
+    assert (panel == 255).all(axis=-1).mean() > 0.5
+
+
+def test_picture_without_a_grasp_says_why(scene, gripper):
+    reason = (
+        "unreachable: the target is enclosed by obstacles: no free region the start's footprint "
+        "lies in comes within 3 cells of the target; move obstacles or the start"
+    )
+    result = {**make_result(scene, gripper), "grasps": [], "path": [], "status": "infeasible"}
+    result.update(reason=reason, reason_code="unreachable")
+    parts = render._caption(result, [])
+    assert parts[-1] == f"reason (unreachable): {reason}"
+    style = render._Style(600)
+    lines = render._wrap(parts, 600, style)
+    assert len(lines) > 2 and " ".join(lines).count("enclosed") == 1
+    assert all(style.text_size(line)[0] <= 600 - 2 * style.pad for line in lines if " " in line)
+    assert " ".join(lines).replace("   |   ", " ").split() == " ".join(parts).split()  # no word lost
+    img = render.render_result(scene, gripper, result, scale=5)
+    with_grasp = render.render_result(scene, gripper, make_result(scene, gripper), scale=5)
+    assert img.shape[0] > with_grasp.shape[0]  # the reason's lines below the scene
