@@ -50,6 +50,7 @@ __all__ = [
     "parse_config",
     "apply_override",
     "planner_names",
+    "pipeline_names",
     "safe_load",
     "BoundedLoader",
 ]
@@ -129,10 +130,26 @@ class PlannerConfig:
     time_limit: float = 5.0
     seed: int = 1
     params: dict = field(default_factory=dict)
+    #: when the paper's planner stops (:data:`STOPS`)
+    stop: str = "converged"
     # classical two-phase pipeline (OMPL planners): grasp enumeration lattice
     orientations: int = 36
     goals: int = 50
+    # antipodal two-phase pipeline (antipodal_<planner>): first contacts sampled on the
+    # contour (omplgrasp.antipodal.DEFAULT_SAMPLES)
+    samples: int = 2000
 
+
+#: ``planner.stop`` values of the paper's planner: at the ``first`` stable grasp;
+#: ``converged``, once its best grasp has not improved for a while (its
+#: ``converge`` parameter, :data:`CONVERGE`) or ``max_grasps`` are found; or at
+#: the ``time_limit`` (or ``max_grasps``), as an anytime planner.
+STOPS = ("converged", "first", "time_limit")
+#: The ``converge`` parameter ``planner.stop: converged`` gives the paper's planner.
+CONVERGE = 4.0
+
+#: The largest ``planner.samples`` (each first contact is tested against every contour point).
+MAX_PAIR_SAMPLES = 1_000_000
 
 #: ``quality.rank`` values: how ``grasps`` are ordered.
 RANKS = ("focus", "epsilon", "robust")
@@ -324,9 +341,18 @@ def config_mapping(raw: Mapping | None = None, **keywords) -> dict:
 
 
 def planner_names() -> list[str]:
+    """The planners of the registry (``potential_bfs`` and OMPL's); ``planner.name``
+    also takes ``antipodal_<name>`` for each OMPL planner (:func:`pipeline_names`)."""
     from .planners import PLANNERS
 
     return sorted(PLANNERS)
+
+
+def pipeline_names() -> list[str]:
+    """Every value of ``planner.name``."""
+    from .planners import pipeline_names as names
+
+    return names()
 
 
 class _Problems:
@@ -734,12 +760,16 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     pl = _section(p, raw.get("planner"), "planner", PlannerConfig)
     pk: dict = {}
     name = pl.get("name", "potential_bfs")
-    names = planner_names()
+    names = pipeline_names()
     name_ok = isinstance(name, str) and name.lower() in names
     if not name_ok:
         near = difflib.get_close_matches(str(name).lower(), names, n=1)
         hint = f"did you mean '{near[0]}'? " if near else ""
-        p.add(f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {', '.join(names)}")
+        shown = ", ".join(planner_names())
+        p.add(
+            f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {shown}, "
+            "and antipodal_<name> for each of them but potential_bfs"
+        )
         name = "potential_bfs"
     pk["name"] = name.lower()
     tl = pl.get("time_limit", 5.0)
@@ -762,6 +792,17 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
             v = _number(p, f"planner.{k}", pl[k], positive=True, integer=True, hi=3600)
             if v is not None:
                 pk[k] = v
+    if "samples" in pl:
+        v = _number(p, "planner.samples", pl["samples"], positive=True, integer=True, hi=MAX_PAIR_SAMPLES)
+        if v is not None:
+            pk["samples"] = v
+    stop = pl.get("stop", PlannerConfig.stop)
+    if stop not in STOPS:
+        near = difflib.get_close_matches(str(stop), STOPS, n=1)
+        hint = f"did you mean '{near[0]}'? " if near else ""
+        p.add(f"planner.stop: {_fmt(stop)} is not a stop rule; {hint}give one of {', '.join(STOPS)}")
+    else:
+        pk["stop"] = stop
     planner = PlannerConfig(**pk)
 
     # -- output ------------------------------------------------------------------------------------

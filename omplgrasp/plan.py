@@ -2,16 +2,18 @@
 
 With ``potential_bfs`` the paper's one-phase planner searches the motion and
 finds the grasps on the way.  With an OMPL planner the classical two-phase
-pipeline runs as the baseline: enumerate stable grasps, plan the approach to
-their pre-grasps with that planner, then the closing motion.  Either way every
+pipeline runs as the baseline: enumerate stable grasps on a lattice (or, with
+``antipodal_<planner>``, close them from antipodal contact pairs sampled on the
+contour), plan the approach to their pre-grasps with that planner, then the
+closing motion.  Either way every
 grasp is re-checked and every motion of the path re-verified before it is
 reported.
 
 Without a grasp, ``status`` says how far the result can be trusted:
 ``infeasible`` only with a proof (the up-front reachability test of
 :mod:`omplgrasp.feasibility`); ``exhausted`` when a planner, or the up-front
-"too wide" test, searched all of its finite lattice without a stable grasp
-(more time would not help, a finer lattice might: not a proof); ``timeout``
+"too wide" test, searched all of its finite lattice (or samples) without a
+stable grasp (more time would not help, a finer lattice might: not a proof); ``timeout``
 when the termination condition came first.  ``reason`` names the test or
 says what was searched.
 """
@@ -37,7 +39,7 @@ from ompl import util as ou
 from . import __version__
 from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
 from .candidates import focus_distance
-from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
+from .config import CONVERGE, MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
 from .errors import ConfigError
 from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
@@ -84,6 +86,7 @@ class Reason(str, enum.Enum):
     UNREACHABLE = "unreachable"  #: proved: no footprint touching the target is reachable
     TOO_WIDE = "too_wide"  #: the target is wider than the opening, and the lattice holds no grasp
     LATTICE_EXHAUSTED = "lattice_exhausted"  #: the planner searched all of its finite lattice
+    SAMPLES_EXHAUSTED = "samples_exhausted"  #: the antipodal pipeline's samples hold no stable grasp
     RECHECK_FAILED = "recheck_failed"  #: the planner's grasps failed the re-check
     NO_VERIFIED_PATH = "no_verified_path"  #: grasps, but no verified path to one of them
     INVALID_START = "invalid_start"  #: the planner found no valid start state
@@ -395,8 +398,18 @@ def run_problem(
     params = dict(cfg.planner.params)
     if cfg.planner.name == "potential_bfs":
         params.setdefault("seed", cfg.planner.seed)
+        if cfg.planner.stop == "first":
+            params.setdefault("first_grasp_only", True)
+        elif cfg.planner.stop == "converged":
+            params.setdefault("converge", CONVERGE)
     planner = make_pipeline(
-        cfg.planner.name, problem.si, params, orientations=cfg.planner.orientations, goals=cfg.planner.goals
+        cfg.planner.name,
+        problem.si,
+        params,
+        orientations=cfg.planner.orientations,
+        goals=cfg.planner.goals,
+        samples=cfg.planner.samples,
+        seed=cfg.planner.seed,
     )
     problem.ss.setPlanner(planner)
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
@@ -415,6 +428,8 @@ def run_problem(
         "candidates",
         "poses",
         "orientations_searched",
+        "pairs",
+        "converged",
     ):
         if key in st:
             res.stats[key] = st[key]
@@ -535,8 +550,8 @@ def _tree_paths_near(planner, q, k: int = 8) -> Iterator[np.ndarray]:
 def _no_grasp(planner, kind) -> tuple[str, Reason, str]:
     """``(status, reason code, reason)`` of a solve without a re-checked stable grasp.
 
-    A planner's ``INFEASIBLE`` is the end of its finite lattice (``exhausted``),
-    never a proof.
+    A planner's ``INFEASIBLE`` is the end of its finite lattice or of its
+    samples (``exhausted``), never a proof.
     """
     if kind == ob.PlannerStatus.INVALID_START:
         return "invalid_start", Reason.INVALID_START, "the planner found no valid start state"
@@ -549,7 +564,8 @@ def _no_grasp(planner, kind) -> tuple[str, Reason, str]:
         )
     exhausted = kind == ob.PlannerStatus.INFEASIBLE
     if isinstance(planner, TwoPhasePlanner):
-        code = Reason.LATTICE_EXHAUSTED if exhausted else Reason.TIME_LIMIT
+        done = Reason.SAMPLES_EXHAUSTED if planner.generator.sampled else Reason.LATTICE_EXHAUSTED
+        code = done if exhausted else Reason.TIME_LIMIT
         return ("exhausted" if exhausted else "timeout"), code, planner.reason() or "no stable grasp"
     if exhausted and planner.reason():
         return "exhausted", Reason.LATTICE_EXHAUSTED, planner.reason()

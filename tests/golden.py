@@ -6,7 +6,8 @@ termination checks returns (counted calls, not the clock: the same on every
 machine).  ``tests/data/golden_mu0.json`` was written by revision 313bb5f, before
 friction, the quality record and the best-grasp phase; ``test_golden`` checks
 that ``gripper.friction: 0`` without the best-grasp phase returns exactly the
-same.
+same.  The searches run to their termination condition (``planner.stop:
+time_limit``), as the paper's did.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ def run(path: Path, params: dict | None = None) -> dict:
     from omplgrasp.warmup import warmup
 
     warmup()
-    cfg = load_config(path)
+    cfg = load_config(path, overrides={"planner.stop": "time_limit"})  # the paper's: search to the end
     if params:
         cfg = cfg.with_planner(cfg.planner.name, params={**cfg.planner.params, **params})
     calls = iter(range(CHECKS))

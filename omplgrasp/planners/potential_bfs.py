@@ -52,6 +52,10 @@ from .best_grasp import BestGraspPhase
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 
 #: Parameter name -> (type, help).  ``None`` defaults are derived in ``setup()``.
+#: The least window (expansions) of ``converge``: a first grasp found at once
+#: still leaves the search this much to improve on it.
+CONVERGE_MIN_EXPANSIONS = 2000
+
 PARAMETERS: dict[str, tuple[type, str]] = {
     "coarse_step": (
         float,
@@ -88,6 +92,12 @@ PARAMETERS: dict[str, tuple[type, str]] = {
         "grasps closer than this (cells of footprint travel) count as one; default: the finger thickness",
     ),
     "seed": (int, "seed of the random walks; default 1"),
+    "converge": (
+        float,
+        "stop once the grasp nearest the focus point has not improved for this many times the "
+        f"expansions the first grasp took (at least {CONVERGE_MIN_EXPANSIONS}); 0: search until "
+        "max_grasps or the termination condition; default 0 (planner.stop: converged sets 4)",
+    ),
     "first_grasp_only": (
         bool,
         "stop at the first stable grasp (no local search, retraction or best-grasp phase); default false",
@@ -117,6 +127,7 @@ PARAMETERS: dict[str, tuple[type, str]] = {
 #: small to make progress, lengths past any grid.
 BOUNDS: dict[str, tuple[float, float]] = {
     "max_grasps": (1, 10_000),
+    "converge": (0, 1e6),
     "best_tries": (0, 100_000),
     "join_after": (1, 10**9),
     "connect_time": (0, 1e6),
@@ -158,6 +169,7 @@ _DEFAULTS = {
     "best_tries": 64,
     "join_after": 20_000,
     "connect_time": 0.5,
+    "converge": 0.0,
 }
 
 
@@ -378,16 +390,18 @@ class PotentialBestFirst(ob.Planner):
             "contacts": 0,
             "unstable_contacts": 0,
             "grasps_found": 0,
+            "converged": False,
             "best_cost": math.inf,
             "first_grasp_s": None,
             "solve_s": 0.0,
         }
         self._pis_used = False
+        self._progress: list[tuple[float, int, float, float]] = []
 
     # -- results -------------------------------------------------------------
     def grasps(self) -> list[FoundGrasp]:
         """Every stable grasp found, best (closest to the focus point) first."""
-        return sorted(self._grasps, key=lambda g: (g.focus_distance, g.potential, g.node))
+        return sorted(self._grasps, key=_rank)
 
     def reason(self) -> str | None:
         """Why the last solve ended without a grasp, when the planner knows more than its status."""
@@ -405,6 +419,15 @@ class PotentialBestFirst(ob.Planner):
         """
         n = self._tree.n
         return self._tree.q[:n].copy(), self._tree.parent[:n].copy()
+
+    def progress(self) -> list[tuple[float, int, float, float]]:
+        """``(seconds since solve began, grasps found, focus distance and overlap of
+        the best grasp)`` after each change of the grasps in the last solve."""
+        return list(self._progress)
+
+    def _note_progress(self, elapsed: float) -> None:
+        best = min(self._grasps, key=_rank)
+        self._progress.append((elapsed, len(self._grasps), best.focus_distance, float(best.check.overlap)))
 
     def path_to(self, node: int) -> np.ndarray:
         return self._tree.path(node)
@@ -461,6 +484,11 @@ class PotentialBestFirst(ob.Planner):
         if motion.path_free(*self._fargs(), short) >= 0:
             return path  # cannot happen: every jump was checked
         return short
+
+
+def _rank(g: FoundGrasp) -> tuple:
+    """The order of :meth:`PotentialBestFirst.grasps`: nearest the focus point first."""
+    return (g.focus_distance, g.potential, g.node)
 
 
 class _Search(BestGraspPhase):
@@ -674,9 +702,11 @@ class _Search(BestGraspPhase):
                     old.potential,
                 ):  # the twin's time stays that of the first of them
                     self.p._grasps[i] = replace(found, time_s=old.time_s)
+                    self.p._note_progress(elapsed)
                 return
         self.p._grasps.append(found)
         self.stats["grasps_found"] = len(self.p._grasps)
+        self.p._note_progress(elapsed)
 
     # -- main loop --------------------------------------------------------------
     def run(self, ptc) -> bool:
@@ -709,10 +739,26 @@ class _Search(BestGraspPhase):
         k0 = counters.copy()
         since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
         join_after = par["join_after"]
+
+        def done() -> int:  # expansions of this solve so far (compiled and local)
+            return self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
+
+        start = done()
+        first_at = best_seen = improved_at = None
         try:
             while not ptc():
                 if len(self.p._grasps) >= par["max_grasps"]:
                     return False
+                if par["converge"] > 0 and self.p._grasps:
+                    nearest = min(g.focus_distance for g in self.p._grasps)
+                    now = done()
+                    if first_at is None:
+                        first_at = max(1, now - start)
+                    if best_seen is None or nearest < best_seen:
+                        best_seen, improved_at = nearest, now
+                    elif now - improved_at >= max(par["converge"] * first_at, CONVERGE_MIN_EXPANSIONS):
+                        self.stats["converged"] = True
+                        return False
                 self.reserve()
                 event, node, best = lattice.best_first(
                     tree.q,
@@ -739,10 +785,9 @@ class _Search(BestGraspPhase):
                     join_after *= 2
                     self.best_grasps(ptc, rescue=True)
                     if self._enum is not None and not self._enum and self._enum_full:
-                        done = self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
                         self.p._reason = (
                             f"no stable grasp on a lattice over the whole target ({self._enum_text}); "
-                            f"the search stopped there after {done} expansions without one; "
+                            f"the search stopped there after {done()} expansions without one; "
                             "this does not prove that none exists"
                         )
                         return True
