@@ -14,18 +14,20 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from ompl import base as ob
 from ompl import geometric as og
 
+from .approach import Approach, pre_grasp
 from .candidates import enumerate_lattice, lattice_size
 from .collision import Footprint, GridCollider
-from .config import Config, in_user_units, shown_length, shown_point, shown_q, shown_size
+from .config import Config, TranslationConfig, in_user_units, shown_length, shown_point, shown_q, shown_size
 from .errors import ConfigError, PlanningError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .fields import border_field, focus_field
 from .frames import RobotFrame
 from .grasp import GraspChecker
 from .gripper import Gripper
-from .ompl.goal import StableGraspGoal
+from .ompl.goal import StableGraspGoal, pregrasp_goal, reached_pregrasp
 from .ompl.objective import PotentialObjective
 from .ompl.space import GraspSpace, motion_distances
 from .ompl.validity import GridMotionValidator, GridValidityChecker
@@ -141,6 +143,10 @@ def build_gripper(cfg: Config) -> Gripper:
     )
 
 
+#: Distance (OMPL's, about cells) within which a state reaches a pre-grasp of
+#: :meth:`GraspProblem.pregrasp_goal`.
+PREGRASP_THRESHOLD = 1e-6
+
 _START_REASON = {
     Footprint.OUT_OF_BOUNDS: "puts the gripper partly off the grid",
     Footprint.HITS_OBSTACLE: "puts the gripper on an obstacle",
@@ -162,6 +168,11 @@ class GraspProblem:
         checker, the start, the stable-grasp goal and the potential objective.
     start : tuple or None
         ``(x, y, theta, d)`` (cells, radians).
+    frame : RobotFrame
+        The robot's frame (:func:`build_problem`: the config's ``camera``).
+    approach : TranslationConfig
+        The straight approach of the pre-grasps (:func:`build_problem`: the
+        config's ``approach``); see :meth:`pregrasp_goal`.
     """
 
     def __init__(
@@ -209,6 +220,9 @@ class GraspProblem:
         self.start = None
         if start is not None:
             self.set_start(start)
+        self.frame = RobotFrame.default(scene.resolution_m)
+        self.approach = TranslationConfig()
+        self._pregrasps: list[tuple[tuple[float, float, float, float], Approach]] = []
         self.si.setup()
 
     def set_start(self, q) -> None:
@@ -230,6 +244,106 @@ class GraspProblem:
 
     def state(self, q):
         return self.grasp_space.state(self.si, q)
+
+    def pregrasp_goal(self, k: int = 8, *, orientations: int = 36) -> ob.GoalStates:
+        """A goal that every OMPL planner accepts: the pre-grasps of the best stable grasps.
+
+        The stable-grasp goal set on :attr:`ss` is an ``ob.GoalRegion``: RRT,
+        RRT*, Informed RRT*, SORRT* and KPIECE1 accept it, while RRTConnect,
+        BIT*, FMT*, BFMT*, BKPIECE1 and LBKPIECE1 need a goal they can sample.
+        This one holds the pre-grasps (:func:`omplgrasp.approach.pre_grasp`,
+        with :attr:`frame` and :attr:`approach`) of the ``k`` best-ranked
+        stable grasps of the two-phase pipeline's lattice that have a free
+        straight approach.  Set it with ``ss.setGoal``; after a solve,
+        :meth:`finish_path` appends the approach and the closing.
+
+        Parameters
+        ----------
+        k : int
+            At most this many pre-grasps, of the grasps nearest the focus first.
+        orientations : int
+            Orientations of the grasp lattice
+            (:func:`omplgrasp.candidates.enumerate_lattice`).
+
+        Returns
+        -------
+        ob.GoalStates
+
+        Raises
+        ------
+        PlanningError
+            When the lattice holds no stable grasp, or none with a free
+            straight approach of ``approach.min_distance``.
+        """
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise PlanningError(f"pregrasp_goal: k = {k!r} must be a whole number >= 1")
+        enum = enumerate_lattice(self.checker, self.fields.focus, orientations=orientations)
+        if not enum.candidates:
+            raise PlanningError(
+                f"pregrasp_goal: no stable grasp on the enumeration lattice ({enum.describe()}); "
+                "this does not prove that none exists"
+            )
+        chosen: list[tuple[tuple[float, float, float, float], Approach]] = []
+        seen = set()
+        desired, least = self.approach.desired_distance, self.approach.min_distance
+        for cand in enum.candidates:
+            ap = pre_grasp(self, self.frame, cand.q, desired, least)
+            key = None if ap is None else tuple(np.round(ap.pre_grasp, 3))
+            if key is not None and key not in seen:
+                seen.add(key)
+                chosen.append((cand.q, ap))
+                if len(chosen) == k:
+                    break
+        if not chosen:
+            raise PlanningError(
+                f"pregrasp_goal: none of the {len(enum.candidates)} stable grasps on the enumeration "
+                f"lattice ({enum.describe()}) has a free straight approach of "
+                f"approach.min_distance = {least:g} m"
+            )
+        self._pregrasps = chosen
+        pres = [ap.pre_grasp for _, ap in chosen]
+        return pregrasp_goal(self.si, self.grasp_space, pres, PREGRASP_THRESHOLD)
+
+    def finish_path(self, path: og.PathGeometric | np.ndarray | None = None) -> np.ndarray:
+        """A path to a pre-grasp of :meth:`pregrasp_goal`, finished with the
+        straight approach and the closing to that pre-grasp's grasp.
+
+        Parameters
+        ----------
+        path : og.PathGeometric or (N, 4) array, optional
+            From the start to one of the pre-grasps of the last
+            :meth:`pregrasp_goal`; default :attr:`ss`'s exact solution.
+
+        Returns
+        -------
+        (N + 2, 4) array
+            ``path`` (its last state the pre-grasp), the grasp centre at the
+            pre-grasp's opening, and the stable grasp.
+
+        Raises
+        ------
+        PlanningError
+            When there is no path, no pre-grasp goal was made, or the path
+            does not end at one of its pre-grasps.
+        """
+        if path is None:
+            if not self.ss.haveExactSolutionPath():
+                raise PlanningError("finish_path: ss has no exact solution; solve for pregrasp_goal() first")
+            path = self.ss.getSolutionPath()
+        if isinstance(path, og.PathGeometric):
+            path = self.grasp_space.path_to_array(path)
+        path = np.asarray(path, float)
+        if path.ndim != 2 or path.shape[1] != 4 or len(path) == 0:
+            raise PlanningError(f"finish_path: a path of shape {path.shape} is not (N, 4) with N >= 1")
+        if not self._pregrasps:
+            raise PlanningError("finish_path: no pre-grasp goal; set pregrasp_goal() as the goal first")
+        pres = [ap.pre_grasp for _, ap in self._pregrasps]
+        q, ap = self._pregrasps[reached_pregrasp(pres, path[-1])]
+        if self.si.distance(self.state(path[-1]), self.state(ap.pre_grasp)) > PREGRASP_THRESHOLD:
+            raise PlanningError(
+                f"finish_path: the path ends at {shown_q(path[-1])}, not at a pre-grasp of pregrasp_goal"
+            )
+        return np.vstack([path[:-1], [ap.pre_grasp, ap.entry(q), q]])
 
 
 def build_problem(
@@ -293,6 +407,8 @@ def _build_problem(
     )
     if auto:
         problem.set_start(find_start(problem, cfg.start[1]))
+    problem.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
+    problem.approach = cfg.approach
     return problem
 
 

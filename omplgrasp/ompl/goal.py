@@ -1,8 +1,12 @@
 """Goals: a stable grasp, or the pre-grasps of a set of grasps.
 
-``StableGraspGoal`` is a ``GoalRegion`` (RRT, RRT*, KPIECE1 accept it).  The
-two-phase baseline gives OMPL planners ``pregrasp_goal``: OMPL's own
-``GoalStates``, because PRM hangs with a Python sampleable goal in the wheel.
+``StableGraspGoal`` is a ``GoalRegion``: RRT, RRT*, Informed RRT*, SORRT* and
+KPIECE1 accept it; RRTConnect, FMT*, BFMT*, BKPIECE1 and LBKPIECE1 refuse it
+(``Unrecognized goal type``) and BIT* raises, for they need a sampleable goal.
+The two-phase baseline gives OMPL planners ``pregrasp_goal``: OMPL's own
+``GoalStates``, because PRM hangs with a Python sampleable goal in the wheel;
+:meth:`omplgrasp.problem.GraspProblem.pregrasp_goal` makes one for users who
+drive OMPL themselves.
 """
 
 from __future__ import annotations
