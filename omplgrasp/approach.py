@@ -16,12 +16,18 @@ changes its opening only to pass a gap and to take the pre-grasp's.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import motion
 from .frames import RobotFrame
+
+if TYPE_CHECKING:
+    from .gripper import Configuration
+    from .problem import GraspProblem
 
 __all__ = ["Approach", "pre_grasp", "steady_opening", "through_pre_grasp"]
 
@@ -33,15 +39,35 @@ DISTANCES = 5
 
 @dataclass(frozen=True)
 class Approach:
-    """The pre-grasp of a grasp, the distance (metres) of its straight approach and
-    the least distance that was acceptable (``approach.min_distance``)."""
+    """The pre-grasp of a grasp and the distance of its straight approach.
+
+    Attributes
+    ----------
+    pre_grasp : tuple of 4 floats
+        The open configuration ``(x, y, theta, d)`` the approach starts from.
+    distance_m : float
+        The distance (metres) of the straight approach.
+    min_distance_m : float
+        The least distance that was acceptable (``approach.min_distance``).
+    """
 
     pre_grasp: tuple[float, float, float, float]
     distance_m: float
     min_distance_m: float
 
-    def entry(self, q) -> tuple[float, float, float, float]:
-        """The end of the approach: the grasp centre at the pre-grasp's opening."""
+    def entry(self, q: Configuration) -> tuple[float, float, float, float]:
+        """The end of the approach: the grasp centre at the pre-grasp's opening.
+
+        Parameters
+        ----------
+        q : Configuration
+            The grasp ``(x, y, theta, d)``.
+
+        Returns
+        -------
+        tuple of 4 floats
+            ``(x, y, theta)`` of ``q`` and the pre-grasp's opening.
+        """
         return (float(q[0]), float(q[1]), float(q[2]), self.pre_grasp[3])
 
 
@@ -53,9 +79,29 @@ def _free(problem, q1, q2) -> bool:
     return bool(free)
 
 
-def pre_grasp(problem, frame: RobotFrame, q, desired_m: float, min_m: float) -> Approach | None:
-    """The pre-grasp of the grasp ``q``, or None when no approach of at least
-    ``min_m`` metres is free (see the module docstring)."""
+def pre_grasp(
+    problem: GraspProblem, frame: RobotFrame, q: Configuration, desired_m: float, min_m: float
+) -> Approach | None:
+    """The pre-grasp of the grasp ``q`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        Its gripper and footprint tests.
+    frame : RobotFrame
+        The frame whose metres the distances are in.
+    q : Configuration
+        The grasp ``(x, y, theta, d)``.
+    desired_m, min_m : float
+        The approach's desired and least distance (metres); distances from
+        the desired one down to the least are tried, with openings a little
+        wider than ``d`` up to ``max_opening``.
+
+    Returns
+    -------
+    Approach or None
+        None when no approach of at least ``min_m`` metres is free.
+    """
     x, y, theta, d = (float(v) for v in q)
     v = np.array([-math.sin(theta), math.cos(theta)])
     metres_per_cell = float(np.linalg.norm(frame.jacobian(x, y) @ v))
@@ -72,12 +118,36 @@ def pre_grasp(problem, frame: RobotFrame, q, desired_m: float, min_m: float) -> 
     return None
 
 
-def through_pre_grasp(problem, path: np.ndarray, q, approach: Approach, extra_starts=()) -> np.ndarray | None:
-    """``path`` (from the start to ``q``) re-routed to end with the straight
-    approach and the closing: the latest state of ``path`` (or else of
-    ``extra_starts``: ``(path to a state)`` arrays, tried in order) with a free
-    motion to the pre-grasp, then the pre-grasp, the approach's end and ``q``.
-    None when no such state exists."""
+def through_pre_grasp(
+    problem: GraspProblem,
+    path: np.ndarray,
+    q: Configuration,
+    approach: Approach,
+    extra_starts: Iterable[np.ndarray] = (),
+) -> np.ndarray | None:
+    """``path`` re-routed to end with the straight approach and the closing.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        Its gripper and footprint tests.
+    path : (N, 4) array
+        Configurations from the start towards ``q``.
+    q : Configuration
+        The grasp.
+    approach : Approach
+        The grasp's pre-grasp (:func:`pre_grasp`).
+    extra_starts : iterable of (M, 4) arrays
+        Paths from the start to other states, tried in order when no state of
+        ``path`` has a free motion to the pre-grasp.
+
+    Returns
+    -------
+    (K, 4) float array or None
+        ``path`` up to its latest state with a free motion to the pre-grasp
+        (or else one of ``extra_starts`` whose last state has one), then the
+        pre-grasp, the approach's end and ``q``; None when no such state exists.
+    """
     tail = np.array([approach.pre_grasp, approach.entry(q), tuple(float(v) for v in q)])
     for k in range(len(path) - 1, -1, -1):
         if _free(problem, path[k], approach.pre_grasp):
@@ -88,7 +158,7 @@ def through_pre_grasp(problem, path: np.ndarray, q, approach: Approach, extra_st
     return None
 
 
-def steady_opening(problem, path: np.ndarray, tail: int = 3) -> np.ndarray:
+def steady_opening(problem: GraspProblem, path: np.ndarray, tail: int = 3) -> np.ndarray:
     """``path`` with the opening of its transit changed only where it must be.
 
     The transit is every state before the last ``tail`` ones (the pre-grasp,
@@ -99,6 +169,20 @@ def steady_opening(problem, path: np.ndarray, tail: int = 3) -> np.ndarray:
     it is) are free; otherwise it keeps its own opening, the one the planner
     found to pass there.  Every motion of the result was checked, so a valid
     ``path`` stays valid.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        Its gripper and footprint tests.
+    path : (N, 4) array_like
+        Configurations ``(x, y, theta, d)``, ending with the ``tail`` states.
+    tail : int
+        The states at the end that are not transit.
+
+    Returns
+    -------
+    (N, 4) float array
+        A new array; ``path`` is not changed.
     """
     path = np.array(path, float)
     last = len(path) - tail  # the pre-grasp

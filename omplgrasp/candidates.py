@@ -17,10 +17,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .grasp import GraspCheck, GraspChecker
+
+if TYPE_CHECKING:
+    from .gripper import Configuration
 
 __all__ = [
     "Candidate",
@@ -37,7 +41,17 @@ BATCH_POSES = 20_000
 
 @dataclass(frozen=True)
 class Candidate:
-    """A stable grasp and the open pre-grasp it was closed from."""
+    """A stable grasp and the open pre-grasp it was closed from.
+
+    Attributes
+    ----------
+    grasp : GraspCheck
+        The stable grasp's test.
+    pregrasp : tuple of 4 floats
+        The open configuration ``(x, y, theta, d)`` the fingers closed from.
+    focus_distance : float
+        :func:`focus_distance` of the grasp (cells).
+    """
 
     grasp: GraspCheck
     pregrasp: tuple[float, float, float, float]
@@ -45,11 +59,25 @@ class Candidate:
 
     @property
     def q(self) -> tuple[float, float, float, float]:
+        """The grasp's configuration ``(x, y, theta, d)``."""
         return self.grasp.q
 
 
-def focus_distance(focus: np.ndarray, q) -> float:
-    """``Vf`` at the grasp centre's cell (cells); ``inf`` where unreached."""
+def focus_distance(focus: np.ndarray, q: Configuration) -> float:
+    """``Vf`` at the grasp centre's cell (cells); ``inf`` where unreached.
+
+    Parameters
+    ----------
+    focus : (H, W) int array
+        The focus field ``Vf`` (-1 unreached).
+    q : Configuration
+        The grasp; its centre ``(x, y)`` is rounded to the nearest cell.
+
+    Returns
+    -------
+    float
+        ``inf`` also when the centre lies off the grid.
+    """
     h, w = focus.shape
     c, r = int(math.floor(q[0] + 0.5)), int(math.floor(q[1] + 0.5))
     if not (0 <= r < h and 0 <= c < w) or focus[r, c] < 0:
@@ -66,6 +94,24 @@ class Enumeration:
     all; ``complete`` when the ``stop`` condition did not cut the enumeration
     short.  An empty complete lattice is *not* a proof that no stable grasp
     exists: the grasps between its orientations and lines are not tried.
+
+    Attributes
+    ----------
+    candidates : list of Candidate
+        The grasps found, ranked by focus distance (then by the overlap,
+        larger first).
+    orientations : int
+        The lattice's orientations.
+    spacing : float
+        Distance (cells) between its lines of grasp centres.
+    openings : int
+        The pre-grasp openings per grasp centre.
+    covered : int
+        The orientations searched in full.
+    poses : int
+        The pre-grasp poses tried.
+    complete : bool
+        Whether the whole lattice was searched.
     """
 
     candidates: list[Candidate] = field(repr=False)
@@ -77,7 +123,13 @@ class Enumeration:
     complete: bool
 
     def describe(self) -> str:
-        """What was covered, e.g. ``36 orientations, spacing 1 cell, 3 openings, 81234 poses tried``."""
+        """What was covered, e.g. ``36 orientations, spacing 1 cell, 3 openings, 81234 poses tried``.
+
+        Returns
+        -------
+        str
+            It begins ``<covered> of <orientations> orientations`` when incomplete.
+        """
         orient = f"{self.orientations} orientations"
         if not self.complete:
             orient = f"{self.covered} of {self.orientations} orientations"
@@ -101,7 +153,24 @@ def _openings(g, openings: int) -> np.ndarray:
 
 
 def lattice_size(checker: GraspChecker, *, orientations: int, spacing: float, openings: int) -> int:
-    """The number of poses :func:`lattice` makes, without making them."""
+    """The number of poses :func:`lattice` makes, without making them.
+
+    Parameters
+    ----------
+    checker : GraspChecker
+        The gripper and the target the lattice is laid around.
+    orientations : int
+        Orientations ``theta = 2 pi k / orientations`` (radians).
+    spacing : float
+        Distance (cells) between the lattice lines of grasp centres.
+    openings : int
+        Pre-grasp openings, from ``max_opening`` down to a third of it (at
+        least ``min_opening``).
+
+    Returns
+    -------
+    int
+    """
     g = checker.gripper
     _, _, radius = _extent(checker)
     lo, hi = g.face_extent
@@ -116,6 +185,23 @@ def lattice(checker: GraspChecker, *, orientations: int, spacing: float, opening
     For each orientation, grasp centres lie on lines parallel to the closing
     axis ``spacing`` cells apart (a quarter opening apart along each line),
     covering every pose whose gap can hold a target cell.
+
+    Parameters
+    ----------
+    checker : GraspChecker
+        The gripper and the target the lattice is laid around.
+    orientations : int
+        Orientations ``theta = 2 pi k / orientations`` (radians).
+    spacing : float
+        Distance (cells) between the lattice lines of grasp centres.
+    openings : int
+        Pre-grasp openings, from ``max_opening`` down to a third of it (at
+        least ``min_opening``).
+
+    Returns
+    -------
+    (N, 4) float array
+        Orientation by orientation, ``N`` = :func:`lattice_size`.
     """
     return np.concatenate(
         list(_orientation_poses(checker, orientations=orientations, spacing=spacing, openings=openings))
@@ -144,10 +230,27 @@ def _orientation_poses(
         yield np.concatenate(out)
 
 
-def enumerate_grasps(checker: GraspChecker, focus: np.ndarray, **lattice) -> list[Candidate]:
-    """Every stable, collision-free grasp closed from a collision-free pre-grasp
-    of the lattice, ranked by focus distance (then by the overlap, larger
-    first): ``enumerate_lattice(checker, focus, **lattice).candidates``."""
+def enumerate_grasps(
+    checker: GraspChecker, focus: np.ndarray, **lattice: int | float | Callable[[], bool] | None
+) -> list[Candidate]:
+    """Every stable grasp of the lattice: ``enumerate_lattice(checker, focus, **lattice).candidates``.
+
+    Parameters
+    ----------
+    checker : GraspChecker
+    focus : (H, W) int32 array
+        The focus field ``Vf`` that ranks the grasps.
+    **lattice
+        The keywords of :func:`enumerate_lattice` (``orientations``,
+        ``spacing``, ``openings``, ``dedupe_cells``, ``stop``).
+
+    Returns
+    -------
+    list of Candidate
+        Every stable, collision-free grasp closed from a collision-free
+        pre-grasp of the lattice, ranked by focus distance (then by the
+        overlap, larger first).
+    """
     return enumerate_lattice(checker, focus, **lattice).candidates
 
 
@@ -161,12 +264,15 @@ def enumerate_lattice(
     dedupe_cells: float = 1.0,
     stop: Callable[[], bool] | None = None,
 ) -> Enumeration:
-    """Every stable, collision-free grasp closed from a collision-free pre-grasp
-    of the lattice, and what the lattice covered.
+    """Every stable grasp of the lattice, and what the lattice covered.
+
+    Every stable, collision-free grasp closed from a collision-free pre-grasp
+    of the lattice (:func:`lattice`).
 
     Parameters
     ----------
     checker : GraspChecker
+        The gripper, the scene and the stability test.
     focus : (H, W) int32 array
         The focus field ``Vf`` that ranks the grasps.
     orientations : int

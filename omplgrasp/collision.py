@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from . import raster
-from .gripper import Gripper
+from .gripper import Configuration, Gripper
 from .scene import Scene
 
 __all__ = ["Footprint", "GridCollider"]
@@ -35,9 +35,16 @@ class GridCollider:
     Row prefix sums of the target and obstacle masks make a test cost one
     step per footprint row; a clearance map answers at once far from
     everything.
+
+    Parameters
+    ----------
+    scene : Scene
+        The grid: its target and obstacle cells are occupied.
+    gripper : Gripper
+        The footprint tested (its :attr:`~omplgrasp.gripper.Gripper.templates`).
     """
 
-    def __init__(self, scene: Scene, gripper: Gripper):
+    def __init__(self, scene: Scene, gripper: Gripper) -> None:
         self.scene = scene
         self.gripper = gripper
         self._t = gripper.templates
@@ -51,8 +58,21 @@ class GridCollider:
             self.radius,
         )
 
-    def code(self, q, *, early: bool = False) -> Footprint:
-        """The footprint test at ``q = (x, y, theta, d)``; a non-finite ``q`` is off the grid."""
+    def code(self, q: Configuration, *, early: bool = False) -> Footprint:
+        """The footprint test at ``q = (x, y, theta, d)``; a non-finite ``q`` is off the grid.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+        early : bool
+            Return at the first occupied or off-grid cell found (the answer is
+            then "not free", not necessarily the code of highest precedence).
+
+        Returns
+        -------
+        Footprint
+        """
         x, y, theta, d = map(float, q)
         if not math.isfinite(x + y + theta + d):
             return Footprint.OUT_OF_BOUNDS
@@ -60,7 +80,21 @@ class GridCollider:
         return Footprint(raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.grid, early))
 
     def codes(self, qs: np.ndarray, *, early: bool = True) -> np.ndarray:
-        """int8 :class:`Footprint` codes of every row of an (N, 4) array."""
+        """int8 :class:`Footprint` codes of every row of an (N, 4) array.
+
+        Parameters
+        ----------
+        qs : (N, 4) array_like
+            Configurations ``(x, y, theta, d)``; a row with a non-finite value
+            is off the grid.
+        early : bool
+            As for :meth:`code` (here on by default).
+
+        Returns
+        -------
+        (N,) int8 array
+            One :class:`Footprint` value per row.
+        """
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
         t = self._t
         finite = np.isfinite(qs).all(axis=1)
@@ -70,5 +104,16 @@ class GridCollider:
         out[finite] = raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs[finite], self.grid, early)
         return out
 
-    def is_free(self, q) -> bool:
+    def is_free(self, q: Configuration) -> bool:
+        """Whether the footprint at ``q`` is free (:meth:`code` is ``FREE``).
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        bool
+        """
         return self.code(q, early=True) == Footprint.FREE

@@ -9,23 +9,51 @@ from __future__ import annotations
 
 
 def one_line(text: str) -> str:
-    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces."""
+    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces.
+
+    Parameters
+    ----------
+    text : str
+        Any text; a value that is not a ``str`` is returned as it is.
+
+    Returns
+    -------
+    str
+    """
     return " ".join(text.splitlines()) if isinstance(text, str) else text
 
 
 class OmplgraspError(Exception):
-    """Base class of every error caused by bad input.  Its message is always
-    one line: a line break in it (from a key or a value of the input, or an
-    exception text quoted) is made a space."""
+    """Base class of every error caused by bad input.
 
-    def __init__(self, message="", *args):
+    Its message is always one line: a line break in it (from a key or a value
+    of the input, or an exception text quoted) is made a space.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and how to fix it (:func:`one_line` of it is kept).
+    *args : object
+        Further arguments of the exception, kept as they are.
+    """
+
+    def __init__(self, message: str = "", *args: object) -> None:
         super().__init__(one_line(message), *args)
 
 
 class ConfigError(OmplgraspError, ValueError):
-    """A config key has a bad value, or the YAML cannot be read."""
+    """A config key has a bad value, or the YAML cannot be read.
 
-    def __init__(self, message: str, problems: list[str] | None = None):
+    Parameters
+    ----------
+    message : str
+        The message; its line breaks are made spaces.
+    problems : list of str, optional
+        Every problem found, one line each (the message joins them); by
+        default the message alone.
+    """
+
+    def __init__(self, message: str, problems: list[str] | None = None) -> None:
         super().__init__(message)
         #: every problem found, one line each (the message joins them)
         self.problems = [one_line(line) for line in problems] if problems is not None else [str(self)]
@@ -40,11 +68,17 @@ class GripperError(OmplgraspError, ValueError):
 
 
 class PlanningError(OmplgraspError, ValueError):
-    """The planning problem is malformed: start out of bounds or in collision,
-    unknown planner or parameter."""
+    """The planning problem is malformed.
+
+    For example the start is out of bounds or in collision, or a planner or
+    a parameter is unknown.
+    """
 
 
 class OutputError(OmplgraspError, OSError):
-    """An output cannot be written where it was asked for (the message names the
-    option, the path and the fix); the command line turns it into exit code 2.
-    An ``OSError`` too, as the failures of a plain write are."""
+    """An output cannot be written where it was asked for.
+
+    The message names the option, the path and the fix; the command line
+    turns it into exit code 2.  An ``OSError`` too, as the failures of a plain
+    write are.
+    """

@@ -33,12 +33,16 @@ import shutil
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from .errors import OutputError
 from .io import _make_folder, _remove_folders, _write_error, check_outputs, held_signals
+
+if TYPE_CHECKING:
+    from rosbags.typesys.store import Typestore
 
 __all__ = [
     "BAG_TOPIC",
@@ -81,8 +85,22 @@ def _translation(record: dict) -> dict:
     }
 
 
-def moveit_grasps(doc: dict, *, target_id: str = "target") -> list[dict]:
-    """The grasps of a result document as ``moveit_msgs/Grasp`` mappings."""
+def moveit_grasps(doc: Mapping[str, Any], *, target_id: str = "target") -> list[dict[str, Any]]:
+    """The grasps of a result document as ``moveit_msgs/Grasp`` mappings.
+
+    Parameters
+    ----------
+    doc : mapping
+        A result document (``omplgrasp.result/1``).
+    target_id : str
+        ``allowed_touch_objects`` of every grasp.
+
+    Returns
+    -------
+    list of dict
+        One mapping of the message's fields per grasp with a pre-grasp and a
+        pose, in the result's order; ``id`` is ``grasp_<index in the result>``.
+    """
     out = []
     for i, g in enumerate(doc.get("grasps", [])):
         if g.get("pre_grasp") is None or g.get("pose") is None:
@@ -115,8 +133,21 @@ def moveit_grasps(doc: dict, *, target_id: str = "target") -> list[dict]:
     return out
 
 
-def moveit_yaml(doc: dict, *, target_id: str = "target") -> str:
-    """:func:`moveit_grasps` as a YAML document: ``{grasps: [...]}``."""
+def moveit_yaml(doc: Mapping[str, Any], *, target_id: str = "target") -> str:
+    """:func:`moveit_grasps` as a YAML document: ``{grasps: [...]}``.
+
+    Parameters
+    ----------
+    doc : mapping
+        A result document (``omplgrasp.result/1``).
+    target_id : str
+        ``allowed_touch_objects`` of every grasp.
+
+    Returns
+    -------
+    str
+        The YAML text, keys in the message's order.
+    """
     return yaml.safe_dump({"grasps": moveit_grasps(doc, target_id=target_id)}, sort_keys=False)
 
 
@@ -207,8 +238,18 @@ def _rosbags(label: str = "--bag"):
     return rosbags
 
 
-def bag_typestore():
-    """rosbags' latest ROS 2 typestore with :data:`MSG_DEFINITIONS` registered."""
+def bag_typestore() -> Typestore:
+    """rosbags' latest ROS 2 typestore with :data:`MSG_DEFINITIONS` registered.
+
+    Returns
+    -------
+    rosbags.typesys.store.Typestore
+
+    Raises
+    ------
+    OutputError
+        If ``rosbags`` is not installed.
+    """
     typesys = _rosbags().typesys
     store = typesys.get_typestore(typesys.Stores.LATEST)
     types = {}
@@ -249,10 +290,25 @@ def check_bag(
     *,
     label: str = "--bag",
 ) -> None:
-    """Refuse, before any work, a bag that cannot be written: ``rosbags`` missing,
-    ``path`` already there (a bag is a new folder, never merged into or replaced),
-    in a folder that cannot be written, or one of ``outputs`` or ``inputs``
-    (:func:`omplgrasp.io.check_outputs`).  Raises :class:`OutputError` (one line)."""
+    """Refuse, before any work, a bag that cannot be written.
+
+    Parameters
+    ----------
+    path : path-like
+        The bag's folder.
+    outputs, inputs : mapping of option to path, optional
+        The run's other outputs and its inputs (:func:`omplgrasp.io.check_outputs`),
+        which ``path`` must not be.
+    label : str
+        The option named in a message.
+
+    Raises
+    ------
+    OutputError
+        One line: ``rosbags`` missing, ``path`` already there (a bag is a new
+        folder, never merged into or replaced), in a folder that cannot be
+        written, or one of ``outputs`` or ``inputs``.
+    """
     _rosbags(label)
     if os.path.lexists(path):
         raise OutputError(
@@ -264,7 +320,7 @@ def check_bag(
 
 @contextlib.contextmanager
 def bag_output(
-    doc: dict,
+    doc: Mapping[str, Any],
     path: str | os.PathLike | None,
     *,
     topic: str = BAG_TOPIC,
@@ -277,7 +333,28 @@ def bag_output(
     The bag is written complete into a hidden folder beside ``path`` and renamed
     into place, so ``path`` never holds half a bag; the block (the writing of the
     run's other outputs) then decides: on its failure, or on a signal, the bag
-    goes again.  ``path`` None writes nothing.  Yields the bag's path.
+    goes again.
+
+    Parameters
+    ----------
+    doc : mapping
+        A result document (``omplgrasp.result/1``).
+    path : path-like or None
+        The bag's folder (:func:`check_bag`); None writes nothing.
+    topic, target_id, timestamp
+        As for :func:`write_bag`.
+    label : str
+        The option named in a message.
+
+    Yields
+    ------
+    Path or None
+        The bag's absolute path; None when ``path`` is None.
+
+    Raises
+    ------
+    OutputError
+        As for :func:`write_bag`.
     """
     if path is None:
         yield None
@@ -311,7 +388,7 @@ def bag_output(
 
 
 def write_bag(
-    doc: dict,
+    doc: Mapping[str, Any],
     path: str | os.PathLike,
     *,
     topic: str = BAG_TOPIC,
@@ -322,7 +399,7 @@ def write_bag(
 
     Parameters
     ----------
-    doc : dict
+    doc : mapping
         A result document (``omplgrasp.result/1``).
     path : path-like
         The bag's folder; it must not exist (:func:`check_bag`).  Written complete
@@ -350,7 +427,7 @@ def write_bag(
         return out
 
 
-def _write_bag(doc: dict, path: Path, topic: str, target_id: str, timestamp: int | None) -> None:
+def _write_bag(doc: Mapping[str, Any], path: Path, topic: str, target_id: str, timestamp: int | None) -> None:
     rosbag2 = _rosbags().rosbag2
     store = bag_typestore()
     start = time.time_ns() if timestamp is None else int(timestamp)

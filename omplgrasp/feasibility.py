@@ -34,12 +34,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from . import raster
 from .candidates import enumerate_lattice, lattice_size
+
+if TYPE_CHECKING:
+    from .gripper import Gripper
+    from .problem import GraspProblem
 
 __all__ = [
     "MAX_POSES",
@@ -73,6 +78,13 @@ class Diagnosis:
     ``exhausted`` (a finite grasp lattice holds none; not a proof) or
     ``timeout`` (the stop condition came during the tests); ``reason`` says
     which test and what it covered.
+
+    Attributes
+    ----------
+    status : str
+        ``infeasible``, ``exhausted`` or ``timeout``.
+    reason : str
+        The result's reason, one line.
     """
 
     status: str
@@ -89,9 +101,21 @@ def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def start_regions(problem) -> tuple[np.ndarray, np.ndarray]:
-    """``(labels, ids)``: the 8-connected labels of the free cells and the ids
-    of the regions that the start's footprint lies in."""
+def start_regions(problem: GraspProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The free regions of the grid and those that the start's footprint lies in.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        Its scene and its start.
+
+    Returns
+    -------
+    labels : (H, W) int32 array
+        The 8-connected labels of the free cells (0 on occupied cells).
+    ids : int32 array
+        The labels of the regions that the start's footprint lies in, sorted.
+    """
     scene = problem.scene
     free = ~(scene.target | scene.obstacles)
     _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
@@ -109,8 +133,19 @@ def _crop(mask: np.ndarray) -> np.ndarray:
 
 
 def narrowest_width(target: np.ndarray) -> float:
-    """Smallest width (cells) of the target over all directions, as the
-    fingers measure it: the extent of the cell centres plus one cell."""
+    """Smallest width (cells) of the target over all directions, as the fingers measure it.
+
+    Parameters
+    ----------
+    target : (H, W) bool array
+        A non-empty mask.
+
+    Returns
+    -------
+    float
+        The narrowest extent of the cell centres (over the directions of the
+        convex hull's edges) plus one cell.
+    """
     rows, cols = np.nonzero(_crop(target))
     pts = np.stack([cols, rows], axis=1).astype(np.float32)
     hull = cv2.convexHull(pts).reshape(-1, 2).astype(np.float64)
@@ -126,7 +161,18 @@ def narrowest_width(target: np.ndarray) -> float:
 
 
 def solidity(target: np.ndarray) -> float:
-    """Area of the target over the area of its convex hull (of cell squares)."""
+    """Area of the target over the area of its convex hull (of cell squares).
+
+    Parameters
+    ----------
+    target : (H, W) bool array
+        A non-empty mask.
+
+    Returns
+    -------
+    float
+        In ``(0, 1]``: 1 for a convex target.
+    """
     rows, cols = np.nonzero(_crop(target))
     corners = np.concatenate(
         [np.stack([cols + dx, rows + dy], axis=1) for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)]
@@ -156,16 +202,24 @@ def _unreachable(problem) -> str | None:
     )
 
 
-def proof_applies(gripper) -> bool:
-    """Whether the reachability proof holds for this gripper: rectangular
-    fingers and palm (if any) at least sqrt(2) cells across.
+def proof_applies(gripper: Gripper) -> bool:
+    """Whether the reachability proof holds for this gripper.
 
-    A cell centre that comes into such a part has a neighbour (of its 8) in
+    It does for rectangular fingers and palm (if any) at least sqrt(2) cells
+    across.  A cell centre that comes into such a part has a neighbour (of its 8) in
     the part too (a 90-degree corner reaches two of the eight directions, the
     farther at sqrt(2)), so as the gripper moves, the cells it covers grow
     only by neighbours of covered cells and never leave the free regions
     they started in.  A thinner part, or the sharp corner of a custom
     finger, could slip between two occupied cells.
+
+    Parameters
+    ----------
+    gripper : Gripper
+
+    Returns
+    -------
+    bool
     """
     least = math.sqrt(2.0)
     sizes = [gripper.finger_length, gripper.finger_thickness]
@@ -175,7 +229,7 @@ def proof_applies(gripper) -> bool:
 
 
 def diagnose(
-    problem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
+    problem: GraspProblem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
 ) -> Diagnosis | None:
     """Why the problem is not worth a search, or None when these tests find no reason.
 
@@ -188,6 +242,11 @@ def diagnose(
     orientations : int
         Orientations of the "too wide" grasp lattice (the two-phase pipeline
         passes its own, so that the test covers what its enumeration would).
+
+    Returns
+    -------
+    Diagnosis or None
+        The status and reason that end the run.
     """
     scene, gripper = problem.scene, problem.gripper
     stop = stop or (lambda: False)

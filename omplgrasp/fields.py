@@ -199,7 +199,19 @@ def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) ->
 
 
 def border_cells(target: np.ndarray) -> np.ndarray:
-    """Target cells with at least one non-target 4-neighbour inside the grid."""
+    """Target cells with at least one non-target 4-neighbour inside the grid.
+
+    Parameters
+    ----------
+    target : (H, W) array_like
+        The target's cells (non-zero = target).
+
+    Returns
+    -------
+    (H, W) bool array
+        The border cells; a target cell on the grid's edge is one only if a
+        neighbour inside the grid is not target.
+    """
     t = np.asarray(target, bool)
     interior = t.copy()
     interior[1:, :] &= t[:-1, :]
@@ -233,6 +245,17 @@ def border_field(
     excluded : (H, W) bool array, optional
         Contour cells not to grasp (fragile parts): removed from the seeds.
     connectivity : {4, 8}
+
+    Returns
+    -------
+    (H, W) int32 array
+        0 on the target's border cells (less ``excluded``), the distance in
+        cells over free cells, -1 on the other cells and where unreached.
+
+    Raises
+    ------
+    ValueError
+        On arrays of different shapes, or another connectivity.
     """
     target, obstacles = _check_grids(target, obstacles)
     if excluded is not None:
@@ -261,6 +284,18 @@ def focus_field(
     focus_points : iterable of (x, y)
         Cells (column, row) labelled 0; rounded to the nearest cell.
     connectivity : {4, 8}
+
+    Returns
+    -------
+    (H, W) int32 array
+        The distance in cells from the nearest focus point over free and
+        target cells, never through obstacles; -1 where unreached.
+
+    Raises
+    ------
+    ValueError
+        On arrays of different shapes, a focus point off the grid, or another
+        connectivity.
     """
     target, obstacles = _check_grids(target, obstacles)
     h, w = target.shape

@@ -19,10 +19,16 @@ component perpendicular to it (Gram-Schmidt).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+if TYPE_CHECKING:
+    from .config import CameraConfig
+    from .gripper import Configuration
 
 __all__ = ["RobotFrame", "rotation_quaternion"]
 
@@ -35,6 +41,15 @@ class RobotFrame:
     (affine) or three (a homography of the table plane, ``(X w, Y w, w) = H
     (x, y, 1)``).  Directions and lengths at a pixel use the map's Jacobian
     there (:meth:`jacobian`), the same everywhere for an affine map.
+
+    Attributes
+    ----------
+    frame : str
+        The frame's name, copied into every pose.
+    transform : tuple of 2 or 3 rows of 3 floats
+        Pixel ``(x, y)`` to the frame's ``(X, Y)`` in metres.
+    z : float
+        ``Z`` (metres) of the gripper frame's origin in the frame.
     """
 
     frame: str
@@ -43,13 +58,36 @@ class RobotFrame:
 
     @classmethod
     def default(cls, resolution_m: float) -> RobotFrame:
-        """The image frame: ``[[r, 0, 0], [0, r, 0]]`` with ``r`` metres per cell."""
+        """The image frame: ``[[r, 0, 0], [0, r, 0]]`` with ``r`` metres per cell.
+
+        Parameters
+        ----------
+        resolution_m : float
+            ``r``, metres per cell.
+
+        Returns
+        -------
+        RobotFrame
+            Named ``image``, at ``z = 0``.
+        """
         r = float(resolution_m)
         return cls("image", ((r, 0.0, 0.0), (0.0, r, 0.0)), 0.0)
 
     @classmethod
-    def of(cls, camera, resolution_m: float) -> RobotFrame:
-        """The frame of a config's ``camera`` section (:class:`omplgrasp.config.CameraConfig`)."""
+    def of(cls, camera: CameraConfig | None, resolution_m: float) -> RobotFrame:
+        """The frame of a config's ``camera`` section.
+
+        Parameters
+        ----------
+        camera : omplgrasp.config.CameraConfig or None
+            The section; None is the image frame (:meth:`default`).
+        resolution_m : float
+            Metres per cell, for a section without ``transform``.
+
+        Returns
+        -------
+        RobotFrame
+        """
         if camera is None or camera.transform is None:
             base = cls.default(resolution_m)
             name = "image" if camera is None else camera.frame
@@ -66,12 +104,24 @@ class RobotFrame:
 
     @property
     def is_affine(self) -> bool:
+        """Whether the map is affine: two rows, or a third row ``[0, 0, 1]``."""
         return len(self.transform) == 2 or tuple(self.transform[2]) == (0.0, 0.0, 1.0)
 
     def horizon_problem(self, shape: tuple[int, int]) -> str | None:
-        """Why the map is not one of the table plane seen in an image of
-        ``shape`` (H, W): the homography's horizon (``w = 0``) crosses the
-        image, or the map is singular there; None when it is fine."""
+        """Why the map is not one of the table plane seen in an image of ``shape``.
+
+        Parameters
+        ----------
+        shape : (H, W)
+            The image's size in cells.
+
+        Returns
+        -------
+        str or None
+            The problem (the homography's horizon, ``w = 0``, crosses the
+            image), to follow the ``camera.transform`` key in a message; None
+            when the map is fine.
+        """
         h, w = shape
         corners = np.array([[-0.5, -0.5, 1], [w - 0.5, -0.5, 1], [-0.5, h - 0.5, 1], [w - 0.5, h - 0.5, 1]])
         ws = corners @ self.matrix[2]
@@ -80,18 +130,52 @@ class RobotFrame:
         return None
 
     def point(self, x: float, y: float) -> tuple[float, float]:
-        """The frame's ``(X, Y)`` (metres) of the pixel ``(x, y)``."""
+        """The frame's ``(X, Y)`` (metres) of the pixel ``(x, y)``.
+
+        Parameters
+        ----------
+        x, y : float
+            Image coordinates (cells).
+
+        Returns
+        -------
+        (X, Y) : tuple of float
+        """
         X, Y, w = self.matrix @ np.array([x, y, 1.0])
         return float(X / w), float(Y / w)
 
     def jacobian(self, x: float, y: float) -> np.ndarray:
-        """The 2 x 2 derivative of :meth:`point` at the pixel ``(x, y)`` (metres per cell)."""
+        """The 2 x 2 derivative of :meth:`point` at the pixel ``(x, y)`` (metres per cell).
+
+        Parameters
+        ----------
+        x, y : float
+            Image coordinates (cells).
+
+        Returns
+        -------
+        (2, 2) float array
+            ``d(X, Y) / d(x, y)``.
+        """
         H = self.matrix
         X, Y, w = H @ np.array([x, y, 1.0])
         return (H[:2, :2] - np.outer([X / w, Y / w], H[2, :2])) / w
 
-    def pose(self, q) -> dict:
-        """The ``pose`` record of a grasp at ``q = (x, y, theta, d)``."""
+    def pose(self, q: Configuration) -> dict[str, Any]:
+        """The ``pose`` record of a grasp at ``q = (x, y, theta, d)``.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        dict
+            ``frame``, ``position`` ``[X, Y, z]`` (metres), ``orientation``
+            (:func:`rotation_quaternion`), and the unit ``approach`` and
+            ``closing`` directions ``[X, Y, 0]``.
+        """
         x, y, theta, _ = (float(v) for v in q)
         A = self.jacobian(x, y)
         u = np.array([math.cos(theta), math.sin(theta)])
@@ -107,9 +191,20 @@ class RobotFrame:
             "closing": [float(closing[0]) + 0.0, float(closing[1]) + 0.0, 0.0],
         }
 
-    def width_m(self, q) -> float:
-        """The opening ``d`` in metres of the frame: the distance between the
-        images of the two finger faces' centres (``d |A u|`` for an affine map)."""
+    def width_m(self, q: Configuration) -> float:
+        """The opening ``d`` in metres of the frame.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        float
+            The distance between the images of the two finger faces' centres
+            (``d |A u|`` for an affine map).
+        """
         x, y, theta, d = (float(v) for v in q)
         half = 0.5 * d * np.array([math.cos(theta), math.sin(theta)])
         a = np.array(self.point(x - half[0], y - half[1]))
@@ -121,10 +216,23 @@ def _unit(w: np.ndarray) -> np.ndarray:
     return w / np.linalg.norm(w)
 
 
-def rotation_quaternion(approach, closing) -> list[float]:
-    """The unit quaternion ``[qx, qy, qz, qw]`` of the rotation whose columns are
-    ``approach``, ``closing`` (made perpendicular to it) and their cross product;
-    both are planar (``z = 0``) directions.  ``qw >= 0``."""
+def rotation_quaternion(
+    approach: Sequence[float] | np.ndarray, closing: Sequence[float] | np.ndarray
+) -> list[float]:
+    """The unit quaternion of the rotation with columns ``approach``, ``closing`` and their cross product.
+
+    Parameters
+    ----------
+    approach : (2,) array_like
+        The approach direction ``(X, Y)`` (planar, ``Z = 0``; any length).
+    closing : (2,) array_like
+        The closing direction ``(X, Y)``, made perpendicular to ``approach``.
+
+    Returns
+    -------
+    list of 4 floats
+        ``[qx, qy, qz, qw]`` with ``qw >= 0``.
+    """
     x = np.array([approach[0], approach[1], 0.0], float)
     x /= np.linalg.norm(x)
     y = np.array([closing[0], closing[1], 0.0], float)

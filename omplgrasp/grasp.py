@@ -40,7 +40,7 @@ import numpy as np
 
 from . import raster
 from .collision import Footprint, GridCollider
-from .gripper import Gripper
+from .gripper import Configuration, Gripper
 from .scene import Scene
 
 __all__ = ["Reason", "GraspCheck", "GraspChecker", "check_grasp", "close_fingers", "surface_normals"]
@@ -337,18 +337,28 @@ def _close_and_evaluate_batch(
 class GraspCheck:
     """The grasp test of one configuration.
 
-    ``contacts`` holds, per finger, the two end points ``(x, y)`` of its
-    contact segment on the inner face (image coordinates), when both touch.
-    ``overlap`` is the projected overlap of the two segments (cells).
+    Attributes
+    ----------
+    q : tuple of 4 floats
+        The configuration tested, ``(x, y, theta, d)`` (cells, radians).
+    reason : Reason or None
+        Why it is not a stable grasp; None when it is one.
+    overlap : float
+        The projected overlap of the two contact segments (cells); NaN when
+        the fingers do not both touch.
+    contacts : ((p1a, p1b), (p2a, p2b)) or None
+        Per finger, the two end points ``(x, y)`` of its contact segment on
+        the inner face (image coordinates), when both touch.
     """
 
     q: tuple[float, float, float, float]
     reason: Reason | None
     overlap: float = float("nan")
-    contacts: tuple | None = None
+    contacts: tuple[tuple[tuple[float, float], tuple[float, float]], ...] | None = None
 
     @property
     def stable(self) -> bool:
+        """Whether the configuration is a stable grasp (``reason`` is None)."""
         return self.reason is None
 
     @property
@@ -360,10 +370,27 @@ class GraspCheck:
 class GraspChecker:
     """Contact, stability and finger closing for one gripper on one scene.
 
-    ``min_overlap`` (cells) and ``friction`` (``mu``, >= 0) set the stability
-    test (see the module docstring); every planner, the goal, the grasp
-    enumeration and the re-check of a result use the one checker of a
-    problem, so they all apply the same test.
+    Every planner, the goal, the grasp enumeration and the re-check of a
+    result use the one checker of a problem, so they all apply the same test.
+
+    Parameters
+    ----------
+    scene : Scene
+    gripper : Gripper
+    min_overlap : float
+        Cells by which the projected contact segments must overlap (see the
+        module docstring).
+    friction : float
+        The pads' Coulomb coefficient ``mu`` (finite, >= 0); 0 is the
+        frictionless test.
+    collider : GridCollider, optional
+        The footprint tests to use; by default a new one of ``scene`` and
+        ``gripper``.
+
+    Raises
+    ------
+    ValueError
+        If ``friction`` is negative or not finite.
     """
 
     def __init__(
@@ -374,7 +401,7 @@ class GraspChecker:
         min_overlap: float = 1.0,
         friction: float = 0.0,
         collider: GridCollider | None = None,
-    ):
+    ) -> None:
         friction = float(friction)
         if not (math.isfinite(friction) and friction >= 0):
             raise ValueError(f"friction: {friction!r} must be a finite number >= 0")
@@ -410,8 +437,18 @@ class GraspChecker:
         contacts = ((at(-d / 2, lo1), at(-d / 2, hi1)), (at(d / 2, lo2), at(d / 2, hi2)))
         return GraspCheck(q, _REASONS.get(code), float(overlap), contacts)
 
-    def check(self, q) -> GraspCheck:
-        """The grasp test at ``q = (x, y, theta, d)`` as it is (fingers not moved)."""
+    def check(self, q: Configuration) -> GraspCheck:
+        """The grasp test at ``q = (x, y, theta, d)`` as it is (fingers not moved).
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        GraspCheck
+        """
         x, y, theta, d = map(float, q)
         info = np.full(5, np.nan)
         code = _evaluate(
@@ -427,18 +464,51 @@ class GraspChecker:
         )
         return self._result((x, y, theta, d), code, info)
 
-    def close(self, q, *, recenter: bool = True) -> GraspCheck:
+    def close(self, q: Configuration, *, recenter: bool = True) -> GraspCheck:
         """Close the fingers from an open ``q`` until contact; test the grasp there.
 
-        With ``recenter`` (default) the hand follows the first finger to touch,
-        as a compliant parallel gripper does, so both fingers end in contact;
-        otherwise the fingers close symmetrically about a fixed centre.
+        Parameters
+        ----------
+        q : Configuration
+            The open configuration ``(x, y, theta, d)`` (cells, radians).
+        recenter : bool
+            With ``recenter`` (default) the hand follows the first finger to
+            touch, as a compliant parallel gripper does, so both fingers end
+            in contact; otherwise the fingers close symmetrically about a
+            fixed centre.
+
+        Returns
+        -------
+        GraspCheck
+            The test at the closed configuration (at ``q`` itself when the
+            closing fails: a finger meets an obstacle first, nothing of the
+            target lies between the faces, or the opening would end below
+            ``min_opening``).
         """
         codes, closed, info = self.close_many(np.asarray([q], float), recenter=recenter)
         return self._result(closed[0], int(codes[0]), info[0])
 
-    def close_many(self, qs: np.ndarray, *, recenter: bool = True):
-        """Batch :meth:`close`: ``(codes, closed_qs, info)`` arrays (code 0 = stable)."""
+    def close_many(
+        self, qs: np.ndarray, *, recenter: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Batch :meth:`close`: close the fingers from every row of ``qs``.
+
+        Parameters
+        ----------
+        qs : (N, 4) array_like
+            Open configurations ``(x, y, theta, d)``.
+        recenter : bool
+            As for :meth:`close`.
+
+        Returns
+        -------
+        codes : (N,) int8 array
+            The kernels' result codes, 0 = stable grasp.
+        closed_qs : (N, 4) float array
+            The closed configurations (a row of ``qs`` where the closing failed).
+        info : (N, 5) float array
+            The contact intervals and overlap of each row, for :meth:`result`.
+        """
         g = self.gripper
         gap = g.gap
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
@@ -457,28 +527,75 @@ class GraspChecker:
             self.physics,
         )
 
-    def result(self, q, code: int, info) -> GraspCheck:
-        """A :class:`GraspCheck` from one row of :meth:`close_many`."""
+    def result(self, q: Configuration, code: int, info: np.ndarray) -> GraspCheck:
+        """A :class:`GraspCheck` from one row of :meth:`close_many`.
+
+        Parameters
+        ----------
+        q : Configuration
+            A row of its ``closed_qs``.
+        code : int
+            The row's code.
+        info : (5,) float array
+            The row of its ``info``.
+
+        Returns
+        -------
+        GraspCheck
+        """
         return self._result(q, int(code), info)
 
 
 def check_grasp(
-    scene: Scene, gripper: Gripper, q, *, min_overlap: float = 1.0, friction: float = 0.0
+    scene: Scene, gripper: Gripper, q: Configuration, *, min_overlap: float = 1.0, friction: float = 0.0
 ) -> GraspCheck:
-    """The grasp test at ``q`` (see :class:`GraspChecker`)."""
+    """The grasp test at ``q`` as it is (see :meth:`GraspChecker.check`).
+
+    Parameters
+    ----------
+    scene : Scene
+    gripper : Gripper
+    q : Configuration
+        ``(x, y, theta, d)`` (cells, radians).
+    min_overlap, friction : float
+        The stability test's settings (see :class:`GraspChecker`).
+
+    Returns
+    -------
+    GraspCheck
+        ``reason`` None for a stable grasp, else why not.
+    """
     return GraspChecker(scene, gripper, min_overlap=min_overlap, friction=friction).check(q)
 
 
 def close_fingers(
     scene: Scene,
     gripper: Gripper,
-    q,
+    q: Configuration,
     *,
     recenter: bool = True,
     min_overlap: float = 1.0,
     friction: float = 0.0,
 ) -> GraspCheck:
-    """Close the fingers from ``q`` and test the grasp (see :meth:`GraspChecker.close`)."""
+    """Close the fingers from ``q`` and test the grasp (see :meth:`GraspChecker.close`).
+
+    Parameters
+    ----------
+    scene : Scene
+    gripper : Gripper
+    q : Configuration
+        The open configuration ``(x, y, theta, d)`` (cells, radians).
+    recenter : bool
+        The hand follows the first finger to touch (default), else the
+        fingers close about a fixed centre.
+    min_overlap, friction : float
+        The stability test's settings (see :class:`GraspChecker`).
+
+    Returns
+    -------
+    GraspCheck
+        The test at the closed configuration.
+    """
     checker = GraspChecker(scene, gripper, min_overlap=min_overlap, friction=friction)
     return checker.close(q, recenter=recenter)
 
@@ -491,6 +608,19 @@ def surface_normals(target: np.ndarray, window: int = NORMAL_WINDOW) -> np.ndarr
     (``cv2.findContours``, outer borders and holes), so it is sub-cell
     accurate on straight and gently curved faces.  Its sign is not fixed: the
     tests use ``|n . u|``.  Contours of fewer than 3 points give no normal.
+
+    Parameters
+    ----------
+    target : (H, W) bool array
+        The target's cells.
+    window : int
+        Contour points on each side of a point in its line fit (fewer on a
+        short contour).
+
+    Returns
+    -------
+    (H, W, 2) float array
+        ``(nx, ny)`` on the contour cells, NaN elsewhere.
     """
     h, w = target.shape
     out = np.full((h, w, 2), np.nan)

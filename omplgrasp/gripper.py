@@ -14,7 +14,9 @@ Angles are in radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import numpy as np
 import shapely
@@ -23,7 +25,12 @@ from shapely.geometry import Polygon
 from . import raster
 from .errors import GripperError
 
-__all__ = ["Gripper", "Templates"]
+__all__ = ["Configuration", "Gripper", "Templates"]
+
+#: A gripper configuration ``q = (x, y, theta, d)``: the grasp centre (cells), the
+#: orientation (radians) and the opening (cells), as any sequence of four numbers (a
+#: tuple, a list, a row of an (N, 4) array).
+Configuration: TypeAlias = Sequence[float] | np.ndarray
 
 #: The band past a fingertip starts this far outside the gap (cells: jagged
 #: straight edges stay within it) and reaches this far past the tip.
@@ -37,6 +44,13 @@ class Templates:
 
     Vertex ``k`` of polygon ``p`` lies at ``u = u0[p, k] + sg[p, k] * d / 2``,
     ``v = v[p, k]``; ``nv[p]`` vertices are used.
+
+    Attributes
+    ----------
+    u0, sg, v : (P, K) float arrays
+        The vertices of the ``P`` polygons, padded to ``K`` columns.
+    nv : (P,) int64 array
+        The number of vertices of each polygon.
     """
 
     u0: np.ndarray
@@ -46,6 +60,18 @@ class Templates:
 
     @staticmethod
     def build(parts: list[list[tuple[float, float, float]]]) -> Templates:
+        """Templates from polygons given vertex by vertex.
+
+        Parameters
+        ----------
+        parts : list of list of (u0, sg, v)
+            Each polygon's vertices (see the class docstring).
+
+        Returns
+        -------
+        Templates
+            The polygons in arrays padded to the longest polygon.
+        """
         k = max(len(p) for p in parts)
         u0 = np.zeros((len(parts), k))
         sg = np.zeros((len(parts), k))
@@ -57,8 +83,19 @@ class Templates:
                 u0[i, j], sg[i, j], v[i, j] = a, b, c
         return Templates(u0, sg, v, nv)
 
-    def place(self, q) -> list[np.ndarray]:
-        """Image coordinates of every polygon at ``q = (x, y, theta, d)``."""
+    def place(self, q: Configuration) -> list[np.ndarray]:
+        """Image coordinates of every polygon at ``q = (x, y, theta, d)``.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        list of (nv[p], 2) float arrays
+            The vertices ``(x, y)`` of each polygon, in order.
+        """
         x, y, theta, d = map(float, q)
         out = []
         for p in range(len(self.nv)):
@@ -210,7 +247,9 @@ class Gripper:
 
     @property
     def contact_bands(self) -> Templates:
-        """The one-cell bands in front of each inner face (finger 1, finger 2),
+        """The contact bands: in front of the inner faces, then past the fingertips.
+
+        The one-cell bands in front of each inner face (finger 1, finger 2),
         then the bands just past each fingertip, outside the gap.
 
         A target cell whose centre lies in a face band touches that finger; one
@@ -271,39 +310,103 @@ class Gripper:
         return self._memo("control", make)
 
     # -- at a configuration ----------------------------------------------
-    def outlines(self, q) -> list[np.ndarray]:
-        """The footprint's outlines in image coordinates at ``q``: finger 1,
-        finger 2, then the palm when the gripper has one."""
+    def outlines(self, q: Configuration) -> list[np.ndarray]:
+        """The footprint's outlines in image coordinates at ``q``.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        list of (n, 2) float arrays
+            The vertices ``(x, y)`` of finger 1, finger 2, then the palm when
+            the gripper has one.
+        """
         return self.outline_templates.place(q)
 
-    def polygons(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def polygons(self, q: Configuration) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(finger1, finger2, palm)`` outlines in image coordinates at ``q``.
 
-        Without a palm (``palm_thickness`` 0) ``palm`` is an empty ``(0, 2)`` array.
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        finger1, finger2, palm : (n, 2) float arrays
+            The outlines' vertices ``(x, y)``.  Without a palm
+            (``palm_thickness`` 0) ``palm`` is an empty ``(0, 2)`` array.
         """
         f1, f2, *palm = self.outlines(q)
         return f1, f2, palm[0] if palm else np.empty((0, 2))
 
-    def shapely_footprint(self, q) -> shapely.Geometry:
-        """The footprint at ``q`` as one shapely geometry (image coordinates);
-        without a palm, a MultiPolygon of the two fingers unless they touch."""
+    def shapely_footprint(self, q: Configuration) -> shapely.Geometry:
+        """The footprint at ``q`` as one shapely geometry (image coordinates).
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        shapely.Geometry
+            The union of the outlines; without a palm, a MultiPolygon of the
+            two fingers unless they touch.
+        """
         return shapely.union_all([Polygon(p) for p in self.outlines(q)])
 
-    def footprint_cells(self, q) -> np.ndarray:
-        """(N, 2) int array of the cells (x, y) covered at ``q`` (any grid)."""
+    def footprint_cells(self, q: Configuration) -> np.ndarray:
+        """The cells covered at ``q`` (any grid: no bounds are applied).
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        (N, 2) int array
+            The distinct cells ``(x, y)`` whose centres lie in a footprint part.
+        """
         cells = [raster.polygon_cells(p, len(p)) for p in self.templates.place(q)]
         return np.unique(np.concatenate(cells), axis=0)
 
-    def control_points(self, q) -> np.ndarray:
-        """(n, 2) image coordinates of the control points at ``q``."""
+    def control_points(self, q: Configuration) -> np.ndarray:
+        """Image coordinates of the control points at ``q``.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        (n, 2) float array
+            The points ``(x, y)`` of :attr:`control_template`, in its order.
+        """
         x, y, theta, d = map(float, q)
         u0, sg, v = self.control_template
         u = u0 + sg * d / 2
         c, s = math.cos(theta), math.sin(theta)
         return np.stack([x + u * c - v * s, y + u * s + v * c], axis=1)
 
-    def control_cells(self, q) -> np.ndarray:
-        """(n, 2) int cells (x, y) of the control points at ``q``."""
+    def control_cells(self, q: Configuration) -> np.ndarray:
+        """The cells of the control points at ``q``.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        (n, 2) int64 array
+            :meth:`control_points` rounded to the nearest cell ``(x, y)``.
+        """
         return np.floor(self.control_points(q) + 0.5).astype(np.int64)
 
     @property
@@ -324,7 +427,16 @@ class Gripper:
         u0, v0, u1, v1 = self._palm_box()
         return max(u1 - u0, self.finger_length + self.palm_thickness)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, float | list[list[float]]]:
+        """The geometry as a plain mapping (the ``gripper`` record of a result).
+
+        Returns
+        -------
+        dict
+            ``finger_length``, ``finger_thickness``, ``palm_thickness``,
+            ``min_opening``, ``max_opening`` (cells) and, for a custom finger,
+            ``finger_polygon`` as a list of ``[s, v]``.
+        """
         out = {
             "finger_length": self.finger_length,
             "finger_thickness": self.finger_thickness,

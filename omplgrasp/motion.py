@@ -23,11 +23,15 @@ from everything the clearance map answers a whole motion at once.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from . import raster
+
+if TYPE_CHECKING:
+    from .problem import GraspProblem
 
 __all__ = [
     "TOLERANCE",
@@ -48,13 +52,37 @@ TWO_PI = 2.0 * math.pi
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def wrap(a):
-    """An angle (radians) wrapped to ``[-pi, pi)``."""
+    """An angle (radians) wrapped to ``[-pi, pi)``.
+
+    Parameters
+    ----------
+    a : float
+        An angle (radians).
+
+    Returns
+    -------
+    float
+    """
     return (a + math.pi) % TWO_PI - math.pi
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def sweep_bound(q1, q2, radius):
-    """Largest distance (cells) any footprint point travels on ``q1 -> q2``."""
+    """Largest distance (cells) any footprint point travels on ``q1 -> q2``.
+
+    Parameters
+    ----------
+    q1, q2 : (4,) float arrays
+        The motion's ends ``(x, y, theta, d)``.
+    radius : float
+        The footprint's radius (:attr:`omplgrasp.gripper.Gripper.radius`).
+
+    Returns
+    -------
+    float
+        The centre's travel, plus ``radius`` times the turn, plus half the
+        change of opening.
+    """
     return (
         math.hypot(q2[0] - q1[0], q2[1] - q1[1])
         + radius * abs(wrap(q2[2] - q1[2]))
@@ -80,7 +108,22 @@ def _free_at(fu0, fsg, fv, fnv, grid, q):
 def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
     """Whether the motion ``q1 -> q2`` is free (``q1`` itself is taken as checked).
 
-    Returns ``(free, tests)``, ``tests`` the swept-hull and footprint tests made.
+    Parameters
+    ----------
+    fu0, fsg, fv, fnv : arrays
+        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
+    grid : tuple
+        :attr:`omplgrasp.collision.GridCollider.grid`.
+    q1, q2 : (4,) float arrays
+        The motion's ends ``(x, y, theta, d)``.
+
+    Returns
+    -------
+    free : bool
+        False when the motion may cover an occupied or off-grid cell centre
+        (see the module docstring), or ``q2`` is not finite.
+    tests : int
+        The swept-hull and footprint tests made.
     """
     if not (math.isfinite(q2[0]) and math.isfinite(q2[1]) and math.isfinite(q2[2]) and math.isfinite(q2[3])):
         return False, 0  # a non-finite end is off every grid
@@ -133,7 +176,22 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
 
 @numba.njit(cache=True, nogil=True)
 def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s):
-    """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``."""
+    """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``.
+
+    Parameters
+    ----------
+    fu0, fsg, fv, fnv : arrays
+        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
+    grid : tuple
+        :attr:`omplgrasp.collision.GridCollider.grid`.
+    q1s, q2s : (N, 4) float arrays
+        The motions' ends.
+
+    Returns
+    -------
+    (N,) bool array
+        ``free`` of each motion.
+    """
     out = np.empty(q1s.shape[0], np.bool_)
     for i in range(q1s.shape[0]):
         out[i], _ = motion_free(fu0, fsg, fv, fnv, grid, q1s[i], q2s[i])
@@ -142,7 +200,22 @@ def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s):
 
 @numba.njit(cache=True, nogil=True)
 def path_free(fu0, fsg, fv, fnv, grid, qs):
-    """Index of the first colliding motion of a path of configurations, or -1."""
+    """Index of the first colliding motion of a path of configurations, or -1.
+
+    Parameters
+    ----------
+    fu0, fsg, fv, fnv : arrays
+        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
+    grid : tuple
+        :attr:`omplgrasp.collision.GridCollider.grid`.
+    qs : (N, 4) float array
+        The path; its first state is taken as checked.
+
+    Returns
+    -------
+    int
+        ``i`` of the first motion ``qs[i] -> qs[i + 1]`` that is not free, or -1.
+    """
     for i in range(qs.shape[0] - 1):
         free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + 1])
         if not free:
@@ -152,9 +225,26 @@ def path_free(fu0, fsg, fv, fnv, grid, qs):
 
 @numba.njit(cache=True, nogil=True)
 def shortcut(fu0, fsg, fv, fnv, grid, qs):
-    """Greedy shortcutting of a valid path: from each kept state jump to a far
-    state reachable by one free straight motion (exponential then binary
-    search over the index).  Returns the kept indices; every jump is checked."""
+    """Greedy shortcutting of a valid path.
+
+    From each kept state jump to a far state reachable by one free straight
+    motion (exponential then binary search over the index); every jump is
+    checked.
+
+    Parameters
+    ----------
+    fu0, fsg, fv, fnv : arrays
+        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
+    grid : tuple
+        :attr:`omplgrasp.collision.GridCollider.grid`.
+    qs : (N, 4) float array
+        A valid path (every motion free).
+
+    Returns
+    -------
+    (M,) int64 array
+        The indices of the states kept, increasing, from 0 to ``N - 1``.
+    """
     n = qs.shape[0]
     keep = np.empty(n, np.int64)
     m = 0
@@ -191,11 +281,32 @@ def shortcut(fu0, fsg, fv, fnv, grid, qs):
     return keep[:m]
 
 
-def verify_path(problem, path: np.ndarray) -> int:
-    """Index of the first invalid motion of ``path`` (a :class:`~omplgrasp.problem.GraspProblem`'s
-    configurations), or -1: every state within the space's bounds (the opening's
-    range too), every motion's swept footprint free on the grid (the test the
-    space's motion validator makes for OMPL)."""
+def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
+    """Index of the first invalid motion of ``path``, or -1 when the path is valid.
+
+    Valid: every state within the space's bounds (the opening's range too),
+    every motion's swept footprint free on the grid (the test the space's
+    motion validator makes for OMPL), the first state's footprint free.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        The problem whose configurations ``path`` holds.
+    path : (N, 4) array_like
+        Configurations ``(x, y, theta, d)``.
+
+    Returns
+    -------
+    int
+        ``i`` of the first motion ``path[i] -> path[i + 1]`` that is not valid
+        (0 also when the first state collides; the motion into the first
+        non-finite state), or -1.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` is not an (N, 4) array.
+    """
     path = np.ascontiguousarray(path, float)
     if path.ndim != 2 or path.shape[1] != 4:
         raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")

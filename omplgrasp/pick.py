@@ -42,6 +42,7 @@ import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import cv2
 import numpy as np
@@ -89,8 +90,24 @@ class SceneObject:
 
 @dataclass
 class PickEntry:
-    """One object's outcome: its pick (``order`` from 1) or, with ``order`` None,
-    the last plan that found no grasp of it (its ``status`` and ``reason`` say why)."""
+    """One object's outcome: its pick, or the last plan that found no grasp of it.
+
+    Attributes
+    ----------
+    label, source
+        The object's (:class:`SceneObject`).
+    result : PlanResult
+        The plan it was picked by or, when not picked, the last plan of it
+        (its ``status`` and ``reason`` say why it found no grasp).
+    order : int or None
+        The pick order, from 1; None when not picked.
+    retreat : tuple of 4 floats or None
+        ``(x, y, theta, d)`` (cells, radians) where the next plan starts: the
+        end of the grasp's post-grasp retreat; None when not picked or
+        nothing is left.
+    attempts : int
+        Plans made of this object.
+    """
 
     label: int
     source: str
@@ -104,9 +121,18 @@ class PickEntry:
 
     @property
     def picked(self) -> bool:
+        """Whether the object was picked (``order`` is not None)."""
         return self.order is not None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """The entry as an object record of the ``omplgrasp.pick/1`` document.
+
+        Returns
+        -------
+        dict
+            ``label``, ``source``, ``order``, ``attempts``, ``retreat`` and
+            ``result`` (:meth:`omplgrasp.plan.PlanResult.to_dict`).
+        """
         return {
             "label": self.label,
             "source": self.source,
@@ -121,7 +147,14 @@ class PickEntry:
 class PickResult:
     """The outcome of :func:`plan_all`; ``to_json()`` gives the ``omplgrasp.pick/1`` document.
 
-    ``objects`` holds the picked objects in pick order, then those left (by label).
+    Attributes
+    ----------
+    objects : list of PickEntry
+        The picked objects in pick order, then those left (by label).
+    start : tuple of 4 floats
+        The first plan's start ``(x, y, theta, d)``.
+    stats : dict
+        ``time_s``, ``plans`` and ``warmup_s`` (:func:`plan_all`).
     """
 
     objects: list[PickEntry]
@@ -138,7 +171,15 @@ class PickResult:
         """Every object was picked."""
         return all(e.picked for e in self.objects)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """The ``omplgrasp.pick/1`` document as a mapping.
+
+        Returns
+        -------
+        dict
+            ``schema``, ``complete``, ``picked`` (a count), ``start``,
+            ``objects`` (:meth:`PickEntry.to_dict`), ``stats`` and ``version``.
+        """
         return {
             "schema": SCHEMA,
             "complete": self.complete,
@@ -150,13 +191,37 @@ class PickResult:
         }
 
     def to_json(self, indent: int | None = 2) -> str:
+        """The ``omplgrasp.pick/1`` document as JSON text.
+
+        Parameters
+        ----------
+        indent : int or None
+            As for :func:`json.dumps`; None writes one line.
+
+        Returns
+        -------
+        str
+            :meth:`to_dict` as JSON.
+        """
         return json.dumps(self.to_dict(), indent=indent)
 
 
 def scene_objects(cfg: Config, scene: Scene) -> list[SceneObject]:
-    """The objects of a config's scene (see :class:`SceneObject`); ``scene`` is
-    :func:`omplgrasp.problem.build_scene` of ``cfg``.  Obstacle polygons with no
-    cell of their own (off the grid, or under the target) are left out."""
+    """The objects of a config's scene (see :class:`SceneObject`).
+
+    Parameters
+    ----------
+    cfg : Config
+        The config; its ``scene`` section says where the objects come from.
+    scene : Scene
+        :func:`omplgrasp.problem.build_scene` of ``cfg``.
+
+    Returns
+    -------
+    list of SceneObject
+        By label.  Obstacle polygons with no cell of their own (off the grid,
+        or under the target) are left out.
+    """
     s = cfg.scene
     if scene.labels is not None:
         return [
@@ -181,7 +246,7 @@ def scene_objects(cfg: Config, scene: Scene) -> list[SceneObject]:
 
 
 def plan_all(
-    cfg: Config | Mapping | str | os.PathLike, *, progress: Callable[[str], None] | None = None
+    cfg: Config | Mapping[str, Any] | str | os.PathLike, *, progress: Callable[[str], None] | None = None
 ) -> PickResult:
     """Grasp every object of the scene in turn (see the module docstring).
 
@@ -348,14 +413,27 @@ def _object_config(cfg: Config, objects: list[SceneObject], k: int, present, sta
 
 
 def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tuple[float, float, float, float]:
-    """Where the post-grasp retreat of ``grasp`` ends, in the scene of ``collider``
-    (the one the grasped object has left).
+    """Where the post-grasp retreat of ``grasp`` ends.
 
     The grasp's centre moved back along its approach axis by the retreat's
     desired distance (metres of ``frame``), or less down to its minimum
     distance where that is not free, at the grasp's opening; the straight
     motion there is free.  Else the grasp's pre-grasp (free before the object
     left, hence after), or else the grasp itself (no pre-grasp records).
+
+    Parameters
+    ----------
+    collider : GridCollider
+        The footprint tests of the scene the grasped object has left.
+    frame : RobotFrame
+        The frame whose metres the retreat's distances are in.
+    grasp : Grasp
+        A grasp of a result, with its ``approach`` and ``retreat`` records.
+
+    Returns
+    -------
+    tuple of 4 floats
+        The configuration ``(x, y, theta, d)`` (cells, radians).
     """
     if grasp.approach is None:
         return tuple(float(v) for v in grasp.q)

@@ -15,7 +15,7 @@ import math
 import numba
 import numpy as np
 
-from .gripper import Gripper
+from .gripper import Configuration, Gripper
 
 __all__ = ["Potential"]
 
@@ -66,6 +66,7 @@ class Potential:
     Parameters
     ----------
     gripper : Gripper
+        Its control points (:attr:`~omplgrasp.gripper.Gripper.control_template`).
     border, focus : (H, W) int32 arrays
         The fields ``Vb`` and ``Vf`` (cells, -1 unreached).
     alpha, beta : float
@@ -83,7 +84,7 @@ class Potential:
         alpha: float = 1.0,
         beta: float = 1.0,
         target: np.ndarray | None = None,
-    ):
+    ) -> None:
         self.gripper = gripper
         self.border = np.array(border, np.int32)
         if target is not None:
@@ -97,8 +98,20 @@ class Potential:
         self._cp = gripper.control_template
         self.n_face = 2 * gripper.face_points
 
-    def value(self, q) -> float:
-        """``Vg(q)``."""
+    def value(self, q: Configuration) -> float:
+        """``Vg(q)``: the sum of ``alpha * Vb + beta * Vf`` over the control points.
+
+        Parameters
+        ----------
+        q : Configuration
+            ``(x, y, theta, d)`` (cells, radians).
+
+        Returns
+        -------
+        float
+            The potential; each control point off the grid or on an unreached
+            cell adds :attr:`penalty` instead.
+        """
         x, y, theta, d = map(float, q)
         u0, sg, v = self._cp
         return _potential(
@@ -118,8 +131,21 @@ class Potential:
         )[0]
 
     def values(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(Vg, near)`` for every row of an (N, 4) array; ``near`` is the smallest
-        border distance (cells) of an inner-face control point (``inf`` if none is reached)."""
+        """``(Vg, near)`` for every row of an (N, 4) array.
+
+        Parameters
+        ----------
+        qs : (N, 4) array_like
+            Configurations ``(x, y, theta, d)``.
+
+        Returns
+        -------
+        Vg : (N,) float array
+            :meth:`value` of each row.
+        near : (N,) float array
+            The smallest border distance (cells) of an inner-face control
+            point (``inf`` if none is reached).
+        """
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
         u0, sg, v = self._cp
         return _potentials(

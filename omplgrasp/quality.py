@@ -21,7 +21,9 @@ V.-D. Nguyen, "Constructing force-closure grasps", Int. J. Robotics Research
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -29,6 +31,10 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .motion import motions_free
 from .ompl.space import wrap_angle
+
+if TYPE_CHECKING:
+    from .grasp import GraspCheck, GraspChecker
+    from .gripper import Configuration
 
 __all__ = [
     "Quality",
@@ -42,7 +48,13 @@ __all__ = [
 _TINY = 1e-12
 
 
-def contact_wrenches(contacts, theta: float, centroid, rho: float, mu: float) -> np.ndarray:
+def contact_wrenches(
+    contacts: Sequence[Sequence[Sequence[float]]],
+    theta: float,
+    centroid: Sequence[float] | np.ndarray,
+    rho: float,
+    mu: float,
+) -> np.ndarray:
     """Friction-cone edge wrenches of the four segment ends of a grasp.
 
     Parameters
@@ -68,6 +80,11 @@ def contact_wrenches(contacts, theta: float, centroid, rho: float, mu: float) ->
         ``tau = rx * fy - ry * fx``, ``r = p - centroid``; ordered by finger,
         then segment end, then ``e``.  With ``mu == 0`` the two edges of each
         contact coincide and both rows are kept.
+
+    Raises
+    ------
+    ValueError
+        If ``rho`` is not > 0 or ``mu`` is not >= 0.
     """
     if not rho > 0:
         raise ValueError(f"rho must be > 0, got {rho!r}")
@@ -87,12 +104,13 @@ def contact_wrenches(contacts, theta: float, centroid, rho: float, mu: float) ->
     return np.array(rows, dtype=float)
 
 
-def ferrari_canny_l1(wrenches) -> float:
+def ferrari_canny_l1(wrenches: np.ndarray | Sequence[Sequence[float]]) -> float:
     """L1 Ferrari-Canny measure of a set of planar wrenches.
 
     Parameters
     ----------
     wrenches : array_like, shape (K, 3)
+        Wrenches ``(fx, fy, tau / rho)`` (:func:`contact_wrenches`).
 
     Returns
     -------
@@ -116,10 +134,27 @@ def ferrari_canny_l1(wrenches) -> float:
     return float(np.min(-offsets))
 
 
-def grasp_quality(contacts, theta: float, centroid, rho: float, mu: float) -> tuple[bool, float]:
+def grasp_quality(
+    contacts: Sequence[Sequence[Sequence[float]]],
+    theta: float,
+    centroid: Sequence[float] | np.ndarray,
+    rho: float,
+    mu: float,
+) -> tuple[bool, float]:
     """Force closure and L1 quality of a planar parallel grasp.
 
-    Parameters are those of :func:`contact_wrenches`.
+    Parameters
+    ----------
+    contacts : ((p1a, p1b), (p2a, p2b))
+        The contact segments' end points ``(x, y)`` (:func:`contact_wrenches`).
+    theta : float
+        Grasp orientation (rad).
+    centroid : (x, y)
+        Point about which torques are taken.
+    rho : float
+        Torque scale (> 0).
+    mu : float
+        Friction coefficient (>= 0).
 
     Returns
     -------
@@ -135,7 +170,7 @@ def grasp_quality(contacts, theta: float, centroid, rho: float, mu: float) -> tu
     return epsilon > _TINY, epsilon
 
 
-def target_rho(target: np.ndarray, centroid) -> float:
+def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> float:
     """Torque scale of a target: its largest distance from ``centroid``.
 
     Parameters
@@ -143,6 +178,7 @@ def target_rho(target: np.ndarray, centroid) -> float:
     target : np.ndarray, shape (H, W), bool
         Target mask; cell ``[r, c]`` has its centre at ``(x=c, y=r)``.
     centroid : (x, y)
+        The point distances are measured from (cells).
 
     Returns
     -------
@@ -167,7 +203,20 @@ def target_rho(target: np.ndarray, centroid) -> float:
 
 @dataclass(frozen=True)
 class Quality:
-    """The quality record of one grasp (``"quality"`` in the result JSON)."""
+    """The quality record of one grasp (``"quality"`` in the result JSON).
+
+    Attributes
+    ----------
+    friction : float
+        The friction coefficient ``mu`` it was measured with.
+    force_closure : bool
+        Whether the grasp is in force closure (:func:`grasp_quality`).
+    epsilon : float
+        The L1 Ferrari-Canny quality (:func:`grasp_quality`).
+    robust : float or None
+        The fraction of the perturbed closings still stable and free
+        (:meth:`QualityModel.robust`); None without samples.
+    """
 
     friction: float
     force_closure: bool
@@ -175,7 +224,15 @@ class Quality:
     #: fraction of the perturbed closings still stable and free; None without samples
     robust: float | None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """The record as a JSON-ready mapping of plain floats and bools.
+
+        Returns
+        -------
+        dict
+            ``friction``, ``force_closure``, ``epsilon`` and ``robust`` (None
+            without samples).
+        """
         return {
             "friction": float(self.friction),
             "force_closure": bool(self.force_closure),
@@ -194,11 +251,31 @@ class QualityModel:
     closing ends in a stable grasp and the closing motion is free.  The noise
     is drawn once from ``seed``, so every grasp meets the same perturbations
     (grasps compare fairly, and a seed gives the same numbers).
+
+    Parameters
+    ----------
+    checker : GraspChecker
+        The problem's checker: its scene's target (centroid and ``rho``), its
+        gripper, footprint tests, closing and ``friction``.
+    noise_xy : float
+        Standard deviation (cells) of the grasp centre's error in ``x`` and ``y``.
+    noise_theta : float
+        Standard deviation (radians) of the orientation's error.
+    samples : int
+        Perturbed closings per grasp; 0 makes ``robust`` None.
+    seed : int or None
+        Seed of the noise (``numpy.random.default_rng``).
     """
 
     def __init__(
-        self, checker, *, noise_xy: float = 1.0, noise_theta: float = 0.035, samples: int = 32, seed=1
-    ):
+        self,
+        checker: GraspChecker,
+        *,
+        noise_xy: float = 1.0,
+        noise_theta: float = 0.035,
+        samples: int = 32,
+        seed: int | None = 1,
+    ) -> None:
         self.checker = checker
         target = checker.scene.target
         rows, cols = np.nonzero(target)
@@ -210,12 +287,35 @@ class QualityModel:
         self._noise = rng.standard_normal((self.samples, 3)) * np.array([noise_xy, noise_xy, noise_theta])
 
     def open_width(self, d: float) -> float:
-        """The opening the perturbed closings start from: ``d`` plus three noise
-        deviations and a cell on each side, at most ``max_opening``."""
+        """The opening the perturbed closings start from.
+
+        Parameters
+        ----------
+        d : float
+            The grasp's opening (cells).
+
+        Returns
+        -------
+        float
+            ``d`` plus three noise deviations and a cell on each side, at most
+            ``max_opening``.
+        """
         return float(min(self.checker.gripper.max_opening, d + 2 * (3 * self.noise_xy + 1)))
 
-    def robust(self, q) -> float | None:
-        """The fraction of perturbed closings from around ``q`` that end stable and free."""
+    def robust(self, q: Configuration) -> float | None:
+        """The fraction of perturbed closings from around ``q`` that end stable and free.
+
+        Parameters
+        ----------
+        q : Configuration
+            The grasp ``(x, y, theta, d)``.
+
+        Returns
+        -------
+        float or None
+            In ``[0, 1]``, of all ``samples`` (an open pose in collision counts
+            as a failure); None when ``samples`` is 0.
+        """
         if self.samples == 0:
             return None
         x, y, theta, d = (float(v) for v in q)
@@ -238,8 +338,20 @@ class QualityModel:
         free = motions_free(t.u0, t.sg, t.v, t.nv, checker.collider.grid, pre[ok], closed[ok])
         return int(np.count_nonzero(free)) / self.samples
 
-    def measure(self, check) -> Quality:
-        """The quality of a stable grasp (a :class:`~omplgrasp.grasp.GraspCheck` with contacts)."""
+    def measure(self, check: GraspCheck) -> Quality:
+        """The quality of a stable grasp.
+
+        Parameters
+        ----------
+        check : GraspCheck
+            The grasp's test, with its contacts.
+
+        Returns
+        -------
+        Quality
+            Force closure and ``epsilon`` with the checker's ``friction``, and
+            :meth:`robust`.
+        """
         mu = self.checker.friction
         closure, epsilon = grasp_quality(check.contacts, check.q[2], self.centroid, self.rho, mu)
         return Quality(mu, closure, epsilon, self.robust(check.q))

@@ -281,7 +281,22 @@ def render_scene(scene: Scene, *, scale: int | None = None) -> np.ndarray:
 
 # -- fields ---------------------------------------------------------------
 def iso_step(vmax: float, *, lines: float = 12.5) -> int:
-    """A round integer spacing (cells) of iso-lines so that ``vmax`` spans about ``lines`` of them."""
+    """A round integer spacing (cells) of iso-lines so that ``vmax`` spans about ``lines`` of them.
+
+    Parameters
+    ----------
+    vmax : float
+        The field's largest value (cells).
+    lines : float
+        The number of iso-lines wanted.
+
+    Returns
+    -------
+    int
+        1 when ``vmax <= lines``; else the one of 1, 2, 3, 4, 5, 6, 8, 10,
+        12, 15, 20, 25, 30, 40, 50, 60, 80, 100, 120, ... whose number of
+        lines ``vmax / step`` is nearest ``lines`` (the smaller on a tie).
+    """
     if vmax <= lines:
         return 1
     mantissas = (10, 12, 15, 20, 25, 30, 40, 50, 60, 80)

@@ -20,6 +20,7 @@ import sys
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -124,14 +125,24 @@ class Scene:
 
     @property
     def target_area(self) -> int:
+        """The number of target cells."""
         return int(self.target.sum())
 
     @property
     def centroid(self) -> tuple[float, float]:
+        """``(x, y)``: the mean of the target's cell centres (cells)."""
         rows, cols = np.nonzero(self.target)
         return float(cols.mean()), float(rows.mean())
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
+        """The ``scene`` record of a result.
+
+        Returns
+        -------
+        dict
+            ``shape`` ``[H, W]``, ``resolution_m``, ``focus_points`` and
+            ``target_area_px``.
+        """
         return {
             "shape": list(self.shape),
             "resolution_m": self.resolution_m,
@@ -143,8 +154,8 @@ class Scene:
     @classmethod
     def from_masks(
         cls,
-        target_mask: np.ndarray,
-        obstacle_mask: np.ndarray | None = None,
+        target_mask: np.ndarray | str | os.PathLike,
+        obstacle_mask: np.ndarray | str | os.PathLike | None = None,
         *,
         focus: str | Sequence[Sequence[float]] = "centroid",
         exclude_contour: Iterable[Sequence[float]] = (),
@@ -152,7 +163,39 @@ class Scene:
         image: np.ndarray | None = None,
         labels: np.ndarray | None = None,
     ) -> Scene:
-        """Scene from bitmaps: non-zero = occupied.  Target cells win over obstacle cells."""
+        """Scene from bitmaps: non-zero = occupied.  Target cells win over obstacle cells.
+
+        Parameters
+        ----------
+        target_mask : (H, W) or (H, W, C) array, or path
+            The target's bitmap, or an image file of it.  Of a 4-channel bitmap
+            whose alpha varies, the alpha is the mask; else any non-zero
+            channel is.
+        obstacle_mask : array or path, optional
+            The obstacles' bitmap, of the target's size; none by default.
+        focus : "centroid" or sequence of (x, y)
+            The focus points: the target's centre of mass (the nearest target
+            cell if it falls off the target), or points on the target (cells).
+        exclude_contour : iterable of (x0, y0, x1, y1)
+            Boxes (cells) of contour not to grasp: the target's border cells in
+            them are :attr:`excluded`.
+        resolution_m : float
+            Metres per cell.
+        image : (H, W) uint8 array, optional
+            The gray image, kept for pictures.
+        labels : (H, W) int32 array, optional
+            The segmentation's components, kept for :func:`omplgrasp.pick.plan_all`.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            An unreadable or empty bitmap, masks of different sizes, a focus
+            point off the target, a bad box or resolution.
+        """
         target = _as_mask(target_mask, "scene.target_mask")
         if obstacle_mask is None:
             obstacles = np.zeros_like(target)
@@ -197,10 +240,40 @@ class Scene:
         """Scene from a camera image: segment it, pick the target, the rest are obstacles.
 
         See :func:`segment` for ``polarity``, ``threshold``, ``background``,
-        ``kernel``, ``min_area``, ``fill_holes``.  ``select`` is ``"center"``
-        (component nearest the image centre), ``"largest"``, ``{"label": N}``
-        or ``{"point": [x, y]}`` (component containing, else nearest to, that
-        pixel).
+        ``kernel``, ``min_area``, ``fill_holes``.
+
+        Parameters
+        ----------
+        image : (H, W) or (H, W, 3 | 4) array, or path
+            A gray, BGR or BGRA image (8 or 16 bit, or floats), or an image
+            file (:func:`read_image`).
+        select : str or dict
+            The target component: ``"center"`` (nearest the image centre),
+            ``"largest"``, ``{"label": N}`` or ``{"point": [x, y]}``
+            (containing, else nearest to, that pixel).
+        polarity, threshold, background, kernel, min_area, fill_holes
+            The segmentation (:func:`segment`).
+        focus : "centroid" or sequence of (x, y)
+            The focus points: the target's centre of mass (the nearest target
+            cell if it falls off the target), or points on the target (cells).
+        exclude_contour : iterable of (x0, y0, x1, y1)
+            Boxes (cells) of contour not to grasp: the target's border cells in
+            them are :attr:`excluded`.
+        resolution_m : float
+            Metres per cell.
+        max_pixels : int
+            A larger image file is refused before it is decoded.
+
+        Returns
+        -------
+        Scene
+            Every other component is an obstacle; ``image`` is the gray image
+            and ``labels`` the components.
+
+        Raises
+        ------
+        SceneError
+            An unreadable image, no object found, a bad selection or setting.
         """
         if not isinstance(image, np.ndarray):
             image = read_image(image, max_pixels=max_pixels)
@@ -234,8 +307,8 @@ class Scene:
     @classmethod
     def from_polygons(
         cls,
-        target: BaseGeometry | Sequence[Sequence[float]],
-        obstacles: Iterable[BaseGeometry | Sequence[Sequence[float]]] = (),
+        target: BaseGeometry | str | Sequence[Sequence[float]],
+        obstacles: Iterable[BaseGeometry | str | Sequence[Sequence[float]]] = (),
         *,
         shape: tuple[int, int],
         units: str = "px",
@@ -245,8 +318,36 @@ class Scene:
     ) -> Scene:
         """Scene from polygons, rasterised on an ``shape = (H, W)`` grid.
 
-        A cell is occupied when its centre lies in the closed polygon.  With
-        ``units="m"`` coordinates are metres and are divided by ``resolution_m``.
+        A cell is occupied when its centre lies in the closed polygon.
+
+        Parameters
+        ----------
+        target : shapely geometry, WKT text or sequence of (x, y)
+            The target's polygon.
+        obstacles : iterable of polygons
+            The obstacles' polygons, of the same kinds.
+        shape : (H, W)
+            The grid's size (cells).
+        units : {"px", "m"}
+            With ``"m"`` coordinates are metres and are divided by
+            ``resolution_m``.
+        focus : "centroid" or sequence of (x, y)
+            The focus points: the target's centre of mass (the nearest target
+            cell if it falls off the target), or points on the target (cells).
+        exclude_contour : iterable of (x0, y0, x1, y1)
+            Boxes (cells) of contour not to grasp: the target's border cells in
+            them are :attr:`excluded`.
+        resolution_m : float
+            Metres per cell.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            A bad polygon, unit or shape, or a target that covers no cell centre.
         """
         if units not in ("px", "m"):
             raise SceneError(f"scene.polygons.units: {units!r} must be 'px' or 'm'")
@@ -282,11 +383,33 @@ def _as_mask(mask, key: str) -> np.ndarray:
     return mask != 0
 
 
-def as_geometry(g, key: str, scale: float = 1.0) -> BaseGeometry:
+def as_geometry(
+    g: BaseGeometry | str | Sequence[Sequence[float]], key: str, scale: float = 1.0
+) -> BaseGeometry:
     """A shapely geometry from a geometry, WKT text or a list of [x, y] points.
 
     Every coordinate must be finite and, after ``scale``, at most
     :data:`MAX_CELLS` cells (a NaN vertex would otherwise be planned on).
+
+    Parameters
+    ----------
+    g : shapely geometry, str or sequence of (x, y)
+        The polygon.
+    key : str
+        The config key it came from, named in a message.
+    scale : float
+        Factor of every coordinate (cells per unit).
+
+    Returns
+    -------
+    BaseGeometry
+        The valid geometry, scaled about the origin.
+
+    Raises
+    ------
+    SceneError
+        Not a polygon, a coordinate not finite or too large, a self-intersecting
+        outline, or no area.
     """
     try:
         with warnings.catch_warnings():  # shapely warns (on stderr) of NaN coordinates: refused below
@@ -318,7 +441,19 @@ def as_geometry(g, key: str, scale: float = 1.0) -> BaseGeometry:
 
 
 def rasterize(geom: BaseGeometry, shape: tuple[int, int]) -> np.ndarray:
-    """Cells of an ``(H, W)`` grid whose centres lie in the closed geometry."""
+    """Cells of an ``(H, W)`` grid whose centres lie in the closed geometry.
+
+    Parameters
+    ----------
+    geom : BaseGeometry
+        In cells (image coordinates).
+    shape : (H, W)
+        The grid's size.
+
+    Returns
+    -------
+    (H, W) bool array
+    """
     h, w = shape
     out = np.zeros((h, w), bool)
     x0, y0, x1, y1 = geom.bounds
@@ -369,11 +504,28 @@ def _focus_points(target: np.ndarray, focus) -> tuple[tuple[float, float], ...]:
 
 
 def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
-    """``(format, (width, height))`` from the image file's header, without
-    decoding the pixels (Pillow reads headers lazily); ``(None, None)`` when
-    Pillow does not know the format.  A PNG header Pillow refuses (zero size)
-    is read here.  Sizes beyond Pillow's own decompression bomb limit raise
-    ``PIL.Image.DecompressionBombError``."""
+    """``(format, (width, height))`` from the image file's header, without decoding the pixels.
+
+    Pillow reads headers lazily.  A PNG header Pillow refuses (zero size) is
+    read here.
+
+    Parameters
+    ----------
+    path : str
+        The image file.
+
+    Returns
+    -------
+    format : str or None
+        Pillow's name of the format; None when Pillow does not know it.
+    size : (width, height) or None
+        None when Pillow does not know the format.
+
+    Raises
+    ------
+    PIL.Image.DecompressionBombError
+        Sizes beyond Pillow's own decompression bomb limit.
+    """
     from PIL import Image
 
     try:
@@ -392,7 +544,18 @@ def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
 
 
 def header_size(path: str) -> tuple[int, int] | None:
-    """``(width, height)`` from the image file's header (see :func:`header_info`), or None."""
+    """``(width, height)`` from the image file's header (see :func:`header_info`), or None.
+
+    Parameters
+    ----------
+    path : str
+        The image file.
+
+    Returns
+    -------
+    (width, height) or None
+        None when Pillow does not know the format.
+    """
     return header_info(path)[1]
 
 
@@ -438,8 +601,27 @@ def read_image(
     The size is read from the file's header first, so an image of more than
     ``max_pixels`` pixels is refused before it is decoded (a guard against
     decompression bombs); a format whose header Pillow does not read (not in
-    :data:`HEADER_FORMATS`) is refused before decoding too.  Errors name the
-    config ``key`` the file came from.
+    :data:`HEADER_FORMATS`) is refused before decoding too.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The image file.
+    max_pixels : int
+        A larger image is refused.
+    key : str
+        The config key the file came from, named in every error.
+
+    Returns
+    -------
+    array
+        ``cv2.imdecode`` with ``IMREAD_UNCHANGED``: ``(H, W)`` or
+        ``(H, W, 3 | 4)`` (BGR, BGRA), uint8 or uint16.
+
+    Raises
+    ------
+    SceneError
+        A missing, empty, too large, unknown, truncated or damaged file.
     """
     from PIL import Image
 
@@ -491,6 +673,22 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
     A BGRA image whose alpha varies is first seen over a plain background
     (:func:`over_background`): transparent pixels are background, so objects
     that differ only in alpha are told apart by it.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 1 | 3 | 4) array
+        Gray, BGR or BGRA.
+
+    Returns
+    -------
+    (H, W) uint8 array
+        A uint8 image's gray as it is; other types are stretched from their
+        minimum to 0 and their maximum to 255 (all 0 when constant).
+
+    Raises
+    ------
+    SceneError
+        An empty image, or one of another shape.
     """
     img = np.asarray(image)
     if img.size == 0 or img.ndim not in (2, 3):
@@ -524,6 +722,16 @@ def over_background(bgra: np.ndarray) -> np.ndarray:
     stands out from what is transparent.  An image of uniform alpha (opaque)
     is returned as its colour channels.  The result has the input's dtype;
     full scale is 255 for 8 bits, 65535 for 16 bits, 1 for floats up to 1.
+
+    Parameters
+    ----------
+    bgra : (H, W, 4) array
+        The image.
+
+    Returns
+    -------
+    (H, W, 3) array
+        BGR.
     """
     colour, alpha = bgra[:, :, :3], bgra[:, :, 3]
     if alpha.min() == alpha.max():
@@ -557,6 +765,8 @@ def segment(
 
     Parameters
     ----------
+    gray : (H, W) uint8 array
+        The image (:func:`to_gray8`).
     polarity : {"auto", "dark", "bright"}
         Whether objects are darker or brighter than the background; ``auto``
         takes the minority class of the threshold as the objects.
@@ -647,8 +857,27 @@ def _fill_holes(mask: np.ndarray) -> np.ndarray:
     return (mask.astype(bool) | holes).astype(np.uint8)
 
 
-def select_component(labels: np.ndarray, select) -> int:
-    """Label of the target component: see :meth:`Scene.from_image`."""
+def select_component(labels: np.ndarray, select: str | dict[str, Any]) -> int:
+    """Label of the target component: see :meth:`Scene.from_image`.
+
+    Parameters
+    ----------
+    labels : (H, W) int array
+        The components (:func:`segment`), at least one.
+    select : str or dict
+        ``"center"``, ``"largest"``, ``{"label": N}`` or ``{"point": [x, y]}``.
+
+    Returns
+    -------
+    int
+        A label in ``1 .. labels.max()``.
+
+    Raises
+    ------
+    SceneError
+        A selection of another form, a label that matches no component or a
+        point off the image.
+    """
     n = int(labels.max())
     h, w = labels.shape
     if select == "largest":
