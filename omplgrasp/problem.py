@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -180,7 +180,7 @@ class GraspProblem:
         scene: Scene,
         gripper: Gripper,
         *,
-        start=None,
+        start: Sequence[float] | None = None,
         connectivity: int = 4,
         alpha: float = 1.0,
         beta: float = 1.0,
@@ -189,7 +189,7 @@ class GraspProblem:
         fields: Fields | None = None,
         graspable_contour: bool = True,
         stop: Callable[[], bool] | None = None,
-    ):
+    ) -> None:
         self.scene = scene
         self.gripper = gripper
         self.collider = GridCollider(scene, gripper)
@@ -225,7 +225,7 @@ class GraspProblem:
         self._pregrasps: list[tuple[tuple[float, float, float, float], Approach]] = []
         self.si.setup()
 
-    def set_start(self, q) -> None:
+    def set_start(self, q: Sequence[float]) -> None:
         """Set the start; a :class:`PlanningError` if it is not a valid configuration."""
         try:
             q = tuple(float(v) for v in q)
@@ -242,7 +242,8 @@ class GraspProblem:
         self.start = q
         self.ss.setStartState(self.grasp_space.state(self.si, q))
 
-    def state(self, q):
+    def state(self, q: Sequence[float]) -> ob.State:
+        """A new OMPL state of this problem's space at ``q = (x, y, theta, d)``."""
         return self.grasp_space.state(self.si, q)
 
     def pregrasp_goal(self, k: int = 8, *, orientations: int = 36) -> ob.GoalStates:

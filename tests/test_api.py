@@ -63,18 +63,6 @@ NUMPYDOC_MODULES = (
 #: and remove (or shorten) its entry; until then the test warns that the entry
 #: is stale, without failing (those modules are edited concurrently).
 KNOWN_GAPS: dict[str, str] = {
-    # omplgrasp.config
-    "omplgrasp.config.Config.with_planner": "docstring, annotation of changes",
-    "omplgrasp.config.Config.from_dict": "annotation of keywords",
-    # omplgrasp.plan
-    "omplgrasp.plan.Grasp.to_dict": "docstring",
-    "omplgrasp.plan.PlanResult.solved": "docstring",
-    "omplgrasp.plan.PlanResult.to_dict": "docstring",
-    "omplgrasp.plan.PlanResult.to_json": "docstring",
-    # omplgrasp.problem
-    "omplgrasp.problem.GraspProblem.__init__": "annotation of start, return annotation",
-    "omplgrasp.problem.GraspProblem.set_start": "annotation of q",
-    "omplgrasp.problem.GraspProblem.state": "docstring, annotation of q, return annotation",
     # omplgrasp.planners
     "omplgrasp.planners.make_planner": "annotation of si, return annotation",
     "omplgrasp.planners.make_pipeline": "annotation of si, return annotation",
