@@ -217,11 +217,13 @@ class Config:
     approach: TranslationConfig = field(default_factory=TranslationConfig)
     retreat: TranslationConfig = field(default_factory=TranslationConfig)
 
-    def with_planner(self, name: str, **changes) -> Config:
+    def with_planner(self, name: str, **changes: Any) -> Config:
+        """This config with the planner ``name`` and the :class:`PlannerConfig`
+        fields in ``changes`` (``params={...}``, ``time_limit=...``) replaced."""
         return replace(self, planner=replace(self.planner, name=name, **changes))
 
     @classmethod
-    def from_dict(cls, raw: Mapping, **keywords) -> Config:
+    def from_dict(cls, raw: Mapping, **keywords: Any) -> Config:
         """The checked config of a mapping of sections, as a YAML file holds them
         (relative paths from the working folder), with the entries of
         ``keywords`` (:func:`config_mapping`) over it.  ``scene.image``,

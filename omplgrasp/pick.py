@@ -52,7 +52,8 @@ from .approach import DISTANCES
 from .collision import GridCollider
 from .config import Config
 from .frames import RobotFrame
-from .plan import Grasp, PlanResult, _quiet_ompl, as_config, plan, rank_key
+from .ompl.log import quiet_ompl
+from .plan import Grasp, PlanResult, as_config, plan, rank_key
 from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
@@ -285,7 +286,7 @@ def plan_all(
     if cfg.planner.name == "potential_bfs":
         params = {"first_grasp_only": True, "join_after": PICK_JOIN_AFTER, **cfg.planner.params}
         cfg = cfg.with_planner(cfg.planner.name, params=params)
-    with _quiet_ompl():
+    with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
         picking = _Picking(cfg, progress or log.info)

@@ -25,16 +25,13 @@ import json
 import logging
 import math
 import os
-import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from ompl import base as ob
-from ompl import util as ou
 
 from . import __version__
 from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
@@ -45,6 +42,7 @@ from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
 from .grasp import GraspCheck
 from .motion import verify_path
+from .ompl.log import quiet_ompl
 from .ompl.space import motion_distances
 from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
@@ -128,6 +126,7 @@ class Grasp:
     retreat: tuple[float, float] | None = None  # (desired, min) metres
 
     def to_dict(self) -> dict:
+        """The grasp's record in the result JSON (``grasps[i]``)."""
         return {
             "q": [float(v) for v in self.q],
             "stable": self.stable,
@@ -203,9 +202,11 @@ class PlanResult:
 
     @property
     def solved(self) -> bool:
+        """Whether a stable grasp with a verified path was found."""
         return self.status == Status.EXACT_SOLUTION and bool(self.grasps)
 
     def to_dict(self) -> dict:
+        """The ``omplgrasp.result/1`` document (README, "The result JSON")."""
         out = {
             "schema": SCHEMA,
             "status": self.status.value,
@@ -227,6 +228,7 @@ class PlanResult:
         return out
 
     def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (``indent`` as :func:`json.dumps` takes it)."""
         return json.dumps(self.to_dict(), indent=indent)
 
 
@@ -263,12 +265,12 @@ def plan(
     The clock of ``planner.time_limit`` starts after the compiled kernels are
     loaded (:func:`omplgrasp.warmup.warmup`, once per process) and includes
     the fields, the grasp enumeration of the two-phase pipeline and the search.
-    OMPL's log level is ``LOG_ERROR`` while it runs (see :func:`_quiet_ompl`).
+    OMPL's log level is ``LOG_ERROR`` while it runs (see :func:`omplgrasp.ompl.log.quiet_ompl`).
     """
     from .warmup import warmup
 
     cfg = as_config(cfg, **keywords)
-    with _quiet_ompl():
+    with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
         problem = build_problem(cfg, stop=lambda: _remaining(cfg, t0) <= 0)
@@ -290,42 +292,6 @@ def plan(
         )
     result.stats["warmup_s"] = warm
     return result
-
-
-_log_lock = threading.Lock()
-_log_users = 0  # plan() calls inside _quiet_ompl, in every thread
-_log_saved = None  # the level before the first of them entered
-
-
-@contextmanager
-def _quiet_ompl() -> Iterator[None]:
-    """OMPL's log level at ``LOG_ERROR`` while any :func:`plan` of the process runs.
-
-    OMPL's info lines and its expected warning that a stable-grasp goal cannot
-    be sampled say nothing to a user of :func:`plan`; with the ``omplgrasp``
-    logger at ``DEBUG`` (``-vv``) OMPL's level is left as it is.  The level is one for
-    the whole process, so the calls share it under a lock: the first to enter
-    saves the level and lowers it, the last to leave restores it (concurrent
-    calls in threads never restore it while another one runs).  A level set by
-    other code while a :func:`plan` runs is replaced by the saved one when the
-    last call leaves.
-    """
-    global _log_users, _log_saved
-    if logging.getLogger("omplgrasp").isEnabledFor(logging.DEBUG):
-        yield  # asked for: OMPL's own lines too
-        return
-    with _log_lock:
-        if _log_users == 0:
-            _log_saved = ou.getLogLevel()
-            ou.setLogLevel(ou.LOG_ERROR)
-        _log_users += 1
-    try:
-        yield
-    finally:
-        with _log_lock:
-            _log_users -= 1
-            if _log_users == 0:
-                ou.setLogLevel(_log_saved)
 
 
 def as_config(cfg, **keywords) -> Config:

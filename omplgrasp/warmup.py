@@ -29,6 +29,7 @@ def warmup() -> float:
     from .candidates import enumerate_grasps
     from .feasibility import diagnose
     from .gripper import Gripper
+    from .ompl.log import quiet_ompl
     from .planners import make_planner
     from .problem import GraspProblem
     from .scene import Scene
@@ -47,7 +48,8 @@ def warmup() -> float:
     planner = make_planner("potential_bfs", problem.si, {"max_grasps": 64})
     problem.ss.setPlanner(planner)
     calls = iter(range(200))
-    problem.ss.solve(ob.PlannerTerminationCondition(lambda: next(calls, None) is None))
+    with quiet_ompl():  # the solve's info lines say nothing about a warm-up
+        problem.ss.solve(ob.PlannerTerminationCondition(lambda: next(calls, None) is None))
     q = planner.grasps()[0].q if planner.grasps() else (32.0, 24.0, 0.0, 12.0)
     problem.checker.check(q)
     problem.potential.value(q)

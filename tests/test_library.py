@@ -156,3 +156,15 @@ def test_library_example_runs_and_reports_poses():
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "status exact_solution" in proc.stdout and "robot (table frame)" in proc.stdout
     assert "from an array: exact_solution" in proc.stdout
+
+
+def test_warmup_outside_plan_prints_nothing_of_ompl():
+    """A script that loads the kernels itself (a stack's start-up) sees no OMPL info lines."""
+    import subprocess
+    import sys
+
+    code = "from omplgrasp.warmup import warmup; warmup()"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = [x for x in (proc.stdout + proc.stderr).splitlines() if "nanobind" not in x and "leaked" not in x]
+    assert not [x for x in lines if x.startswith(("Info:", "Warning:", "Debug:"))], lines
