@@ -232,6 +232,23 @@ class Config:
         return parse_config(config_mapping(raw, **keywords))
 
 
+#: Decimals of a cell kept of a length or a coordinate converted from metres
+#: (:func:`to_cells`).
+CELL_DECIMALS = 9
+
+
+def to_cells(v: float, scale: float) -> float:
+    """``v`` (in the config's unit) in cells, ``v * scale`` with ``scale`` cells per unit.
+
+    From metres the product is rounded to :data:`CELL_DECIMALS` decimals:
+    3.5 mm at 1 mm per cell is then 3.5 cells, not 3.5000000000000004, and
+    1.001 m is 1001 cells, not 1000.9999999999999 (which would move a polygon
+    edge, a box or a start off the cell centre it lies on).  Values in cells
+    (``scale`` 1) are kept as they are.
+    """
+    return float(v) if scale == 1.0 else round(float(v) * scale, CELL_DECIMALS)
+
+
 #: Metres per cell while the config being built is in metres (see :func:`shown`).
 _METRES_PER_CELL: ContextVar[float | None] = ContextVar("omplgrasp_metres_per_cell", default=None)
 
@@ -455,7 +472,7 @@ def _length(p: _Problems, key: str, v, scale: float, *, positive=False, nonneg=F
     :data:`MAX_CELLS` cells; None after adding the problem."""
     unit = " cells" if scale == 1.0 else f" m ({MAX_CELLS:g} cells at scene.resolution_m)"
     x = _number(p, key, v, positive=positive, nonneg=nonneg, hi=MAX_CELLS / scale, unit=unit)
-    return None if x is None else x * scale
+    return None if x is None else to_cells(x, scale)
 
 
 def _resolve(base: Path | None, v: str) -> str:
@@ -502,7 +519,7 @@ def _points(p: _Problems, key: str, v, scale: float):
                 f"{'cells' if scale == 1.0 else 'm'}"
             )
             return None
-    return tuple((float(a) * scale, float(b) * scale) for a, b in v)
+    return tuple((to_cells(a, scale), to_cells(b, scale)) for a, b in v)
 
 
 def _section(p: _Problems, raw, name: str, cls) -> dict:
@@ -626,7 +643,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
                     f"{MAX_CELLS / scale:g} {'cells' if scale == 1.0 else 'm'}"
                 )
             else:
-                ok_boxes.append(tuple(float(v) * scale for v in b))
+                ok_boxes.append(tuple(to_cells(v, scale) for v in b))
     scene_kw["exclude_contour"] = tuple(ok_boxes)
     seg = dict(SEGMENTATION_DEFAULTS)
     rseg = s.get("segmentation", {}) or {}
@@ -751,7 +768,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
             start = None
         else:
             x, y, th, d = (float(v) for v in start)
-            start = (x * scale, y * scale, th, d * scale)
+            start = (to_cells(x, scale), to_cells(y, scale), th, to_cells(d, scale))
             if not gripper.min_opening - 1e-9 <= start[3] <= gripper.max_opening + 1e-9:
                 p.add(
                     f"start: d = {_fmt(start[3] / scale)} must lie in gripper.min_opening.."
@@ -890,7 +907,7 @@ def _auto_start(p: _Problems, start, scale: float):
     ):
         p.add(f"start.near: {_fmt(home)} must be [x, y, theta], finite (cells or metres, radians)")
         return None
-    return ("auto", (float(home[0]) * scale, float(home[1]) * scale, float(home[2])))
+    return ("auto", (to_cells(home[0], scale), to_cells(home[1], scale), float(home[2])))
 
 
 def _translation(p: _Problems, raw, name: str) -> TranslationConfig:
@@ -1014,7 +1031,7 @@ def _target_selection(p: _Problems, target, scale: float = 1.0):
             most = MAX_CELLS / scale
             p.add(f"scene.target.point: {_fmt(v)} must be two finite numbers of at most {most:g} {unit}")
             return "center"
-        return {"point": [float(a) * scale for a in v]}
+        return {"point": [to_cells(a, scale) for a in v]}
     p.unknown("scene.target.", str(k), ["select", "label", "point"])
     return "center"
 

@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .config import MAX_CELLS, file_problem, shown_point, shown_size
+from .config import CELL_DECIMALS, MAX_CELLS, file_problem, shown_point, shown_size
 from .errors import SceneError
 from .fields import border_cells
 
@@ -435,8 +435,8 @@ def as_geometry(
             )
     if geom.is_empty or geom.area <= 0:
         raise SceneError(f"{key}: the polygon is empty or has no area")
-    if scale != 1.0:
-        geom = shapely.affinity.scale(geom, scale, scale, origin=(0, 0))
+    if scale != 1.0:  # as config.to_cells converts every other length and point
+        geom = shapely.transform(geom, lambda xy: np.round(xy * scale, CELL_DECIMALS))
     return geom
 
 

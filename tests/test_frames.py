@@ -11,6 +11,7 @@ from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
 from omplgrasp.frames import RobotFrame
 from omplgrasp.plan import plan
+from omplgrasp.problem import build_problem
 
 
 def _columns(quaternion) -> np.ndarray:
@@ -204,3 +205,53 @@ def test_messages_speak_the_config_units():
     on_target = {**m, "scene": {**m["scene"], "focus": "centroid"}, "start": [0.06, 0.06, 0.0, 0.04]}
     with pytest.raises(Exception, match=r"start: \[0.06, 0.06, 0, 0.04\] \(m, rad\) puts the gripper on the"):
         plan(parse_config(on_target))
+
+
+def test_a_config_wholly_in_metres_equals_its_pixel_twin():
+    """Every length and point in metres (0.1 mm per cell, values whose product with
+    10000 is not exact in floating point) gives the same problem and plan as in cells."""
+    res = 0.0001
+
+    def m(v):  # the decimal a user writes for v cells
+        return float(f"{v * res:.10g}")
+
+    target = [[51, 48], [79, 48], [79, 61], [51, 61]]  # edges on cell centres
+    post = [[93, 12], [99, 12], [99, 24], [93, 24]]
+    px = {
+        "scene": {
+            "polygons": {"shape": [120, 130], "target": target, "obstacles": [post]},
+            "resolution_m": res,
+            "focus": [[58, 51]],
+            "exclude_contour": [[51, 58, 51, 61]],
+        },
+        "gripper": {**BOX_CONFIG["gripper"], "finger_length": 29, "finger_thickness": 3, "max_opening": 48},
+        "start": [58, 24, 0.0, 48],
+        "planner": BOX_CONFIG["planner"],
+    }
+    metres = {
+        "units": "m",
+        "scene": {
+            "polygons": {
+                "shape": [120, 130],
+                "target": [[m(x), m(y)] for x, y in target],
+                "obstacles": [[[m(x), m(y)] for x, y in post]],
+            },
+            "resolution_m": res,
+            "focus": [[m(58), m(51)]],
+            "exclude_contour": [[m(51), m(58), m(51), m(61)]],
+        },
+        "gripper": {k: m(v) for k, v in px["gripper"].items()},
+        "start": [m(58), m(24), 0.0, m(48)],
+        "planner": BOX_CONFIG["planner"],
+    }
+    a, b = parse_config(px), parse_config(metres)
+    assert b.start == a.start and b.gripper == a.gripper and b.scene.focus == a.scene.focus
+    assert b.scene.exclude_contour == a.scene.exclude_contour
+    pa, pb = build_problem(a), build_problem(b)
+    assert np.array_equal(pa.scene.target, pb.scene.target)
+    assert np.array_equal(pa.scene.obstacles, pb.scene.obstacles)
+    assert np.array_equal(pa.scene.excluded, pb.scene.excluded) and pa.scene.excluded.any()
+    ra, rb = plan(a), plan(b)
+    assert ra.status == rb.status == "exact_solution"
+    assert [g.q for g in ra.grasps] == [g.q for g in rb.grasps]
+    assert ra.grasps[0].pose == rb.grasps[0].pose
