@@ -34,6 +34,8 @@ import omplgrasp
 #: Library modules whose ``__all__`` is walked (besides ``omplgrasp.__all__``).
 MODULES = (
     "scene",
+    "imageio",
+    "segment",
     "gripper",
     "fields",
     "grasp",
