@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import shapely
 
-from omplgrasp import render
+from omplgrasp import draw, render
 from omplgrasp.fields import border_field, focus_field
 from omplgrasp.grasp import GraspChecker
 from omplgrasp.gripper import Gripper
@@ -105,7 +105,7 @@ def at(q, u, v):
 def test_default_scale(shape, scale):
     s = render.choose_scale(shape)
     assert s == scale
-    assert max(shape) * s >= min(render.MIN_LONG_SIDE_PX, max(shape)) and max(shape) * s <= 4096
+    assert max(shape) * s >= min(draw.MIN_LONG_SIDE_PX, max(shape)) and max(shape) * s <= 4096
 
 
 @pytest.mark.parametrize("bad", [0, -2, 1.5, True, "3"])
@@ -201,7 +201,7 @@ def test_render_result(scene, gripper):
     assert has_colour(pic, target, pixel((57, 68), s), 1)
     # A caption strip at the bottom, with text.
     caption = img[600:]
-    assert has_colour(caption, render.STRIP) and (caption > 200).all(axis=2).any()
+    assert has_colour(caption, draw.STRIP) and (caption > 200).all(axis=2).any()
 
 
 def test_render_result_without_grasps_or_path(scene, gripper):
@@ -380,19 +380,19 @@ def test_render_fields_with_unreached_cells():
     assert img.shape[1] > 2 * 120 * s and img.shape[0] > 100 * s
     assert n_colours(img) > 100
     # Find the panels: the title strip's dark rows lie above them.
-    strip_rows = np.all(img[:, 5] == render.STRIP, axis=-1)
+    strip_rows = np.all(img[:, 5] == draw.STRIP, axis=-1)
     top = int(np.argmin(strip_rows))  # first row below the title strip
     left = img[top : top + 100 * s, : 120 * s]
     right_x0 = img.shape[1] - 120 * s
     right = img[top : top + 100 * s, right_x0:]
     for panel in (left, right):
-        assert has_colour(panel, render.UNREACHED, pixel((90, 30), s), 1)  # unreached: grey
+        assert has_colour(panel, draw.UNREACHED, pixel((90, 30), s), 1)  # unreached: grey
         ob = panel[pixel((90, 44), s)[1], pixel((90, 44), s)[0]]
-        assert tuple(ob) in (render.OBSTACLE_FIELD, (110, 110, 110))  # obstacle: dark hatched
+        assert tuple(ob) in (draw.OBSTACLE_FIELD, (110, 110, 110))  # obstacle: dark hatched
         far = panel[pixel((5, 95), s)[::-1]].astype(int)
         assert far.std() > 10  # a colour of the heat map, not grey
-    assert has_colour(left, render.UNREACHED, pixel((40, 50), s), 1)  # Vb: the target's interior
-    assert not has_colour(right, render.UNREACHED, pixel((40, 50), s), 1)  # Vf runs through it
+    assert has_colour(left, draw.UNREACHED, pixel((40, 50), s), 1)  # Vb: the target's interior
+    assert not has_colour(right, draw.UNREACHED, pixel((40, 50), s), 1)  # Vf runs through it
     assert has_colour(right, render.WHITE, pixel(scene.focus_points[0], s), 1)
 
 
@@ -456,7 +456,7 @@ def test_tiny_pictures_at_scale_one_keep_legible_strips(gripper):
     vb = border_field(scene.target, scene.obstacles)
     vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
     fields = render.render_fields(scene, vb, vf, scale=1)
-    assert fields.shape[1] >= 2 * render.MIN_PANEL_PX
+    assert fields.shape[1] >= 2 * draw.MIN_PANEL_PX
     result = {"status": "timeout", "planner": "PotentialBestFirst", "grasps": [], "path": [], "start": None}
     img = render.render_result(scene, gripper, result, scale=1)
     assert img.shape[0] > 10 and img.shape[1] > 10

@@ -1,0 +1,238 @@
+"""Pictures of the two fields as heat maps with iso-lines (:func:`render_fields`)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .draw import (
+    BLACK,
+    EXCLUDED,
+    INK,
+    MIN_PANEL_PX,
+    OBSTACLE_FIELD,
+    UNREACHED,
+    WHITE,
+    _fit_font,
+    _focus_dots,
+    _outline,
+    _strip,
+    _Style,
+    _text,
+    _upscale,
+    choose_scale,
+)
+from .scene import Scene
+
+__all__ = ["render_fields", "iso_step"]
+
+
+def iso_step(vmax: float, *, lines: float = 12.5) -> int:
+    """A round integer spacing (cells) of iso-lines so that ``vmax`` spans about ``lines`` of them.
+
+    Parameters
+    ----------
+    vmax : float
+        The field's largest value (cells).
+    lines : float
+        The number of iso-lines wanted.
+
+    Returns
+    -------
+    int
+        1 when ``vmax <= lines``; else the one of 1, 2, 3, 4, 5, 6, 8, 10,
+        12, 15, 20, 25, 30, 40, 50, 60, 80, 100, 120, ... whose number of
+        lines ``vmax / step`` is nearest ``lines`` (the smaller on a tie).
+    """
+    if vmax <= lines:
+        return 1
+    mantissas = (10, 12, 15, 20, 25, 30, 40, 50, 60, 80)
+    cands = sorted({m * 10**e // 10 for e in range(10) for m in mantissas if m * 10**e % 10 == 0})
+    return int(min(cands, key=lambda c: (abs(vmax / c - lines), c)))
+
+
+def _iso_lines(field: np.ndarray, step: int, s: int, width: int = 1) -> np.ndarray:
+    """Boolean (H s, W s) mask of the iso-lines ``field = k * step`` on reached cells."""
+    valid = field >= 0
+    f = field.astype(np.float32)
+    if not valid.all():
+        # Unreached neighbours take their largest neighbour's value, so that the
+        # interpolation does not bend the lines next to obstacles.
+        f = np.where(valid, f, cv2.dilate(f, np.ones((3, 3), np.uint8)))
+    if s > 1:
+        h, w = field.shape
+        f = cv2.resize(f, (w * s, h * s), interpolation=cv2.INTER_LINEAR)
+    vu = _upscale(valid.astype(np.uint8), s).astype(bool)
+    band = np.floor(f / step).astype(np.int32)
+    lines = np.zeros(band.shape, bool)
+    dx = (band[:, 1:] != band[:, :-1]) & vu[:, 1:] & vu[:, :-1]
+    dy = (band[1:, :] != band[:-1, :]) & vu[1:, :] & vu[:-1, :]
+    lines[:, 1:] |= dx
+    lines[1:, :] |= dy
+    t = max(1, s // 8, int(width))
+    if t > 1:
+        lines = cv2.dilate(lines.astype(np.uint8), np.ones((t, t), np.uint8)).astype(bool) & vu
+    return lines
+
+
+def _hatch(shape, s: int) -> np.ndarray:
+    h, w = shape
+    period = max(6, 2 * s) if s > 1 else 6
+    yy, xx = np.ogrid[:h, :w]
+    return ((xx + yy) % period) < max(1, period // 4)
+
+
+def _heat_panel(scene: Scene, field: np.ndarray, s: int, style: _Style, *, show_focus: bool):
+    """One field as a heat map at ``s`` pixels per cell; returns ``(panel, vmax, step)``."""
+    valid = field >= 0
+    vmax = int(field.max()) if valid.any() else 0
+    norm = np.zeros(field.shape, np.uint8)
+    if vmax > 0:
+        norm = np.round(np.clip(field, 0, None) * (255.0 / vmax)).astype(np.uint8)
+    cells = cv2.applyColorMap(norm, cv2.COLORMAP_VIRIDIS)
+    cells[~valid] = UNREACHED
+    cells[scene.obstacles] = OBSTACLE_FIELD
+    img = _upscale(cells, s)
+    step = iso_step(vmax)
+    if vmax > 0:
+        lines = _iso_lines(field, step, s, max(1, style.unit - 1))
+        img[lines] = (img[lines] * 0.35).astype(np.uint8)
+    obst = _upscale(scene.obstacles.astype(np.uint8), s).astype(bool)
+    if obst.any():
+        hatch = obst & _hatch(obst.shape, s)
+        img[hatch] = (110, 110, 110)
+    edge = max(1, min(style.unit, s))
+    _outline(img, _upscale(scene.target.astype(np.uint8), s), WHITE, edge)
+    if scene.excluded.any():
+        ex = _upscale(scene.excluded.astype(np.uint8), s)
+        if s < 3:
+            ex = cv2.dilate(ex, np.ones((3, 3), np.uint8))
+        img[ex.astype(bool)] = EXCLUDED
+    if show_focus:
+        _focus_dots(img, scene.focus_points, s, style)
+    return img, vmax, step
+
+
+def _nice_ticks(vmax: int, n: int = 5) -> list[int]:
+    if vmax <= 0:
+        return [0]
+    step = iso_step(vmax, lines=n - 1)
+    ticks = list(range(0, vmax + 1, step))
+    if vmax - ticks[-1] >= 0.6 * step:
+        ticks.append(vmax)
+    return ticks
+
+
+def _colour_bar(width: int, vmax: int, step: int, style: _Style) -> np.ndarray:
+    """A white strip: a horizontal colour bar 0..vmax with ticks, and the swatches of the special cells."""
+    pad = style.pad
+    _, th, base = style.text_size("0")
+    bar_h = max(10, th + base)
+    labels = [
+        ("unreached", UNREACHED, False),
+        ("obstacle", OBSTACLE_FIELD, True),
+    ]
+    sw = bar_h
+    legend_w = sum(sw + pad // 2 + style.text_size(t)[0] + pad for t, _, _ in labels)
+    bar_w = max(60, width - 2 * pad - legend_w - 2 * pad)
+    if bar_w + legend_w + 4 * pad > width:  # too narrow: legend on a second row
+        bar_w = max(8, width - 2 * pad)
+        two_rows = True
+    else:
+        two_rows = False
+    row_h = bar_h + th + base + pad + pad // 2
+    strip = np.full((pad + row_h * (2 if two_rows else 1) + pad // 2, width, 3), 255, np.uint8)
+    x0, y0 = pad, pad
+    ramp = np.linspace(0, 255, bar_w).astype(np.uint8)[None, :]
+    bar = cv2.applyColorMap(np.repeat(ramp, bar_h, axis=0), cv2.COLORMAP_VIRIDIS)
+    strip[y0 : y0 + bar_h, x0 : x0 + bar_w] = bar
+    cv2.rectangle(strip, (x0 - 1, y0 - 1), (x0 + bar_w, y0 + bar_h), INK, 1)
+    if vmax > 0:
+        # Minor ticks at the iso-lines, labelled major ticks below.
+        for v in range(0, vmax + 1, step):
+            x = x0 + int(round(v / vmax * (bar_w - 1)))
+            cv2.line(strip, (x, y0 + bar_h - max(3, bar_h // 3)), (x, y0 + bar_h - 1), BLACK, 1)
+        for v in _nice_ticks(vmax):
+            x = x0 + int(round(v / vmax * (bar_w - 1)))
+            cv2.line(strip, (x, y0 + bar_h), (x, y0 + bar_h + pad // 2), INK, 1)
+            tw = style.text_size(str(v))[0]
+            tx = int(np.clip(x - tw // 2, 0, width - tw))
+            _text(strip, str(v), (tx, y0 + bar_h + pad // 2 + th + 2), style, INK)
+    else:
+        _text(strip, "0", (x0, y0 + bar_h + pad // 2 + th + 2), style, INK)
+    if two_rows:
+        lx, ly = pad, y0 + row_h
+    else:
+        lx, ly = x0 + bar_w + 2 * pad, y0
+    for text, color, hatched in labels:
+        cv2.rectangle(strip, (lx, ly), (lx + sw, ly + bar_h), color, -1)
+        if hatched:
+            hm = _hatch((bar_h, sw), 3)
+            sub = strip[ly : ly + bar_h, lx : lx + sw]
+            sub[hm] = (110, 110, 110)
+        cv2.rectangle(strip, (lx, ly), (lx + sw, ly + bar_h), INK, 1)
+        _text(strip, text, (lx + sw + pad // 2, ly + bar_h - base), style, INK)
+        lx += sw + pad // 2 + style.text_size(text)[0] + pad
+    return strip
+
+
+def render_fields(
+    scene: Scene,
+    border: np.ndarray,
+    focus: np.ndarray,
+    *,
+    scale: int | None = None,
+) -> np.ndarray:
+    """The border field ``Vb`` and the focus field ``Vf`` side by side as heat maps.
+
+    Each panel colours the reached cells by their value (viridis: dark =
+    0 cells, yellow = the field's maximum), unreached cells grey and obstacle
+    cells dark grey with hatching; the target is outlined white, excluded
+    contour cells are red and the focus points white dots.  Iso-lines (dark)
+    are drawn every ``k`` cells, ``k`` a round number giving about 10-15
+    lines.  Above each panel a title strip names the field and its maximum
+    and the iso-line spacing; below it a colour bar (cells) with a tick per
+    iso-line and the swatches of the grey cells.
+
+    Parameters
+    ----------
+    scene : Scene
+    border, focus : (H, W) int arrays
+        ``Vb`` and ``Vf`` in cells, -1 where unreached (see :mod:`omplgrasp.fields`).
+    scale : int, optional
+        Pixels per cell of each panel; default :func:`choose_scale`.
+
+    Returns
+    -------
+    uint8 array (rows, 2 max(W s, MIN_PANEL_PX) + gap, 3)
+        BGR picture: the title strips on top, the panels, the colour bars below.
+    """
+    h, w = scene.shape
+    border, focus = np.asarray(border), np.asarray(focus)
+    for name, f in (("border", border), ("focus", focus)):
+        if f.shape != (h, w):
+            raise ValueError(f"render_fields: {name} field has shape {f.shape}, the scene {scene.shape}")
+    s = choose_scale((h, w), scale=scale)
+    style = _Style(max(h, w) * s)
+    heats = [
+        (*_heat_panel(scene, border, s, style, show_focus=False), "border field Vb"),
+        (*_heat_panel(scene, focus, s, style, show_focus=True), "focus field Vf"),
+    ]
+    titles = [f"{title}   max {vmax} cells   iso-lines every {step}" for _, vmax, step, title in heats]
+    # Panels of tiny pictures are widened (white margins) so that titles and colour bars stay legible.
+    pw = max(w * s, MIN_PANEL_PX)
+    font = _fit_font(titles, pw, style)
+    panels = []
+    for (img, vmax, step, _), title in zip(heats, titles):
+        if pw > w * s:
+            wide = np.full((h * s, pw, 3), 255, np.uint8)
+            x0 = (pw - w * s) // 2
+            wide[:, x0 : x0 + w * s] = img
+            img = wide
+        head = _strip(pw, [title], style, font=font)
+        panels.append(np.vstack([head, img, _colour_bar(pw, vmax, step, style)]))
+    gap = np.full((panels[0].shape[0], max(6, style.pad), 3), 255, np.uint8)
+    return np.hstack([panels[0], gap, panels[1]])
+
+
+# -- result ---------------------------------------------------------------
