@@ -206,7 +206,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--planners", help="comma-separated planner names (default: the suite's)")
     sp.add_argument("--runs", type=int, help="runs per planner and scene")
     sp.add_argument("--time-limit", type=float, help="seconds per run")
-    sp.add_argument("--out", default="out/benchmark", help="folder for the log, database and plots")
+    sp.add_argument("--out", default="out/benchmark", help="folder for logs, database, plots, report")
     sp.add_argument("--jobs", type=int, default=1, help="parallel processes (local executor)")
     sp.add_argument(
         "--executor",

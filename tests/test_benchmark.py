@@ -2,31 +2,42 @@ import json
 import re
 import shutil
 import sqlite3
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from omplgrasp.benchmark import (
     EXTRA_COLUMNS,
-    add_extras,
+    PROGRESS_PROPERTIES,
     clutter_scene,
     format_scene_table,
     format_summary,
     load_suite,
+    parse_log,
+    run_clock,
     run_suite,
     scene_table,
     summarize,
+    units_of,
 )
+from omplgrasp.benchmark.unit import progress_samples
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+SCENES = ("pegs", "far")
+KINDS = ("end_to_end", "approach")
+
+
 def small_suite(tmp_path):
-    """Two runs per unit.  The paper's planner ends its first run on its own in
-    about 1.6 s here; the time limit stays well above that, so a loaded machine
-    (parallel jobs, other tests) does not cut a run short and change its grasp."""
+    """Two scenes, two planners, two runs per unit.  The paper's planner ends its
+    runs on its own in about 1.6 s here; the time limit stays well above that, so
+    a loaded machine (parallel jobs, other tests) does not cut a run short and
+    change its grasp."""
     suite_file = tmp_path / "suite.yaml"
     suite_file.write_text(
         f"""
@@ -37,6 +48,7 @@ benchmark:
   experiments: [end_to_end, approach]
   scenes:
     - {{name: pegs, config: {ROOT / "configs" / "paper_fig3_over.yaml"}}}
+    - {{name: far, config: {ROOT / "configs" / "paper_fig3_far.yaml"}}}
 """
     )
     return load_suite(suite_file)
@@ -66,30 +78,142 @@ def test_suite_database_has_every_run_and_the_extra_columns(serial):
     out, summary = serial
     db = out / "benchmark.db"
     runs = runs_of(db)
-    # end_to_end: 2 planners x 2 runs; approach: rrtconnect only (2 runs)
-    assert len(runs) == 6
+    # per scene, end_to_end: 2 planners x 2 runs; approach: rrtconnect only (2 runs)
+    assert len(runs) == 2 * 6
     cols = set(runs[0])
     assert set(EXTRA_COLUMNS) <= cols
-    e2e = [r for r in runs if ".end_to_end." in r["experiment"]]
-    assert len(e2e) == 4
+    e2e = [r for r in runs if r["experiment"].endswith(".end_to_end")]
+    assert len(e2e) == 8
     for r in e2e:
         assert r["grasp_found"] == 1 and r["grasp_stable"] == 1
         assert r["focus_distance"] is not None and r["time_to_first_grasp"] > 0
         assert r["validity_checks"] > 0
-    approach = [r for r in runs if ".approach." in r["experiment"]]
-    assert all(r["solved"] == 1 for r in approach) and len(approach) == 2
+    approach = [r for r in runs if r["experiment"].endswith(".approach")]
+    assert all(r["solved"] == 1 for r in approach) and len(approach) == 4
     assert all(r[k] is None for r in approach for k in QUALITY_COLUMNS)  # no grasp: NULL
     assert {r["planner"] for r in e2e} == {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+
+
+def test_one_experiment_per_scene_and_kind_holds_every_planner(serial):
+    """Planner Arena compares the planners of one experiment: its queries join the
+    runs to their planner configurations within one experiment id."""
+    out, _ = serial
+    con = sqlite3.connect(out / "benchmark.db")
+    experiments = con.execute("SELECT id, name, runcount FROM experiments ORDER BY id").fetchall()
+    assert len(experiments) == len(SCENES) * len(KINDS)
+    assert sorted(name for _, name, _ in experiments) == sorted(f"{s}.{k}" for s in SCENES for k in KINDS)
+    for exp_id, name, runcount in experiments:
+        seen = dict(
+            con.execute(
+                "SELECT plannerConfigs.name, COUNT(*) FROM plannerConfigs INNER JOIN runs "
+                "ON plannerConfigs.id = runs.plannerid WHERE runs.experimentid = ? "
+                "GROUP BY plannerConfigs.name",
+                (exp_id,),
+            ).fetchall()
+        )
+        wanted = (
+            {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+            if name.endswith(".end_to_end")
+            else {"geometric_RRTConnect"}
+        )
+        assert set(seen) == wanted and set(seen.values()) == {runcount} == {2}, (name, seen)
+    con.close()
+
+
+def test_time_and_time_to_first_grasp_share_one_clock(serial):
+    """Both from the start of planning, the fields inside both: time >= time to the first grasp."""
+    out, _ = serial
+    runs = runs_of(out / "benchmark.db")
+    for r in runs:
+        assert r["time"] == pytest.approx(r["solve_time"] + r["fields_time"], abs=1e-9)
+        if r["experiment"].endswith(".end_to_end"):
+            assert r["fields_time"] > 0
+            assert r["fields_time"] < r["time_to_first_grasp"] <= r["time"], r
+        else:
+            assert r["fields_time"] == 0 and r["time_to_first_grasp"] is None
+
+
+def test_progress_rows_of_every_end_to_end_planner(serial):
+    """Sampled as OMPL samples progress properties (every 0.05 s of the run), on the
+    runs' clock: no grasp before the time to the first one, at least one from then on."""
+    out, _ = serial
+    con = sqlite3.connect(out / "benchmark.db")
+    con.row_factory = sqlite3.Row
+    assert set(PROGRESS_PROPERTIES) <= {row[1] for row in con.execute("PRAGMA table_info(progress)")}
+    runs = {r["id"]: r for r in runs_of(out / "benchmark.db")}
+    rows: dict[int, list] = {}
+    for row in con.execute("SELECT * FROM progress ORDER BY runid, time"):
+        rows.setdefault(row["runid"], []).append(dict(row))
+    con.close()
+    e2e = {i for i, r in runs.items() if r["experiment"].endswith(".end_to_end")}
+    assert e2e <= set(rows) and set(rows) <= e2e | {i for i, r in runs.items() if "RRTstar" in r["planner"]}
+    for run_id in e2e:
+        run, samples = runs[run_id], rows[run_id]
+        times = [s["time"] for s in samples]
+        assert times == [pytest.approx(0.05 * k) for k in range(1, len(times) + 1)]
+        assert len(times) == int(run["time"] / 0.05 + 1e-9)
+        found = [s["grasps_found"] for s in samples]
+        assert found == sorted(found)
+        for s in samples:
+            assert (s["grasps_found"] > 0) == (s["time"] >= run["time_to_first_grasp"]), (run, s)
+            assert (s["best_focus_distance"] is None) == (s["grasps_found"] == 0)
+        best = [s["best_focus_distance"] for s in samples if s["grasps_found"]]
+        assert best == sorted(best, reverse=True)
+        if run["planner"].startswith("geometric_TwoPhase"):
+            assert set(found) <= {0, 1}
+    pbf = [rows[i][-1] for i in e2e if runs[i]["planner"] == "geometric_PotentialBestFirst"]
+    assert max(s["grasps_found"] for s in pbf) > 1
+
+
+def test_the_paper_planners_search_tree_is_in_graph_states(serial):
+    """The wheel cannot call a Python getPlannerData; the tree's size fills OMPL's columns."""
+    out, _ = serial
+    for r in runs_of(out / "benchmark.db"):
+        if r["planner"] == "geometric_PotentialBestFirst":
+            assert r["graph_states"] > 1 and r["graph_motions"] == r["graph_states"] - 1
+        elif r["planner"].startswith("geometric_TwoPhase"):
+            assert r["graph_states"] == 0
+
+
+def test_merged_logs_read_back_as_written(serial):
+    """One OMPL log per experiment, every planner's specs in its setup text."""
+    out, _ = serial
+    logs = sorted((out / "logs").glob("*.log"))
+    assert [p.name for p in logs] == sorted(f"{s}.{k}.log" for s in SCENES for k in KINDS)
+    text = (out / "logs" / "pegs.end_to_end.log").read_text()
+    log = parse_log(text)
+    assert log.text() == text
+    assert log.experiment == "pegs.end_to_end" and log.runs_per_planner == "2"
+    assert [p.name for p in log.planners] == [
+        "geometric_PotentialBestFirst",
+        "geometric_TwoPhase[RRTConnect]",
+    ]
+    assert log.setup.count("Properties of benchmarked planners:") == 1
+    assert (
+        "Planner PotentialBestFirst specs" in log.setup and "Planner TwoPhase[RRTConnect] specs" in log.setup
+    )
+
+
+def test_run_clock_and_progress_samples():
+    clock = run_clock(0.25, 1.0, 0.5)
+    assert clock == {"time": 1.25, "time_to_first_grasp": 0.75, "solve_time": 1.0, "fields_time": 0.25}
+    assert run_clock(0.25, 1.0, None)["time_to_first_grasp"] is None
+    history = [(0.05, 1, 9.0, 2.0), (0.3, 2, 4.0, 1.0)]
+    samples = progress_samples(history, 0.1, 0.52, 0.1)
+    assert [s["time"] for s in samples] == [0.1, 0.2, 0.3, 0.4, 0.5]
+    assert [s["grasps_found"] for s in samples] == [0, 1, 1, 2, 2]
+    assert [s["best_focus_distance"] for s in samples] == [None, 9.0, 9.0, 4.0, 4.0]
+    assert [s["best_overlap"] for s in samples] == [None, 2.0, 2.0, 1.0, 1.0]
 
 
 QUALITY_COLUMNS = ("overlap", "epsilon", "robust", "force_closure")
 
 
 def test_best_grasp_quality_columns_without_friction(serial):
-    """The pegs config has no gripper.friction: no force closure, epsilon 0, robust a fraction."""
+    """The peg configs have no gripper.friction: no force closure, epsilon 0, robust a fraction."""
     out, _ = serial
-    e2e = [r for r in runs_of(out / "benchmark.db") if ".end_to_end." in r["experiment"]]
-    assert len(e2e) == 4
+    e2e = [r for r in runs_of(out / "benchmark.db") if r["experiment"].endswith(".end_to_end")]
+    assert len(e2e) == 8
     for r in e2e:
         assert r["overlap"] >= 1.0  # a stable grasp overlaps by min_overlap at least
         assert r["epsilon"] == 0.0 and r["force_closure"] == 0
@@ -119,11 +243,20 @@ def test_summary_plots_and_logs(serial):
     assert re.search(r"^pegs +0\.0000 / [01]\.\d\d / \d+\.\d", scenes, re.M), scenes
     for name in ("end_to_end_time_to_first_grasp.png", "end_to_end_success.png", "approach_time.png"):
         assert (out / name).stat().st_size > 5000
-    logs = sorted((out / "logs").glob("*.log"))
-    assert len(logs) == 3
-    assert "Experiment pegs.end_to_end.potential_bfs" in logs[1].read_text() or any(
-        "pegs.end_to_end.potential_bfs" in p.read_text() for p in logs
-    )
+
+
+def test_report_has_a_row_per_scene_and_planner_and_links_its_plots(serial):
+    out, _ = serial
+    text = (out / "report.md").read_text()
+    assert "time >= time_to_first_grasp" in text
+    for scene in SCENES:
+        for planner in ("PotentialBestFirst", "TwoPhase[RRTConnect]", "RRTConnect"):
+            assert re.search(rf"^\| {scene} \| {re.escape(planner)} \| 2/2 \(100%\) \|", text, re.M), text
+    row = re.search(r"^\| pegs \| PotentialBestFirst \| .*$", text, re.M).group(0)
+    assert re.search(r"\| \d\.\d{3} \[\d\.\d{3}, \d\.\d{3}\] \|", row)  # median [IQR]
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert len(links) >= 5 and all((out / link).stat().st_size > 5000 for link in links)
+    assert "[benchmark.db](benchmark.db)" in text
 
 
 DETERMINISTIC = (
@@ -191,7 +324,7 @@ def test_best_grasp_quality_is_what_plan_reports(with_friction):
 
 
 def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_path):
-    """A database of an older version (no quality columns): '-' in the tables; add_extras adds them."""
+    """A database of an older version (no quality columns): '-' in the tables."""
     out, _ = serial
     db = tmp_path / "old.db"
     shutil.copy(out / "benchmark.db", db)
@@ -206,9 +339,6 @@ def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_pat
     assert all(r["median_overlap"] is None for r in summary["rows"])
     assert "epsilon" in format_summary(summary)
     assert "- / - / -" in format_scene_table(scene_table(db))
-    add_extras(db, [])
-    runs = runs_of(db)
-    assert set(QUALITY_COLUMNS) <= set(runs[0]) and all(r["epsilon"] is None for r in runs)
 
 
 def test_parallel_jobs_give_the_serial_results(serial, tmp_path):
@@ -247,6 +377,18 @@ def test_a_single_config_is_a_one_scene_suite():
     assert suite["planners"] == ["rrtconnect"] and suite["runs"] == 3 and suite["time_limit"] == 1.0
 
 
+def test_only_ompl_planners_have_approach_units():
+    """The paper's planner finds its grasps; an antipodal pipeline's approach is its OMPL planner's."""
+    config = ROOT / "configs" / "paper_fig3_far.yaml"
+    suite = load_suite(config, planners=["potential_bfs", "antipodal_rrtconnect", "rrtconnect"], runs=1)
+    assert [(u["experiment"], u["planner"]) for u in units_of(suite)] == [
+        ("end_to_end", "potential_bfs"),
+        ("end_to_end", "antipodal_rrtconnect"),
+        ("end_to_end", "rrtconnect"),
+        ("approach", "rrtconnect"),
+    ]
+
+
 def test_clutter_scenes_are_seeded_and_grow_denser():
     a, b = clutter_scene(3, 40), clutter_scene(3, 40)
     assert a == b
@@ -282,6 +424,85 @@ def test_non_positive_or_non_finite_runs_and_limits_are_errors(kw, words):
     """Zero runs or a zero limit is an error, not the suite's defaults."""
     with pytest.raises(ConfigError, match=re.escape(words)):
         load_suite(ROOT / "configs" / "paper_fig2.yaml", **kw)
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--runs", "0"),
+        ("--runs", "-1"),
+        ("--time-limit", "0"),
+        ("--time-limit", "-0.5"),
+        ("--time-limit", "nan"),
+        ("--time-limit", "inf"),
+        ("--jobs", "0"),
+        ("--jobs", "-2"),
+        ("--planners", ""),
+        ("--planners", "rrtconnect,rrtconnect"),
+    ],
+)
+def test_non_positive_counts_and_limits_on_the_command_line_are_one_line_errors(
+    tmp_path, capsys, option, value
+):
+    """Exit code 2, one line naming the option and the value, nothing run or written."""
+    from omplgrasp.cli import main
+
+    out = tmp_path / "out"
+    code = main(
+        ["benchmark", str(ROOT / "configs" / "paper_fig3_over.yaml"), "--out", str(out), option, value]
+    )
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"omplgrasp: error: {option}: ") and (value.split(",")[0] or "''") in err[0], err
+    assert not out.exists()
+
+
+def test_the_wheel_still_aborts_when_ompl_calls_a_python_getPlannerData(tmp_path):
+    """What docs/BENCHMARKS.md says: a Python ``ob.Planner`` cannot override
+    ``getPlannerData`` (the process aborts when OMPL's Benchmark calls it, before
+    the override runs), so the paper's planner's tree goes to ``graph_states``
+    through ``search_tree()``.  When this fails, the wheel has been fixed."""
+    script = tmp_path / "planner_data.py"
+    script.write_text(
+        """
+from ompl import base as ob, geometric as og, tools as ot, util as ou
+ou.setLogLevel(ou.LOG_ERROR)
+space = ob.RealVectorStateSpace(2)
+bounds = ob.RealVectorBounds(2)
+bounds.setLow(0)
+bounds.setHigh(1)
+space.setBounds(bounds)
+ss = og.SimpleSetup(space)
+ss.setStateValidityChecker(lambda s: True)
+a, b = space.allocState(), space.allocState()
+a[0] = a[1] = 0.1
+b[0] = b[1] = 0.9
+ss.setStartAndGoalStates(a, b, 0.05)
+
+class Tiny(ob.Planner):
+    def __init__(self, si):
+        super().__init__(si, "Tiny")
+        self.si_ = si
+    def solve(self, ptc):
+        self.getPlannerInputStates().nextStart()
+        path = og.PathGeometric(self.si_, [a, b])
+        self.getProblemDefinition().addSolutionPath(path, False, 0.0, self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+    def getPlannerData(self, data):
+        print("override called", flush=True)
+
+bench = ot.Benchmark(ss, "tiny")
+bench.addPlannerAllocator(lambda si: Tiny(si))
+request = ot.Request(maxTime=1.0, maxMem=1000.0, runCount=1, displayProgress=False, saveConsoleOutput=False)
+bench.benchmark(request)
+print("benchmark done", flush=True)
+"""
+    )
+    proc = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path
+    )
+    assert proc.returncode != 0 and "benchmark done" not in proc.stdout, proc.stdout
+    assert "override called" not in proc.stdout
 
 
 @pytest.mark.parametrize(

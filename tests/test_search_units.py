@@ -596,13 +596,10 @@ def test_local_search_stops_at_the_termination_condition():
     assert s.tree.n == n and len(planner.grasps()) == 1
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="local_search checks max_grasps only between its descent steps: one round records "
-    "every stable grasp it finds (a full solve with max_grasps 2 and best_grasp off returns 3)",
-)
 def test_local_search_keeps_to_max_grasps():
     problem, planner, s = _search(params={"max_grasps": 2})
     g = _start_grasp(s, problem)
     s.local_search(g, _never())
-    assert len(planner.grasps()) <= 2
+    kept = planner.grasps()
+    assert len(kept) == 2  # one round finds more: the best two are kept
+    assert kept[0].focus_distance <= kept[1].focus_distance

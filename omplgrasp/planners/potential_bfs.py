@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -52,6 +52,10 @@ from .best_grasp import BestGraspPhase
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 
 #: Parameter name -> (type, help).  ``None`` defaults are derived in ``setup()``.
+#: Slack (cells) of the vectorised bound that picks the kept grasps a new one may
+#: be a twin of (:meth:`_Search.record_grasp`; the exact test follows).
+TWIN_SLACK = 1e-6
+
 #: The least window (expansions) of ``converge``: a first grasp found at once
 #: still leaves the search this much to improve on it.
 CONVERGE_MIN_EXPANSIONS = 2000
@@ -149,6 +153,10 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "alpha": (0, 1e6),
     "beta": (0, 1e6),
 }
+
+#: Float parameters for which 0 means something (never, or: no such stop); the
+#: others must be > 0.
+ZERO_MEANS = frozenset({"connect_time", "converge"})
 
 #: expansions per call of the compiled loop (the termination condition is
 #: checked between calls: well under a millisecond apart)
@@ -276,10 +284,11 @@ class PotentialBestFirst(ob.Planner):
                 isinstance(value, (int, float))
                 and not isinstance(value, bool)
                 and (isinstance(value, int) or math.isfinite(value))
-                and value > 0
+                and (value > 0 or (value == 0 and name in ZERO_MEANS))
             )
         if not ok:
-            want = {bool: "true or false", int: "an integer >= 0", float: "a number > 0"}[kind]
+            positive = "a number >= 0" if name in ZERO_MEANS else "a number > 0"
+            want = {bool: "true or false", int: "an integer >= 0", float: positive}[kind]
             raise PlanningError(f"planner.params.{name}: {shown} must be {want}")
         lo, hi = BOUNDS.get(name, (-math.inf, math.inf))
         if value > hi:
@@ -618,11 +627,13 @@ class _Search(BestGraspPhase):
             ok = motion.motions_free(*fargs, pres[stable], closed[stable])
             stable = stable[ok]
             best_node, best_vf = None, focus_distance(self.pot.focus, qg)
-            for i in stable:
+            vg_pre, near_pre = self.pot.values(pres[stable])
+            vg_closed, near_closed = self.pot.values(closed[stable])
+            for j, i in enumerate(stable):
                 vf = focus_distance(self.pot.focus, closed[i])
-                pre = self.add(pres[i], current)
-                g = self.add(closed[i], pre)
-                self.record_grasp(g, info[i])
+                pre = self.add(pres[i], current, float(vg_pre[j]), float(near_pre[j]))
+                g = self.add(closed[i], pre, float(vg_closed[j]), float(near_closed[j]))
+                self.record_grasp(g, info[i], vf)
                 if vf < best_vf:
                     best_node, best_vf = g, vf
             self.stats["validity_checks"] += int(2 * len(offsets))
@@ -673,39 +684,71 @@ class _Search(BestGraspPhase):
             )
         )
 
-    def record_grasp(self, gnode: int, info: np.ndarray | GraspCheck) -> None:
+    def record_grasp(self, gnode: int, info: np.ndarray | GraspCheck, vf: float | None = None) -> None:
         """Keep a stable grasp: a new one, or a better twin of one already kept.
 
         ``info`` is the contact row of the compiled test, or the grasp's
-        :class:`GraspCheck`.  Grasps closer than ``grasp_separation``
-        (footprint travel, cells) are twins; of twins the one nearer the focus
-        point is kept (with ``best_grasp``, the larger overlap when they are as near).
+        :class:`GraspCheck`; ``vf`` its focus distance, if known.  Grasps
+        closer than ``grasp_separation`` (footprint travel, cells) are twins;
+        of twins the one nearer the focus point is kept (with ``best_grasp``,
+        the larger overlap when they are as near).  With ``max_grasps`` kept,
+        a new grasp replaces the worst of them if it is better.  The grasp's
+        :class:`GraspCheck` is made only when it is kept or its overlap decides.
         """
         q = self.tree.q[gnode]
-        check = info if isinstance(info, GraspCheck) else self.checker.result(q, 0, info)
-        vf = focus_distance(self.pot.focus, q)
+        if vf is None:
+            vf = focus_distance(self.pot.focus, q)
         elapsed = time.perf_counter() - self.t0
-        found = FoundGrasp(check, gnode, float(self.tree.vg[gnode]), vf, elapsed)
         if self.stats["first_grasp_s"] is None:
             self.stats["first_grasp_s"] = elapsed
         self.stats["stable_contacts"] += 1
-        sep = self.par["grasp_separation"]
-        radius = self.p._radius
-        for i, old in enumerate(self.p._grasps):
-            dq = np.asarray(old.q) - q
-            if math.hypot(dq[0], dq[1]) + radius * abs(float(motion.wrap(dq[2]))) < sep:
-                # with the best-grasp phase off, the paper's planner as it was: no overlap tie-break
-                wide = 1.0 if self.par["best_grasp"] else 0.0
-                if (vf, -wide * check.overlap, found.potential) < (
-                    old.focus_distance,
-                    -wide * old.check.overlap,
-                    old.potential,
-                ):  # the twin's time stays that of the first of them
-                    self.p._grasps[i] = replace(found, time_s=old.time_s)
+        potential = float(self.tree.vg[gnode])
+        check = info if isinstance(info, GraspCheck) else None
+
+        def checked() -> GraspCheck:
+            nonlocal check
+            if check is None:
+                check = self.checker.result(q, 0, info)
+            return check
+
+        grasps = self.p._grasps
+        sep, radius = self.par["grasp_separation"], self.p._radius
+        if grasps:
+            # a vectorised bound picks the kept grasps that may be twins; the exact test
+            # below decides, in the order they were kept
+            dq = np.array([g.q for g in grasps]) - q
+            bound = np.hypot(dq[:, 0], dq[:, 1]) + radius * np.abs(lattice.wrap_all(dq[:, 2]))
+            for i in np.flatnonzero(bound < sep + TWIN_SLACK):
+                old = grasps[i]
+                d = np.asarray(old.q) - q
+                if not math.hypot(d[0], d[1]) + radius * abs(float(motion.wrap(d[2]))) < sep:
+                    continue
+                if vf != old.focus_distance:
+                    better = vf < old.focus_distance
+                else:  # with the best-grasp phase off, the paper's planner as it was: no overlap tie-break
+                    wide = 1.0 if self.par["best_grasp"] else 0.0
+                    better = (-wide * checked().overlap, potential) < (
+                        -wide * old.check.overlap,
+                        old.potential,
+                    )
+                if better:  # the twin's time stays that of the first of them
+                    grasps[i] = FoundGrasp(checked(), gnode, potential, vf, old.time_s)
                     self.p._note_progress(elapsed)
                 return
-        self.p._grasps.append(found)
-        self.stats["grasps_found"] = len(self.p._grasps)
+        found = FoundGrasp(checked(), gnode, potential, vf, elapsed)
+        if len(grasps) >= self.par["max_grasps"]:  # full (a local search round records many):
+            wide = 1.0 if self.par["best_grasp"] else 0.0  # the new one replaces the worst, if better
+
+            def rank(g: FoundGrasp) -> tuple[float, float, float]:
+                return (g.focus_distance, -wide * g.check.overlap, g.potential)
+
+            worst = max(range(len(grasps)), key=lambda i: rank(grasps[i]))
+            if rank(found) < rank(grasps[worst]):
+                grasps[worst] = found
+                self.p._note_progress(elapsed)
+            return
+        grasps.append(found)
+        self.stats["grasps_found"] = len(grasps)
         self.p._note_progress(elapsed)
 
     # -- main loop --------------------------------------------------------------
