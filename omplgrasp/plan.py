@@ -48,7 +48,16 @@ from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 
-__all__ = ["Grasp", "PlanResult", "Reason", "Status", "plan", "run_problem", "verify_path"]
+__all__ = [
+    "Grasp",
+    "PlanResult",
+    "Reason",
+    "Status",
+    "configured_planner",
+    "plan",
+    "run_problem",
+    "verify_path",
+]
 
 SCHEMA = "omplgrasp.result/1"
 
@@ -361,22 +370,7 @@ def run_problem(
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
         return res
-    params = dict(cfg.planner.params)
-    if cfg.planner.name == "potential_bfs":
-        params.setdefault("seed", cfg.planner.seed)
-        if cfg.planner.stop == "first":
-            params.setdefault("first_grasp_only", True)
-        elif cfg.planner.stop == "converged":
-            params.setdefault("converge", CONVERGE)
-    planner = make_pipeline(
-        cfg.planner.name,
-        problem.si,
-        params,
-        orientations=cfg.planner.orientations,
-        goals=cfg.planner.goals,
-        samples=cfg.planner.samples,
-        seed=cfg.planner.seed,
-    )
+    planner = configured_planner(cfg, problem.si)
     problem.ss.setPlanner(planner)
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
@@ -410,6 +404,38 @@ def run_problem(
     if res.grasps:
         say(f"{len(res.grasps)} stable grasp(s); best focus distance {res.grasps[0].focus_distance:g} cells")
     return res
+
+
+def configured_planner(
+    cfg: Config, si: ob.SpaceInformation, name: str | None = None, *, seed: int | None = None
+) -> ob.Planner:
+    """The planner :func:`plan` runs for ``cfg`` on ``si``: the paper's planner, or an
+    OMPL planner in its two-phase pipeline, set up as the config says.
+
+    ``name`` (default ``planner.name``) may be another planner for the same
+    problem (a benchmark's): it gets ``planner.params`` only if it is the
+    config's planner; the paper's planner always follows ``planner.stop``.
+    ``seed`` (default ``planner.seed``) seeds the paper's random walks and the
+    samplers of the antipodal pipeline.
+    """
+    name = cfg.planner.name if name is None else name
+    seed = cfg.planner.seed if seed is None else seed
+    params = dict(cfg.planner.params) if name == cfg.planner.name else {}
+    if name == "potential_bfs":
+        params.setdefault("seed", seed)
+        if cfg.planner.stop == "first":
+            params.setdefault("first_grasp_only", True)
+        elif cfg.planner.stop == "converged":
+            params.setdefault("converge", CONVERGE)
+    return make_pipeline(
+        name,
+        si,
+        params,
+        orientations=cfg.planner.orientations,
+        goals=cfg.planner.goals,
+        samples=cfg.planner.samples,
+        seed=seed,
+    )
 
 
 def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Config) -> None:

@@ -222,7 +222,8 @@ def unit_main(unit: dict) -> dict:
     ou.RNG.setSeed(max(1, int(unit["seed"])))  # first thing: before any OMPL sampler exists
     from ompl import tools as ot
 
-    from ..planners import PotentialBestFirst, make_pipeline, make_planner
+    from ..plan import configured_planner
+    from ..planners import PotentialBestFirst, make_planner
     from ..problem import build_problem
     from ..warmup import warmup
 
@@ -249,8 +250,8 @@ def unit_main(unit: dict) -> dict:
     checks = [0]
 
     def allocate(si):
-        if end_to_end:
-            return make_pipeline(name, si, {} if name != "potential_bfs" else {"seed": unit["seed"]})
+        if end_to_end:  # as plan() makes it: planner.stop, and the scene's params for its own planner
+            return configured_planner(cfg, si, name, seed=unit["seed"])
         return make_planner(name, si, {})
 
     def seed_of_run() -> int:  # the run's seed: the paper's planner's (see pre), and its quality's

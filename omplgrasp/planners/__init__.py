@@ -1,6 +1,10 @@
 """Planner registry: the paper's planner and OMPL's geometric planners by name.
 
-``make_planner(name, si, params)`` builds one.  Parameters of OMPL planners
+``make_planner(name, si, params)`` builds one; ``make_pipeline`` builds what
+``planner.name`` runs: the paper's planner, the two-phase pipeline around an
+OMPL planner (``rrtconnect``: lattice grasps), or the antipodal two-phase
+baseline (``antipodal_rrtconnect``: antipodal grasps sampled on the contour;
+:func:`pipeline_names`).  Parameters of OMPL planners
 are named as OMPL's ParamSet names them (``range``, ``goal_bias``,
 ``rewire_factor``, ...) and applied through the planner's typed setters (the
 wheel binds no ParamSet).  Each value is checked against its type and range
@@ -31,18 +35,24 @@ from dataclasses import dataclass
 
 from ompl import geometric as og
 
+from ..antipodal import DEFAULT_SAMPLES
 from ..errors import PlanningError
 from .potential_bfs import PARAMETERS as BFS_PARAMETERS
 from .potential_bfs import FoundGrasp, PotentialBestFirst
-from .two_phase import TwoPhasePlanner
+from .two_phase import AntipodalCandidates, LatticeCandidates, TwoPhasePlanner
 
 __all__ = [
+    "ANTIPODAL_PREFIX",
     "PLANNERS",
     "PlannerInfo",
     "make_planner",
     "make_pipeline",
+    "pipeline_names",
+    "split_pipeline_name",
     "check_params",
     "OMPL_PARAM_RULES",
+    "AntipodalCandidates",
+    "LatticeCandidates",
     "PotentialBestFirst",
     "TwoPhasePlanner",
     "FoundGrasp",
@@ -78,6 +88,32 @@ PLANNERS: dict[str, PlannerInfo] = {
     "bkpiece1": PlannerInfo("BKPIECE1"),
     "lbkpiece1": PlannerInfo("LBKPIECE1"),
 }
+
+#: ``antipodal_<name>``: the two-phase pipeline around OMPL planner ``<name>`` with
+#: antipodal grasps sampled on the target's contour (:class:`AntipodalCandidates`).
+ANTIPODAL_PREFIX = "antipodal_"
+
+
+def pipeline_names() -> list[str]:
+    """Every name that ``planner.name`` and :func:`make_pipeline` take: the
+    planners of :data:`PLANNERS` and ``antipodal_<name>`` for each OMPL planner there."""
+    return sorted([*PLANNERS, *(ANTIPODAL_PREFIX + n for n in PLANNERS if n != "potential_bfs")])
+
+
+def split_pipeline_name(name: str) -> tuple[str, bool]:
+    """``(key of the planner in PLANNERS, antipodal?)`` of a :func:`pipeline_names` name
+    (``antipodal_rrtconnect`` -> ``("rrtconnect", True)``); a :class:`PlanningError`
+    naming the valid names for any other."""
+    key = str(name).lower()
+    if key not in pipeline_names():
+        raise PlanningError(
+            f"planner.name: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}, "
+            f"and {ANTIPODAL_PREFIX}<name> for each of them but potential_bfs"
+        )
+    if key.startswith(ANTIPODAL_PREFIX):
+        return key.removeprefix(ANTIPODAL_PREFIX), True
+    return key, False
+
 
 # Setters that are not parameters (or are unsafe to set by name).
 _NOT_PARAMS = {"setName", "setProblemDefinition", "setProjectionEvaluator"}
@@ -193,7 +229,12 @@ def ompl_params(name: str) -> dict[str, str]:
 def _lookup(name: str) -> str:
     key = str(name).lower()
     if key not in PLANNERS:
-        raise PlanningError(f"planner.name: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}")
+        pipeline = ""
+        if key in pipeline_names():
+            pipeline = " (an antipodal two-phase pipeline: make_pipeline builds it)"
+        raise PlanningError(
+            f"planner.name: {name!r} is not a planner{pipeline}; valid: {', '.join(sorted(PLANNERS))}"
+        )
     return key
 
 
@@ -218,8 +259,10 @@ def _check_bfs(pname: str, value) -> str | None:
 
 def check_params(name: str, params) -> list[str]:
     """One line per unknown parameter, wrong type or value out of range (empty
-    if all is well).  ``params`` must be a mapping of name: value."""
-    key = _lookup(name)
+    if all is well).  ``params`` must be a mapping of name: value; ``name`` is
+    one of :func:`pipeline_names` (``antipodal_<name>`` takes the parameters
+    of OMPL planner ``<name>``)."""
+    key, _ = split_pipeline_name(name)
     if not isinstance(params, Mapping):
         return [f"planner.params: {_shown(params)} must be a mapping of parameter: value"]
     problems = []
@@ -283,18 +326,51 @@ def make_planner(name: str, si, params: dict | None = None):
     return planner
 
 
-def make_pipeline(name: str, si, params: dict | None = None, *, orientations: int = 36, goals: int = 50):
-    """The planner that ``plan`` runs for ``planner.name``: the paper's planner
-    itself, or the two-phase pipeline (:class:`TwoPhasePlanner`) around an OMPL planner."""
-    key = _lookup(name)
+def make_pipeline(
+    name: str,
+    si,
+    params: dict | None = None,
+    *,
+    orientations: int = 36,
+    goals: int = 50,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int | None = None,
+):
+    """The planner that ``plan`` runs for ``planner.name``.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`pipeline_names`: ``potential_bfs`` (the paper's planner
+        itself), an OMPL planner (the two-phase pipeline,
+        :class:`TwoPhasePlanner`, on lattice grasps) or ``antipodal_<name>``
+        (the two-phase pipeline on antipodal grasps).
+    si : ob.SpaceInformation
+    params : dict, optional
+        The planner's parameters (of the OMPL planner, for the pipelines).
+    orientations : int
+        Orientations of the grasp lattice (lattice pipelines).
+    goals : int
+        Pre-grasps given to the OMPL planner as goal states (pipelines).
+    samples : int
+        First contacts drawn on the contour (antipodal pipelines).
+    seed : int, optional
+        Seed of the antipodal sampling (``planner.seed``); None draws one from
+        OMPL's generator at each solve.
+    """
+    key, antipodal = split_pipeline_name(name)
     if key == "potential_bfs":
         return make_planner(key, si, params)
     make_planner(key, si, params)  # check the parameters before anything is built
     params = dict(params or {})
+    if antipodal:
+        candidates = AntipodalCandidates(int(samples), None if seed is None else int(seed))
+    else:
+        candidates = LatticeCandidates(int(orientations))
     return TwoPhasePlanner(
         si,
         lambda si_: make_planner(key, si_, params),
         objective=PLANNERS[key].objective,
-        orientations=orientations,
         goals=goals,
+        candidates=candidates,
     )

@@ -1,32 +1,42 @@
 """The classical two-phase grasp pipeline as one OMPL planner (the baseline).
 
-First choose grasps, then plan the motion: enumerate every stable grasp on a
-lattice (:func:`omplgrasp.candidates.enumerate_lattice`), give the open
-pre-grasps of the best ``goals`` of them to an OMPL planner as goal states,
-plan the approach until its first solution, then close the fingers.  The
-result is the grasp reached, with the path ``start -> pre-grasp -> grasp``.
+First choose grasps, then plan the motion: generate stable grasps, give the
+open pre-grasps of the best ``goals`` of them to an OMPL planner as goal
+states, plan the approach until its first solution, then close the fingers.
+The result is the grasp reached, with the path ``start -> pre-grasp -> grasp``.
+
+The grasps come from a candidate generator: every stable grasp on a lattice
+(:class:`LatticeCandidates`, :func:`omplgrasp.candidates.enumerate_lattice`,
+the default) or antipodal contact pairs sampled on the target's contour
+(:class:`AntipodalCandidates`, :func:`omplgrasp.antipodal.sample_antipodal`).
 
 Wrapping the pipeline in an ``ob.Planner`` lets ``ompl.tools.Benchmark`` time
 it end to end beside the paper's one-phase planner.
 
-The enumeration asks the termination condition between its batches (a
-``TIMEOUT`` then says how much of the lattice it covered).  ``INFEASIBLE``
-means what OMPL's planners mean by it, that the planner has nothing left to
-try: its lattice holds no stable grasp.  That proves nothing about the grasps
-between the lattice's poses; :meth:`TwoPhasePlanner.reason` says what was
-searched.
+The generator asks the termination condition between its batches (a
+``TIMEOUT`` then says how much it covered).  ``INFEASIBLE`` means what OMPL's
+planners mean by it, that the planner has nothing left to try: its lattice,
+or its samples, hold no stable grasp.  That proves nothing about the grasps
+between the lattice's poses or the samples; :meth:`TwoPhasePlanner.reason`
+says what was searched (:func:`omplgrasp.plan.plan` reports it as
+``exhausted``, never ``infeasible``).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
+from ompl import util as ou
 
-from ..candidates import Candidate, enumerate_lattice
+from ..antipodal import DEFAULT_SAMPLES, Sampling, sample_antipodal
+from ..candidates import Candidate, Enumeration, enumerate_lattice
 from ..errors import PlanningError
 from ..grasp import GraspChecker
 from ..motion import path_free
@@ -36,11 +46,62 @@ from ..ompl.space import GraspSpace
 from ..ompl.validity import GridValidityChecker
 from .potential_bfs import FoundGrasp
 
-__all__ = ["TwoPhasePlanner"]
+__all__ = ["AntipodalCandidates", "LatticeCandidates", "TwoPhasePlanner"]
+
+
+@dataclass(frozen=True)
+class LatticeCandidates:
+    """Every stable grasp on a lattice of ``orientations`` orientations
+    (:func:`omplgrasp.candidates.enumerate_lattice`): the classical generator."""
+
+    orientations: int = 36
+    #: the pipeline's name in logs: ``TwoPhase[RRTConnect]``
+    label: ClassVar[str] = "TwoPhase"
+    #: what runs, for the reasons
+    activity: ClassVar[str] = "grasp enumeration"
+    #: whether its candidates are drawn at random (no lattice)
+    sampled: ClassVar[bool] = False
+
+    def __call__(self, checker, focus: np.ndarray, stop: Callable[[], bool]) -> Enumeration:
+        return enumerate_lattice(checker, focus, orientations=self.orientations, stop=stop)
+
+    def exhausted(self, found: Enumeration) -> str:
+        """The reason when ``found`` holds no grasp."""
+        return (
+            f"no stable grasp on the enumeration lattice ({found.describe()}); "
+            "this does not prove that none exists"
+        )
+
+
+@dataclass(frozen=True)
+class AntipodalCandidates:
+    """Stable grasps from ``samples`` antipodal contact pairs sampled on the
+    target's contour (:func:`omplgrasp.antipodal.sample_antipodal`).
+
+    ``seed`` seeds the sampling; None draws a seed from OMPL's generator at
+    each solve (``ompl.util.RNG.setSeed`` then decides, as for OMPL's planners).
+    """
+
+    samples: int = DEFAULT_SAMPLES
+    seed: int | None = None
+    label: ClassVar[str] = "Antipodal"
+    activity: ClassVar[str] = "antipodal grasp sampling"
+    sampled: ClassVar[bool] = True
+
+    def __call__(self, checker, focus: np.ndarray, stop: Callable[[], bool]) -> Sampling:
+        seed = self.seed if self.seed is not None else ou.RNG().uniformInt(0, 2**31 - 1)
+        return sample_antipodal(checker, focus, samples=self.samples, seed=seed, stop=stop)
+
+    def exhausted(self, found: Sampling) -> str:
+        """The reason when ``found`` holds no grasp."""
+        return (
+            f"no stable grasp from the antipodal samples ({found.describe()}); "
+            "this does not prove that none exists"
+        )
 
 
 class TwoPhasePlanner(ob.Planner):
-    """Grasp enumeration, then an OMPL planner to the pre-grasps, then closing.
+    """Grasp candidates, then an OMPL planner to the pre-grasps, then closing.
 
     Parameters
     ----------
@@ -51,23 +112,45 @@ class TwoPhasePlanner(ob.Planner):
     objective : {"cpp", "python", "none"}
         What the approach optimises (see :class:`omplgrasp.planners.PlannerInfo`).
     orientations, goals : int
-        Enumeration lattice orientations; pre-grasps handed over as goals.
+        Enumeration lattice orientations (of the default generator);
+        pre-grasps handed over as goals.
+    candidates : LatticeCandidates or AntipodalCandidates, optional
+        The candidate generator: ``candidates(checker, focus, stop)`` returns
+        the ranked stable grasps (``.candidates``), whether it ran to its end
+        (``.complete``), ``.poses`` and ``.describe()``; default
+        ``LatticeCandidates(orientations)``.  Its ``label`` names the
+        pipeline: ``TwoPhase[RRTConnect]``, ``Antipodal[RRTConnect]``.
     """
 
-    def __init__(self, si, make_inner, *, objective: str = "cpp", orientations: int = 36, goals: int = 50):
+    def __init__(
+        self,
+        si,
+        make_inner,
+        *,
+        objective: str = "cpp",
+        orientations: int = 36,
+        goals: int = 50,
+        candidates: LatticeCandidates | AntipodalCandidates | None = None,
+    ):
         super().__init__(si, "TwoPhase")
         self._si = si
         self._make_inner = make_inner
         self._objective_kind = objective
-        self._orientations = int(orientations)
+        self._generator = candidates if candidates is not None else LatticeCandidates(int(orientations))
         self._goals = int(goals)
-        self.setName(f"TwoPhase[{make_inner(si).getName()}]")
+        self.setName(f"{self._generator.label}[{make_inner(si).getName()}]")
         self._keep = None
         self.clear()
+
+    @property
+    def generator(self) -> LatticeCandidates | AntipodalCandidates:
+        """The candidate generator."""
+        return self._generator
 
     def clear(self):
         super().clear()
         self._found: list[FoundGrasp] = []
+        self._candidates: list[Candidate] = []
         self._path: np.ndarray | None = None
         self._reason: str | None = None
         self._stats = {
@@ -89,6 +172,10 @@ class TwoPhasePlanner(ob.Planner):
 
     def stats(self) -> dict:
         return dict(self._stats)
+
+    def candidates(self) -> list[Candidate]:
+        """The ranked stable grasps the generator gave in the last solve."""
+        return list(self._candidates)
 
     def reason(self) -> str | None:
         """Why the last solve found no grasp, and what it searched (None after a grasp)."""
@@ -126,25 +213,26 @@ class TwoPhasePlanner(ob.Planner):
         if hasattr(goal, "checker"):
             grasp_checker = goal.checker  # the goal's stability settings (min_overlap)
         checks0 = checker.checks
-        enum = enumerate_lattice(grasp_checker, potential.focus, orientations=self._orientations, stop=ptc)
-        candidates = enum.candidates
+        gen = self._generator
+        enum = gen(grasp_checker, potential.focus, ptc)
+        candidates = self._candidates = enum.candidates
         self._stats["enumeration_s"] = time.perf_counter() - t0
         self._stats["candidates"] = len(candidates)
         self._stats["poses"] = enum.poses
-        self._stats["orientations_searched"] = enum.covered
+        if isinstance(enum, Enumeration):
+            self._stats["orientations_searched"] = enum.covered
+        else:
+            self._stats["pairs"] = len(enum.pairs)
         if not enum.complete:
             self._stats["solve_s"] = time.perf_counter() - t0
             self._reason = (
-                "no stable grasp within the time limit: it came during the grasp enumeration "
+                f"no stable grasp within the time limit: it came during the {gen.activity} "
                 f"({enum.describe()}; {len(candidates)} stable grasps so far)"
             )
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         if not candidates:
             self._stats["solve_s"] = time.perf_counter() - t0
-            self._reason = (
-                f"no stable grasp on the enumeration lattice ({enum.describe()}); "
-                "this does not prove that none exists"
-            )
+            self._reason = gen.exhausted(enum)
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
         chosen: list[Candidate] = []
         seen = set()
@@ -180,7 +268,7 @@ class TwoPhasePlanner(ob.Planner):
             self._stats["solve_s"] = time.perf_counter() - t0
             self._reason = (
                 "the approach planner reached no pre-grasp within the time limit "
-                f"({len(candidates)} stable grasps enumerated, {enum.describe()}; "
+                f"({len(candidates)} stable grasps from the {gen.activity}, {enum.describe()}; "
                 f"the pre-grasps of {len(chosen)} of them given as goals)"
             )
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
