@@ -231,3 +231,18 @@ def test_bfmt_with_two_goal_states_segfaults():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == -signal.SIGSEGV, (proc.returncode, proc.stdout[-500:], proc.stderr[-1000:])
+
+
+def test_bfmt_pipeline_does_not_crash_the_process(tmp_path):
+    """BFMT* of the wheel segfaults on a goal of several states (the far start of Fig. 3
+    did, exit 139): the two-phase pipeline gives it the best pre-grasp alone."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[1] / "configs" / "paper_fig3_far.yaml"
+    cmd = [sys.executable, "-m", "omplgrasp", "plan", str(config), "--set", "planner.name=bfmt"]
+    proc = subprocess.run(
+        [*cmd, "--json", str(tmp_path / "r.json"), "--quiet"], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-1000:])

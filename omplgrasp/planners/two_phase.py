@@ -234,6 +234,9 @@ class TwoPhasePlanner(ob.Planner):
             self._stats["solve_s"] = time.perf_counter() - t0
             self._reason = gen.exhausted(enum)
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
+        inner = self._make_inner(self._si)
+        # BFMT* in the wheel crashes (segfault) on a goal of several states: it gets the best one
+        most = 1 if isinstance(inner, og.BFMT) else self._goals
         chosen: list[Candidate] = []
         seen = set()
         for c in candidates:
@@ -241,7 +244,7 @@ class TwoPhasePlanner(ob.Planner):
             if key not in seen:
                 seen.add(key)
                 chosen.append(c)
-            if len(chosen) >= self._goals:
+            if len(chosen) >= most:
                 break
         # The approach runs in a SimpleSetup of its own: its solve() lets go of
         # Python's lock, which PRM's roadmap thread needs to call the Python
@@ -257,7 +260,6 @@ class TwoPhasePlanner(ob.Planner):
         if objective is not None:
             objective.setCostThreshold(ob.Cost(math.inf))  # the first solution satisfies
             inner_ss.setOptimizationObjective(objective)
-        inner = self._make_inner(self._si)
         inner_ss.setPlanner(inner)
         inner_pdef = inner_ss.getProblemDefinition()
         stop = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(inner_pdef))
