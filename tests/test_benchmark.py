@@ -91,7 +91,10 @@ def test_suite_database_has_every_run_and_the_extra_columns(serial):
     approach = [r for r in runs if r["experiment"].endswith(".approach")]
     assert all(r["solved"] == 1 for r in approach) and len(approach) == 4
     assert all(r[k] is None for r in approach for k in QUALITY_COLUMNS)  # no grasp: NULL
-    assert {r["planner"] for r in e2e} == {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+    assert {r["planner"] for r in e2e} == {
+        "geometric_PotentialBestFirst[converge=4]",
+        "geometric_TwoPhase[RRTConnect]",
+    }
 
 
 def test_one_experiment_per_scene_and_kind_holds_every_planner(serial):
@@ -112,7 +115,7 @@ def test_one_experiment_per_scene_and_kind_holds_every_planner(serial):
             ).fetchall()
         )
         wanted = (
-            {"geometric_PotentialBestFirst", "geometric_TwoPhase[RRTConnect]"}
+            {"geometric_PotentialBestFirst[converge=4]", "geometric_TwoPhase[RRTConnect]"}
             if name.endswith(".end_to_end")
             else {"geometric_RRTConnect"}
         )
@@ -161,7 +164,7 @@ def test_progress_rows_of_every_end_to_end_planner(serial):
         assert best == sorted(best, reverse=True)
         if run["planner"].startswith("geometric_TwoPhase"):
             assert set(found) <= {0, 1}
-    pbf = [rows[i][-1] for i in e2e if runs[i]["planner"] == "geometric_PotentialBestFirst"]
+    pbf = [rows[i][-1] for i in e2e if runs[i]["planner"] == "geometric_PotentialBestFirst[converge=4]"]
     assert max(s["grasps_found"] for s in pbf) > 1
 
 
@@ -169,7 +172,7 @@ def test_the_paper_planners_search_tree_is_in_graph_states(serial):
     """The wheel cannot call a Python getPlannerData; the tree's size fills OMPL's columns."""
     out, _ = serial
     for r in runs_of(out / "benchmark.db"):
-        if r["planner"] == "geometric_PotentialBestFirst":
+        if r["planner"] == "geometric_PotentialBestFirst[converge=4]":
             assert r["graph_states"] > 1 and r["graph_motions"] == r["graph_states"] - 1
         elif r["planner"].startswith("geometric_TwoPhase"):
             assert r["graph_states"] == 0
@@ -185,12 +188,13 @@ def test_merged_logs_read_back_as_written(serial):
     assert log.text() == text
     assert log.experiment == "pegs.end_to_end" and log.runs_per_planner == "2"
     assert [p.name for p in log.planners] == [
-        "geometric_PotentialBestFirst",
+        "geometric_PotentialBestFirst[converge=4]",
         "geometric_TwoPhase[RRTConnect]",
     ]
     assert log.setup.count("Properties of benchmarked planners:") == 1
     assert (
-        "Planner PotentialBestFirst specs" in log.setup and "Planner TwoPhase[RRTConnect] specs" in log.setup
+        "Planner PotentialBestFirst[converge=4] specs" in log.setup
+        and "Planner TwoPhase[RRTConnect] specs" in log.setup
     )
 
 
@@ -223,13 +227,13 @@ def test_best_grasp_quality_columns_without_friction(serial):
 def test_summary_plots_and_logs(serial):
     out, summary = serial
     rows = {(r["experiment"], r["planner"]): r for r in summary["rows"]}
-    assert rows[("end_to_end", "PotentialBestFirst")]["success_pct"] == 100.0
+    assert rows[("end_to_end", "PotentialBestFirst[converge=4]")]["success_pct"] == 100.0
     assert rows[("approach", "RRTConnect")]["median_path_length"] > 0
     text = format_summary(summary)
     assert "PotentialBestFirst" in text and "success" in text
     head = text.splitlines()[0].split()
     assert head[-3:] == ["epsilon", "robust", "overlap"]
-    pbf = rows[("end_to_end", "PotentialBestFirst")]
+    pbf = rows[("end_to_end", "PotentialBestFirst[converge=4]")]
     assert pbf["median_epsilon"] == 0.0 and 0.0 <= pbf["median_robust"] <= 1.0 and pbf["median_overlap"] > 0
     line = next(ln for ln in text.splitlines() if ln.startswith("end_to_end  PotentialBestFirst"))
     assert line.split()[-3:] == ["0.0000", f"{pbf['median_robust']:.2f}", f"{pbf['median_overlap']:.1f}"]
@@ -250,9 +254,9 @@ def test_report_has_a_row_per_scene_and_planner_and_links_its_plots(serial):
     text = (out / "report.md").read_text()
     assert "time >= time_to_first_grasp" in text
     for scene in SCENES:
-        for planner in ("PotentialBestFirst", "TwoPhase[RRTConnect]", "RRTConnect"):
+        for planner in ("PotentialBestFirst[converge=4]", "TwoPhase[RRTConnect]", "RRTConnect"):
             assert re.search(rf"^\| {scene} \| {re.escape(planner)} \| 2/2 \(100%\) \|", text, re.M), text
-    row = re.search(r"^\| pegs \| PotentialBestFirst \| .*$", text, re.M).group(0)
+    row = re.search(r"^\| pegs \| PotentialBestFirst\[converge=4\] \| .*$", text, re.M).group(0)
     assert re.search(r"\| \d\.\d{3} \[\d\.\d{3}, \d\.\d{3}\] \|", row)  # median [IQR]
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
     assert len(links) >= 5 and all((out / link).stat().st_size > 5000 for link in links)
