@@ -289,7 +289,6 @@ def _write(outputs: dict, inputs: dict, files: dict, say) -> None:
 
 def cmd_plan(args) -> int:
     from .plan import plan
-    from .warmup import warmup
 
     if args.all:
         return cmd_plan_all(args)
@@ -302,15 +301,9 @@ def cmd_plan(args) -> int:
 
         check_bag(args.bag, outputs, inputs)  # rosbags installed, a new folder, no other output
     json_path, png_path = list(outputs.values())[:2]
-    _seed_ompl(cfg.planner.seed)
     t0 = time.perf_counter()
     say(f"{cfg.path}: planner {cfg.planner.name}, time limit {cfg.planner.time_limit:g} s")
-    warmup()  # plan() would: a signal numba swallows while it loads the kernels is seen here
-    raise_if_signalled()
-    result = plan(cfg, progress=say)
-    raise_if_signalled()
-    doc = result.to_dict()
-    doc["config"] = str(Path(cfg.path).resolve()) if cfg.path else None
+    result, doc = _run(plan, cfg, say)
     files = {}
     if json_path:
         files[json_path] = (json.dumps(doc, indent=2) + "\n").encode()
@@ -337,6 +330,21 @@ def cmd_plan(args) -> int:
     return 0 if result.solved else 1
 
 
+def _run(run: Callable, cfg, say) -> tuple:
+    """``run(cfg, progress=say)`` (:func:`omplgrasp.plan` or :func:`omplgrasp.plan_all`)
+    with OMPL seeded and the kernels loaded first, and its result document."""
+    from .warmup import warmup
+
+    _seed_ompl(cfg.planner.seed)
+    warmup()  # the run would: a signal numba swallows while it loads the kernels is seen here
+    raise_if_signalled()
+    result = run(cfg, progress=say)
+    raise_if_signalled()
+    doc = result.to_dict()
+    doc["config"] = str(Path(cfg.path).resolve()) if cfg.path else None
+    return result, doc
+
+
 def cmd_plan_all(args) -> int:
     """``plan --all``: every object in turn (:func:`omplgrasp.pick.plan_all`); 0 when every
     object was picked, else 1.  It writes ``--json`` and ``--png`` only: the config's
@@ -345,7 +353,6 @@ def cmd_plan_all(args) -> int:
     from .pick import plan_all
     from .problem import build_gripper, build_scene
     from .render import render_picks
-    from .warmup import warmup
 
     for option in ("tree", "moveit", "bag"):
         if getattr(args, option, None):
@@ -354,14 +361,8 @@ def cmd_plan_all(args) -> int:
     cfg = _load(args)
     outputs, inputs = {"--json": args.json, "--png": _png_option(args)}, _inputs(cfg)
     check_outputs(outputs, inputs)  # a bad output path costs nothing
-    _seed_ompl(cfg.planner.seed)
     say(f"{cfg.path}: every object in turn; planner {cfg.planner.name}, {cfg.planner.time_limit:g} s a plan")
-    warmup()  # as in cmd_plan: a signal numba swallows while it loads the kernels is seen here
-    raise_if_signalled()
-    result = plan_all(cfg, progress=say)
-    raise_if_signalled()
-    doc = result.to_dict()
-    doc["config"] = str(Path(cfg.path).resolve()) if cfg.path else None
+    result, doc = _run(plan_all, cfg, say)
     files = {}
     if args.json:
         files[args.json] = (json.dumps(doc, indent=2) + "\n").encode()
