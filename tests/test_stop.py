@@ -7,7 +7,6 @@ import pytest
 from omplgrasp.config import STOPS, load_config
 from omplgrasp.errors import ConfigError
 from omplgrasp.plan import run_problem
-from omplgrasp.planners.potential_bfs import CONVERGE_MIN_EXPANSIONS
 from omplgrasp.problem import build_problem
 
 FIG3_OVER = Path(__file__).resolve().parents[1] / "configs" / "paper_fig3_over.yaml"
@@ -25,8 +24,7 @@ def test_converged_stops_once_the_best_grasp_no_longer_improves():
     assert len(anytime.grasps) == 16 and not anytime.stats["converged"]  # max_grasps ended it
     assert converged.stats["converged"] and len(converged.grasps) < 16
     assert converged.stats["expansions"] < anytime.stats["expansions"]
-    # it stopped no sooner than its window after the first grasp, and lost nothing of the best
-    assert converged.stats["expansions"] >= CONVERGE_MIN_EXPANSIONS
+    # it lost nothing of the best (this scene's nearest grasps come early)
     assert converged.grasps[0].focus_distance == anytime.grasps[0].focus_distance
 
 

@@ -56,7 +56,7 @@ __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 #: be a twin of (:meth:`_Search.record_grasp`; the exact test follows).
 TWIN_SLACK = 1e-6
 
-#: The least window (expansions) of ``converge``: a first grasp found at once
+#: The least window (expansions and local-search closings) of ``converge``: a first grasp found at once
 #: still leaves the search this much to improve on it.
 CONVERGE_MIN_EXPANSIONS = 2000
 
@@ -98,8 +98,10 @@ PARAMETERS: dict[str, tuple[type, str]] = {
     "seed": (int, "seed of the random walks; default 1"),
     "converge": (
         float,
-        "stop once the grasp nearest the focus point has not improved for this many times the "
-        f"expansions the first grasp took (at least {CONVERGE_MIN_EXPANSIONS}); 0: search until "
+        "stop once the best grasp (nearest the focus point, then the lowest potential) has not "
+        "improved for this many times the "
+        "work (expansions, and closings of the local searches) the first grasp took (at least "
+        f"{CONVERGE_MIN_EXPANSIONS}); 0: search until "
         "max_grasps or the termination condition; default 0 (planner.stop: converged sets 4)",
     ),
     "first_grasp_only": (
@@ -400,6 +402,7 @@ class PotentialBestFirst(ob.Planner):
             "unstable_contacts": 0,
             "grasps_found": 0,
             "converged": False,
+            "local_closings": 0,
             "best_cost": math.inf,
             "first_grasp_s": None,
             "solve_s": 0.0,
@@ -620,6 +623,7 @@ class _Search(BestGraspPhase):
             )
             free = motion.motions_free(*fargs, np.repeat(qg[None, :], len(pres), axis=0), pres)
             pres = pres[free]
+            self.stats["local_closings"] += len(pres)
             codes, closed, info = self.checker.close_many(pres)
             stable = np.flatnonzero(codes == 0)
             if len(stable) == 0:
@@ -786,15 +790,18 @@ class _Search(BestGraspPhase):
         def done() -> int:  # expansions of this solve so far (compiled and local)
             return self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
 
-        start = done()
+        def work() -> int:  # the clock of converge: expansions and the local searches' closings
+            return done() + self.stats["local_closings"]
+
+        start = work()
         first_at = best_seen = improved_at = None
         try:
             while not ptc():
                 if len(self.p._grasps) >= par["max_grasps"]:
                     return False
                 if par["converge"] > 0 and self.p._grasps:
-                    nearest = min(g.focus_distance for g in self.p._grasps)
-                    now = done()
+                    nearest = min(_rank(g)[:2] for g in self.p._grasps)  # the best, as grasps() orders
+                    now = work()
                     if first_at is None:
                         first_at = max(1, now - start)
                     if best_seen is None or nearest < best_seen:
