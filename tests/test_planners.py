@@ -209,9 +209,13 @@ def test_pipeline_is_an_ompl_planner(box_problem_cfg):
     assert isinstance(planner, TwoPhasePlanner)
     assert planner.getName() == res.planner == "TwoPhase[RRTConnect]"
     own = planner.path()
-    # the result leaves the planner's path for the straight approach from the pre-grasp (3 last states)
+    # the result leaves the planner's path for the straight approach from the pre-grasp (3 last
+    # states); on the way it keeps the planner's positions and turns, its opening held steady
     kept = len(res.path) - 3
-    assert 1 <= kept <= len(own) and all(_same_q(a, b) for a, b in zip(own[:kept], res.path[:kept]))
+    assert 1 <= kept <= len(own)
+    assert all(_same_q((*a[:3], 0), (*b[:3], 0)) for a, b in zip(own[:kept], res.path[:kept]))
+    d, pre = res.path[:, 3], res.path[kept, 3]  # each opening: the planner's, the one before, the pre-grasp's
+    assert all(d[i] in (own[i][3], d[i - 1], pre) for i in range(1, kept))
     assert _same_q(own[-1], res.path[-1])
     assert planner.stats()["candidates"] > 0
 

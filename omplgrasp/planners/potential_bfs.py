@@ -580,7 +580,7 @@ class _Search(BestGraspPhase):
         return out[:5]
 
     # -- grasps ------------------------------------------------------------------
-    def local_search(self, gnode: int, ptc) -> None:
+    def local_search(self, gnode: int, ptc) -> bool:
         """Local exhaustive search around a stable grasp, then down the focus field.
 
         From every configuration of a small lattice around the grasp (``du``
@@ -588,6 +588,7 @@ class _Search(BestGraspPhase):
         and ``dt`` in orientation, fingers a little open) close the fingers and
         keep each stable grasp reached by free motions; then move to the one
         nearest the focus point and search around it again while that improves.
+        True when ``ptc`` said stop (the caller then asks it no more).
         """
         par = self.par
         r = par["local_search_radius"]
@@ -608,8 +609,10 @@ class _Search(BestGraspPhase):
         current = gnode
         fargs = self.p._fargs()
         for _ in range(par["focus_descent_steps"]):
-            if ptc() or len(self.p._grasps) >= par["max_grasps"]:
-                return
+            if ptc():
+                return True
+            if len(self.p._grasps) >= par["max_grasps"]:
+                return False
             qg = self.tree.q[current].copy()
             c, s = math.cos(qg[2]), math.sin(qg[2])
             u, v = offsets[:, 0] * self.fine, offsets[:, 1] * self.fine
@@ -627,7 +630,7 @@ class _Search(BestGraspPhase):
             codes, closed, info = self.checker.close_many(pres)
             stable = np.flatnonzero(codes == 0)
             if len(stable) == 0:
-                return
+                return False
             ok = motion.motions_free(*fargs, pres[stable], closed[stable])
             stable = stable[ok]
             best_node, best_vf = None, focus_distance(self.pot.focus, qg)
@@ -642,8 +645,9 @@ class _Search(BestGraspPhase):
                     best_node, best_vf = g, vf
             self.stats["validity_checks"] += int(2 * len(offsets))
             if best_node is None:
-                return
+                return False
             current = best_node
+        return False
 
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
@@ -862,7 +866,8 @@ class _Search(BestGraspPhase):
                     self.record_grasp(node, self.info)
                     if par["first_grasp_only"]:
                         return False
-                    self.local_search(node, ptc)
+                    if self.local_search(node, ptc):
+                        return False  # told to stop: not asked again
                     if first and par["best_grasp"]:
                         self.best_grasps(ptc)
                     since = counters[lattice.C_EXP]
