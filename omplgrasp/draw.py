@@ -258,9 +258,9 @@ def _legend_box(entries, style: _Style) -> np.ndarray:
     return img
 
 
-def _place_legend(img: np.ndarray, legend: np.ndarray, busy: np.ndarray, pad: int) -> np.ndarray:
+def _place_legend(img: np.ndarray, legend: np.ndarray, pad: int) -> np.ndarray:
     """Put the legend in a white panel beside ``img`` (at the right), so that it hides
-    nothing of the scene.  ``busy`` is unused (kept for the callers' symmetry)."""
+    nothing of the scene."""
     H, W = img.shape[:2]
     bh, bw = legend.shape[:2]
     panel = np.full((max(H, bh + 2 * pad), bw + 2 * pad, 3), 255, np.uint8)

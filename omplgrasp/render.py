@@ -318,8 +318,7 @@ def render_result(
     """
     h, w = scene.shape
     s = choose_scale((h, w), scale=scale)
-    base = render_scene(scene, scale=s)
-    img = base.copy()
+    img = render_scene(scene, scale=s)
     style = _Style(max(img.shape[:2]), gripper_px=gripper.size * s)
     lw = style.unit
     if s >= 3:
@@ -423,10 +422,7 @@ def render_result(
     # Focus points stay on top.
     _focus_dots(img, scene.focus_points, s, style)
 
-    busy = np.any(img != base, axis=2) | _upscale(
-        (scene.target | scene.obstacles).astype(np.uint8), s
-    ).astype(bool)
-    img = _place_legend(img, _legend_box(_legend_entries(has), style), busy, style.pad)
+    img = _place_legend(img, _legend_box(_legend_entries(has), style), style.pad)
     caption = _strip(img.shape[1], _wrap(_caption(result, grasps), img.shape[1], style), style)
     return np.vstack([img, caption])
 
@@ -483,8 +479,7 @@ def render_picks(scene: Scene, gripper: Gripper, picks: dict, *, scale: int | No
     points = tuple(point for point, _, _ in badges) or scene.focus_points
     alike = replace(scene, target=occupied, obstacles=np.zeros_like(occupied), focus_points=points)
     s = choose_scale(scene.shape, scale=scale)
-    base = render_scene(alike, scale=s)
-    img = base.copy()
+    img = render_scene(alike, scale=s)
     style = _Style(max(img.shape[:2]), gripper_px=gripper.size * s)
     lw = style.unit
     start = _q(picks.get("start"))
@@ -505,8 +500,7 @@ def render_picks(scene: Scene, gripper: Gripper, picks: dict, *, scale: int | No
     legend = [("object", "fill", TARGET), ("path (grasp centre)", "path", PATH), ("grasp", "bold", BEST)]
     if start is not None:
         legend.insert(1, ("start", "bold", START))
-    busy = np.any(img != base, axis=2) | _upscale(occupied.astype(np.uint8), s).astype(bool)
-    img = _place_legend(img, _legend_box(legend, style), busy, style.pad)
+    img = _place_legend(img, _legend_box(legend, style), style.pad)
     planner = next((r["planner"] for r in results if r.get("planner")), "?")
     parts = [
         f"picked {picks.get('picked', '?')} of {len(entries)} objects",
