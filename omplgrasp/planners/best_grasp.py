@@ -118,7 +118,7 @@ class BestGraspPhase:
                 if not self.connect(first, ptc, half) and not self.connect(others, ptc, half):
                     break
         # better grasps replace the worst ones past max_grasps
-        kept = sorted(self.p._grasps, key=lambda g: (g.focus_distance, -g.check.overlap, g.potential))
+        kept = sorted(self.p._grasps, key=self.keep_rank)
         del kept[self.par["max_grasps"] :]
         self.p._grasps[:] = kept
         self.stats["grasps_found"] = len(kept)

@@ -692,6 +692,14 @@ class _Search(BestGraspPhase):
             )
         )
 
+    def keep_rank(self, g: FoundGrasp) -> tuple[float, float, float]:
+        """The order in which grasps are kept (of twins, and of more than ``max_grasps``):
+        nearer the focus point, then (with ``best_grasp``) the larger overlap, then the
+        lower potential.  With the best-grasp phase off it is the paper's planner as it
+        was: no overlap tie-break."""
+        wide = 1.0 if self.par["best_grasp"] else 0.0
+        return (g.focus_distance, -wide * g.check.overlap, g.potential)
+
     def record_grasp(self, gnode: int, info: np.ndarray | GraspCheck, vf: float | None = None) -> None:
         """Keep a stable grasp: a new one, or a better twin of one already kept.
 
@@ -731,27 +739,16 @@ class _Search(BestGraspPhase):
                 d = np.asarray(old.q) - q
                 if not math.hypot(d[0], d[1]) + radius * abs(float(motion.wrap(d[2]))) < sep:
                     continue
-                if vf != old.focus_distance:
-                    better = vf < old.focus_distance
-                else:  # with the best-grasp phase off, the paper's planner as it was: no overlap tie-break
-                    wide = 1.0 if self.par["best_grasp"] else 0.0
-                    better = (-wide * checked().overlap, potential) < (
-                        -wide * old.check.overlap,
-                        old.potential,
-                    )
-                if better:  # the twin's time stays that of the first of them
-                    grasps[i] = FoundGrasp(checked(), gnode, potential, vf, old.time_s)
-                    self.p._note_progress(elapsed)
+                if vf <= old.focus_distance:  # may be better: the twin's time stays that of the first
+                    twin = FoundGrasp(checked(), gnode, potential, vf, old.time_s)
+                    if self.keep_rank(twin) < self.keep_rank(old):
+                        grasps[i] = twin
+                        self.p._note_progress(elapsed)
                 return
         found = FoundGrasp(checked(), gnode, potential, vf, elapsed)
         if len(grasps) >= self.par["max_grasps"]:  # full (a local search round records many):
-            wide = 1.0 if self.par["best_grasp"] else 0.0  # the new one replaces the worst, if better
-
-            def rank(g: FoundGrasp) -> tuple[float, float, float]:
-                return (g.focus_distance, -wide * g.check.overlap, g.potential)
-
-            worst = max(range(len(grasps)), key=lambda i: rank(grasps[i]))
-            if rank(found) < rank(grasps[worst]):
+            worst = max(range(len(grasps)), key=lambda i: self.keep_rank(grasps[i]))
+            if self.keep_rank(found) < self.keep_rank(grasps[worst]):  # the new one replaces the worst
                 grasps[worst] = found
                 self.p._note_progress(elapsed)
             return
