@@ -11,6 +11,7 @@ import pytest
 import shapely
 import shapely.affinity
 from ompl import base as ob
+from support import GRIPPER
 
 from omplgrasp.antipodal import (
     DEFAULT_SAMPLES,
@@ -38,14 +39,6 @@ from omplgrasp.planners import (
 )
 from omplgrasp.problem import GraspProblem, build_problem
 from omplgrasp.scene import Scene
-
-GRIPPER = {
-    "finger_length": 30,
-    "finger_thickness": 6,
-    "palm_thickness": 8,
-    "min_opening": 0,
-    "max_opening": 60,
-}
 
 
 def _gripper(**changes) -> Gripper:
