@@ -50,7 +50,9 @@ class GridCollider:
         self._t = gripper.templates
         self.radius = gripper.radius
         #: what the compiled footprint test reads: (target prefix sums, obstacle
-        #: prefix sums, clearance, radius)
+        #: prefix sums, clearance, radius).  A plain tuple, not a named one: the
+        #: validity checks call the kernels from Python once per state, and numba
+        #: takes about 1.7 us longer to type a named tuple on each call.
         self.grid = (
             raster.prefix_rows(scene.target),
             raster.prefix_rows(scene.obstacles),

@@ -33,6 +33,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numba
@@ -40,10 +41,18 @@ import numpy as np
 
 from . import raster
 from .collision import Footprint, GridCollider
-from .gripper import Configuration, Gripper
+from .gripper import Configuration, Gripper, Templates
 from .scene import Scene
 
-__all__ = ["Reason", "GraspCheck", "GraspChecker", "check_grasp", "close_fingers", "surface_normals"]
+__all__ = [
+    "Reason",
+    "GraspCheck",
+    "GraspChecker",
+    "StabilityTest",
+    "check_grasp",
+    "close_fingers",
+    "surface_normals",
+]
 
 
 class Reason(enum.Enum):
@@ -136,33 +145,35 @@ def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
     return cos >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12  # False for NaN
 
 
-@numba.njit(cache=True, nogil=True)
-def _evaluate(
-    fu0,
-    fsg,
-    fv,
-    fnv,
-    bu0,
-    bsg,
-    bv,
-    bnv,
-    face_lo,
-    face_hi,
-    x,
-    y,
-    theta,
-    d,
-    target,
-    grid,
-    physics,
-    out,
-):
-    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code.
+class StabilityTest(NamedTuple):
+    """What the compiled grasp test and finger closing read (:attr:`GraspChecker.kernel`)."""
 
-    ``physics`` = ``(min_overlap, friction, normals)`` (see :class:`GraspChecker`).
-    """
-    min_overlap, friction, normals = physics
-    code = raster.footprint_code(fu0, fsg, fv, fnv, x, y, theta, d, grid, False)
+    #: the footprint, the contact bands and the gap of the gripper (:class:`~omplgrasp.gripper.Templates`)
+    foot: Templates
+    bands: Templates
+    gap: Templates
+    #: ``(v_min, v_max)`` of the inner faces (cells)
+    face_lo: float
+    face_hi: float
+    min_opening: float
+    target: np.ndarray
+    obstacles: np.ndarray
+    #: the footprint test's grid (:attr:`omplgrasp.collision.GridCollider.grid`)
+    grid: tuple
+    #: the stability settings: ``overlap + friction * d >= min_overlap``
+    min_overlap: float
+    friction: float
+    #: the contour's normals (H, W, 2), or the 1 x 1 placeholder without friction
+    normals: np.ndarray
+
+
+@numba.njit(cache=True, nogil=True)
+def _evaluate(st, x, y, theta, d, out):
+    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code."""
+    f, b, target, normals, friction = st.foot, st.bands, st.target, st.normals, st.friction
+    bu0, bsg, bv, bnv = b.u0, b.sg, b.v, b.nv
+    face_lo, face_hi = st.face_lo, st.face_hi
+    code = raster.footprint_code(f.u0, f.sg, f.v, f.nv, x, y, theta, d, st.grid, False)
     if code == raster.OUT_OF_BOUNDS:
         return _OOB
     if code == raster.HITS_OBSTACLE:
@@ -201,13 +212,13 @@ def _evaluate(
     out[2] = lo2
     out[3] = hi2
     out[4] = overlap
-    if overlap + friction * d < min_overlap - 1e-9:
+    if overlap + friction * d < st.min_overlap - 1e-9:
         return _NOV
     return _STABLE
 
 
 @numba.njit(cache=True, nogil=True)
-def _close(gu0, gsg, gv, gnv, x, y, theta, d, min_opening, recenter, target, obstacles, out):
+def _close(st, x, y, theta, d, recenter, out):
     """Close the fingers from ``q``; fills ``out`` = closed (x, y, theta, d), returns a code.
 
     Finger 2 meets the occupied cell of largest ``u`` between the faces, finger
@@ -217,6 +228,8 @@ def _close(gu0, gsg, gv, gnv, x, y, theta, d, min_opening, recenter, target, obs
     first contact.  Returns 0, or the reason code when the finger meets an
     obstacle first or closes on nothing.
     """
+    target, obstacles = st.target, st.obstacles
+    gu0, gsg, gv, gnv = st.gap.u0[0], st.gap.sg[0], st.gap.v[0], st.gap.nv[0]
     h, w = target.shape
     pts = np.empty((gu0.shape[0], 2))
     raster.place(gu0, gsg, gv, gnv, x, y, theta, d, pts)
@@ -262,7 +275,7 @@ def _close(gu0, gsg, gv, gnv, x, y, theta, d, min_opening, recenter, target, obs
         f2 = half - close
         f1 = -half + close
     nd = f2 - f1
-    if nd < min_opening:
+    if nd < st.min_opening:
         return _NC1
     mid = 0.5 * (f1 + f2)
     out[0] = x + mid * c
@@ -273,63 +286,20 @@ def _close(gu0, gsg, gv, gnv, x, y, theta, d, min_opening, recenter, target, obs
 
 
 @numba.njit(cache=True, nogil=True)
-def _close_and_evaluate_batch(
-    Q,
-    gu0,
-    gsg,
-    gv,
-    gnv,
-    fu0,
-    fsg,
-    fv,
-    fnv,
-    bu0,
-    bsg,
-    bv,
-    bnv,
-    face_lo,
-    face_hi,
-    min_opening,
-    recenter,
-    target,
-    obstacles,
-    grid,
-    physics,
-):
+def _close_and_evaluate_batch(Q, st, recenter):
     n = Q.shape[0]
     codes = np.empty(n, np.int8)
     closed = np.empty((n, 4))
     info = np.full((n, 5), np.nan)
     q = np.empty(4)
     for i in range(n):
-        code = _close(
-            gu0, gsg, gv, gnv, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], min_opening, recenter, target, obstacles, q
-        )
+        code = _close(st, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], recenter, q)
         if code != 0:
             closed[i] = Q[i]
             codes[i] = code
             continue
         closed[i] = q
-        codes[i] = _evaluate(
-            fu0,
-            fsg,
-            fv,
-            fnv,
-            bu0,
-            bsg,
-            bv,
-            bnv,
-            face_lo,
-            face_hi,
-            q[0],
-            q[1],
-            q[2],
-            q[3],
-            target,
-            grid,
-            physics,
-            info[i],
-        )
+        codes[i] = _evaluate(st, q[0], q[1], q[2], q[3], info[i])
     return codes, closed, info
 
 
@@ -414,14 +384,22 @@ class GraspChecker:
         self._obstacles = np.ascontiguousarray(scene.obstacles)
         # the contour's normals matter only to fingertip contacts with friction
         normals = surface_normals(scene.target) if friction > 0 else _NO_NORMALS
-        #: ``(min_overlap, friction, normals)``: the stability settings the compiled kernels take
-        self.physics = (self.min_overlap, self.friction, normals)
-
-    def _args(self):
-        g = self.gripper
-        f, b = g.templates, g.contact_bands
-        lo, hi = g.face_extent
-        return (f.u0, f.sg, f.v, f.nv, b.u0, b.sg, b.v, b.nv, lo, hi)
+        lo, hi = gripper.face_extent
+        #: what the compiled test reads: the gripper, the grid and the stability settings
+        self.kernel = StabilityTest(
+            gripper.templates,
+            gripper.contact_bands,
+            gripper.gap,
+            float(lo),
+            float(hi),
+            float(gripper.min_opening),
+            self._target,
+            self._obstacles,
+            self.collider.grid,
+            self.min_overlap,
+            self.friction,
+            normals,
+        )
 
     def _result(self, q, code, info) -> GraspCheck:
         q = tuple(float(v) for v in q)
@@ -451,17 +429,7 @@ class GraspChecker:
         """
         x, y, theta, d = map(float, q)
         info = np.full(5, np.nan)
-        code = _evaluate(
-            *self._args(),
-            x,
-            y,
-            theta,
-            d,
-            self._target,
-            self.collider.grid,
-            self.physics,
-            info,
-        )
+        code = _evaluate(self.kernel, x, y, theta, d, info)
         return self._result((x, y, theta, d), code, info)
 
     def close(self, q: Configuration, *, recenter: bool = True) -> GraspCheck:
@@ -509,23 +477,8 @@ class GraspChecker:
         info : (N, 5) float array
             The contact intervals and overlap of each row, for :meth:`result`.
         """
-        g = self.gripper
-        gap = g.gap
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
-        return _close_and_evaluate_batch(
-            qs,
-            gap.u0[0],
-            gap.sg[0],
-            gap.v[0],
-            int(gap.nv[0]),
-            *self._args(),
-            float(g.min_opening),
-            bool(recenter),
-            self._target,
-            self._obstacles,
-            self.collider.grid,
-            self.physics,
-        )
+        return _close_and_evaluate_batch(qs, self.kernel, bool(recenter))
 
     def result(self, q: Configuration, code: int, info: np.ndarray) -> GraspCheck:
         """A :class:`GraspCheck` from one row of :meth:`close_many`.

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TypeAlias
+from typing import NamedTuple, TypeAlias
 
 import numpy as np
 import shapely
@@ -38,9 +38,8 @@ TIP_MARGIN = 1.0
 TIP_DEPTH = 5.0
 
 
-@dataclass(frozen=True)
-class Templates:
-    """Convex polygons in G as arrays for the compiled kernels.
+class Templates(NamedTuple):
+    """Convex polygons in G as arrays for the compiled kernels (which take it whole).
 
     Vertex ``k`` of polygon ``p`` lies at ``u = u0[p, k] + sg[p, k] * d / 2``,
     ``v = v[p, k]``; ``nv[p]`` vertices are used.

@@ -11,52 +11,70 @@ behind an obstacle ranks last but still ranks.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from .gripper import Configuration, Gripper
 
-__all__ = ["Potential"]
+__all__ = ["ControlField", "Potential"]
+
+
+class ControlField(NamedTuple):
+    """What the compiled potential reads: the control points and the two fields."""
+
+    #: the control points' template: ``u = u0 + sg * d / 2``, ``v``
+    u0: np.ndarray
+    sg: np.ndarray
+    v: np.ndarray
+    #: ``Vb`` (target cells 0) and ``Vf`` (cells, -1 unreached)
+    border: np.ndarray
+    focus: np.ndarray
+    alpha: float
+    beta: float
+    #: cost of one unreached or off-grid control point
+    penalty: float
+    #: the inner-face points come first, then the two fingertips
+    n_face: int
 
 
 @numba.njit(cache=True, nogil=True)
-def _potential(cu0, csg, cv, x, y, theta, d, border, focus, alpha, beta, penalty, n_face):
+def _potential(cf, x, y, theta, d):
     """``(Vg, near)``: the potential and the smallest ``Vb`` of the face points."""
+    border, focus = cf.border, cf.focus
     h, w = border.shape
     c = math.cos(theta)
     s = math.sin(theta)
     half = 0.5 * d
     total = 0.0
     near = np.inf
-    for i in range(cu0.shape[0]):
-        u = cu0[i] + csg[i] * half
-        v = cv[i]
+    for i in range(cf.u0.shape[0]):
+        u = cf.u0[i] + cf.sg[i] * half
+        v = cf.v[i]
         col = int(math.floor(x + u * c - v * s + 0.5))
         row = int(math.floor(y + u * s + v * c + 0.5))
         if row < 0 or row >= h or col < 0 or col >= w:
-            total += penalty
+            total += cf.penalty
             continue
         b = border[row, col]
         f = focus[row, col]
         if b < 0 or f < 0:
-            total += penalty
+            total += cf.penalty
         else:
-            total += alpha * b + beta * f
-            if i < n_face and b < near:
+            total += cf.alpha * b + cf.beta * f
+            if i < cf.n_face and b < near:
                 near = b
     return total, near
 
 
 @numba.njit(cache=True, nogil=True)
-def _potentials(cu0, csg, cv, Q, border, focus, alpha, beta, penalty, n_face):
+def _potentials(cf, Q):
     n = Q.shape[0]
     vg = np.empty(n)
     near = np.empty(n)
     for i in range(n):
-        vg[i], near[i] = _potential(
-            cu0, csg, cv, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], border, focus, alpha, beta, penalty, n_face
-        )
+        vg[i], near[i] = _potential(cf, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3])
     return vg, near
 
 
@@ -95,8 +113,17 @@ class Potential:
         h, w = self.border.shape
         #: cost of one unreached or off-grid control point
         self.penalty = 2.0 * (h + w) * (self.alpha + self.beta) + 1.0
-        self._cp = gripper.control_template
         self.n_face = 2 * gripper.face_points
+        #: what the compiled potential reads
+        self.kernel = ControlField(
+            *gripper.control_template,
+            self.border,
+            self.focus,
+            self.alpha,
+            self.beta,
+            self.penalty,
+            self.n_face,
+        )
 
     def value(self, q: Configuration) -> float:
         """``Vg(q)``: the sum of ``alpha * Vb + beta * Vf`` over the control points.
@@ -113,22 +140,7 @@ class Potential:
             cell adds :attr:`penalty` instead.
         """
         x, y, theta, d = map(float, q)
-        u0, sg, v = self._cp
-        return _potential(
-            u0,
-            sg,
-            v,
-            x,
-            y,
-            theta,
-            d,
-            self.border,
-            self.focus,
-            self.alpha,
-            self.beta,
-            self.penalty,
-            self.n_face,
-        )[0]
+        return _potential(self.kernel, x, y, theta, d)[0]
 
     def values(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Vg, near)`` for every row of an (N, 4) array.
@@ -147,7 +159,4 @@ class Potential:
             point (``inf`` if none is reached).
         """
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
-        u0, sg, v = self._cp
-        return _potentials(
-            u0, sg, v, qs, self.border, self.focus, self.alpha, self.beta, self.penalty, self.n_face
-        )
+        return _potentials(self.kernel, qs)

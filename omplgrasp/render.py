@@ -339,85 +339,19 @@ def render_result(
         "others": 0,
     }
 
-    # Explored grasp centres: tiny dots.
     if tree is not None:
-        pts = np.asarray(tree, float).reshape(-1, 2)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
-        if len(pts):
-            px = np.round(pts * s + (s - 1) / 2.0).astype(np.int64)
-            H, W = img.shape[:2]
-            ok = (px[:, 0] >= 0) & (px[:, 0] < W) & (px[:, 1] >= 0) & (px[:, 1] < H)
-            px = px[ok]
-            if len(px):
-                dots = np.zeros((H, W), np.uint8)
-                dots[px[:, 1], px[:, 0]] = 1
-                r = int(np.clip(max(s // 4, style.unit // 2), 0, 3))
-                if r:
-                    dots = cv2.dilate(dots, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
-                img[dots.astype(bool)] = TREE
-                has["tree"] = True
-
-    # The path: ghosts and the line of grasp centres.
+        has["tree"] = _draw_tree(img, tree, s, style)
     if show_path and path:
-        layer = img.copy()
-        for i in _ghost_indices(len(path)):
-            for poly in gripper.outlines(path[i]):
-                _poly(layer, poly, s, PATH, lw)
-        img = _blend(img, layer, 0.45 if scene.image is None else 0.7)
-        centres = np.asarray([(q[0], q[1]) for q in path])
-        if len(centres) > 1:
-            _poly(img, centres, s, PATH_LINE, 2 * lw, closed=False)
-        for i in _ghost_indices(len(path)):
-            cv2.circle(img, _pix(centres[i], s), lw + 1, PATH_LINE, -1, cv2.LINE_AA)
-
-    # Other stable grasps: thin outlines.
+        img = _draw_path(img, scene, gripper, path, s, lw)
     others = [g for g in grasps[1:] if g.get("stable", True)]
     for g in others:
         for poly in _grasp_polygons(gripper, g):
             _poly(img, poly, s, OTHER, style.thin)
     has["others"] = len(others)
-
-    # The start footprint.
     if start is not None:
-        polys = gripper.outlines(start)
-        layer = img.copy()
-        for poly in polys:
-            _fill(layer, poly, s, START)
-        img = _blend(img, layer, 0.25)
-        for poly in polys:
-            _poly(img, poly, s, START, 2 * lw)
-        cv2.circle(img, _pix(start[:2], s), 2 * lw + 1, START, -1, cv2.LINE_AA)
-
-    # The best grasp: bold, contacts and projection overlap.
+        img = _draw_start(img, gripper, start, s, lw)
     if grasps:
-        best = grasps[0]
-        polys = _grasp_polygons(gripper, best)
-        layer = img.copy()
-        for poly in polys:
-            _fill(layer, poly, s, BEST)
-        img = _blend(img, layer, 0.3)
-        for poly in polys:
-            _poly(img, poly, s, BEST, style.bold)
-        contacts = best.get("contacts")
-        q = _q(best.get("q"))
-        try:
-            contacts = np.asarray(contacts, float).reshape(2, 2, 2) if contacts is not None else None
-        except ValueError:
-            contacts = None
-        if contacts is not None and np.all(np.isfinite(contacts)):
-            for a, b in contacts:
-                _line(img, a, b, s, INK, 4 * lw + 2)
-            for a, b in contacts:
-                _line(img, a, b, s, CONTACT, 4 * lw)
-            has["contacts"] = True
-            mu = _friction_of(result, best)
-            if q is not None and mu > 0:
-                _friction_cones(img, q, contacts, mu, s, style, lw)
-                has["friction"] = mu
-            if q is not None:
-                has["overlap"] = _overlap_bracket(img, q, contacts, s, style, max(1, lw + 1))
-        if q is not None:
-            cv2.circle(img, _pix(q[:2], s), 2 * lw + 1, BEST, -1, cv2.LINE_AA)
+        img = _draw_best(img, gripper, result, grasps[0], s, style, has)
 
     # Focus points stay on top.
     _focus_dots(img, scene.focus_points, s, style)
@@ -425,6 +359,91 @@ def render_result(
     img = _place_legend(img, _legend_box(_legend_entries(has), style), style.pad)
     caption = _strip(img.shape[1], _wrap(_caption(result, grasps), img.shape[1], style), style)
     return np.vstack([img, caption])
+
+
+def _draw_tree(img: np.ndarray, tree: np.ndarray, s: int, style: _Style) -> bool:
+    """Explored grasp centres as tiny dots; whether any is on the picture."""
+    pts = np.asarray(tree, float).reshape(-1, 2)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if not len(pts):
+        return False
+    px = np.round(pts * s + (s - 1) / 2.0).astype(np.int64)
+    H, W = img.shape[:2]
+    ok = (px[:, 0] >= 0) & (px[:, 0] < W) & (px[:, 1] >= 0) & (px[:, 1] < H)
+    px = px[ok]
+    if not len(px):
+        return False
+    dots = np.zeros((H, W), np.uint8)
+    dots[px[:, 1], px[:, 0]] = 1
+    r = int(np.clip(max(s // 4, style.unit // 2), 0, 3))
+    if r:
+        dots = cv2.dilate(dots, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    img[dots.astype(bool)] = TREE
+    return True
+
+
+def _draw_path(img: np.ndarray, scene: Scene, gripper: Gripper, path: list, s: int, lw: int) -> np.ndarray:
+    """The path: ghosted footprints and the line of grasp centres."""
+    layer = img.copy()
+    for i in _ghost_indices(len(path)):
+        for poly in gripper.outlines(path[i]):
+            _poly(layer, poly, s, PATH, lw)
+    img = _blend(img, layer, 0.45 if scene.image is None else 0.7)
+    centres = np.asarray([(q[0], q[1]) for q in path])
+    if len(centres) > 1:
+        _poly(img, centres, s, PATH_LINE, 2 * lw, closed=False)
+    for i in _ghost_indices(len(path)):
+        cv2.circle(img, _pix(centres[i], s), lw + 1, PATH_LINE, -1, cv2.LINE_AA)
+    return img
+
+
+def _draw_start(img: np.ndarray, gripper: Gripper, start, s: int, lw: int) -> np.ndarray:
+    """The start footprint, filled translucent and outlined."""
+    polys = gripper.outlines(start)
+    layer = img.copy()
+    for poly in polys:
+        _fill(layer, poly, s, START)
+    img = _blend(img, layer, 0.25)
+    for poly in polys:
+        _poly(img, poly, s, START, 2 * lw)
+    cv2.circle(img, _pix(start[:2], s), 2 * lw + 1, START, -1, cv2.LINE_AA)
+    return img
+
+
+def _draw_best(
+    img: np.ndarray, gripper: Gripper, result: dict, best: dict, s: int, style: _Style, has: dict
+) -> np.ndarray:
+    """The best grasp: bold, its contact segments, friction cones and projection
+    overlap; notes what it drew in ``has`` (the legend's entries)."""
+    lw = style.unit
+    polys = _grasp_polygons(gripper, best)
+    layer = img.copy()
+    for poly in polys:
+        _fill(layer, poly, s, BEST)
+    img = _blend(img, layer, 0.3)
+    for poly in polys:
+        _poly(img, poly, s, BEST, style.bold)
+    contacts = best.get("contacts")
+    q = _q(best.get("q"))
+    try:
+        contacts = np.asarray(contacts, float).reshape(2, 2, 2) if contacts is not None else None
+    except ValueError:
+        contacts = None
+    if contacts is not None and np.all(np.isfinite(contacts)):
+        for a, b in contacts:
+            _line(img, a, b, s, INK, 4 * lw + 2)
+        for a, b in contacts:
+            _line(img, a, b, s, CONTACT, 4 * lw)
+        has["contacts"] = True
+        mu = _friction_of(result, best)
+        if q is not None and mu > 0:
+            _friction_cones(img, q, contacts, mu, s, style, lw)
+            has["friction"] = mu
+        if q is not None:
+            has["overlap"] = _overlap_bracket(img, q, contacts, s, style, max(1, lw + 1))
+    if q is not None:
+        cv2.circle(img, _pix(q[:2], s), 2 * lw + 1, BEST, -1, cv2.LINE_AA)
+    return img
 
 
 def _badge(img, point, text: str, colour, s: int, style: _Style) -> None:

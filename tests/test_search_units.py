@@ -92,13 +92,10 @@ def test_steps_fine_at_the_contour_coarse_far_and_a_multiple_between():
         got = s.steps(near)
         assert got[3] is want[3], near
         assert got[:3] == pytest.approx(want[:3]), near
-    # the compiled loop's copy of the rule agrees, and with fine_all every step is fine
-    pvec = s.kernel_params()
+    # after the coarse lattice ran out (fine_all) every step is fine
+    fine_all = s.params._replace(fine_all=True)
     for near in expected:
-        assert tuple(lattice._steps(near, pvec)) == pytest.approx(s.steps(near)), near
-    pvec[lattice.P_FINE_ALL] = 1.0
-    for near in expected:
-        assert tuple(lattice._steps(near, pvec)) == pytest.approx(fine), near
+        assert tuple(lattice.steps(near, fine_all)) == pytest.approx(fine), near
 
 
 def test_steps_with_the_default_parameters():
@@ -283,23 +280,6 @@ def test_push_restart_pops_before_the_older_frontier_then_backtracks():
     assert counters[lattice.C_HEAP] == 0
 
 
-def _kernel_args(problem, search):
-    """The compiled loop's geometry arguments, as ``_Search.run`` passes them."""
-    g = problem.gripper
-    t, gap, bands = g.templates, g.gap, g.contact_bands
-    coll = search.p._collider
-    return (
-        (t.u0, t.sg, t.v, t.nv),
-        g.control_template,
-        (search.pot.border, search.pot.focus),
-        (coll.grid, search.checker._target, search.checker._obstacles),
-        (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0])),
-        (bands.u0, bands.sg, bands.v, bands.nv),
-        g.face_extent,
-        search.checker.physics,
-    )
-
-
 def test_best_first_resumes_from_the_best_open_node_after_a_dead_end():
     problem, planner, s = _search()
     tree, counters = s.tree, s.tree.counters
@@ -308,28 +288,15 @@ def test_best_first_resumes_from_the_best_open_node_after_a_dead_end():
     root = s.add(s.q0, -1)
     assert tree.near[root] > planner.params()["close_distance"]  # no grasp test on the way
     best = s.restart_from(root)
-    pvec = s.kernel_params()
-    args = _kernel_args(problem, s)
     info = np.full(5, np.nan)
 
     def step(best):
         n0 = tree.n
+        state = lattice.SearchState(
+            tree.q, tree.parent, tree.vg, tree.near, s.hk, s.hn, counters, s.visited, s.closed
+        )
         event, node, best = lattice.best_first(
-            tree.q,
-            tree.parent,
-            tree.vg,
-            tree.near,
-            s.hk,
-            s.hn,
-            counters,
-            s.visited,
-            s.closed,
-            s.q0,
-            pvec,
-            best,
-            1,
-            *args,
-            info,
+            state, s.q0, s.params, best, 1, problem.checker.kernel, s.pot.kernel, info
         )
         assert event == lattice.EV_BUDGET and node == -1
         return list(range(n0, tree.n)), best

@@ -3,12 +3,17 @@
 One call evaluates every lattice neighbour of a configuration: the motion to
 it is checked for a free swept footprint (:func:`omplgrasp.motion.motion_free`,
 the test OMPL's motion validator makes too) and the control-point potential
-of the end is computed.
+of the end is computed.  The kernels take their data as named tuples:
+:class:`SearchParams` (the search's settings), :class:`SearchState` (the tree,
+the frontier heap, the counters and the visited sets),
+:class:`omplgrasp.grasp.StabilityTest` (the gripper, the grid and the grasp
+test) and :class:`omplgrasp.potential.ControlField` (the potential).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -18,6 +23,53 @@ from ..grasp import _close as _grasp_close
 from ..grasp import _evaluate as _grasp_eval
 from ..motion import motion_free, wrap
 from ..potential import _potential
+
+
+class SearchParams(NamedTuple):
+    """The best-first search's settings, as the compiled loop reads them (cells, radians)."""
+
+    #: the fine lattice's steps in (x, y), theta and d
+    fine: float
+    theta_step: float
+    d_step: float
+    #: the coarse steps, far from the target
+    coarse_step: float
+    coarse_theta_step: float
+    #: fine steps within ``near_distance`` of the border, coarse beyond ``far_distance``
+    near_distance: float
+    far_distance: float
+    #: the fingers close when the inner faces are this near the border
+    close_distance: float
+    d_min: float
+    d_max: float
+    #: expansions without a better frontier before a random walk
+    stall_expansions: int
+    #: orientations of the fine lattice (``2 pi / theta_step``)
+    n_theta: int
+    #: coarse moves of a random walk
+    walk_length: int
+    #: the key offset that keeps epochs of best-first apart in one heap
+    epoch_span: float
+    #: fine steps everywhere (after the coarse lattice ran out)
+    fine_all: bool
+
+
+class SearchState(NamedTuple):
+    """The arrays the compiled loop works in (the caller owns and grows them)."""
+
+    #: the tree: configuration, parent, potential and border distance of each node
+    q: np.ndarray
+    parent: np.ndarray
+    vg: np.ndarray
+    near: np.ndarray
+    #: the frontier, a binary heap of (key, node)
+    heap_keys: np.ndarray
+    heap_nodes: np.ndarray
+    #: the ``C_*`` counters
+    counters: np.ndarray
+    #: lattice keys of the configurations reached, and of the grasps closed
+    visited: object
+    closed: object
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -31,41 +83,22 @@ def lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     return (kx << 43) | (ky << 22) | (kt << 10) | kd
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _key(q, q0, par):
+    return lattice_key(q, q0, par.fine, par.theta_step, par.n_theta, 0.5 * par.d_step)
+
+
 @numba.njit(cache=True, nogil=True)
-def expand(
-    q,
-    step_xy,
-    step_theta,
-    step_d,
-    may_close,
-    d_min,
-    d_max,
-    q0,
-    fine,
-    theta_step,
-    n_theta,
-    d_unit,
-    fu0,
-    fsg,
-    fv,
-    fnv,
-    grid,
-    cu0,
-    csg,
-    cv,
-    border,
-    focus,
-    alpha,
-    beta,
-    penalty,
-    n_face,
-):
+def expand(q, steps, par, q0, test, cf):
     """The 8 lattice neighbours of ``q`` (plus and minus a step in x, y, theta, d).
 
-    The opening only shrinks when ``may_close``.  Returns ``(nbrs (8, 4), ok
-    (8,), vg (8,), near (8,), keys (8,), checks)``: ``ok`` is False for a
-    neighbour out of the opening range or whose motion collides.
+    ``steps = (step_xy, step_theta, step_d, may_close)``; the opening only
+    shrinks when ``may_close``.  Returns ``(nbrs (8, 4), ok (8,), vg (8,),
+    near (8,), keys (8,), checks)``: ``ok`` is False for a neighbour out of the
+    opening range or whose motion collides.
     """
+    step_xy, step_theta, step_d, may_close = steps
+    foot = test.foot
     nbrs = np.empty((8, 4))
     ok = np.zeros(8, np.bool_)
     vg = np.full(8, np.inf)
@@ -87,31 +120,17 @@ def expand(
             if sign < 0 and not may_close:
                 continue
             nbrs[k, 3] += sign * step_d
-            if nbrs[k, 3] > d_max:
-                nbrs[k, 3] = d_max
-            if nbrs[k, 3] < d_min - 1e-9 or nbrs[k, 3] == q[3]:
+            if nbrs[k, 3] > par.d_max:
+                nbrs[k, 3] = par.d_max
+            if nbrs[k, 3] < par.d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(fu0, fsg, fv, fnv, grid, q, nbrs[k])
+        free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, test.grid, q, nbrs[k])
         checks += n
         if not free:
             continue
         ok[k] = True
-        keys[k] = lattice_key(nbrs[k], q0, fine, theta_step, n_theta, d_unit)
-        vg[k], near[k] = _potential(
-            cu0,
-            csg,
-            cv,
-            nbrs[k, 0],
-            nbrs[k, 1],
-            nbrs[k, 2],
-            nbrs[k, 3],
-            border,
-            focus,
-            alpha,
-            beta,
-            penalty,
-            n_face,
-        )
+        keys[k] = _key(nbrs[k], q0, par)
+        vg[k], near[k] = _potential(cf, nbrs[k, 0], nbrs[k, 1], nbrs[k, 2], nbrs[k, 3])
     return nbrs, ok, vg, near, keys, checks
 
 
@@ -127,28 +146,6 @@ def wrap_all(a):
 # -- the best-first loop -------------------------------------------------------------
 # Events that hand control back to Python.
 EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
-# Indices of the float parameters vector of best_first().
-(
-    P_FINE,
-    P_THETA,
-    P_D,
-    P_COARSE,
-    P_COARSE_THETA,
-    P_NEAR,
-    P_FAR,
-    P_CLOSE,
-    P_DMIN,
-    P_DMAX,
-    P_ALPHA,
-    P_BETA,
-    P_PENALTY,
-    P_STALL,
-    P_NTHETA,
-    P_WALK,
-    P_EPOCH_SPAN,
-    P_FINE_ALL,
-) = range(18)
-N_PARAMS = 18
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -173,15 +170,17 @@ def push_restart(hk, hn, counters, vg, node, span):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _steps(near, par):
-    fine = par[P_FINE]
-    if near <= par[P_NEAR] or par[P_FINE_ALL] > 0:
-        return fine, par[P_THETA], par[P_D], True
-    kmax = par[P_COARSE] / fine
-    if near > par[P_FAR]:
-        return par[P_COARSE], par[P_COARSE_THETA], kmax * par[P_D], False
+def steps(near, par):
+    """Steps in (x, y), theta and d, and whether the fingers may close, at
+    border distance ``near``: fine at the contour, coarse far away."""
+    fine = par.fine
+    if near <= par.near_distance or par.fine_all:
+        return fine, par.theta_step, par.d_step, True
+    kmax = par.coarse_step / fine
+    if near > par.far_distance:
+        return par.coarse_step, par.coarse_theta_step, kmax * par.d_step, False
     k = max(1.0, min(kmax, math.floor(near / (2.0 * fine))))
-    return k * fine, k * par[P_THETA], k * par[P_D], False
+    return k * fine, k * par.theta_step, k * par.d_step, False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -223,223 +222,125 @@ def _heap_pop(hk, hn, size):
 
 
 @numba.njit(cache=True, nogil=True)
-def _expand_counted(
-    q, sxy, sth, sd, may_close, par, q0, n_theta, foot, grid, control, fields, n_face, counters
-):
-    """:func:`expand` with the steps given and the search's settings; counts the work."""
-    fu0, fsg, fv, fnv = foot
-    cu0, csg, cv = control
-    border, focus = fields
-    nbrs, ok, vg, near, keys, checks = expand(
-        q,
-        sxy,
-        sth,
-        sd,
-        may_close,
-        par[P_DMIN],
-        par[P_DMAX],
-        q0,
-        par[P_FINE],
-        par[P_THETA],
-        n_theta,
-        0.5 * par[P_D],
-        fu0,
-        fsg,
-        fv,
-        fnv,
-        grid,
-        cu0,
-        csg,
-        cv,
-        border,
-        focus,
-        par[P_ALPHA],
-        par[P_BETA],
-        par[P_PENALTY],
-        n_face,
-    )
-    counters[C_EXP] += 1
-    counters[C_EVAL] += 8
-    counters[C_CHECKS] += checks
+def _expand_counted(st, q, stp, par, q0, test, cf):
+    """:func:`expand` that counts its work in the state's counters."""
+    nbrs, ok, vg, near, keys, checks = expand(q, stp, par, q0, test, cf)
+    st.counters[C_EXP] += 1
+    st.counters[C_EVAL] += 8
+    st.counters[C_CHECKS] += checks
     return nbrs, ok, vg, near, keys
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _add_node(st, q, parent, vg, near):
+    c = st.counters[C_NODES]
+    st.q[c] = q
+    st.parent[c] = parent
+    st.vg[c] = vg
+    st.near[c] = near
+    st.counters[C_NODES] += 1
+    return c
+
+
 @numba.njit(cache=True, nogil=True)
-def best_first(
-    tq,
-    tparent,
-    tvg,
-    tnear,
-    hk,
-    hn,
-    counters,
-    visited,
-    closed,
-    q0,
-    par,
-    best,
-    budget,
-    foot,
-    control,
-    fields,
-    grids,
-    gap,
-    bands,
-    face,
-    physics,
-    info,
-):
+def _try_grasp(st, node, q0, par, test, cf, closedq, info):
+    """Close the fingers at ``node``; the new tree node of a stable grasp not
+    closed before and reached by a free motion, else -1."""
+    q = st.q[node]
+    counters = st.counters
+    code = _grasp_close(test, q[0], q[1], q[2], q[3], True, closedq)
+    counters[C_CHECKS] += 1
+    if code != 0:
+        return -1
+    code = _grasp_eval(test, closedq[0], closedq[1], closedq[2], closedq[3], info)
+    if code != 0 and code != _GRASP_NO_OVERLAP:
+        return -1
+    key = _key(closedq, q0, par)
+    if key in st.closed:
+        return -1
+    st.closed[key] = True
+    counters[C_CONTACTS] += 1
+    if code != 0:
+        counters[C_UNSTABLE] += 1
+        return -1
+    foot = test.foot
+    free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, test.grid, q, closedq)
+    counters[C_CHECKS] += n
+    if not free:
+        return -1
+    vg, near = _potential(cf, closedq[0], closedq[1], closedq[2], closedq[3])
+    return _add_node(st, closedq, node, vg, near)
+
+
+@numba.njit(cache=True, nogil=True)
+def _random_walk(st, node, q0, par, test, cf):
+    """Coarse moves in random directions from ``node`` (Barraquand and
+    Latombe's RPP, to leave a local minimum); returns the walk's end node."""
+    coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, False)
+    end = node
+    for _ in range(par.walk_length):
+        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[end], coarse, par, q0, test, cf)
+        n_ok = 0
+        for k in range(8):
+            if ok[k]:
+                n_ok += 1
+        if n_ok == 0:
+            break
+        pick = np.random.randint(n_ok)
+        for k in range(8):
+            if ok[k]:
+                if pick == 0:
+                    break
+                pick -= 1
+        st.visited[keys[k]] = True
+        end = _add_node(st, nbrs[k], end, vg[k], near[k])
+    return end
+
+
+@numba.njit(cache=True, nogil=True)
+def best_first(st, q0, par, best, budget, test, cf, info):
     """Best-first expansion until an event; returns ``(event, node, best)``.
 
     Pops the cheapest frontier node; if its inner faces are within the close
     distance of the border, closes the fingers there (recentering): a stable
     grasp not seen before is appended to the tree and returned (``info`` holds
     its contact data); an unstable contact is passed by.  Otherwise the
-    node's lattice neighbours are evaluated and the new ones pushed.
-    ``budget`` expansions at most; the tree and heap arrays must have room for
-    8 more entries per expansion (``EV_FULL`` asks for larger arrays).
+    node's lattice neighbours are evaluated and the new ones pushed; when the
+    frontier has not improved for ``stall_expansions``, a random walk and
+    best-first again from its end.  ``budget`` expansions at most; the tree
+    and heap arrays must have room for 8 more entries per expansion
+    (``EV_FULL`` asks for larger arrays).
     """
-    fu0, fsg, fv, fnv = foot
-    cu0, csg, cv = control
-    border, focus = fields
-    grid, target, obstacles = grids
-    gu0, gsg, gv, gnv = gap
-    bu0, bsg, bv, bnv = bands
-    face_lo, face_hi = face
-    fine = par[P_FINE]
-    theta_step = par[P_THETA]
-    n_theta = int(par[P_NTHETA])
-    d_unit = 0.5 * par[P_D]
-    n_face = cu0.shape[0] - 2  # the inner-face points come first, then the two fingertips
-    walk = int(par[P_WALK])
-    span = par[P_EPOCH_SPAN]
+    counters, hk, hn = st.counters, st.heap_keys, st.heap_nodes
+    span = par.epoch_span
     closedq = np.empty(4)
     for _ in range(budget):
         if counters[C_HEAP] == 0:
             return EV_EMPTY, -1, best
-        if counters[C_NODES] + 9 >= tq.shape[0] or counters[C_HEAP] + 9 >= hk.shape[0]:
+        if counters[C_NODES] + 9 >= st.q.shape[0] or counters[C_HEAP] + 9 >= hk.shape[0]:
             return EV_FULL, -1, best
         node, counters[C_HEAP] = _heap_pop(hk, hn, counters[C_HEAP])
-        q = tq[node]
-        if tnear[node] <= par[P_CLOSE]:
-            code = _grasp_close(
-                gu0, gsg, gv, gnv, q[0], q[1], q[2], q[3], par[P_DMIN], True, target, obstacles, closedq
-            )
-            counters[C_CHECKS] += 1
-            if code == 0:
-                code = _grasp_eval(
-                    fu0,
-                    fsg,
-                    fv,
-                    fnv,
-                    bu0,
-                    bsg,
-                    bv,
-                    bnv,
-                    face_lo,
-                    face_hi,
-                    closedq[0],
-                    closedq[1],
-                    closedq[2],
-                    closedq[3],
-                    target,
-                    grid,
-                    physics,
-                    info,
-                )
-                if code == 0 or code == _GRASP_NO_OVERLAP:
-                    key = lattice_key(closedq, q0, fine, theta_step, n_theta, d_unit)
-                    if key not in closed:
-                        closed[key] = True
-                        counters[C_CONTACTS] += 1
-                        if code != 0:
-                            counters[C_UNSTABLE] += 1
-                        else:
-                            free, n = motion_free(fu0, fsg, fv, fnv, grid, q, closedq)
-                            counters[C_CHECKS] += n
-                            if free:
-                                g = counters[C_NODES]
-                                tq[g] = closedq
-                                tparent[g] = node
-                                tvg[g], tnear[g] = _potential(
-                                    cu0,
-                                    csg,
-                                    cv,
-                                    closedq[0],
-                                    closedq[1],
-                                    closedq[2],
-                                    closedq[3],
-                                    border,
-                                    focus,
-                                    par[P_ALPHA],
-                                    par[P_BETA],
-                                    par[P_PENALTY],
-                                    n_face,
-                                )
-                                counters[C_NODES] += 1
-                                return EV_GRASP, g, best
-        sxy, sth, sd, may_close = _steps(tnear[node], par)
-        nbrs, ok, vg, near, keys = _expand_counted(
-            q, sxy, sth, sd, may_close, par, q0, n_theta, foot, grid, control, fields, n_face, counters
-        )
+        if st.near[node] <= par.close_distance:
+            g = _try_grasp(st, node, q0, par, test, cf, closedq, info)
+            if g >= 0:
+                return EV_GRASP, g, best
+        stp = steps(st.near[node], par)
+        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[node], stp, par, q0, test, cf)
         for k in range(8):
-            if not ok[k] or keys[k] in visited:
+            if not ok[k] or keys[k] in st.visited:
                 continue
-            visited[keys[k]] = True
-            c = counters[C_NODES]
-            tq[c] = nbrs[k]
-            tparent[c] = node
-            tvg[c] = vg[k]
-            tnear[c] = near[k]
-            counters[C_NODES] += 1
+            st.visited[keys[k]] = True
+            c = _add_node(st, nbrs[k], node, vg[k], near[k])
             counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
         if counters[C_HEAP] > 0 and hk[0] < best:
             best = hk[0]
             counters[C_SINCE] = 0
         else:
             counters[C_SINCE] += 1
-            if counters[C_SINCE] >= par[P_STALL] and counters[C_NODES] + 9 * walk + 9 < tq.shape[0]:
-                # best-first stalls in a local minimum: a random walk of coarse
-                # moves (Barraquand and Latombe's RPP), then best-first again from its end
+            walk = par.walk_length
+            if counters[C_SINCE] >= par.stall_expansions and counters[C_NODES] + 9 * walk + 9 < st.q.shape[0]:
+                # best-first stalls in a local minimum: a random walk, then best-first from its end
                 counters[C_MINIMA] += 1
-                kx = par[P_COARSE] / fine
-                end = node
-                for _ in range(walk):
-                    nbrs, ok, vg, near, keys = _expand_counted(
-                        tq[end],
-                        par[P_COARSE],
-                        par[P_COARSE_THETA],
-                        kx * par[P_D],
-                        False,
-                        par,
-                        q0,
-                        n_theta,
-                        foot,
-                        grid,
-                        control,
-                        fields,
-                        n_face,
-                        counters,
-                    )
-                    n_ok = 0
-                    for k in range(8):
-                        if ok[k]:
-                            n_ok += 1
-                    if n_ok == 0:
-                        break
-                    pick = np.random.randint(n_ok)
-                    for k in range(8):
-                        if ok[k]:
-                            if pick == 0:
-                                break
-                            pick -= 1
-                    c = counters[C_NODES]
-                    tq[c] = nbrs[k]
-                    tparent[c] = end
-                    tvg[c] = vg[k]
-                    tnear[c] = near[k]
-                    visited[keys[k]] = True
-                    counters[C_NODES] += 1
-                    end = c
-                best = push_restart(hk, hn, counters, tvg[end], end, span)
+                end = _random_walk(st, node, q0, par, test, cf)
+                best = push_restart(hk, hn, counters, st.vg[end], end, span)
     return EV_BUDGET, -1, best

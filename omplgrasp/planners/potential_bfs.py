@@ -514,7 +514,6 @@ class _Search(BestGraspPhase):
         self.tree = planner._tree
         self.stats = planner._stats
         self.t0 = t0
-        self.rng = np.random.default_rng(self.par["seed"])
         self.q0 = np.asarray(q0, float)
         g = planner._gripper
         self.d_min, self.d_max = float(g.min_opening), float(g.max_opening)
@@ -525,25 +524,8 @@ class _Search(BestGraspPhase):
         self.init_best_grasps()
         self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
         self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
-        t = g.templates
-        cu0, csg, cv = g.control_template
         self.lattice_args = (self.q0, self.fine, self.par["theta_step"], self.n_theta, self.par["d_step"] / 2)
-        self.eval_args = (
-            t.u0,
-            t.sg,
-            t.v,
-            t.nv,
-            planner._collider.grid,
-            cu0,
-            csg,
-            cv,
-            self.pot.border,
-            self.pot.focus,
-            self.pot.alpha,
-            self.pot.beta,
-            self.pot.penalty,
-            self.pot.n_face,
-        )
+        self.params = self.search_params()
 
     def key(self, q) -> int:
         return int(lattice.lattice_key(np.asarray(q, float), *self.lattice_args))
@@ -558,22 +540,13 @@ class _Search(BestGraspPhase):
 
     def steps(self, near: float) -> tuple[float, float, float, bool]:
         """Steps in (x, y), theta and d, and whether the fingers may close:
-        coarse far away, fine at the contour."""
-        par = self.par
-        if near <= par["near_distance"]:
-            return self.fine, par["theta_step"], par["d_step"], True
-        if near > par["far_distance"]:
-            k = par["coarse_step"] / self.fine
-            return par["coarse_step"], par["coarse_theta_step"], k * par["d_step"], False
-        k = max(1.0, min(par["coarse_step"] / self.fine, math.floor(near / (2 * self.fine))))
-        return k * self.fine, k * par["theta_step"], k * par["d_step"], False
+        coarse far away, fine at the contour (:func:`lattice.steps`)."""
+        return lattice.steps(float(near), self.params)
 
     def expand(self, node: int, steps=None):
         q = self.tree.q[node]
-        sxy, sth, sd, may_close = steps or self.steps(self.tree.near[node])
-        out = lattice.expand(
-            q, sxy, sth, sd, may_close, self.d_min, self.d_max, *self.lattice_args, *self.eval_args
-        )
+        stp = steps or self.steps(self.tree.near[node])
+        out = lattice.expand(q, stp, self.params, self.q0, self.checker.kernel, self.pot.kernel)
         self.stats["expansions"] += 1
         self.stats["evaluations"] += 8
         self.stats["validity_checks"] += int(out[5])
@@ -760,120 +733,38 @@ class _Search(BestGraspPhase):
     def run(self, ptc) -> bool:
         """Search until ``ptc`` or ``max_grasps``; True if the search space was exhausted."""
         par = self.par
-        tree = self.tree
-        counters = tree.counters
+        counters = self.tree.counters
         lattice.seed_rng(int(par["seed"]))
         self.hk = np.empty(4096)
         self.hn = np.empty(4096, np.int64)
         counters[lattice.C_HEAP] = 0
-        root = self.add(self.q0, -1)
-        best = self.restart_from(root)
-        pvec = self.kernel_params()
-        g = self.p._gripper
-        t = g.templates
-        gap, bands = g.gap, g.contact_bands
-        coll = self.p._collider
-        args = (
-            (t.u0, t.sg, t.v, t.nv),
-            g.control_template,
-            (self.pot.border, self.pot.focus),
-            (coll.grid, self.checker._target, self.checker._obstacles),
-            (gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0])),
-            (bands.u0, bands.sg, bands.v, bands.nv),
-            g.face_extent,
-            self.checker.physics,
-        )
+        self.root = self.add(self.q0, -1)
+        self.best = self.restart_from(self.root)
         self.info = np.full(5, np.nan)
-        k0 = counters.copy()
-        since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
-        join_after = par["join_after"]
-
-        def done() -> int:  # expansions of this solve so far (compiled and local)
-            return self.stats["expansions"] + int(counters[lattice.C_EXP] - k0[lattice.C_EXP])
-
-        def work() -> int:  # the clock of converge: expansions and the local searches' closings
-            return done() + self.stats["local_closings"]
-
-        start = work()
-        first_at = best_seen = improved_at = None
+        self.k0 = counters.copy()
+        self.since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
+        self.join_after = par["join_after"]
+        self.start_work = self.work()
+        self.first_at = self.best_seen = self.improved_at = None
         try:
             while not ptc():
-                if len(self.p._grasps) >= par["max_grasps"]:
+                if len(self.p._grasps) >= par["max_grasps"] or self.converged():
                     return False
-                if par["converge"] > 0 and self.p._grasps:
-                    nearest = min(_rank(g)[:2] for g in self.p._grasps)  # the best, as grasps() orders
-                    now = work()
-                    if first_at is None:
-                        first_at = max(1, now - start)
-                    if best_seen is None or nearest < best_seen:
-                        best_seen, improved_at = nearest, now
-                    elif now - improved_at >= max(par["converge"] * first_at, CONVERGE_MIN_EXPANSIONS):
-                        self.stats["converged"] = True
-                        return False
-                self.reserve()
-                event, node, best = lattice.best_first(
-                    tree.q,
-                    tree.parent,
-                    tree.vg,
-                    tree.near,
-                    self.hk,
-                    self.hn,
-                    counters,
-                    self.visited,
-                    self.closed,
-                    self.q0,
-                    pvec,
-                    best,
-                    BATCH,
-                    *args,
-                    self.info,
-                )
-                stalled = counters[lattice.C_EXP] - since >= join_after
+                event, node = self.best_first()
+                stalled = counters[lattice.C_EXP] - self.since >= self.join_after
                 if stalled and not self.p._grasps and par["best_grasp"]:
-                    # no grasp yet: join the lattice's grasps to what the search has covered
-                    # (again after twice as many expansions, so that the search keeps most of the time)
-                    since = counters[lattice.C_EXP]
-                    join_after *= 2
-                    self.best_grasps(ptc, rescue=True)
-                    if self._enum is not None and not self._enum and self._enum_full:
-                        self.p._reason = (
-                            f"no stable grasp on a lattice over the whole target ({self._enum_text}); "
-                            f"the search stopped there after {done()} expansions without one; "
-                            "this does not prove that none exists"
-                        )
-                        return True
-                    if self.p._grasps:  # on from the best of them, as from a grasp of the search
-                        self.local_search(self.p.grasps()[0].node, ptc)
-                        if par["first_grasp_only"] or ptc() or len(self.p._grasps) >= par["max_grasps"]:
-                            return False
-                        best = self.restart_from(self.retract(self.p.grasps()[0].node))
+                    outcome = self.rescue(ptc)
+                    if outcome is not None:
+                        return outcome
+                    if self.p._grasps:
                         continue
-                if event == lattice.EV_EMPTY:
-                    if pvec[lattice.P_FINE_ALL] > 0:
-                        return True  # the fine lattice is exhausted
-                    # The coarse steps may miss narrow passages: search again from
-                    # the start with fine steps everywhere (the paper's "higher
-                    # density" remedy), fingers free to close anywhere.
-                    pvec[lattice.P_FINE_ALL] = 1.0
-                    self.visited.clear()
-                    self.stats["refinements"] = 1
-                    best = self.restart_from(root)
-                if event == lattice.EV_GRASP:
-                    first = not self.p._grasps
-                    self.record_grasp(node, self.info)
-                    if par["first_grasp_only"]:
-                        return False
-                    if self.local_search(node, ptc):
-                        return False  # told to stop: not asked again
-                    if first and par["best_grasp"]:
-                        self.best_grasps(ptc)
-                    since = counters[lattice.C_EXP]
-                    if ptc() or len(self.p._grasps) >= par["max_grasps"]:
-                        return False
-                    best = self.restart_from(self.retract(node))
+                if event == lattice.EV_EMPTY and not self.refine():
+                    return True  # the fine lattice is exhausted
+                if event == lattice.EV_GRASP and self.on_grasp(node, ptc):
+                    return False
             return False
         finally:
-            d = counters - k0
+            d = counters - self.k0
             for name, c in (
                 ("expansions", lattice.C_EXP),
                 ("evaluations", lattice.C_EVAL),
@@ -884,24 +775,117 @@ class _Search(BestGraspPhase):
             ):
                 self.stats[name] += int(d[c])
 
-    def kernel_params(self) -> np.ndarray:
-        par, pot = self.par, self.pot
-        v = np.zeros(lattice.N_PARAMS)
-        v[lattice.P_FINE] = self.fine
-        v[lattice.P_THETA] = par["theta_step"]
-        v[lattice.P_D] = par["d_step"]
-        v[lattice.P_COARSE] = par["coarse_step"]
-        v[lattice.P_COARSE_THETA] = par["coarse_theta_step"]
-        v[lattice.P_NEAR] = par["near_distance"]
-        v[lattice.P_FAR] = par["far_distance"]
-        v[lattice.P_CLOSE] = par["close_distance"]
-        v[lattice.P_DMIN] = self.d_min
-        v[lattice.P_DMAX] = self.d_max
-        v[lattice.P_ALPHA] = pot.alpha
-        v[lattice.P_BETA] = pot.beta
-        v[lattice.P_PENALTY] = pot.penalty
-        v[lattice.P_STALL] = par["stall_expansions"]
-        v[lattice.P_NTHETA] = self.n_theta
-        v[lattice.P_WALK] = par["random_walk_length"]
-        v[lattice.P_EPOCH_SPAN] = self.span
-        return v
+    def done(self) -> int:
+        """Expansions of this solve so far (compiled and local)."""
+        c = lattice.C_EXP
+        return self.stats["expansions"] + int(self.tree.counters[c] - self.k0[c])
+
+    def work(self) -> int:
+        """The clock of ``converge``: expansions and the local searches' closings."""
+        return self.done() + self.stats["local_closings"]
+
+    def converged(self) -> bool:
+        """Whether the nearest grasp has not improved for ``converge`` times the work
+        the first grasp took (at least :data:`CONVERGE_MIN_EXPANSIONS`)."""
+        par = self.par
+        if par["converge"] <= 0 or not self.p._grasps:
+            return False
+        nearest = min(_rank(g)[:2] for g in self.p._grasps)  # the best, as grasps() orders
+        now = self.work()
+        if self.first_at is None:
+            self.first_at = max(1, now - self.start_work)
+        if self.best_seen is None or nearest < self.best_seen:
+            self.best_seen, self.improved_at = nearest, now
+            return False
+        if now - self.improved_at >= max(par["converge"] * self.first_at, CONVERGE_MIN_EXPANSIONS):
+            self.stats["converged"] = True
+            return True
+        return False
+
+    def best_first(self) -> tuple[int, int]:
+        """One batch of the compiled best-first loop: ``(event, node)``."""
+        self.reserve()
+        t = self.tree
+        state = lattice.SearchState(
+            t.q, t.parent, t.vg, t.near, self.hk, self.hn, t.counters, self.visited, self.closed
+        )
+        event, node, self.best = lattice.best_first(
+            state, self.q0, self.params, self.best, BATCH, self.checker.kernel, self.pot.kernel, self.info
+        )
+        return event, node
+
+    def rescue(self, ptc) -> bool | None:
+        """No grasp after ``join_after`` expansions: join the lattice's grasps to what
+        the search has covered (again after twice as many expansions, so that the
+        search keeps most of the time), and go on from the best of them as from a
+        grasp of the search.  Returns the run's result when it ends, else None."""
+        par = self.par
+        self.since = self.tree.counters[lattice.C_EXP]
+        self.join_after *= 2
+        self.best_grasps(ptc, rescue=True)
+        if self._enum is not None and not self._enum and self._enum_full:
+            self.p._reason = (
+                f"no stable grasp on a lattice over the whole target ({self._enum_text}); "
+                f"the search stopped there after {self.done()} expansions without one; "
+                "this does not prove that none exists"
+            )
+            return True
+        if not self.p._grasps:
+            return None
+        self.local_search(self.p.grasps()[0].node, ptc)
+        if par["first_grasp_only"] or ptc() or len(self.p._grasps) >= par["max_grasps"]:
+            return False
+        self.best = self.restart_from(self.retract(self.p.grasps()[0].node))
+        return None
+
+    def refine(self) -> bool:
+        """The coarse steps may miss narrow passages: search again from the start
+        with fine steps everywhere (the paper's "higher density" remedy), fingers
+        free to close anywhere.  False when the steps are fine already."""
+        if self.params.fine_all:
+            return False
+        self.params = self.params._replace(fine_all=True)
+        self.visited.clear()
+        self.stats["refinements"] = 1
+        self.best = self.restart_from(self.root)
+        return True
+
+    def on_grasp(self, node: int, ptc) -> bool:
+        """A stable grasp at ``node``: keep it, search around it (and, after the
+        first, for the best grasp), then retract and search on.  True when the
+        run ends (first grasp only, told to stop, or ``max_grasps``)."""
+        par = self.par
+        first = not self.p._grasps
+        self.record_grasp(node, self.info)
+        if par["first_grasp_only"]:
+            return True
+        if self.local_search(node, ptc):
+            return True  # told to stop: not asked again
+        if first and par["best_grasp"]:
+            self.best_grasps(ptc)
+        self.since = self.tree.counters[lattice.C_EXP]
+        if ptc() or len(self.p._grasps) >= par["max_grasps"]:
+            return True
+        self.best = self.restart_from(self.retract(node))
+        return False
+
+    def search_params(self) -> lattice.SearchParams:
+        """The settings the compiled loop reads."""
+        par = self.par
+        return lattice.SearchParams(
+            fine=float(self.fine),
+            theta_step=float(par["theta_step"]),
+            d_step=float(par["d_step"]),
+            coarse_step=float(par["coarse_step"]),
+            coarse_theta_step=float(par["coarse_theta_step"]),
+            near_distance=float(par["near_distance"]),
+            far_distance=float(par["far_distance"]),
+            close_distance=float(par["close_distance"]),
+            d_min=self.d_min,
+            d_max=self.d_max,
+            stall_expansions=int(par["stall_expansions"]),
+            n_theta=int(self.n_theta),
+            walk_length=int(par["random_walk_length"]),
+            epoch_span=float(self.span),
+            fine_all=False,
+        )
