@@ -157,7 +157,6 @@ class StabilityTest(NamedTuple):
     face_hi: float
     min_opening: float
     target: np.ndarray
-    obstacles: np.ndarray
     #: the footprint test's grid (:attr:`omplgrasp.collision.GridCollider.grid`)
     grid: tuple
     #: the stability settings: ``overlap + friction * d >= min_overlap``
@@ -165,6 +164,52 @@ class StabilityTest(NamedTuple):
     friction: float
     #: the contour's normals (H, W, 2), or the 1 x 1 placeholder without friction
     normals: np.ndarray
+    #: per row, the column of the first target cell at or right of each cell and
+    #: of the last at or left of it (``W``, ``-1`` where there is none):
+    #: :func:`row_runs` of the target
+    target_next: np.ndarray
+    target_prev: np.ndarray
+    #: the same of the obstacle cells that are not target cells
+    obstacle_next: np.ndarray
+    obstacle_prev: np.ndarray
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_runs(mask, nxt, prv):
+    h, w = mask.shape
+    for r in range(h):
+        n = w
+        for c in range(w - 1, -1, -1):
+            if mask[r, c]:
+                n = c
+            nxt[r, c] = n
+        p = -1
+        for c in range(w):
+            if mask[r, c]:
+                p = c
+            prv[r, c] = p
+
+
+def row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each cell, the column of the first set cell at or right of it in its
+    row and of the last one at or left of it (``W`` and ``-1`` where none).
+
+    With them the finger closing finds the extreme cells of a row of the gap
+    in two reads instead of a scan of the row.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    next, prev : (H, W) int16 arrays (int32 when ``W`` > 32766)
+    """
+    mask = np.ascontiguousarray(mask, bool)
+    dtype = np.int16 if mask.shape[1] <= 32766 else np.int32
+    nxt, prv = np.empty(mask.shape, dtype), np.empty(mask.shape, dtype)
+    _row_runs(mask, nxt, prv)
+    return nxt, prv
 
 
 @numba.njit(cache=True, nogil=True)
@@ -228,7 +273,7 @@ def _close(st, x, y, theta, d, recenter, out):
     first contact.  Returns 0, or the reason code when the finger meets an
     obstacle first or closes on nothing.
     """
-    target, obstacles = st.target, st.obstacles
+    target = st.target
     gu0, gsg, gv, gnv = st.gap.u0[0], st.gap.sg[0], st.gap.v[0], st.gap.nv[0]
     h, w = target.shape
     pts = np.empty((gu0.shape[0], 2))
@@ -240,19 +285,29 @@ def _close(st, x, y, theta, d, recenter, out):
     t_min = np.inf
     o_max = -np.inf
     o_min = np.inf
+    # u = (col - x) c + (r - y) s is monotonic along a row: its extremes over a
+    # row's cells are at the row's first and last cell of each kind
+    t_next, t_prev, o_next, o_prev = st.target_next, st.target_prev, st.obstacle_next, st.obstacle_prev
     for r in range(max(r0, 0), min(r1, h - 1) + 1):
         lo, hi = raster.row_interval(pts, gnv, r)
         if lo > hi:
             continue
-        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
-            if target[r, col]:
-                uu = (col - x) * c + (r - y) * s
-                t_max = max(t_max, uu)
-                t_min = min(t_min, uu)
-            elif obstacles[r, col]:
-                uu = (col - x) * c + (r - y) * s
-                o_max = max(o_max, uu)
-                o_min = min(o_min, uu)
+        a = max(math.ceil(lo - 1e-9), 0)
+        b = min(math.floor(hi + 1e-9), w - 1)
+        if a > b:
+            continue
+        first = t_next[r, a]
+        if first <= b:
+            u1 = (first - x) * c + (r - y) * s
+            u2 = (t_prev[r, b] - x) * c + (r - y) * s
+            t_max = max(t_max, u1, u2)
+            t_min = min(t_min, u1, u2)
+        first = o_next[r, a]
+        if first <= b:
+            u1 = (first - x) * c + (r - y) * s
+            u2 = (o_prev[r, b] - x) * c + (r - y) * s
+            o_max = max(o_max, u1, u2)
+            o_min = min(o_min, u1, u2)
     # An obstacle level with the target's extreme cell is touched, not hit.
     max_is_obstacle = o_max > t_max + 1e-9
     min_is_obstacle = o_min < t_min - 1e-9
@@ -394,11 +449,12 @@ class GraspChecker:
             float(hi),
             float(gripper.min_opening),
             self._target,
-            self._obstacles,
             self.collider.grid,
             self.min_overlap,
             self.friction,
             normals,
+            *row_runs(self._target),
+            *row_runs(self._obstacles & ~self._target),
         )
 
     def _result(self, q, code, info) -> GraspCheck:

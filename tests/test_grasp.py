@@ -177,3 +177,103 @@ def test_big_square_has_no_stable_grasp_for_a_small_gripper():
     checker = GraspChecker(scene, g)
     vf = focus_field(scene.target, scene.obstacles, scene.focus_points)
     assert enumerate_grasps(checker, vf) == []
+
+
+def _reference_extremes(checker, q):
+    """The finger closing's extreme ``u`` of the target and of the other obstacle
+    cells in the gap, by a scan of every cell of each gap row (the reference of
+    the row runs the kernel reads)."""
+    import numpy as np
+
+    from omplgrasp import raster
+
+    gap = checker.gripper.gap
+    x, y, theta, d = q
+    pts = np.empty((int(gap.nv[0]), 2))
+    raster.place(gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0]), x, y, theta, d, pts)
+    r0, r1 = raster.row_span(pts, int(gap.nv[0]))
+    target, obstacles = checker.scene.target, checker.scene.obstacles
+    h, w = target.shape
+    c, s = math.cos(theta), math.sin(theta)
+    t, o = [], []
+    for r in range(max(r0, 0), min(r1, h - 1) + 1):
+        lo, hi = raster.row_interval(pts, int(gap.nv[0]), r)
+        for col in range(max(math.ceil(lo - 1e-9), 0), min(math.floor(hi + 1e-9), w - 1) + 1):
+            if target[r, col]:
+                t.append((col - x) * c + (r - y) * s)
+            elif obstacles[r, col]:
+                o.append((col - x) * c + (r - y) * s)
+    return t, o
+
+
+def test_row_runs_give_the_first_and_last_set_cell_of_each_row():
+    import numpy as np
+
+    from omplgrasp.grasp import row_runs
+
+    rng = np.random.default_rng(3)
+    mask = rng.random((7, 40)) < 0.15
+    mask[2] = False
+    nxt, prv = row_runs(mask)
+    for r in range(7):
+        cols = np.flatnonzero(mask[r])
+        for c in range(40):
+            right, left = cols[cols >= c], cols[cols <= c]
+            assert nxt[r, c] == (right[0] if len(right) else 40)
+            assert prv[r, c] == (left[-1] if len(left) else -1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_closing_agrees_with_a_scan_of_every_gap_cell(gripper, seed):
+    """The closing reads each gap row's first and last target and obstacle cell
+    from row runs; on random clutter its result equals the closing computed from
+    a scan of every gap cell (the extremes decide where the fingers stop)."""
+    import numpy as np
+
+    from omplgrasp.grasp import _close
+
+    rng = np.random.default_rng(seed)
+    h, w = 90, 110
+    target = np.zeros((h, w), bool)
+    target[30:60, 40:70] = True
+    target[rng.integers(0, h, 60), rng.integers(0, w, 60)] = True
+    obstacles = np.zeros_like(target)
+    obstacles[rng.integers(0, h, 250), rng.integers(0, w, 250)] = True
+    obstacles[10:14, 5:100] = True
+    obstacles &= ~target
+    scene = Scene(target, obstacles, np.zeros_like(target), ((55.0, 45.0),))
+    checker = GraspChecker(scene, gripper)
+    qs = np.column_stack(
+        [
+            rng.uniform(0, w, 400),
+            rng.uniform(0, h, 400),
+            rng.uniform(-math.pi, math.pi, 400),
+            rng.uniform(8, 40, 400),
+        ]
+    )
+    qs[:40, 2] = rng.choice(
+        [0.0, math.pi / 2, -math.pi / 2, math.pi], 40
+    )  # axis-aligned: u constant or reversed
+    out = np.empty(4)
+    hits = 0
+    for q in qs:
+        t, o = _reference_extremes(checker, q)
+        code = _close(checker.kernel, *q, True, out)
+        if not t:
+            assert code != 0
+            continue
+        hits += 1
+        t_max, t_min = max(t), min(t)
+        o_max, o_min = (max(o), min(o)) if o else (-math.inf, math.inf)
+        if o_max > t_max + 1e-9 or o_min < t_min - 1e-9:
+            assert code != 0
+            continue
+        f2, f1 = min(q[3] / 2, t_max + 0.5), max(-q[3] / 2, t_min - 0.5)
+        if f2 - f1 < checker.gripper.min_opening:
+            assert code != 0
+            continue
+        assert code == 0
+        mid = 0.5 * (f1 + f2)
+        assert out[3] == f2 - f1
+        assert (out[0], out[1]) == (q[0] + mid * math.cos(q[2]), q[1] + mid * math.sin(q[2]))
+    assert hits > 50
