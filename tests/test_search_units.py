@@ -292,11 +292,9 @@ def test_best_first_resumes_from_the_best_open_node_after_a_dead_end():
 
     def step(best):
         n0 = tree.n
-        state = lattice.SearchState(
-            tree.q, tree.parent, tree.vg, tree.near, s.hk, s.hn, counters, s.visited, s.closed
-        )
+        state = lattice.SearchState(tree.q, tree.parent, tree.vg, tree.near, s.hk, s.hn, counters)
         event, node, best = lattice.best_first(
-            state, s.q0, s.params, best, 1, problem.checker.kernel, s.pot.kernel, info
+            state, s.visited, s.closed, s.q0, s.params, best, 1, problem.checker.kernel, s.pot.kernel, info
         )
         assert event == lattice.EV_BUDGET and node == -1
         return list(range(n0, tree.n)), best

@@ -5,7 +5,7 @@ it is checked for a free swept footprint (:func:`omplgrasp.motion.motion_free`,
 the test OMPL's motion validator makes too) and the control-point potential
 of the end is computed.  The kernels take their data as named tuples:
 :class:`SearchParams` (the search's settings), :class:`SearchState` (the tree,
-the frontier heap, the counters and the visited sets),
+the frontier heap and the counters),
 :class:`omplgrasp.grasp.StabilityTest` (the gripper, the grid and the grasp
 test) and :class:`omplgrasp.potential.ControlField` (the potential).
 """
@@ -55,7 +55,12 @@ class SearchParams(NamedTuple):
 
 
 class SearchState(NamedTuple):
-    """The arrays the compiled loop works in (the caller owns and grows them)."""
+    """The arrays the compiled loop works in (the caller owns and grows them).
+
+    Arrays only: numba types a tuple of arrays from a cached fingerprint on
+    each call, but a tuple holding a typed dict in Python (about 0.3 ms a call);
+    the sets of lattice keys go beside it.
+    """
 
     #: the tree: configuration, parent, potential and border distance of each node
     q: np.ndarray
@@ -67,9 +72,6 @@ class SearchState(NamedTuple):
     heap_nodes: np.ndarray
     #: the ``C_*`` counters
     counters: np.ndarray
-    #: lattice keys of the configurations reached, and of the grasps closed
-    visited: object
-    closed: object
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -243,7 +245,7 @@ def _add_node(st, q, parent, vg, near):
 
 
 @numba.njit(cache=True, nogil=True)
-def _try_grasp(st, node, q0, par, test, cf, closedq, info):
+def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     """Close the fingers at ``node``; the new tree node of a stable grasp not
     closed before and reached by a free motion, else -1."""
     q = st.q[node]
@@ -256,9 +258,9 @@ def _try_grasp(st, node, q0, par, test, cf, closedq, info):
     if code != 0 and code != _GRASP_NO_OVERLAP:
         return -1
     key = _key(closedq, q0, par)
-    if key in st.closed:
+    if key in closed:
         return -1
-    st.closed[key] = True
+    closed[key] = True
     counters[C_CONTACTS] += 1
     if code != 0:
         counters[C_UNSTABLE] += 1
@@ -273,7 +275,7 @@ def _try_grasp(st, node, q0, par, test, cf, closedq, info):
 
 
 @numba.njit(cache=True, nogil=True)
-def _random_walk(st, node, q0, par, test, cf):
+def _random_walk(st, visited, node, q0, par, test, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
     coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, False)
@@ -292,14 +294,17 @@ def _random_walk(st, node, q0, par, test, cf):
                 if pick == 0:
                     break
                 pick -= 1
-        st.visited[keys[k]] = True
+        visited[keys[k]] = True
         end = _add_node(st, nbrs[k], end, vg[k], near[k])
     return end
 
 
 @numba.njit(cache=True, nogil=True)
-def best_first(st, q0, par, best, budget, test, cf, info):
+def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
     """Best-first expansion until an event; returns ``(event, node, best)``.
+
+    ``visited`` and ``closed`` are the lattice keys (typed dicts) of the
+    configurations reached and of the grasps closed.
 
     Pops the cheapest frontier node; if its inner faces are within the close
     distance of the border, closes the fingers there (recentering): a stable
@@ -321,15 +326,15 @@ def best_first(st, q0, par, best, budget, test, cf, info):
             return EV_FULL, -1, best
         node, counters[C_HEAP] = _heap_pop(hk, hn, counters[C_HEAP])
         if st.near[node] <= par.close_distance:
-            g = _try_grasp(st, node, q0, par, test, cf, closedq, info)
+            g = _try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
             if g >= 0:
                 return EV_GRASP, g, best
         stp = steps(st.near[node], par)
         nbrs, ok, vg, near, keys = _expand_counted(st, st.q[node], stp, par, q0, test, cf)
         for k in range(8):
-            if not ok[k] or keys[k] in st.visited:
+            if not ok[k] or keys[k] in visited:
                 continue
-            st.visited[keys[k]] = True
+            visited[keys[k]] = True
             c = _add_node(st, nbrs[k], node, vg[k], near[k])
             counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
         if counters[C_HEAP] > 0 and hk[0] < best:
@@ -341,6 +346,6 @@ def best_first(st, q0, par, best, budget, test, cf, info):
             if counters[C_SINCE] >= par.stall_expansions and counters[C_NODES] + 9 * walk + 9 < st.q.shape[0]:
                 # best-first stalls in a local minimum: a random walk, then best-first from its end
                 counters[C_MINIMA] += 1
-                end = _random_walk(st, node, q0, par, test, cf)
+                end = _random_walk(st, visited, node, q0, par, test, cf)
                 best = push_restart(hk, hn, counters, st.vg[end], end, span)
     return EV_BUDGET, -1, best

@@ -806,11 +806,18 @@ class _Search(BestGraspPhase):
         """One batch of the compiled best-first loop: ``(event, node)``."""
         self.reserve()
         t = self.tree
-        state = lattice.SearchState(
-            t.q, t.parent, t.vg, t.near, self.hk, self.hn, t.counters, self.visited, self.closed
-        )
+        state = lattice.SearchState(t.q, t.parent, t.vg, t.near, self.hk, self.hn, t.counters)
         event, node, self.best = lattice.best_first(
-            state, self.q0, self.params, self.best, BATCH, self.checker.kernel, self.pot.kernel, self.info
+            state,
+            self.visited,
+            self.closed,
+            self.q0,
+            self.params,
+            self.best,
+            BATCH,
+            self.checker.kernel,
+            self.pot.kernel,
+            self.info,
         )
         return event, node
 
