@@ -100,10 +100,11 @@ class GridCollider:
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
         t = self._t
         finite = np.isfinite(qs).all(axis=1)
+        probes = self.gripper.probes
         if finite.all():
-            return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early)
+            return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early, probes)
         out = np.full(len(qs), np.int8(Footprint.OUT_OF_BOUNDS))
-        out[finite] = raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs[finite], self.grid, early)
+        out[finite] = raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs[finite], self.grid, early, probes)
         return out
 
     def is_free(self, q: Configuration) -> bool:

@@ -104,6 +104,31 @@ class Templates(NamedTuple):
         return out
 
 
+#: Probes of each convex part of the footprint (:attr:`Gripper.probes`).
+PROBES_PER_PART = 6
+
+
+def _deep_points(part: Polygon) -> list[tuple[float, float]]:
+    """Up to :data:`PROBES_PER_PART` points at least ``raster.PROBE_CLEARANCE``
+    inside a polygon, spread over it."""
+    x0, y0, x1, y1 = part.bounds
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 0.25, 0.25), np.arange(y0, y1 + 0.25, 0.25))
+    pts = shapely.points(xs.ravel(), ys.ravel())
+    # a margin over the clearance keeps rounding off the boundary
+    depth = np.where(shapely.contains(part, pts), shapely.distance(part.exterior, pts), 0.0)
+    ok = depth >= raster.PROBE_CLEARANCE + 1e-6
+    cand = np.column_stack([xs.ravel(), ys.ravel()])[ok]
+    if len(cand) == 0:
+        return []
+    chosen = [int(np.argmax(depth[ok]))]
+    gap = np.hypot(*(cand - cand[chosen[0]]).T)
+    while len(chosen) < PROBES_PER_PART and gap.max() > 0:
+        k = int(np.argmax(gap))
+        chosen.append(k)
+        gap = np.minimum(gap, np.hypot(*(cand - cand[k]).T))
+    return [(float(cand[k, 0]), float(cand[k, 1])) for k in chosen]
+
+
 def _convex_parts(poly: Polygon) -> list[Polygon]:
     if poly.equals(poly.convex_hull):
         return [poly]
@@ -407,6 +432,31 @@ class Gripper:
             :meth:`control_points` rounded to the nearest cell ``(x, y)``.
         """
         return np.floor(self.control_points(q) + 0.5).astype(np.int64)
+
+    @property
+    def probes(self) -> np.ndarray:
+        """Points deep inside the footprint, as a (3, K) array of ``(u0, sg, v)``.
+
+        Up to :data:`PROBES_PER_PART` points of each convex part, each at least
+        :data:`omplgrasp.raster.PROBE_CLEARANCE` inside it and spread along it
+        (the point deepest inside first, then each farthest from those taken).
+        The footprint tests of a batch look at their cells first
+        (:func:`omplgrasp.raster.probe_code`).  None (K = 0) for parts too thin.
+        """
+
+        def make():
+            t = self.templates
+            out = []
+            for p in range(len(t.nv)):
+                n = int(t.nv[p])
+                sg = t.sg[p, :n]
+                if not np.all(sg == sg[0]):
+                    continue  # a part that changes shape with the opening
+                for u0, v in _deep_points(Polygon(np.column_stack([t.u0[p, :n], t.v[p, :n]]))):
+                    out.append((u0, float(sg[0]), v))
+            return np.ascontiguousarray(np.array(out, float).reshape(-1, 3).T)
+
+        return self._memo("probes", make)
 
     @property
     def radius(self) -> float:

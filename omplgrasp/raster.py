@@ -275,11 +275,55 @@ def swept_code(U0, SG, V, NV, qa, qb, grid, s):
     return FREE
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def probe_code(probes, x, y, theta, d, grid):
+    """The first occupied or off-grid cell under a probe of the footprint.
+
+    ``probes`` (3, K) are points ``(u0, sg, v)`` of the footprint (``u = u0 +
+    sg * d / 2``) at least :data:`PROBE_CLEARANCE` inside it: the cell nearest
+    each is then a footprint cell, so a hit there is a hit of the footprint.
+    Returns FREE when no probe's cell is occupied (which proves nothing).
+    """
+    tpre, opre = grid[0], grid[1]
+    h = tpre.shape[0]
+    w = tpre.shape[1] - 1
+    c = math.cos(theta)
+    s = math.sin(theta)
+    half = 0.5 * d
+    for k in range(probes.shape[1]):
+        u = probes[0, k] + probes[1, k] * half
+        v = probes[2, k]
+        col = int(math.floor(x + u * c - v * s + 0.5))
+        row = int(math.floor(y + u * s + v * c + 0.5))
+        if row < 0 or row >= h or col < 0 or col >= w:
+            return OUT_OF_BOUNDS
+        if opre[row, col + 1] - opre[row, col] > 0:
+            return HITS_OBSTACLE
+        if tpre[row, col + 1] - tpre[row, col] > 0:
+            return HITS_TARGET
+    return FREE
+
+
+#: How far inside the footprint a probe lies (cells): more than the half
+#: diagonal of a cell, so the centre of the cell nearest it is inside too.
+PROBE_CLEARANCE = 0.75
+
+
 @numba.njit(cache=True, nogil=True)
-def footprint_codes(U0, SG, V, NV, Q, grid, early):
-    """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``."""
+def footprint_codes(U0, SG, V, NV, Q, grid, early, probes):
+    """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``.
+
+    With ``early`` the footprint's ``probes`` (:func:`probe_code`) are looked
+    at first: a pose of a lattice laid over the target mostly has a finger on
+    it, and one cell tells.
+    """
     out = np.empty(Q.shape[0], np.int8)
     for i in range(Q.shape[0]):
+        if early:
+            code = probe_code(probes, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], grid)
+            if code != FREE:
+                out[i] = code
+                continue
         out[i] = footprint_code(U0, SG, V, NV, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], grid, early)
     return out
 

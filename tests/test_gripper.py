@@ -124,3 +124,65 @@ def test_bad_gripper(kwargs, key):
     base.update(kwargs)
     with pytest.raises(GripperError, match=key):
         Gripper(**base)
+
+
+GRIPPERS = {
+    "default": lambda g: g,
+    "l_finger": lambda g: Gripper(
+        30, 5, 6, 0, 40, finger_polygon=((0, -15), (5, -15), (5, 10), (9, 10), (9, 15), (0, 15))
+    ),
+    "thin": lambda g: Gripper(20, 1.2, 0, 2, 30),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(GRIPPERS))
+def test_probes_lie_on_footprint_cells(gripper, rng, kind):
+    """Each probe's nearest cell is a footprint cell, at any pose and opening."""
+    g = GRIPPERS[kind](gripper)
+    probes = g.probes
+    assert probes.shape[0] == 3
+    if kind == "thin":
+        assert probes.shape[1] == 0  # fingers 1.2 cells thick: none fits; the palm's do
+    else:
+        assert probes.shape[1] >= 4
+    for _ in range(60):
+        q = (
+            rng.uniform(60, 80),
+            rng.uniform(60, 80),
+            rng.uniform(-3.2, 3.2),
+            rng.uniform(g.min_opening, g.max_opening),
+        )
+        cells = {tuple(c) for c in g.footprint_cells(q)}
+        x, y, theta, d = q
+        c, s = math.cos(theta), math.sin(theta)
+        for u0, sg, v in probes.T:
+            u = u0 + sg * d / 2
+            cell = (math.floor(x + u * c - v * s + 0.5), math.floor(y + u * s + v * c + 0.5))
+            assert cell in cells, (q, (u0, sg, v))
+
+
+@pytest.mark.parametrize("kind", sorted(GRIPPERS))
+def test_batch_codes_with_probes_tell_free_poses_as_the_full_test(gripper, rng, kind):
+    """The batch test looks at the probes first (early): it finds the same free
+    poses as the full footprint test, and a hit only where the full test hits."""
+    g = GRIPPERS[kind](gripper)
+    target = shapely.Point(110, 100).buffer(18)
+    obstacles = [
+        shapely.box(30, 30, 50, 45),
+        shapely.Point(160, 150).buffer(10),
+        shapely.box(120, 25, 124, 70),
+    ]
+    scene = Scene.from_polygons(target, obstacles, shape=(200, 220))
+    coll = GridCollider(scene, g)
+    qs = np.column_stack(
+        [
+            rng.uniform(0, 130, 1500),
+            rng.uniform(0, 120, 1500),
+            rng.uniform(-3.2, 3.2, 1500),
+            rng.uniform(0, 45, 1500),
+        ]
+    )
+    early = coll.codes(qs, early=True)
+    full = coll.codes(qs, early=False)
+    np.testing.assert_array_equal(early == 0, full == 0)
+    assert (full == 0).sum() > 100 and (full != 0).sum() > 500
