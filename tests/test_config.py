@@ -12,7 +12,23 @@ import numpy as np
 import pytest
 from support import GRIPPER, write_yaml
 
-from omplgrasp.config import Config, apply_override, load_config, parse_config
+from omplgrasp.config import (
+    CameraConfig,
+    Config,
+    FieldsConfig,
+    GripperConfig,
+    OutputConfig,
+    PlannerConfig,
+    QualityConfig,
+    SceneConfig,
+    TranslationConfig,
+    apply_override,
+    load_config,
+    parse_config,
+    schema,
+)
+from omplgrasp.config.doc import HEAD, keys_table
+from omplgrasp.config.keys import Section
 from omplgrasp.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -554,3 +570,91 @@ def test_config_is_frozen():
     other = cfg.with_planner("rrtstar", time_limit=2.0)
     assert (other.planner.name, other.planner.time_limit) == ("rrtstar", 2.0)
     assert (cfg.planner.name, cfg.planner.time_limit) == ("potential_bfs", 1.0)
+
+
+# -- the declarations: one per key, the README's table made of them --------------------------
+def _keys(section: Section, prefix: str | None = None):
+    """``(dotted name, key)`` of every key of ``section``, those of its nested sections too."""
+    prefix = f"{section.name}." if prefix is None else prefix
+    for key in section.keys:
+        if isinstance(key.read, Section):
+            yield from _keys(key.read, f"{prefix}{key.name}.")
+        else:
+            yield f"{prefix}{key.name}", key
+
+
+def test_every_key_has_help_or_shares_the_row_before():
+    declared = [pair for section in schema.SECTIONS.values() for pair in _keys(section)]
+    declared += [("units", schema.UNITS), ("start", schema.START)]
+    assert len(declared) > 50
+    for name, key in declared:
+        if key.with_previous:
+            assert not key.help, f"{name} shares the row before: its help would not be shown"
+        else:
+            assert key.help.strip(), f"{name} has no help"
+
+
+@pytest.mark.parametrize(
+    ("section", "cls"),
+    [
+        (schema.SCENE, SceneConfig),
+        (schema.GRIPPER, GripperConfig),
+        (schema.FIELDS, FieldsConfig),
+        (schema.PLANNER, PlannerConfig),
+        (schema.OUTPUT, OutputConfig),
+        (schema.QUALITY, QualityConfig),
+        (schema.CAMERA, CameraConfig),
+        (schema.APPROACH, TranslationConfig),
+        (schema.RETREAT, TranslationConfig),
+    ],
+    ids=lambda v: getattr(v, "name", getattr(v, "__name__", "")),
+)
+def test_every_field_of_a_section_is_one_declared_key(section, cls):
+    def filled(s: Section) -> list[str]:
+        return [n for k in s.keys for n in (filled(k.read) if k.merge else [k.into])]
+
+    names = filled(section)
+    assert len(names) == len(set(names)), "a field filled by two keys"
+    assert sorted(names) == sorted(f.name for f in dataclasses.fields(cls))
+    assert sorted(section.allowed or [k.name for k in section.keys]) == sorted(k.name for k in section.keys)
+
+
+def test_readme_table_of_keys_is_made_from_the_declarations():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    table = keys_table()
+    assert table.startswith("\n".join(HEAD))
+    assert table in readme, "regenerate README's table with omplgrasp.config.doc.keys_table()"
+    for section in schema.SECTIONS.values():
+        for name, _ in _keys(section):
+            assert f"`{name}`" in table
+
+
+def test_problems_come_in_the_declared_order_or_in_the_given_one():
+    raw = merged({"gripper": {**GRIPPER, "friction": -1, "bogus": 1, "finger_length": -1}})
+    with pytest.raises(ConfigError) as info:
+        parse_config(raw)
+    assert [line.split(":")[0] for line in info.value.problems] == [
+        "gripper.bogus",
+        "gripper.finger_length",
+        "gripper.friction",
+    ]
+    raw = merged({"quality": {"samples": -1, "zz": 1, "rank": "x", "noise": {"theta": 9, "xy": -1}}})
+    with pytest.raises(ConfigError) as info:
+        parse_config(raw)
+    assert [line.split(":")[0] for line in info.value.problems] == [
+        "quality.samples",
+        "quality.zz",
+        "quality.rank",
+        "quality.noise.theta",
+        "quality.noise.xy",
+    ]
+
+
+def test_yaml_limits_set_on_the_package_apply(monkeypatch):
+    import omplgrasp.config as config_package
+    from omplgrasp.config import YamlRefused, safe_load
+
+    assert safe_load("[1, 2, 3, 4, 5]") == [1, 2, 3, 4, 5]
+    monkeypatch.setattr(config_package, "MAX_YAML_NODES", 3)
+    with pytest.raises(YamlRefused, match="more than 3 values"):
+        safe_load("[1, 2, 3, 4, 5]")
