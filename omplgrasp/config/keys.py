@@ -184,7 +184,6 @@ class Key:
     none_absent: bool = False
     merge: bool = False
     with_previous: bool = False
-    heading: bool = False
 
     @property
     def into(self) -> str:

@@ -296,11 +296,10 @@ UNITS = Key(
 )
 START = Key(
     "start",
-    lambda p, key, value, ctx: value,
+    lambda p, key, value, ctx: value,  # read by build_start: it needs the gripper
     "`[x, y, theta, d]`, collision-free and on the grid; or `auto` (the free start nearest the image "
     "border, fully open) or `{near: [x, y, theta]}` (the free start nearest that home pose), both among "
     "the poses of a lattice whose centre free space connects to the target; the result's `start` says which",
-    heading=True,
 )
 
 
