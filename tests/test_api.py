@@ -53,6 +53,7 @@ MODULES = (
 NUMPYDOC_MODULES = (
     *MODULES,
     "collision",
+    "contact",
     "potential",
     "feasibility",
     "errors",

@@ -209,7 +209,7 @@ def _reference_extremes(checker, q):
 def test_row_runs_give_the_first_and_last_set_cell_of_each_row():
     import numpy as np
 
-    from omplgrasp.grasp import row_runs
+    from omplgrasp.contact import row_runs
 
     rng = np.random.default_rng(3)
     mask = rng.random((7, 40)) < 0.15
@@ -230,7 +230,7 @@ def test_closing_agrees_with_a_scan_of_every_gap_cell(gripper, seed):
     a scan of every gap cell (the extremes decide where the fingers stop)."""
     import numpy as np
 
-    from omplgrasp.grasp import _close
+    from omplgrasp.contact import _close
 
     rng = np.random.default_rng(seed)
     h, w = 90, 110

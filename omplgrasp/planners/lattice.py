@@ -18,9 +18,9 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from ..grasp import _NOV as _GRASP_NO_OVERLAP
-from ..grasp import _close as _grasp_close
-from ..grasp import _evaluate as _grasp_eval
+from ..contact import _NOV as _GRASP_NO_OVERLAP
+from ..contact import _close as _grasp_close
+from ..contact import _evaluate as _grasp_eval
 from ..motion import motion_free, wrap
 from ..potential import _potential
 
