@@ -373,11 +373,12 @@ def cmd_plan_all(args) -> int:
 
 
 def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
-    """The PNG file of a result over its scene."""
+    """The PNG file of a result over its scene (the plan's own, when ``result`` keeps its model)."""
     from .problem import build_gripper, build_scene
     from .render import render_result
 
-    scene = build_scene(cfg)
+    model = getattr(result, "model", None)
+    scene = model.scene if model is not None else build_scene(cfg)
     shape = (doc.get("scene") or {}).get("shape")
     if shape is not None and shape != list(scene.shape):
         from .errors import ConfigError
@@ -386,7 +387,7 @@ def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
             f"render: the result's grid (scene.shape {shape!r}) is not the config's "
             f"{list(scene.shape)}; pass the config the result came from (--config)"
         )
-    gripper = build_gripper(cfg)
+    gripper = model.gripper if model is not None else build_gripper(cfg)
     tree_xy = None
     if tree and result is not None and getattr(result, "tree", None) is not None:
         tree_xy = result.tree[:, :2]

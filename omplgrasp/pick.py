@@ -25,12 +25,13 @@ must be planned again.  Hence:
    is picked, or when every object left was planned from the current start
    without a grasp.
 
-With the paper's planner each plan stops at its first stable grasp
-(``first_grasp_only``) and turns to the grasp lattice over the whole target
-after :data:`PICK_JOIN_AFTER` expansions without one (``join_after``), unless
-the config sets them: one good grasp per object is the job, and on objects
-whose contacts keep failing the stability test (round, frictionless) the
-lattice gives it sooner.  Every plan keeps ``planner.time_limit``.
+Each plan takes the planner's ``first_grasp_params``
+(:class:`omplgrasp.planners.GraspPlanner`) unless the config sets them: the
+paper's planner stops at its first stable grasp (``first_grasp_only``) and
+turns to the grasp lattice over the whole target after 3000 expansions
+without one (``join_after``): one good grasp per object is the job, and on
+objects whose contacts keep failing the stability test (round,
+frictionless) the lattice gives it sooner.  Every plan keeps ``planner.time_limit``.
 """
 
 from __future__ import annotations
@@ -58,10 +59,6 @@ from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
 __all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
-
-#: ``join_after`` of the paper's planner in :func:`plan_all` (its default is 20000):
-#: eight frictionless coins took 16.2 s with 20000 and 6.6 s with 3000, the same 7 picked.
-PICK_JOIN_AFTER = 3000
 
 SCHEMA = "omplgrasp.pick/1"
 
@@ -280,12 +277,13 @@ def plan_all(
     >>> picks = plan_all("configs/paper_fig3_far.yaml")  # doctest: +SKIP
     >>> [(e.order, e.label) for e in picks.picks]  # doctest: +SKIP
     """
+    from .planners import pipeline_class
     from .warmup import warmup
 
     cfg = as_config(cfg)
-    if cfg.planner.name == "potential_bfs":
-        params = {"first_grasp_only": True, "join_after": PICK_JOIN_AFTER, **cfg.planner.params}
-        cfg = cfg.with_planner(cfg.planner.name, params=params)
+    first = pipeline_class(cfg.planner.name).first_grasp_params
+    if first:
+        cfg = cfg.with_planner(cfg.planner.name, params={**first, **cfg.planner.params})
     with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
@@ -369,6 +367,7 @@ class _Picking:
         """A plan of object ``k`` from the current start among the objects left."""
         obj = self.objects[k]
         res = plan(_object_config(self.cfg, self.objects, k, self.left, self.start), progress=log.debug)
+        res.model = None  # every plan is kept: not its grids and fields
         self.planned_at[k] = self.picked
         found = f", best focus distance {res.grasps[0].focus_distance:g} cells" if res.grasps else ""
         self.say(f"object {obj.label} ({obj.source}): {res.status}{found} ({res.stats['time_s']:.2f} s)")

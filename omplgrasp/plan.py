@@ -36,15 +36,16 @@ from ompl import base as ob
 from . import __version__
 from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
 from .candidates import focus_distance
-from .config import CONVERGE, MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
+from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
 from .errors import ConfigError
 from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
 from .grasp import GraspCheck
+from .model import GraspModel
 from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .ompl.space import motion_distances
-from .planners import PotentialBestFirst, TwoPhasePlanner, make_pipeline
+from .planners import GraspPlanner, grasp_planner, make_pipeline, pipeline_class
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 
@@ -201,6 +202,8 @@ class PlanResult:
     tree: np.ndarray | None = field(default=None, repr=False)
     #: the frame of the grasps' poses (``camera.frame``)
     frame: str = "image"
+    #: the problem's model (scene, gripper, fields, ...), for pictures (not in the JSON)
+    model: GraspModel | None = field(default=None, repr=False, compare=False)
 
     def __setattr__(self, name, value):
         if name == "status":
@@ -352,6 +355,7 @@ def run_problem(
         gripper=problem.gripper.as_dict(),
         start=problem.start,
         frame=cfg.camera.frame,
+        model=problem.model,
     )
     res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
@@ -362,7 +366,7 @@ def run_problem(
     else:
         ptc = ob.PlannerTerminationCondition(termination)
     # the two-phase pipeline's "too wide" test covers the lattice its enumeration would
-    two_phase = cfg.planner.name != "potential_bfs"
+    two_phase = pipeline_class(cfg.planner.name).two_phase
     found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
     if found is not None:
         res.status, res.reason = found.status, found.reason
@@ -370,7 +374,7 @@ def run_problem(
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
         return res
-    planner = configured_planner(cfg, problem.si)
+    planner = _as_grasp_planner(configured_planner(cfg, problem.si))
     problem.ss.setPlanner(planner)
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
@@ -393,7 +397,7 @@ def run_problem(
     ):
         if key in st:
             res.stats[key] = st[key]
-    if isinstance(planner, PotentialBestFirst):
+    if planner.has_search_tree:
         res.tree = planner.search_tree()[0]
     _collect(problem, planner, status, res, cfg)
     res.stats["time_s"] = time.perf_counter() - t0
@@ -414,19 +418,15 @@ def configured_planner(
 
     ``name`` (default ``planner.name``) may be another planner for the same
     problem (a benchmark's): it gets ``planner.params`` only if it is the
-    config's planner; the paper's planner always follows ``planner.stop``.
+    config's planner; a grasp planner always follows ``planner.stop`` as its
+    ``configured_params`` says (the paper's planner does).
     ``seed`` (default ``planner.seed``) seeds the paper's random walks and the
     samplers of the antipodal pipeline.
     """
     name = cfg.planner.name if name is None else name
     seed = cfg.planner.seed if seed is None else seed
     params = dict(cfg.planner.params) if name == cfg.planner.name else {}
-    if name == "potential_bfs":
-        params.setdefault("seed", seed)
-        if cfg.planner.stop == "first":
-            params.setdefault("first_grasp_only", True)
-        elif cfg.planner.stop == "converged":
-            params.setdefault("converge", CONVERGE)
+    params = pipeline_class(name).configured_params(params, stop=cfg.planner.stop, seed=seed)
     return make_pipeline(
         name,
         si,
@@ -438,7 +438,20 @@ def configured_planner(
     )
 
 
-def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Config) -> None:
+def _as_grasp_planner(planner) -> GraspPlanner:
+    """``planner`` as a :class:`~omplgrasp.planners.GraspPlanner`; a :class:`PlanningError` otherwise."""
+    found = grasp_planner(planner)
+    if found is None:
+        from .errors import PlanningError
+
+        raise PlanningError(
+            f"plan: {type(planner).__name__} is not a grasp planner; "
+            "subclass omplgrasp.planners.GraspPlanner and register it with register_planner"
+        )
+    return found
+
+
+def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResult, cfg: Config) -> None:
     """Re-check the planner's grasps, measure and rank them, verify the path; fill the result.
 
     ``grasps`` are ordered by ``quality.rank`` and ``grasps[0]`` is the end
@@ -449,19 +462,20 @@ def _collect(problem: GraspProblem, planner, status, res: PlanResult, cfg: Confi
     has null ``pre_grasp`` records and comes first only when no grasp has one.
     """
     q = cfg.quality
+    grid = problem.model
     model = QualityModel(
-        problem.checker,
+        grid.checker,
         noise_xy=q.noise_xy,
         noise_theta=q.noise_theta,
         samples=q.samples,
         seed=cfg.planner.seed,
     )
-    frame = RobotFrame.of(cfg.camera, problem.scene.resolution_m)
+    frame = RobotFrame.of(cfg.camera, grid.scene.resolution_m)
     res.frame = frame.frame
     pairs = []
     for g in planner.grasps():
-        check = problem.checker.check(g.q)
-        if check.stable and problem.collider.is_free(g.q):
+        check = grid.checker.check(g.q)
+        if check.stable and grid.collider.is_free(g.q):
             ap = pre_grasp(problem, frame, g.q, cfg.approach.desired_distance, cfg.approach.min_distance)
             pairs.append((_grasp(problem, check, model.measure(check), frame, ap, cfg), g))
     if not pairs:
@@ -504,18 +518,18 @@ def rank_key(grasp: Grasp, rank: str) -> tuple:
     return (-(value or 0.0), grasp.focus_distance)
 
 
-def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp, found) -> np.ndarray | None:
+def _path_to(
+    problem: GraspProblem, planner: GraspPlanner, solution: np.ndarray, grasp: Grasp, found
+) -> np.ndarray | None:
     """A verified path from the start to ``grasp`` that ends with its straight
     approach and the closing, or None."""
     paths = []
     if len(solution) and same_q(solution[-1], grasp.q):
         paths.append(solution)
-    tree = isinstance(planner, PotentialBestFirst) and found.node >= 0
-    if tree:
-        path = planner.path_to(found.node)
-        if planner.params().get("shortcut", True):
-            path = planner.shortcut_path(path)
-        paths.append(path)
+    own = planner.grasp_path(found)
+    tree = own is not None and planner.has_search_tree
+    if own is not None:
+        paths.append(own)
     for path in paths:
         if grasp.approach is None:
             routed = path
@@ -532,18 +546,19 @@ def _path_to(problem: GraspProblem, planner, solution: np.ndarray, grasp: Grasp,
 TREE_YAW_WEIGHT = 10.0
 
 
-def _tree_paths_near(planner, q, k: int = 8) -> Iterator[np.ndarray]:
-    """The tree paths of the paper's planner to its ``k`` nodes nearest ``q``, made as they are asked for."""
+def _tree_paths_near(planner: GraspPlanner, q, k: int = 8) -> Iterator[np.ndarray]:
+    """The tree paths of a planner with a search tree to its ``k`` nodes nearest ``q``,
+    made as they are asked for."""
     states, _ = planner.search_tree()
     for i in np.argsort(motion_distances(states, q, TREE_YAW_WEIGHT))[:k]:
         yield planner.path_to(int(i))
 
 
-def _no_grasp(planner, kind) -> tuple[str, Reason, str]:
+def _no_grasp(planner: GraspPlanner, kind) -> tuple[str, Reason, str]:
     """``(status, reason code, reason)`` of a solve without a re-checked stable grasp.
 
     A planner's ``INFEASIBLE`` is the end of its finite lattice or of its
-    samples (``exhausted``), never a proof.
+    samples (``exhausted``, its ``exhausted_code``), never a proof.
     """
     if kind == ob.PlannerStatus.INVALID_START:
         return "invalid_start", Reason.INVALID_START, "the planner found no valid start state"
@@ -555,32 +570,8 @@ def _no_grasp(planner, kind) -> tuple[str, Reason, str]:
             f"no stable grasp: the planner's {n} grasp(s) failed the re-check",
         )
     exhausted = kind == ob.PlannerStatus.INFEASIBLE
-    if isinstance(planner, TwoPhasePlanner):
-        done = Reason.SAMPLES_EXHAUSTED if planner.generator.sampled else Reason.LATTICE_EXHAUSTED
-        code = done if exhausted else Reason.TIME_LIMIT
-        return ("exhausted" if exhausted else "timeout"), code, planner.reason() or "no stable grasp"
-    if exhausted and planner.reason():
-        return "exhausted", Reason.LATTICE_EXHAUSTED, planner.reason()
-    st, par = planner.stats(), planner.params()
-    if not exhausted:
-        expansions = st.get("expansions", 0)
-        return (
-            "timeout",
-            Reason.TIME_LIMIT,
-            f"no stable grasp within the time limit ({expansions} expansions)",
-        )
-    steps = (
-        f"x, y steps {par['coarse_step']:g} far from the target and {par['fine_step']:g} near it, then "
-        f"{par['fine_step']:g} everywhere; rotation steps {par['coarse_theta_step']:.3g} and "
-        f"{par['theta_step']:.3g} rad; opening step {par['d_step']:g}; lengths in cells; "
-        f"{st.get('expansions', 0)} expansions"
-    )
-    return (
-        "exhausted",
-        Reason.LATTICE_EXHAUSTED,
-        f"the search exhausted the configurations reachable on its lattice without a stable grasp ({steps}); "
-        "this does not prove that none exists",
-    )
+    code = Reason(planner.exhausted_code) if exhausted else Reason.TIME_LIMIT
+    return ("exhausted" if exhausted else "timeout"), code, planner.failure_reason(exhausted)
 
 
 def _remaining(cfg: Config, t0: float) -> float:

@@ -27,6 +27,7 @@ from .fields import border_field, focus_field
 from .frames import RobotFrame
 from .grasp import GraspChecker
 from .gripper import Gripper
+from .model import GraspModel
 from .ompl.goal import StableGraspGoal, pregrasp_goal, reached_pregrasp
 from .ompl.objective import PotentialObjective
 from .ompl.space import GraspSpace, motion_distances
@@ -159,8 +160,11 @@ class GraspProblem:
 
     Attributes
     ----------
+    model : GraspModel
+        The grid model, built once here and attached to the validity
+        checker, the objective and the goal (:func:`omplgrasp.model.model_of`).
     scene, gripper, fields, potential, collider, checker
-        The grid model.
+        The model's parts.
     grasp_space : GraspSpace
         The OMPL space and its converters; ``space`` is the ``ob`` space.
     si, ss
@@ -190,31 +194,28 @@ class GraspProblem:
         graspable_contour: bool = True,
         stop: Callable[[], bool] | None = None,
     ) -> None:
-        self.scene = scene
-        self.gripper = gripper
-        self.collider = GridCollider(scene, gripper)
-        self.checker = GraspChecker(
-            scene, gripper, min_overlap=min_overlap, friction=friction, collider=self.collider
+        collider = GridCollider(scene, gripper)
+        checker = GraspChecker(scene, gripper, min_overlap=min_overlap, friction=friction, collider=collider)
+        fields = fields or Fields.compute(scene, connectivity, checker if graspable_contour else None, stop)
+        potential = Potential(
+            gripper, fields.border, fields.focus, alpha=alpha, beta=beta, target=scene.target
         )
-        self.fields = fields or Fields.compute(
-            scene, connectivity, self.checker if graspable_contour else None, stop
-        )
-        self.potential = Potential(
-            gripper, self.fields.border, self.fields.focus, alpha=alpha, beta=beta, target=scene.target
-        )
+        #: the grid model: built here once, attached to the OMPL objects below
+        self.model = GraspModel(scene, gripper, collider, checker, fields, potential)
         self.grasp_space = GraspSpace(scene.shape, gripper)
         self.space = self.grasp_space.space
         self.ss = og.SimpleSetup(self.space)
         self.si = self.ss.getSpaceInformation()
-        self.validity = GridValidityChecker(self.si, self.collider)
+        model = self.model
+        self.validity = GridValidityChecker(self.si, model.collider, model=model)
         self.si.setStateValidityChecker(self.validity)
         # Motions are free when their swept footprint is (exact on the grid);
         # OMPL's own subdivisions move the footprint by at most a cell.
-        self.motion_validator = GridMotionValidator(self.si, self.collider)
+        self.motion_validator = GridMotionValidator(self.si, model.collider)
         self.si.setMotionValidator(self.motion_validator)
         self.grasp_space.set_validity_resolution(self.si, 1.0)
-        self.objective = PotentialObjective(self.si, self.grasp_space, self.potential)
-        self.goal = StableGraspGoal(self.si, self.checker, self.potential)
+        self.objective = PotentialObjective(self.si, self.grasp_space, model.potential, model=model)
+        self.goal = StableGraspGoal(self.si, model.checker, model.potential, model=model)
         self.ss.setOptimizationObjective(self.objective)
         self.ss.setGoal(self.goal)
         self.start = None
@@ -224,6 +225,36 @@ class GraspProblem:
         self.approach = TranslationConfig()
         self._pregrasps: list[tuple[tuple[float, float, float, float], Approach]] = []
         self.si.setup()
+
+    @property
+    def scene(self) -> Scene:
+        """The scene (:attr:`model`)."""
+        return self.model.scene
+
+    @property
+    def gripper(self) -> Gripper:
+        """The gripper (:attr:`model`)."""
+        return self.model.gripper
+
+    @property
+    def collider(self) -> GridCollider:
+        """The footprint against the grid (:attr:`model`)."""
+        return self.model.collider
+
+    @property
+    def checker(self) -> GraspChecker:
+        """The stability test with the configured settings (:attr:`model`)."""
+        return self.model.checker
+
+    @property
+    def fields(self) -> Fields:
+        """The border and focus fields (:attr:`model`)."""
+        return self.model.fields
+
+    @property
+    def potential(self) -> Potential:
+        """The potential of the fields (:attr:`model`)."""
+        return self.model.potential
 
     def set_start(self, q: Sequence[float]) -> None:
         """Set the start; a :class:`PlanningError` if it is not a valid configuration."""
@@ -352,8 +383,8 @@ def build_problem(
 ) -> GraspProblem:
     """The problem of a config: scene, gripper, fields and the OMPL setup.
 
-    ``graspable_contour`` (default: when the config's planner is the paper's,
-    the one that descends the border field) narrows the border field of a
+    ``graspable_contour`` (default: when the config's planner descends the
+    border field, as the paper's does: its ``needs_graspable_contour``) narrows the border field of a
     non-convex target to the contour parts a stable grasp touches; the
     two-phase pipelines do not descend it and need not pay for it.  ``stop``
     (say, the time limit) cuts that lattice short: the whole contour attracts.
@@ -369,6 +400,8 @@ def build_problem(
 def _build_problem(
     cfg: Config, graspable_contour: bool | None, stop: Callable[[], bool] | None
 ) -> GraspProblem:
+    from .planners import pipeline_class
+
     scene = build_scene(cfg)
     horizon = RobotFrame.of(cfg.camera, scene.resolution_m).horizon_problem(scene.shape)
     if horizon is not None:
@@ -401,7 +434,7 @@ def _build_problem(
         beta=cfg.fields.beta,
         min_overlap=cfg.gripper.min_overlap,
         friction=cfg.gripper.friction,
-        graspable_contour=cfg.planner.name == "potential_bfs"
+        graspable_contour=pipeline_class(cfg.planner.name).needs_graspable_contour
         if graspable_contour is None
         else graspable_contour,
         stop=stop,

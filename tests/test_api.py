@@ -47,6 +47,7 @@ MODULES = (
     "pick",
     "quality",
     "motion",
+    "model",
 )
 
 #: Modules whose every public name is checked, numpydoc sections included.
@@ -76,20 +77,16 @@ KNOWN_GAPS: dict[str, str] = {
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.set_param": "annotation of value",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.setup": "docstring, return annotation",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.clear": "docstring, return annotation",
-    "omplgrasp.planners.potential_bfs.PotentialBestFirst.path_to": "docstring",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.solve": (
         "docstring, annotation of ptc, return annotation"
     ),
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.motion_free": (
         "docstring, annotation of q1, annotation of q2"
     ),
-    "omplgrasp.planners.potential_bfs.FoundGrasp.q": "docstring, return annotation",
     "omplgrasp.planners.two_phase.TwoPhasePlanner.__init__": (
         "annotation of si, annotation of make_inner, return annotation"
     ),
     "omplgrasp.planners.two_phase.TwoPhasePlanner.clear": "docstring, return annotation",
-    "omplgrasp.planners.two_phase.TwoPhasePlanner.grasps": "docstring",
-    "omplgrasp.planners.two_phase.TwoPhasePlanner.stats": "docstring",
     "omplgrasp.planners.two_phase.TwoPhasePlanner.solve": "docstring, annotation of ptc, return annotation",
 }
 

@@ -72,8 +72,9 @@ def units_of(suite: dict) -> list[dict]:
     pre-grasp goal (it finds its grasps), and an antipodal pipeline's approach
     is its OMPL planner's.
     """
-    from ..planners import PLANNERS
+    from ..planners import ompl_planner_names
 
+    ompl = ompl_planner_names()
     return [
         {
             "scene": scene["name"],
@@ -87,7 +88,7 @@ def units_of(suite: dict) -> list[dict]:
         for scene in suite["scenes"]
         for experiment in suite["experiments"]
         for planner in suite["planners"]
-        if experiment == "end_to_end" or (planner in PLANNERS and planner != "potential_bfs")
+        if experiment == "end_to_end" or planner in ompl
     ]
 
 
@@ -163,18 +164,14 @@ def grasp_history(planner: ob.Planner) -> list[tuple[float, int, float, float]]:
     """``(seconds since solve began, grasps found, best focus distance, its overlap)``
     after every change of a planner's grasps in its last solve.
 
-    The paper's planner records it as it searches (``progress()``); for a
-    planner without that record, such as the two-phase pipeline, it is made
-    from its grasps and their times.
+    A grasp planner's ``progress()``: the paper's planner records it as it
+    searches; for one without that record, such as the two-phase pipeline,
+    it is made from its grasps and their times.  Empty for a plain OMPL planner.
     """
-    if hasattr(planner, "progress"):
-        return list(planner.progress())
-    history, best = [], None
-    for i, g in enumerate(sorted(planner.grasps(), key=lambda g: g.time_s), 1):
-        if best is None or g.focus_distance < best.focus_distance:
-            best = g
-        history.append((g.time_s, i, best.focus_distance, float(best.check.overlap)))
-    return history
+    from ..planners import grasp_planner
+
+    gp = grasp_planner(planner)
+    return [] if gp is None else list(gp.progress())
 
 
 def progress_samples(
@@ -223,7 +220,7 @@ def unit_main(unit: dict) -> dict:
     from ompl import tools as ot
 
     from ..plan import configured_planner
-    from ..planners import PotentialBestFirst, make_planner
+    from ..planners import grasp_planner, make_planner, pipeline_class
     from ..problem import build_problem
     from ..warmup import warmup
 
@@ -233,7 +230,9 @@ def unit_main(unit: dict) -> dict:
     cfg = parse_config(raw)
     name, experiment = unit["planner"], unit["experiment"]
     end_to_end = experiment == "end_to_end"
-    problem = build_problem(cfg, graspable_contour=name == "potential_bfs" and end_to_end)
+    problem = build_problem(
+        cfg, graspable_contour=pipeline_class(name).needs_graspable_contour and end_to_end
+    )
     fields_s = problem.fields.time_s if end_to_end else 0.0
     ss = problem.ss if end_to_end else _approach_setup(problem, name)
     if ss is None:
@@ -259,11 +258,13 @@ def unit_main(unit: dict) -> dict:
 
     def pre(planner):
         checks[0] = problem.validity.checks
-        if isinstance(planner, PotentialBestFirst):
-            planner.reseed(seed_of_run())
+        gp = grasp_planner(planner)
+        if gp is not None:
+            gp.reseed(seed_of_run())
 
     def post(planner, run):
-        st = planner.stats() if end_to_end else {}  # an OMPL planner of the approach has none
+        gp = grasp_planner(planner)  # None: an OMPL planner of the approach
+        st = gp.stats() if gp is not None else {}
         clock = run_clock(fields_s, float(run.to_dict()["time REAL"]), st.get("first_grasp_s"))
         extra = {"validity_checks": problem.validity.checks - checks[0]}
         progress = None
@@ -276,13 +277,13 @@ def unit_main(unit: dict) -> dict:
                 grasp_stable=int(stable),
                 focus_distance=found[0].focus_distance if found else None,
             )
-            extra["validity_checks"] += int(st.get("validity_checks", 0)) if name == "potential_bfs" else 0
+            extra["validity_checks"] += int(st.get("validity_checks", 0)) if gp.counts_own_checks else 0
             extra.update(_best_grasp_quality(problem, cfg, check if stable else None, seed_of_run()))
             progress = progress_samples(
                 grasp_history(planner), fields_s, clock["time"], req.timeBetweenUpdates
             )
-        if hasattr(planner, "search_tree"):  # the wheel cannot call a Python getPlannerData
-            _, parents = planner.search_tree()
+        if gp is not None and gp.has_search_tree:  # the wheel cannot call a Python getPlannerData
+            _, parents = gp.search_tree()
             extra.update(graph_states=len(parents), graph_motions=int((parents >= 0).sum()))
         extra.update(clock)
         runs.append({"properties": extra, "progress": progress})

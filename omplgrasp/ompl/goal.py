@@ -17,6 +17,7 @@ import numpy as np
 from ompl import base as ob
 
 from ..grasp import GraspChecker
+from ..model import GraspModel
 from ..potential import Potential
 from .space import GraspSpace, wrap_angle
 
@@ -30,12 +31,17 @@ class StableGraspGoal(ob.GoalRegion):
     inner-face control points.  OMPL's own rule is ``distanceGoal < threshold``;
     with the threshold at 1/2 that means exactly "stable grasp", whichever of
     the two OMPL asks.
+
+    ``model`` is the problem's :class:`~omplgrasp.model.GraspModel`: its
+    ``checker`` is then this goal's ``checker``, the one stability test of
+    the problem (:func:`omplgrasp.problem.GraspProblem` builds it so).
     """
 
-    def __init__(self, si, checker: GraspChecker, potential: Potential):
+    def __init__(self, si, checker: GraspChecker, potential: Potential, *, model: GraspModel | None = None):
         super().__init__(si)
         self.setThreshold(0.5)
         self.checker = checker
+        self.model = model
         self._potential = potential
         self._border = None  # the border-only potential, built when OMPL first asks a distance
 

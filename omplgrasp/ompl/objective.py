@@ -11,6 +11,7 @@ import math
 
 from ompl import base as ob
 
+from ..model import GraspModel
 from ..potential import Potential
 from .space import GraspSpace, interpolate, motion_distance
 
@@ -27,12 +28,23 @@ class PotentialObjective(ob.OptimizationObjective):
     potential : Potential
     step : float
         Integration step (units of the space's distance, about cells of footprint travel).
+    model : GraspModel, optional
+        The problem's model (:func:`omplgrasp.model.model_of` finds it here too).
     """
 
-    def __init__(self, si, grasp_space: GraspSpace, potential: Potential, *, step: float = 1.0):
+    def __init__(
+        self,
+        si,
+        grasp_space: GraspSpace,
+        potential: Potential,
+        *,
+        step: float = 1.0,
+        model: GraspModel | None = None,
+    ):
         super().__init__(si)
         self.grasp_space = grasp_space
         self.potential = potential
+        self.model = model
         self.step = float(step)
 
     def stateCost(self, state):

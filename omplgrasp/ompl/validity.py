@@ -16,6 +16,7 @@ from shapely.geometry import Polygon
 from .. import motion
 from ..collision import GridCollider
 from ..gripper import Gripper
+from ..model import GraspModel
 from ..scene import Scene
 from .space import GraspSpace
 
@@ -26,12 +27,15 @@ class GridValidityChecker(ob.StateValidityChecker):
     """``isValid`` = the footprint covers no target/obstacle cell and stays on the grid.
 
     ``collider`` is public so that planners written for this package can test
-    whole batches of configurations in compiled code.
+    whole batches of configurations in compiled code; ``model`` is the
+    problem's :class:`~omplgrasp.model.GraspModel` (None when built without
+    one), which :func:`omplgrasp.model.model_of` finds from the space information.
     """
 
-    def __init__(self, si, collider: GridCollider):
+    def __init__(self, si, collider: GridCollider, *, model: GraspModel | None = None):
         super().__init__(si)
         self.collider = collider
+        self.model = model
         self.checks = 0
 
     def isValid(self, state) -> bool:

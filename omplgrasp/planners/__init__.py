@@ -37,8 +37,8 @@ from ompl import geometric as og
 
 from ..antipodal import DEFAULT_SAMPLES
 from ..errors import PlanningError
-from .potential_bfs import PARAMETERS as BFS_PARAMETERS
-from .potential_bfs import FoundGrasp, PotentialBestFirst
+from .base import FoundGrasp, GraspPlanner, grasp_planner
+from .potential_bfs import PotentialBestFirst
 from .two_phase import AntipodalCandidates, LatticeCandidates, TwoPhasePlanner
 
 __all__ = [
@@ -47,7 +47,10 @@ __all__ = [
     "PlannerInfo",
     "make_planner",
     "make_pipeline",
+    "ompl_planner_names",
+    "pipeline_class",
     "pipeline_names",
+    "register_planner",
     "split_pipeline_name",
     "check_params",
     "OMPL_PARAM_RULES",
@@ -56,6 +59,8 @@ __all__ = [
     "PotentialBestFirst",
     "TwoPhasePlanner",
     "FoundGrasp",
+    "GraspPlanner",
+    "grasp_planner",
 ]
 
 
@@ -66,16 +71,19 @@ class PlannerInfo:
     ``objective``: what the two-phase approach optimises with it --
     ``"cpp"`` OMPL's path length, ``"python"`` a Python path-length objective
     (the wheel's informed samplers reject the compound space otherwise),
-    ``"none"`` no objective.
+    ``"none"`` no objective.  ``grasp_planner``: the :class:`GraspPlanner`
+    class of a grasp planner (built as ``cls(si, params)``), None for an OMPL
+    planner (``og.<cls_name>``, run in the two-phase pipeline).
     """
 
     cls_name: str
     objective: str = "cpp"
     optimizing: bool = False
+    grasp_planner: type[GraspPlanner] | None = None
 
 
 PLANNERS: dict[str, PlannerInfo] = {
-    "potential_bfs": PlannerInfo("PotentialBestFirst", "potential"),
+    "potential_bfs": PlannerInfo("PotentialBestFirst", "potential", grasp_planner=PotentialBestFirst),
     "rrt": PlannerInfo("RRT"),
     "rrtconnect": PlannerInfo("RRTConnect"),
     "rrtstar": PlannerInfo("RRTstar", optimizing=True),
@@ -94,10 +102,59 @@ PLANNERS: dict[str, PlannerInfo] = {
 ANTIPODAL_PREFIX = "antipodal_"
 
 
+def register_planner(name: str, cls: type[GraspPlanner]) -> type[GraspPlanner]:
+    """Offer a grasp planner under ``name``: ``planner.name``, :func:`make_planner`,
+    :func:`omplgrasp.plan` and the benchmark then take it.
+
+    Parameters
+    ----------
+    name : str
+        Its name (lower case, not one of :func:`pipeline_names`).
+    cls : type
+        A :class:`GraspPlanner` subclass, built as ``cls(si, params)``; its
+        ``PARAMETERS`` and ``check_param`` say what ``planner.params`` takes.
+
+    Returns
+    -------
+    type
+        ``cls`` (so that it serves as a decorator's result).
+
+    Raises
+    ------
+    PlanningError
+        When ``cls`` is not a :class:`GraspPlanner` or the name is taken.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, GraspPlanner)):
+        raise PlanningError(f"register_planner: {cls!r} is not a GraspPlanner subclass")
+    key = str(name)
+    if key != key.lower() or key in pipeline_names() or key.startswith(ANTIPODAL_PREFIX):
+        raise PlanningError(f"register_planner: {name!r} is taken or not a lower-case name; choose another")
+    PLANNERS[key] = PlannerInfo(cls.__name__, "potential", grasp_planner=cls)
+    return cls
+
+
+def _grasp_class(key: str) -> type[GraspPlanner] | None:
+    """The grasp planner class of a :data:`PLANNERS` key, None for an OMPL planner."""
+    return PLANNERS[key].grasp_planner
+
+
+def ompl_planner_names() -> list[str]:
+    """The OMPL planners of :data:`PLANNERS` (run in the two-phase pipeline), not the grasp planners."""
+    return [n for n in PLANNERS if _grasp_class(n) is None]
+
+
 def pipeline_names() -> list[str]:
     """Every name that ``planner.name`` and :func:`make_pipeline` take: the
     planners of :data:`PLANNERS` and ``antipodal_<name>`` for each OMPL planner there."""
-    return sorted([*PLANNERS, *(ANTIPODAL_PREFIX + n for n in PLANNERS if n != "potential_bfs")])
+    return sorted([*PLANNERS, *(ANTIPODAL_PREFIX + n for n in ompl_planner_names())])
+
+
+def pipeline_class(name: str) -> type[GraspPlanner]:
+    """The class of what :func:`make_pipeline` builds for a :func:`pipeline_names`
+    name: the grasp planner's, or :class:`TwoPhasePlanner` around an OMPL planner.
+    Its capability flags (:class:`GraspPlanner`) say what the run may ask of it."""
+    key, _ = split_pipeline_name(name)
+    return _grasp_class(key) or TwoPhasePlanner
 
 
 def split_pipeline_name(name: str) -> tuple[str, bool]:
@@ -106,9 +163,10 @@ def split_pipeline_name(name: str) -> tuple[str, bool]:
     naming the valid names for any other."""
     key = str(name).lower()
     if key not in pipeline_names():
+        but = ", ".join(sorted(n for n in PLANNERS if _grasp_class(n) is not None))
         raise PlanningError(
             f"planner.name: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}, "
-            f"and {ANTIPODAL_PREFIX}<name> for each of them but potential_bfs"
+            f"and {ANTIPODAL_PREFIX}<name> for each of them but {but}"
         )
     if key.startswith(ANTIPODAL_PREFIX):
         return key.removeprefix(ANTIPODAL_PREFIX), True
@@ -245,11 +303,11 @@ def _shown(value) -> str:
     return _fmt(value)
 
 
-def _check_bfs(pname: str, value) -> str | None:
-    """The problem with a value of the paper's planner's parameter, or None
-    (``PotentialBestFirst.check_param``: type and :data:`~.potential_bfs.BOUNDS`)."""
+def _check_grasp_param(cls: type[GraspPlanner], pname: str, value) -> str | None:
+    """The problem with a value of a grasp planner's parameter, or None
+    (``cls.check_param``; the paper's: type and :data:`~.potential_bfs.BOUNDS`)."""
     try:
-        PotentialBestFirst.check_param(pname, value)
+        cls.check_param(pname, value)
     except PlanningError as exc:
         return str(exc)
     except (TypeError, ValueError, OverflowError):
@@ -266,15 +324,16 @@ def check_params(name: str, params) -> list[str]:
     if not isinstance(params, Mapping):
         return [f"planner.params: {_shown(params)} must be a mapping of parameter: value"]
     problems = []
-    valid = list(BFS_PARAMETERS) if key == "potential_bfs" else list(ompl_params(key))
+    cls = _grasp_class(key)
+    valid = list(cls.PARAMETERS) if cls is not None else list(ompl_params(key))
     for pname, value in params.items():
         if pname not in valid:
             shown = pname if isinstance(pname, str) and len(pname) <= 60 else _shown(pname)
             problems.append(
                 f"planner.params.{shown}: unknown parameter of {key}; valid: {', '.join(sorted(valid))}"
             )
-        elif key == "potential_bfs":
-            problem = _check_bfs(pname, value)
+        elif cls is not None:
+            problem = _check_grasp_param(cls, pname, value)
             if problem:
                 problems.append(problem)
         else:
@@ -303,8 +362,9 @@ def make_planner(name: str, si, params: dict | None = None):
     if problems:
         raise PlanningError(problems[0])
     params = dict(params)
-    if key == "potential_bfs":
-        return PotentialBestFirst(si, params)
+    cls = _grasp_class(key)
+    if cls is not None:
+        return cls(si, params)
     planner = getattr(og, PLANNERS[key].cls_name)(si)
     setters = ompl_params(key)
     for pname, value in params.items():
@@ -359,7 +419,7 @@ def make_pipeline(
         OMPL's generator at each solve.
     """
     key, antipodal = split_pipeline_name(name)
-    if key == "potential_bfs":
+    if _grasp_class(key) is not None:
         return make_planner(key, si, params)
     make_planner(key, si, params)  # check the parameters before anything is built
     params = dict(params or {})

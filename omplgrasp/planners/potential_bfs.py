@@ -21,17 +21,16 @@ from local minima, specialised for grasping:
 * when best-first stalls in a local minimum, a random walk escapes it.
 
 The planner talks to the problem through OMPL only: it takes the grid, the
-gripper and the fields from the problem's validity checker
-(:class:`~omplgrasp.ompl.GridValidityChecker`) and objective
-(:class:`~omplgrasp.ompl.PotentialObjective`) and evaluates configurations in
-batches in compiled code.
+gripper, the stability test and the fields from the problem's model on its
+space information (:func:`omplgrasp.model.model_of`) and evaluates
+configurations in batches in compiled code.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 import numba
 import numpy as np
@@ -40,13 +39,12 @@ from ompl import base as ob
 from .. import motion
 from ..candidates import focus_distance
 from ..errors import PlanningError
-from ..grasp import GraspCheck, GraspChecker
-from ..ompl.goal import StableGraspGoal
-from ..ompl.objective import PotentialObjective
+from ..grasp import GraspCheck
+from ..model import model_of
 from ..ompl.space import GraspSpace
-from ..ompl.validity import GridValidityChecker
 from ..potential import Potential
 from . import lattice
+from .base import FoundGrasp, GraspPlanner
 from .best_grasp import BestGraspPhase
 
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
@@ -183,21 +181,6 @@ _DEFAULTS = {
 }
 
 
-@dataclass(frozen=True)
-class FoundGrasp:
-    """A stable grasp the search reached, with the tree node that holds it."""
-
-    check: GraspCheck
-    node: int
-    potential: float
-    focus_distance: float
-    time_s: float
-
-    @property
-    def q(self):
-        return self.check.q
-
-
 class _Tree:
     """Search tree in growable arrays: configuration, parent, ``Vg``, ``near``.
 
@@ -245,16 +228,25 @@ class _Tree:
         return self.q[out[::-1]].copy()
 
 
-class PotentialBestFirst(ob.Planner):
+class PotentialBestFirst(GraspPlanner):
     """Best-first grasp planner on artificial grid fields (an ``ob.Planner``).
 
     Parameters
     ----------
     si : ob.SpaceInformation
-        With a :class:`~omplgrasp.ompl.GridValidityChecker`.
+        Of a problem of :func:`omplgrasp.build_problem` (its model:
+        :func:`omplgrasp.model.model_of`).
     params : dict, optional
         Values for :data:`PARAMETERS`; the rest are derived in ``setup()``.
     """
+
+    PARAMETERS = PARAMETERS
+    needs_graspable_contour = True
+    has_search_tree = True
+    counts_own_checks = True
+    #: one good grasp: the first, and the lattice's grasps after 3000 expansions without
+    #: one (eight frictionless coins took 16.2 s with 20000 and 6.6 s with 3000, the same 7 picked)
+    first_grasp_params = {"first_grasp_only": True, "join_after": 3000}
 
     def __init__(self, si, params: dict | None = None):
         super().__init__(si, "PotentialBestFirst")
@@ -268,7 +260,20 @@ class PotentialBestFirst(ob.Planner):
     # -- settings ------------------------------------------------------------
     @staticmethod
     def check_param(name: str, value):
-        """The value converted to the parameter's type, or a :class:`PlanningError`."""
+        """The value converted to the parameter's type, or a :class:`PlanningError`.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`PARAMETERS`.
+        value : object
+            The value given.
+
+        Returns
+        -------
+        object
+            The value as the planner takes it.
+        """
         if name not in PARAMETERS:
             raise PlanningError(
                 f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
@@ -325,25 +330,11 @@ class PotentialBestFirst(ob.Planner):
 
     def setup(self):
         super().setup()
-        checker = self._si.getStateValidityChecker()
-        if not isinstance(checker, GridValidityChecker):
-            raise PlanningError(
-                "potential_bfs: the space information needs omplgrasp's GridValidityChecker; "
-                "build the problem with omplgrasp.build_problem"
-            )
-        collider = checker.collider
+        model = model_of(self._si)
+        collider = model.collider
         self._collider = collider
-        scene, gripper = collider.scene, collider.gripper
-        pdef = self.getProblemDefinition()
-        objective = (
-            pdef.getOptimizationObjective() if pdef is not None and pdef.hasOptimizationObjective() else None
-        )
-        base = objective.potential if isinstance(objective, PotentialObjective) else None
-        if base is None:
-            raise PlanningError(
-                "potential_bfs: the problem needs omplgrasp's PotentialObjective (the fields); "
-                "build the problem with omplgrasp.build_problem"
-            )
+        gripper = model.gripper
+        base = model.potential
         p = dict(_DEFAULTS)
         p.update(self._params)
         radius = gripper.radius
@@ -371,12 +362,7 @@ class PotentialBestFirst(ob.Planner):
             self._potential = base
         else:
             self._potential = Potential(gripper, base.border, base.focus, alpha=p["alpha"], beta=p["beta"])
-        # the stability test of the problem's goal (its min_overlap), else the default one
-        goal = pdef.getGoal() if pdef is not None else None
-        if isinstance(goal, StableGraspGoal):
-            self._checker = goal.checker
-        else:
-            self._checker = GraspChecker(scene, gripper, collider=collider)
+        self._checker = model.checker  # the problem's one stability test (min_overlap, friction)
         self._gripper = gripper
         self._radius = radius
         self._ready = True
@@ -442,7 +428,47 @@ class PotentialBestFirst(ob.Planner):
         self._progress.append((elapsed, len(self._grasps), best.focus_distance, float(best.check.overlap)))
 
     def path_to(self, node: int) -> np.ndarray:
+        """The tree path from the start to ``node`` (not shortcut)."""
         return self._tree.path(node)
+
+    def grasp_path(self, found: FoundGrasp) -> np.ndarray | None:
+        """The tree path to ``found``, shortcut as the solution is (``shortcut``)."""
+        if found.node < 0:
+            return None
+        path = self.path_to(found.node)
+        return self.shortcut_path(path) if self.params().get("shortcut", True) else path
+
+    @classmethod
+    def configured_params(cls, params: Mapping, *, stop: str, seed: int) -> dict:
+        """``params`` with ``planner.seed`` and the parameters of ``planner.stop``
+        (``first``: ``first_grasp_only``, ``converged``: ``converge``), unless they are set."""
+        from ..config import CONVERGE
+
+        params = dict(params)
+        params.setdefault("seed", seed)
+        if stop == "first":
+            params.setdefault("first_grasp_only", True)
+        elif stop == "converged":
+            params.setdefault("converge", CONVERGE)
+        return params
+
+    def failure_reason(self, exhausted: bool) -> str:
+        """Why the last solve found no grasp: the time limit, or the lattice it exhausted."""
+        st, par = self.stats(), self.params()
+        if exhausted and self.reason():
+            return self.reason()
+        if not exhausted:
+            return f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
+        steps = (
+            f"x, y steps {par['coarse_step']:g} far from the target and {par['fine_step']:g} near it, then "
+            f"{par['fine_step']:g} everywhere; rotation steps {par['coarse_theta_step']:.3g} and "
+            f"{par['theta_step']:.3g} rad; opening step {par['d_step']:g}; lengths in cells; "
+            f"{st.get('expansions', 0)} expansions"
+        )
+        return (
+            f"the search exhausted the configurations reachable on its lattice without a stable grasp "
+            f"({steps}); this does not prove that none exists"
+        )
 
     # -- the search ------------------------------------------------------------
     def solve(self, ptc):

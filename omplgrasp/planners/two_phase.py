@@ -37,14 +37,11 @@ from ompl import util as ou
 
 from ..antipodal import DEFAULT_SAMPLES, Sampling, sample_antipodal
 from ..candidates import Candidate, Enumeration, enumerate_lattice
-from ..errors import PlanningError
-from ..grasp import GraspChecker
+from ..model import model_of
 from ..motion import path_free
 from ..ompl.goal import PathLengthObjective, pregrasp_goal, reached_pregrasp
-from ..ompl.objective import PotentialObjective
 from ..ompl.space import GraspSpace
-from ..ompl.validity import GridValidityChecker
-from .potential_bfs import FoundGrasp
+from .base import FoundGrasp, GraspPlanner
 
 __all__ = ["AntipodalCandidates", "LatticeCandidates", "TwoPhasePlanner"]
 
@@ -100,13 +97,14 @@ class AntipodalCandidates:
         )
 
 
-class TwoPhasePlanner(ob.Planner):
+class TwoPhasePlanner(GraspPlanner):
     """Grasp candidates, then an OMPL planner to the pre-grasps, then closing.
 
     Parameters
     ----------
     si : ob.SpaceInformation
-        With a :class:`~omplgrasp.ompl.GridValidityChecker`.
+        Of a problem of :func:`omplgrasp.build_problem` (its model:
+        :func:`omplgrasp.model.model_of`).
     make_inner : callable
         ``make_inner(si) -> ob.Planner``: the approach planner.
     objective : {"cpp", "python", "none"}
@@ -121,6 +119,8 @@ class TwoPhasePlanner(ob.Planner):
         ``LatticeCandidates(orientations)``.  Its ``label`` names the
         pipeline: ``TwoPhase[RRTConnect]``, ``Antipodal[RRTConnect]``.
     """
+
+    two_phase = True
 
     def __init__(
         self,
@@ -147,6 +147,11 @@ class TwoPhasePlanner(ob.Planner):
         """The candidate generator."""
         return self._generator
 
+    @property
+    def exhausted_code(self) -> str:
+        """The reason code of ``INFEASIBLE``: the samples or the lattice held no grasp."""
+        return "samples_exhausted" if self._generator.sampled else "lattice_exhausted"
+
     def clear(self):
         super().clear()
         self._found: list[FoundGrasp] = []
@@ -168,9 +173,11 @@ class TwoPhasePlanner(ob.Planner):
         }
 
     def grasps(self) -> list[FoundGrasp]:
+        """The grasp the approach reached in the last solve (none or one)."""
         return list(self._found)
 
     def stats(self) -> dict:
+        """Counters of the last solve: candidates, poses, enumeration_s, validity_checks, ..."""
         return dict(self._stats)
 
     def candidates(self) -> list[Candidate]:
@@ -185,33 +192,19 @@ class TwoPhasePlanner(ob.Planner):
         """The path ``start -> pre-grasp -> grasp`` of the last solve."""
         return None if self._path is None else self._path.copy()
 
-    def _context(self):
-        checker = self._si.getStateValidityChecker()
-        pdef = self.getProblemDefinition()
-        objective = pdef.getOptimizationObjective() if pdef.hasOptimizationObjective() else None
-        if not isinstance(checker, GridValidityChecker) or not isinstance(objective, PotentialObjective):
-            raise PlanningError(
-                "two-phase pipeline: needs omplgrasp's GridValidityChecker and PotentialObjective; "
-                "build the problem with omplgrasp.build_problem"
-            )
-        return checker, objective.potential
-
     def solve(self, ptc):
         t0 = time.perf_counter()
         self._reason = None
-        checker, potential = self._context()
-        collider = checker.collider
-        scene, gripper = collider.scene, collider.gripper
+        model = model_of(self._si)
+        checker = self._si.getStateValidityChecker()  # counts the approach's checks
+        potential, collider, gripper = model.potential, model.collider, model.gripper
         pis = self.getPlannerInputStates()
         pis.restart()
         start = pis.nextStart()
         if start is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         gs = GraspSpace
-        grasp_checker = GraspChecker(scene, gripper, collider=collider)
-        goal = self.getProblemDefinition().getGoal()
-        if hasattr(goal, "checker"):
-            grasp_checker = goal.checker  # the goal's stability settings (min_overlap)
+        grasp_checker = model.checker  # the problem's one stability test (min_overlap, friction)
         checks0 = checker.checks
         gen = self._generator
         enum = gen(grasp_checker, potential.focus, ptc)

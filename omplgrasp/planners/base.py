@@ -1,0 +1,281 @@
+"""What a grasp planner offers beyond ``ob.Planner``: the protocol that ``plan`` and the benchmark use.
+
+A grasp planner is an ``ob.Planner`` that ends at stable grasps.  Subclass
+:class:`GraspPlanner` (the ``ompl`` wheel's nanobind classes take one base
+only, so it is an ``ob.Planner`` itself, not a mixin) and say what the
+planner offers with its class-level capability flags; :func:`omplgrasp.plan`,
+:func:`omplgrasp.plan_all` and the benchmark ask the flags, never the
+planner's name or class.  A plain OMPL planner (``og.RRTstar`` and the rest)
+is no grasp planner: :func:`grasp_planner` tells the two apart.
+
+A planner of its own registers under a name with
+:func:`omplgrasp.planners.register_planner`; ``planner.name`` then takes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from ompl import base as ob
+
+from ..grasp import GraspCheck
+
+__all__ = ["FoundGrasp", "GraspPlanner", "grasp_planner"]
+
+
+@dataclass(frozen=True)
+class FoundGrasp:
+    """A stable grasp a planner reached.
+
+    Attributes
+    ----------
+    check : GraspCheck
+        The stability test's result at the grasp.
+    node : int
+        The search tree's node that holds it (-1 when the planner keeps no
+        tree, or the grasp is not in it).
+    potential : float
+        ``Vg`` at the grasp.
+    focus_distance : float
+        The focus field at the grasp (cells).
+    time_s : float
+        Seconds from the start of ``solve`` to the grasp.
+    """
+
+    check: GraspCheck
+    node: int
+    potential: float
+    focus_distance: float
+    time_s: float
+
+    @property
+    def q(self) -> tuple[float, float, float, float]:
+        """The grasp's configuration ``(x, y, theta, d)``."""
+        return self.check.q
+
+
+class GraspPlanner(ob.Planner):
+    """An ``ob.Planner`` that finds stable grasps: the protocol of this package's planners.
+
+    A subclass is built as ``cls(si, params)`` (``params``: a mapping of its
+    :attr:`PARAMETERS`), finds the problem through
+    :func:`omplgrasp.model.model_of` and implements ``solve`` and
+    :meth:`grasps`; the other methods have defaults.
+
+    Attributes
+    ----------
+    PARAMETERS : dict
+        Parameter name -> ``(type, help)``: what ``planner.params`` takes.
+    needs_graspable_contour : bool
+        The planner descends the border field: :func:`omplgrasp.build_problem`
+        narrows it to the graspable contour of a non-convex target.
+    two_phase : bool
+        The planner chooses its grasps before it plans the motion, from a
+        lattice of ``planner.orientations`` orientations (or samples): the
+        up-front "too wide" test covers that lattice.
+    has_search_tree : bool
+        :meth:`search_tree` gives its tree, :meth:`path_to` the tree path to a
+        node, and a :class:`FoundGrasp`'s ``node`` is in that tree.
+    counts_own_checks : bool
+        ``stats()["validity_checks"]`` counts tests of its own (compiled ones),
+        not made through the space's validity checker.
+    first_grasp_params : dict
+        Parameters that make it end at its first stable grasp, for plans that
+        need one good grasp (:func:`omplgrasp.plan_all`); empty when it does anyway.
+    exhausted_code : str
+        The reason code (:class:`omplgrasp.plan.Reason`) of an ``INFEASIBLE``
+        solve: what it searched to its end (``lattice_exhausted``, ``samples_exhausted``).
+    """
+
+    PARAMETERS: ClassVar[dict[str, tuple[type, str]]] = {}
+    needs_graspable_contour: ClassVar[bool] = False
+    two_phase: ClassVar[bool] = False
+    has_search_tree: ClassVar[bool] = False
+    counts_own_checks: ClassVar[bool] = False
+    first_grasp_params: ClassVar[Mapping[str, object]] = {}
+    exhausted_code: ClassVar[str] = "lattice_exhausted"
+
+    @classmethod
+    def check_param(cls, name: str, value: object) -> object:
+        """``value`` of parameter ``name``, converted to its type.
+
+        Parameters
+        ----------
+        name : str
+            One of :attr:`PARAMETERS`.
+        value : object
+            The value given.
+
+        Returns
+        -------
+        object
+            The value as the planner takes it.
+
+        Raises
+        ------
+        PlanningError
+            When ``name`` is not a parameter or the value is not one of it.
+        """
+        from ..errors import PlanningError
+
+        if name not in cls.PARAMETERS:
+            valid = ", ".join(cls.PARAMETERS) or "none"
+            raise PlanningError(f"planner.params.{name}: unknown parameter of {cls.__name__}; valid: {valid}")
+        kind = cls.PARAMETERS[name][0]
+        if kind is bool and not isinstance(value, bool):
+            raise PlanningError(f"planner.params.{name}: {value!r} must be true or false")
+        return kind(value)
+
+    @classmethod
+    def configured_params(cls, params: Mapping, *, stop: str, seed: int) -> dict:
+        """The parameters :func:`omplgrasp.plan` gives the planner: ``params``
+        and, by default, nothing of ``planner.stop`` or ``planner.seed``.
+
+        Parameters
+        ----------
+        params : mapping
+            ``planner.params``.
+        stop : str
+            ``planner.stop``.
+        seed : int
+            ``planner.seed``.
+
+        Returns
+        -------
+        dict
+        """
+        return dict(params)
+
+    def reseed(self, seed: int) -> None:
+        """A new seed for the next solve (a benchmark's runs differ by seed); by
+        default ignored, for a planner without a seed of its own.
+
+        Parameters
+        ----------
+        seed : int
+        """
+
+    def grasps(self) -> list[FoundGrasp]:
+        """The stable grasps of the last solve, in the planner's order (best first).
+
+        Returns
+        -------
+        list of FoundGrasp
+        """
+        raise NotImplementedError(f"{type(self).__name__}.grasps")
+
+    def stats(self) -> dict:
+        """Counters of the last solve (``validity_checks``, ``first_grasp_s``, ...).
+
+        Returns
+        -------
+        dict
+        """
+        return {}
+
+    def params(self) -> dict:
+        """The parameters in force.
+
+        Returns
+        -------
+        dict
+        """
+        return {}
+
+    def reason(self) -> str | None:
+        """Why the last solve ended without a grasp, when the planner knows more than its status.
+
+        Returns
+        -------
+        str or None
+        """
+        return None
+
+    def failure_reason(self, exhausted: bool) -> str:
+        """Why the last solve found no grasp, in words.
+
+        Parameters
+        ----------
+        exhausted : bool
+            The solve returned ``INFEASIBLE`` (it searched all it had).
+
+        Returns
+        -------
+        str
+            :meth:`reason`, else a line of its own.
+        """
+        return self.reason() or "no stable grasp"
+
+    def search_tree(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(states (N, 4), parents (N,))`` of the search tree (:attr:`has_search_tree`).
+
+        Returns
+        -------
+        tuple of ndarray
+        """
+        return np.zeros((0, 4)), np.zeros(0, np.int64)
+
+    def path_to(self, node: int) -> np.ndarray:
+        """The tree path from the start to ``node`` (:attr:`has_search_tree`).
+
+        Parameters
+        ----------
+        node : int
+            A node of :meth:`search_tree`.
+
+        Returns
+        -------
+        (N, 4) ndarray
+        """
+        raise NotImplementedError(f"{type(self).__name__}.path_to: the planner keeps no search tree")
+
+    def grasp_path(self, found: FoundGrasp) -> np.ndarray | None:
+        """The planner's own path to a grasp it found, as it would report it.
+
+        Parameters
+        ----------
+        found : FoundGrasp
+            One of :meth:`grasps`.
+
+        Returns
+        -------
+        (N, 4) ndarray or None
+            The tree path to ``found.node``; None without a tree or a node.
+        """
+        if not self.has_search_tree or found.node < 0:
+            return None
+        return self.path_to(found.node)
+
+    def progress(self) -> list[tuple[float, int, float, float]]:
+        """``(seconds since solve began, grasps found, best focus distance, its overlap)``
+        after each change of the grasps in the last solve; by default made
+        from :meth:`grasps` and their times (a planner that records it as it
+        searches says so).
+
+        Returns
+        -------
+        list of tuple
+        """
+        history, best = [], None
+        for i, g in enumerate(sorted(self.grasps(), key=lambda g: g.time_s), 1):
+            if best is None or g.focus_distance < best.focus_distance:
+                best = g
+            history.append((g.time_s, i, best.focus_distance, float(best.check.overlap)))
+        return history
+
+
+def grasp_planner(planner: ob.Planner) -> GraspPlanner | None:
+    """``planner`` if it is a :class:`GraspPlanner`, None for a plain OMPL planner.
+
+    Parameters
+    ----------
+    planner : ob.Planner
+
+    Returns
+    -------
+    GraspPlanner or None
+    """
+    return planner if isinstance(planner, GraspPlanner) else None
