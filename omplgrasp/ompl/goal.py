@@ -38,6 +38,8 @@ class StableGraspGoal(ob.GoalRegion):
     """
 
     def __init__(self, si, checker: GraspChecker, potential: Potential, *, model: GraspModel | None = None):
+        if model is not None and checker is not model.checker:
+            raise ValueError("StableGraspGoal: checker must be the model's checker (the problem's one test)")
         super().__init__(si)
         self.setThreshold(0.5)
         self.checker = checker
