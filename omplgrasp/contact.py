@@ -127,8 +127,9 @@ def _row_runs(mask, nxt, prv):
 def row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the column of the first set cell at or right of it in its row, and of the last at or left.
 
-    ``W`` and ``-1`` where there is none.  With them the finger closing finds the extreme cells of a row of the gap
-    in two reads instead of a scan of the row.
+    ``W`` and ``-1`` where there is none.  With them the finger closing finds
+    the extreme cells of a row of the gap in two reads instead of a scan of the
+    row.
 
     Parameters
     ----------
