@@ -33,7 +33,6 @@ import math
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from ompl import base as ob
 
@@ -48,6 +47,7 @@ from ..ompl.validity import GridValidityChecker
 from ..potential import Potential
 from . import lattice
 from .best_grasp import BestGraspPhase
+from .keyset import keyset, keyset_add, keyset_clear
 
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 
@@ -523,8 +523,8 @@ class _Search(BestGraspPhase):
         # epochs of best-first (restarts) are kept apart in one heap by this key offset
         self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
         self.init_best_grasps()
-        self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
-        self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
+        self.visited = keyset()
+        self.closed = keyset()
         t = g.templates
         cu0, csg, cv = g.control_template
         self.lattice_args = (self.q0, self.fine, self.par["theta_step"], self.n_theta, self.par["d_step"] / 2)
@@ -684,7 +684,7 @@ class _Search(BestGraspPhase):
 
     def restart_from(self, node: int) -> float:
         """Best-first again from ``node``, before (and then back to) the older frontier."""
-        self.visited[self.key(self.tree.q[node])] = True
+        keyset_add(self.visited, self.key(self.tree.q[node]))
         self.reserve()
         return float(
             lattice.push_restart(
@@ -855,7 +855,7 @@ class _Search(BestGraspPhase):
                     # the start with fine steps everywhere (the paper's "higher
                     # density" remedy), fingers free to close anywhere.
                     pvec[lattice.P_FINE_ALL] = 1.0
-                    self.visited.clear()
+                    keyset_clear(self.visited)
                     self.stats["refinements"] = 1
                     best = self.restart_from(root)
                 if event == lattice.EV_GRASP:
