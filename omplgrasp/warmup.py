@@ -31,6 +31,7 @@ def warmup() -> float:
     from .gripper import Gripper
     from .ompl.log import quiet_ompl
     from .planners import make_planner
+    from .planners.keyset import keyset, keyset_clear
     from .problem import GraspProblem
     from .scene import Scene
 
@@ -44,8 +45,9 @@ def warmup() -> float:
     problem = GraspProblem(scene, gripper, start=(32.0, 14.0, 0.0, 16.0))
     diagnose(problem)
     enumerate_grasps(problem.checker, problem.fields.focus, orientations=2)
-    # more grasps than the local searches find: retractions and restarts run too
-    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 64})
+    # more grasps than the first local search finds: a retraction and a restart run too
+    # (no more: each grasp recorded is Python work, not a kernel to load)
+    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 8})
     problem.ss.setPlanner(planner)
     calls = iter(range(200))
     with quiet_ompl():  # the solve's info lines say nothing about a warm-up
@@ -60,4 +62,5 @@ def warmup() -> float:
 
     if planner.grasps():
         verify_path(problem, planner.path_to(planner.grasps()[0].node))
+    keyset_clear(keyset())  # the search's refinement (a fine lattice from the start) clears a key set
     return time.perf_counter() - t0
