@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 if TYPE_CHECKING:
     from .config import CameraConfig
@@ -233,6 +232,8 @@ def rotation_quaternion(
     list of 4 floats
         ``[qx, qy, qz, qw]`` with ``qw >= 0``.
     """
+    from scipy.spatial.transform import Rotation  # scipy.spatial: when a pose is written
+
     x = np.array([approach[0], approach[1], 0.0], float)
     x /= np.linalg.norm(x)
     y = np.array([closing[0], closing[1], 0.0], float)

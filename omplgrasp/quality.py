@@ -27,7 +27,6 @@ from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from .motion import motions_free
 from .ompl.space import wrap_angle
@@ -119,6 +118,8 @@ def ferrari_canny_l1(wrenches: np.ndarray | Sequence[Sequence[float]]) -> float:
         hull of ``wrenches`` when the origin lies strictly inside it, else 0.0.
         A degenerate hull (fewer than 4 affinely independent wrenches) gives 0.0.
     """
+    from scipy.spatial import ConvexHull, QhullError  # scipy.spatial: when a grasp is measured
+
     w = np.asarray(wrenches, dtype=float)
     if w.ndim != 2 or w.shape[1] != 3 or len(w) < 4 or not np.all(np.isfinite(w)):
         return 0.0

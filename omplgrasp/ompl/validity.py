@@ -6,8 +6,9 @@ an obstacle and the gripper is inside the grid; touching is valid.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import cv2
-import fcl
 import numpy as np
 import shapely
 from ompl import base as ob
@@ -18,6 +19,9 @@ from ..collision import GridCollider
 from ..gripper import Gripper
 from ..scene import Scene
 from .space import GraspSpace
+
+if TYPE_CHECKING:
+    import fcl
 
 __all__ = ["GridValidityChecker", "GridMotionValidator", "FclValidityChecker", "FclCollider", "mask_polygons"]
 
@@ -101,6 +105,8 @@ def mask_polygons(mask: np.ndarray) -> list[Polygon]:
 
 
 def _prism(poly: Polygon, z0: float, z1: float) -> fcl.BVHModel:
+    import fcl  # python-fcl: only for the FCL checker
+
     tris = shapely.constrained_delaunay_triangles(poly)
     verts, faces = [], []
     for tri in tris.geoms:
@@ -131,6 +137,8 @@ class FclCollider:
     """
 
     def __init__(self, shape: tuple[int, int], gripper: Gripper, polygons: list[Polygon]):
+        import fcl
+
         self.shape = shape
         self.gripper = gripper
         self.manager = fcl.DynamicAABBTreeCollisionManager()
@@ -150,6 +158,8 @@ class FclCollider:
         return cls(scene.shape, gripper, mask_polygons(scene.target) + mask_polygons(scene.obstacles))
 
     def is_free(self, q) -> bool:
+        import fcl
+
         x, y, theta, d = map(float, q)
         h, w = self.shape
         for pts in self.gripper.templates.place(q):

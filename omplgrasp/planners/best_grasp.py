@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 from ompl import base as ob
-from scipy.spatial import cKDTree
 
 from .. import motion
 from ..candidates import enumerate_lattice, lattice_size
@@ -168,6 +167,8 @@ class BestGraspPhase:
     def _tree_index(self):
         """The tree's nodes near the target (border distance within ``far_distance``),
         with a k-d tree of their positions."""
+        from scipy.spatial import cKDTree  # scipy.spatial: when the phase runs
+
         n = self.tree.n
         nodes = np.flatnonzero(self.tree.near[:n] <= self.par["far_distance"])
         if len(nodes) == 0:
