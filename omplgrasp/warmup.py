@@ -46,8 +46,9 @@ def warmup() -> float:
     diagnose(problem)
     enumerate_grasps(problem.checker, problem.fields.focus, orientations=2)
     # more grasps than the first local search finds: a retraction and a restart run too
-    # (no more: each grasp recorded is Python work, not a kernel to load)
-    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 8})
+    # (no more: each grasp recorded is Python work, not a kernel to load); no best-grasp
+    # phase: its 72 orientations call the kernels enumerate_grasps has loaded above
+    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 8, "best_grasp": False})
     problem.ss.setPlanner(planner)
     calls = iter(range(200))
     with quiet_ompl():  # the solve's info lines say nothing about a warm-up
