@@ -17,9 +17,12 @@ times ``imports``.  For the plans, ``warmup_s`` (loading the compiled kernels,
 from the result JSON) is shown too.  With ``--ref PATH`` (another checkout,
 e.g. a ``git worktree`` of an older revision) the omplgrasp cases also run
 from there, alternating with this checkout, and the ratio new / ref is printed.
-Every case runs once unmeasured first (numba's cache is built then).
+Every case runs once unmeasured first (numba's cache is built then, and
+Python's bytecode: the processes run without ``PYTHONDONTWRITEBYTECODE``, as
+an installed package has its bytecode; ``--source`` keeps the variable, and
+every omplgrasp module is then compiled from source in every process).
 
-    python benchmarks/startup.py [--repeats 7] [--ref /tmp/startup-ref] [--config paper_fig3_far]
+    python benchmarks/startup.py [--repeats 7] [--ref /tmp/startup-ref] [--config paper_fig3_far] [--source]
 """
 
 from __future__ import annotations
@@ -74,6 +77,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--ref", type=Path, help="another checkout to measure too (its omplgrasp cases)")
     ap.add_argument("--config", default="paper_fig3_far", help="a config of configs/ (default: %(default)s)")
+    ap.add_argument("--source", action="store_true", help="keep PYTHONDONTWRITEBYTECODE (no bytecode)")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="omplgrasp-startup-") as tmp_name:
@@ -81,7 +85,8 @@ def main() -> None:
         (tmp / "kernel").mkdir()
         (tmp / "kernel" / "startup_kernel.py").write_text(KERNEL)
         py = sys.executable
-        base = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        drop = {"PYTHONPATH"} | (set() if args.source else {"PYTHONDONTWRITEBYTECODE"})
+        base = {k: v for k, v in os.environ.items() if k not in drop}
         trees = [("", ROOT)] + ([(" (ref)", args.ref.resolve())] if args.ref else [])
         runs = [
             ("imports", [py, "-c", "import numpy, cv2, shapely, fcl, ompl"], None, base, ROOT),
@@ -114,7 +119,8 @@ def main() -> None:
 
     med = {name: statistics.median(v) for name, v in seconds.items()}
     ref = med["imports"]
-    print(f"config {args.config}, first grasp only; median of {args.repeats} fresh processes each")
+    bytecode = "modules compiled from source" if args.source else "bytecode cached"
+    print(f"config {args.config}, first grasp only; median of {args.repeats} fresh processes ({bytecode})")
     print(f"| {'case':<24} | {'s':>6} | {'x imports':>9} | {'warmup_s':>8} |")
     print(f"|{'-' * 26}|{'-' * 8}|{'-' * 11}|{'-' * 10}|")
     for name in seconds:
