@@ -6,8 +6,9 @@ an obstacle and the gripper is inside the grid; touching is valid.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import cv2
-import fcl
 import numpy as np
 import shapely
 from ompl import base as ob
@@ -19,6 +20,9 @@ from ..gripper import Gripper
 from ..model import GraspModel
 from ..scene import Scene
 from .space import GraspSpace
+
+if TYPE_CHECKING:
+    import fcl
 
 __all__ = ["GridValidityChecker", "GridMotionValidator", "FclValidityChecker", "FclCollider", "mask_polygons"]
 
@@ -105,6 +109,8 @@ def mask_polygons(mask: np.ndarray) -> list[Polygon]:
 
 
 def _prism(poly: Polygon, z0: float, z1: float) -> fcl.BVHModel:
+    import fcl  # python-fcl: only for the FCL checker
+
     tris = shapely.constrained_delaunay_triangles(poly)
     verts, faces = [], []
     for tri in tris.geoms:
@@ -135,6 +141,8 @@ class FclCollider:
     """
 
     def __init__(self, shape: tuple[int, int], gripper: Gripper, polygons: list[Polygon]):
+        import fcl
+
         self.shape = shape
         self.gripper = gripper
         self.manager = fcl.DynamicAABBTreeCollisionManager()
@@ -154,6 +162,8 @@ class FclCollider:
         return cls(scene.shape, gripper, mask_polygons(scene.target) + mask_polygons(scene.obstacles))
 
     def is_free(self, q) -> bool:
+        import fcl
+
         x, y, theta, d = map(float, q)
         h, w = self.shape
         for pts in self.gripper.templates.place(q):

@@ -32,7 +32,6 @@ import math
 import time
 from collections.abc import Mapping
 
-import numba
 import numpy as np
 from ompl import base as ob
 
@@ -46,6 +45,7 @@ from ..potential import Potential
 from . import lattice
 from .base import FoundGrasp, GraspPlanner
 from .best_grasp import BestGraspPhase
+from .keyset import keyset, keyset_add, keyset_clear
 
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 
@@ -548,8 +548,8 @@ class _Search(BestGraspPhase):
         # epochs of best-first (restarts) are kept apart in one heap by this key offset
         self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
         self.init_best_grasps()
-        self.visited = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
-        self.closed = numba.typed.Dict.empty(numba.types.int64, numba.types.boolean)
+        self.visited = keyset()
+        self.closed = keyset()
         self.lattice_args = (self.q0, self.fine, self.par["theta_step"], self.n_theta, self.par["d_step"] / 2)
         self.params = self.search_params()
 
@@ -683,7 +683,7 @@ class _Search(BestGraspPhase):
 
     def restart_from(self, node: int) -> float:
         """Best-first again from ``node``, before (and then back to) the older frontier."""
-        self.visited[self.key(self.tree.q[node])] = True
+        keyset_add(self.visited, self.key(self.tree.q[node]))
         self.reserve()
         return float(
             lattice.push_restart(
@@ -878,7 +878,7 @@ class _Search(BestGraspPhase):
         if self.params.fine_all:
             return False
         self.params = self.params._replace(fine_all=True)
-        self.visited.clear()
+        keyset_clear(self.visited)
         self.stats["refinements"] = 1
         self.best = self.restart_from(self.root)
         return True
