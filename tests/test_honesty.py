@@ -29,8 +29,9 @@ from omplgrasp.cli import main
 from omplgrasp.config import parse_config
 from omplgrasp.feasibility import diagnose
 from omplgrasp.gripper import Gripper
-from omplgrasp.plan import STATUSES, plan, run_problem
+from omplgrasp.plan import plan, run_problem
 from omplgrasp.problem import GraspProblem, build_problem
+from omplgrasp.result import STATUSES
 from omplgrasp.scene import Scene
 from omplgrasp.warmup import warmup
 

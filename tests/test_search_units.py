@@ -23,7 +23,7 @@ from omplgrasp.candidates import focus_distance
 from omplgrasp.config import parse_config
 from omplgrasp.plan import verify_path
 from omplgrasp.planners import PotentialBestFirst, lattice, make_planner
-from omplgrasp.planners.potential_bfs import _Search
+from omplgrasp.planners.search import _Search
 from omplgrasp.problem import build_problem
 
 #: A stable grasp of BOX_CONFIG's box (x, y 50..70): fingers up (+y), on its left
