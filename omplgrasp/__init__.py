@@ -25,6 +25,7 @@ from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, Sc
 from .pick import PickResult, plan_all  # noqa: E402
 from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
+from .replan import Replanner  # noqa: E402
 
 __all__ = [
     "Config",
@@ -37,6 +38,7 @@ __all__ = [
     "PlanResult",
     "PlanningError",
     "Reason",
+    "Replanner",
     "Status",
     "SceneError",
     "build_problem",

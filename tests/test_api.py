@@ -47,6 +47,7 @@ MODULES = (
     "pick",
     "quality",
     "motion",
+    "replan",
 )
 
 #: Modules whose every public name is checked, numpydoc sections included.

@@ -1,0 +1,364 @@
+"""Re-planning in a loop: a warm planner for a workspace seen frame after frame.
+
+A camera at frame rate sees the same workspace again and again, mostly
+unchanged: an obstacle moved a little, the target where it was.  A
+:class:`Replanner` keeps the last frame's problem and result, and for each
+new frame (a camera image of the same size, or new bitmaps)
+
+1. builds the frame's scene and compares it with the last one: the same
+   target, obstacles and start keep the last problem as it is (its fields,
+   collision grid and OMPL objects); anything else builds a new problem, as
+   :func:`omplgrasp.plan` builds it;
+2. re-checks the last result in the frame's problem: every grasp with its
+   grasp checker and collision grid, the path with the exact swept-footprint
+   test (:func:`omplgrasp.motion.verify_path`), the best grasp's pre-grasp
+   with the straight-approach test the path was made with.  When all pass
+   (the path ends at the best grasp and begins at the start), the result is
+   returned re-verified and re-measured (potential, focus distance, quality
+   in the new fields and scene) without a search: ``stats["reused"]``;
+3. otherwise runs the configured planner on the frame's problem, as
+   :func:`omplgrasp.plan` does, and that result is checked the same way.
+
+A returned path always passed the verification :func:`omplgrasp.plan`
+applies to its own, in the scene of that frame.  A reused grasp is a valid
+one, not necessarily the one a fresh plan would find (an obstacle that moved
+away may have freed a grasp nearer the focus point).
+
+Not reused, and why: the fields are wavefronts around the obstacles, so
+their values change wherever a moved obstacle lies on or next to a shortest
+path; they are computed anew for every changed frame (about 6 ms on a 512^2
+grid).  The search tree's potentials and collision tests depend on the
+fields and the obstacles, so each search starts afresh.  A free prefix of the
+last path is not handed to the planner as its start: the planner searches
+from one start, and the result's path must begin at the robot's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .approach import pre_grasp
+from .config import Config, _array_problem, in_user_units
+from .errors import ConfigError
+from .frames import RobotFrame
+from .gripper import Gripper
+from .motion import verify_path
+from .ompl.log import quiet_ompl
+from .plan import PlanResult, Reason, _grasp, _remaining, as_config, rank_key, run_problem, same_q
+from .problem import GraspProblem, build_problem, build_scene, find_start
+from .quality import QualityModel
+from .scene import Scene
+
+__all__ = ["Replanner", "REPLAN_CODES"]
+
+log = logging.getLogger(__name__)
+
+#: ``stats["replan"]`` of a :meth:`Replanner.plan` result: what the frame
+#: reused, or why it searched.
+REPLAN_CODES = {
+    "reused": "the last result passed every check in the frame's scene; no search",
+    "first_frame": "no earlier result",
+    "no_solution": "the last frame found no grasp",
+    "start_moved": "the start changed",
+    "path_blocked": "a motion of the last path collides in the frame's scene",
+    "grasp_lost": "the last best grasp is no longer stable and free",
+    "approach_changed": "the last best grasp's straight approach is no longer the path's",
+}
+
+
+class Replanner:
+    """Plan again and again as the scene changes, reusing what stays valid.
+
+    Parameters
+    ----------
+    cfg : Config, mapping, path or None
+        As :func:`omplgrasp.plan` takes it, with ``keywords`` over a mapping
+        or a path.  Its scene is the first frame's unless the first
+        :meth:`plan` call gives one.  For camera rate, ``planner.stop:
+        first`` (the first stable grasp) is the setting to use.
+    **keywords
+        Config entries (:func:`omplgrasp.config.config_mapping`).
+
+    Attributes
+    ----------
+    cfg : Config
+        The config; ``start`` is the one the last call set.
+    problem : GraspProblem or None
+        The last frame's problem.
+    result : PlanResult or None
+        The last frame's result.
+    frames, reused : int
+        Frames planned, and of them those whose result was reused without a search.
+
+    Examples
+    --------
+    >>> rp = Replanner("configs/paper_fig3_far.yaml", planner={"stop": "first"})  # doctest: +SKIP
+    >>> first = rp.plan()                       # the config's scene  # doctest: +SKIP
+    >>> again = rp.plan(obstacles=moved_mask)   # same target, obstacles moved  # doctest: +SKIP
+    >>> again.stats["reused"], again.stats["replan"]  # doctest: +SKIP
+    (True, 'reused')
+    """
+
+    def __init__(self, cfg: Config | Mapping | str | os.PathLike | None = None, **keywords: Any) -> None:
+        self.cfg = as_config(cfg, **keywords)
+        self.problem: GraspProblem | None = None
+        self.result: PlanResult | None = None
+        self.frames = 0
+        self.reused = 0
+
+    def plan(
+        self,
+        *,
+        image: np.ndarray | None = None,
+        target: np.ndarray | None = None,
+        obstacles: np.ndarray | None = None,
+        start: Sequence[float] | None = None,
+        progress: Callable[[str], None] | None = None,
+    ) -> PlanResult:
+        """Plan for the next frame.
+
+        Parameters
+        ----------
+        image : (H, W) or (H, W, 3 | 4) array, optional
+            A new camera frame, segmented as the config says (``scene.segmentation``,
+            ``scene.target``); not with ``target`` or ``obstacles``.
+        target, obstacles : (H, W) arrays, optional
+            New bitmaps (non-zero = occupied); the one not given stays as the
+            last frame had it.
+        start : (x, y, theta, d), optional
+            A new start (cells, radians), kept for the frames after.
+        progress : callable, optional
+            As for :func:`omplgrasp.plan`.
+
+        Returns
+        -------
+        PlanResult
+            Its grasps re-checked and its path verified in this frame's scene;
+            ``stats["reused"]`` is True when it is the last result,
+            re-verified, without a search, and ``stats["replan"]`` says
+            what was reused or why the planner ran (:data:`REPLAN_CODES`).
+
+        Raises
+        ------
+        ConfigError
+            A frame that is not an image or a bitmap, or not of the first
+            frame's size; ``image`` with ``target`` or ``obstacles``.
+        PlanningError, SceneError
+            A start in collision, an empty target, ... (as :func:`omplgrasp.plan`).
+        """
+        from .warmup import warmup
+
+        cfg = self.cfg if start is None else dataclasses.replace(self.cfg, start=_start(start))
+        with quiet_ompl(), in_user_units(cfg):
+            warm = warmup()
+            t0 = time.perf_counter()
+            scene = self._frame_scene(cfg, image, target, obstacles)
+            problem, built = self._frame_problem(cfg, scene, t0)
+            result = self._reuse(problem, cfg, t0, kept=problem is self.problem)
+            if isinstance(result, str):
+                code = result
+                result = run_problem(problem, cfg, t0=t0, progress=progress)
+                result.stats["reused"] = False
+                result.stats["replan"] = code
+                if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
+                    result.reason_code = Reason.BUILD_TIME
+                    result.reason = (
+                        f"no stable grasp within the time limit: it came while the problem was built "
+                        f"({built:.2f} s for the scene, the fields and the collision grid against "
+                        f"planner.time_limit {cfg.planner.time_limit:g} s); raise planner.time_limit"
+                    )
+            else:
+                self.reused += 1
+                (progress or log.info)("re-planned: the last path and grasp hold in the new frame")
+        result.stats["warmup_s"] = warm
+        self.cfg, self.problem, self.result = cfg, problem, result
+        self.frames += 1
+        return result
+
+    # -- the frame's scene and problem ------------------------------------------
+    def _frame_scene(self, cfg: Config, image, target, obstacles) -> Scene | None:
+        """The frame's scene, or None for the config's own scene (the first frame alone)."""
+        if image is not None and (target is not None or obstacles is not None):
+            raise ConfigError("replan: give a new camera image or new bitmaps (target, obstacles), not both")
+        last = self.problem.scene if self.problem is not None else None
+        if image is None and target is None and obstacles is None:
+            return last
+        for key, a in (("image", image), ("target", target), ("obstacles", obstacles)):
+            if a is not None:
+                _check_frame(key, a, None if last is None else last.shape)
+        s = cfg.scene
+        if image is not None:
+            sc = dataclasses.replace(s, image=image, target_mask=None, obstacle_mask=None, polygons=None)
+        else:
+            base = last if last is not None else build_scene(cfg)
+            sc = dataclasses.replace(
+                s,
+                image=None,
+                polygons=None,
+                target_mask=base.target if target is None else target,
+                obstacle_mask=base.obstacles if obstacles is None else obstacles,
+            )
+        return build_scene(dataclasses.replace(cfg, scene=sc))
+
+    def _frame_problem(self, cfg: Config, scene: Scene | None, t0: float) -> tuple[GraspProblem, float]:
+        """The frame's problem (the last one when nothing changed) and the seconds it took."""
+        last = self.problem
+        stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
+        if last is None:  # the first frame: every check of plan()'s build
+            if scene is not None:
+                sc = dataclasses.replace(
+                    cfg.scene,
+                    image=None,
+                    polygons=None,
+                    target_mask=scene.target,
+                    obstacle_mask=scene.obstacles,
+                )
+                cfg = dataclasses.replace(cfg, scene=sc)
+            return build_problem(cfg, stop=stop), time.perf_counter() - t0
+        if scene is None or _same_scene(scene, last.scene):
+            if cfg.start is not None and cfg.start[0] != "auto" and not same_q(cfg.start, last.start):
+                last.set_start(cfg.start)
+            return last, time.perf_counter() - t0
+        return _problem_of(cfg, scene, last.gripper, stop), time.perf_counter() - t0
+
+    # -- reuse --------------------------------------------------------------------
+    def _reuse(self, problem: GraspProblem, cfg: Config, t0: float, *, kept: bool) -> PlanResult | str:
+        """The last result, re-verified in ``problem``, or the code of why it does not hold."""
+        old = self.result
+        if old is None:
+            return "first_frame"
+        if not old.solved or len(old.path) == 0:
+            return "no_solution"
+        if problem.start is None or not same_q(old.path[0], problem.start):
+            return "start_moved"
+        best = old.grasps[0]
+        if not same_q(old.path[-1], best.q):
+            return "grasp_lost"  # not a path plan() makes; never reuse it
+        check = problem.checker.check(best.q)
+        if not (check.stable and problem.collider.is_free(best.q)):
+            return "grasp_lost"
+        if verify_path(problem, old.path) >= 0:
+            return "path_blocked"
+        frame = RobotFrame.of(cfg.camera, problem.scene.resolution_m)
+        a = cfg.approach
+        ap = pre_grasp(problem, frame, best.q, a.desired_distance, a.min_distance)
+        if not _same_approach(ap, best, old.path):
+            return "approach_changed"
+        res = PlanResult(
+            status="exact_solution",
+            planner=old.planner,
+            scene=problem.scene.summary(),
+            gripper=problem.gripper.as_dict(),
+            start=problem.start,
+            frame=frame.frame,
+        )
+        res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
+        if kept:  # the very scene the last result was checked and measured in
+            res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
+        else:
+            q = cfg.quality
+            model = QualityModel(
+                problem.checker,
+                noise_xy=q.noise_xy,
+                noise_theta=q.noise_theta,
+                samples=q.samples,
+                seed=cfg.planner.seed,
+            )
+            grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
+            for g in old.grasps[1:]:
+                other = problem.checker.check(g.q)
+                if other.stable and problem.collider.is_free(g.q):
+                    ap_g = pre_grasp(problem, frame, g.q, a.desired_distance, a.min_distance)
+                    grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
+            grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, q.rank))
+            res.grasps = grasps
+        res.path = np.array(old.path, float)
+        elapsed = time.perf_counter() - t0
+        res.stats = {
+            "time_s": elapsed,
+            "fields_s": 0.0 if kept else problem.fields.time_s,
+            "first_grasp_s": elapsed,
+            "reused": True,
+            "replan": "reused",
+        }
+        return res
+
+
+def _problem_of(cfg: Config, scene: Scene, gripper: Gripper, stop: Callable[[], bool]) -> GraspProblem:
+    """:func:`omplgrasp.problem.build_problem` for a frame of the first frame's size:
+    the frame's scene and the first frame's gripper (the checks of the grid's
+    size, the camera's horizon and the gripper's fit were made on the first)."""
+    auto = cfg.start is not None and cfg.start[0] == "auto"
+    problem = GraspProblem(
+        scene,
+        gripper,
+        start=None if auto else cfg.start,
+        connectivity=cfg.fields.connectivity,
+        alpha=cfg.fields.alpha,
+        beta=cfg.fields.beta,
+        min_overlap=cfg.gripper.min_overlap,
+        friction=cfg.gripper.friction,
+        graspable_contour=cfg.planner.name == "potential_bfs",
+        stop=stop,
+    )
+    if auto:
+        problem.set_start(find_start(problem, cfg.start[1]))
+    problem.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
+    problem.approach = cfg.approach
+    return problem
+
+
+def _holds(problem: GraspProblem, q) -> bool:
+    check = problem.checker.check(q)
+    return bool(check.stable and problem.collider.is_free(q))
+
+
+def _same_approach(ap, best, path: np.ndarray) -> bool:
+    """Whether the frame's straight approach of the best grasp is the one the path ends with."""
+    if ap is None or best.approach is None:
+        return ap is None and best.approach is None
+    if not same_q(ap.pre_grasp, best.approach.pre_grasp) or len(path) < 3:
+        return False
+    return same_q(path[-3], ap.pre_grasp) and same_q(path[-2], ap.entry(best.q))
+
+
+def _same_scene(a: Scene, b: Scene) -> bool:
+    return (
+        a.shape == b.shape
+        and a.resolution_m == b.resolution_m
+        and tuple(a.focus_points) == tuple(b.focus_points)
+        and np.array_equal(a.target, b.target)
+        and np.array_equal(a.obstacles, b.obstacles)
+        and np.array_equal(a.excluded, b.excluded)
+    )
+
+
+def _check_frame(key: str, a, shape: tuple[int, int] | None) -> None:
+    if not isinstance(a, np.ndarray):
+        raise ConfigError(f"replan: {key} is a {type(a).__name__}; give an array (H, W) or (H, W, 3 | 4)")
+    problem = _array_problem(a)
+    if problem is not None:
+        raise ConfigError(f"replan: {key}: {problem}")
+    if shape is not None and tuple(a.shape[:2]) != tuple(shape):
+        raise ConfigError(
+            f"replan: {key} is {a.shape[1]}x{a.shape[0]}, the first frame {shape[1]}x{shape[0]}; "
+            "frames of another size need a new Replanner"
+        )
+
+
+def _start(q) -> tuple[float, float, float, float]:
+    try:
+        out = tuple(float(v) for v in q)
+    except (TypeError, ValueError):
+        raise ConfigError(f"replan: start {q!r} must be [x, y, theta, d], four numbers") from None
+    if len(out) != 4 or not all(math.isfinite(v) for v in out):
+        raise ConfigError(f"replan: start {list(q)!r} must be four finite numbers [x, y, theta, d]")
+    return out

@@ -1,0 +1,240 @@
+"""Re-planning in a loop (:class:`omplgrasp.Replanner`): what it reuses, and that
+every path it returns is free in the frame it was returned for.
+
+Each returned path is checked against a collision grid built here from the
+frame's own bitmaps (not the replanner's), at states every half cell of
+footprint travel (:func:`support.dense_states`), and its grasp with a grasp
+checker of that grid.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from support import SMALL_GRIPPER, dense_states
+
+from omplgrasp import ConfigError, PlanningError, Replanner
+from omplgrasp.candidates import focus_distance
+from omplgrasp.collision import GridCollider
+from omplgrasp.grasp import GraspChecker
+from omplgrasp.plan import same_q
+from omplgrasp.problem import GraspProblem
+from omplgrasp.scene import Scene
+
+SIZE = 160
+#: A 20 x 20 box at the centre, the small gripper above it, its fingertips towards it.
+CONFIG = {
+    "scene": {"polygons": {"shape": [SIZE, SIZE], "target": [[70, 70], [90, 70], [90, 90], [70, 90]]}},
+    "gripper": SMALL_GRIPPER,
+    "start": [80, 15, 0.0, 40],
+    "planner": {"name": "potential_bfs", "time_limit": 20.0, "seed": 1, "stop": "first"},
+}
+
+
+def block(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+    """An obstacle bitmap: cells x0..x1-1, y0..y1-1."""
+    mask = np.zeros((SIZE, SIZE), bool)
+    mask[max(0, y0) : max(0, y1), max(0, x0) : max(0, x1)] = True
+    return mask
+
+
+def free_in(target: np.ndarray, obstacles: np.ndarray, gripper, path: np.ndarray) -> bool:
+    """Whether every state every half cell along ``path`` is free on a grid of these bitmaps."""
+    collider = GridCollider(Scene.from_masks(target, obstacles), gripper)
+    qs = dense_states(_radius(gripper), path, 0.5)
+    return bool((collider.codes(qs, early=True) == 0).all())
+
+
+def stable_in(target: np.ndarray, obstacles: np.ndarray, gripper, q) -> bool:
+    """Whether ``q`` is a stable, free grasp on a grid of these bitmaps."""
+    scene = Scene.from_masks(target, obstacles)
+    check = GraspChecker(scene, gripper, min_overlap=1.0).check(q)
+    return bool(check.stable and GridCollider(scene, gripper).is_free(q))
+
+
+class _radius:
+    """What :func:`support.dense_states` reads of a problem: the gripper's radius."""
+
+    def __init__(self, gripper):
+        self.gripper = gripper
+
+
+def assert_valid(rp: Replanner, res, target, obstacles) -> None:
+    """A solved result: path from the start to its best grasp, free and stable on
+    this frame's own grid (built here), as :func:`omplgrasp.plan` checks it."""
+    assert res.solved, res.reason
+    g = rp.problem.gripper
+    assert same_q(res.path[0], rp.problem.start)
+    assert same_q(res.path[-1], res.grasps[0].q)
+    assert free_in(target, obstacles, g, res.path)
+    for grasp in res.grasps:
+        assert stable_in(target, obstacles, g, grasp.q)
+
+
+@pytest.fixture
+def first():
+    rp = Replanner(copy.deepcopy(CONFIG))
+    res = rp.plan()
+    assert res.solved and not res.stats["reused"] and res.stats["replan"] == "first_frame"
+    return rp, res
+
+
+def test_an_unchanged_frame_keeps_the_problem_and_reuses_the_result(first):
+    rp, res = first
+    problem = rp.problem
+    target, obstacles = problem.scene.target.copy(), problem.scene.obstacles.copy()
+    again = rp.plan(obstacles=obstacles)
+    assert again.stats["reused"] and again.stats["replan"] == "reused"
+    assert rp.problem is problem  # nothing rebuilt
+    assert np.array_equal(again.path, res.path)
+    assert [g.q for g in again.grasps] == [g.q for g in res.grasps]
+    assert_valid(rp, again, target, obstacles)
+    assert (rp.frames, rp.reused) == (2, 1)
+
+
+def test_an_obstacle_moved_far_away_reuses_the_old_result_verified(first):
+    rp, res = first
+    target = rp.problem.scene.target
+    for x in (5, 8, 11):  # a block in the bottom-left corner, a few cells a frame
+        obstacles = block(x, 140, x + 10, 150)
+        again = rp.plan(obstacles=obstacles)
+        assert again.stats["reused"] and again.stats["replan"] == "reused"
+        assert np.array_equal(again.path, res.path)
+        assert_valid(rp, again, target, obstacles)
+        assert np.array_equal(rp.problem.scene.obstacles, obstacles)  # the frame's own problem
+        # the records are the new frame's: its fields, not the first frame's
+        assert again.grasps[0].focus_distance == focus_distance(rp.problem.fields.focus, again.grasps[0].q)
+        assert again.grasps[0].potential == rp.problem.potential.value(again.grasps[0].q)
+    assert rp.reused == 3
+
+
+def test_a_moved_obstacle_that_cuts_the_old_path_forces_a_new_free_path(first):
+    rp, res = first
+    target = rp.problem.scene.target
+    # a block on the old path's transit, away from the start and the grasp
+    mid = res.path[len(res.path) // 2 - 1]
+    cut = None
+    for dy in range(-20, 21, 2):
+        obstacles = block(int(mid[0]) - 6, int(mid[1]) + dy, int(mid[0]) + 6, int(mid[1]) + dy + 4)
+        start_free = GridCollider(Scene.from_masks(target, obstacles), rp.problem.gripper).is_free(
+            rp.problem.start
+        )
+        if start_free and not free_in(target, obstacles, rp.problem.gripper, res.path):
+            cut = obstacles
+            break
+    assert cut is not None, "no block on the old path found"
+    again = rp.plan(obstacles=cut)
+    assert not again.stats["reused"] and again.stats["replan"] == "path_blocked"
+    assert_valid(rp, again, target, cut)
+    assert not np.array_equal(again.path, res.path)
+
+
+def test_an_obstacle_moved_onto_the_grasp_gives_a_new_grasp(first):
+    rp, res = first
+    target = rp.problem.scene.target
+    g = rp.problem.gripper
+    old = res.grasps[0].q
+    f1, f2, _ = g.polygons(old)
+    cx, cy = np.asarray(f1).mean(axis=0)  # where finger 1 closes on the target
+    obstacles = block(int(cx) - 2, int(cy) - 2, int(cx) + 3, int(cy) + 3) & ~target
+    assert not stable_in(target, obstacles, g, old)
+    again = rp.plan(obstacles=obstacles)
+    assert not again.stats["reused"] and again.stats["replan"] == "grasp_lost"
+    assert_valid(rp, again, target, obstacles)
+    assert not same_q(again.grasps[0].q, old)
+
+
+def test_a_new_start_plans_from_it(first):
+    rp, res = first
+    again = rp.plan(start=[30, 30, 0.0, 40])
+    assert again.stats["replan"] == "start_moved" and not again.stats["reused"]
+    assert same_q(again.path[0], (30, 30, 0.0, 40))
+    assert_valid(rp, again, rp.problem.scene.target, rp.problem.scene.obstacles)
+    # and the next frame keeps that start
+    assert rp.plan().stats["reused"]
+
+
+def test_a_camera_frame_is_segmented_and_an_identical_one_reused():
+    img = np.full((SIZE, SIZE), 220, np.uint8)
+    img[70:90, 70:90] = 40  # the target, dark on a bright table
+    img[140:150, 5:15] = 40  # an obstacle
+    raw = copy.deepcopy(CONFIG)
+    raw["scene"] = {"image": img}
+    rp = Replanner(raw)
+    res = rp.plan()
+    assert res.solved
+    target, obstacles = rp.problem.scene.target.copy(), rp.problem.scene.obstacles.copy()
+    assert obstacles[145, 10] and target[80, 80]
+    again = rp.plan(image=img.copy())
+    assert again.stats["reused"] and rp.problem.scene.obstacles[145, 10]
+    moved = img.copy()
+    moved[140:150, 5:15] = 220
+    moved[140:150, 9:19] = 40  # the obstacle moved 4 cells
+    third = rp.plan(image=moved)
+    assert third.stats["reused"] and rp.problem.scene.obstacles[145, 18]
+    assert_valid(rp, third, rp.problem.scene.target, rp.problem.scene.obstacles)
+
+
+def test_bad_frames_are_one_line_errors(first):
+    rp, _ = first
+    with pytest.raises(ConfigError, match="new Replanner"):
+        rp.plan(obstacles=np.zeros((SIZE, SIZE + 1), bool))
+    with pytest.raises(ConfigError, match="not both"):
+        rp.plan(image=np.zeros((SIZE, SIZE), np.uint8), obstacles=np.zeros((SIZE, SIZE), bool))
+    with pytest.raises(ConfigError, match="obstacles"):
+        rp.plan(obstacles=[[0, 1]])
+    with pytest.raises(ConfigError, match="start"):
+        rp.plan(start=[1, 2, 3])
+    with pytest.raises(PlanningError, match="start"):
+        rp.plan(obstacles=block(70, 5, 90, 25))  # onto the start
+    assert rp.frames == 1  # failed frames change nothing
+
+
+@settings(
+    max_examples=12,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(
+    moves=st.lists(
+        st.tuples(
+            st.integers(0, SIZE - 12), st.integers(30, SIZE - 12), st.integers(4, 12), st.integers(4, 12)
+        ),
+        min_size=2,
+        max_size=4,
+    )
+)
+def test_every_path_after_random_obstacle_moves_is_free_in_its_frame(first, moves):
+    rp, _ = first
+    target, gripper = rp.problem.scene.target, rp.problem.gripper
+    for x, y, w, h in moves:
+        obstacles = block(x, y, x + w, y + h) & ~target
+        if not GridCollider(Scene.from_masks(target, obstacles), gripper).is_free(rp.problem.start):
+            continue
+        res = rp.plan(obstacles=obstacles)
+        if res.solved:
+            assert_valid(rp, res, target, obstacles)
+        else:
+            assert not res.stats["reused"] and len(res.path) == 0
+
+
+def test_the_problem_of_a_frame_is_the_one_build_problem_makes(first):
+    """The fields and the start of a re-planned frame are those a cold build gives."""
+    from omplgrasp.config import parse_config
+    from omplgrasp.problem import build_problem
+
+    rp, _ = first
+    target = rp.problem.scene.target
+    obstacles = block(20, 100, 40, 120)
+    rp.plan(obstacles=obstacles)
+    raw = copy.deepcopy(CONFIG)
+    raw["scene"] = {"target_mask": target, "obstacle_mask": obstacles}
+    cold: GraspProblem = build_problem(parse_config(raw))
+    assert np.array_equal(cold.fields.border, rp.problem.fields.border)
+    assert np.array_equal(cold.fields.focus, rp.problem.fields.focus)
+    assert cold.start == rp.problem.start
