@@ -43,12 +43,16 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import cv2
 import numpy as np
 
 from .approach import pre_grasp
+from .collision import GridCollider
 from .config import Config, _array_problem, in_user_units
 from .errors import ConfigError
+from .feasibility import MIN_SOLIDITY, solidity
 from .frames import RobotFrame
+from .grasp import GraspChecker
 from .gripper import Gripper
 from .motion import verify_path
 from .ompl.log import quiet_ompl
@@ -109,10 +113,29 @@ class Replanner:
 
     def __init__(self, cfg: Config | Mapping | str | os.PathLike | None = None, **keywords: Any) -> None:
         self.cfg = as_config(cfg, **keywords)
-        self.problem: GraspProblem | None = None
         self.result: PlanResult | None = None
         self.frames = 0
         self.reused = 0
+        self._current: GraspProblem | _FrameView | None = None  # the last frame's
+        self._base: GraspProblem | None = None  # the last problem built whole
+        self._convex: tuple[np.ndarray, bool] | None = None
+
+    def _nearly_convex(self, target: np.ndarray) -> bool:
+        """Whether the border field's seeds are the target's whole border, whatever the
+        obstacles (:func:`omplgrasp.problem.graspable_contour`); kept per target."""
+        if self._convex is None or not np.array_equal(self._convex[0], target):
+            self._convex = (target, solidity(target) >= MIN_SOLIDITY)
+        return self._convex[1]
+
+    @property
+    def problem(self) -> GraspProblem | None:
+        """The last frame's problem (built on first use after a frame that needed none)."""
+        if isinstance(self._current, _FrameView):
+            with quiet_ompl(), in_user_units(self.cfg):
+                self._current = self._base = _problem_of(
+                    self.cfg, self._current.scene, self._current.gripper, lambda: False
+                )
+        return self._current
 
     def plan(
         self,
@@ -160,12 +183,16 @@ class Replanner:
         with quiet_ompl(), in_user_units(cfg):
             warm = warmup()
             t0 = time.perf_counter()
+            stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
             scene = self._frame_scene(cfg, image, target, obstacles)
-            problem, built = self._frame_problem(cfg, scene, t0)
-            result = self._reuse(problem, cfg, t0, kept=problem is self.problem)
+            current, kept = self._frame_problem(cfg, scene, stop)
+            result = self._reuse(current, cfg, t0, kept=kept)
             if isinstance(result, str):
                 code = result
-                result = run_problem(problem, cfg, t0=t0, progress=progress)
+                if isinstance(current, _FrameView):
+                    current = _problem_of(cfg, current.scene, current.gripper, stop)
+                built = time.perf_counter() - t0
+                result = run_problem(current, cfg, t0=t0, progress=progress)
                 result.stats["reused"] = False
                 result.stats["replan"] = code
                 if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
@@ -179,39 +206,53 @@ class Replanner:
                 self.reused += 1
                 (progress or log.info)("re-planned: the last path and grasp hold in the new frame")
         result.stats["warmup_s"] = warm
-        self.cfg, self.problem, self.result = cfg, problem, result
+        self.cfg, self._current, self.result = cfg, current, result
+        if isinstance(current, GraspProblem):
+            self._base = current
         self.frames += 1
         return result
 
     # -- the frame's scene and problem ------------------------------------------
     def _frame_scene(self, cfg: Config, image, target, obstacles) -> Scene | None:
-        """The frame's scene, or None for the config's own scene (the first frame alone)."""
+        """The frame's scene, or None for the last frame's (or, first, the config's own)."""
         if image is not None and (target is not None or obstacles is not None):
             raise ConfigError("replan: give a new camera image or new bitmaps (target, obstacles), not both")
-        last = self.problem.scene if self.problem is not None else None
+        last = self._current.scene if self._current is not None else None
         if image is None and target is None and obstacles is None:
-            return last
+            return None
         for key, a in (("image", image), ("target", target), ("obstacles", obstacles)):
             if a is not None:
                 _check_frame(key, a, None if last is None else last.shape)
         s = cfg.scene
         if image is not None:
             sc = dataclasses.replace(s, image=image, target_mask=None, obstacle_mask=None, polygons=None)
-        else:
-            base = last if last is not None else build_scene(cfg)
-            sc = dataclasses.replace(
-                s,
-                image=None,
-                polygons=None,
-                target_mask=base.target if target is None else target,
-                obstacle_mask=base.obstacles if obstacles is None else obstacles,
-            )
+            return build_scene(dataclasses.replace(cfg, scene=sc))
+        base = last if last is not None else build_scene(cfg)
+        if target is None and last is not None:
+            # the target, and so its focus points and excluded contour, as they were
+            o = _mask(obstacles, "obstacles") & ~last.target
+            return dataclasses.replace(last, obstacles=o, image=None, labels=None)
+        sc = dataclasses.replace(
+            s,
+            image=None,
+            polygons=None,
+            target_mask=base.target if target is None else target,
+            obstacle_mask=base.obstacles if obstacles is None else obstacles,
+        )
         return build_scene(dataclasses.replace(cfg, scene=sc))
 
-    def _frame_problem(self, cfg: Config, scene: Scene | None, t0: float) -> tuple[GraspProblem, float]:
-        """The frame's problem (the last one when nothing changed) and the seconds it took."""
-        last = self.problem
-        stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
+    def _frame_problem(
+        self, cfg: Config, scene: Scene | None, stop: Callable[[], bool]
+    ) -> tuple[GraspProblem | _FrameView, bool]:
+        """What the frame is checked (and searched) in, and whether it is the last frame's own.
+
+        The last frame's problem when the scene is the same; a view of the
+        frame's own collision grid over the last problem's fields when the
+        start is given, the last result begins there and those fields
+        provably hold where its grasps are measured (:func:`_fields_hold`);
+        else the frame's problem, built whole.
+        """
+        last = self._current
         if last is None:  # the first frame: every check of plan()'s build
             if scene is not None:
                 sc = dataclasses.replace(
@@ -222,15 +263,26 @@ class Replanner:
                     obstacle_mask=scene.obstacles,
                 )
                 cfg = dataclasses.replace(cfg, scene=sc)
-            return build_problem(cfg, stop=stop), time.perf_counter() - t0
+            return build_problem(cfg, stop=stop), False
+        explicit = cfg.start is not None and cfg.start[0] != "auto"
         if scene is None or _same_scene(scene, last.scene):
-            if cfg.start is not None and cfg.start[0] != "auto" and not same_q(cfg.start, last.start):
-                last.set_start(cfg.start)
-            return last, time.perf_counter() - t0
-        return _problem_of(cfg, scene, last.gripper, stop), time.perf_counter() - t0
+            if not explicit or same_q(cfg.start, last.start):
+                return last, True
+            if isinstance(last, _FrameView):
+                return _problem_of(cfg, last.scene, last.gripper, stop), False
+            last.set_start(cfg.start)
+            return last, False
+        old, base = self.result, self._base
+        if explicit and old is not None and old.solved and same_q(old.path[0], cfg.start):
+            seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
+            if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
+                return _FrameView(scene, base, tuple(cfg.start)), False
+        return _problem_of(cfg, scene, last.gripper, stop), False
 
     # -- reuse --------------------------------------------------------------------
-    def _reuse(self, problem: GraspProblem, cfg: Config, t0: float, *, kept: bool) -> PlanResult | str:
+    def _reuse(
+        self, problem: GraspProblem | _FrameView, cfg: Config, t0: float, *, kept: bool
+    ) -> PlanResult | str:
         """The last result, re-verified in ``problem``, or the code of why it does not hold."""
         old = self.result
         if old is None:
@@ -284,12 +336,78 @@ class Replanner:
         elapsed = time.perf_counter() - t0
         res.stats = {
             "time_s": elapsed,
-            "fields_s": 0.0 if kept else problem.fields.time_s,
+            "fields_s": 0.0 if kept or isinstance(problem, _FrameView) else problem.fields.time_s,
             "first_grasp_s": elapsed,
             "reused": True,
             "replan": "reused",
         }
         return res
+
+
+class _FrameView:
+    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
+    :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
+    scene, collision grid and grasp checker, and the space, potential and fields
+    of the last problem built whole, whose fields hold where the records read
+    them (:func:`_fields_hold`)."""
+
+    def __init__(self, scene: Scene, base: GraspProblem, start: tuple) -> None:
+        self.scene = scene
+        self.gripper = base.gripper
+        self.collider = GridCollider(scene, base.gripper)
+        self.checker = GraspChecker(
+            scene,
+            base.gripper,
+            min_overlap=base.checker.min_overlap,
+            friction=base.checker.friction,
+            collider=self.collider,
+        )
+        self.si, self.grasp_space = base.si, base.grasp_space  # the same grid size and gripper
+        self.potential, self.fields = base.potential, base.fields
+        self.start = start
+
+
+def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
+    """Whether ``base``'s fields hold, in ``scene``, at every cell the grasp records of ``qs`` read.
+
+    Both fields are wavefronts from seeds that depend on the target alone (the
+    caller makes sure of the border field's: a nearly convex target, or a
+    planner without the graspable-contour narrowing,
+    :func:`omplgrasp.problem.graspable_contour`), through cells whose
+    passability only the obstacles change.  Let ``C`` be the
+    cells whose obstacle changed and ``D`` the least old value on ``C`` and its
+    8-neighbours.  A cell whose old value is below ``D`` keeps it: its old
+    shortest path has only values below ``D``, so it avoids ``C``; a new path
+    through ``C`` enters it from a neighbour reached at ``D`` or more.  A cell
+    blocked in both scenes keeps -1.  The records read the cells within the
+    gripper's radius (and 3 cells) of each grasp centre.
+    """
+    b = base.scene
+    if (
+        b.shape != scene.shape
+        or b.focus_points != scene.focus_points
+        or not np.array_equal(b.target, scene.target)
+        or not np.array_equal(b.excluded, scene.excluded)
+    ):
+        return False
+    changed = b.obstacles != scene.obstacles
+    near = cv2.dilate(changed.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    h, w = scene.shape
+    r = int(math.ceil(base.gripper.radius)) + 3
+    for field, blocked in (
+        (base.fields.border, scene.obstacles | scene.target),
+        (base.fields.focus, scene.obstacles),
+    ):
+        values = field[near]
+        values = values[values >= 0]
+        bound = int(values.min()) if len(values) else np.iinfo(np.int64).max
+        for q in qs:
+            x, y = int(round(float(q[0]))), int(round(float(q[1])))
+            win = (slice(max(0, y - r), max(0, y + r + 1)), slice(max(0, x - r), max(0, x + r + 1)))
+            f = field[win]
+            if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
+                return False
+    return True
 
 
 def _problem_of(cfg: Config, scene: Scene, gripper: Gripper, stop: Callable[[], bool]) -> GraspProblem:
@@ -339,6 +457,15 @@ def _same_scene(a: Scene, b: Scene) -> bool:
         and np.array_equal(a.obstacles, b.obstacles)
         and np.array_equal(a.excluded, b.excluded)
     )
+
+
+def _mask(a: np.ndarray, key: str) -> np.ndarray:
+    """A bitmap as :meth:`omplgrasp.scene.Scene.from_masks` reads it: non-zero = occupied."""
+    if a.ndim == 3 and a.shape[2] == 4 and a[:, :, 3].min() != a[:, :, 3].max():
+        a = a[:, :, 3]
+    if a.ndim == 3:
+        a = a.any(axis=2)
+    return a != 0
 
 
 def _check_frame(key: str, a, shape: tuple[int, int] | None) -> None:

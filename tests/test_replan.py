@@ -21,8 +21,10 @@ from omplgrasp import ConfigError, PlanningError, Replanner
 from omplgrasp.candidates import focus_distance
 from omplgrasp.collision import GridCollider
 from omplgrasp.grasp import GraspChecker
+from omplgrasp.gripper import Gripper
 from omplgrasp.plan import same_q
-from omplgrasp.problem import GraspProblem
+from omplgrasp.problem import Fields, GraspProblem
+from omplgrasp.replan import _fields_hold
 from omplgrasp.scene import Scene
 
 SIZE = 160
@@ -103,6 +105,7 @@ def test_an_obstacle_moved_far_away_reuses_the_old_result_verified(first):
         obstacles = block(x, 140, x + 10, 150)
         again = rp.plan(obstacles=obstacles)
         assert again.stats["reused"] and again.stats["replan"] == "reused"
+        assert again.stats["fields_s"] == 0.0  # far from the grasp: the last fields provably hold there
         assert np.array_equal(again.path, res.path)
         assert_valid(rp, again, target, obstacles)
         assert np.array_equal(rp.problem.scene.obstacles, obstacles)  # the frame's own problem
@@ -238,3 +241,87 @@ def test_the_problem_of_a_frame_is_the_one_build_problem_makes(first):
     assert np.array_equal(cold.fields.border, rp.problem.fields.border)
     assert np.array_equal(cold.fields.focus, rp.problem.fields.focus)
     assert cold.start == rp.problem.start
+
+
+def _fields_problem(target, obstacles, connectivity):
+    scene = Scene.from_masks(target, obstacles)
+    gripper = Gripper(finger_length=8, finger_thickness=2, palm_thickness=2, min_opening=0, max_opening=12)
+    fields = Fields.compute(scene, connectivity)
+    return GraspProblem(scene, gripper, fields=fields), scene, fields
+
+
+N = 64
+_box = st.tuples(st.integers(0, N - 1), st.integers(0, N - 1), st.integers(1, 8), st.integers(1, 8))
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(
+    boxes=st.lists(_box, min_size=1, max_size=5),
+    shift=st.tuples(st.integers(-6, 6), st.integers(-6, 6)),
+    toggles=st.lists(st.tuples(st.integers(0, N - 1), st.integers(0, N - 1)), max_size=4),
+    q=st.tuples(st.integers(16, 48), st.integers(16, 48)),
+    connectivity=st.sampled_from([4, 8]),
+)
+def test_fields_said_to_hold_near_a_grasp_are_the_new_fields_there(boxes, shift, toggles, q, connectivity):
+    """Against a recomputation: where :func:`_fields_hold` says the last fields hold,
+    the new scene's fields are equal to them, cell by cell (the first box moved,
+    a few cells toggled)."""
+    target = np.zeros((N, N), bool)
+    target[28:36, 26:38] = True
+
+    def draw(bs):
+        m = np.zeros((N, N), bool)
+        for x, y, w, h in bs:
+            m[max(0, y) : max(0, y + h), max(0, x) : max(0, x + w)] = True
+        return m
+
+    before = draw(boxes) & ~target
+    (x, y, w, h), rest = boxes[0], boxes[1:]
+    after = draw([(x + shift[0], y + shift[1], w, h), *rest])
+    for tx, ty in toggles:
+        after[ty, tx] = not after[ty, tx]
+    after &= ~target
+    base, _, old = _fields_problem(target, before, connectivity)
+    scene = Scene.from_masks(target, after)
+    qq = (float(q[0]), float(q[1]), 0.0, 12.0)
+    if _fields_hold(base, scene, [qq]):
+        new = Fields.compute(scene, connectivity)
+        r = int(np.ceil(base.gripper.radius)) + 3
+        win = (slice(max(0, q[1] - r), q[1] + r + 1), slice(max(0, q[0] - r), q[0] + r + 1))
+        assert np.array_equal(new.border[win], old.border[win])
+        assert np.array_equal(new.focus[win], old.focus[win])
+
+
+def test_fields_hold_far_from_a_change_and_not_near_it():
+    target = np.zeros((120, 120), bool)
+    target[50:70, 50:70] = True
+    before = np.zeros_like(target)
+    before[100:106, 5:11] = True
+    base, _, _ = _fields_problem(target, before, 4)
+    grasp = (60.0, 60.0, 0.0, 12.0)
+    moved = np.zeros_like(target)
+    moved[100:106, 8:14] = True  # far from the grasp: values there are below the change's
+    assert _fields_hold(base, Scene.from_masks(target, moved), [grasp])
+    close = np.zeros_like(target)
+    close[50:56, 40:46] = True  # within the grasp's reach
+    assert not _fields_hold(base, Scene.from_masks(target, close), [grasp])
+    other = target.copy()
+    other[70, 50] = True  # another target: other seeds
+    assert not _fields_hold(base, Scene.from_masks(other, moved), [grasp])
+
+
+def test_a_gap_opened_far_from_the_grasp_that_shortens_its_fields_is_seen():
+    """Freed cells count by their neighbours' values: a wall between the target
+    and the grasp, opened outside the grasp's reach, shortens the fields there."""
+    target = np.zeros((64, 64), bool)
+    target[28:36, 8:16] = True
+    wall = np.zeros_like(target)
+    wall[:60, 30:32] = True  # the way round is by the bottom rows
+    base, _, old = _fields_problem(target, wall, 4)
+    grasp = (50.0, 10.0, 0.0, 12.0)
+    opened = wall.copy()
+    opened[30:34, 30:32] = False  # a gap 20 and more cells from the grasp's window
+    scene = Scene.from_masks(target, opened)
+    new = Fields.compute(scene, 4)
+    assert new.focus[10, 50] < old.focus[10, 50] and new.border[10, 50] < old.border[10, 50]
+    assert not _fields_hold(base, scene, [grasp])
