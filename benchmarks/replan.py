@@ -95,6 +95,7 @@ def run(seed: int, n: int, step: int, box: int) -> dict:
                 "warm_s": t1 - t0,
                 "cold_s": t2 - t1,
                 "reused": bool(res.stats["reused"]),
+                "fields_kept": bool(res.stats["reused"]) and res.stats["fields_s"] == 0.0,
                 "code": res.stats["replan"],
                 "warm_ok": ok,
                 "warm_solved": res.solved,
@@ -139,6 +140,8 @@ def main() -> None:
     for r in everything:
         codes[r["code"]] = codes.get(r["code"], 0) + 1
     print("frames by stats['replan']: " + ", ".join(f"{k} {v}" for k, v in sorted(codes.items())))
+    kept = sum(r["fields_kept"] for r in everything)
+    print(f"reused frames that computed no fields (the last ones provably held): {kept}")
     rate = len(everything) / sum(r["warm_s"] for r in everything)
     verdict = "met" if rate >= TARGET_RATE else f"missed by {TARGET_RATE - rate:.1f}/s"
     print(f"target {TARGET_RATE:g} re-plans/s: {verdict} ({rate:.1f}/s)")
