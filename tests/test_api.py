@@ -48,6 +48,7 @@ MODULES = (
     "quality",
     "motion",
     "model",
+    "replan",
 )
 
 #: Modules whose every public name is checked, numpydoc sections included.
