@@ -41,9 +41,8 @@ from ..errors import PlanningError
 from ..model import model_of
 from ..ompl.space import GraspSpace
 from ..potential import Potential
-from . import lattice
 from .base import FoundGrasp, GraspPlanner
-from .search import CONVERGE_MIN_EXPANSIONS, _rank, _Search
+from .search import CONVERGE_MIN_EXPANSIONS, _rank, _Search, _Tree
 
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
 
@@ -258,53 +257,6 @@ BOUNDS: dict[str, tuple[float, float]] = {k: (p.low, p.high) for k, p in TABLE.i
 ZERO_MEANS = frozenset({"connect_time", "converge"})
 
 _DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
-
-
-class _Tree:
-    """Search tree in growable arrays: configuration, parent, ``Vg``, ``near``.
-
-    ``counters`` is shared with the compiled loop (its first entry is the
-    number of nodes).
-    """
-
-    def __init__(self):
-        self.counters = np.zeros(lattice.N_COUNTERS, np.int64)
-        self.q = np.empty((4096, 4))
-        self.parent = np.empty(4096, np.int64)
-        self.vg = np.empty(4096)
-        self.near = np.empty(4096)
-
-    @property
-    def n(self) -> int:
-        return int(self.counters[lattice.C_NODES])
-
-    def reserve(self, extra: int) -> None:
-        need = self.n + extra
-        if need <= len(self.parent):
-            return
-        size = max(need, 2 * len(self.parent))
-        for name in ("q", "parent", "vg", "near"):
-            old = getattr(self, name)
-            new = np.empty((size,) + old.shape[1:], old.dtype)
-            new[: self.n] = old[: self.n]
-            setattr(self, name, new)
-
-    def add(self, q, parent: int, vg: float, near: float) -> int:
-        self.reserve(1)
-        i = self.n
-        self.q[i] = q
-        self.parent[i] = parent
-        self.vg[i] = vg
-        self.near[i] = near
-        self.counters[lattice.C_NODES] += 1
-        return i
-
-    def path(self, node: int) -> np.ndarray:
-        out = []
-        while node >= 0:
-            out.append(node)
-            node = int(self.parent[node])
-        return self.q[out[::-1]].copy()
 
 
 class PotentialBestFirst(GraspPlanner):
