@@ -278,13 +278,7 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
     """
     q = cfg.quality
     grid = problem.model
-    model = QualityModel(
-        grid.checker,
-        noise_xy=q.noise_xy,
-        noise_theta=q.noise_theta,
-        samples=q.samples,
-        seed=cfg.planner.seed,
-    )
+    model = QualityModel.configured(grid.checker, q, cfg.planner.seed)
     frame = RobotFrame.of(cfg.camera, grid.scene.resolution_m)
     res.frame = frame.frame
     pairs = []

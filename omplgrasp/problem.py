@@ -400,8 +400,6 @@ def build_problem(
 def _build_problem(
     cfg: Config, graspable_contour: bool | None, stop: Callable[[], bool] | None
 ) -> GraspProblem:
-    from .planners import pipeline_class
-
     scene = build_scene(cfg)
     horizon = RobotFrame.of(cfg.camera, scene.resolution_m).horizon_problem(scene.shape)
     if horizon is not None:
@@ -425,6 +423,43 @@ def _build_problem(
             f"gripper.max_opening: {shown_length(gripper.max_opening)} does not fit the {w}x{h} grid"
             f"{shown_size(w, h)}; check gripper sizes and units"
         )
+    return problem_on(cfg, scene, gripper, graspable_contour=graspable_contour, stop=stop)
+
+
+def problem_on(
+    cfg: Config,
+    scene: Scene,
+    gripper: Gripper,
+    *,
+    graspable_contour: bool | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> GraspProblem:
+    """The problem of a config on a scene and gripper already built and checked.
+
+    :func:`build_problem` checks the grid's size, the camera's horizon, the
+    start and the gripper's fit, then calls this; a caller that has made those
+    checks on a frame of the same size (a re-planning loop) calls it directly.
+
+    Parameters
+    ----------
+    cfg : Config
+        The fields, stability, planner, start, camera and approach settings.
+    scene : Scene
+    gripper : Gripper
+    graspable_contour : bool, optional
+        As for :func:`build_problem`.
+    stop : callable, optional
+        As for :func:`build_problem`.
+
+    Returns
+    -------
+    GraspProblem
+    """
+    from .planners import pipeline_class
+
+    auto = cfg.start is not None and cfg.start[0] == "auto"
+    if graspable_contour is None:
+        graspable_contour = pipeline_class(cfg.planner.name).needs_graspable_contour
     problem = GraspProblem(
         scene,
         gripper,
@@ -434,9 +469,7 @@ def _build_problem(
         beta=cfg.fields.beta,
         min_overlap=cfg.gripper.min_overlap,
         friction=cfg.gripper.friction,
-        graspable_contour=pipeline_class(cfg.planner.name).needs_graspable_contour
-        if graspable_contour is None
-        else graspable_contour,
+        graspable_contour=graspable_contour,
         stop=stop,
     )
     if auto:

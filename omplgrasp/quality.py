@@ -32,6 +32,7 @@ from .motion import motions_free
 from .ompl.space import wrap_angle
 
 if TYPE_CHECKING:
+    from .config import QualityConfig
     from .grasp import GraspCheck, GraspChecker
     from .gripper import Configuration
 
@@ -286,6 +287,31 @@ class QualityModel:
         self.samples = int(samples)
         rng = np.random.default_rng(seed)
         self._noise = rng.standard_normal((self.samples, 3)) * np.array([noise_xy, noise_xy, noise_theta])
+
+    @classmethod
+    def configured(cls, checker: GraspChecker, quality: QualityConfig, seed: int | None) -> QualityModel:
+        """The model of a config's ``quality`` section.
+
+        Parameters
+        ----------
+        checker : GraspChecker
+            The stability test the perturbed closings use.
+        quality : QualityConfig
+            Its noise and samples (``cfg.quality``).
+        seed : int or None
+            Seed of the noise (``cfg.planner.seed``).
+
+        Returns
+        -------
+        QualityModel
+        """
+        return cls(
+            checker,
+            noise_xy=quality.noise_xy,
+            noise_theta=quality.noise_theta,
+            samples=quality.samples,
+            seed=seed,
+        )
 
     def open_width(self, d: float) -> float:
         """The opening the perturbed closings start from.

@@ -57,7 +57,7 @@ from .gripper import Gripper
 from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .plan import PlanResult, Reason, _grasp, _remaining, as_config, rank_key, run_problem, same_q
-from .problem import GraspProblem, build_problem, build_scene, find_start
+from .problem import GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
 
@@ -316,21 +316,14 @@ class Replanner:
         if kept:  # the very scene the last result was checked and measured in
             res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
         else:
-            q = cfg.quality
-            model = QualityModel(
-                problem.checker,
-                noise_xy=q.noise_xy,
-                noise_theta=q.noise_theta,
-                samples=q.samples,
-                seed=cfg.planner.seed,
-            )
+            model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
             grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
             for g in old.grasps[1:]:
                 other = problem.checker.check(g.q)
                 if other.stable and problem.collider.is_free(g.q):
                     ap_g = pre_grasp(problem, frame, g.q, a.desired_distance, a.min_distance)
                     grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
-            grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, q.rank))
+            grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, cfg.quality.rank))
             res.grasps = grasps
         res.path = np.array(old.path, float)
         elapsed = time.perf_counter() - t0
@@ -411,27 +404,10 @@ def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
 
 
 def _problem_of(cfg: Config, scene: Scene, gripper: Gripper, stop: Callable[[], bool]) -> GraspProblem:
-    """:func:`omplgrasp.problem.build_problem` for a frame of the first frame's size:
+    """:func:`omplgrasp.problem.problem_on` for a frame of the first frame's size:
     the frame's scene and the first frame's gripper (the checks of the grid's
     size, the camera's horizon and the gripper's fit were made on the first)."""
-    auto = cfg.start is not None and cfg.start[0] == "auto"
-    problem = GraspProblem(
-        scene,
-        gripper,
-        start=None if auto else cfg.start,
-        connectivity=cfg.fields.connectivity,
-        alpha=cfg.fields.alpha,
-        beta=cfg.fields.beta,
-        min_overlap=cfg.gripper.min_overlap,
-        friction=cfg.gripper.friction,
-        graspable_contour=cfg.planner.name == "potential_bfs",
-        stop=stop,
-    )
-    if auto:
-        problem.set_start(find_start(problem, cfg.start[1]))
-    problem.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
-    problem.approach = cfg.approach
-    return problem
+    return problem_on(cfg, scene, gripper, stop=stop)
 
 
 def _holds(problem: GraspProblem, q) -> bool:

@@ -332,10 +332,7 @@ def _best_grasp_quality(problem, cfg, check, seed: int) -> dict:
         return {"overlap": None, "epsilon": None, "robust": None, "force_closure": None}
     from ..quality import QualityModel
 
-    q = cfg.quality
-    model = QualityModel(
-        problem.checker, noise_xy=q.noise_xy, noise_theta=q.noise_theta, samples=q.samples, seed=seed
-    )
+    model = QualityModel.configured(problem.checker, cfg.quality, seed)
     quality = model.measure(check)
     return {
         "overlap": _real(check.overlap),
