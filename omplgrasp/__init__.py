@@ -2,7 +2,9 @@
 
 The method of artificial grid fields (a border field and a focus field over
 the workspace grid, control points on the gripper, best-first search with
-backtracking) built on OMPL.  Beyond the method: pads with friction, and
+backtracking) of a 1990s paper draft on grasp planning in a cluttered
+workspace (its text carries no title, authors or year; docs/METHOD.md maps its
+sections to the code), built on OMPL.  Beyond the method: pads with friction, and
 every grasp measured (force closure, the Ferrari-Canny epsilon, robustness
 to pose errors: :mod:`omplgrasp.quality`) and ranked by it.
 """
