@@ -563,3 +563,21 @@ def test_potential_bfs_rejects_bad_values(box_problem_cfg, params):
     (key,) = params
     with pytest.raises(PlanningError, match=f"planner.params.{key}"):
         make_planner("potential_bfs", problem.si, params)
+
+
+def test_readme_has_the_parameter_table_of_the_papers_planner():
+    """The README's table of ``potential_bfs``'s parameters is the one made of its
+    parameter table, and that table is what the planner checks and defaults to."""
+    from pathlib import Path
+
+    from omplgrasp.planners import potential_bfs as pb
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert pb.parameters_table() in readme, "regenerate it with potential_bfs.parameters_table()"
+    for name, p in pb.TABLE.items():
+        assert pb.PARAMETERS[name] == (p.type, p.help)
+        if p.default is not None:
+            assert pb.PotentialBestFirst.check_param(name, p.default) == p.default
+        if p.low is not None and p.type is not bool:
+            with pytest.raises(PlanningError):
+                pb.PotentialBestFirst.check_param(name, p.type(p.high * 2 + 1))

@@ -259,6 +259,30 @@ ZERO_MEANS = frozenset({"connect_time", "converge"})
 _DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
 
 
+def parameters_table() -> str:
+    """The README's table of the parameters, made from :data:`TABLE`.
+
+    Returns
+    -------
+    str
+        A Markdown table: name, type, default (``derived``: at ``setup()``,
+        from the gripper and the other parameters), range and meaning.
+    """
+
+    def num(v) -> str:
+        return "2 pi" if isinstance(v, float) and abs(v - 2 * math.pi) < 1e-12 else f"{v:g}"
+
+    rows = ["| parameter | type | default | range | meaning |", "|---|---|---|---|---|"]
+    for name, p in TABLE.items():
+        default = (
+            "derived" if p.default is None else str(p.default).lower() if p.type is bool else f"{p.default:g}"
+        )
+        open_low = p.type is float and p.low == 0 and name not in ZERO_MEANS  # 0 is refused
+        span = "" if p.low is None else f"{'(' if open_low else '['}{num(p.low)}, {num(p.high)}]"
+        rows.append(f"| `{name}` | {p.type.__name__} | {default} | {span} | {p.help} |")
+    return "\n".join(rows) + "\n"
+
+
 class PotentialBestFirst(GraspPlanner):
     """Best-first grasp planner on artificial grid fields (an ``ob.Planner``).
 
