@@ -23,12 +23,15 @@ array([[ 2,  1,  2,  3,  4],
 
 from __future__ import annotations
 
+import concurrent.futures
+import os
+import threading
 from collections.abc import Iterable
 
 import numba
 import numpy as np
 
-__all__ = ["border_cells", "border_field", "focus_field", "wavefront"]
+__all__ = ["border_and_focus_fields", "border_cells", "border_field", "focus_field", "wavefront"]
 
 
 # Padded grids hold distances as uint16 (half the memory traffic of int32),
@@ -37,139 +40,227 @@ __all__ = ["border_cells", "border_field", "focus_field", "wavefront"]
 # a blocked cell or the padding (blocked).
 _KINDS = {np.uint16: (65534, 65535), np.int32: (2**31 - 2, 2**31 - 1)}
 
+# The kernels index with unsigned integers: a signed index costs numba a test
+# for negative (wrap-around) indices on every access, and keeps LLVM from
+# vectorizing the row loops.
+_U = numba.uint64
+
 
 @numba.njit(cache=True, nogil=True)
-def _wavefront_padded(dist, seeds, offsets, free):
+def _wavefront_padded(dist, seeds, width_padded, diagonal, free):
     """BFS in place over a flat grid padded by one blocked cell on every side.
 
-    ``dist`` holds ``free`` on passable cells and ``free + 1`` elsewhere (the
-    padding included), so one read tells both "passable" and "not yet
-    reached" and neighbour indices never leave the array.  ``seeds`` are flat
-    indices (distance 0, passable or not); ``offsets`` the flat neighbour
-    steps.  Returns False when a distance reaches ``free`` (does not fit).
+    ``dist`` holds 0 on the seeds, ``free`` on the other passable cells and
+    ``free + 1`` elsewhere (the padding included), so one read tells both
+    "passable" and "not yet reached" and neighbour indices never leave the
+    array.  ``seeds`` are flat indices, each once; ``diagonal`` adds the four
+    diagonal steps to the four of 4-connectivity.  Returns False when a
+    distance reaches ``free`` (does not fit).
     """
-    queue = np.empty(dist.size, np.int32)
-    tail = 0
+    one = _U(1)
+    up = _U(width_padded)
+    queue = np.empty(dist.size, np.uint32)
+    tail = _U(0)
     for s in seeds:
-        if dist[s] >= free:
-            dist[s] = 0
-            queue[tail] = s
-            tail += 1
-    head = 0
-    n_off = offsets.size
-    up, down, left, right = offsets[0], offsets[1], offsets[2], offsets[3]
+        queue[tail] = s
+        tail += one
+    head = _U(0)
     while head < tail:
-        i = queue[head]
-        head += 1
+        i = _U(queue[head])
+        head += one
         nd = dist[i] + 1
         if nd >= free:
             return False
-        if n_off == 4:
-            # the default 4-connected case, unrolled
-            j = i + up
+        j = i - up
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail] = j
+            tail += one
+        j = i + up
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail] = j
+            tail += one
+        j = i - one
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail] = j
+            tail += one
+        j = i + one
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail] = j
+            tail += one
+        if diagonal:
+            j = i - up - one
             if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
-                tail += 1
-            j = i + down
+                tail += one
+            j = i - up + one
             if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
-                tail += 1
-            j = i + left
+                tail += one
+            j = i + up - one
             if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
-                tail += 1
-            j = i + right
+                tail += one
+            j = i + up + one
             if dist[j] == free:
                 dist[j] = nd
                 queue[tail] = j
-                tail += 1
-        else:
-            for k in range(n_off):
-                j = i + offsets[k]
-                if dist[j] == free:
-                    dist[j] = nd
-                    queue[tail] = j
-                    tail += 1
+                tail += one
     return True
 
 
-def _offsets(width_padded: int, connectivity: int) -> np.ndarray:
-    w = width_padded
-    four = [-w, w, -1, 1]
-    if connectivity == 4:
-        return np.array(four, np.int64)
-    if connectivity == 8:
-        return np.array(four + [-w - 1, -w + 1, w - 1, w + 1], np.int64)
-    raise ValueError(f"connectivity: {connectivity!r} must be 4 or 8")
+@numba.njit(cache=True, nogil=True)
+def _fill_mask(dist, mask, blocking, seeds, use_seeds, free):
+    """Fill a padded grid from a mask and a seed mask; the seeds' flat indices.
+
+    The passable cells are those of ``mask`` (of its complement if
+    ``blocking``).  Every cell of ``dist`` is written (it may come from
+    ``np.empty``): 0 on seeds (if ``use_seeds``), ``free`` on the other
+    passable cells, ``free + 1`` elsewhere.
+    """
+    h, w = mask.shape
+    wp = w + 2
+    blocked = free + 1
+    zero = dist.dtype.type(0)
+    dist[:wp] = blocked
+    dist[(h + 1) * wp :] = blocked
+    out = np.empty(h * w, np.uint32)
+    n = 0
+    for r in range(h):
+        row = dist[(r + 1) * wp : (r + 2) * wp]
+        row[0] = blocked
+        row[w + 1] = blocked
+        m = mask[r]
+        s = seeds[r]
+        any_seed = False
+        for c in range(w):
+            sc = use_seeds & s[c]
+            any_seed |= sc
+            row[c + 1] = zero if sc else (free if m[c] ^ blocking else blocked)
+        if any_seed:
+            for c in range(w):
+                if s[c]:
+                    out[n] = (r + 1) * wp + c + 1
+                    n += 1
+    return out[:n]
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill(dist, passable, seeds, free):
-    """Mark passable cells free in a padded grid; flat indices of the seeds."""
-    h, w = passable.shape
-    wp = w + 2
-    flat_seeds = np.empty(h * w, np.int32)
-    n_seeds = 0
-    for r in range(h):
-        base = (r + 1) * wp + 1
-        for c in range(w):
-            if passable[r, c]:
-                dist[base + c] = free
-            if seeds[r, c]:
-                flat_seeds[n_seeds] = base + c
-                n_seeds += 1
-    return flat_seeds[:n_seeds]
+def _border_cell(tc, inner, ex, oc, free):
+    """A cell of the border field's padded grid from 0/1 bytes: 0 on a border
+    cell not excluded, ``free`` on a free cell, ``free + 1`` otherwise."""
+    one = np.uint8(1)
+    seed = tc & (inner ^ one) & (ex ^ one)
+    passable = (tc | oc) ^ one
+    return 0 if seed else (free if passable else free + 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _border_row(row, t, tu, td, o, e, use_excluded, free):
+    """One row of the border field's padded grid (``row`` without its padding
+    cells) from rows of 0/1 bytes (bytes, not booleans: numba's booleans keep
+    LLVM from vectorizing the loop); whether the row holds target cells.
+    Beyond the grid's edge counts as target (no border there)."""
+    w = t.size
+    c = w - 1
+    ue = np.uint8(use_excluded)
+    if w == 0:
+        return False
+    if w == 1:
+        row[0] = _border_cell(t[0], tu[0] & td[0], ue & e[0], o[0], free)
+        return t[0] != 0
+    row[0] = _border_cell(t[0], tu[0] & td[0] & t[1], ue & e[0], o[0], free)
+    row[c] = _border_cell(t[c], tu[c] & td[c] & t[c - 1], ue & e[c], o[c], free)
+    any_target = t[0] | t[c]
+    one = np.uint8(1)
+    blocked = free + 1
+    for c in range(1, w - 1):
+        # _border_cell written out, every load before the choice: LLVM
+        # vectorizes the loop neither through the call nor with a load in a
+        # branch of the conditional expression
+        tc = t[c]
+        any_target |= tc
+        inner = tu[c] & td[c] & t[c - 1] & t[c + 1]
+        seed = tc & (inner ^ one) & ((ue & e[c]) ^ one)
+        passable = (tc | o[c]) ^ one
+        row[c] = 0 if seed else (free if passable else blocked)
+    return any_target != 0
 
 
 @numba.njit(cache=True, nogil=True)
 def _fill_border(dist, target, obstacles, excluded, use_excluded, free):
-    """The border field's padded grid (free cells passable) and its seeds, in one pass."""
+    """The border field's padded grid (free cells passable, seeds on the
+    target's border cells less the excluded ones) and its seeds, in one pass."""
     h, w = target.shape
     wp = w + 2
-    seeds = np.empty(h * w, np.int32)
+    blocked = free + 1
+    dist[:wp] = blocked
+    dist[(h + 1) * wp :] = blocked
+    out = np.empty(h * w, np.uint32)
     n = 0
     for r in range(h):
-        base = (r + 1) * wp + 1
-        for c in range(w):
-            if target[r, c]:
-                border = (
-                    (r > 0 and not target[r - 1, c])
-                    or (r < h - 1 and not target[r + 1, c])
-                    or (c > 0 and not target[r, c - 1])
-                    or (c < w - 1 and not target[r, c + 1])
-                )
-                if border and not (use_excluded and excluded[r, c]):
-                    seeds[n] = base + c
+        row = dist[(r + 1) * wp : (r + 2) * wp]
+        row[0] = blocked
+        row[w + 1] = blocked
+        t = target[r]
+        # beyond the grid's edge counts as target: no border there
+        tu = target[r - 1] if r > 0 else t
+        td = target[r + 1] if r < h - 1 else t
+        if _border_row(row[1 : w + 1], t, tu, td, obstacles[r], excluded[r], use_excluded, free):
+            for c in range(w):
+                if row[c + 1] == 0:
+                    out[n] = (r + 1) * wp + c + 1
                     n += 1
-            elif not obstacles[r, c]:
-                dist[base + c] = free
-    return seeds[:n]
+    return out[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def _seed_cells(dist, cells, free):
+    """Label 0 the passable cells of ``cells`` (flat indices); those, each once."""
+    out = np.empty(cells.size, np.uint32)
+    n = 0
+    for i in cells:
+        if dist[i] == free:
+            dist[i] = 0
+            out[n] = i
+            n += 1
+    return out[:n]
 
 
 @numba.njit(cache=True, nogil=True)
 def _unpad(dist, h, w, free):
     out = np.empty((h, w), np.int32)
     wp = w + 2
+    minus_one = np.int32(-1)
     for r in range(h):
-        base = (r + 1) * wp + 1
+        row = dist[(r + 1) * wp + 1 : (r + 1) * wp + 1 + w]
+        o = out[r]
         for c in range(w):
-            v = dist[base + c]
-            out[r, c] = np.int32(v) if v < free else np.int32(-1)
+            v = row[c]
+            o[c] = np.int32(v) if v < free else minus_one
     return out
 
 
-def _run(shape, fill, connectivity: int) -> np.ndarray:
+def _diagonal(connectivity: int) -> bool:
+    if connectivity not in (4, 8):
+        raise ValueError(f"connectivity: {connectivity!r} must be 4 or 8")
+    return connectivity == 8
+
+
+def _run(shape, fill, diagonal: bool) -> np.ndarray:
     """Fill a padded grid with ``fill(dist, free) -> seeds`` and propagate, in
     uint16 if every distance fits, else in int32."""
     h, w = shape
-    offsets = _offsets(w + 2, connectivity)
-    for dtype, (free, blocked) in _KINDS.items():
-        dist = np.full((h + 2) * (w + 2), blocked, dtype)
+    for dtype, (free, _) in _KINDS.items():
+        dist = np.empty((h + 2) * (w + 2), dtype)
         seeds = fill(dist, dtype(free))
-        if _wavefront_padded(dist, seeds, offsets, dtype(free)):
+        if _wavefront_padded(dist, seeds, w + 2, diagonal, dtype(free)):
             return _unpad(dist, h, w, dtype(free))
     raise ValueError(f"grid {w}x{h}: distances do not fit in int32")
 
@@ -195,7 +286,10 @@ def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) ->
     seeds = np.asarray(seeds, bool)
     if passable.ndim != 2 or passable.shape != seeds.shape:
         raise ValueError(f"passable {passable.shape} and seeds {seeds.shape} must be 2-D arrays of one shape")
-    return _run(passable.shape, lambda dist, free: _fill(dist, passable, seeds, free), connectivity)
+    diagonal = _diagonal(connectivity)
+    return _run(
+        passable.shape, lambda dist, free: _fill_mask(dist, passable, False, seeds, True, free), diagonal
+    )
 
 
 def border_cells(target: np.ndarray) -> np.ndarray:
@@ -258,16 +352,8 @@ def border_field(
         On arrays of different shapes, or another connectivity.
     """
     target, obstacles = _check_grids(target, obstacles)
-    if excluded is not None:
-        excluded = np.asarray(excluded, bool)
-        if excluded.shape != target.shape:
-            raise ValueError(f"excluded {excluded.shape} must have the target's shape {target.shape}")
-    ex = target if excluded is None else excluded
-    return _run(
-        target.shape,
-        lambda dist, free: _fill_border(dist, target, obstacles, ex, excluded is not None, free),
-        connectivity,
-    )
+    excluded = _check_excluded(target, excluded)
+    return _border(target, obstacles, excluded, _diagonal(connectivity))
 
 
 def focus_field(
@@ -298,12 +384,136 @@ def focus_field(
         connectivity.
     """
     target, obstacles = _check_grids(target, obstacles)
-    h, w = target.shape
-    seeds = np.zeros((h, w), bool)
+    return _focus(obstacles, _focus_cells(target.shape, focus_points), _diagonal(connectivity))
+
+
+def border_and_focus_fields(
+    target: np.ndarray,
+    obstacles: np.ndarray,
+    focus_points: Iterable[tuple[float, float]],
+    excluded: np.ndarray | None = None,
+    connectivity: int = 4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Both fields: ``(border_field(...), focus_field(...))``, concurrently.
+
+    The two waves are independent: on a grid of at least
+    :data:`THREAD_MIN_CELLS` cells, when the process may run on two CPUs or
+    more, a worker thread computes the border field while this one computes
+    the focus field (the kernels release the GIL); if the worker has not
+    started on it by then (a busy machine), this thread computes it too.  The
+    results are those of :func:`border_field` and :func:`focus_field`, cell
+    for cell.
+
+    Parameters
+    ----------
+    target, obstacles : (H, W) bool arrays
+    focus_points : iterable of (x, y)
+        Cells (column, row) of the focus field's 0; rounded to the nearest cell.
+    excluded : (H, W) bool array, optional
+        Contour cells not to grasp: removed from the border field's seeds.
+    connectivity : {4, 8}
+
+    Returns
+    -------
+    (border, focus) : two (H, W) int32 arrays
+        ``Vb`` and ``Vf`` in cells, -1 where unreached.
+
+    Raises
+    ------
+    ValueError
+        As :func:`border_field` and :func:`focus_field` do.
+    """
+    target, obstacles = _check_grids(target, obstacles)
+    excluded = _check_excluded(target, excluded)
+    cells = _focus_cells(target.shape, focus_points)
+    diagonal = _diagonal(connectivity)
+    if target.size < THREAD_MIN_CELLS or _cpus() < 2:
+        return _border(target, obstacles, excluded, diagonal), _focus(obstacles, cells, diagonal)
+    # The border field is offered to the worker thread; whichever thread claims
+    # it first computes it.  On a busy machine the worker may not run before
+    # this thread is done with the focus field: then this thread computes
+    # both, and waits for nobody.
+    claim = threading.Lock()
+
+    def border_job():
+        if claim.acquire(blocking=False):
+            return _border(target, obstacles, excluded, diagonal)
+        return None
+
+    job = _worker().submit(border_job)
+    focus = _focus(obstacles, cells, diagonal)
+    if claim.acquire(blocking=False):
+        return _border(target, obstacles, excluded, diagonal), focus
+    return job.result(), focus
+
+
+_WORKER: concurrent.futures.ThreadPoolExecutor | None = None
+
+
+def _worker() -> concurrent.futures.ThreadPoolExecutor:
+    """The one worker thread of :func:`border_and_focus_fields`, started on first use."""
+    global _WORKER
+    if _WORKER is None:
+        _WORKER = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="omplgrasp-fields")
+    return _WORKER
+
+
+def _forget_worker() -> None:
+    # a forked child has no worker thread: it starts its own when needed
+    global _WORKER
+    _WORKER = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_worker)
+
+
+#: Grids of fewer cells compute both fields in one thread (handing a job to
+#: the worker costs about as much as the fields of a 100x100 grid, and much
+#: more when the machine is busy).
+THREAD_MIN_CELLS = 256 * 256
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _check_excluded(target: np.ndarray, excluded: np.ndarray | None) -> np.ndarray | None:
+    if excluded is None:
+        return None
+    excluded = np.asarray(excluded, bool)
+    if excluded.shape != target.shape:
+        raise ValueError(f"excluded {excluded.shape} must have the target's shape {target.shape}")
+    return excluded
+
+
+def _focus_cells(shape: tuple[int, int], focus_points: Iterable[tuple[float, float]]) -> np.ndarray:
+    """Flat indices, in the padded grid, of the focus points' cells."""
+    h, w = shape
+    cells = []
     for x, y in focus_points:
         c, r = int(round(x)), int(round(y))
         if not (0 <= r < h and 0 <= c < w):
             raise ValueError(f"focus point ({x}, {y}) lies outside the {w}x{h} grid")
-        seeds[r, c] = not obstacles[r, c]
-    passable = ~obstacles
-    return _run(target.shape, lambda dist, free: _fill(dist, passable, seeds, free), connectivity)
+        cells.append((r + 1) * (w + 2) + c + 1)
+    return np.array(cells, np.int64)
+
+
+def _border(target: np.ndarray, obstacles: np.ndarray, excluded: np.ndarray | None, diagonal: bool):
+    t, o = target.view(np.uint8), obstacles.view(np.uint8)
+    ex = t if excluded is None else excluded.view(np.uint8)
+    use = excluded is not None
+    return _run(target.shape, lambda dist, free: _fill_border(dist, t, o, ex, use, free), diagonal)
+
+
+def _focus(obstacles: np.ndarray, cells: np.ndarray, diagonal: bool) -> np.ndarray:
+    def fill(dist, free):
+        # no seed mask: the focus cells are labelled afterwards (those on an
+        # obstacle stay blocked)
+        _fill_mask(dist, obstacles, True, obstacles, False, free)
+        return _seed_cells(dist, cells, free)
+
+    return _run(obstacles.shape, fill, diagonal)

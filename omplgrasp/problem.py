@@ -23,7 +23,7 @@ from .collision import Footprint, GridCollider
 from .config import Config, TranslationConfig, in_user_units, shown_length, shown_point, shown_q, shown_size
 from .errors import ConfigError, PlanningError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
-from .fields import border_field, focus_field
+from .fields import border_and_focus_fields, border_field, focus_field
 from .frames import RobotFrame
 from .grasp import GraspChecker
 from .gripper import Gripper
@@ -57,6 +57,11 @@ class Fields:
         target attracts only to the parts of its contour that a stable grasp
         touches (see :func:`graspable_contour`; ``stop`` cuts its lattice short)."""
         t0 = time.perf_counter()
+        if checker is None:  # the two fields are independent: computed concurrently
+            fields = border_and_focus_fields(
+                scene.target, scene.obstacles, scene.focus_points, scene.excluded, connectivity
+            )
+            return cls(*fields, time.perf_counter() - t0)
         vf = focus_field(scene.target, scene.obstacles, scene.focus_points, connectivity)
         excluded = scene.excluded
         if checker is not None:

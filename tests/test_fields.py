@@ -1,3 +1,4 @@
+import concurrent.futures
 from collections import deque
 
 import numpy as np
@@ -6,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from omplgrasp.fields import border_cells, border_field, focus_field
+from omplgrasp import fields
+from omplgrasp.fields import border_and_focus_fields, border_cells, border_field, focus_field
 
 
 def reference_bfs(passable, seeds, connectivity=4):
@@ -159,3 +161,194 @@ def test_long_distances_beyond_uint16_are_exact():
     expected = reference_bfs(~obstacles, target)
     assert expected.max() > 70000
     np.testing.assert_array_equal(out, expected)
+
+
+# --- property tests against the reference BFS ---------------------------------
+
+
+@st.composite
+def random_scenes(draw, max_side=40):
+    """Target, obstacles and excluded masks of a random grid, and focus points."""
+    h, w = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    p_target, p_obstacle = draw(st.sampled_from([(0.1, 0.0), (0.3, 0.1), (0.2, 0.3), (0.05, 0.5)]))
+    labels = rng.choice(3, size=(h, w), p=[1 - p_target - p_obstacle, p_target, p_obstacle])
+    target, obstacles = labels == 1, labels == 2
+    if draw(st.booleans()):  # a solid block of target too: border and interior cells
+        r0, c0 = rng.integers(0, h), rng.integers(0, w)
+        target[r0 : r0 + rng.integers(1, 12), c0 : c0 + rng.integers(1, 12)] = True
+        obstacles &= ~target
+    excluded = target & (rng.random((h, w)) < draw(st.sampled_from([0.0, 0.3, 1.0])))
+    n_focus = draw(st.integers(1, 4))
+    # focus points anywhere, on obstacles and off-centre too (rounded to a cell)
+    focus = [
+        (float(rng.uniform(-0.49, w - 0.51)), float(rng.uniform(-0.49, h - 0.51))) for _ in range(n_focus)
+    ]
+    return target, obstacles, excluded, focus
+
+
+def maze(rows: int, cols: int, rng: np.random.Generator, braid: float) -> np.ndarray:
+    """Walls (True) of a perfect maze of rows x cols rooms, some walls removed."""
+    walls = np.ones((2 * rows + 1, 2 * cols + 1), bool)
+    seen = np.zeros((rows, cols), bool)
+    stack = [(0, 0)]
+    seen[0, 0] = True
+    walls[1, 1] = False
+    while stack:
+        r, c = stack[-1]
+        nexts = [
+            (r + dr, c + dc)
+            for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+            if 0 <= r + dr < rows and 0 <= c + dc < cols and not seen[r + dr, c + dc]
+        ]
+        if not nexts:
+            stack.pop()
+            continue
+        rr, cc = nexts[rng.integers(len(nexts))]
+        seen[rr, cc] = True
+        walls[2 * rr + 1, 2 * cc + 1] = False
+        walls[r + rr + 1, c + cc + 1] = False
+        stack.append((rr, cc))
+    inner = walls[1:-1, 1:-1]
+    inner &= ~(rng.random(inner.shape) < braid)  # loops: several shortest paths
+    return walls
+
+
+def focus_seeds(shape, obstacles, focus):
+    seeds = np.zeros(shape, bool)
+    for x, y in focus:
+        r, c = int(round(y)), int(round(x))
+        seeds[r, c] = not obstacles[r, c]
+    return seeds
+
+
+def check_against_reference(target, obstacles, excluded, focus, connectivity):
+    expected_border = reference_bfs(~target & ~obstacles, border_cells(target) & ~excluded, connectivity)
+    expected_focus = reference_bfs(~obstacles, focus_seeds(target.shape, obstacles, focus), connectivity)
+    border = border_field(target, obstacles, excluded, connectivity)
+    focus_f = focus_field(target, obstacles, focus, connectivity)
+    assert border.dtype == focus_f.dtype == np.int32
+    np.testing.assert_array_equal(border, expected_border)
+    np.testing.assert_array_equal(focus_f, expected_focus)
+    both = border_and_focus_fields(target, obstacles, focus, excluded, connectivity)
+    np.testing.assert_array_equal(both[0], expected_border)
+    np.testing.assert_array_equal(both[1], expected_focus)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(random_scenes(), st.sampled_from([4, 8]))
+def test_fields_match_reference_bfs_on_random_scenes(scene, connectivity):
+    check_against_reference(*scene, connectivity)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    st.integers(1, 20),
+    st.integers(1, 20),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 0.05, 0.3]),
+    st.integers(1, 3),
+    st.sampled_from([4, 8]),
+)
+def test_fields_match_reference_bfs_in_mazes(rows, cols, seed, braid, n_focus, connectivity):
+    rng = np.random.default_rng(seed)
+    obstacles = maze(rows, cols, rng, braid)
+    h, w = obstacles.shape
+    target = np.zeros_like(obstacles)
+    for _ in range(rng.integers(1, 4)):  # target cells in the corridors
+        free = np.argwhere(~obstacles & ~target)
+        if len(free) > 1:
+            r, c = free[rng.integers(len(free))]
+            target[r, c] = True
+    obstacles &= ~target
+    focus = [(float(rng.integers(0, w)), float(rng.integers(0, h))) for _ in range(n_focus)]
+    check_against_reference(target, obstacles, np.zeros_like(target), focus, connectivity)
+
+
+def serpentine(n: int, rng: np.random.Generator) -> np.ndarray:
+    """An n x n corridor folded row by row: distances along it reach ~n^2/2."""
+    obstacles = np.zeros((n, n), bool)
+    for r in range(1, n, 2):
+        obstacles[r, :] = True
+        width = int(rng.integers(1, 4))  # the gaps: 1 to 3 cells wide
+        gap = n - width if (r // 2) % 2 == 0 else 0
+        obstacles[r, gap : gap + width] = False
+    return obstacles
+
+
+@settings(max_examples=4, deadline=None, derandomize=True)
+@given(st.integers(371, 401), st.integers(0, 2**32 - 1), st.sampled_from([4, 8]))
+def test_fields_beyond_uint16_match_reference_bfs(n, seed, connectivity):
+    # past 65533 steps the compact uint16 grid cannot hold the distances: the
+    # int32 one must take over and give the same exact values
+    rng = np.random.default_rng(seed)
+    obstacles = serpentine(n, rng)
+    target = np.zeros_like(obstacles)
+    target[0, : rng.integers(1, 5)] = True  # a target at the corridor's start
+    focus = [(float(rng.integers(0, 10)), 0.0), (float(rng.integers(0, n)), float(2 * rng.integers(0, 3)))]
+    expected_border = reference_bfs(~target & ~obstacles, border_cells(target), connectivity)
+    assert expected_border.max() > 65535
+    expected_focus = reference_bfs(~obstacles, focus_seeds(target.shape, obstacles, focus), connectivity)
+    np.testing.assert_array_equal(border_field(target, obstacles, connectivity=connectivity), expected_border)
+    np.testing.assert_array_equal(focus_field(target, obstacles, focus, connectivity), expected_focus)
+
+
+# --- both fields at once --------------------------------------------------------
+
+
+class _Idle(concurrent.futures.Executor):
+    """A worker that never gets to run its jobs (a busy machine)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        return concurrent.futures.Future()
+
+
+class _Eager(concurrent.futures.Executor):
+    """A worker that runs a job at once, before the caller goes on."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
+@pytest.mark.parametrize("worker", ["thread", "idle", "eager", "one cpu"])
+def test_both_fields_whichever_thread_computes_the_border_field(monkeypatch, worker):
+    monkeypatch.setattr(fields, "THREAD_MIN_CELLS", 0)
+    if worker == "idle":
+        monkeypatch.setattr(fields, "_worker", _Idle)
+    elif worker == "eager":
+        monkeypatch.setattr(fields, "_worker", _Eager)
+    elif worker == "one cpu":
+        monkeypatch.setattr(fields, "_cpus", lambda: 1)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        labels = rng.choice(3, size=(60, 80), p=[0.6, 0.25, 0.15])
+        target, obstacles = labels == 1, labels == 2
+        excluded = target & (rng.random(target.shape) < 0.2)
+        focus = [(3.0, 4.0), (70.0, 50.0)]
+        border, focus_f = border_and_focus_fields(target, obstacles, focus, excluded, 8)
+        np.testing.assert_array_equal(border, border_field(target, obstacles, excluded, 8))
+        np.testing.assert_array_equal(focus_f, focus_field(target, obstacles, focus, 8))
+
+
+def test_both_fields_bad_input():
+    grid3 = np.zeros((3, 3), bool)
+    with pytest.raises(ValueError, match="one shape"):
+        border_and_focus_fields(grid3, np.zeros((3, 4), bool), [(1, 1)])
+    with pytest.raises(ValueError, match="excluded"):
+        border_and_focus_fields(grid3, grid3, [(1, 1)], excluded=np.zeros((2, 3), bool))
+    with pytest.raises(ValueError, match="outside"):
+        border_and_focus_fields(grid3, grid3, [(3, 1)])
+    with pytest.raises(ValueError, match="connectivity"):
+        border_and_focus_fields(grid3, grid3, [(1, 1)], connectivity=6)
+
+
+def test_empty_grids():
+    for shape in ((0, 0), (0, 3), (3, 0)):
+        empty = np.zeros(shape, bool)
+        assert border_field(empty, empty).shape == shape
+        assert focus_field(empty, empty, []).shape == shape
