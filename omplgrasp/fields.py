@@ -47,7 +47,68 @@ _U = numba.uint64
 
 
 @numba.njit(cache=True, nogil=True)
-def _wavefront_padded(dist, seeds, width_padded, diagonal, free):
+def _propagate(dist, queue, head, tail, width_padded, diagonal, free):
+    """The BFS loop over the ring buffer ``queue`` (a power of two long,
+    entries ``head`` .. ``tail`` - 1 waiting).  Returns ``(status, head,
+    tail)``: 0 done, 1 the queue is nearly full (grow it and call again), 2 a
+    distance reaches ``free`` (does not fit)."""
+    one = _U(1)
+    up = _U(width_padded)
+    mask = _U(queue.size - 1)
+    while head < tail:
+        if tail - head + _U(8) > mask:
+            return 1, head, tail
+        i = _U(queue[head & mask])
+        head += one
+        nd = dist[i] + 1
+        if nd >= free:
+            return 2, head, tail
+        j = i - up
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail & mask] = j
+            tail += one
+        j = i + up
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail & mask] = j
+            tail += one
+        j = i - one
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail & mask] = j
+            tail += one
+        j = i + one
+        if dist[j] == free:
+            dist[j] = nd
+            queue[tail & mask] = j
+            tail += one
+        if diagonal:
+            j = i - up - one
+            if dist[j] == free:
+                dist[j] = nd
+                queue[tail & mask] = j
+                tail += one
+            j = i - up + one
+            if dist[j] == free:
+                dist[j] = nd
+                queue[tail & mask] = j
+                tail += one
+            j = i + up - one
+            if dist[j] == free:
+                dist[j] = nd
+                queue[tail & mask] = j
+                tail += one
+            j = i + up + one
+            if dist[j] == free:
+                dist[j] = nd
+                queue[tail & mask] = j
+                tail += one
+    return 0, head, tail
+
+
+@numba.njit(cache=True, nogil=True)
+def _wavefront_padded(dist, seeds, width_padded, diagonal, free, queue_size):
     """BFS in place over a flat grid padded by one blocked cell on every side.
 
     ``dist`` holds 0 on the seeds, ``free`` on the other passable cells and
@@ -56,63 +117,29 @@ def _wavefront_padded(dist, seeds, width_padded, diagonal, free):
     array.  ``seeds`` are flat indices, each once; ``diagonal`` adds the four
     diagonal steps to the four of 4-connectivity.  Returns False when a
     distance reaches ``free`` (does not fit).
+
+    The queue is a ring buffer of ``queue_size`` (a power of two) or more
+    entries, doubled when full: it holds the wave's front, not the grid, and
+    stays in cache.
     """
-    one = _U(1)
-    up = _U(width_padded)
-    queue = np.empty(dist.size, np.uint32)
-    tail = _U(0)
-    for s in seeds:
-        queue[tail] = s
-        tail += one
-    head = _U(0)
-    while head < tail:
-        i = _U(queue[head])
-        head += one
-        nd = dist[i] + 1
-        if nd >= free:
-            return False
-        j = i - up
-        if dist[j] == free:
-            dist[j] = nd
-            queue[tail] = j
-            tail += one
-        j = i + up
-        if dist[j] == free:
-            dist[j] = nd
-            queue[tail] = j
-            tail += one
-        j = i - one
-        if dist[j] == free:
-            dist[j] = nd
-            queue[tail] = j
-            tail += one
-        j = i + one
-        if dist[j] == free:
-            dist[j] = nd
-            queue[tail] = j
-            tail += one
-        if diagonal:
-            j = i - up - one
-            if dist[j] == free:
-                dist[j] = nd
-                queue[tail] = j
-                tail += one
-            j = i - up + one
-            if dist[j] == free:
-                dist[j] = nd
-                queue[tail] = j
-                tail += one
-            j = i + up - one
-            if dist[j] == free:
-                dist[j] = nd
-                queue[tail] = j
-                tail += one
-            j = i + up + one
-            if dist[j] == free:
-                dist[j] = nd
-                queue[tail] = j
-                tail += one
-    return True
+    size = queue_size
+    while size < 2 * seeds.size + 16:
+        size *= 2
+    queue = np.empty(size, np.uint32)
+    queue[: seeds.size] = seeds
+    head, tail = _U(0), _U(seeds.size)
+    while True:
+        status, head, tail = _propagate(dist, queue, head, tail, width_padded, diagonal, free)
+        if status != 1:
+            return status == 0
+        # twice as long, the waiting entries at their places modulo the new length
+        grown = np.empty(2 * queue.size, np.uint32)
+        mask, grown_mask = _U(queue.size - 1), _U(grown.size - 1)
+        k = head
+        while k < tail:
+            grown[k & grown_mask] = queue[k & mask]
+            k += _U(1)
+        queue = grown
 
 
 @numba.njit(cache=True, nogil=True)
@@ -247,6 +274,10 @@ def _unpad(dist, h, w, free):
     return out
 
 
+#: Entries of the wave's queue at first (a power of two; doubled as needed).
+QUEUE_SIZE = 4096
+
+
 def _diagonal(connectivity: int) -> bool:
     if connectivity not in (4, 8):
         raise ValueError(f"connectivity: {connectivity!r} must be 4 or 8")
@@ -260,7 +291,7 @@ def _run(shape, fill, diagonal: bool) -> np.ndarray:
     for dtype, (free, _) in _KINDS.items():
         dist = np.empty((h + 2) * (w + 2), dtype)
         seeds = fill(dist, dtype(free))
-        if _wavefront_padded(dist, seeds, w + 2, diagonal, dtype(free)):
+        if _wavefront_padded(dist, seeds, w + 2, diagonal, dtype(free), QUEUE_SIZE):
             return _unpad(dist, h, w, dtype(free))
     raise ValueError(f"grid {w}x{h}: distances do not fit in int32")
 

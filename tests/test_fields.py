@@ -293,6 +293,16 @@ def test_fields_beyond_uint16_match_reference_bfs(n, seed, connectivity):
     np.testing.assert_array_equal(focus_field(target, obstacles, focus, connectivity), expected_focus)
 
 
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(random_scenes(), st.sampled_from([4, 8]))
+def test_fields_exact_while_the_queue_grows(scene, connectivity):
+    # a queue of 16 entries at first: the front outgrows it, and it doubles
+    # in the middle of the wave, the waiting cells kept in order
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fields, "QUEUE_SIZE", 16)
+        check_against_reference(*scene, connectivity)
+
+
 # --- both fields at once --------------------------------------------------------
 
 
