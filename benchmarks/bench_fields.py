@@ -12,7 +12,7 @@ milliseconds of
 
 and the ratios to ``cv2 L1`` (target: both fields within 4x at 1024^2 and
 2048^2).  All are measured in this process, interleaved repetition by
-repetition (the median of each); ``--old FILE`` adds a former
+repetition in a rotating order (the median of each); ``--old FILE`` adds a former
 ``omplgrasp/fields.py`` (e.g. ``git show main:omplgrasp/fields.py >
 /tmp/fields_old.py``) as a reference, and checks that it gives the same fields.
 
@@ -54,10 +54,12 @@ def medians_ms(fns: dict, repeat: int) -> dict:
     for fn in fns.values():
         fn()  # warm up (compiles on first use)
     times = {k: [] for k in fns}
-    for _ in range(repeat):
-        for k, fn in fns.items():
+    names = list(fns)
+    for i in range(repeat):
+        # each repetition in another order: none always follows the same one
+        for k in names[i % len(names) :] + names[: i % len(names)]:
             t0 = time.perf_counter()
-            fn()
+            fns[k]()
             times[k].append(time.perf_counter() - t0)
     return {k: 1e3 * statistics.median(v) for k, v in times.items()}
 

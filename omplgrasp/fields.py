@@ -284,15 +284,40 @@ def _diagonal(connectivity: int) -> bool:
     return connectivity == 8
 
 
-def _run(shape, fill, diagonal: bool) -> np.ndarray:
-    """Fill a padded grid with ``fill(dist, free) -> seeds`` and propagate, in
-    uint16 if every distance fits, else in int32."""
+@numba.njit(cache=True, nogil=True)
+def _mask_field(dist, mask, blocking, seeds, use_seeds, cells, diagonal, free, queue_size):
+    """A whole field in one call (so in one release of the GIL): fill ``dist``
+    as :func:`_fill_mask` does, label 0 the passable ``cells`` (flat indices)
+    too, propagate, and unpad.  ``(field, True)``, or ``(empty, False)`` when a
+    distance does not fit in ``dist``'s type."""
+    h, w = mask.shape
+    seeds_flat = _fill_mask(dist, mask, blocking, seeds, use_seeds, free)
+    if cells.size:
+        seeds_flat = np.concatenate((seeds_flat, _seed_cells(dist, cells, free)))
+    if not _wavefront_padded(dist, seeds_flat, w + 2, diagonal, free, queue_size):
+        return np.empty((0, 0), np.int32), False
+    return _unpad(dist, h, w, free), True
+
+
+@numba.njit(cache=True, nogil=True)
+def _border_grid_field(dist, target, obstacles, excluded, use_excluded, diagonal, free, queue_size):
+    """The border field in one call, as :func:`_mask_field` (the grid filled
+    by :func:`_fill_border`)."""
+    h, w = target.shape
+    seeds = _fill_border(dist, target, obstacles, excluded, use_excluded, free)
+    if not _wavefront_padded(dist, seeds, w + 2, diagonal, free, queue_size):
+        return np.empty((0, 0), np.int32), False
+    return _unpad(dist, h, w, free), True
+
+
+def _run(shape, field) -> np.ndarray:
+    """``field(dist, free) -> (field, fits)`` on a padded grid of uint16 if
+    every distance fits, else of int32."""
     h, w = shape
     for dtype, (free, _) in _KINDS.items():
-        dist = np.empty((h + 2) * (w + 2), dtype)
-        seeds = fill(dist, dtype(free))
-        if _wavefront_padded(dist, seeds, w + 2, diagonal, dtype(free), QUEUE_SIZE):
-            return _unpad(dist, h, w, dtype(free))
+        out, fits = field(np.empty((h + 2) * (w + 2), dtype), dtype(free))
+        if fits:
+            return out
     raise ValueError(f"grid {w}x{h}: distances do not fit in int32")
 
 
@@ -318,8 +343,10 @@ def wavefront(passable: np.ndarray, seeds: np.ndarray, connectivity: int = 4) ->
     if passable.ndim != 2 or passable.shape != seeds.shape:
         raise ValueError(f"passable {passable.shape} and seeds {seeds.shape} must be 2-D arrays of one shape")
     diagonal = _diagonal(connectivity)
+    none = np.zeros(0, np.int64)
     return _run(
-        passable.shape, lambda dist, free: _fill_mask(dist, passable, False, seeds, True, free), diagonal
+        passable.shape,
+        lambda dist, free: _mask_field(dist, passable, False, seeds, True, none, diagonal, free, QUEUE_SIZE),
     )
 
 
@@ -499,10 +526,10 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_worker)
 
 
-#: Grids of fewer cells compute both fields in one thread (handing a job to
-#: the worker costs about as much as the fields of a 100x100 grid, and much
-#: more when the machine is busy).
-THREAD_MIN_CELLS = 256 * 256
+#: Grids of fewer cells compute both fields in this thread: handing a job to
+#: the worker costs a few milliseconds when the machine is busy (the worker
+#: waits for a CPU), as much as both fields of a 512x512 grid.
+THREAD_MIN_CELLS = 1024 * 1024
 
 
 def _cpus() -> int:
@@ -534,17 +561,22 @@ def _focus_cells(shape: tuple[int, int], focus_points: Iterable[tuple[float, flo
 
 
 def _border(target: np.ndarray, obstacles: np.ndarray, excluded: np.ndarray | None, diagonal: bool):
+    # 0/1 bytes, not booleans: numba's booleans keep LLVM from vectorizing the fill
     t, o = target.view(np.uint8), obstacles.view(np.uint8)
     ex = t if excluded is None else excluded.view(np.uint8)
     use = excluded is not None
-    return _run(target.shape, lambda dist, free: _fill_border(dist, t, o, ex, use, free), diagonal)
+    return _run(
+        target.shape,
+        lambda dist, free: _border_grid_field(dist, t, o, ex, use, diagonal, free, QUEUE_SIZE),
+    )
 
 
 def _focus(obstacles: np.ndarray, cells: np.ndarray, diagonal: bool) -> np.ndarray:
-    def fill(dist, free):
-        # no seed mask: the focus cells are labelled afterwards (those on an
-        # obstacle stay blocked)
-        _fill_mask(dist, obstacles, True, obstacles, False, free)
-        return _seed_cells(dist, cells, free)
-
-    return _run(obstacles.shape, fill, diagonal)
+    # passable: not an obstacle; no seed mask, the focus cells are labelled
+    # after the fill (those on an obstacle stay blocked)
+    return _run(
+        obstacles.shape,
+        lambda dist, free: _mask_field(
+            dist, obstacles, True, obstacles, False, cells, diagonal, free, QUEUE_SIZE
+        ),
+    )
