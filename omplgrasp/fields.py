@@ -7,6 +7,8 @@ Two pure functions of boolean grids, no OMPL inside:
   1, 2, ... over free cells only (neither target nor obstacle).
 * :func:`focus_field` ``Vf``: 0 at the focus point(s); then 1, 2, ... over free
   cells *and* target cells, never through obstacles.
+* :func:`border_and_focus_fields`: both, the two waves in two threads on
+  large grids.
 
 Unreached cells hold -1.  Distances are in cells, with 4-connectivity (the L1
 metric of the paper) by default or 8-connectivity.
