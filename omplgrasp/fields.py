@@ -18,9 +18,9 @@ Examples
 >>> import numpy as np
 >>> target = np.zeros((3, 5), bool); target[1, 1] = True
 >>> border_field(target, np.zeros_like(target))
-array([[ 2,  1,  2,  3,  4],
-       [ 1,  0,  1,  2,  3],
-       [ 2,  1,  2,  3,  4]], dtype=int32)
+array([[2, 1, 2, 3, 4],
+       [1, 0, 1, 2, 3],
+       [2, 1, 2, 3, 4]], dtype=int32)
 """
 
 from __future__ import annotations
