@@ -91,7 +91,7 @@ def _key(q, q0, par):
 
 
 @numba.njit(cache=True, nogil=True)
-def expand(q, steps, par, q0, test, cf):
+def expand(q, steps, par, q0, foot, grid, cf):
     """The 8 lattice neighbours of ``q`` (plus and minus a step in x, y, theta, d).
 
     ``steps = (step_xy, step_theta, step_d, may_close)``; the opening only
@@ -100,7 +100,6 @@ def expand(q, steps, par, q0, test, cf):
     opening range or whose motion collides.
     """
     step_xy, step_theta, step_d, may_close = steps
-    foot = test.foot
     nbrs = np.empty((8, 4))
     ok = np.zeros(8, np.bool_)
     vg = np.full(8, np.inf)
@@ -126,7 +125,7 @@ def expand(q, steps, par, q0, test, cf):
                 nbrs[k, 3] = par.d_max
             if nbrs[k, 3] < par.d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, test.grid, q, nbrs[k])
+        free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, grid, q, nbrs[k])
         checks += n
         if not free:
             continue
@@ -224,9 +223,9 @@ def _heap_pop(hk, hn, size):
 
 
 @numba.njit(cache=True, nogil=True)
-def _expand_counted(st, q, stp, par, q0, test, cf):
+def _expand_counted(st, q, stp, par, q0, foot, grid, cf):
     """:func:`expand` that counts its work in the state's counters."""
-    nbrs, ok, vg, near, keys, checks = expand(q, stp, par, q0, test, cf)
+    nbrs, ok, vg, near, keys, checks = expand(q, stp, par, q0, foot, grid, cf)
     st.counters[C_EXP] += 1
     st.counters[C_EVAL] += 8
     st.counters[C_CHECKS] += checks
@@ -275,13 +274,13 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
 
 
 @numba.njit(cache=True, nogil=True)
-def _random_walk(st, visited, node, q0, par, test, cf):
+def _random_walk(st, visited, node, q0, par, foot, grid, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
     coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, False)
     end = node
     for _ in range(par.walk_length):
-        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[end], coarse, par, q0, test, cf)
+        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[end], coarse, par, q0, foot, grid, cf)
         n_ok = 0
         for k in range(8):
             if ok[k]:
@@ -317,6 +316,8 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
     (``EV_FULL`` asks for larger arrays).
     """
     counters, hk, hn = st.counters, st.heap_keys, st.heap_nodes
+    # the footprint and grid apart: each call passes (and counts references to) only what it reads
+    foot, grid = test.foot, test.grid
     span = par.epoch_span
     closedq = np.empty(4)
     for _ in range(budget):
@@ -330,7 +331,7 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             if g >= 0:
                 return EV_GRASP, g, best
         stp = steps(st.near[node], par)
-        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[node], stp, par, q0, test, cf)
+        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[node], stp, par, q0, foot, grid, cf)
         for k in range(8):
             if not ok[k] or keys[k] in visited:
                 continue
@@ -346,6 +347,6 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             if counters[C_SINCE] >= par.stall_expansions and counters[C_NODES] + 9 * walk + 9 < st.q.shape[0]:
                 # best-first stalls in a local minimum: a random walk, then best-first from its end
                 counters[C_MINIMA] += 1
-                end = _random_walk(st, visited, node, q0, par, test, cf)
+                end = _random_walk(st, visited, node, q0, par, foot, grid, cf)
                 best = push_restart(hk, hn, counters, st.vg[end], end, span)
     return EV_BUDGET, -1, best

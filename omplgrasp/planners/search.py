@@ -132,7 +132,8 @@ class _Search(BestGraspPhase):
     def expand(self, node: int, steps=None):
         q = self.tree.q[node]
         stp = steps or self.steps(self.tree.near[node])
-        out = lattice.expand(q, stp, self.params, self.q0, self.checker.kernel, self.pot.kernel)
+        test = self.checker.kernel
+        out = lattice.expand(q, stp, self.params, self.q0, test.foot, test.grid, self.pot.kernel)
         self.stats["expansions"] += 1
         self.stats["evaluations"] += 8
         self.stats["validity_checks"] += int(out[5])
