@@ -109,16 +109,34 @@ def plan(
             warm,
         )
         result = run_problem(problem, cfg, t0=t0, progress=progress)
+    note_build_time(result, built, cfg)
+    result.stats["warmup_s"] = warm
+    return result
+
+
+def note_build_time(result: PlanResult, built: float, cfg: Config) -> None:
+    """Say so when a timeout came while the problem was built.
+
+    The scene, the fields and the collision grid are built whole, whatever the
+    clock says: a timeout with ``built`` (seconds) past ``planner.time_limit``
+    gets the reason :attr:`Reason.BUILD_TIME`.
+
+    Parameters
+    ----------
+    result : PlanResult
+        The plan's result, changed in place.
+    built : float
+        Seconds the problem took to build.
+    cfg : Config
+        Its ``planner.time_limit``.
+    """
     if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
-        # the scene, the fields and the collision grid are built whole, whatever the clock says
         result.reason_code = Reason.BUILD_TIME
         result.reason = (
             f"no stable grasp within the time limit: it came while the problem was built "
             f"({built:.2f} s for the scene, the fields and the collision grid against "
             f"planner.time_limit {cfg.planner.time_limit:g} s); raise planner.time_limit"
         )
-    result.stats["warmup_s"] = warm
-    return result
 
 
 def as_config(cfg, **keywords) -> Config:

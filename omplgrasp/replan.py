@@ -56,7 +56,16 @@ from .grasp import GraspChecker
 from .gripper import Gripper
 from .motion import verify_path
 from .ompl.log import quiet_ompl
-from .plan import PlanResult, Reason, _grasp, _remaining, as_config, rank_key, run_problem, same_q
+from .plan import (
+    PlanResult,
+    _grasp,
+    _remaining,
+    as_config,
+    note_build_time,
+    rank_key,
+    run_problem,
+    same_q,
+)
 from .problem import GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
@@ -195,13 +204,7 @@ class Replanner:
                 result = run_problem(current, cfg, t0=t0, progress=progress)
                 result.stats["reused"] = False
                 result.stats["replan"] = code
-                if not result.solved and result.status == "timeout" and built >= cfg.planner.time_limit:
-                    result.reason_code = Reason.BUILD_TIME
-                    result.reason = (
-                        f"no stable grasp within the time limit: it came while the problem was built "
-                        f"({built:.2f} s for the scene, the fields and the collision grid against "
-                        f"planner.time_limit {cfg.planner.time_limit:g} s); raise planner.time_limit"
-                    )
+                note_build_time(result, built, cfg)
             else:
                 self.reused += 1
                 (progress or log.info)("re-planned: the last path and grasp hold in the new frame")
