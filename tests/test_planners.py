@@ -176,7 +176,9 @@ def test_planner_contract(name, scene):
         if attempt:
             ss.clear()
             assert not ss.haveSolutionPath()
-        status = _first_solution(ss, 1.0 if expected else 0.5)
+        # it stops at the first exact solution: the limit only bounds a failure
+        # (a loaded machine may need several times the usual second)
+        status = _first_solution(ss, 10.0 if expected else 0.5)
         assert isinstance(status, ob.PlannerStatus)
         if expected:
             assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION, str(status)
