@@ -144,3 +144,31 @@ def test_the_import_reader_sees_relative_and_typing_only_imports(tmp_path):
     assert _imports("pkg.a", modules["pkg.a"], modules) == {"pkg.b", "pkg.sub.c"}
     assert _imports("pkg.sub", modules["pkg.sub"], modules) == {"pkg.a"}
     assert _imports("pkg.sub.c", modules["pkg.sub.c"], modules) == set()
+
+
+def test_the_method_map_names_code_that_exists():
+    """docs/METHOD.md maps the paper's sections to the code: every dotted name
+    and every ``_Search`` method it gives exists."""
+    import importlib
+    import re
+
+    from omplgrasp.planners.search import _Search
+
+    text = (PACKAGE.parent / "docs" / "METHOD.md").read_text()
+    names = set(re.findall(r"`(omplgrasp(?:\.[A-Za-z_]+)+)`", text))
+    assert len(names) > 15
+    missing = []
+    for name in sorted(names):
+        parts = name.split(".")
+        for i in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:i]))
+            except ImportError:
+                continue
+            break
+        for attr in parts[i:]:
+            obj = getattr(obj, attr, None)
+        if obj is None:
+            missing.append(name)
+    missing += [m for m in re.findall(r"`_Search\.([a-z_]+)`", text) if not hasattr(_Search, m)]
+    assert missing == []
