@@ -108,16 +108,27 @@ class Templates(NamedTuple):
 PROBES_PER_PART = 6
 
 
-def _deep_points(part: Polygon) -> list[tuple[float, float]]:
+def _deep_points(vertices: np.ndarray) -> list[tuple[float, float]]:
     """Up to :data:`PROBES_PER_PART` points at least ``raster.PROBE_CLEARANCE``
-    inside a polygon, spread over it."""
-    x0, y0, x1, y1 = part.bounds
+    inside a convex polygon (its (n, 2) vertices in order), spread over it.
+
+    In a convex polygon a point's distance to the boundary is its least
+    distance to the edges' lines, negative outside: one product per edge.
+    """
+    a = np.asarray(vertices, float)
+    edges = np.roll(a, -1, axis=0) - a
+    length = np.hypot(edges[:, 0], edges[:, 1])
+    a, edges, length = a[length > 1e-12], edges[length > 1e-12], length[length > 1e-12]
+    normals = np.column_stack([-edges[:, 1], edges[:, 0]]) / length[:, None]
+    if np.sum((a.mean(axis=0) - a) * normals) < 0:  # the vertices run clockwise
+        normals = -normals
+    (x0, y0), (x1, y1) = a.min(axis=0), a.max(axis=0)
     xs, ys = np.meshgrid(np.arange(x0, x1 + 0.25, 0.25), np.arange(y0, y1 + 0.25, 0.25))
-    pts = shapely.points(xs.ravel(), ys.ravel())
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    depth = np.einsum("pek,ek->pe", grid[:, None, :] - a[None], normals).min(axis=1)
     # a margin over the clearance keeps rounding off the boundary
-    depth = np.where(shapely.contains(part, pts), shapely.distance(part.exterior, pts), 0.0)
     ok = depth >= raster.PROBE_CLEARANCE + 1e-6
-    cand = np.column_stack([xs.ravel(), ys.ravel()])[ok]
+    cand = grid[ok]
     if len(cand) == 0:
         return []
     chosen = [int(np.argmax(depth[ok]))]
@@ -452,7 +463,7 @@ class Gripper:
                 sg = t.sg[p, :n]
                 if not np.all(sg == sg[0]):
                     continue  # a part that changes shape with the opening
-                for u0, v in _deep_points(Polygon(np.column_stack([t.u0[p, :n], t.v[p, :n]]))):
+                for u0, v in _deep_points(np.column_stack([t.u0[p, :n], t.v[p, :n]])):
                     out.append((u0, float(sg[0]), v))
             return np.ascontiguousarray(np.array(out, float).reshape(-1, 3).T)
 
