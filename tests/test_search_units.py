@@ -115,6 +115,12 @@ def test_steps_with_the_default_parameters():
 # -- 2. the lattice key ---------------------------------------------------------------------------
 
 
+def _lattice(s):
+    """``(q0, fine, theta_step, n_theta, d_unit)``: the lattice the search's keys index."""
+    p = s.params
+    return s.q0, p.fine, p.theta_step, p.n_theta, p.d_step / 2
+
+
 def _unpack(key: int) -> tuple[int, int, int, int]:
     """The reference layout: 21 bits of x, 21 of y, 12 of theta, 10 of d (high to low)."""
     u = int(key) % (1 << 64)
@@ -123,7 +129,7 @@ def _unpack(key: int) -> tuple[int, int, int, int]:
 
 def test_lattice_key_packs_the_lattice_indices():
     _, planner, s = _search()
-    q0, fine, th, n_theta, d_unit = s.lattice_args
+    q0, fine, th, n_theta, d_unit = _lattice(s)
     assert d_unit == planner.params()["d_step"] / 2 and n_theta == round(2 * math.pi / th)
 
     def point(i, j, t, k):
@@ -139,7 +145,7 @@ def test_lattice_key_packs_the_lattice_indices():
     keys = {}
     for i, j, t, k in idx:
         key = s.key(point(i, j, t, k))
-        assert key == lattice.lattice_key(point(i, j, t, k), *s.lattice_args)
+        assert key == lattice.lattice_key(point(i, j, t, k), q0, fine, th, n_theta, d_unit)
         # round trip through the reference layout
         assert _unpack(key) == (i + (1 << 20), j + (1 << 20), t % n_theta, k + (1 << 9)), (i, j, t, k)
         keys[key] = (i, j, t, k)
@@ -159,7 +165,7 @@ def test_lattice_key_packs_the_lattice_indices():
 
 def test_lattice_key_same_cell_and_wrapped_orientation():
     _, _, s = _search()
-    q0, fine, th, n_theta, d_unit = s.lattice_args
+    q0, fine, th, n_theta, d_unit = _lattice(s)
     q = q0 + np.array([5 * fine, -7 * fine, 3 * th, -4 * d_unit])
     key = s.key(q)
     # the same lattice point: within less than half a step on every axis ...

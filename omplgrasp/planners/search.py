@@ -110,11 +110,11 @@ class _Search(BestGraspPhase):
         self.init_best_grasps()
         self.visited = keyset()
         self.closed = keyset()
-        self.lattice_args = (self.q0, self.fine, self.par["theta_step"], self.n_theta, self.par["d_step"] / 2)
         self.params = self.search_params()
 
     def key(self, q) -> int:
-        return int(lattice.lattice_key(np.asarray(q, float), *self.lattice_args))
+        """The lattice key of ``q``, as the compiled loop makes it."""
+        return int(lattice._key(np.asarray(q, float), self.q0, self.params))
 
     def add(self, q, parent: int, vg: float | None = None, near: float | None = None) -> int:
         if vg is None:
