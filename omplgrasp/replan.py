@@ -53,7 +53,6 @@ from .errors import ConfigError
 from .feasibility import MIN_SOLIDITY, solidity
 from .frames import RobotFrame
 from .grasp import GraspChecker
-from .gripper import Gripper
 from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .plan import (
@@ -141,9 +140,8 @@ class Replanner:
         """The last frame's problem (built on first use after a frame that needed none)."""
         if isinstance(self._current, _FrameView):
             with quiet_ompl(), in_user_units(self.cfg):
-                self._current = self._base = _problem_of(
-                    self.cfg, self._current.scene, self._current.gripper, lambda: False
-                )
+                # a frame of the first frame's size: the grid, horizon and gripper were checked on it
+                self._current = self._base = problem_on(self.cfg, self._current.scene, self._current.gripper)
         return self._current
 
     def plan(
@@ -199,7 +197,7 @@ class Replanner:
             if isinstance(result, str):
                 code = result
                 if isinstance(current, _FrameView):
-                    current = _problem_of(cfg, current.scene, current.gripper, stop)
+                    current = problem_on(cfg, current.scene, current.gripper, stop=stop)
                 built = time.perf_counter() - t0
                 result = run_problem(current, cfg, t0=t0, progress=progress)
                 result.stats["reused"] = False
@@ -272,7 +270,7 @@ class Replanner:
             if not explicit or same_q(cfg.start, last.start):
                 return last, True
             if isinstance(last, _FrameView):
-                return _problem_of(cfg, last.scene, last.gripper, stop), False
+                return problem_on(cfg, last.scene, last.gripper, stop=stop), False
             last.set_start(cfg.start)
             return last, False
         old, base = self.result, self._base
@@ -280,7 +278,7 @@ class Replanner:
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
             if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
                 return _FrameView(scene, base, tuple(cfg.start)), False
-        return _problem_of(cfg, scene, last.gripper, stop), False
+        return problem_on(cfg, scene, last.gripper, stop=stop), False
 
     # -- reuse --------------------------------------------------------------------
     def _reuse(
@@ -404,13 +402,6 @@ def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
             if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
                 return False
     return True
-
-
-def _problem_of(cfg: Config, scene: Scene, gripper: Gripper, stop: Callable[[], bool]) -> GraspProblem:
-    """:func:`omplgrasp.problem.problem_on` for a frame of the first frame's size:
-    the frame's scene and the first frame's gripper (the checks of the grid's
-    size, the camera's horizon and the gripper's fit were made on the first)."""
-    return problem_on(cfg, scene, gripper, stop=stop)
 
 
 def _holds(problem: GraspProblem, q) -> bool:
