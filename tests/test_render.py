@@ -1,5 +1,4 @@
 import math
-import time
 
 import cv2
 import numpy as np
@@ -409,7 +408,8 @@ def test_render_fields_all_unreached(scene):
 
 
 # -- big scenes, files ----------------------------------------------------------
-def test_large_scene_is_fast():
+def test_large_scene_renders_whole():
+    """A 2000^2 scene and a 20,000-node tree render whole (their speed: benchmarks/render_large.py)."""
     big = Scene.from_polygons(
         shapely.Point(1000, 1000).buffer(300),
         [shapely.box(200, 200, 600, 500), shapely.box(1500, 900, 1600, 1900)],
@@ -428,17 +428,14 @@ def test_large_scene_is_fast():
         "path": [[300 + 7 * i, 1700 - 7 * i, 0.5 - 0.005 * i, 700] for i in range(101)],
     }
     tree = np.random.default_rng(1).uniform(0, 2000, (20_000, 2))
-    t0 = time.perf_counter()
     img = render.render_scene(big)
-    t1 = time.perf_counter()
     res = render.render_result(big, g, result, tree=tree)
-    t2 = time.perf_counter()
     fields = render.render_fields(big, vb, vf)
-    t3 = time.perf_counter()
     assert img.shape == (2000, 2000, 3)
     assert res.shape[0] > 2000 and res.shape[1] >= 2000
     assert fields.shape[1] > 4000
-    assert t1 - t0 < 1.0 and t2 - t1 < 2.0 and t3 - t2 < 2.0
+    # the target is drawn: its centre pixel differs from the free table's colour
+    assert not np.array_equal(img[1000, 1000], img[50, 1950])
 
 
 def test_save_png_round_trip(tmp_path, scene):
