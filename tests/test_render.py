@@ -434,8 +434,9 @@ def test_large_scene_renders_whole():
     assert img.shape == (2000, 2000, 3)
     assert res.shape[0] > 2000 and res.shape[1] >= 2000
     assert fields.shape[1] > 4000
-    # the target is drawn: its centre pixel differs from the free table's colour
-    assert not np.array_equal(img[1000, 1000], img[50, 1950])
+    # target, obstacle and free table are told apart (rows, columns)
+    target, obstacle, free = img[1000, 1200], img[300, 300], img[50, 1950]
+    assert len({tuple(target), tuple(obstacle), tuple(free)}) == 3
 
 
 def test_save_png_round_trip(tmp_path, scene):
