@@ -59,7 +59,10 @@ class GridMotionValidator(ob.MotionValidator):
 
     def __init__(self, si, collider: GridCollider):
         super().__init__(si)
-        self._si = si
+        # the space, not ``si``: ``si`` owns this validator, and a reference back to it
+        # would be a cycle through C++ that Python's collector cannot see (the whole
+        # problem would live on; see tests/test_memory.py)
+        self._space = si.getStateSpace()
         self._grid = collider.grid
         t = collider.gripper.templates
         self._foot = (t.u0, t.sg, t.v, t.nv)
@@ -68,7 +71,7 @@ class GridMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1, s2, *_last_valid) -> bool:
         self.motions += 1
-        if not self._si.satisfiesBounds(s2):
+        if not self._space.satisfiesBounds(s2):
             return False
         free, tests = motion.motion_free(
             *self._foot, self._grid, np.array(GraspSpace.get_q(s1)), np.array(GraspSpace.get_q(s2))
