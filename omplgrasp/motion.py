@@ -1,7 +1,9 @@
 """Motions of the gripper: exact swept-footprint checks on the grid, paths, shortcuts.
 
 A motion ``q1 -> q2`` is the straight segment OMPL interpolates (x, y and d
-linearly, theta along the shorter arc).  It is *free* when no footprint along
+linearly, theta by :func:`omplgrasp.angles.turn`: along the shorter arc, and a
+half turn the way ``SO2StateSpace::interpolate`` turns it, so that ``q1 -> q2``
+and ``q2 -> q1`` sweep the same arc).  It is *free* when no footprint along
 it, at any instant, covers an occupied or off-grid cell centre -- whatever the
 size of the gripper's parts, of the obstacles and of the motion.
 
@@ -29,6 +31,7 @@ import numba
 import numpy as np
 
 from . import raster
+from .angles import turn
 
 if TYPE_CHECKING:
     from .problem import GraspProblem
@@ -41,29 +44,11 @@ __all__ = [
     "shortcut",
     "sweep_bound",
     "verify_path",
-    "wrap",
 ]
 
 #: Cells: pieces of a motion are not halved below a growth of this much.
 TOLERANCE = 1.0 / 16.0
 _STACK = 128
-TWO_PI = 2.0 * math.pi
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def wrap(a):
-    """An angle (radians) wrapped to ``[-pi, pi)``.
-
-    Parameters
-    ----------
-    a : float
-        An angle (radians).
-
-    Returns
-    -------
-    float
-    """
-    return (a + math.pi) % TWO_PI - math.pi
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -85,7 +70,7 @@ def sweep_bound(q1, q2, radius):
     """
     return (
         math.hypot(q2[0] - q1[0], q2[1] - q1[1])
-        + radius * abs(wrap(q2[2] - q1[2]))
+        + radius * abs(turn(q1[2], q2[2]))
         + 0.5 * abs(q2[3] - q1[3])
     )
 
@@ -127,10 +112,10 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
     """
     if not (math.isfinite(q2[0]) and math.isfinite(q2[1]) and math.isfinite(q2[2]) and math.isfinite(q2[3])):
         return False, 0  # a non-finite end is off every grid
-    dth = wrap(q2[2] - q1[2])
+    dth = turn(q1[2], q2[2])
     # |p''| <= dth^2 R + |dth| |dd| for every footprint point p(t), t in [0, 1]
     bend = dth * dth * grid[3] + abs(dth) * abs(q2[3] - q1[3])
-    turn = grid[3] * abs(dth)
+    arc = grid[3] * abs(dth)  # the farthest footprint point's travel along its arc
     ta = np.empty(_STACK)
     tb = np.empty(_STACK)
     ta[0] = 0.0
@@ -152,7 +137,7 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
         if raster.swept_code(fu0, fsg, fv, fnv, qa, qb, grid, s) == raster.FREE:
             continue
         # the grown hulls exceed the swept area by at most s + R |dtheta| (b - a)
-        if s + turn * (b - a) <= TOLERANCE or top + 2 > _STACK:
+        if s + arc * (b - a) <= TOLERANCE or top + 2 > _STACK:
             return False, tests
         # before halving, a footprint that collides ends the test at once: the
         # end first (where a motion into an obstacle collides), then the middle

@@ -28,8 +28,8 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
+from .angles import wrap
 from .motion import motions_free
-from .ompl.space import wrap_angle
 
 if TYPE_CHECKING:
     from .config import QualityConfig
@@ -351,7 +351,7 @@ class QualityModel:
             [
                 x + n[:, 0],
                 y + n[:, 1],
-                wrap_angle(theta + n[:, 2]),
+                wrap(theta + n[:, 2]),
                 np.full(len(n), self.open_width(d)),
             ]
         )

@@ -23,11 +23,12 @@ import shapely
 from ompl import base as ob
 from ompl import geometric as og
 
+from omplgrasp.angles import wrap
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.errors import PlanningError
 from omplgrasp.gripper import Gripper
 from omplgrasp.ompl import PathLengthObjective, PotentialObjective, pregrasp_goal
-from omplgrasp.ompl.space import GraspSpace, interpolate, motion_distance, segment_lengths, wrap_angle
+from omplgrasp.ompl.space import GraspSpace, interpolate, motion_distance, segment_lengths
 from omplgrasp.ompl.validity import FclCollider
 from omplgrasp.plan import verify_path
 from omplgrasp.planners import PLANNERS, PotentialBestFirst, TwoPhasePlanner, make_planner
@@ -591,7 +592,7 @@ def test_set_state_get_q_round_trip_wraps_theta(box_problem, rng):
         x, y, th, d = GraspSpace.get_q(s)
         assert (x, y, d) == (12.5, 30.25, 17.0)
         assert -math.pi <= th < math.pi
-        assert th == pytest.approx(float(wrap_angle(theta)))
+        assert th == pytest.approx(float(wrap(theta)))
         assert math.cos(th - theta) == pytest.approx(1.0) and math.sin(th - theta) == pytest.approx(
             0.0, abs=1e-12
         )

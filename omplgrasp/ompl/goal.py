@@ -16,10 +16,11 @@ from collections.abc import Sequence
 import numpy as np
 from ompl import base as ob
 
+from ..angles import wrap
 from ..grasp import GraspChecker
 from ..model import GraspModel
 from ..potential import Potential
-from .space import GraspSpace, wrap_angle
+from .space import GraspSpace
 
 __all__ = ["StableGraspGoal", "pregrasp_goal", "PathLengthObjective"]
 
@@ -79,7 +80,7 @@ def reached_pregrasp(pregrasps: Sequence[Sequence[float]], q) -> int:
     """The index of the pre-grasp a path of a :func:`pregrasp_goal` reached, its
     end being ``q``: the nearest (sum of the coordinates' differences, angles wrapped)."""
     diff = np.asarray(pregrasps, float) - np.asarray(q, float)
-    diff[:, 2] = wrap_angle(diff[:, 2])
+    diff[:, 2] = wrap(diff[:, 2])
     return int(np.argmin(np.abs(diff).sum(axis=1)))
 
 

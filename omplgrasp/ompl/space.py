@@ -19,14 +19,10 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
+from ..angles import turn, wrap
 from ..gripper import Gripper
 
-__all__ = ["GraspSpace", "wrap_angle"]
-
-
-def wrap_angle(a):
-    """Angle(s) in radians wrapped to ``[-pi, pi)``."""
-    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+__all__ = ["GraspSpace"]
 
 
 class GraspSpace:
@@ -100,7 +96,7 @@ class GraspSpace:
     def set_state(state, q) -> None:
         x, y, theta, d = map(float, q)
         state[0].setXY(x, y)
-        state[0].setYaw(float(wrap_angle(theta)))
+        state[0].setYaw(float(wrap(theta)))
         state[1][0] = d
 
     @staticmethod
@@ -139,21 +135,21 @@ def _fraction(f: float) -> float:
 
 def interpolate(q1, q2, n: int) -> np.ndarray:
     """``n + 1`` configurations from ``q1`` to ``q2`` as OMPL interpolates them
-    (x, y, d linearly, theta along the shorter arc)."""
+    (x, y, d linearly, theta by :func:`omplgrasp.angles.turn`)."""
     q1 = np.asarray(q1, float)
     q2 = np.asarray(q2, float)
     t = np.linspace(0.0, 1.0, n + 1)[:, None]
     delta = q2 - q1
-    delta[2] = float(wrap_angle(delta[2]))
+    delta[2] = turn(float(q1[2]), float(q2[2]))
     out = q1 + t * delta
-    out[:, 2] = wrap_angle(out[:, 2])
+    out[:, 2] = wrap(out[:, 2])
     return out
 
 
 def motion_distance(gs: GraspSpace, q1, q2) -> float:
     """The compound distance of the space between two configurations."""
     dx, dy = q2[0] - q1[0], q2[1] - q1[1]
-    dth = abs(float(wrap_angle(q2[2] - q1[2])))
+    dth = abs(turn(float(q1[2]), float(q2[2])))
     return math.hypot(dx, dy) + gs.yaw_weight * dth + gs.d_weight * abs(q2[3] - q1[3])
 
 
@@ -162,7 +158,7 @@ def motion_distances(qs, q, yaw_weight: float, d_weight: float = 0.5) -> np.ndar
     space's weights given (``yaw_weight`` cells per radian, ``d_weight`` per cell of opening)."""
     dq = np.asarray(qs, float) - np.asarray(q, float)
     return (
-        np.hypot(dq[:, 0], dq[:, 1]) + yaw_weight * np.abs(wrap_angle(dq[:, 2])) + d_weight * np.abs(dq[:, 3])
+        np.hypot(dq[:, 0], dq[:, 1]) + yaw_weight * np.abs(wrap(dq[:, 2])) + d_weight * np.abs(dq[:, 3])
     )
 
 

@@ -18,10 +18,11 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from ..angles import wrap
 from ..contact import _NOV as _GRASP_NO_OVERLAP
 from ..contact import _close as _grasp_close
 from ..contact import _evaluate as _grasp_eval
-from ..motion import motion_free, wrap
+from ..motion import motion_free
 from ..potential import _potential
 
 
@@ -133,15 +134,6 @@ def expand(q, steps, par, q0, foot, grid, cf):
         keys[k] = _key(nbrs[k], q0, par)
         vg[k], near[k] = _potential(cf, nbrs[k, 0], nbrs[k, 1], nbrs[k, 2], nbrs[k, 3])
     return nbrs, ok, vg, near, keys, checks
-
-
-@numba.njit(cache=True, nogil=True)
-def wrap_all(a):
-    """:func:`wrap` of every angle of an array."""
-    out = np.empty_like(a)
-    for i in range(a.size):
-        out[i] = wrap(a[i])
-    return out
 
 
 # -- the best-first loop -------------------------------------------------------------

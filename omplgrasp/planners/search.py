@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import motion
+from ..angles import wrap
 from ..candidates import focus_distance
 from ..grasp import GraspCheck
 from . import lattice
@@ -180,7 +181,7 @@ class _Search(BestGraspPhase):
                 [
                     qg[0] + u * c - v * s,
                     qg[1] + u * s + v * c,
-                    lattice.wrap_all(qg[2] + offsets[:, 2] * par["theta_step"]),
+                    wrap(qg[2] + offsets[:, 2] * par["theta_step"]),
                     np.full(len(offsets), min(self.d_max, qg[3] + 2 * par["d_step"])),
                 ]
             )
@@ -293,11 +294,11 @@ class _Search(BestGraspPhase):
             # a vectorised bound picks the kept grasps that may be twins; the exact test
             # below decides, in the order they were kept
             dq = np.array([g.q for g in grasps]) - q
-            bound = np.hypot(dq[:, 0], dq[:, 1]) + radius * np.abs(lattice.wrap_all(dq[:, 2]))
+            bound = np.hypot(dq[:, 0], dq[:, 1]) + radius * np.abs(wrap(dq[:, 2]))
             for i in np.flatnonzero(bound < sep + TWIN_SLACK):
                 old = grasps[i]
                 d = np.asarray(old.q) - q
-                if not math.hypot(d[0], d[1]) + radius * abs(float(motion.wrap(d[2]))) < sep:
+                if not math.hypot(d[0], d[1]) + radius * abs(float(wrap(d[2]))) < sep:
                     continue
                 if vf <= old.focus_distance:  # may be better: the twin's time stays that of the first
                     twin = FoundGrasp(checked(), gnode, potential, vf, old.time_s)
