@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .angles import wrap
 from .approach import OPENINGS
 from .candidates import BATCH_POSES, Candidate, focus_distance
 from .grasp import GraspChecker, surface_normals
@@ -244,7 +245,7 @@ def pair_poses(pairs: ContactPairs, gripper) -> np.ndarray:
     (K, 2 * len(DEPTHS), len(OPENINGS) + 1, 4) array
         For pair ``k``, approach side and depth ``g`` and opening ``o``
         (``max_opening``, then ``width +`` :data:`~omplgrasp.approach.OPENINGS`
-        from the widest), the pose ``(x, y, theta, d)``; ``theta`` in ``[-pi, pi]``.
+        from the widest), the pose ``(x, y, theta, d)``; ``theta`` in ``[-pi, pi)``.
     """
     mid = 0.5 * (pairs.p1 + pairs.p2)
     axis = pairs.p2 - pairs.p1
@@ -256,7 +257,7 @@ def pair_poses(pairs: ContactPairs, gripper) -> np.ndarray:
     openings = np.minimum(top, pairs.width[:, None] + extra[None, :])
     out = []
     for side in (theta, theta + math.pi):  # finger 1 at p1, or at p2 (the other approach side)
-        side = np.remainder(side + math.pi, 2 * math.pi) - math.pi
+        side = wrap(side)
         v = np.column_stack([-np.sin(side), np.cos(side)])
         for depth in depths:  # the contacts at v = depth in the gripper frame
             centre = mid - depth * v

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .angles import wrap
 from .grasp import GraspCheck, GraspChecker
 
 if TYPE_CHECKING:
@@ -218,7 +219,7 @@ def _orientation_poses(
     ds = _openings(g, openings)
     vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
     for k in range(orientations):
-        theta = math.remainder(2 * math.pi * k / orientations, 2 * math.pi)  # in [-pi, pi]
+        theta = float(wrap(2 * math.pi * k / orientations))
         c, s = math.cos(theta), math.sin(theta)
         out = []
         for d in ds:

@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from . import raster
-from .angles import turn
+from .angles import turn, wrap
 
 if TYPE_CHECKING:
     from .problem import GraspProblem
@@ -271,7 +271,11 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
 
     Valid: every state within the space's bounds (the opening's range too),
     every motion's swept footprint free on the grid (the test the space's
-    motion validator makes for OMPL), the first state's footprint free.
+    motion validator makes for OMPL), the first state's footprint free.  The
+    path is checked as OMPL holds it once its states are set
+    (:meth:`omplgrasp.ompl.space.GraspSpace.set_state`: yaws by
+    :func:`omplgrasp.angles.wrap`), so that each half turn is checked on the
+    arc OMPL's interpolation sweeps.
 
     Parameters
     ----------
@@ -292,12 +296,13 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
     ValueError
         If ``path`` is not an (N, 4) array.
     """
-    path = np.ascontiguousarray(path, float)
+    path = np.array(path, float)  # a copy: its yaws are wrapped below
     if path.ndim != 2 or path.shape[1] != 4:
         raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")
     finite = np.isfinite(path).all(axis=1)
     if not finite.all():
         return max(0, int(np.argmin(finite)) - 1)  # the motion into the first non-finite state
+    path[:, 2] = wrap(path[:, 2])  # as set_state stores them: theta = +pi is OMPL's -pi
     if len(path) and not problem.collider.is_free(path[0]):
         return 0
     t = problem.gripper.templates

@@ -21,7 +21,6 @@ says what was searched.
 from __future__ import annotations
 
 import logging
-import math
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -30,6 +29,7 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
+from .angles import wrap
 from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
 from .candidates import focus_distance
 from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
@@ -436,5 +436,5 @@ def _grasp(
 def same_q(a, b, tol: float = 1e-6) -> bool:
     """Two configurations are equal (angles compared modulo 2 pi)."""
     d = np.asarray(a, float) - np.asarray(b, float)
-    d[2] = math.remainder(d[2], 2 * math.pi)
+    d[2] = wrap(d[2])
     return bool(np.all(np.abs(d) <= tol))

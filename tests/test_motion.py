@@ -342,3 +342,76 @@ def test_every_enumerated_grasp_closes_by_a_free_motion():
     assert found
     for cand in found:
         assert verify_path(p, np.array([cand.pregrasp, cand.q])) == -1
+
+
+# -- half turns: one angle convention with OMPL's SO2StateSpace --------------------------------
+def test_turn_is_the_turn_of_so2_interpolation(rng):
+    from omplgrasp.angles import turn, wrap
+
+    so2 = ob.SO2StateSpace()
+    a, b, s = so2.allocState(), so2.allocState(), so2.allocState()
+    half = math.pi / 2
+    pairs = [(-half, half), (half, -half), (0.0, -math.pi), (-math.pi, 0.0), (-3.0, 3.0), (3.0, -3.0)]
+    pairs += [tuple(p) for p in wrap(rng.uniform(-math.pi, math.pi, (2000, 2)))]
+    for ya, yb in pairs:
+        a.value, b.value = ya, yb
+        d = turn(ya, yb)
+        assert abs(d) <= math.pi and turn(yb, ya) == -d
+        for t in (0.25, 0.5, 0.75):
+            so2.interpolate(a, b, t, s)
+            assert abs(wrap(s.value - (ya + t * d))) < 1e-12, (ya, yb, t)
+
+
+def half_turn_problem(obstacle: tuple[int, int]) -> GraspProblem:
+    """100 x 100 cells, one obstacle cell, a small target far in a corner."""
+    target = np.zeros((100, 100), bool)
+    target[90:94, 90:94] = True
+    obstacles = np.zeros((100, 100), bool)
+    obstacles[obstacle[1], obstacle[0]] = True
+    g = Gripper(finger_length=20, finger_thickness=4, palm_thickness=4, min_opening=0, max_opening=40)
+    return GraspProblem(Scene.from_masks(target, obstacles), g)
+
+
+@pytest.mark.parametrize("obstacle", [(50, 70), (50, 30)], ids=["below", "above"])
+def test_a_half_turn_is_checked_on_the_arc_ompl_interpolates(obstacle):
+    """(50, 50, -pi/2, 10) -> (50, 50, +pi/2, 10): the palm sweeps the upper half
+    turning one way, the lower half turning the other; an obstacle cell below or
+    above makes one of them collide.  checkMotion, both ways, and the path
+    verification must say what OMPL's own interpolation (every one of 2001
+    states of a -> b, and of b -> a) says."""
+    problem = half_turn_problem(obstacle)
+    si, space = problem.si, problem.space
+    qa, qb = (50.0, 50.0, -math.pi / 2, 10.0), (50.0, 50.0, math.pi / 2, 10.0)
+    a, b, s = problem.state(qa), problem.state(qb), si.allocState()
+    assert si.isValid(a) and si.isValid(b)
+    verdicts = []
+    for u, w in ((a, b), (b, a)):
+        states_free = True
+        for t in np.linspace(0.0, 1.0, 2001):
+            space.interpolate(u, w, float(t), s)
+            states_free &= si.isValid(s)
+        verdicts.append(states_free)
+    assert verdicts[0] == verdicts[1]  # OMPL sweeps one arc, whichever way
+    ompl_free = verdicts[0]
+    assert ompl_free == (obstacle[1] > 50)  # OMPL turns a -> b through theta = 0: palm above
+    assert si.checkMotion(a, b) == ompl_free
+    assert si.checkMotion(b, a) == ompl_free
+    assert (verify_path(problem, np.array([qa, qb])) < 0) == ompl_free
+    assert (verify_path(problem, np.array([qb, qa])) < 0) == ompl_free
+    path = og.PathGeometric(si, [a, b])
+    path.interpolate(40)
+    assert all(si.isValid(path.getState(i)) for i in range(path.getStateCount())) == ompl_free
+
+
+
+@pytest.mark.parametrize("obstacle", [(30, 50), (70, 50)], ids=["left", "right"])
+def test_a_path_is_verified_as_ompl_holds_it(obstacle):
+    """theta = +pi is OMPL's -pi: the motion 0 -> +pi, once set in OMPL's states,
+    turns by -pi (the palm passes the left, x < 50), and the verification checks
+    that arc, not the +pi one (the palm passing the right)."""
+    problem = half_turn_problem(obstacle)
+    q0, q1 = (50.0, 50.0, 0.0, 10.0), (50.0, 50.0, math.pi, 10.0)
+    ompl = problem.si.checkMotion(problem.state(q0), problem.state(q1))
+    assert ompl == (obstacle[0] > 50)
+    assert (verify_path(problem, np.array([q0, q1])) < 0) == ompl
+    assert (verify_path(problem, np.array([q1, q0])) < 0) == ompl
