@@ -69,9 +69,7 @@ def sweep_bound(q1, q2, radius):
         change of opening.
     """
     return (
-        math.hypot(q2[0] - q1[0], q2[1] - q1[1])
-        + radius * abs(turn(q1[2], q2[2]))
-        + 0.5 * abs(q2[3] - q1[3])
+        math.hypot(q2[0] - q1[0], q2[1] - q1[1]) + radius * abs(turn(q1[2], q2[2])) + 0.5 * abs(q2[3] - q1[3])
     )
 
 

@@ -403,7 +403,6 @@ def test_a_half_turn_is_checked_on_the_arc_ompl_interpolates(obstacle):
     assert all(si.isValid(path.getState(i)) for i in range(path.getStateCount())) == ompl_free
 
 
-
 @pytest.mark.parametrize("obstacle", [(30, 50), (70, 50)], ids=["left", "right"])
 def test_a_path_is_verified_as_ompl_holds_it(obstacle):
     """theta = +pi is OMPL's -pi: the motion 0 -> +pi, once set in OMPL's states,

@@ -157,9 +157,7 @@ def motion_distances(qs, q, yaw_weight: float, d_weight: float = 0.5) -> np.ndar
     """:func:`motion_distance` from each row of ``qs`` (N, 4) to ``q``, with the
     space's weights given (``yaw_weight`` cells per radian, ``d_weight`` per cell of opening)."""
     dq = np.asarray(qs, float) - np.asarray(q, float)
-    return (
-        np.hypot(dq[:, 0], dq[:, 1]) + yaw_weight * np.abs(wrap(dq[:, 2])) + d_weight * np.abs(dq[:, 3])
-    )
+    return np.hypot(dq[:, 0], dq[:, 1]) + yaw_weight * np.abs(wrap(dq[:, 2])) + d_weight * np.abs(dq[:, 3])
 
 
 def segment_lengths(si) -> np.ndarray:
