@@ -19,19 +19,23 @@ from .gripper import Templates
 __all__ = ["StabilityTest", "row_runs"]
 
 # Integer codes of the compiled kernels (0 = stable grasp).
-_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB, _TIP = range(8)
+_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB, _TIP, _EXC = range(9)
 #: Contacts this close to a fingertip (cells) are the tip's, not the face's.
 TIP_ZONE = 1.5
 
 #: The placeholder of the normals where friction is 0 (no cell has one).
 _NO_NORMALS = np.full((1, 1, 2), np.nan)
+#: The placeholder of the excluded cells where none is excluded.
+_NONE_EXCLUDED = np.zeros((1, 1), np.bool_)
 
 
 @numba.njit(cache=True, nogil=True)
-def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals):
+def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals, excluded):
     """The target cells of one band with centres at ``v_lo < v <= v_hi``:
-    ``(count, v_min, v_max, mean |n . u|)``, the last over the cells that have a
-    contour normal (NaN without one, or when ``normals`` is the 1 x 1 placeholder)."""
+    ``(count, v_min, v_max, mean |n . u|, excluded count)``, the mean over the
+    cells that have a contour normal (NaN without one, or when ``normals`` is
+    the 1 x 1 placeholder), the last the cells set in ``excluded`` (0 when it
+    is the 1 x 1 placeholder)."""
     h, w = target.shape
     pts = np.empty((u0.shape[0], 2))
     raster.place(u0, sg, v, nv, x, y, theta, d, pts)
@@ -39,7 +43,9 @@ def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals):
     c = math.cos(theta)
     s = math.sin(theta)
     with_normals = normals.shape[0] == h and normals.shape[1] == w
+    with_excluded = excluded.shape[0] == h and excluded.shape[1] == w
     n = 0
+    n_excluded = 0
     vmin = np.inf
     vmax = -np.inf
     acc = 0.0
@@ -54,19 +60,32 @@ def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals):
                 if vv <= v_lo or vv > v_hi:
                     continue
                 n += 1
+                if with_excluded and excluded[r, col]:
+                    n_excluded += 1
                 vmin = min(vmin, vv)
                 vmax = max(vmax, vv)
                 if with_normals and not math.isnan(normals[r, col, 0]):
                     acc += abs(normals[r, col, 0] * c + normals[r, col, 1] * s)
                     n_acc += 1
-    return n, vmin, vmax, (acc / n_acc if n_acc else np.nan)
+    return n, vmin, vmax, (acc / n_acc if n_acc else np.nan), n_excluded
 
 
 @numba.njit(cache=True, nogil=True)
 def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
     """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
-    n, vmin, vmax, _ = _band_scan(u0, sg, v, nv, x, y, theta, d, target, -np.inf, v_cap, _NO_NORMALS)
+    n, vmin, vmax, _, _ = _band_scan(
+        u0, sg, v, nv, x, y, theta, d, target, -np.inf, v_cap, _NO_NORMALS, _NONE_EXCLUDED
+    )
     return n, vmin, vmax
+
+
+@numba.njit(cache=True, nogil=True)
+def _band_touches(u0, sg, v, nv, x, y, theta, d, target, excluded):
+    """Target cells in one band: ``(count, v_min, v_max, excluded count)``."""
+    n, vmin, vmax, _, n_excluded = _band_scan(
+        u0, sg, v, nv, x, y, theta, d, target, -np.inf, np.inf, _NO_NORMALS, excluded
+    )
+    return n, vmin, vmax, n_excluded
 
 
 @numba.njit(cache=True, nogil=True)
@@ -75,7 +94,7 @@ def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
     surface whose mean normal is within ``atan(friction)`` of the closing axis."""
     if friction <= 0.0:
         return False
-    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_min, np.inf, normals)[3]
+    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_min, np.inf, normals, _NONE_EXCLUDED)[3]
     return cos >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12  # False for NaN
 
 
@@ -98,6 +117,9 @@ class StabilityTest(NamedTuple):
     friction: float
     #: the contour's normals (H, W, 2), or the 1 x 1 placeholder without friction
     normals: np.ndarray
+    #: the excluded (fragile) contour cells (H, W) that no face may touch
+    #: (``scene.excluded``), or the 1 x 1 placeholder when none is
+    excluded: np.ndarray
     #: per row, the column of the first target cell at or right of each cell and
     #: of the last at or left of it (``W``, ``-1`` where there is none):
     #: :func:`row_runs` of the target
@@ -159,12 +181,14 @@ def _evaluate(st, x, y, theta, d, out):
         return _CO
     if code == raster.HITS_TARGET:
         return _CT
-    n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target)
-    n2, a2, b2 = _band_contact(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target)
+    n1, a1, b1, e1 = _band_touches(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, st.excluded)
+    n2, a2, b2, e2 = _band_touches(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, st.excluded)
     if n1 == 0:
         return _NC1
     if n2 == 0:
         return _NC2
+    if e1 > 0 or e2 > 0:  # a face on a fragile part of the contour
+        return _EXC
     if bnv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
         cap = face_hi - TIP_ZONE
         if (

@@ -41,6 +41,7 @@ import numpy as np
 
 from . import raster
 from .candidates import enumerate_lattice, lattice_size
+from .fields import border_cells
 
 if TYPE_CHECKING:
     from .gripper import Gripper
@@ -85,10 +86,14 @@ class Diagnosis:
         ``infeasible``, ``exhausted`` or ``timeout``.
     reason : str
         The result's reason, one line.
+    code : str or None
+        The result's ``reason_code`` (a :class:`omplgrasp.result.Reason`
+        value) when it is not the status's usual one.
     """
 
     status: str
     reason: str
+    code: str | None = None
 
 
 def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
@@ -250,6 +255,13 @@ def diagnose(
     """
     scene, gripper = problem.scene, problem.gripper
     stop = stop or (lambda: False)
+    if scene.excluded.any() and not (border_cells(scene.target) & ~scene.excluded).any():
+        return Diagnosis(
+            "exhausted",
+            f"excluded contour: scene.exclude_contour covers all {int(scene.excluded.sum())} contour cells "
+            "of the target, and no finger may touch an excluded one; leave a part of the contour out",
+            "excluded_contour",
+        )
     # The border field spreads from the target's border over free cells only:
     # where it reaches a cell of the start's footprint, the start's free region
     # touches the target and the labelling below cannot prove anything.

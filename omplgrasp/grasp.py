@@ -17,6 +17,11 @@ within 1.5 cells of that fingertip do not count (``Reason.TIP_CONTACT`` when non
 are left).  This is what keeps a target wider than ``max_opening`` in every
 direction from being "grasped" at a corner.
 
+**Excluded contour** (``scene.exclude_contour``, fragile parts:
+:attr:`omplgrasp.scene.Scene.excluded`): a configuration whose face band
+holds an excluded cell is no grasp (``Reason.EXCLUDED_CONTACT``), in every
+planner, since they all test grasps with this one test.
+
 **Friction** (Coulomb coefficient ``mu`` of the pads, ``gripper.friction``)
 widens both rules.  The grasp is stable when ``overlap + mu * d >=
 min_overlap``, ``overlap`` being negative (minus the gap) when the contact
@@ -41,9 +46,11 @@ from .collision import Footprint, GridCollider
 from .contact import (
     _CO,
     _CT,
+    _EXC,
     _NC1,
     _NC2,
     _NO_NORMALS,
+    _NONE_EXCLUDED,
     _NOV,
     _OOB,
     _TIP,
@@ -76,6 +83,7 @@ class Reason(enum.Enum):
     NO_OVERLAP = "NO_OVERLAP"
     OUT_OF_BOUNDS = "OUT_OF_BOUNDS"
     TIP_CONTACT = "TIP_CONTACT"
+    EXCLUDED_CONTACT = "EXCLUDED_CONTACT"  #: a face touches an excluded (fragile) contour cell
 
 
 _REASONS = {
@@ -86,6 +94,7 @@ _REASONS = {
     _NOV: Reason.NO_OVERLAP,
     _OOB: Reason.OUT_OF_BOUNDS,
     _TIP: Reason.TIP_CONTACT,
+    _EXC: Reason.EXCLUDED_CONTACT,
 }
 
 #: Contour points on each side of a point in the line fit of its normal.
@@ -193,13 +202,14 @@ class GraspChecker:
             self.min_overlap,
             self.friction,
             normals,
+            np.ascontiguousarray(scene.excluded, np.bool_) if scene.excluded.any() else _NONE_EXCLUDED,
             *row_runs(self._target),
             *row_runs(self._obstacles & ~self._target),
         )
 
     def _result(self, q, code, info) -> GraspCheck:
         q = tuple(float(v) for v in q)
-        if code in (_CT, _CO, _OOB, _NC1, _NC2, _TIP):
+        if code in (_CT, _CO, _OOB, _NC1, _NC2, _TIP, _EXC):
             return GraspCheck(q, _REASONS[code])
         lo1, hi1, lo2, hi2, overlap = info
         x, y, theta, d = q

@@ -203,7 +203,7 @@ def run_problem(
     found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
     if found is not None:
         res.status, res.reason = found.status, found.reason
-        res.reason_code = _DIAGNOSIS_CODES[found.status]
+        res.reason_code = Reason(found.code) if found.code else _DIAGNOSIS_CODES[found.status]
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
         return res

@@ -277,3 +277,81 @@ def test_closing_agrees_with_a_scan_of_every_gap_cell(gripper, seed):
         assert out[3] == f2 - f1
         assert (out[0], out[1]) == (q[0] + mid * math.cos(q[2]), q[1] + mid * math.sin(q[2]))
     assert hits > 50
+
+
+# -- excluded (fragile) contour parts ----------------------------------------------------------
+#: a 17 x 31-cell box (x 52..68, y 45..75) whose left and right sides (rows 47..73) are excluded
+SIDES = [[50, 47, 53, 73], [67, 47, 70, 73]]
+
+
+def sides_config(planner: str, boxes) -> dict:
+    small = {
+        "finger_length": 20,
+        "finger_thickness": 4,
+        "palm_thickness": 4,
+        "min_opening": 0,
+        "max_opening": 40,
+    }
+    return {
+        "scene": {
+            "polygons": {
+                "shape": [120, 120],
+                "target": [[51.5, 44.5], [68.5, 44.5], [68.5, 75.5], [51.5, 75.5]],
+            },
+            "exclude_contour": boxes,
+            "focus": [[60, 50]],  # nearer the centre of a grasp on the left and right sides
+        },
+        "gripper": small,
+        "start": [60, 15, 0.0, 40],
+        "planner": {"name": planner, "time_limit": 4.0, "seed": 1},
+    }
+
+
+def test_a_face_on_an_excluded_cell_is_no_grasp():
+    from omplgrasp.config import parse_config
+    from omplgrasp.problem import build_scene
+
+    g = Gripper(finger_length=20, finger_thickness=4, palm_thickness=4, min_opening=0, max_opening=40)
+    free = build_scene(parse_config(sides_config("potential_bfs", [])))
+    fragile = build_scene(parse_config(sides_config("potential_bfs", SIDES)))
+    assert fragile.excluded[47:74, 52].all() and fragile.excluded[47:74, 68].all()
+    across = (60.0, 54.0, 0.0, 18.0)  # the fingers on the left and right sides, the palm above
+    along = (60.0, 60.0, math.pi / 2, 32.0)  # on the top and bottom sides
+    assert check_grasp(free, g, across).stable and check_grasp(free, g, along).stable
+    assert check_grasp(fragile, g, across).reason is Reason.EXCLUDED_CONTACT
+    assert check_grasp(fragile, g, along).stable
+    assert close_fingers(fragile, g, (60.0, 54.0, 0.0, 40.0)).reason is Reason.EXCLUDED_CONTACT
+
+
+@pytest.mark.parametrize("planner", ["potential_bfs", "rrtconnect", "antipodal_rrtconnect"])
+def test_no_planner_grasps_an_excluded_side(planner):
+    """Without the exclusion every planner's best grasp holds the box across its
+    narrow width (on its left and right sides, nearer the focus point); with them
+    excluded, every grasp holds it on the top and bottom."""
+    import omplgrasp
+    from omplgrasp.config import parse_config
+
+    def sides_touched(result) -> set:
+        out = set()
+        for g in result.grasps:
+            for (x0, y0), (x1, y1) in g.contacts:  # a contact segment reaching rows 47..73
+                if max(y0, y1) > 46.5 and min(y0, y1) < 73.5:
+                    out.add("left" if x0 < 60 else "right")
+        return out
+
+    free = omplgrasp.plan(parse_config(sides_config(planner, [])))
+    assert free.status == "exact_solution" and sides_touched(free) == {"left", "right"}
+    fragile = omplgrasp.plan(parse_config(sides_config(planner, SIDES)))
+    assert fragile.status == "exact_solution"
+    assert sides_touched(fragile) == set()
+
+
+@pytest.mark.parametrize("planner", ["potential_bfs", "rrtconnect", "antipodal_rrtconnect"])
+def test_the_whole_contour_excluded_ends_exhausted_before_any_search(planner):
+    import omplgrasp
+    from omplgrasp.config import parse_config
+
+    result = omplgrasp.plan(parse_config(sides_config(planner, [[0, 0, 119, 119]])))
+    assert result.status == "exhausted" and result.reason_code == "excluded_contour"
+    assert not result.grasps and "expansions" not in result.stats
+    assert result.reason.startswith("excluded contour: scene.exclude_contour covers all")
