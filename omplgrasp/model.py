@@ -9,6 +9,12 @@ OMPL objects it makes: the validity checker, the objective and the goal.
 this package finds the problem's model from its ``SpaceInformation``, so that
 the paper's planner, the two-phase pipelines, the goal and the grasp
 enumeration all test grasps with the same test.
+
+The OMPL objects own what is attached to them (a C++ reference that keeps the
+Python object alive), so nothing attached to them may hold a reference back to
+an OMPL object that owns it: such a cycle passes through C++, where Python's
+collector cannot see it, and the whole problem (this model, its grids and
+fields) would outlive every ``plan()`` (tests/test_memory.py).
 """
 
 from __future__ import annotations
