@@ -499,8 +499,10 @@ def find_start(problem: GraspProblem, near=None) -> tuple[float, float, float, f
     when none is free."""
     h, w = problem.scene.shape
     step = max(1.0, math.sqrt(h * w / START_POSITIONS))
+    # The lattice within the space's bounds [0, w - 1] x [0, h - 1]: a position
+    # past w - 1 is no start, and its rounded cell would lie off the grid.
     xs, ys = np.arange(0, w, step), np.arange(0, h, step)
-    gx, gy = (a.ravel() for a in np.meshgrid(xs, ys))
+    gx, gy = (a.ravel() for a in np.meshgrid(xs[xs <= w - 1], ys[ys <= h - 1]))
     reached = problem.fields.border[np.round(gy).astype(int), np.round(gx).astype(int)] >= 0
     gx, gy = gx[reached], gy[reached]
     thetas = np.linspace(-math.pi, math.pi, START_ORIENTATIONS, endpoint=False)

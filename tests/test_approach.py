@@ -1,17 +1,22 @@
 """Pre-grasp, straight approach and retreat (DESIGN, "Robot frame")."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from support import BOX_CONFIG, dense_collisions
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from support import BOX_CONFIG, dense_collisions, write_yaml
 
+from omplgrasp.cli import main
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
 from omplgrasp.frames import RobotFrame
 from omplgrasp.motion import motion_free, verify_path
 from omplgrasp.plan import run_problem
-from omplgrasp.problem import build_problem
+from omplgrasp.problem import START_POSITIONS, build_problem, find_start
+from omplgrasp.replan import Replanner
 
 
 def _free(problem, a, b) -> bool:
@@ -115,6 +120,52 @@ def test_start_auto_is_a_free_start_and_is_reported(start):
     result = run_problem(problem, parse_config(raw))
     assert result.solved and result.to_dict()["start"] == list(problem.start)
     assert np.allclose(result.path[0], problem.start)
+
+
+def _lattice_stub(h: int, w: int) -> SimpleNamespace:
+    """Just what :func:`find_start` reads: a grid of ``h x w`` cells, all reached by the
+    border field and all free, and a gripper fully open at 40 cells."""
+    return SimpleNamespace(
+        scene=SimpleNamespace(shape=(h, w)),
+        fields=SimpleNamespace(border=np.zeros((h, w), np.int32)),
+        collider=SimpleNamespace(codes=lambda poses, early: np.zeros(len(poses), np.uint8)),
+        gripper=SimpleNamespace(max_opening=40.0, radius=30.0),
+    )
+
+
+@settings(max_examples=200, derandomize=True, deadline=None, database=None)
+@given(h=st.integers(2, 1200), w=st.integers(2, 1200), corner=st.booleans())
+def test_the_start_lattice_lies_on_every_grid(h, w, corner):
+    # the lattice reached row h (or column w) on ~37 % of sizes: an IndexError
+    near = (w - 1.0, h - 1.0, 0.0) if corner else None
+    x, y, _, d = find_start(_lattice_stub(h, w), near)
+    assert 0 <= x <= w - 1 and 0 <= y <= h - 1 and d == 40.0
+    if corner:  # the lattice reaches to within a step of the far corner
+        step = max(1.0, math.sqrt(h * w / START_POSITIONS))
+        assert w - 1 - x < step and h - 1 - y < step
+
+
+@pytest.mark.parametrize("start", ["auto", {"near": [300, 200, 0.0]}])
+@pytest.mark.parametrize("extra", [[], ["--all"]], ids=["plan", "plan --all"])
+def test_start_auto_on_a_grid_the_lattice_overran(tmp_path, capsys, start, extra):
+    # 320 x 240: the lattice's last row was 239.7, rounded to row 240
+    raw = {
+        **BOX_CONFIG,
+        "scene": {
+            "polygons": {"shape": [240, 320], "target": [[150, 110], [170, 110], [170, 130], [150, 130]]}
+        },
+        "start": start,
+    }
+    cfg = write_yaml(tmp_path / "c.yaml", raw)
+    code = main(["plan", str(cfg), "--json", str(tmp_path / "r.json"), "--quiet", *extra])
+    assert code == 0, capsys.readouterr().err
+
+
+def test_replanner_start_auto_on_a_grid_the_lattice_overran():
+    target = np.zeros((240, 320), bool)
+    target[110:131, 150:171] = True
+    rp = Replanner({**BOX_CONFIG, "scene": {"target_mask": target}, "start": "auto"})
+    assert rp.plan().solved and rp.plan(obstacles=np.zeros_like(target)).solved
 
 
 @pytest.mark.parametrize(
