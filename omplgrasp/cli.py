@@ -14,7 +14,6 @@ import difflib
 import functools
 import json
 import logging
-import math
 import os
 import signal
 import sys
@@ -410,82 +409,33 @@ def cmd_fields(args) -> int:
     return 0
 
 
-def _check_result_doc(name: str, doc: dict) -> None:
-    """The geometry a picture of a result draws: finite configurations within
-    reach of a grid (``start``, ``path``, every grasp's ``q``), or a one-line error."""
-    from .errors import ConfigError
-
-    def configurations(key, value, many):
-        rows = value if many else [value]
-        if value is None and not many:
-            return
-        if not isinstance(rows, list) or not all(
-            isinstance(q, list)
-            and len(q) == 4
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) <= 1e6 for v in q)
-            for q in rows
-        ):
-            what = "a list of [x, y, theta, d]" if many else "[x, y, theta, d]"
-            raise ConfigError(f"render: {name!r}: {key} must be {what}, finite numbers within 1e6")
-
-    configurations("start", doc.get("start"), False)
-    configurations("path", doc.get("path", []), True)
-    grasps = doc.get("grasps", [])
-    if not isinstance(grasps, list) or not all(isinstance(g, dict) for g in grasps):
-        raise ConfigError(f"render: {name!r}: grasps must be a list of grasp records")
-    configurations("grasps[].q", [g.get("q") for g in grasps], True)
-
-    def number(v):
-        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-    for i, g in enumerate(grasps):
-        quality = g.get("quality")
-        if quality is None:
-            continue  # results of older versions have none
-        robust = quality.get("robust") if isinstance(quality, dict) else None
-        if not (
-            isinstance(quality, dict)
-            and all(number(quality.get(k)) for k in ("friction", "epsilon"))
-            and (robust is None or number(robust))
-        ):
-            raise ConfigError(
-                f"render: {name!r}: grasps[{i}].quality must be a mapping with numbers friction, "
-                "epsilon and robust (or null)"
-            )
-
-
 #: A result JSON larger than this is refused before it is read.
 MAX_RESULT_BYTES = 200_000_000
 
 
 def cmd_render(args) -> int:
-    from .config import load_config
+    from .config import _fmt, load_config, read_file
     from .errors import ConfigError
+    from .render import check_result_doc
 
     say = _reporter(args)
     _png_option(args)
+    name = args.result
+    data = read_file(name, MAX_RESULT_BYTES, "render", too_big="not a result JSON")
     try:
-        if Path(args.result).stat().st_size > MAX_RESULT_BYTES:
-            raise ConfigError(
-                f"render: {args.result!r} is larger than {MAX_RESULT_BYTES} bytes; not a result JSON"
-            )
-        doc = json.loads(Path(args.result).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"render: {args.result!r} does not exist") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise ConfigError(
-            f"render: {args.result!r} is not a result JSON ({exc.__class__.__name__})"
-        ) from None
+        doc = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ConfigError(f"render: {name!r} is not a result JSON ({exc.__class__.__name__})") from None
     if not isinstance(doc, dict) or doc.get("schema") != "omplgrasp.result/1":
-        raise ConfigError(f"render: {args.result!r} is not an omplgrasp.result/1 document")
+        raise ConfigError(f"render: {name!r} is not an omplgrasp.result/1 document")
     config = args.config or doc.get("config")
     if not config:
         raise ConfigError("render: the result names no config; pass --config CONFIG")
     if not isinstance(config, str):
-        raise ConfigError(f"render: the result's config {config!r} is not a path; pass --config CONFIG")
+        raise ConfigError(f"render: the result's config {_fmt(config)} is not a path; pass --config CONFIG")
+    check_result_doc(name, doc)
     cfg = load_config(config)
-    _check_result_doc(args.result, doc)
-    outputs, inputs = {"--png": args.png}, {"the result JSON": args.result, **_inputs(cfg)}
+    outputs, inputs = {"--png": args.png}, {"the result JSON": name, **_inputs(cfg)}
     check_outputs(outputs, inputs)
     _write(outputs, inputs, {args.png: _picture(cfg, doc)}, say)
     return 0

@@ -16,6 +16,7 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import cv2
@@ -614,3 +615,119 @@ def test_a_self_intersecting_polygon_is_named_so(tmp_path, capsys):
     cfg = write_config(tmp_path, {"scene": {"polygons": {"shape": [120, 120], "target": bow_tie}}})
     words = ["not a simple polygon", "self-intersecting", "(60, 60)", "in order around the outline"]
     assert_one_line(run_cli(tmp_path, cfg, capsys), "scene.polygons.target", words)
+
+
+# -- render: the result document, read like every other input -----------------------------------
+
+
+@pytest.fixture(scope="module")
+def box_result(tmp_path_factory) -> Path:
+    """A result JSON of the box config (its config beside it)."""
+    folder = tmp_path_factory.mktemp("box_result")
+    cfg = write_config(folder)
+    out = folder / "r.json"
+    assert main(["plan", str(cfg), "--json", str(out), "--quiet"]) == 0
+    return out
+
+
+def _crafted(box_result: Path, tmp_path: Path, change) -> Path:
+    doc = json.loads(box_result.read_text())
+    change(doc)
+    path = tmp_path / "crafted.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")  # NaN as JSON's NaN
+    return path
+
+
+def _set(key, value):
+    def change(doc):
+        node = doc
+        *parents, last = key
+        for part in parents:
+            node = node[part]
+        node[last] = value
+
+    return change
+
+
+CRAFTED = {
+    # case: (change of the document, key the message names, words it must contain)
+    "scene a list": (_set(["scene"], [1, 2]), "scene", ["a mapping or null"]),
+    "scene a string": (_set(["scene"], "x"), "scene", ["a mapping or null"]),
+    "scene.shape a string": (_set(["scene", "shape"], "120x120"), "scene.shape", ["two integers"]),
+    "stats a list": (_set(["stats"], [1]), "stats", ["a mapping"]),
+    "stats.time_s a string": (_set(["stats", "time_s"], "fast"), "stats.time_s", ["a number"]),
+    "planner a mapping": (_set(["planner"], {"a": 1}), "planner", ["a string"]),
+    "finger NaN": (_set(["grasps", 0, "fingers", 0, 1, 0], math.nan), "grasps[0].fingers", ["finite"]),
+    "palm inf": (_set(["grasps", 0, "palm", 0, 1], math.inf), "grasps[0].palm", ["finite"]),
+    "contacts flat": (_set(["grasps", 0, "contacts"], [1, 2, 3, 4]), "grasps[0].contacts", ["segments"]),
+    "focus_distance a list": (_set(["grasps", 0, "focus_distance"], [1]), "grasps[0].focus_distance", []),
+    "stable a string": (_set(["grasps", 0, "stable"], "yes"), "grasps[0].stable", ["true or false"]),
+    "path NaN": (_set(["path", 0, 0], math.nan), "path", ["finite"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CRAFTED))
+def test_render_refuses_a_crafted_result_in_one_line(box_result, tmp_path, capsys, case):
+    change, key, words = CRAFTED[case]
+    path = _crafted(box_result, tmp_path, change)
+    png = tmp_path / "r.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy RuntimeWarning on the way
+        code = main(["render", str(path), "--png", str(png), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    msg = assert_one_line(err, f"render: {str(path)!r}: {key} must be", words)
+    assert "crafted.json" in msg and not png.exists()
+
+
+def test_render_still_draws_a_result_as_plan_wrote_it(box_result, tmp_path, capsys):
+    png = tmp_path / "r.png"
+    assert main(["render", str(box_result), "--png", str(png), "--quiet"]) == 0
+    assert capsys.readouterr().err == "" and png.stat().st_size > 0
+
+
+def _fifo(tmp_path: Path) -> str:
+    os.mkfifo(tmp_path / "r.json")  # no writer: reading it waits forever
+    return str(tmp_path / "r.json")
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (_fifo, ["is not a regular file"]),
+        (lambda tmp_path: "/dev/zero", ["'/dev/zero' is not a regular file"]),
+    ],
+    ids=["FIFO", "/dev/zero"],
+)
+def test_render_reads_no_file_that_never_ends(tmp_path, make, words):
+    # in a fresh process with a timeout and 2 GB of memory: the old read hung, or grew without bound
+    def limited():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (2_000_000_000, 2_000_000_000))
+
+    cmd = [sys.executable, "-m", "omplgrasp", "render", make(tmp_path), "--png", str(tmp_path / "r.png")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, preexec_fn=limited)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert_one_line(proc.stderr, "render:", words)
+    assert not (tmp_path / "r.png").exists()
+
+
+def test_render_reads_at_most_the_limit(box_result, tmp_path, monkeypatch, capsys):
+    from omplgrasp import cli
+
+    monkeypatch.setattr(cli, "MAX_RESULT_BYTES", box_result.stat().st_size - 1)
+    assert main(["render", str(box_result), "--png", str(tmp_path / "r.png")]) == 2
+    assert_one_line(capsys.readouterr().err, "render:", ["bytes, more than", "not a result JSON"])
+
+
+def test_read_file_trusts_no_size_and_waits_for_no_writer(tmp_path, monkeypatch):
+    from omplgrasp.config import read_file
+
+    path = tmp_path / "a"
+    path.write_bytes(b"x" * 10)
+    assert read_file(path, 10, "k") == b"x" * 10
+    real_fstat = os.fstat
+    monkeypatch.setattr(os, "fstat", lambda fd: os.stat_result((*real_fstat(fd)[:6], 0, *real_fstat(fd)[7:])))
+    with pytest.raises(ConfigError, match=r"^k: '.*a' is more than 9 bytes, so it is$"):
+        read_file(path, 9, "k", too_big="so it is")  # the size says 0, the read sees 10

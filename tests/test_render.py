@@ -351,11 +351,11 @@ def test_caption_gives_epsilon_and_robust(scene, gripper):
 
 
 def test_result_documents_with_and_without_quality_pass_validation(scene, gripper):
-    from omplgrasp.cli import _check_result_doc
+    from omplgrasp.render import check_result_doc
 
-    _check_result_doc("r.json", make_result(scene, gripper))
-    _check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3))
-    _check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3, robust=None))
+    check_result_doc("r.json", make_result(scene, gripper))
+    check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3))
+    check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3, robust=None))
 
 
 def test_ghosts_are_about_twenty():
@@ -468,14 +468,14 @@ def test_tiny_pictures_at_scale_one_keep_legible_strips(gripper):
     [3, {"friction": "a", "epsilon": 0.1}, {"friction": 0.1, "epsilon": float("nan")}, {"friction": 0.1}],
 )
 def test_render_refuses_a_malformed_quality_record(tmp_path, quality):
-    from omplgrasp.cli import _check_result_doc
     from omplgrasp.errors import ConfigError
+    from omplgrasp.render import check_result_doc
 
     doc = {"start": [1, 2, 0, 3], "path": [], "grasps": [{"q": [1, 2, 0, 3], "quality": quality}]}
     with pytest.raises(ConfigError, match=r"grasps\[0\]\.quality must be a mapping"):
-        _check_result_doc("r.json", doc)
+        check_result_doc("r.json", doc)
     doc["grasps"][0]["quality"] = {"friction": 0.1, "epsilon": 0.2, "robust": None}
-    _check_result_doc("r.json", doc)
+    check_result_doc("r.json", doc)
 
 
 def test_legend_is_beside_the_scene_never_over_it(scene, gripper):

@@ -56,7 +56,7 @@ from .limits import (
     SEGMENTATION_DEFAULTS,
     STOPS,
 )
-from .messages import Problems, _fmt, file_problem
+from .messages import Problems, _fmt, file_problem, read_file
 from .parse import (
     SCENE_KEYWORDS,
     Config,

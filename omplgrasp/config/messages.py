@@ -113,3 +113,58 @@ def file_problem(path: str | os.PathLike) -> str | None:
     if not stat.S_ISREG(st.st_mode):
         return f"is not a regular file (a device, pipe or socket: {path}); give the path of a file"
     return None
+
+
+def read_file(path: str | os.PathLike, max_bytes: int, key: str, *, too_big: str = "") -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them.
+
+    The file is opened without waiting (a FIFO with no writer does not block
+    the open), then checked on the open descriptor to be a regular file (a
+    path swapped after a check is seen), then read up to ``max_bytes + 1``
+    bytes: its size from ``stat`` is not trusted (0 for a device, and a file
+    may grow while it is read).
+
+    Parameters
+    ----------
+    path : str or path-like
+    max_bytes : int
+        A longer file is refused.
+    key : str
+        The option or key the path came from, the start of every message.
+    too_big : str
+        Said after "is more than N bytes" (how to do without a larger file).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    ConfigError
+        The path is not a regular file (:func:`file_problem`), cannot be read
+        or is longer than ``max_bytes``.
+    """
+    shown = repr(os.fspath(path))
+    problem = file_problem(path)
+    if problem is not None:
+        raise ConfigError(f"{key}: {shown} {problem}")
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise ConfigError(f"{key}: cannot read {shown} ({exc.strerror or exc.__class__.__name__})") from None
+    more = f"more than {max_bytes} bytes" + (f", {too_big}" if too_big else "")
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise ConfigError(f"{key}: {shown} is not a regular file (a device, pipe or socket); give a file")
+        if st.st_size > max_bytes:
+            raise ConfigError(f"{key}: {shown} is {st.st_size} bytes, {more}")
+        try:
+            data = f.read(max_bytes + 1)
+        except OSError as exc:
+            raise ConfigError(
+                f"{key}: cannot read {shown} ({exc.strerror or exc.__class__.__name__})"
+            ) from None
+    if len(data) > max_bytes:  # it grew after fstat
+        raise ConfigError(f"{key}: {shown} is {more}")
+    return data

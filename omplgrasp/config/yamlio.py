@@ -23,7 +23,7 @@ from yaml.resolver import Resolver
 
 from ..errors import ConfigError
 from . import limits
-from .messages import _fmt, file_problem
+from .messages import _fmt, read_file
 
 
 def _limit(name: str) -> int:
@@ -274,25 +274,19 @@ def safe_load(text: str):
 
 
 def read_yaml(path: str | os.PathLike) -> dict:
-    """The raw mapping of a YAML config file, within the limits: the file's
-    size first (:data:`MAX_CONFIG_BYTES`, from ``stat`` before reading), then
-    :func:`safe_load`."""
+    """The raw mapping of a YAML config file, within the limits: a regular
+    file of at most :data:`MAX_CONFIG_BYTES` (:func:`~.messages.read_file`),
+    then :func:`safe_load`."""
     path = Path(path)
-    problem = file_problem(path)
-    if problem is not None:
-        raise ConfigError(f"config: {str(path)!r} {problem}")
-    max_bytes = _limit("MAX_CONFIG_BYTES")
-    too_big = f"more than {max_bytes} bytes, the limit of a config file; give large shapes as files"
+    data = read_file(
+        path,
+        _limit("MAX_CONFIG_BYTES"),
+        "config",
+        too_big="the limit of a config file; give large shapes as files",
+    )
     try:
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise ConfigError(f"config: {str(path)!r} is {size} bytes, {too_big}")
-        with open(path, "rb") as f:
-            data = f.read(max_bytes + 1)  # the file may grow after stat()
-        if len(data) > max_bytes:
-            raise ConfigError(f"config: {str(path)!r} is {too_big}")
         text = data.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
         raise ConfigError(f"config: cannot read {str(path)!r} ({exc.__class__.__name__})") from None
     try:
         raw = safe_load(text)
