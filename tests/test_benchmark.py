@@ -414,6 +414,64 @@ def test_bad_suite(tmp_path):
         load_suite(f)
 
 
+WRONG_TYPES = {
+    # the suite's benchmark mapping: (key the message starts with, words it must contain)
+    "{scenes: [{config: 5}]}": ("benchmark.scenes[0].config", ["5 must be a non-empty string"]),
+    "{scenes: [{config: [a]}]}": ("benchmark.scenes[0].config", ["['a'] must be"]),
+    "{scenes: [{config: paper_fig2.yaml, set: [1]}]}": ("benchmark.scenes[0].set", ["must be a mapping"]),
+    "{scenes: [{config: paper_fig2.yaml, set: {1: 2}}]}": ("benchmark.scenes[0].set", ["the key 1"]),
+    "{experiments: 5, scenes: [{clutter: {}}]}": ("benchmark.experiments", ["5 must be a list"]),
+    "{experiments: end_to_end, scenes: [{clutter: {}}]}": (
+        "benchmark.experiments",
+        ["'end_to_end' must be a list", "write [end_to_end]"],
+    ),
+    "{experiments: [end_to_end, 7], scenes: [{clutter: {}}]}": ("benchmark.experiments[1]", ["7 must be"]),
+    "{planners: rrtconnect, scenes: [{clutter: {}}]}": ("benchmark.planners", ["must be a list"]),
+    "{planners: [[rrt]], scenes: [{clutter: {}}]}": ("benchmark.planners[0]", ["['rrt'] must be a string"]),
+    "{scenes: [{name: 5, clutter: {}}]}": ("benchmark.scenes[0].name", ["5 must be"]),
+    "{scenes: [{clutter: 5}]}": ("benchmark.scenes[0].clutter", ["mapping"]),
+    "{scenes: [{clutter: {seed: x}}]}": ("benchmark.scenes[0].clutter.seed", ["'x' must be a whole number"]),
+    "{scenes: [{coins: {start: 5}}]}": ("benchmark.scenes[0].coins.start", ["[x, y, theta, d]"]),
+    "{scenes: [5]}": ("benchmark.scenes[0]", ["mapping"]),
+    "{scenes: {a: 1}}": ("benchmark.scenes", ["list"]),
+    "{runs: [1], scenes: [{clutter: {}}]}": ("benchmark.runs", ["[1] must be a whole number"]),
+}
+
+
+@pytest.mark.parametrize("text", sorted(WRONG_TYPES))
+def test_suite_values_of_the_wrong_type_are_one_line(tmp_path, capsys, text):
+    from omplgrasp.cli import main
+
+    key, words = WRONG_TYPES[text]
+    shutil.copy(ROOT / "configs" / "paper_fig2.yaml", tmp_path)
+    (tmp_path / "s.yaml").write_text(f"benchmark: {text}\n")
+    with pytest.raises(ConfigError, match="^" + re.escape(key) + ": "):
+        load_suite(tmp_path / "s.yaml")
+    out = tmp_path / "out"
+    assert main(["benchmark", str(tmp_path / "s.yaml"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith(f"omplgrasp: error: {key}: "), err
+    assert all(w in err for w in words), err
+    assert not out.exists()
+
+
+def test_an_unreachable_scheduler_is_one_line_before_anything_is_written(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("dask.distributed")
+    from omplgrasp.benchmark import run
+    from omplgrasp.cli import main
+
+    monkeypatch.setattr(run, "SCHEDULER_TIMEOUT_S", 0.5)  # Dask's own wait was 30 s, then OSError
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1", "--runs", "1"]
+    assert main(["benchmark", str(ROOT / "configs" / "paper_fig2.yaml"), *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith(
+        "omplgrasp: error: --scheduler: cannot reach a Dask scheduler at 'tcp://127.0.0.1:1'"
+    )
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     ("kw", "words"),
     [
@@ -539,7 +597,7 @@ def test_bad_benchmark_outputs_are_one_line_errors(tmp_path, capsys, out, extra,
         ("[{name: a, config: %s, clutter: {}}]", "exactly one of"),
         ("[{name: a, clutter: {seed: -1}}]", "clutter.seed"),
         ("[{name: a, clutter: {obstacles: 1.5}}]", "clutter.obstacles"),
-        ("[{name: a, coins: {bogus: 1}}]", "coins: bogus"),
+        ("[{name: a, coins: {bogus: 1}}]", "coins.bogus: unknown key"),
         ("[{name: a, clutter: {}, bogus: 1}]", "scenes[0].bogus"),
     ],
 )

@@ -110,7 +110,7 @@ def _execute(units, *, jobs, executor, scheduler, progress) -> list[dict]:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
 
-        client = Client(scheduler) if scheduler else Client(processes=False)
+        client = _dask_client(scheduler) if scheduler else Client(processes=False)
         try:
             futures = [client.submit(run_unit, u, pure=False) for u in units]
             for i, fut in enumerate(dask_completed(futures), 1):
@@ -129,6 +129,25 @@ def _execute(units, *, jobs, executor, scheduler, progress) -> list[dict]:
     return results
 
 
+#: Seconds a Dask scheduler is given to answer (Dask's own default is 30).
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+def _dask_client(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler``, or a one-line
+    :class:`ConfigError` when it cannot be reached in :data:`SCHEDULER_TIMEOUT_S`."""
+    from dask.distributed import Client
+
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, ValueError, TypeError) as exc:  # refused, timed out, or not an address
+        reason = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+        raise ConfigError(
+            f"--scheduler: cannot reach a Dask scheduler at {scheduler!r} in {SCHEDULER_TIMEOUT_S:g} s "
+            f"({reason[:200]}); start it there, or leave --scheduler out for a local cluster"
+        ) from None
+
+
 # -- command line -------------------------------------------------------------------------------------
 def run_benchmark_cli(args: argparse.Namespace, say: Callable[[str], None]) -> int:
     """``omplgrasp benchmark``: every value checked before anything is written or run."""
@@ -142,6 +161,8 @@ def run_benchmark_cli(args: argparse.Namespace, say: Callable[[str], None]) -> i
         for scene in suite["scenes"]:
             for item in args.overrides:
                 apply_override(scene["raw"], item)
+    if args.executor == "dask" and args.scheduler:
+        _dask_client(args.scheduler).close()  # reached before anything is written
     _output_folder(args.out)
     n = len(units_of(suite))
     say(

@@ -8,6 +8,7 @@ are configs, seeded random clutter (:func:`clutter_scene`) or scikit-image's
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -17,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import MAX_TIME_LIMIT, _number, _Problems, parse_config, read_yaml
+from ..config import MAX_TIME_LIMIT, _finite, _fmt, _Problems, parse_config, read_yaml
+from ..config.keys import Context, Key, Number, OneOf, Rule, Section
 from ..errors import ConfigError
 
 __all__ = [
@@ -33,7 +35,156 @@ __all__ = [
 # validity checker (see omplgrasp.planners); KPIECE1 takes its place.
 DEFAULT_PLANNERS = ["potential_bfs", "rrtstar", "rrtconnect", "kpiece1", "bitstar"]
 EXPERIMENTS = ("end_to_end", "approach")
-SUITE_KEYS = ("planners", "runs", "time_limit", "experiments", "seed", "scenes")
+
+
+def _string(p: _Problems, key: str, v, ctx: Context):
+    if not isinstance(v, str) or not v:
+        p.add(f"{key}: {_fmt(v)} must be a non-empty string")
+        return None
+    return v
+
+
+def _text(p: _Problems, key: str, v, ctx: Context):
+    if not isinstance(v, str):
+        p.add(f"{key}: {_fmt(v)} must be a string")
+        return None
+    return v
+
+
+def _name(p: _Problems, key: str, v, ctx: Context):
+    if not isinstance(v, str) or not _SCENE_NAME.fullmatch(v):
+        p.add(
+            f"{key}: {_fmt(v)} must be 1-100 letters, digits, '_', '.' or '-' "
+            "(it names the scene's log files), not starting with '.' or '-'"
+        )
+        return None
+    return v
+
+
+def _list_of(read, what: str):
+    """A reader of a list whose every item ``read`` takes (a lone item is refused, not
+    read letter by letter)."""
+
+    def reader(p: _Problems, key: str, v, ctx: Context):
+        if not isinstance(v, list):
+            hint = f"; write [{v}]" if isinstance(v, str) else ""
+            p.add(f"{key}: {_fmt(v)} must be a list of {what}{hint}")
+            return None
+        items = [read(p, f"{key}[{i}]", item, ctx) for i, item in enumerate(v)]
+        return None if any(item is None for item in items) else items
+
+    return reader
+
+
+def _planner_names(p: _Problems, key: str, v, ctx: Context):
+    """A non-empty list of pipeline names, each named once."""
+    from ..planners import ANTIPODAL_PREFIX, PLANNERS, pipeline_names
+
+    names = _list_of(_text, "planner names")(p, key, v, ctx)
+    if names is None:
+        return None
+    if not names:
+        p.add(f"{key}: empty; name at least one planner (or leave it out)")
+        return None
+    for name in names:
+        if name not in pipeline_names():
+            p.add(
+                f"{key}: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}, "
+                f"and {ANTIPODAL_PREFIX}<name> for each of them but potential_bfs"
+            )
+            return None
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice is not None:
+        p.add(f"{key}: {twice!r} is named twice; name each planner once")
+        return None
+    return names
+
+
+def _overrides(p: _Problems, key: str, v, ctx: Context):
+    """``set:``: a mapping of dotted config keys to values."""
+    if not isinstance(v, dict):
+        p.add(f"{key}: {_fmt(v)} must be a mapping of dotted config keys to values")
+        return None
+    for k in v:
+        if not isinstance(k, str) or not k or not all(k.split(".")):
+            p.add(f"{key}: the key {_fmt(k)} must be a dotted config key like planner.time_limit")
+            return None
+    return v
+
+
+def _start(p: _Problems, key: str, v, ctx: Context):
+    if not (isinstance(v, list) and len(v) == 4 and all(_finite(x) for x in v)):
+        p.add(f"{key}: {_fmt(v)} must be [x, y, theta, d], finite numbers")
+        return None
+    return v
+
+
+SCENE_KINDS = ("config", "clutter", "coins")
+RUNS = Number(integer=True, lo=1, hi=100_000)
+TIME_LIMIT = Number(positive=True, hi=MAX_TIME_LIMIT, unit=" seconds")
+
+
+def _one_kind(key: str, p: _Problems, raw, got: dict, ctx: Context) -> None:
+    kinds = [k for k in SCENE_KINDS if k in raw]
+    if len(kinds) != 1:
+        p.add(f"{key}: needs exactly one of config, clutter or coins (has {len(kinds)})")
+
+
+def _scene_section(key: str) -> Section:
+    """The keys of one scene of a suite (``benchmark.scenes[i]``)."""
+    return Section(
+        key,
+        (
+            Key("name", _name),
+            Rule(functools.partial(_one_kind, key)),
+            Key("config", _string),
+            Key("set", _overrides),
+            Key(
+                "clutter",
+                Section(
+                    f"{key}.clutter",
+                    (
+                        Key("seed", Number(integer=True, lo=0, hi=2**31 - 1)),
+                        Key("obstacles", Number(integer=True, lo=0, hi=1000)),
+                        Key("size", Number(integer=True, lo=160, hi=8192)),
+                    ),
+                    lambda p, got, ctx: {"seed": 1, "obstacles": 20, "size": 320, **got},
+                ),
+            ),
+            Key("coins", Section(f"{key}.coins", (Key("start", _start),), lambda p, got, ctx: got)),
+        ),
+        lambda p, got, ctx: got,
+        not_mapping="{name}: must be a mapping with config, clutter or coins",
+    )
+
+
+def _scenes(p: _Problems, key: str, v, ctx: Context):
+    if not isinstance(v, list) or not v:
+        p.add(f"{key}: must be a non-empty list of scenes")
+        return None
+    out = []
+    for i, entry in enumerate(v):
+        where = f"{key}[{i}]"
+        out.append(_scene_section(where).read(p, entry, ctx))
+    return out
+
+
+BENCHMARK = Section(
+    "benchmark",
+    (
+        Key("planners", _planner_names),
+        Key("runs", RUNS),
+        Key("time_limit", TIME_LIMIT),
+        Key(
+            "experiments",
+            _list_of(OneOf(EXPERIMENTS, " or ".join(EXPERIMENTS), strings=True), "end_to_end, approach"),
+        ),
+        Key("seed", Number(integer=True, lo=0, hi=2**31 - 1)),
+        Key("scenes", _scenes),
+    ),
+    lambda p, got, ctx: got,
+    not_mapping="{name}: must be a mapping with scenes, planners, runs, time_limit",
+)
 
 
 def load_suite(
@@ -63,8 +214,9 @@ def load_suite(
     Raises
     ------
     ConfigError
-        One line naming the key (or option) and the value: a non-positive or
-        non-finite count or limit, an unknown planner, a bad scene.
+        One line naming the key (or option) and the value: a value not of
+        its type (:data:`BENCHMARK`), a non-positive or non-finite count or
+        limit, an unknown planner, a bad scene.
     """
     path = Path(path).resolve()
     raw = read_yaml(path)
@@ -74,103 +226,49 @@ def load_suite(
             raise ConfigError(
                 f"{other}: a suite file holds only 'benchmark:'; put scenes under benchmark.scenes"
             )
-        suite = raw["benchmark"]
-        if not isinstance(suite, dict):
+        if not isinstance(raw["benchmark"], dict):
             raise ConfigError("benchmark: must be a mapping with scenes, planners, runs, time_limit")
-        for k in suite:
-            if k not in SUITE_KEYS:
-                raise ConfigError(f"benchmark.{k}: unknown key; allowed: {', '.join(SUITE_KEYS)}")
-        entries = suite.get("scenes") or []
-        if not isinstance(entries, list) or not entries:
-            raise ConfigError("benchmark.scenes: must be a non-empty list of scenes")
     else:
-        suite, entries = {}, [{"name": path.stem, "config": str(path)}]
-    scenes = []
-    for i, entry in enumerate(entries):
-        scene = _scene_entry(entry, i, path.parent)
-        if scene is not None:
-            if any(s["name"] == scene["name"] for s in scenes):
-                raise ConfigError(
-                    f"benchmark.scenes[{i}].name: {scene['name']!r} is used twice; names are unique"
-                )
-            scenes.append(scene)
+        raw = {"benchmark": {"scenes": [{"name": path.stem, "config": str(path)}]}}
     p = _Problems()
-
-    def given(cli, key, default, **bounds):
-        """The command line's value, else the suite's, else the default; checked."""
-        value, where = (
-            (cli, f"--{key.replace('_', '-')}")
-            if cli is not None
-            else (suite.get(key, default), f"benchmark.{key}")
-        )
-        return _number(p, where, value, **bounds)
-
-    where = "--planners" if planners is not None else "benchmark.planners"
-    chosen = planners if planners is not None else suite.get("planners", DEFAULT_PLANNERS)
-    if not isinstance(chosen, (list, tuple)):
-        raise ConfigError(f"{where}: {chosen!r} must be a list of planner names")
-    out = {
-        "planners": list(chosen),
-        "runs": given(runs, "runs", 10, integer=True, lo=1, hi=100_000),
-        "time_limit": given(time_limit, "time_limit", 5.0, positive=True, hi=MAX_TIME_LIMIT, unit=" seconds"),
-        "experiments": list(suite.get("experiments") or EXPERIMENTS),
-        "seed": given(None, "seed", 1, integer=True, lo=0, hi=2**31 - 1),
+    suite = BENCHMARK.read(p, raw["benchmark"], Context(base=path.parent))
+    if "scenes" not in raw["benchmark"]:
+        p.add("benchmark.scenes: must be a non-empty list of scenes")
+    for option, value, key, read in (
+        ("--planners", planners, "planners", _planner_names),
+        ("--runs", runs, "runs", RUNS),
+        ("--time-limit", time_limit, "time_limit", TIME_LIMIT),
+    ):
+        if value is not None:
+            suite[key] = read(p, option, list(value) if key == "planners" else value, None)
+    p.raise_if_any()
+    scenes = []
+    for i, entry in enumerate(suite["scenes"]):
+        scene = _scene_of(entry, f"benchmark.scenes[{i}]", path.parent)
+        if scene is None:
+            continue
+        if any(s["name"] == scene["name"] for s in scenes):
+            raise ConfigError(
+                f"benchmark.scenes[{i}].name: {scene['name']!r} is used twice; names are unique"
+            )
+        scenes.append(scene)
+    return {
+        "planners": suite.get("planners", list(DEFAULT_PLANNERS)),
+        "runs": suite.get("runs", 10),
+        "time_limit": suite.get("time_limit", 5.0),
+        "experiments": suite.get("experiments") or list(EXPERIMENTS),
+        "seed": suite.get("seed", 1),
         "scenes": scenes,
     }
-    if p.lines:
-        raise ConfigError("; ".join(p.lines), p.lines)
-    from ..planners import ANTIPODAL_PREFIX, PLANNERS, pipeline_names
-
-    if not out["planners"]:
-        raise ConfigError(f"{where}: empty; name at least one planner (or leave it out)")
-    for name in out["planners"]:
-        if name not in pipeline_names():
-            raise ConfigError(
-                f"{where}: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}, "
-                f"and {ANTIPODAL_PREFIX}<name> for each of them but potential_bfs"
-            )
-    if len(set(out["planners"])) < len(out["planners"]):
-        twice = next(n for n in out["planners"] if out["planners"].count(n) > 1)
-        raise ConfigError(f"{where}: {twice!r} is named twice; name each planner once")
-    for e in out["experiments"]:
-        if e not in EXPERIMENTS:
-            raise ConfigError(f"benchmark.experiments: {e!r} must be one of {', '.join(EXPERIMENTS)}")
-    return out
 
 
 #: A scene's name becomes part of its log files' names: letters, digits, ``_ . -``.
 _SCENE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
-_SCENE_KEYS = {"name", "config", "set", "clutter", "coins"}
-_KIND_KEYS = {"clutter": {"seed", "obstacles", "size"}, "coins": {"start"}}
-
-
-def _scene_entry(entry, i: int, base: Path) -> dict | None:
-    """One scene of a suite, checked: its keys, its one kind, its name."""
-    key = f"benchmark.scenes[{i}]"
-    if not isinstance(entry, dict):
-        raise ConfigError(f"{key}: must be a mapping with config, clutter or coins")
-    unknown = sorted(set(map(str, entry)) - _SCENE_KEYS)
-    if unknown:
-        raise ConfigError(f"{key}.{unknown[0]}: unknown key; allowed: {', '.join(sorted(_SCENE_KEYS))}")
-    kinds = [k for k in ("config", "clutter", "coins") if k in entry]
-    if len(kinds) != 1:
-        raise ConfigError(f"{key}: needs exactly one of config, clutter or coins (has {len(kinds)})")
-    for kind, allowed in _KIND_KEYS.items():
-        opts = entry.get(kind)
-        if kind in entry and opts is not None:
-            bad = sorted(set(map(str, opts)) - allowed) if isinstance(opts, dict) else ["(not a mapping)"]
-            if bad:
-                raise ConfigError(f"{key}.{kind}: {bad[0]} is not an option; allowed: {sorted(allowed)}")
-    scene = _scene_of(entry, key, base)
-    if scene is not None and not _SCENE_NAME.fullmatch(str(scene["name"])):
-        raise ConfigError(
-            f"{key}.name: {scene['name']!r} must be 1-100 letters, digits, '_', '.' or '-' "
-            "(it names the scene's log files), not starting with '.' or '-'"
-        )
-    return scene
 
 
 def _scene_of(entry: dict, key: str, base: Path) -> dict | None:
+    """The scene of a suite's entry, its keys read (:func:`_scene_section`): a config
+    (checked), seeded clutter, or the coins image (None without scikit-image)."""
     if "config" in entry:
         cpath = Path(entry["config"])
         cpath = cpath if cpath.is_absolute() else base / cpath
@@ -185,34 +283,22 @@ def _scene_of(entry: dict, key: str, base: Path) -> dict | None:
         parse_config(raw, path=cpath)  # bad scenes fail here, before any run
         return {"name": entry.get("name", cpath.stem), "raw": raw, "config_dir": str(cpath.parent)}
     if "clutter" in entry:
-        opts = entry["clutter"] or {}
-        p = _Problems()
-        seed = _number(p, f"{key}.clutter.seed", opts.get("seed", 1), integer=True, lo=0, hi=2**31 - 1)
-        count = _number(p, f"{key}.clutter.obstacles", opts.get("obstacles", 20), integer=True, lo=0, hi=1000)
-        size = _number(p, f"{key}.clutter.size", opts.get("size", 320), integer=True, lo=160, hi=8192)
-        if p.lines:
-            raise ConfigError("; ".join(p.lines), p.lines)
-        raw = clutter_scene(seed, count, size)
-        return {
-            "name": entry.get("name", f"clutter_{opts.get('obstacles', 20)}"),
-            "raw": raw,
-            "config_dir": None,
-        }
-    if "coins" in entry:
-        try:
-            from skimage import data
-        except ImportError:
-            return None  # the coins scene needs scikit-image
-        img_dir = Path(tempfile.gettempdir()) / "omplgrasp-bench"
-        img_dir.mkdir(exist_ok=True)
-        img = img_dir / "coins.png"
-        import cv2
+        opts = entry["clutter"]
+        raw = clutter_scene(opts["seed"], opts["obstacles"], opts["size"])
+        return {"name": entry.get("name", f"clutter_{opts['obstacles']}"), "raw": raw, "config_dir": None}
+    try:
+        from skimage import data
+    except ImportError:
+        return None  # the coins scene needs scikit-image
+    img_dir = Path(tempfile.gettempdir()) / "omplgrasp-bench"
+    img_dir.mkdir(exist_ok=True)
+    img = img_dir / "coins.png"
+    import cv2
 
-        if not img.exists():
-            cv2.imwrite(str(img), data.coins())
-        raw = coins_scene(str(img), entry["coins"] or {})
-        return {"name": entry.get("name", "coins"), "raw": raw, "config_dir": None}
-    raise ConfigError(f"{key}: needs config, clutter or coins")
+    if not img.exists():
+        cv2.imwrite(str(img), data.coins())
+    raw = coins_scene(str(img), entry["coins"])
+    return {"name": entry.get("name", "coins"), "raw": raw, "config_dir": None}
 
 
 def _absolute_paths(raw: dict, base: Path) -> None:
