@@ -30,6 +30,7 @@ import contextlib
 import os
 import secrets
 import shutil
+import sqlite3
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -316,6 +317,32 @@ def check_bag(
             "choose a new name or remove the old bag"
         )
     check_outputs({**(outputs or {}), label: path}, inputs)
+    bag = Path(os.path.realpath(path))
+    for other, out in (outputs or {}).items():
+        if out is None or str(out) == "-":
+            continue
+        real = Path(os.path.realpath(out))
+        if real.is_relative_to(bag):
+            raise OutputError(
+                f"{other}: {os.fspath(out)!r} lies inside the bag folder {os.fspath(path)!r} ({label}); "
+                f"a bag is a new folder of its own: write {other} outside it"
+            )
+        if bag.is_relative_to(real):
+            raise OutputError(
+                f"{label}: {os.fspath(path)!r} lies under the {other} output {os.fspath(out)!r}; "
+                "give the bag a folder of its own"
+            )
+
+
+def _bag_error(label: str, path: str, exc: Exception) -> OutputError:
+    """One line for an error of the bag's writer: an OSError, or the database's own
+    (sqlite3: "database or disk is full") or rosbags' that name no errno."""
+    if isinstance(exc, OSError):
+        return _write_error(label, path, exc)
+    why = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+    full = "full" in why or "space" in why
+    fix = "free some space or write to another disk" if full else "check the path or choose another one"
+    return OutputError(f"{label}: cannot write {path!r} ({why[:200]}); {fix}")
 
 
 @contextlib.contextmanager
@@ -369,8 +396,8 @@ def bag_output(
             _make_folder(target.parent, made)
             staging.mkdir(mode=0o700)
             _write_bag(doc, staging / target.name, topic, target_id, timestamp)
-        except OSError as exc:
-            raise _write_error(label, os.fspath(path), exc) from None
+        except (OSError, sqlite3.Error, _rosbags(label).rosbag2.WriterError) as exc:
+            raise _bag_error(label, os.fspath(path), exc) from None
         with held_signals():
             if os.path.lexists(target):  # made since the check
                 raise OutputError(f"{label}: {os.fspath(path)!r} appeared since the check; not replaced")

@@ -133,3 +133,52 @@ def test_zero_fields_are_filled(doc):
     point = msg.grasp_posture.points[0]
     assert point.velocities.dtype == np.float64 and len(point.velocities) == 0
     assert store.deserialize_cdr(store.serialize_cdr(msg, GRASP_TYPE), GRASP_TYPE).id == msg.id
+
+
+def test_a_full_disk_is_one_line_and_the_old_outputs_stay(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("rosbags")
+    import sqlite3
+
+    from rosbags.rosbag2 import Writer
+
+    def full(*args, **kwargs):
+        raise sqlite3.OperationalError("database or disk is full")  # what sqlite says on ENOSPC
+
+    monkeypatch.setattr(Writer, "write", full)
+    cfg = write_box_config(tmp_path, {"camera": CAMERA})
+    (tmp_path / "r.json").write_text("old result")
+    code = main(["plan", str(cfg), "--json", str(tmp_path / "r.json"), "--bag", str(tmp_path / "b"), "-q"])
+    assert code == 2
+    assert_one_line(
+        capsys.readouterr().err, "--bag: cannot write", ["database or disk is full", "free some space"]
+    )
+    assert (tmp_path / "r.json").read_text() == "old result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml", "r.json"]  # no bag, no staging folder
+
+
+@pytest.mark.parametrize(
+    ("outputs", "words"),
+    [
+        (["--json", "nb/out.json"], "--json: 'nb/out.json' lies inside the bag folder 'nb'"),
+        (["--png", "nb/deep/r.png"], "--png: 'nb/deep/r.png' lies inside the bag folder 'nb'"),
+        (["--json", "./nb/../nb/x.json"], "--json: './nb/../nb/x.json' lies inside the bag folder"),
+        (["--moveit", "nb"], "--bag: 'nb' is also the --moveit output"),
+    ],
+    ids=["json", "png deeper", "json spelt otherwise", "the bag itself"],
+)
+def test_outputs_inside_the_bag_are_refused(tmp_path, monkeypatch, capsys, outputs, words):
+    pytest.importorskip("rosbags")
+    monkeypatch.chdir(tmp_path)
+    cfg = write_box_config(tmp_path)
+    assert main(["plan", str(cfg), *outputs, "--bag", "nb", "--quiet"]) == 2
+    assert_one_line(capsys.readouterr().err, words)
+    assert list(tmp_path.iterdir()) == [cfg]
+
+
+def test_a_bag_under_an_output_is_refused(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("rosbags")
+    monkeypatch.chdir(tmp_path)
+    cfg = write_box_config(tmp_path)
+    assert main(["plan", str(cfg), "--json", "r.json", "--bag", "r.json/bag", "--quiet"]) == 2
+    assert_one_line(capsys.readouterr().err, "--bag: 'r.json/bag' lies under the --json output 'r.json'")
+    assert list(tmp_path.iterdir()) == [cfg]
