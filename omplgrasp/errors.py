@@ -9,7 +9,9 @@ from __future__ import annotations
 
 
 def one_line(text: str) -> str:
-    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces.
+    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces,
+    and every other character that does not print (NUL, a terminal's escape codes,
+    bidirectional overrides, ...) written as its Python escape (``\\x1b``).
 
     Parameters
     ----------
@@ -20,14 +22,20 @@ def one_line(text: str) -> str:
     -------
     str
     """
-    return " ".join(text.splitlines()) if isinstance(text, str) else text
+    if not isinstance(text, str):
+        return text
+    text = " ".join(text.splitlines())
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
 
 
 class OmplgraspError(Exception):
     """Base class of every error caused by bad input.
 
-    Its message is always one line: a line break in it (from a key or a value
-    of the input, or an exception text quoted) is made a space.
+    Its message is always one line that a terminal shows as it is: a line
+    break in it (from a key or a value of the input, or an exception text
+    quoted) is made a space, any other character that does not print is escaped.
 
     Parameters
     ----------

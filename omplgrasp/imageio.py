@@ -67,7 +67,9 @@ def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
     format : str or None
         Pillow's name of the format; None when Pillow does not know it.
     size : (width, height) or None
-        None when Pillow does not know the format.
+        None when Pillow does not know the format, or when the file has the
+        signature of a format of :data:`HEADER_FORMATS` but a header Pillow
+        cannot read (cut short or corrupt).
 
     Raises
     ------
@@ -83,12 +85,28 @@ def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
                 return im.format, tuple(im.size)
     except Image.DecompressionBombError:
         raise
-    except Exception:  # Pillow refuses the header (zero size) or does not know the format
+    except Exception:  # Pillow refuses the header (zero size, cut short) or does not know the format
         with open(path, "rb") as f:
             head = f.read(24)
-        if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
             return "PNG", (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
-        return None, None
+        return _signature_format(head[:16]), None
+
+
+def _signature_format(prefix: bytes) -> str | None:
+    """The format of :data:`HEADER_FORMATS` whose signature (Pillow's own test) ``prefix``
+    starts with, or None."""
+    from PIL import Image
+
+    Image.init()
+    for name in HEADER_FORMATS:
+        accept = Image.OPEN.get(name, (None, None))[1]
+        try:
+            if accept is not None and accept(prefix):
+                return name
+        except Exception:  # a test that wants more bytes than a cut-short file has
+            continue
+    return None
 
 
 def header_size(path: str) -> tuple[int, int] | None:
@@ -185,6 +203,11 @@ def read_image(
     except Image.DecompressionBombError:
         limit = 2 * Image.MAX_IMAGE_PIXELS
         raise SceneError(f"{key}: {path!r} has more than {limit} pixels, {too_big}") from None
+    if size is None and fmt in HEADER_FORMATS:
+        raise SceneError(
+            f"{key}: cannot decode {path!r}: a truncated or corrupt {HEADER_FORMATS[fmt]} image (its "
+            "header, which gives its size, cannot be read); save or export it again"
+        )
     if size is None or fmt not in HEADER_FORMATS:
         seen = f" (a {fmt} file)" if fmt else ""
         raise SceneError(

@@ -358,8 +358,8 @@ def _path_to(
     if own is not None:
         paths.append(own)
     for path in paths:
-        if grasp.approach is None:
-            routed = path
+        if grasp.approach is None:  # ends at the grasp, modulo 2 pi: written as the grasp's q is
+            routed = np.vstack([path[:-1], np.asarray(grasp.q, float)])
         else:  # the tree's paths are made only if the path has no state that reaches the pre-grasp
             near = _tree_paths_near(planner, grasp.approach.pre_grasp) if tree else ()
             routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, near)

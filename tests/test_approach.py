@@ -242,3 +242,22 @@ def test_steady_opening_keeps_the_opening_a_post_between_the_fingers_asks_for():
     steady = steady_opening(problem, path)
     assert verify_path(problem, steady) == -1
     assert steady[1, 3] == 10 and steady[2, 3] == 30  # opened only where the post asks for it
+
+
+def test_a_path_ends_at_the_grasp_as_its_q_is_written():
+    # OMPL keeps angles in [-pi, pi): a path whose last state is -pi reached a grasp whose q has +pi
+    from types import SimpleNamespace
+
+    from omplgrasp.plan import _path_to
+
+    raw = {**BOX_CONFIG, "approach": {"desired_distance": 0.0, "min_distance": 0.0}}
+    problem = build_problem(parse_config(raw))
+    result = run_problem(problem, parse_config(raw))
+    assert result.solved
+    x, y, theta, d = result.grasps[0].q
+    turned = (x, y, theta + 2 * math.pi, d)  # the same grasp, its angle written otherwise
+    grasp = SimpleNamespace(q=turned, approach=None)
+    planner = SimpleNamespace(grasp_path=lambda found: None, has_search_tree=False)
+    path = _path_to(problem, planner, np.asarray(result.path, float), grasp, None)
+    assert path is not None and tuple(path[-1]) == turned
+    assert np.array_equal(path[:-1], np.asarray(result.path)[:-1])

@@ -731,3 +731,113 @@ def test_read_file_trusts_no_size_and_waits_for_no_writer(tmp_path, monkeypatch)
     monkeypatch.setattr(os, "fstat", lambda fd: os.stat_result((*real_fstat(fd)[:6], 0, *real_fstat(fd)[7:])))
     with pytest.raises(ConfigError, match=r"^k: '.*a' is more than 9 bytes, so it is$"):
         read_file(path, 9, "k", too_big="so it is")  # the size says 0, the read sees 10
+
+
+# -- messages: keys quoted safely, precise causes ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("prefix", "shown"),
+    [
+        ('"\\e[31mred": 1\n', r"'\x1b[31mred': unknown key"),
+        ('"a\\0b": 1\n', r"'a\x00b': unknown key"),
+        ('gripper: {"finger\\e]0;title\\a": 1}\n', r"gripper.'finger\x1b]0;title\x07': unknown key"),
+        ('"\\u202eplanner": 1\n', r"'\u202eplanner': unknown key"),
+    ],
+    ids=["terminal colour", "NUL", "title escape in a section", "right-to-left override"],
+)
+def test_keys_of_the_input_are_quoted_and_escaped(tmp_path, capsys, prefix, shown):
+    raw = copy.deepcopy(BASE)
+    if prefix.startswith("gripper"):
+        raw.pop("gripper")
+        prefix = prefix.replace("{", "{" + ", ".join(f"{k}: {v}" for k, v in SMALL_GRIPPER.items()) + ", ", 1)
+    path = tmp_path / "c.yaml"
+    path.write_text(prefix + yaml.safe_dump(raw), encoding="utf-8")
+    err = run_cli(tmp_path, path, capsys)
+    assert shown in err and err.rstrip("\n").isprintable(), repr(err)
+
+
+def test_error_messages_print_no_control_characters():
+    from omplgrasp.errors import ConfigError as Error
+
+    assert str(Error("k: 'a\x00b\x1b[2J'\u202e\nnext")) == r"k: 'a\x00b\x1b[2J'\u202e next"
+    assert str(Error("plain text, é and ü stay")) == "plain text, é and ü stay"
+
+
+def test_a_set_key_is_quoted_and_escaped(tmp_path, capsys):
+    err = run_cli(tmp_path, write_config(tmp_path), capsys, ["--set", "start.\x1b[1m=1"])
+    assert r"'start.\x1b[1m'" in err and err.rstrip("\n").isprintable(), repr(err)
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "words"),
+    [
+        ("planner: {time_limit: 1:30}", "planner.time_limit", ["1:30 is a base-60 number", "read as 90"]),
+        ("planner: {time_limit: 1:30.5}", "planner.time_limit", ["base-60", "read as 90.5"]),
+        ("gripper: {finger_length: 010}", "gripper.finger_length", ["010 has a leading zero", "read as 8"]),
+        ("start: [60, 020, 0.0, 40]", "start[1]", ["020 has a leading zero", "read as 16"]),
+    ],
+    ids=["sexagesimal", "sexagesimal float", "octal", "octal in a list"],
+)
+def test_yaml_1_1_numbers_are_refused_with_their_key(tmp_path, capsys, text, key, words):
+    section, _, rest = text.partition(": ")
+    raw = copy.deepcopy(BASE)
+    raw.pop(section)
+    if section == "gripper":  # the other gripper keys as they are
+        rest = (
+            "{"
+            + ", ".join(f"{k}: {v}" for k, v in SMALL_GRIPPER.items() if k != "finger_length")
+            + ", "
+            + rest[1:]
+        )
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(raw) + f"{section}: {rest}\n", encoding="utf-8")
+    msg = assert_one_line(run_cli(tmp_path, path, capsys), "config", [f"{key}: ", *words, "line"])
+    assert "refused" in msg
+    err = run_cli(tmp_path, write_config(tmp_path), capsys, ["--set", "planner.time_limit=1:30"])
+    assert_one_line(err, "--set planner.time_limit", ["base-60", "read as 90"])
+    assert safe_load("a: '1:30'\nb: 0x10\nc: 0\nd: 10\ne: 0.5") == {
+        "a": "1:30",
+        "b": 16,
+        "c": 0,
+        "d": 10,
+        "e": 0.5,
+    }
+
+
+def _truncated_jpeg(tmp_path: Path, keep: int) -> str:
+    img = np.random.default_rng(0).integers(0, 255, (80, 100), np.uint8)
+    ok, data = cv2.imencode(".jpg", img)
+    assert ok
+    (tmp_path / "cut.jpg").write_bytes(data.tobytes()[:keep])
+    return "cut.jpg"
+
+
+@pytest.mark.parametrize("keep", [3, 20, 200])
+def test_a_truncated_jpeg_is_named_truncated(tmp_path, capsys, keep):
+    name = _truncated_jpeg(tmp_path, keep)  # cut before its size: Pillow cannot read the header
+    cfg = write_config(tmp_path, {"scene": {"polygons": None, "image": name}})
+    msg = assert_one_line(run_cli(tmp_path, cfg, capsys), "scene.image", [name, "truncated or corrupt JPEG"])
+    assert "whose size is read before decoding" not in msg
+
+
+def test_a_png_cut_inside_its_header_is_named_truncated(tmp_path):
+    data = (Path(__file__).parent.parent / "examples" / "data" / "fig3_pegs.png").read_bytes()
+    (tmp_path / "cut.png").write_bytes(data[:20])  # the height's bytes missing: not "zero size"
+    with pytest.raises(SceneError, match="truncated or corrupt PNG"):
+        read_image(tmp_path / "cut.png")
+
+
+@pytest.mark.parametrize(
+    ("transform", "words"),
+    [
+        ([[1e308, 0, 0], [0, 0.001, 0]], "row 1, column 1: 1e+308 is out of range (at most 1e+12)"),
+        ([[0.001, 0, 0], [0, 0.001, -1e300]], "row 2, column 3: -1e+300 is out of range"),
+        ([[0.001, 0, 0], [0, INF, 0]], "row 2, column 2: inf is not finite"),
+        ([[0.001, 0, 0], [0, 0.001, 0], [0, 10**400, 1]], "row 3, column 2: ~1e400 is out of range"),
+    ],
+    ids=["1e308", "-1e300", "inf", "10**400"],
+)
+def test_a_transform_out_of_range_says_which_entry(transform, words):
+    with pytest.raises(ConfigError, match=re.escape(f"camera.transform: {words}")):
+        parse_config({**copy.deepcopy(BASE), "camera": {"transform": transform}})

@@ -12,6 +12,7 @@ import difflib
 import errno
 import math
 import os
+import re
 import reprlib
 import stat
 from collections.abc import Iterable
@@ -45,6 +46,16 @@ def _fmt(v) -> str:
     return _SHORT.repr(v)
 
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\[\]-]{1,60}", re.ASCII)
+
+
+def _key(name) -> str:
+    """A key as shown in a message: as it is when plain (letters, digits, ``_ . - [ ]``,
+    at most 60), else quoted as :func:`_fmt` shows a value (no NUL or escape code
+    of the input reaches the terminal)."""
+    return name if isinstance(name, str) and _PLAIN_KEY.fullmatch(name) else _fmt(name)
+
+
 class Problems:
     """The problems of a config found so far, one line each, in the order found."""
 
@@ -69,15 +80,14 @@ class Problems:
         key : str
             The dotted prefix of the key (``"gripper."``, ``""`` at the top level).
         name : str
-            The unknown key (cut short past 60 characters).
+            The unknown key (quoted unless plain, cut short past 60 characters: :func:`_key`).
         allowed : iterable of str
             The keys allowed there.
         """
         allowed = list(allowed)
-        name = name if len(name) <= 60 else name[:57] + "..."
-        near = difflib.get_close_matches(name, allowed, n=1)
+        near = difflib.get_close_matches(name[:60], allowed, n=1)
         hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
-        self.add(f"{key}{name}: unknown key{hint}")
+        self.add(f"{key}{_key(name)}: unknown key{hint}")
 
     def raise_if_any(self) -> None:
         """Raise one :class:`~omplgrasp.errors.ConfigError` of every problem, if there is one.

@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import MISSING, fields
 from typing import Any
 
+import numpy as np
+
 from . import scene as sc
 from .keys import Context, Flag, Key, Length, Number, OneOf, Rule, Section, _finite, _is_number
 from .limits import (
@@ -479,7 +481,7 @@ def _transform(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         rows is not None
         and len(rows) in (2, 3)
         and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in rows)
-        and all(_is_number(x) and _finite(x, 1e12) for r in rows for x in r)
+        and all(_is_number(x) for r in rows for x in r)
     )
     if not ok:
         p.add(
@@ -487,12 +489,33 @@ def _transform(p: Problems, key: str, v: Any, ctx: Context) -> Any:
             "metres) or a 3 x 3 homography of the table plane, finite numbers"
         )
         return None
+    for i, row in enumerate(rows):
+        for j, x in enumerate(row):
+            if not _finite(x, MAX_TRANSFORM):
+                what = (
+                    "is not finite"
+                    if not _finite(x, math.inf)
+                    else f"is out of range (at most {MAX_TRANSFORM:g})"
+                )
+                p.add(f"camera.transform: row {i + 1}, column {j + 1}: {_fmt(x)} {what}")
+                return None
     (a, b, c), (d, e, f), (g, h, i) = [*rows, *([[0, 0, 1]] if len(rows) == 2 else [])]
     if not abs(a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)) > 0:
+        m = np.array([(a, b, c), (d, e, f), (g, h, i)], float)
+        scale = float(np.abs(m).max())
+        if scale > 0 and abs(np.linalg.det(m / scale)) > 1e-9:  # invertible, but not in floating point
+            p.add(
+                f"camera.transform: {_fmt(v)}: its determinant underflows to 0 (entries too small); scale it"
+            )
+            return None
         what = "a e - b c = 0" if len(rows) == 2 else "its determinant is 0"
         p.add(f"camera.transform: {_fmt(v)} maps the image to a line ({what})")
         return None
     return tuple(tuple(float(x) for x in r) for r in rows)
+
+
+#: The largest magnitude of an entry of ``camera.transform``.
+MAX_TRANSFORM = 1e12
 
 
 CAMERA = Section(

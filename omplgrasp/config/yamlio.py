@@ -23,7 +23,7 @@ from yaml.resolver import Resolver
 
 from ..errors import ConfigError
 from . import limits
-from .messages import _fmt, read_file
+from .messages import _fmt, _key, read_file
 
 
 def _limit(name: str) -> int:
@@ -42,13 +42,15 @@ def apply_override(raw: dict, assignment: str) -> None:
         raise ConfigError(f"--set {assignment!r}: the key must be a dotted path like planner.time_limit")
     max_bytes = _limit("MAX_CONFIG_BYTES")
     if len(text) > max_bytes:
-        raise ConfigError(f"--set {key}: the value is {len(text)} characters, more than {max_bytes}")
+        raise ConfigError(f"--set {_key(key)}: the value is {len(text)} characters, more than {max_bytes}")
     try:
         value = safe_load(text) if text.strip() else None
     except YamlRefused as exc:
-        raise ConfigError(f"--set {key}: {_fmt(text)} is refused: {exc}") from None
+        raise ConfigError(f"--set {_key(key)}: {_fmt(text)} is refused: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {key}: {_fmt(text)} is not a YAML value ({_yaml_problem(exc)})") from None
+        raise ConfigError(
+            f"--set {_key(key)}: {_fmt(text)} is not a YAML value ({_yaml_problem(exc)})"
+        ) from None
     set_key(raw, key, value)
 
 
@@ -61,7 +63,9 @@ def set_key(raw: dict, key: str, value) -> None:
         if child is None:
             child = node[part] = {}
         if not isinstance(child, dict):
-            raise ConfigError(f"--set {key}: {part} is not a section (its value is {_fmt(child)})")
+            raise ConfigError(
+                f"--set {_key(key)}: {_key(part)} is not a section (its value is {_fmt(child)})"
+            )
         node = child
     node[parts[-1]] = value
 
@@ -107,6 +111,9 @@ class YamlRefused(yaml.YAMLError):
 
 
 _MERGE_TAG = "tag:yaml.org,2002:merge"
+_INT_TAG, _FLOAT_TAG = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
+#: YAML 1.1's octal integers (``010``, ``-00``): a zero and more digits.
+_LEADING_ZERO = re.compile(r"[-+]?0[0-9_]+")
 #: Key tags compared as the values they construct; other keys by their text.
 _PLAIN_TAGS = frozenset(
     f"tag:yaml.org,2002:{t}" for t in ("null", "bool", "int", "float", "str", "timestamp", "binary")
@@ -124,6 +131,8 @@ class _BoundedComposer(Composer):
       microseconds, and never expanded);
     * a document has at most :data:`MAX_YAML_NODES` nodes, aliases expanded;
     * an alias inside its own anchor (a recursive structure) is refused;
+    * a plain number YAML 1.1 reads otherwise than YAML 1.2 (sexagesimal
+      ``1:30``, octal ``010``) is refused, naming its key;
     * a key given twice in one mapping is refused (PyYAML would keep the last
       silently); keys are compared as the values they construct (``1`` and
       ``0x1`` are the same key), merge keys (``<<``) may be overridden.
@@ -208,9 +217,32 @@ class _BoundedComposer(Composer):
         before = self._nodes
         node = super().compose_node(parent, index)
         self._depth -= 1
+        if isinstance(node, ScalarNode):
+            self._check_yaml11_number(node)
         if event.anchor is not None:
             self._sizes[id(node)] = self._nodes - before + 1
         return node
+
+    def _check_yaml11_number(self, node: ScalarNode) -> None:
+        """Refuse the numbers YAML 1.1 reads otherwise than YAML 1.2 and a reader
+        expects: sexagesimal (``1:30`` is 90) and a leading zero (``010`` is 8)."""
+        if node.style or node.tag not in (_INT_TAG, _FLOAT_TAG):  # plain: None, or "" from libyaml
+            return
+        name = ".".join(self._path).replace(".[", "[") or "the value"
+        if ":" in node.value:
+            read = self.construct_object(node)
+            raise YamlRefused(
+                f"{name}: {node.value} is a base-60 number to YAML 1.1 (read as {read:g})",
+                node.start_mark,
+                "write the number meant, or quote it if it is text",
+            )
+        if _LEADING_ZERO.fullmatch(node.value):
+            read = self.construct_object(node)
+            raise YamlRefused(
+                f"{name}: {node.value} has a leading zero, an octal number to YAML 1.1 (read as {read})",
+                node.start_mark,
+                "write it without the leading zero",
+            )
 
     def _count_nodes(self, event):
         if self._nodes > self._max_nodes:
