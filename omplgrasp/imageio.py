@@ -270,10 +270,11 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
         if img.shape[2] == 1:
             img = img[:, :, 0]
         elif img.shape[2] in (3, 4):
-            code = cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-            if img.dtype not in (np.uint8, np.uint16, np.float32):
-                img = img.astype(np.float32)
-            img = cv2.cvtColor(img, code)
+            if img.dtype in (np.uint8, np.uint16, np.float32):
+                code = cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+                img = cv2.cvtColor(img, code)
+            else:  # OpenCV's weights in float64: a cast to float32 would overflow past 3.4e38
+                img = img[:, :, :3].astype(np.float64) @ np.array([0.114, 0.587, 0.299])
         else:
             raise SceneError(f"scene.image: {img.shape[2]} channels; expected 1, 3 or 4")
     if img.dtype == np.uint8:
@@ -282,7 +283,8 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
     lo, hi = float(f.min()), float(f.max())
     if hi <= lo:
         return np.zeros(img.shape, np.uint8)
-    return np.round((f - lo) * (255.0 / (hi - lo))).astype(np.uint8)
+    half_range = hi / 2 - lo / 2  # halves: hi - lo overflows for values near +-1.8e308
+    return np.round((f / 2 - lo / 2) * (255.0 / half_range)).astype(np.uint8)
 
 
 def over_background(bgra: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -343,3 +344,226 @@ def test_random_config_values_give_typed_errors_or_a_plan(changes):
         return
     stop, _ = counted(5)
     check_result(problem, run_problem(problem, cfg, termination=stop))
+
+
+# -- render documents: a result of plan, then random values at the keys a picture reads ---------
+DOC_KEYS = [
+    ["scene"],
+    ["scene", "shape"],
+    ["scene", "focus_points"],
+    ["gripper"],
+    ["gripper", "friction"],
+    ["stats"],
+    ["stats", "time_s"],
+    ["planner"],
+    ["status"],
+    ["reason"],
+    ["start"],
+    ["path"],
+    ["path", 0],
+    ["grasps"],
+    ["grasps", 0],
+    ["grasps", 0, "q"],
+    ["grasps", 0, "fingers"],
+    ["grasps", 0, "fingers", 0, 0],
+    ["grasps", 0, "palm"],
+    ["grasps", 0, "contacts"],
+    ["grasps", 0, "contacts", 1, 0],
+    ["grasps", 0, "quality"],
+    ["grasps", 0, "focus_distance"],
+    ["grasps", 0, "stable"],
+]
+DOC_VALUES = st.recursive(
+    st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-(2**70), 2**70),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.text(max_size=4),
+    ),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=3), inner, max_size=3),
+    max_leaves=12,
+)
+
+
+@pytest.fixture(scope="module")
+def box_document():
+    from support import BOX_CONFIG
+
+    from omplgrasp.plan import plan
+
+    cfg = parse_config(BOX_CONFIG)
+    return cfg, plan(cfg).to_dict()
+
+
+def _set_at(doc, path, value) -> bool:
+    """Set ``doc`` at ``path`` (keys and indices); False when the path is not there."""
+    node = doc
+    for part in path[:-1]:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            return False
+    if isinstance(node, dict) or (
+        isinstance(node, list) and isinstance(path[-1], int) and path[-1] < len(node)
+    ):
+        node[path[-1]] = value
+        return True
+    return False
+
+
+@settings(FUZZ, max_examples=150, suppress_health_check=list(HealthCheck))
+@given(st.lists(st.tuples(st.sampled_from(range(len(DOC_KEYS))), DOC_VALUES), min_size=1, max_size=3))
+def test_random_result_documents_are_drawn_or_refused_in_one_line(box_document, changes):
+    from omplgrasp.errors import ConfigError
+    from omplgrasp.problem import build_gripper, build_scene
+    from omplgrasp.render import check_result_doc, render_result
+
+    cfg, original = box_document
+    doc = copy.deepcopy(original)
+    for i, value in changes:
+        _set_at(doc, DOC_KEYS[i], value)
+    try:
+        check_result_doc("r.json", doc)
+    except ConfigError as e:
+        assert str(e).startswith("render: 'r.json': ") and str(e).isprintable()
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy warning either
+        img = render_result(build_scene(cfg), build_gripper(cfg), doc, scale=1)
+    assert img.ndim == 3 and img.dtype == np.uint8
+
+
+# -- suite files: random values at the benchmark's keys -------------------------------------------
+SUITE_VALUES = st.recursive(
+    st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-3, 30),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.sampled_from(["end_to_end", "approach", "rrtconnect", "potential_bfs", "paper_fig2.yaml", "a"]),
+    ),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text("abc._", max_size=4), inner, max_size=2)
+    ),
+    max_leaves=8,
+)
+SCENE_ENTRIES = st.dictionaries(
+    st.sampled_from(["name", "config", "set", "clutter", "coins", "x"]), SUITE_VALUES, max_size=3
+) | st.fixed_dictionaries(
+    {
+        "clutter": st.dictionaries(
+            st.sampled_from(["seed", "obstacles", "size", "q"]), SUITE_VALUES, max_size=2
+        )
+    }
+)
+SUITES = st.dictionaries(
+    st.sampled_from(["planners", "runs", "time_limit", "experiments", "seed", "scenes", "other"]),
+    SUITE_VALUES | st.lists(SCENE_ENTRIES, max_size=3),
+    max_size=4,
+)
+
+
+@settings(FUZZ, max_examples=120)
+@given(SUITES)
+def test_random_suite_files_are_read_or_refused_in_one_line(suite):
+    import tempfile
+    from pathlib import Path
+
+    import yaml
+
+    from omplgrasp.benchmark import EXPERIMENTS, load_suite
+    from omplgrasp.errors import ConfigError
+
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "s.yaml"
+        (Path(folder) / "paper_fig2.yaml").write_text(
+            (root / "configs" / "paper_fig2.yaml").read_text().replace("../examples", str(root / "examples"))
+        )
+        path.write_text(yaml.safe_dump({"benchmark": suite}), encoding="utf-8")
+        try:
+            out = load_suite(path)
+        except ConfigError as e:
+            assert str(e) and str(e).isprintable() and e.problems
+            return
+    assert out["planners"] and all(isinstance(p, str) for p in out["planners"])
+    assert isinstance(out["runs"], int) and out["runs"] >= 1 and out["time_limit"] > 0
+    assert out["experiments"] and set(out["experiments"]) <= set(EXPERIMENTS)
+    assert out["scenes"] and all(
+        isinstance(s["name"], str) and isinstance(s["raw"], dict) for s in out["scenes"]
+    )
+
+
+# -- library arrays: random arrays as the scene's image or masks ----------------------------------
+ARRAY_DTYPES = st.sampled_from([np.bool_, np.uint8, np.uint16, np.int32, np.int64, np.float32, np.float64])
+
+
+@st.composite
+def scene_arrays(draw):
+    from hypothesis.extra import numpy as hnp
+
+    shape = draw(
+        st.sampled_from(
+            [(0, 0), (5,), (1, 1), (3, 40), (40, 40), (40, 48, 1), (40, 48, 3), (40, 48, 4), (2, 3, 5)]
+        )
+    )
+    dtype = draw(ARRAY_DTYPES)
+    if draw(st.booleans()):  # a box on a background, so that some arrays make a scene
+        a = np.zeros(shape, dtype)
+        if a.ndim >= 2 and a.shape[0] >= 40:
+            a[15:26, 18:30] = 1 if dtype is np.bool_ else draw(st.sampled_from([1, 200]))
+        return a
+    return draw(
+        hnp.arrays(dtype, shape, elements={"allow_nan": True} if dtype in (np.float32, np.float64) else None)
+    )
+
+
+@settings(FUZZ, max_examples=120)
+@given(
+    key=st.sampled_from(["image", "target_mask"]),
+    first=scene_arrays(),
+    second=st.none() | scene_arrays(),
+)
+def test_random_arrays_give_typed_errors_or_a_valid_plan(key, first, second):
+    scene = {key: first}
+    if second is not None:
+        scene["obstacle_mask" if key == "target_mask" else "target_mask"] = second
+    raw = {
+        "scene": scene,
+        "gripper": {
+            "finger_length": 6,
+            "finger_thickness": 2,
+            "palm_thickness": 2,
+            "min_opening": 0,
+            "max_opening": 14,
+        },
+        "start": "auto",
+        "planner": {"name": "potential_bfs", "seed": 1, "time_limit": 60.0},
+    }
+    if key == "image":
+        raw["scene"]["segmentation"] = {"min_area": 1}
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # no overflow on the way to a gray image
+            cfg = parse_config(raw)
+            problem = build_problem(cfg)
+    except OmplgraspError as e:
+        assert str(e) and str(e).isprintable()
+        return
+    stop, _ = counted(5)
+    check_result(problem, run_problem(problem, cfg, termination=stop))
+
+
+def test_an_image_of_huge_floats_is_made_gray_without_overflow():
+    from omplgrasp.imageio import to_gray8
+
+    img = np.zeros((4, 4, 3))
+    img[0, 0] = 1e308
+    img[1, 1] = -1e308
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gray = to_gray8(img)
+    assert gray[0, 0] == 255 and gray[1, 1] == 0 and gray[2, 2] == 128
