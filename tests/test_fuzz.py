@@ -457,10 +457,13 @@ SCENE_ENTRIES = st.dictionaries(
         )
     }
 )
-SUITES = st.dictionaries(
-    st.sampled_from(["planners", "runs", "time_limit", "experiments", "seed", "scenes", "other"]),
-    SUITE_VALUES | st.lists(SCENE_ENTRIES, max_size=3),
-    max_size=4,
+VALID_SCENES = st.sampled_from([{"clutter": {"obstacles": 2}}, {"config": "paper_fig2.yaml"}])
+SUITES = st.fixed_dictionaries(
+    {"scenes": st.lists(VALID_SCENES | SCENE_ENTRIES, min_size=1, max_size=2) | SUITE_VALUES},
+    optional={
+        k: SUITE_VALUES | st.lists(st.sampled_from(["end_to_end", "rrtconnect", "x"]), max_size=2)
+        for k in ("planners", "runs", "time_limit", "experiments", "seed", "other")
+    },
 )
 
 
