@@ -416,7 +416,7 @@ MAX_RESULT_BYTES = 200_000_000
 def cmd_render(args) -> int:
     from .config import _fmt, load_config, read_file
     from .errors import ConfigError
-    from .render import check_result_doc
+    from .resultdoc import check_result_doc
 
     say = _reporter(args)
     _png_option(args)

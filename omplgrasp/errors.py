@@ -9,9 +9,12 @@ from __future__ import annotations
 
 
 def one_line(text: str) -> str:
-    """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces,
-    and every other character that does not print (NUL, a terminal's escape codes,
-    bidirectional overrides, ...) written as its Python escape (``\\x1b``).
+    """``text`` on one line that a terminal shows as it is.
+
+    Its line breaks (any that ``str.splitlines`` knows) are made spaces, and
+    every other character that does not print (NUL, a terminal's escape
+    codes, bidirectional overrides, ...) is written as its Python escape
+    (``\\x1b``).
 
     Parameters
     ----------

@@ -417,7 +417,8 @@ def _set_at(doc, path, value) -> bool:
 def test_random_result_documents_are_drawn_or_refused_in_one_line(box_document, changes):
     from omplgrasp.errors import ConfigError
     from omplgrasp.problem import build_gripper, build_scene
-    from omplgrasp.render import check_result_doc, render_result
+    from omplgrasp.render import render_result
+    from omplgrasp.resultdoc import check_result_doc
 
     cfg, original = box_document
     doc = copy.deepcopy(original)

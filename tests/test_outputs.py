@@ -695,7 +695,7 @@ def test_render_refuses_a_hostile_result(tmp_path, capsys, text, words):
         ({"path": "abc"}, "path must be"),
         ({"path": [[1e300, 1e300, 0, 60]]}, "path must be"),
         ({"path": [[1, 2], [3, 4, 5, 6, 7]]}, "path must be"),
-        ({"grasps": [{"q": [1, 2]}]}, "grasps[].q"),
+        ({"grasps": [{"q": [1, 2]}]}, "grasps[0].q must be"),
         ({"start": [float("nan")] * 4}, "start must be"),
         ({"scene": {"shape": [77, 66]}}, "not the config's"),
     ],

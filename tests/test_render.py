@@ -351,7 +351,7 @@ def test_caption_gives_epsilon_and_robust(scene, gripper):
 
 
 def test_result_documents_with_and_without_quality_pass_validation(scene, gripper):
-    from omplgrasp.render import check_result_doc
+    from omplgrasp.resultdoc import check_result_doc
 
     check_result_doc("r.json", make_result(scene, gripper))
     check_result_doc("r.json", with_quality(make_result(scene, gripper), 0.3))
@@ -469,7 +469,7 @@ def test_tiny_pictures_at_scale_one_keep_legible_strips(gripper):
 )
 def test_render_refuses_a_malformed_quality_record(tmp_path, quality):
     from omplgrasp.errors import ConfigError
-    from omplgrasp.render import check_result_doc
+    from omplgrasp.resultdoc import check_result_doc
 
     doc = {"start": [1, 2, 0, 3], "path": [], "grasps": [{"q": [1, 2, 0, 3], "quality": quality}]}
     with pytest.raises(ConfigError, match=r"grasps\[0\]\.quality must be a mapping"):

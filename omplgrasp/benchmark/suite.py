@@ -67,7 +67,7 @@ def _list_of(read, what: str):
 
     def reader(p: _Problems, key: str, v, ctx: Context):
         if not isinstance(v, list):
-            hint = f"; write [{v}]" if isinstance(v, str) else ""
+            hint = f"; write [{v}]" if isinstance(v, str) and len(v) <= 60 else ""
             p.add(f"{key}: {_fmt(v)} must be a list of {what}{hint}")
             return None
         items = [read(p, f"{key}[{i}]", item, ctx) for i, item in enumerate(v)]
