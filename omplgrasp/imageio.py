@@ -67,7 +67,9 @@ def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
     format : str or None
         Pillow's name of the format; None when Pillow does not know it.
     size : (width, height) or None
-        None when Pillow does not know the format.
+        None when Pillow does not know the format, or when the file has the
+        signature of a format of :data:`HEADER_FORMATS` but a header Pillow
+        cannot read (cut short or corrupt).
 
     Raises
     ------
@@ -83,12 +85,28 @@ def header_info(path: str) -> tuple[str | None, tuple[int, int] | None]:
                 return im.format, tuple(im.size)
     except Image.DecompressionBombError:
         raise
-    except Exception:  # Pillow refuses the header (zero size) or does not know the format
+    except Exception:  # Pillow refuses the header (zero size, cut short) or does not know the format
         with open(path, "rb") as f:
             head = f.read(24)
-        if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
             return "PNG", (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
-        return None, None
+        return _signature_format(head[:16]), None
+
+
+def _signature_format(prefix: bytes) -> str | None:
+    """The format of :data:`HEADER_FORMATS` whose signature (Pillow's own test) ``prefix``
+    starts with, or None."""
+    from PIL import Image
+
+    Image.init()
+    for name in HEADER_FORMATS:
+        accept = Image.OPEN.get(name, (None, None))[1]
+        try:
+            if accept is not None and accept(prefix):
+                return name
+        except Exception:  # a test that wants more bytes than a cut-short file has
+            continue
+    return None
 
 
 def header_size(path: str) -> tuple[int, int] | None:
@@ -185,6 +203,11 @@ def read_image(
     except Image.DecompressionBombError:
         limit = 2 * Image.MAX_IMAGE_PIXELS
         raise SceneError(f"{key}: {path!r} has more than {limit} pixels, {too_big}") from None
+    if size is None and fmt in HEADER_FORMATS:
+        raise SceneError(
+            f"{key}: cannot decode {path!r}: a truncated or corrupt {HEADER_FORMATS[fmt]} image (its "
+            "header, which gives its size, cannot be read); save or export it again"
+        )
     if size is None or fmt not in HEADER_FORMATS:
         seen = f" (a {fmt} file)" if fmt else ""
         raise SceneError(
@@ -247,10 +270,11 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
         if img.shape[2] == 1:
             img = img[:, :, 0]
         elif img.shape[2] in (3, 4):
-            code = cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-            if img.dtype not in (np.uint8, np.uint16, np.float32):
-                img = img.astype(np.float32)
-            img = cv2.cvtColor(img, code)
+            if img.dtype in (np.uint8, np.uint16, np.float32):
+                code = cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+                img = cv2.cvtColor(img, code)
+            else:  # OpenCV's weights in float64: a cast to float32 would overflow past 3.4e38
+                img = img[:, :, :3].astype(np.float64) @ np.array([0.114, 0.587, 0.299])
         else:
             raise SceneError(f"scene.image: {img.shape[2]} channels; expected 1, 3 or 4")
     if img.dtype == np.uint8:
@@ -259,7 +283,8 @@ def to_gray8(image: np.ndarray) -> np.ndarray:
     lo, hi = float(f.min()), float(f.max())
     if hi <= lo:
         return np.zeros(img.shape, np.uint8)
-    return np.round((f - lo) * (255.0 / (hi - lo))).astype(np.uint8)
+    half_range = hi / 2 - lo / 2  # halves: hi - lo overflows for values near +-1.8e308
+    return np.round((f / 2 - lo / 2) * (255.0 / half_range)).astype(np.uint8)
 
 
 def over_background(bgra: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ import difflib
 import errno
 import math
 import os
+import re
 import reprlib
 import stat
 from collections.abc import Iterable
@@ -45,6 +46,16 @@ def _fmt(v) -> str:
     return _SHORT.repr(v)
 
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\[\]-]{1,60}", re.ASCII)
+
+
+def _key(name) -> str:
+    """A key as shown in a message: as it is when plain (letters, digits, ``_ . - [ ]``,
+    at most 60), else quoted as :func:`_fmt` shows a value (no NUL or escape code
+    of the input reaches the terminal)."""
+    return name if isinstance(name, str) and _PLAIN_KEY.fullmatch(name) else _fmt(name)
+
+
 class Problems:
     """The problems of a config found so far, one line each, in the order found."""
 
@@ -69,15 +80,14 @@ class Problems:
         key : str
             The dotted prefix of the key (``"gripper."``, ``""`` at the top level).
         name : str
-            The unknown key (cut short past 60 characters).
+            The unknown key (quoted unless plain, cut short past 60 characters: :func:`_key`).
         allowed : iterable of str
             The keys allowed there.
         """
         allowed = list(allowed)
-        name = name if len(name) <= 60 else name[:57] + "..."
-        near = difflib.get_close_matches(name, allowed, n=1)
+        near = difflib.get_close_matches(name[:60], allowed, n=1)
         hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
-        self.add(f"{key}{name}: unknown key{hint}")
+        self.add(f"{key}{_key(name)}: unknown key{hint}")
 
     def raise_if_any(self) -> None:
         """Raise one :class:`~omplgrasp.errors.ConfigError` of every problem, if there is one.
@@ -113,3 +123,58 @@ def file_problem(path: str | os.PathLike) -> str | None:
     if not stat.S_ISREG(st.st_mode):
         return f"is not a regular file (a device, pipe or socket: {path}); give the path of a file"
     return None
+
+
+def read_file(path: str | os.PathLike, max_bytes: int, key: str, *, too_big: str = "") -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them.
+
+    The file is opened without waiting (a FIFO with no writer does not block
+    the open), then checked on the open descriptor to be a regular file (a
+    path swapped after a check is seen), then read up to ``max_bytes + 1``
+    bytes: its size from ``stat`` is not trusted (0 for a device, and a file
+    may grow while it is read).
+
+    Parameters
+    ----------
+    path : str or path-like
+    max_bytes : int
+        A longer file is refused.
+    key : str
+        The option or key the path came from, the start of every message.
+    too_big : str
+        Said after "is more than N bytes" (how to do without a larger file).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    ConfigError
+        The path is not a regular file (:func:`file_problem`), cannot be read
+        or is longer than ``max_bytes``.
+    """
+    shown = repr(os.fspath(path))
+    problem = file_problem(path)
+    if problem is not None:
+        raise ConfigError(f"{key}: {shown} {problem}")
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise ConfigError(f"{key}: cannot read {shown} ({exc.strerror or exc.__class__.__name__})") from None
+    more = f"more than {max_bytes} bytes" + (f", {too_big}" if too_big else "")
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise ConfigError(f"{key}: {shown} is not a regular file (a device, pipe or socket); give a file")
+        if st.st_size > max_bytes:
+            raise ConfigError(f"{key}: {shown} is {st.st_size} bytes, {more}")
+        try:
+            data = f.read(max_bytes + 1)
+        except OSError as exc:
+            raise ConfigError(
+                f"{key}: cannot read {shown} ({exc.strerror or exc.__class__.__name__})"
+            ) from None
+    if len(data) > max_bytes:  # it grew after fstat
+        raise ConfigError(f"{key}: {shown} is {more}")
+    return data
