@@ -23,7 +23,14 @@ exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
 
 from . import planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
-from .errors import ConfigError, GripperError, OmplgraspError, PlanningError, SceneError  # noqa: E402
+from .errors import (  # noqa: E402
+    ConfigError,
+    GripperError,
+    OmplgraspError,
+    OutputError,
+    PlanningError,
+    SceneError,
+)
 from .pick import PickResult, plan_all  # noqa: E402
 from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
@@ -36,6 +43,7 @@ __all__ = [
     "GraspProblem",
     "GripperError",
     "OmplgraspError",
+    "OutputError",
     "PickResult",
     "PlanResult",
     "PlanningError",

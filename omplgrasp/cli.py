@@ -299,7 +299,8 @@ def cmd_plan(args) -> int:
     if args.bag:
         from .export import check_bag
 
-        check_bag(args.bag, outputs, inputs)  # rosbags installed, a new folder, no other output
+        # rosbags installed, a new folder, no other output
+        check_bag(args.bag, outputs, inputs, label="--bag")
     json_path, png_path = list(outputs.values())[:2]
     t0 = time.perf_counter()
     say(f"{cfg.path}: planner {cfg.planner.name}, time limit {cfg.planner.time_limit:g} s")
@@ -315,7 +316,7 @@ def cmd_plan(args) -> int:
         files[args.moveit] = moveit_yaml(doc).encode()
     from .export import bag_output
 
-    with bag_output(doc, args.bag):  # the bag first, removed again if the files fail
+    with bag_output(doc, args.bag, label="--bag"):  # the bag first, removed again if the files fail
         _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
     quality = result.grasps[0].quality if result.grasps else None

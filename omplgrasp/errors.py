@@ -7,6 +7,16 @@ and how to fix it.  The command line turns these into exit code 2.
 
 from __future__ import annotations
 
+__all__ = [
+    "ConfigError",
+    "GripperError",
+    "OmplgraspError",
+    "OutputError",
+    "PlanningError",
+    "SceneError",
+    "one_line",
+]
+
 
 def one_line(text: str) -> str:
     """``text`` with its line breaks (any that ``str.splitlines`` knows) made spaces.

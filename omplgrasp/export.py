@@ -226,7 +226,7 @@ string[] allowed_touch_objects
 }
 
 
-def _rosbags(label: str = "--bag"):
+def _rosbags(label: str = "omplgrasp.export"):
     """The ``rosbags`` package, or a one-line :class:`OutputError` saying how to install it."""
     try:
         import rosbags.rosbag2
@@ -288,7 +288,7 @@ def check_bag(
     outputs: Mapping[str, str | os.PathLike | None] | None = None,
     inputs: Mapping[str, str | os.PathLike | None] | None = None,
     *,
-    label: str = "--bag",
+    label: str = "path",
 ) -> None:
     """Refuse, before any work, a bag that cannot be written.
 
@@ -300,7 +300,8 @@ def check_bag(
         The run's other outputs and its inputs (:func:`omplgrasp.io.check_outputs`),
         which ``path`` must not be.
     label : str
-        The option named in a message.
+        What ``path`` is called in a message: the parameter (default), or the
+        command line's option (``--bag``).
 
     Raises
     ------
@@ -326,7 +327,7 @@ def bag_output(
     topic: str = BAG_TOPIC,
     target_id: str = "target",
     timestamp: int | None = None,
-    label: str = "--bag",
+    label: str = "path",
 ) -> Iterator[Path | None]:
     """Write the bag of :func:`write_bag`, then run the block; if the block raises, remove the bag.
 
@@ -344,7 +345,8 @@ def bag_output(
     topic, target_id, timestamp
         As for :func:`write_bag`.
     label : str
-        The option named in a message.
+        What ``path`` is called in a message: the parameter (default), or the
+        command line's option (``--bag``).
 
     Yields
     ------
@@ -423,7 +425,8 @@ def write_bag(
     OutputError
         ``rosbags`` missing, ``path`` already there or not writable.
     """
-    with bag_output(doc, path, topic=topic, target_id=target_id, timestamp=timestamp) as out:
+    label = "write_bag: path"  # a library call's messages name its parameter, not an option
+    with bag_output(doc, path, topic=topic, target_id=target_id, timestamp=timestamp, label=label) as out:
         return out
 
 

@@ -25,13 +25,16 @@ must be planned again.  Hence:
    is picked, or when every object left was planned from the current start
    without a grasp.
 
-Each plan takes the planner's ``first_grasp_params``
+Each plan takes the planner's ``pick_params``
 (:class:`omplgrasp.planners.GraspPlanner`) unless the config sets them: the
-paper's planner stops at its first stable grasp (``first_grasp_only``) and
-turns to the grasp lattice over the whole target after 3000 expansions
-without one (``join_after``): one good grasp per object is the job, and on
-objects whose contacts keep failing the stability test (round,
-frictionless) the lattice gives it sooner.  Every plan keeps ``planner.time_limit``.
+paper's planner turns to the grasp lattice over the whole target after 3000
+expansions without a grasp (``join_after``), for on objects whose contacts
+keep failing the stability test (round, frictionless) the lattice gives one
+sooner.  Each plan stops as ``planner.stop`` says: by default ``converged``,
+so that a pick is a grasp near the object's focus point, not the first rim
+pinch the search meets (``first`` is quicker).  Every plan keeps
+``planner.time_limit``, and its randomness is seeded by ``planner.seed``:
+the same picks in every run.
 """
 
 from __future__ import annotations
@@ -281,9 +284,9 @@ def plan_all(
     from .warmup import warmup
 
     cfg = as_config(cfg)
-    first = pipeline_class(cfg.planner.name).first_grasp_params
-    if first:
-        cfg = cfg.with_planner(cfg.planner.name, params={**first, **cfg.planner.params})
+    own = pipeline_class(cfg.planner.name).pick_params
+    if own:
+        cfg = cfg.with_planner(cfg.planner.name, params={**own, **cfg.planner.params})
     with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()

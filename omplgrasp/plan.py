@@ -40,7 +40,7 @@ from .grasp import GraspCheck
 from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .ompl.space import motion_distances
-from .planners import GraspPlanner, grasp_planner, make_pipeline, pipeline_class
+from .planners import FoundGrasp, GraspPlanner, grasp_planner, make_pipeline, pipeline_class
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 from .result import _DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
@@ -182,7 +182,7 @@ def run_problem(
     t0 = time.perf_counter() if t0 is None else t0
     say = progress or log.info
     res = PlanResult(
-        status="timeout",
+        status=Status.TIMEOUT,
         planner=cfg.planner.name,
         scene=problem.scene.summary(),
         gripper=problem.gripper.as_dict(),
@@ -202,7 +202,7 @@ def run_problem(
     two_phase = pipeline_class(cfg.planner.name).two_phase
     found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
     if found is not None:
-        res.status, res.reason = found.status, found.reason
+        res.status, res.reason = Status(found.status), found.reason
         res.reason_code = _DIAGNOSIS_CODES[found.status]
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
@@ -212,7 +212,11 @@ def run_problem(
     problem.ss.getProblemDefinition().clearSolutionPaths()  # a problem may be run more than once
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
-    status = problem.ss.solve(ptc)
+    planner.set_grasp_verifier(_verifier(problem, planner, cfg))  # first-grasp mode searches on without
+    try:
+        status = problem.ss.solve(ptc)
+    finally:
+        planner.set_grasp_verifier(None)  # no cycle through the planner
     st = planner.stats()
     for key in (
         "expansions",
@@ -315,7 +319,7 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
     for straight in (True, False):
         for i, (grasp, found) in enumerate(pairs):
             if straight == (grasp.approach is not None):
-                path = _path_to(problem, planner, solution, grasp, found)
+                path = _path_to(problem, planner, solution, grasp.q, grasp.approach, found)
                 if path is not None:
                     chosen = i
                     break
@@ -323,13 +327,13 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
             break
     if chosen is None:
         res.status, res.reason_code, res.reason = (
-            "timeout",
+            Status.TIMEOUT,
             Reason.NO_VERIFIED_PATH,
             "no verified path to the grasp",
         )
         return
     pairs.insert(0, pairs.pop(chosen))
-    res.status = "exact_solution"
+    res.status = Status.EXACT_SOLUTION
     res.grasps = [grasp for grasp, _ in pairs]
     res.path = path
     res.stats["first_grasp_s"] = res.stats["fields_s"] + min(found.time_s for _, found in pairs)
@@ -345,24 +349,47 @@ def rank_key(grasp: Grasp, rank: str) -> tuple:
     return (-(value or 0.0), grasp.focus_distance)
 
 
+def _verifier(problem: GraspProblem, planner: GraspPlanner, cfg: Config) -> Callable[[FoundGrasp], bool]:
+    """Whether a grasp the planner found would be reported: stable and free on
+    the re-check, with a verified path (:func:`_path_to`) through its pre-grasp
+    (or, without a free straight approach, to it), as :func:`_collect` asks."""
+    grid = problem.model
+    frame = RobotFrame.of(cfg.camera, grid.scene.resolution_m)
+    none = np.zeros((0, 4))
+
+    def verified(found: FoundGrasp) -> bool:
+        check = grid.checker.check(found.q)
+        if not (check.stable and grid.collider.is_free(found.q)):
+            return False
+        ap = pre_grasp(problem, frame, found.q, cfg.approach.desired_distance, cfg.approach.min_distance)
+        return _path_to(problem, planner, none, found.q, ap, found) is not None
+
+    return verified
+
+
 def _path_to(
-    problem: GraspProblem, planner: GraspPlanner, solution: np.ndarray, grasp: Grasp, found
+    problem: GraspProblem,
+    planner: GraspPlanner,
+    solution: np.ndarray,
+    q,
+    approach: Approach | None,
+    found: FoundGrasp,
 ) -> np.ndarray | None:
-    """A verified path from the start to ``grasp`` that ends with its straight
-    approach and the closing, or None."""
+    """A verified path from the start to the grasp ``q`` that ends with its straight
+    ``approach`` and the closing (without one: to ``q``), or None."""
     paths = []
-    if len(solution) and same_q(solution[-1], grasp.q):
+    if len(solution) and same_q(solution[-1], q):
         paths.append(solution)
     own = planner.grasp_path(found)
     tree = own is not None and planner.has_search_tree
     if own is not None:
         paths.append(own)
     for path in paths:
-        if grasp.approach is None:
+        if approach is None:
             routed = path
         else:  # the tree's paths are made only if the path has no state that reaches the pre-grasp
-            near = _tree_paths_near(planner, grasp.approach.pre_grasp) if tree else ()
-            routed = through_pre_grasp(problem, path[:-1], grasp.q, grasp.approach, near)
+            near = _tree_paths_near(planner, approach.pre_grasp) if tree else ()
+            routed = through_pre_grasp(problem, path[:-1], q, approach, near)
             routed = None if routed is None else steady_opening(problem, routed)
         if routed is not None and verify_path(problem, routed) < 0:
             return routed
@@ -381,24 +408,32 @@ def _tree_paths_near(planner: GraspPlanner, q, k: int = 8) -> Iterator[np.ndarra
         yield planner.path_to(int(i))
 
 
-def _no_grasp(planner: GraspPlanner, kind) -> tuple[str, Reason, str]:
+def _no_grasp(planner: GraspPlanner, kind) -> tuple[Status, Reason, str]:
     """``(status, reason code, reason)`` of a solve without a re-checked stable grasp.
 
     A planner's ``INFEASIBLE`` is the end of its finite lattice or of its
     samples (``exhausted``, its ``exhausted_code``), never a proof.
     """
     if kind == ob.PlannerStatus.INVALID_START:
-        return "invalid_start", Reason.INVALID_START, "the planner found no valid start state"
+        return Status.INVALID_START, Reason.INVALID_START, "the planner found no valid start state"
     n = len(planner.grasps())
+    unverified = planner.stats().get("unverified_grasps", 0)
+    if not n and unverified and kind != ob.PlannerStatus.INFEASIBLE:
+        return (
+            Status.TIMEOUT,
+            Reason.NO_VERIFIED_PATH,
+            f"no verified path: the planner's {unverified} stable grasp(s) have none from the start "
+            "within the time limit",
+        )
     if n:
         return (
-            "timeout",
+            Status.TIMEOUT,
             Reason.RECHECK_FAILED,
             f"no stable grasp: the planner's {n} grasp(s) failed the re-check",
         )
     exhausted = kind == ob.PlannerStatus.INFEASIBLE
     code = Reason(planner.exhausted_code) if exhausted else Reason.TIME_LIMIT
-    return ("exhausted" if exhausted else "timeout"), code, planner.failure_reason(exhausted)
+    return (Status.EXHAUSTED if exhausted else Status.TIMEOUT), code, planner.failure_reason(exhausted)
 
 
 def _remaining(cfg: Config, t0: float) -> float:

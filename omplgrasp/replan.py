@@ -49,7 +49,7 @@ import numpy as np
 from .approach import pre_grasp
 from .collision import GridCollider
 from .config import Config, _array_problem, in_user_units
-from .errors import ConfigError
+from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .frames import RobotFrame
 from .grasp import GraspChecker
@@ -57,6 +57,7 @@ from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .plan import (
     PlanResult,
+    Status,
     _grasp,
     _remaining,
     as_config,
@@ -179,10 +180,13 @@ class Replanner:
         Raises
         ------
         ConfigError
-            A frame that is not an image or a bitmap, or not of the first
-            frame's size; ``image`` with ``target`` or ``obstacles``.
-        PlanningError, SceneError
-            A start in collision, an empty target, ... (as :func:`omplgrasp.plan`).
+            A frame that is not an image or a bitmap; ``image`` with ``target``
+            or ``obstacles``.
+        SceneError
+            A frame not of the first frame's size (or, first, of the config's
+            scene), an empty target, ... (as :func:`omplgrasp.plan`).
+        PlanningError
+            A start in collision (as :func:`omplgrasp.plan`).
         """
         from .warmup import warmup
 
@@ -229,6 +233,12 @@ class Replanner:
             sc = dataclasses.replace(s, image=image, target_mask=None, obstacle_mask=None, polygons=None)
             return build_scene(dataclasses.replace(cfg, scene=sc))
         base = last if last is not None else build_scene(cfg)
+        if last is None and (target is None or obstacles is None):  # the other bitmap is the config's
+            _check_frame(
+                "target" if obstacles is None else "obstacles",
+                target if obstacles is None else obstacles,
+                base.shape,
+            )
         if target is None and last is not None:
             # the target, and so its focus points and excluded contour, as they were
             o = _mask(obstacles, "obstacles") & ~last.target
@@ -306,7 +316,7 @@ class Replanner:
         if not _same_approach(ap, best, old.path):
             return "approach_changed"
         res = PlanResult(
-            status="exact_solution",
+            status=Status.EXACT_SOLUTION,
             planner=old.planner,
             scene=problem.scene.summary(),
             gripper=problem.gripper.as_dict(),
@@ -445,7 +455,7 @@ def _check_frame(key: str, a, shape: tuple[int, int] | None) -> None:
     if problem is not None:
         raise ConfigError(f"replan: {key}: {problem}")
     if shape is not None and tuple(a.shape[:2]) != tuple(shape):
-        raise ConfigError(
+        raise SceneError(
             f"replan: {key} is {a.shape[1]}x{a.shape[0]}, the first frame {shape[1]}x{shape[0]}; "
             "frames of another size need a new Replanner"
         )

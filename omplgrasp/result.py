@@ -9,7 +9,7 @@ import enum
 import json
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from .quality import Quality
 if TYPE_CHECKING:
     from .model import GraspModel
 
-__all__ = ["SCHEMA", "STATUSES", "Grasp", "PlanResult", "Reason", "Status"]
+__all__ = ["SCHEMA", "STATUSES", "Grasp", "PlanResult", "PlanStats", "Reason", "Status"]
 
 SCHEMA = "omplgrasp.result/1"
 
@@ -64,6 +64,31 @@ class Reason(str, enum.Enum):
 
     def __format__(self, spec: str) -> str:
         return format(self.value, spec)
+
+
+class PlanStats(TypedDict, total=False):
+    """``PlanResult.stats``: what a plan measured and counted (a plain dict, as the
+    JSON's ``stats``; README, "The result JSON").  Times are seconds; a planner
+    fills the counters it keeps."""
+
+    time_s: float  #: the whole planning time: fields, enumeration, search, re-checks
+    fields_s: float  #: the two fields
+    first_grasp_s: float | None  #: from the start of planning to the first grasp with a path; None without
+    warmup_s: float  #: loading the compiled kernels (before the clock)
+    expansions: int
+    validity_checks: int
+    local_minima: int
+    retractions: int
+    evaluations: int
+    contacts: int
+    unstable_contacts: int
+    candidates: int
+    poses: int
+    orientations_searched: int
+    pairs: int
+    converged: bool
+    reused: bool  #: :class:`omplgrasp.Replanner`: the last result, re-verified, without a search
+    replan: str  #: :class:`omplgrasp.Replanner`: what was reused, or why the planner ran
 
 
 #: The reason code of each status of an up-front test (:class:`omplgrasp.feasibility.Diagnosis`).
@@ -147,14 +172,15 @@ def _finite(v):
 class PlanResult:
     """The outcome of :func:`plan`; ``to_json()`` gives the ``omplgrasp.result/1`` document."""
 
-    status: str
+    #: a :class:`Status`; a string given is made one
+    status: Status
     planner: str
-    scene: dict
-    gripper: dict
-    start: tuple | None
+    scene: dict[str, Any]
+    gripper: dict[str, Any]
+    start: tuple[float, float, float, float] | None
     grasps: list[Grasp] = field(default_factory=list)
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    stats: dict = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=lambda: PlanStats())
     reason: str | None = None
     #: what ended the run without a grasp, as a code
     reason_code: Reason | None = None
@@ -165,7 +191,7 @@ class PlanResult:
     #: the problem's model (scene, gripper, fields, ...), for pictures (not in the JSON)
     model: GraspModel | None = field(default=None, repr=False, compare=False)
 
-    def __setattr__(self, name, value):
+    def __setattr__(self, name: str, value: Any) -> None:
         if name == "status":
             value = Status(value)  # a status that is not one is a bug: ValueError
         elif name == "reason_code" and value is not None:
@@ -177,9 +203,9 @@ class PlanResult:
         """Whether a stable grasp with a verified path was found."""
         return self.status == Status.EXACT_SOLUTION and bool(self.grasps)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The ``omplgrasp.result/1`` document (README, "The result JSON")."""
-        out = {
+        out: dict[str, Any] = {
             "schema": SCHEMA,
             "status": self.status.value,
             "planner": self.planner,

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support import SMALL_GRIPPER, dense_states
 
-from omplgrasp import ConfigError, PlanningError, Replanner
+from omplgrasp import ConfigError, PlanningError, Replanner, SceneError
 from omplgrasp.candidates import focus_distance
 from omplgrasp.collision import GridCollider
 from omplgrasp.grasp import GraspChecker
@@ -184,8 +184,10 @@ def test_a_camera_frame_is_segmented_and_an_identical_one_reused():
 
 def test_bad_frames_are_one_line_errors(first):
     rp, _ = first
-    with pytest.raises(ConfigError, match="new Replanner"):
+    with pytest.raises(SceneError, match="new Replanner"):  # a frame is a scene (README), not config
         rp.plan(obstacles=np.zeros((SIZE, SIZE + 1), bool))
+    with pytest.raises(SceneError, match="^replan: target is 161x160, the first frame 160x160"):
+        Replanner(copy.deepcopy(CONFIG)).plan(target=np.zeros((SIZE, SIZE + 1), bool))  # its first frame
     with pytest.raises(ConfigError, match="not both"):
         rp.plan(image=np.zeros((SIZE, SIZE), np.uint8), obstacles=np.zeros((SIZE, SIZE), bool))
     with pytest.raises(ConfigError, match="obstacles"):

@@ -41,12 +41,12 @@ def test_stop_is_checked():
     assert load_config(FIG3_OVER).planner.stop == "converged"
 
 
-def test_zero_converge_and_connect_time_are_accepted():
+def test_zero_converge_and_connect_samples_are_accepted():
     from omplgrasp.errors import PlanningError
     from omplgrasp.planners.potential_bfs import PotentialBestFirst
 
     assert PotentialBestFirst.check_param("converge", 0) == 0.0
-    assert PotentialBestFirst.check_param("connect_time", 0.0) == 0.0
+    assert PotentialBestFirst.check_param("connect_samples", 0) == 0
     with pytest.raises(PlanningError, match="planner.params.fine_step: 0 must be a number > 0"):
         PotentialBestFirst.check_param("fine_step", 0)
     cfg = load_config(FIG3_OVER, overrides={"planner.params": {"converge": 0, "max_grasps": 2}})

@@ -137,6 +137,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         raw = {}
     if not isinstance(raw, Mapping):
         raise ConfigError(f"config: the top level must be a mapping of sections, got {type(raw).__name__}")
+    raw = _plain_config(raw)
     for k in raw:
         if k not in TOP_KEYS:
             p.unknown("", str(k), TOP_KEYS)
@@ -167,6 +168,23 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         approach,
         retreat,
     )
+
+
+#: ``scene`` keys whose value may be an array, kept as it is: a camera frame, bitmaps.
+ARRAY_KEYS = frozenset({"image", "target_mask", "obstacle_mask"})
+
+
+def _plain_config(raw: Mapping) -> dict:
+    """``raw`` with numpy arrays and scalars as the lists and numbers YAML would give
+    (``start=np.array([...])``, a transform as an array, ...), but for the arrays of
+    :data:`ARRAY_KEYS`."""
+    out = {k: v if k == "scene" else _plain(v) for k, v in raw.items()}
+    scene = raw.get("scene")
+    if isinstance(scene, Mapping):
+        out["scene"] = {
+            k: v if k in ARRAY_KEYS and isinstance(v, np.ndarray) else _plain(v) for k, v in scene.items()
+        }
+    return out
 
 
 def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | list[str] | None = None) -> Config:

@@ -32,7 +32,9 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, Literal, cast, overload
 
+from ompl import base as ob
 from ompl import geometric as og
 
 from ..antipodal import DEFAULT_SAMPLES
@@ -348,13 +350,42 @@ def check_params(name: str, params) -> list[str]:
     return problems
 
 
-def make_planner(name: str, si, params: dict | None = None):
+@overload
+def make_planner(
+    name: Literal["potential_bfs"], si: ob.SpaceInformation, params: Mapping[str, Any] | None = None
+) -> PotentialBestFirst: ...
+
+
+@overload
+def make_planner(
+    name: str, si: ob.SpaceInformation, params: Mapping[str, Any] | None = None
+) -> ob.Planner: ...
+
+
+def make_planner(name: str, si: ob.SpaceInformation, params: Mapping[str, Any] | None = None) -> ob.Planner:
     """A planner by registry name, its parameters applied.
 
-    Raises :class:`~omplgrasp.errors.PlanningError` naming the valid planners
-    or parameters when one is unknown, ``params`` is not a mapping, or a
-    value is of the wrong type or out of range (:func:`check_params`), or the
-    setter refuses it.
+    Parameters
+    ----------
+    name : str
+        A key of :data:`PLANNERS` (``potential_bfs``, ``rrtconnect``, ...).
+    si : ob.SpaceInformation
+        The problem's (:attr:`omplgrasp.GraspProblem.si`).
+    params : mapping, optional
+        The planner's parameters by name.
+
+    Returns
+    -------
+    ob.Planner
+        A :class:`GraspPlanner` (:class:`PotentialBestFirst` for
+        ``potential_bfs``) or an OMPL planner (``og.RRTConnect``, ...).
+
+    Raises
+    ------
+    PlanningError
+        Naming the valid planners or parameters when one is unknown,
+        ``params`` is not a mapping, or a value is of the wrong type or out
+        of range (:func:`check_params`), or the setter refuses it.
     """
     key = _lookup(name)
     params = {} if params is None else params
@@ -388,15 +419,15 @@ def make_planner(name: str, si, params: dict | None = None):
 
 def make_pipeline(
     name: str,
-    si,
-    params: dict | None = None,
+    si: ob.SpaceInformation,
+    params: Mapping[str, Any] | None = None,
     *,
     orientations: int = 36,
     goals: int = 50,
     samples: int = DEFAULT_SAMPLES,
     seed: int | None = None,
-):
-    """The planner that ``plan`` runs for ``planner.name``.
+) -> GraspPlanner:
+    """The planner that ``plan`` runs for ``planner.name``: always a :class:`GraspPlanner`.
 
     Parameters
     ----------
@@ -420,9 +451,10 @@ def make_pipeline(
     """
     key, antipodal = split_pipeline_name(name)
     if _grasp_class(key) is not None:
-        return make_planner(key, si, params)
+        return cast(GraspPlanner, make_planner(key, si, params))  # an instance of that class
     make_planner(key, si, params)  # check the parameters before anything is built
     params = dict(params or {})
+    candidates: AntipodalCandidates | LatticeCandidates
     if antipodal:
         candidates = AntipodalCandidates(int(samples), None if seed is None else int(seed))
     else:

@@ -14,7 +14,7 @@ A planner of its own registers under a name with
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -82,9 +82,9 @@ class GraspPlanner(ob.Planner):
     counts_own_checks : bool
         ``stats()["validity_checks"]`` counts tests of its own (compiled ones),
         not made through the space's validity checker.
-    first_grasp_params : dict
-        Parameters that make it end at its first stable grasp, for plans that
-        need one good grasp (:func:`omplgrasp.plan_all`); empty when it does anyway.
+    pick_params : dict
+        Parameters :func:`omplgrasp.plan_all` gives each of its plans unless
+        the config sets them (one good grasp per object is its job).
     exhausted_code : str
         The reason code (:class:`omplgrasp.plan.Reason`) of an ``INFEASIBLE``
         solve: what it searched to its end (``lattice_exhausted``, ``samples_exhausted``).
@@ -95,7 +95,7 @@ class GraspPlanner(ob.Planner):
     two_phase: ClassVar[bool] = False
     has_search_tree: ClassVar[bool] = False
     counts_own_checks: ClassVar[bool] = False
-    first_grasp_params: ClassVar[Mapping[str, object]] = {}
+    pick_params: ClassVar[Mapping[str, object]] = {}
     exhausted_code: ClassVar[str] = "lattice_exhausted"
 
     @classmethod
@@ -157,6 +157,36 @@ class GraspPlanner(ob.Planner):
         ----------
         seed : int
         """
+
+    def set_grasp_verifier(self, verify: Callable[[FoundGrasp], bool] | None) -> None:
+        """Who says whether a grasp has a verified path from the start (None: every grasp has).
+
+        A planner that stops at its first grasp (``first_grasp_only``) asks
+        :meth:`verifies` before it stops, and searches on when the answer is
+        no; :func:`omplgrasp.plan` sets it for the solve (its own re-check:
+        the straight approach through the pre-grasp, every motion verified).
+
+        Parameters
+        ----------
+        verify : callable or None
+            Called with a :class:`FoundGrasp` of this planner.
+        """
+        self._verify_grasp = verify
+
+    def verifies(self, found: FoundGrasp) -> bool:
+        """Whether ``found`` has a verified path (:meth:`set_grasp_verifier`).
+
+        Parameters
+        ----------
+        found : FoundGrasp
+
+        Returns
+        -------
+        bool
+            True without a verifier.
+        """
+        verify = getattr(self, "_verify_grasp", None)
+        return verify is None or bool(verify(found))
 
     def grasps(self) -> list[FoundGrasp]:
         """The stable grasps of the last solve, in the planner's order (best first).

@@ -4,8 +4,9 @@ After its first grasp (or after a stretch of search without one), the search
 enumerates the stable grasps of a lattice over the whole target
 (:func:`omplgrasp.candidates.enumerate_lattice`) and joins those nearer the
 focus point than its best grasp to its tree by free motions, best first.  A
-search that has found no grasp itself also gets RRTConnect from the start to
-the lattice's pre-grasps, and a lattice without any grasp ends it
+search that has found no grasp itself also gets RRT-Connect (seeded, of a
+counted budget: :mod:`omplgrasp.planners.connect`) from the start to the
+lattice's pre-grasps, and a lattice without any grasp ends it
 (``exhausted``, not a proof).  :class:`BestGraspPhase` is mixed into the
 search of :mod:`omplgrasp.planners.potential_bfs`.
 """
@@ -15,12 +16,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ompl import base as ob
 
 from .. import motion
 from ..candidates import enumerate_lattice, lattice_size
 from ..feasibility import MAX_POSES
-from ..ompl.space import GraspSpace, motion_distances
+from ..ompl.space import motion_distances
+from .connect import rrt_connect
 
 __all__ = ["BestGraspPhase"]
 
@@ -28,10 +29,12 @@ __all__ = ["BestGraspPhase"]
 BEST_POSES = MAX_POSES
 #: Tree nodes nearest a pre-grasp tried as the start of its joining motion.
 JOIN_NEIGHBOURS = 8
-#: Pre-grasps (the best ones) that RRTConnect is given first, before the others.
+#: Pre-grasps (the best ones) that RRT-Connect is given first, before the others.
 CONNECT_FIRST = 8
-#: Rounds of RRTConnect of a search without a grasp (each for better pre-grasps than the last).
+#: Rounds of RRT-Connect of a search without a grasp (each for better pre-grasps than the last).
 CONNECT_ROUNDS = 3
+#: The stream of the rescue's generator, beside the seed (the random walks draw from numba's).
+CONNECT_STREAM = 0x636F6E6E
 #: Poses backed off from a pre-grasp (half finger lengths) tried as its entry from the tree.
 JOIN_BACKOFFS = 4
 
@@ -45,6 +48,8 @@ class BestGraspPhase:
         self._enum_full = False  # that lattice has at least 36 orientations
         self._enum_text = ""
         self._joined: set[int] = set()
+        #: RRT-Connect's generator (the rescue's): seeded by the search's seed, apart from the random walks'
+        self.connect_rng = np.random.default_rng([int(self.par["seed"]), CONNECT_STREAM])
 
     def enumeration(self, ptc):
         """The stable grasps of a lattice over the whole target, ranked by focus
@@ -83,7 +88,7 @@ class BestGraspPhase:
 
         They are tried best first, at most ``best_tries`` per call, each once
         it has joined; one that does not join now may later, from a larger tree.
-        With ``rescue`` (the search has found no grasp itself) RRTConnect from
+        With ``rescue`` (the search has found no grasp itself) RRT-Connect from
         the start then reaches for the pre-grasps that did not join.
         """
         cands = self.enumeration(ptc)
@@ -102,8 +107,8 @@ class BestGraspPhase:
             if self.join(cands[i], near):
                 self._joined.add(i)
                 self.stats["best_joined"] += 1
-        if rescue and self.par["connect_time"] > 0:
-            # the search has found no grasp itself: RRTConnect from the start,
+        if rescue and self.par["connect_samples"] > 0:
+            # the search has found no grasp itself: RRT-Connect from the start,
             # the best few pre-grasps first (it returns the first one it reaches), then the
             # others; then again for those better than the one reached
             rest = [cands[i] for i in todo if i not in self._joined]
@@ -113,7 +118,7 @@ class BestGraspPhase:
                 if not better or ptc():
                     break
                 first, others = better[:CONNECT_FIRST], better[CONNECT_FIRST:]
-                half = 0.5 * self.par["connect_time"]
+                half = max(1, self.par["connect_samples"] // 2)
                 if not self.connect(first, ptc, half) and not self.connect(others, ptc, half):
                     break
         # better grasps replace the worst ones past max_grasps
@@ -122,34 +127,34 @@ class BestGraspPhase:
         self.p._grasps[:] = kept
         self.stats["grasps_found"] = len(kept)
 
-    def connect(self, cands, ptc, seconds: float) -> bool:
-        """Reach the pre-grasps of ``cands`` from the start with OMPL's RRTConnect
-        (all of them goals at once, ``seconds`` at most) and join
-        the grasp reached, as the two-phase pipeline's approach would (for a
-        search that has found no grasp).  RRTConnect draws from OMPL's random
-        generator: such a run repeats only in a process that seeds it first
-        (``ompl.util.RNG.setSeed``, as the command line and the benchmark do)."""
-        from ompl import geometric as og
-
-        from ..ompl.goal import pregrasp_goal, reached_pregrasp
-
+    def connect(self, cands, ptc, samples: int) -> bool:
+        """Reach the pre-grasps of ``cands`` from the start with RRT-Connect (all of
+        them goals at once, ``samples`` random samples at most) and join the grasp
+        reached, as the two-phase pipeline's approach would (for a search that
+        has found no grasp).  Its generator is the search's own, seeded by
+        ``seed`` (:func:`omplgrasp.planners.connect.rrt_connect`): the same in
+        every run and process."""
         cands = cands[: self.par["best_tries"]]
         if not cands:
             return False
-        si = self.p._si
-        ss = og.SimpleSetup(si)
-        ss.setStartState(GraspSpace.state(si, self.q0))
-        ss.setGoal(pregrasp_goal(si, GraspSpace, [c.pregrasp for c in cands]))
-        ss.setPlanner(og.RRTConnect(si))
-        limit = ob.timedPlannerTerminationCondition(seconds)
-        stop = ob.plannerOrTerminationCondition(ptc, limit)
         self.stats["connects"] += 1
-        ss.solve(stop)
-        pdef = ss.getProblemDefinition()
-        if not pdef.hasExactSolution():
+        gripper, (h, w) = self.p._gripper, self.pot.focus.shape
+        found = rrt_connect(
+            self.q0,
+            [c.pregrasp for c in cands],
+            is_free=self.p._collider.is_free,
+            motion_free=self.p.motion_free,
+            low=(0.0, 0.0, -math.pi, gripper.min_opening),
+            high=(w - 1.0, h - 1.0, math.pi, gripper.max_opening),
+            yaw_weight=self.p._radius,
+            rng=self.connect_rng,
+            samples=samples,
+            stop=ptc,
+        )
+        if found is None:
             return False
-        path = GraspSpace.path_to_array(pdef.getSolutionPath())
-        cand = cands[reached_pregrasp([c.pregrasp for c in cands], path[-1])]
+        path, reached = found
+        cand = cands[reached]
         chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
         chain = np.ascontiguousarray(chain)
         if motion.path_free(*self.p._fargs(), chain) >= 0:

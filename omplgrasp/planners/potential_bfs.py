@@ -212,7 +212,8 @@ TABLE: dict[str, Param] = {
         False,
         None,
         None,
-        "stop at the first stable grasp (no local search, retraction or best-grasp phase); default false",
+        "stop at the first stable grasp that has a verified path from the start (no local search "
+        "or best-grasp phase; one without is set aside, and the search goes on); default false",
     ),
     "best_grasp": Param(
         bool,
@@ -229,13 +230,13 @@ TABLE: dict[str, Param] = {
         100_000,
         "grasps of the best-grasp phase tried for a connection per attempt; default 64",
     ),
-    "connect_time": Param(
-        float,
-        0.5,
+    "connect_samples": Param(
+        int,
+        2000,
         0,
-        1000000.0,
-        "seconds of RRTConnect from the start to the lattice's pre-grasps per round of a search "
-        "that has found no grasp (0: never); default 0.5",
+        1_000_000,
+        "random samples of RRT-Connect (seeded by seed) from the start to the lattice's pre-grasps "
+        "per round of a search that has found no grasp (0: never); default 2000",
     ),
     "join_after": Param(
         int,
@@ -254,7 +255,7 @@ BOUNDS: dict[str, tuple[float, float]] = {k: (p.low, p.high) for k, p in TABLE.i
 
 #: Float parameters for which 0 means something (never, or: no such stop); the
 #: others must be > 0.
-ZERO_MEANS = frozenset({"connect_time", "converge"})
+ZERO_MEANS = frozenset({"converge"})
 
 _DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
 
@@ -299,9 +300,10 @@ class PotentialBestFirst(GraspPlanner):
     needs_graspable_contour = True
     has_search_tree = True
     counts_own_checks = True
-    #: one good grasp: the first, and the lattice's grasps after 3000 expansions without
-    #: one (eight frictionless coins took 16.2 s with 20000 and 6.6 s with 3000, the same 7 picked)
-    first_grasp_params = {"first_grasp_only": True, "join_after": 3000}
+    #: one good grasp per object: the lattice's grasps after 3000 expansions without one
+    #: (eight frictionless coins took 16.2 s with 20000 and 6.6 s with 3000, the same 7 picked);
+    #: the stop is the config's (``converged``: near the focus point, not the first rim pinch)
+    pick_params = {"join_after": 3000}
 
     def __init__(self, si, params: dict | None = None):
         super().__init__(si, "PotentialBestFirst")
@@ -442,6 +444,7 @@ class PotentialBestFirst(GraspPlanner):
             "contacts": 0,
             "unstable_contacts": 0,
             "grasps_found": 0,
+            "unverified_grasps": 0,
             "converged": False,
             "local_closings": 0,
             "best_cost": math.inf,

@@ -426,11 +426,26 @@ class _Search(BestGraspPhase):
             return True
         if not self.p._grasps:
             return None
-        self.local_search(self.p.grasps()[0].node, ptc)
-        if par["first_grasp_only"] or ptc() or len(self.p._grasps) >= par["max_grasps"]:
+        node = self.p.grasps()[0].node
+        self.local_search(node, ptc)
+        first = par["first_grasp_only"]
+        if (first and self.first_verified()) or ptc() or len(self.p._grasps) >= par["max_grasps"]:
             return False
-        self.best = self.restart_from(self.retract(self.p.grasps()[0].node))
+        self.best = self.restart_from(self.retract(node))
         return None
+
+    def first_verified(self) -> bool:
+        """First-grasp mode: whether a grasp kept has a verified path from the start
+        (:meth:`~omplgrasp.planners.GraspPlanner.verifies`).  The grasps without one
+        are dropped (``unverified_grasps`` counts them), so that the search goes on
+        and a twin of one of them found later is a new grasp."""
+        for g in self.p.grasps():
+            if self.p.verifies(g):
+                return True
+            self.p._grasps.remove(g)
+            self.stats["unverified_grasps"] += 1
+        self.stats["grasps_found"] = len(self.p._grasps)
+        return False
 
     def refine(self) -> bool:
         """The coarse steps may miss narrow passages: search again from the start
@@ -452,7 +467,10 @@ class _Search(BestGraspPhase):
         first = not self.p._grasps
         self.record_grasp(node, self.info)
         if par["first_grasp_only"]:
-            return True
+            if self.first_verified():
+                return True
+            self.best = self.restart_from(self.retract(node))  # no verified path: search on
+            return False
         if self.local_search(node, ptc):
             return True  # told to stop: not asked again
         if first and par["best_grasp"]:
