@@ -294,7 +294,7 @@ def plan_all(
         picking.run()
     elapsed = time.perf_counter() - t0
     entries = picking.entries
-    done = sorted((e for e in entries if e.picked), key=lambda e: e.order)
+    done = sorted((e for e in entries if e.picked), key=lambda e: e.order or 0)
     left = sorted((e for e in entries if not e.picked), key=lambda e: e.label)
     plans = sum(e.attempts for e in entries)
     picking.say(f"picked {len(done)} of {len(entries)} object(s) in {elapsed:.2f} s ({plans} plans)")

@@ -315,7 +315,7 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
     pairs.sort(key=lambda pair: rank_key(pair[0], q.rank))  # stable: ties keep the planner's order
     solution = problem.grasp_space.path_to_array(problem.ss.getSolutionPath())
     # the best-ranked grasp with a path through its pre-grasp; without any, the best with a path
-    chosen = None
+    chosen, path = None, None
     for straight in (True, False):
         for i, (grasp, found) in enumerate(pairs):
             if straight == (grasp.approach is not None):
@@ -325,7 +325,7 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
                     break
         if chosen is not None:
             break
-    if chosen is None:
+    if chosen is None or path is None:
         res.status, res.reason_code, res.reason = (
             Status.TIMEOUT,
             Reason.NO_VERIFIED_PATH,
@@ -385,6 +385,7 @@ def _path_to(
     if own is not None:
         paths.append(own)
     for path in paths:
+        routed: np.ndarray | None
         if approach is None:
             routed = path
         else:  # the tree's paths are made only if the path has no state that reaches the pre-grasp

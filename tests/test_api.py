@@ -69,8 +69,6 @@ NUMPYDOC_MODULES = (
 #: is stale, without failing (those modules are edited concurrently).
 KNOWN_GAPS: dict[str, str] = {
     # omplgrasp.planners
-    "omplgrasp.planners.make_planner": "annotation of si, return annotation",
-    "omplgrasp.planners.make_pipeline": "annotation of si, return annotation",
     "omplgrasp.planners.check_params": "annotation of params",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.__init__": "annotation of si, return annotation",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.check_param": (

@@ -141,7 +141,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     for k in raw:
         if k not in TOP_KEYS:
             p.unknown("", str(k), TOP_KEYS)
-    units = schema.UNITS.read(p, "units", raw.get("units", "px"), None) or "px"
+    units = schema.UNITS.read(p, "units", raw.get("units", "px"), Context()) or "px"
     ctx = Context(base=base, units=units)
     scene = schema.SCENE.read(p, raw.get("scene"), ctx)  # sets ctx.scale from scene.resolution_m
     gripper = schema.GRIPPER.read(p, raw.get("gripper"), ctx)

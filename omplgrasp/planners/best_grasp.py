@@ -14,6 +14,7 @@ search of :mod:`omplgrasp.planners.potential_bfs`.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +23,13 @@ from ..candidates import enumerate_lattice, lattice_size
 from ..feasibility import MAX_POSES
 from ..ompl.space import motion_distances
 from .connect import rrt_connect
+
+if TYPE_CHECKING:
+    from ..grasp import GraspChecker
+    from ..potential import Potential
+    from .base import FoundGrasp
+    from .potential_bfs import PotentialBestFirst
+    from .search import _Tree
 
 __all__ = ["BestGraspPhase"]
 
@@ -42,6 +50,21 @@ JOIN_BACKOFFS = 4
 class BestGraspPhase:
     """The best-grasp phase of a search (``self`` is the search: its tree,
     parameters, checker, potential and statistics)."""
+
+    if TYPE_CHECKING:  # what the search (omplgrasp.planners.search._Search) provides
+        p: PotentialBestFirst
+        par: dict[str, Any]
+        stats: dict[str, Any]
+        tree: _Tree
+        q0: np.ndarray
+        pot: Potential
+        checker: GraspChecker
+
+        def add(self, q: Any, parent: int, vg: float | None = None, near: float | None = None) -> int: ...
+
+        def record_grasp(self, gnode: int, info: Any, vf: float | None = None) -> None: ...
+
+        def keep_rank(self, g: FoundGrasp) -> tuple[float, float, float]: ...
 
     def init_best_grasps(self) -> None:
         self._enum = None  # the lattice's grasps, made when first needed

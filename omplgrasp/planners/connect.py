@@ -66,8 +66,8 @@ def _toward(a: np.ndarray, b: np.ndarray, step: float, yaw_weight: float) -> tup
 
 
 def rrt_connect(
-    start: Sequence[float],
-    goals: Sequence[Sequence[float]],
+    start: Sequence[float] | np.ndarray,
+    goals: Sequence[Sequence[float]] | np.ndarray,
     *,
     is_free: Callable[[np.ndarray], bool],
     motion_free: Callable[[np.ndarray, np.ndarray], bool],
@@ -106,8 +106,8 @@ def rrt_connect(
         The path (its motions free, from ``start`` to the goal) and the goal's
         index in ``goals``.
     """
-    low, high = np.asarray(low, float), np.asarray(high, float)
-    extent = float(np.hypot(*(high[:2] - low[:2])) + yaw_weight * np.pi + 0.5 * (high[3] - low[3]))
+    lo, hi = np.asarray(low, float), np.asarray(high, float)
+    extent = float(np.hypot(*(hi[:2] - lo[:2])) + yaw_weight * np.pi + 0.5 * (hi[3] - lo[3]))
     step = RANGE_FRACTION * extent
     a, b = _Tree(np.array([start], float)), _Tree(np.asarray(goals, float))
     from_start = True  # a is the start's tree
@@ -122,7 +122,7 @@ def rrt_connect(
     for _ in range(samples):
         if stop():
             return None
-        sample = low + rng.random(4) * (high - low)
+        sample = lo + rng.random(4) * (hi - lo)
         new, _ = extend(a, sample)
         if new is not None:
             target = a.q[new]

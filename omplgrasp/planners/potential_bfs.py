@@ -512,9 +512,9 @@ class PotentialBestFirst(GraspPlanner):
 
     def failure_reason(self, exhausted: bool) -> str:
         """Why the last solve found no grasp: the time limit, or the lattice it exhausted."""
-        st, par = self.stats(), self.params()
-        if exhausted and self.reason():
-            return self.reason()
+        st, par, known = self.stats(), self.params(), self.reason()
+        if exhausted and known:
+            return known
         if not exhausted:
             return f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
         steps = (

@@ -111,6 +111,12 @@ class _Search(BestGraspPhase):
         self.visited = keyset()
         self.closed = keyset()
         self.params = self.search_params()
+        #: the frontier's keys and nodes (a binary heap, :meth:`reserve` grows it)
+        self.hk: np.ndarray = np.empty(0)
+        self.hn: np.ndarray = np.empty(0, np.int64)
+        self.first_at: int | None = None
+        self.best_seen: tuple | None = None
+        self.improved_at: int = 0
 
     def key(self, q) -> int:
         """The lattice key of ``q``, as the compiled loop makes it."""
@@ -332,7 +338,8 @@ class _Search(BestGraspPhase):
         self.since = counters[lattice.C_EXP]  # expansions at the last grasp or joining attempt
         self.join_after = par["join_after"]
         self.start_work = self.work()
-        self.first_at = self.best_seen = self.improved_at = None
+        self.first_at = self.best_seen = None
+        self.improved_at = 0
         try:
             while not ptc():
                 if len(self.p._grasps) >= par["max_grasps"] or self.converged():
