@@ -46,7 +46,7 @@ import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypedDict
 
 import cv2
 import numpy as np
@@ -61,7 +61,7 @@ from .plan import Grasp, PlanResult, as_config, plan, rank_key
 from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
-__all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
+__all__ = ["PickEntry", "PickResult", "PickStats", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
 
 SCHEMA = "omplgrasp.pick/1"
 
@@ -144,6 +144,14 @@ class PickEntry:
         }
 
 
+class PickStats(TypedDict):
+    """``PickResult.stats`` (a plain dict, as the JSON's ``stats``)."""
+
+    time_s: float  #: everything, seconds
+    plans: int  #: plans made
+    warmup_s: float  #: loading the compiled kernels, before the clock (seconds)
+
+
 @dataclass
 class PickResult:
     """The outcome of :func:`plan_all`; ``to_json()`` gives the ``omplgrasp.pick/1`` document.
@@ -160,7 +168,7 @@ class PickResult:
 
     objects: list[PickEntry]
     start: tuple[float, float, float, float]
-    stats: dict = field(default_factory=dict)
+    stats: PickStats = field(default_factory=lambda: PickStats(time_s=0.0, plans=0, warmup_s=0.0))
 
     @property
     def picks(self) -> list[PickEntry]:
@@ -298,7 +306,8 @@ def plan_all(
     left = sorted((e for e in entries if not e.picked), key=lambda e: e.label)
     plans = sum(e.attempts for e in entries)
     picking.say(f"picked {len(done)} of {len(entries)} object(s) in {elapsed:.2f} s ({plans} plans)")
-    return PickResult(done + left, picking.first_start, {"time_s": elapsed, "plans": plans, "warmup_s": warm})
+    stats = PickStats(time_s=elapsed, plans=plans, warmup_s=warm)
+    return PickResult(done + left, picking.first_start, stats)
 
 
 class _Picking:

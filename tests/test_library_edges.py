@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 
 import numpy as np
 import pytest
 from ompl import base as ob
-from support import BOX_CONFIG, SMALL_GRIPPER
+from support import BOX_CONFIG, SMALL_GRIPPER, run_cli, write_yaml
 
 import omplgrasp
 from omplgrasp import errors
@@ -95,6 +96,26 @@ def test_plan_all_repeats_in_one_process():
     picks = [[(e.label, e.order, e.retreat, *_outcome(e.result)) for e in r.objects] for r in runs]
     assert runs[0].picks
     assert picks[0] == picks[1]
+
+
+def _timeless(doc):
+    """A JSON document without its clock readings (keys ending in ``_s``)."""
+    if isinstance(doc, dict):
+        return {k: _timeless(v) for k, v in doc.items() if not k.endswith("_s")}
+    if isinstance(doc, list):
+        return [_timeless(v) for v in doc]
+    return doc
+
+
+def test_plan_all_on_the_command_line_repeats(tmp_path):
+    cfg = write_yaml(tmp_path / "walled.yaml", WALLED)
+    docs = []
+    for _ in range(2):
+        proc = run_cli("plan", str(cfg), "--all", "--json", "-", "--quiet", cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        docs.append(_timeless(json.loads(proc.stdout)))
+    assert docs[0]["picked"] >= 1
+    assert docs[0] == docs[1]
 
 
 def test_the_rescue_with_another_seed_gives_a_valid_path():

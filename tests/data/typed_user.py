@@ -66,6 +66,7 @@ def use() -> None:
 
     picks = plan_all(cfg)
     assert_type(picks, PickResult)
+    assert_type(picks.stats["plans"], int)
     for entry in picks.picks:
         print(entry.order, entry.label, entry.result.status, entry.retreat)
 
