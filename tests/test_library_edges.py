@@ -7,6 +7,7 @@ every public error is exported."""
 from __future__ import annotations
 
 import copy
+import importlib
 import inspect
 import json
 
@@ -63,6 +64,16 @@ def test_a_grasp_the_verifier_refuses_does_not_end_the_first_grasp_mode():
     assert len(asked) == 2 and not np.allclose(asked[0], asked[1])
     assert [g.q for g in planner.grasps()] == [asked[1]]
     assert planner.stats()["unverified_grasps"] == 1
+
+
+def test_first_grasps_without_any_verified_path_say_so(monkeypatch):
+    plan_module = importlib.import_module("omplgrasp.plan")
+    monkeypatch.setattr(plan_module, "_verifier", lambda problem, planner, cfg: lambda found: False)
+    cfg = parse_config(copy.deepcopy(BOX_CONFIG) | {"planner": {"stop": "first"}})
+    calls = iter(range(300))  # the termination condition is asked about once a batch of expansions
+    res = plan_module.run_problem(build_problem(cfg), cfg, termination=lambda: next(calls, None) is None)
+    assert not res.solved and res.status == "timeout"
+    assert res.reason_code == "no_verified_path" and "stable grasp(s) have none" in res.reason
 
 
 # -- the same result for a seed, rescue included --------------------------------------------
