@@ -438,7 +438,8 @@ class _Search(BestGraspPhase):
         first = par["first_grasp_only"]
         if (first and self.first_verified()) or ptc() or len(self.p._grasps) >= par["max_grasps"]:
             return False
-        self.best = self.restart_from(self.retract(node))
+        # from the best grasp; in first-grasp mode, without a verified one, from where it was
+        self.best = self.restart_from(self.retract(self.p.grasps()[0].node if self.p._grasps else node))
         return None
 
     def first_verified(self) -> bool:
