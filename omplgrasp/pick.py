@@ -25,13 +25,16 @@ must be planned again.  Hence:
    is picked, or when every object left was planned from the current start
    without a grasp.
 
-Each plan takes the planner's ``first_grasp_params``
+Each plan takes the planner's ``pick_params``
 (:class:`omplgrasp.planners.GraspPlanner`) unless the config sets them: the
-paper's planner stops at its first stable grasp (``first_grasp_only``) and
-turns to the grasp lattice over the whole target after 3000 expansions
-without one (``join_after``): one good grasp per object is the job, and on
-objects whose contacts keep failing the stability test (round,
-frictionless) the lattice gives it sooner.  Every plan keeps ``planner.time_limit``.
+paper's planner turns to the grasp lattice over the whole target after 3000
+expansions without a grasp (``join_after``), for on objects whose contacts
+keep failing the stability test (round, frictionless) the lattice gives one
+sooner.  Each plan stops as ``planner.stop`` says: by default ``converged``,
+so that a pick is a grasp near the object's focus point, not the first rim
+pinch the search meets (``first`` is quicker).  Every plan keeps
+``planner.time_limit``, and its randomness is seeded by ``planner.seed``:
+the same picks in every run.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypedDict
 
 import cv2
 import numpy as np
@@ -58,7 +61,7 @@ from .plan import Grasp, PlanResult, as_config, plan, rank_key
 from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
-__all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
+__all__ = ["PickEntry", "PickResult", "PickStats", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
 
 SCHEMA = "omplgrasp.pick/1"
 
@@ -141,6 +144,14 @@ class PickEntry:
         }
 
 
+class PickStats(TypedDict):
+    """``PickResult.stats`` (a plain dict, as the JSON's ``stats``)."""
+
+    time_s: float  #: everything, seconds
+    plans: int  #: plans made
+    warmup_s: float  #: loading the compiled kernels, before the clock (seconds)
+
+
 @dataclass
 class PickResult:
     """The outcome of :func:`plan_all`; ``to_json()`` gives the ``omplgrasp.pick/1`` document.
@@ -157,7 +168,7 @@ class PickResult:
 
     objects: list[PickEntry]
     start: tuple[float, float, float, float]
-    stats: dict = field(default_factory=dict)
+    stats: PickStats = field(default_factory=lambda: PickStats(time_s=0.0, plans=0, warmup_s=0.0))
 
     @property
     def picks(self) -> list[PickEntry]:
@@ -281,9 +292,9 @@ def plan_all(
     from .warmup import warmup
 
     cfg = as_config(cfg)
-    first = pipeline_class(cfg.planner.name).first_grasp_params
-    if first:
-        cfg = cfg.with_planner(cfg.planner.name, params={**first, **cfg.planner.params})
+    own = pipeline_class(cfg.planner.name).pick_params
+    if own:
+        cfg = cfg.with_planner(cfg.planner.name, params={**own, **cfg.planner.params})
     with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
@@ -291,11 +302,12 @@ def plan_all(
         picking.run()
     elapsed = time.perf_counter() - t0
     entries = picking.entries
-    done = sorted((e for e in entries if e.picked), key=lambda e: e.order)
+    done = sorted((e for e in entries if e.picked), key=lambda e: e.order or 0)
     left = sorted((e for e in entries if not e.picked), key=lambda e: e.label)
     plans = sum(e.attempts for e in entries)
     picking.say(f"picked {len(done)} of {len(entries)} object(s) in {elapsed:.2f} s ({plans} plans)")
-    return PickResult(done + left, picking.first_start, {"time_s": elapsed, "plans": plans, "warmup_s": warm})
+    stats = PickStats(time_s=elapsed, plans=plans, warmup_s=warm)
+    return PickResult(done + left, picking.first_start, stats)
 
 
 class _Picking:
