@@ -7,7 +7,11 @@ theta, d)``: ``theta`` kept, the centre moved back along the approach axis by
 the approach's desired distance (metres of the robot's frame; shorter, down
 to its minimum distance, where that is not free), the fingers open wider
 than ``d``; the straight motion from it to the grasp centre at that opening,
-and the closing to ``d``, are free.  :func:`through_pre_grasp` makes a path
+and the closing to ``d``, are free.  A ``top_down`` tool (``robot.approach``)
+comes down from above: its pre-grasp in the plane is the grasp centre itself,
+open, the approach's desired distance straight above it (the space above the
+table holds no obstacle of the scene), and only the closing is a motion in the
+plane.  :func:`through_pre_grasp` makes a path
 end with exactly those two motions, and :func:`steady_opening` keeps the
 opening of its transit steady wherever that is free, so that the hand
 changes its opening only to pass a gap and to take the pre-grasp's.
@@ -70,6 +74,25 @@ class Approach:
         """
         return (float(q[0]), float(q[1]), float(q[2]), self.pre_grasp[3])
 
+    def tail(self, q: Configuration) -> list[tuple[float, float, float, float]]:
+        """The states a path to the grasp ``q`` ends with: the pre-grasp, the
+        approach's end (unless it is the pre-grasp: a ``top_down`` approach) and ``q``.
+
+        Parameters
+        ----------
+        q : Configuration
+            The grasp ``(x, y, theta, d)``.
+
+        Returns
+        -------
+        list of 2 or 3 tuples of 4 floats
+        """
+        entry = self.entry(q)
+        grasp = tuple(float(v) for v in q)
+        if entry == self.pre_grasp:
+            return [self.pre_grasp, grasp]  # type: ignore[list-item]
+        return [self.pre_grasp, entry, grasp]  # type: ignore[list-item]
+
 
 def _free(problem, q1, q2) -> bool:
     t = problem.gripper.templates
@@ -100,14 +123,22 @@ def pre_grasp(
     Returns
     -------
     Approach or None
-        None when no approach of at least ``min_m`` metres is free.
+        None when no approach of at least ``min_m`` metres is free; for a
+        ``top_down`` tool (``frame.tool``), when no opening at the grasp centre
+        is free to close from.
     """
     x, y, theta, d = (float(v) for v in q)
-    v = np.array([-math.sin(theta), math.cos(theta)])
-    metres_per_cell = float(np.linalg.norm(frame.jacobian(x, y) @ v))
     top = float(problem.gripper.max_opening)
     openings = sorted({min(top, d + extra) for extra in OPENINGS} | {top})
     openings = [o for o in openings if o > d] or [d]
+    if frame.tool.top_down:  # straight down from desired_m above the grasp, open
+        for opening in openings:
+            pre = (x, y, theta, opening)
+            if problem.collider.is_free(pre) and _free(problem, pre, q):
+                return Approach(pre, float(desired_m), float(min_m))
+        return None
+    v = np.array([-math.sin(theta), math.cos(theta)])
+    metres_per_cell = float(np.linalg.norm(frame.jacobian(x, y) @ v))
     for dist in np.linspace(desired_m, min_m, DISTANCES) if desired_m > min_m else [desired_m]:
         back = dist / metres_per_cell
         for opening in openings:
@@ -145,10 +176,11 @@ def through_pre_grasp(
     -------
     (K, 4) float array or None
         ``path`` up to its latest state with a free motion to the pre-grasp
-        (or else one of ``extra_starts`` whose last state has one), then the
-        pre-grasp, the approach's end and ``q``; None when no such state exists.
+        (or else one of ``extra_starts`` whose last state has one), then
+        :meth:`Approach.tail`: the pre-grasp, the approach's end and ``q``;
+        None when no such state exists.
     """
-    tail = np.array([approach.pre_grasp, approach.entry(q), tuple(float(v) for v in q)])
+    tail = np.array(approach.tail(q))
     for k in range(len(path) - 1, -1, -1):
         if _free(problem, path[k], approach.pre_grasp):
             return np.vstack([path[: k + 1], tail])

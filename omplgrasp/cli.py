@@ -175,6 +175,13 @@ def _parser() -> argparse.ArgumentParser:
         help="write the grasps as moveit_msgs/msg/Grasp messages in a new ROS 2 bag here "
         "(pip install omplgrasp[ros])",
     )
+    sp.add_argument(
+        "--target-id",
+        metavar="ID",
+        default="target",
+        help="the target's collision object id in the MoveIt records' allowed_touch_objects "
+        "(default: target)",
+    )
 
     sp = sub.add_parser(
         "fields",
@@ -292,6 +299,10 @@ def cmd_plan(args) -> int:
 
     if args.all:
         return cmd_plan_all(args)
+    if not args.target_id.strip():
+        from .errors import ConfigError
+
+        raise ConfigError("--target-id: '' must be the target's collision object id, a non-empty name")
     say = _reporter(args)
     cfg = _load(args)
     outputs, inputs = _outputs(args, cfg), _inputs(cfg)
@@ -312,10 +323,11 @@ def cmd_plan(args) -> int:
     if args.moveit:
         from .export import moveit_yaml
 
-        files[args.moveit] = moveit_yaml(doc).encode()
+        files[args.moveit] = moveit_yaml(doc, target_id=args.target_id).encode()
     from .export import bag_output
 
-    with bag_output(doc, args.bag):  # the bag first, removed again if the files fail
+    # the bag first, removed again if the files fail
+    with bag_output(doc, args.bag, target_id=args.target_id):
         _write(outputs, inputs, files, say)
     best = result.grasps[0].focus_distance if result.grasps else None
     quality = result.grasps[0].quality if result.grasps else None

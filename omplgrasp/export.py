@@ -1,27 +1,36 @@
 """Grasps as ``moveit_msgs/Grasp`` records (YAML), for a MoveIt pick pipeline.
 
 :func:`moveit_grasps` turns the grasps of a result document (``omplgrasp.result/1``)
-into the fields of ``moveit_msgs/msg/Grasp``, in the order of the result:
+into the fields of ``moveit_msgs/msg/Grasp``, in the order of the result
+(DESIGN, "Robot frame"):
 
-- ``grasp_pose`` (``geometry_msgs/PoseStamped``): the grasp's ``pose`` in the
-  camera section's frame (``header.frame_id``);
+- ``grasp_pose`` (``geometry_msgs/PoseStamped``): the grasp's ``ee_pose``, the
+  end-effector link's pose (``Grasp.msg``: the pose of the end effector's
+  parent link, not of the TCP), in the camera section's frame
+  (``header.frame_id``), stamped with the image's time when one is given;
 - ``pre_grasp_approach`` / ``post_grasp_retreat``
-  (``moveit_msgs/GripperTranslation``): the result's records, the direction
-  in the gripper frame (``x`` = approach, :data:`GRIPPER_FRAME`);
+  (``moveit_msgs/GripperTranslation``): the result's records, the directions in
+  ``robot.ee_link`` (the unit vector of ``robot.tool_axes[0]`` and its
+  negative) or, with ``robot.directions: base``, in the camera's frame;
 - ``pre_grasp_posture`` / ``grasp_posture`` (``trajectory_msgs/JointTrajectory``):
   the two fingers' positions, each half the opening (metres), for the joints
-  :data:`FINGER_JOINTS`;
-- ``grasp_quality``: the grasp's ``robust`` (``epsilon`` without one), higher
-  is better, as MoveIt ranks;
-- ``allowed_touch_objects``: the target's id.
+  ``robot.finger_joints``;
+- ``grasp_quality``: ``(n - i) / n`` for the ``i``-th of the ``n`` grasps
+  exported: in ``(0, 1]``, strictly decreasing along the result's rank order
+  (MoveIt tries the highest first);
+- ``allowed_touch_objects``: the target's id (``--target-id``, default ``target``).
 
 Grasps without a free straight approach (``pre_grasp`` null) are left out: a
-pick pipeline cannot execute them.
+pick pipeline cannot execute them.  :func:`moveit_poses` gives the same grasps
+as ``PoseStamped`` mappings of the end-effector link at the grasp, the
+pre-grasp and the retreat's end, for stacks that plan the stages themselves
+(MoveIt Task Constructor).
 
-:func:`moveit_yaml` writes them as YAML; :func:`write_bag` (and
+:func:`moveit_yaml` writes both as YAML; :func:`write_bag` (and
 :func:`bag_output`, the command line's ``--bag DIR``) as ``moveit_msgs/msg/Grasp``
-messages on :data:`BAG_TOPIC` in a ROS 2 bag, with the optional dependency
-``rosbags`` (``pip install omplgrasp[ros]``).
+messages on :data:`BAG_TOPIC` and ``geometry_msgs/msg/PoseStamped`` messages on
+:data:`POSES_TOPIC` in a ROS 2 bag, with the optional dependency ``rosbags``
+(``pip install omplgrasp[ros]``).
 """
 
 from __future__ import annotations
@@ -31,7 +40,7 @@ import os
 import secrets
 import shutil
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -50,42 +59,91 @@ __all__ = [
     "GRASP_TYPE",
     "GRIPPER_FRAME",
     "MSG_DEFINITIONS",
+    "POSES_TOPIC",
+    "POSE_TYPE",
     "bag_output",
     "bag_typestore",
     "check_bag",
     "moveit_grasps",
+    "moveit_poses",
     "moveit_yaml",
     "write_bag",
 ]
 
-#: The frame of the approach and retreat directions: the gripper frame, x = approach.
+#: The frame of the directions of a result written before the ``robot`` section existed.
 GRIPPER_FRAME = "gripper"
-#: The finger joints of the postures (prismatic, metres from the gripper's centre).
+#: The default finger joints of the postures (``robot.finger_joints``; prismatic, metres
+#: from the gripper's centre).
 FINGER_JOINTS = ("finger_1_joint", "finger_2_joint")
 
 
-def _posture(width: float, seconds: float) -> dict:
+def _stamp(stamp_ns: int | None) -> dict:
+    """``builtin_interfaces/Time`` of nanoseconds (0: "the latest transform")."""
+    ns = 0 if stamp_ns is None else int(stamp_ns)
+    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+
+
+def _posture(joints: Sequence[str], width: float, seconds: float) -> dict:
     return {
-        "joint_names": list(FINGER_JOINTS),
+        "joint_names": list(joints),
         "points": [
             {
-                "positions": [width / 2, width / 2],
+                "positions": [width / 2] * len(joints),
                 "time_from_start": {"sec": int(seconds), "nanosec": int(round((seconds % 1) * 1e9))},
             }
         ],
     }
 
 
-def _translation(record: dict) -> dict:
+def _translation(record: dict, stamp: dict) -> dict:
     x, y, z = record["direction"]
     return {
-        "direction": {"header": {"frame_id": GRIPPER_FRAME}, "vector": {"x": x, "y": y, "z": z}},
+        "direction": {
+            "header": {"stamp": stamp, "frame_id": record.get("frame", GRIPPER_FRAME)},
+            "vector": {"x": x, "y": y, "z": z},
+        },
         "desired_distance": record["desired_distance"],
         "min_distance": record["min_distance"],
     }
 
 
-def moveit_grasps(doc: Mapping[str, Any], *, target_id: str = "target") -> list[dict[str, Any]]:
+def _pose_stamped(pose: Mapping[str, Any], stamp: dict) -> dict:
+    (X, Y, Z), (qx, qy, qz, qw) = pose["position"], pose["orientation"]
+    return {
+        "header": {"stamp": stamp, "frame_id": pose["frame"]},
+        "pose": {
+            "position": {"x": X, "y": Y, "z": Z},
+            "orientation": {"x": qx, "y": qy, "z": qz, "w": qw},
+        },
+    }
+
+
+def _exported(doc: Mapping[str, Any]) -> list[tuple[int, dict]]:
+    """``(index in the result, record)`` of the grasps a pick pipeline can execute."""
+    return [
+        (i, g)
+        for i, g in enumerate(doc.get("grasps", []))
+        if g.get("pre_grasp") is not None and g.get("pose") is not None
+    ]
+
+
+def _ee(g: Mapping[str, Any], tcp: Mapping[str, Any], tcp_offset: float) -> dict:
+    """The end-effector link's pose of a TCP pose of ``g``: ``tcp_offset`` back along the approach."""
+    a = np.asarray(g["pose"]["approach"], float)
+    return {
+        "frame": tcp["frame"],
+        "position": [float(c) + 0.0 for c in np.asarray(tcp["position"], float) - tcp_offset * a],
+        "orientation": list(tcp["orientation"]),
+    }
+
+
+def moveit_grasps(
+    doc: Mapping[str, Any],
+    *,
+    target_id: str = "target",
+    finger_joints: Sequence[str] | None = None,
+    stamp_ns: int | None = None,
+) -> list[dict[str, Any]]:
     """The grasps of a result document as ``moveit_msgs/Grasp`` mappings.
 
     Parameters
@@ -94,6 +152,12 @@ def moveit_grasps(doc: Mapping[str, Any], *, target_id: str = "target") -> list[
         A result document (``omplgrasp.result/1``).
     target_id : str
         ``allowed_touch_objects`` of every grasp.
+    finger_joints : sequence of str, optional
+        The postures' joints; default the document's ``robot.finger_joints``
+        (:data:`FINGER_JOINTS` without one).
+    stamp_ns : int, optional
+        The image's time (nanoseconds since the epoch) for every header; 0
+        ("the latest transform") by default.
 
     Returns
     -------
@@ -101,31 +165,22 @@ def moveit_grasps(doc: Mapping[str, Any], *, target_id: str = "target") -> list[
         One mapping of the message's fields per grasp with a pre-grasp and a
         pose, in the result's order; ``id`` is ``grasp_<index in the result>``.
     """
+    robot = doc.get("robot") or {}
+    joints = list(finger_joints or robot.get("finger_joints") or FINGER_JOINTS)
+    stamp = _stamp(stamp_ns)
+    chosen = _exported(doc)
     out = []
-    for i, g in enumerate(doc.get("grasps", [])):
-        if g.get("pre_grasp") is None or g.get("pose") is None:
-            continue
-        pose = g["pose"]
-        (X, Y, Z), (qx, qy, qz, qw) = pose["position"], pose["orientation"]
-        quality = g.get("quality") or {}
-        score = quality.get("robust")
-        if score is None:
-            score = quality.get("epsilon", 0.0)
+    for rank, (i, g) in enumerate(chosen):
+        ee = g.get("ee_pose") or g["pose"]
         out.append(
             {
                 "id": f"grasp_{i}",
-                "pre_grasp_posture": _posture(g["pre_grasp"]["width_m"], 0.5),
-                "grasp_posture": _posture(g["width_m"], 1.0),
-                "grasp_pose": {
-                    "header": {"frame_id": pose["frame"]},
-                    "pose": {
-                        "position": {"x": X, "y": Y, "z": Z},
-                        "orientation": {"x": qx, "y": qy, "z": qz, "w": qw},
-                    },
-                },
-                "grasp_quality": float(score),
-                "pre_grasp_approach": _translation(g["pre_grasp_approach"]),
-                "post_grasp_retreat": _translation(g["post_grasp_retreat"]),
+                "pre_grasp_posture": _posture(joints, g["pre_grasp"]["width_m"], 0.5),
+                "grasp_posture": _posture(joints, g["width_m"], 1.0),
+                "grasp_pose": _pose_stamped(ee, stamp),
+                "grasp_quality": (len(chosen) - rank) / len(chosen),
+                "pre_grasp_approach": _translation(g["pre_grasp_approach"], stamp),
+                "post_grasp_retreat": _translation(g["post_grasp_retreat"], stamp),
                 "max_contact_force": 0.0,
                 "allowed_touch_objects": [target_id],
             }
@@ -133,28 +188,76 @@ def moveit_grasps(doc: Mapping[str, Any], *, target_id: str = "target") -> list[
     return out
 
 
-def moveit_yaml(doc: Mapping[str, Any], *, target_id: str = "target") -> str:
-    """:func:`moveit_grasps` as a YAML document: ``{grasps: [...]}``.
+def moveit_poses(doc: Mapping[str, Any], *, stamp_ns: int | None = None) -> list[dict[str, Any]]:
+    """The grasps of :func:`moveit_grasps` as ``PoseStamped`` mappings of the end-effector link.
 
     Parameters
     ----------
     doc : mapping
         A result document (``omplgrasp.result/1``).
-    target_id : str
-        ``allowed_touch_objects`` of every grasp.
+    stamp_ns : int, optional
+        As for :func:`moveit_grasps`.
+
+    Returns
+    -------
+    list of dict
+        Per grasp, in the same order: ``id`` and the ``geometry_msgs/PoseStamped``
+        mappings ``grasp`` (the grasp's ``ee_pose``), ``pre_grasp`` and
+        ``retreat`` (the TCP poses of its ``pre_grasp`` and ``retreat``
+        records, moved back by ``robot.tcp_offset`` along the approach: the
+        end-effector link there).
+    """
+    offset = float((doc.get("robot") or {}).get("tcp_offset", 0.0))
+    stamp = _stamp(stamp_ns)
+    out = []
+    for i, g in _exported(doc):
+        ee = g.get("ee_pose") or g["pose"]
+        pre = (g["pre_grasp"] or {}).get("pose")
+        back = (g.get("retreat") or {}).get("pose")
+        out.append(
+            {
+                "id": f"grasp_{i}",
+                "grasp": _pose_stamped(ee, stamp),
+                "pre_grasp": None if pre is None else _pose_stamped(_ee(g, pre, offset), stamp),
+                "retreat": None if back is None else _pose_stamped(_ee(g, back, offset), stamp),
+            }
+        )
+    return out
+
+
+def moveit_yaml(
+    doc: Mapping[str, Any],
+    *,
+    target_id: str = "target",
+    finger_joints: Sequence[str] | None = None,
+    stamp_ns: int | None = None,
+) -> str:
+    """:func:`moveit_grasps` and :func:`moveit_poses` as a YAML document: ``{grasps: [...], poses: [...]}``.
+
+    Parameters
+    ----------
+    doc : mapping
+        A result document (``omplgrasp.result/1``).
+    target_id, finger_joints, stamp_ns
+        As for :func:`moveit_grasps`.
 
     Returns
     -------
     str
         The YAML text, keys in the message's order.
     """
-    return yaml.safe_dump({"grasps": moveit_grasps(doc, target_id=target_id)}, sort_keys=False)
+    grasps = moveit_grasps(doc, target_id=target_id, finger_joints=finger_joints, stamp_ns=stamp_ns)
+    poses = moveit_poses(doc, stamp_ns=stamp_ns)
+    return yaml.safe_dump({"grasps": grasps, "poses": poses}, sort_keys=False)
 
 
 # -- ROS 2 bag ------------------------------------------------------------------------------------
 #: The topic of the grasps in a bag, and their message type.
 BAG_TOPIC = "/omplgrasp/grasps"
 GRASP_TYPE = "moveit_msgs/msg/Grasp"
+#: The topic of the end-effector poses (grasp, pre-grasp, retreat of each grasp, in turn).
+POSES_TOPIC = "/omplgrasp/grasp_poses"
+POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 
 #: The ``.msg`` definitions of the moveit_msgs types (not in rosbags' typestores);
 #: geometry_msgs and trajectory_msgs are.
@@ -327,6 +430,7 @@ def bag_output(
     target_id: str = "target",
     timestamp: int | None = None,
     label: str = "--bag",
+    stamp_ns: int | None = None,
 ) -> Iterator[Path | None]:
     """Write the bag of :func:`write_bag`, then run the block; if the block raises, remove the bag.
 
@@ -341,7 +445,7 @@ def bag_output(
         A result document (``omplgrasp.result/1``).
     path : path-like or None
         The bag's folder (:func:`check_bag`); None writes nothing.
-    topic, target_id, timestamp
+    topic, target_id, timestamp, stamp_ns
         As for :func:`write_bag`.
     label : str
         The option named in a message.
@@ -368,7 +472,7 @@ def bag_output(
         try:
             _make_folder(target.parent, made)
             staging.mkdir(mode=0o700)
-            _write_bag(doc, staging / target.name, topic, target_id, timestamp)
+            _write_bag(doc, staging / target.name, topic, target_id, timestamp, stamp_ns)
         except OSError as exc:
             raise _write_error(label, os.fspath(path), exc) from None
         with held_signals():
@@ -394,6 +498,7 @@ def write_bag(
     topic: str = BAG_TOPIC,
     target_id: str = "target",
     timestamp: int | None = None,
+    stamp_ns: int | None = None,
 ) -> Path:
     """Write the grasps of a result document as a ROS 2 bag (rosbags' default storage, sqlite3).
 
@@ -406,12 +511,15 @@ def write_bag(
         or not at all.
     topic : str
         The topic of the ``moveit_msgs/msg/Grasp`` messages, one per grasp of
-        :func:`moveit_grasps`, in rank order (``post_place_retreat`` zero; header
-        stamps 0, "the latest transform").
+        :func:`moveit_grasps`, in rank order (``post_place_retreat`` zero); the
+        ``PoseStamped`` messages of :func:`moveit_poses` go on :data:`POSES_TOPIC`,
+        three per grasp (grasp, pre-grasp, retreat).
     target_id : str
         ``allowed_touch_objects`` of every grasp.
     timestamp : int, optional
         Bag time (ns) of the first message, the next ones 1 ns apart; default now.
+    stamp_ns : int, optional
+        The image's time (ns) in every header; 0 ("the latest transform") by default.
 
     Returns
     -------
@@ -423,16 +531,34 @@ def write_bag(
     OutputError
         ``rosbags`` missing, ``path`` already there or not writable.
     """
-    with bag_output(doc, path, topic=topic, target_id=target_id, timestamp=timestamp) as out:
+    with bag_output(
+        doc, path, topic=topic, target_id=target_id, timestamp=timestamp, stamp_ns=stamp_ns
+    ) as out:
         return out
 
 
-def _write_bag(doc: Mapping[str, Any], path: Path, topic: str, target_id: str, timestamp: int | None) -> None:
+def _write_bag(
+    doc: Mapping[str, Any],
+    path: Path,
+    topic: str,
+    target_id: str,
+    timestamp: int | None,
+    stamp_ns: int | None = None,
+) -> None:
     rosbag2 = _rosbags().rosbag2
     store = bag_typestore()
     start = time.time_ns() if timestamp is None else int(timestamp)
     with rosbag2.Writer(path, version=rosbag2.Writer.VERSION_LATEST) as writer:
         conn = writer.add_connection(topic, GRASP_TYPE, typestore=store)
-        for i, grasp in enumerate(moveit_grasps(doc, target_id=target_id)):
+        for i, grasp in enumerate(moveit_grasps(doc, target_id=target_id, stamp_ns=stamp_ns)):
             data = store.serialize_cdr(_message(store, GRASP_TYPE, grasp), GRASP_TYPE)
             writer.write(conn, start + i, data)
+        poses = writer.add_connection(POSES_TOPIC, POSE_TYPE, typestore=store)
+        t = start
+        for record in moveit_poses(doc, stamp_ns=stamp_ns):
+            for key in ("grasp", "pre_grasp", "retreat"):
+                if record[key] is not None:
+                    writer.write(
+                        poses, t, store.serialize_cdr(_message(store, POSE_TYPE, record[key]), POSE_TYPE)
+                    )
+                    t += 1

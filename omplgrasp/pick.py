@@ -55,7 +55,7 @@ from .config import Config
 from .frames import RobotFrame
 from .ompl.log import quiet_ompl
 from .plan import Grasp, PlanResult, as_config, plan, rank_key
-from .problem import build_gripper, build_problem, build_scene
+from .problem import build_gripper, build_problem, build_scene, grid_config, robot_frame
 from .scene import Scene, as_geometry, rasterize
 
 __all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
@@ -305,13 +305,14 @@ class _Picking:
     def __init__(self, cfg: Config, say: Callable[[str], None]):
         self.cfg, self.say = cfg, say
         scene = build_scene(cfg)
+        cfg = self.cfg = grid_config(cfg, scene)  # a rectified scene's grid: its masks are not warped again
         self.objects = scene_objects(cfg, scene)
         start = cfg.start
         if start is not None and start[0] == "auto":
             start = build_problem(cfg).start  # resolved once, for the first plan
         self.start = self.first_start = start
         self.gripper = build_gripper(cfg)
-        self.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
+        self.frame = robot_frame(cfg, scene)
         self.entries: list[PickEntry] = []
         self.left = list(range(len(self.objects)))
         self.picked = 0
@@ -419,7 +420,8 @@ def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tupl
     desired distance (metres of ``frame``), or less down to its minimum
     distance where that is not free, at the grasp's opening; the straight
     motion there is free.  Else the grasp's pre-grasp (free before the object
-    left, hence after), or else the grasp itself (no pre-grasp records).
+    left, hence after), or else the grasp itself (no pre-grasp records, or a
+    ``top_down`` tool of ``frame``, which retreats straight up).
 
     Parameters
     ----------
@@ -435,7 +437,7 @@ def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tupl
     tuple of 4 floats
         The configuration ``(x, y, theta, d)`` (cells, radians).
     """
-    if grasp.approach is None:
+    if grasp.approach is None or frame.tool.top_down:
         return tuple(float(v) for v in grasp.q)
     x, y, theta, d = (float(v) for v in grasp.q)
     v = np.array([-math.sin(theta), math.cos(theta)])

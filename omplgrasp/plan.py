@@ -297,8 +297,9 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
     q = cfg.quality
     grid = problem.model
     model = QualityModel.configured(grid.checker, q, cfg.planner.seed)
-    frame = RobotFrame.of(cfg.camera, grid.scene.resolution_m)
+    frame = problem.frame
     res.frame = frame.frame
+    res.robot = frame.tool.as_dict()
     pairs = []
     for g in planner.grasps():
         check = grid.checker.check(g.q)
@@ -416,6 +417,12 @@ def _grasp(
     cfg: Config,
 ) -> Grasp:
     f1, f2, palm = problem.gripper.polygons(check.q)
+    poses = frame.grasp_poses(
+        check.q,
+        problem.start,
+        None if approach is None else approach.distance_m,
+        None if approach is None else cfg.retreat.desired_distance,
+    )
     return Grasp(
         q=check.q,
         overlap=check.overlap,
@@ -425,11 +432,16 @@ def _grasp(
         palm=tuple(map(tuple, palm)),
         contacts=check.contacts,
         quality=quality,
-        pose=frame.pose(check.q),
+        pose=poses.pose,
         width_m=frame.width_m(check.q),
         approach=approach,
         pre_grasp_width_m=None if approach is None else frame.width_m(approach.pre_grasp),
         retreat=(cfg.retreat.desired_distance, cfg.retreat.min_distance),
+        ee_pose=poses.ee_pose,
+        pre_grasp_pose=poses.pre_grasp,
+        retreat_pose=poses.retreat,
+        directions=frame.directions(poses.pose),
+        yaw_flipped=poses.yaw_flipped,
     )
 
 

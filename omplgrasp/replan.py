@@ -51,7 +51,6 @@ from .collision import GridCollider
 from .config import Config, _array_problem, in_user_units
 from .errors import ConfigError
 from .feasibility import MIN_SOLIDITY, solidity
-from .frames import RobotFrame
 from .grasp import GraspChecker
 from .motion import verify_path
 from .ompl.log import quiet_ompl
@@ -65,7 +64,7 @@ from .plan import (
     run_problem,
     same_q,
 )
-from .problem import GraspProblem, build_problem, build_scene, problem_on
+from .problem import GraspProblem, build_problem, build_scene, problem_on, robot_frame
 from .quality import QualityModel
 from .scene import Scene
 
@@ -300,7 +299,7 @@ class Replanner:
             return "grasp_lost"
         if verify_path(problem, old.path) >= 0:
             return "path_blocked"
-        frame = RobotFrame.of(cfg.camera, problem.scene.resolution_m)
+        frame = robot_frame(cfg, problem.scene)
         a = cfg.approach
         ap = pre_grasp(problem, frame, best.q, a.desired_distance, a.min_distance)
         if not _same_approach(ap, best, old.path):
@@ -312,6 +311,7 @@ class Replanner:
             gripper=problem.gripper.as_dict(),
             start=problem.start,
             frame=frame.frame,
+            robot=frame.tool.as_dict(),
         )
         res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
         if kept:  # the very scene the last result was checked and measured in
@@ -413,9 +413,10 @@ def _same_approach(ap, best, path: np.ndarray) -> bool:
     """Whether the frame's straight approach of the best grasp is the one the path ends with."""
     if ap is None or best.approach is None:
         return ap is None and best.approach is None
-    if not same_q(ap.pre_grasp, best.approach.pre_grasp) or len(path) < 3:
+    tail = ap.tail(best.q)
+    if not same_q(ap.pre_grasp, best.approach.pre_grasp) or len(path) < len(tail):
         return False
-    return same_q(path[-3], ap.pre_grasp) and same_q(path[-2], ap.entry(best.q))
+    return all(same_q(a, b) for a, b in zip(path[-len(tail) :], tail))
 
 
 def _same_scene(a: Scene, b: Scene) -> bool:

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import __version__
 from .approach import Approach
+from .frames import LinkPose, Pose, Translation
 from .quality import Quality
 
 if TYPE_CHECKING:
@@ -87,13 +88,22 @@ class Grasp:
     contacts: tuple
     stable: bool = True
     quality: Quality | None = None
-    #: the pose in the robot's frame (DESIGN, "Robot frame") and the opening in metres
-    pose: dict | None = None
+    #: the TCP's pose in the robot's frame (DESIGN, "Robot frame") and the opening in metres
+    pose: Pose | None = None
     width_m: float | None = None
     #: the pre-grasp and the straight approach to the grasp (DESIGN, "Robot frame")
     approach: Approach | None = None
     pre_grasp_width_m: float | None = None
     retreat: tuple[float, float] | None = None  # (desired, min) metres
+    #: the end-effector link's pose at the grasp (``pose`` moved back by ``robot.tcp_offset``)
+    ee_pose: LinkPose | None = None
+    #: the TCP's poses at the pre-grasp and at the end of the retreat (None without a pre-grasp)
+    pre_grasp_pose: LinkPose | None = None
+    retreat_pose: LinkPose | None = None
+    #: the frame and the unit directions of the approach and the retreat (GripperTranslation)
+    directions: tuple[str, list[float], list[float]] | None = None
+    #: the pose is turned by pi about the approach (``closing`` from finger 2 to finger 1)
+    yaw_flipped: bool = False
 
     def to_dict(self) -> dict:
         """The grasp's record in the result JSON (``grasps[i]``)."""
@@ -108,29 +118,38 @@ class Grasp:
             "contacts": [[[float(a), float(b)] for a, b in seg] for seg in self.contacts],
             "quality": None if self.quality is None else self.quality.to_dict(),
             "pose": self.pose,
+            "ee_pose": self.ee_pose,
             "width_m": None if self.width_m is None else float(self.width_m),
+            "yaw_flipped": self.yaw_flipped,
             **self._approach_records(),
         }
 
     def _approach_records(self) -> dict:
-        if self.approach is None:  # no free straight approach of approach.min_distance
-            return {"pre_grasp": None, "pre_grasp_approach": None, "post_grasp_retreat": None}
+        if self.approach is None or self.retreat is None:  # no free straight approach
+            return dict.fromkeys(("pre_grasp", "retreat", "pre_grasp_approach", "post_grasp_retreat"))
         desired, least = self.retreat
+        frame, forward, back = self.directions or ("gripper", [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
+        approach: Translation = {
+            "direction": list(forward),
+            "frame": frame,
+            "desired_distance": self.approach.distance_m,
+            "min_distance": self.approach.min_distance_m,
+        }
+        retreat: Translation = {
+            "direction": list(back),
+            "frame": frame,
+            "desired_distance": desired,
+            "min_distance": least,
+        }
         return {
             "pre_grasp": {
                 "q": [float(v) for v in self.approach.pre_grasp],
                 "width_m": self.pre_grasp_width_m,
+                "pose": self.pre_grasp_pose,
             },
-            "pre_grasp_approach": {
-                "direction": [1.0, 0.0, 0.0],
-                "desired_distance": self.approach.distance_m,
-                "min_distance": self.approach.min_distance_m,
-            },
-            "post_grasp_retreat": {
-                "direction": [-1.0, 0.0, 0.0],
-                "desired_distance": desired,
-                "min_distance": least,
-            },
+            "retreat": {"pose": self.retreat_pose},
+            "pre_grasp_approach": approach,
+            "post_grasp_retreat": retreat,
         }
 
     def q_metres(self, resolution_m: float) -> tuple[float, float, float, float]:
@@ -164,6 +183,8 @@ class PlanResult:
     frame: str = "image"
     #: the problem's model (scene, gripper, fields, ...), for pictures (not in the JSON)
     model: GraspModel | None = field(default=None, repr=False, compare=False)
+    #: the robot's tool conventions (:meth:`omplgrasp.frames.Tool.as_dict`), for the MoveIt records
+    robot: dict | None = None
 
     def __setattr__(self, name, value):
         if name == "status":
@@ -191,6 +212,7 @@ class PlanResult:
             "stats": {k: (_finite(v) if isinstance(v, float) else v) for k, v in self.stats.items()},
             "frame": self.frame,
             "units": {"q": "cells, rad", "pose": "m"},
+            **({} if self.robot is None else {"robot": self.robot}),
             "version": __version__,
         }
         if self.reason:

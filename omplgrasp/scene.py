@@ -16,7 +16,7 @@ import os
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -27,6 +27,9 @@ from .errors import SceneError
 from .fields import border_cells
 from .imageio import DEFAULT_MAX_PIXELS, HEADER_FORMATS, read_image, to_gray8
 from .segment import segment
+
+if TYPE_CHECKING:
+    from .rectify import Rectification
 
 __all__ = ["Scene", "read_image", "segment", "DEFAULT_MAX_PIXELS", "HEADER_FORMATS"]
 
@@ -60,6 +63,10 @@ class Scene:
         The gray image the scene came from (for pictures).
     labels : (H, W) int32 array, optional
         Connected components of a segmented image (0 = background).
+    rectification : omplgrasp.rectify.Rectification, optional
+        Of a scene rectified by a camera's homography: its grid on the table
+        plane and the maps between it and the image; None for a scene on the
+        camera's own grid.
     """
 
     target: np.ndarray
@@ -69,6 +76,7 @@ class Scene:
     resolution_m: float = 0.001
     image: np.ndarray | None = field(default=None, repr=False)
     labels: np.ndarray | None = field(default=None, repr=False)
+    rectification: Rectification | None = field(default=None, repr=False)
 
     def __post_init__(self):
         if self.target.shape != self.obstacles.shape or self.target.shape != self.excluded.shape:
@@ -98,6 +106,11 @@ class Scene:
         return self.target.shape
 
     @property
+    def grid_transform(self) -> tuple[tuple[float, float, float], ...] | None:
+        """Of a rectified scene, the affine map of its cells to the camera's frame (metres); else None."""
+        return None if self.rectification is None else self.rectification.grid_transform
+
+    @property
     def target_area(self) -> int:
         """The number of target cells."""
         return int(self.target.sum())
@@ -114,15 +127,18 @@ class Scene:
         Returns
         -------
         dict
-            ``shape`` ``[H, W]``, ``resolution_m``, ``focus_points`` and
-            ``target_area_px``.
+            ``shape`` ``[H, W]``, ``resolution_m``, ``focus_points``,
+            ``target_area_px`` and, of a rectified scene, ``grid_transform``.
         """
-        return {
+        out: dict[str, Any] = {
             "shape": list(self.shape),
             "resolution_m": self.resolution_m,
             "focus_points": [[float(x), float(y)] for x, y in self.focus_points],
             "target_area_px": self.target_area,
         }
+        if self.grid_transform is not None:
+            out["grid_transform"] = [list(row) for row in self.grid_transform]
+        return out
 
     # -- constructors -------------------------------------------------------
     @classmethod

@@ -46,10 +46,13 @@ def test_path_ends_with_the_straight_approach_and_the_closing(planner, scale):
         px, py, ptheta, pd = g["pre_grasp"]["q"]
         dist = g["pre_grasp_approach"]["desired_distance"]
         assert 0.005 - 1e-12 <= dist <= 0.015 + 1e-12
-        assert g["pre_grasp_approach"]["direction"] == [1.0, 0.0, 0.0]
+        # in the end-effector link: along its tool axis z (robot.tool_axes [z, y])
+        assert g["pre_grasp_approach"]["direction"] == [0.0, 0.0, 1.0]
+        assert g["pre_grasp_approach"]["frame"] == "tool0"
         assert g["pre_grasp_approach"]["min_distance"] <= dist
         assert g["post_grasp_retreat"] == {
-            "direction": [-1.0, 0.0, 0.0],
+            "direction": [0.0, 0.0, -1.0],
+            "frame": "tool0",
             "desired_distance": 0.03,
             "min_distance": 0.02,
         }

@@ -9,7 +9,7 @@ from support import BOX_CONFIG
 
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
-from omplgrasp.frames import RobotFrame
+from omplgrasp.frames import RobotFrame, Tool
 from omplgrasp.plan import plan
 from omplgrasp.problem import build_problem
 
@@ -25,9 +25,13 @@ def test_image_frame_pose():
     assert pose["position"] == pytest.approx([0.1, 0.05, 0.0])
     assert pose["approach"] == pytest.approx([0, 1, 0]) and pose["closing"] == pytest.approx([1, 0, 0])
     m = _columns(pose["orientation"])
-    # columns: approach, closing, approach x closing = (0, 1, 0) x (1, 0, 0) = (0, 0, -1)
-    assert m == pytest.approx(np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]]).T, abs=1e-12)
+    # tool_axes [z, y]: z = approach, y = closing, x = y x z = (1, 0, 0) x (0, 1, 0) = (0, 0, 1)
+    assert m == pytest.approx(np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]]).T, abs=1e-12)
     assert RobotFrame.default(0.001).width_m((100, 50, 0.0, 30)) == pytest.approx(0.03)
+    # tool_axes [x, y]: columns approach, closing, approach x closing = (0, 1, 0) x (1, 0, 0) = (0, 0, -1)
+    old = RobotFrame("image", ((0.001, 0, 0), (0, 0.001, 0)), 0.0, Tool(tool_axes=("x", "y")))
+    m = _columns(old.pose((100, 50, 0.0, 30))["orientation"])
+    assert m == pytest.approx(np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]]).T, abs=1e-12)
 
 
 def test_mirrored_camera_keeps_a_right_handed_pose():
@@ -40,8 +44,8 @@ def test_mirrored_camera_keeps_a_right_handed_pose():
     assert pose["approach"] == pytest.approx([-1, 0, 0])  # A v = (-0.002, 0)
     m = _columns(pose["orientation"])
     assert np.linalg.det(m) == pytest.approx(1.0)
-    assert m[:, 0] == pytest.approx([-1, 0, 0], abs=1e-12) and m[:, 1] == pytest.approx([0, -1, 0], abs=1e-12)
-    assert m[:, 2] == pytest.approx([0, 0, 1], abs=1e-12)  # (-1, 0, 0) x (0, -1, 0)
+    assert m[:, 2] == pytest.approx([-1, 0, 0], abs=1e-12) and m[:, 1] == pytest.approx([0, -1, 0], abs=1e-12)
+    assert m[:, 0] == pytest.approx([0, 0, -1], abs=1e-12)  # y x z = (0, -1, 0) x (-1, 0, 0)
     assert frame.width_m(q) == pytest.approx(20 * 0.002)
 
 
@@ -59,7 +63,7 @@ def test_rotated_and_scaled_camera():
     assert pose["approach"][:2] == pytest.approx([-math.sin(0.25 + a), math.cos(0.25 + a)])
     assert frame.width_m(q) == pytest.approx(36 * r)
     m = _columns(pose["orientation"])
-    assert m[:, 0] == pytest.approx(pose["approach"], abs=1e-12)
+    assert m[:, 2] == pytest.approx(pose["approach"], abs=1e-12)
     assert m[:, 1] == pytest.approx(pose["closing"], abs=1e-12)
 
 
@@ -68,7 +72,7 @@ def test_sheared_camera_keeps_the_approach_and_a_rotation():
     pose = frame.pose((10, 10, 0.7, 12))
     m = _columns(pose["orientation"])
     assert m.T @ m == pytest.approx(np.eye(3), abs=1e-12) and np.linalg.det(m) == pytest.approx(1.0)
-    assert m[:, 0] == pytest.approx(pose["approach"], abs=1e-12)
+    assert m[:, 2] == pytest.approx(pose["approach"], abs=1e-12)
     a, c = np.array(pose["approach"]), np.array(pose["closing"])
     perpendicular = c - (c @ a) * a  # the closing axis' part perpendicular to the approach
     assert m[:, 1] == pytest.approx(perpendicular / np.linalg.norm(perpendicular), abs=1e-12)
@@ -85,7 +89,7 @@ def test_plan_gives_every_grasp_a_pose_in_the_configured_frame():
     frame = RobotFrame("table", ((0.002, 0, 0.1), (0, -0.002, 0.5)), 0.3)
     assert doc["grasps"]
     for g in doc["grasps"]:
-        want = frame.pose(g["q"])
+        want = frame.pose(g["q"], doc["start"])
         assert g["pose"]["frame"] == "table"
         for key in ("position", "orientation", "approach", "closing"):
             assert g["pose"][key] == pytest.approx(want[key])

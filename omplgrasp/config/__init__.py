@@ -75,6 +75,7 @@ from .types import (
     OutputConfig,
     PlannerConfig,
     QualityConfig,
+    RobotConfig,
     SceneConfig,
     TranslationConfig,
 )

@@ -72,7 +72,7 @@ def keys_table() -> str:
     lines = list(HEAD)
     lines.append(_line(*next(_rows([schema.UNITS], None, ""))))
     order = ["scene", "gripper", "fields", "start", "planner", "output", "quality", "camera", "approach"]
-    for name in [*order, "retreat"]:
+    for name in [*order, "retreat", "robot"]:
         if name == "start":
             lines.append(f"| **start** | | {schema.START.help} |")
             continue

@@ -28,6 +28,7 @@ from .types import (
     OutputConfig,
     PlannerConfig,
     QualityConfig,
+    RobotConfig,
     SceneConfig,
     TranslationConfig,
 )
@@ -50,6 +51,8 @@ class Config:
     camera: CameraConfig = field(default_factory=CameraConfig)
     approach: TranslationConfig = field(default_factory=TranslationConfig)
     retreat: TranslationConfig = field(default_factory=TranslationConfig)
+    #: the robot's tool (``approach`` resolved by :func:`parse_config`; None: by the gripper's palm)
+    robot: RobotConfig = field(default_factory=RobotConfig)
 
     def with_planner(self, name: str, **changes: Any) -> Config:
         """This config with the planner ``name`` and the :class:`PlannerConfig`
@@ -152,6 +155,9 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
     camera = schema.CAMERA.read(p, raw.get("camera"), ctx)
     approach = schema.APPROACH.read(p, raw.get("approach"), ctx)
     retreat = schema.RETREAT.read(p, raw.get("retreat"), ctx)
+    robot = schema.ROBOT.read(p, raw.get("robot"), ctx)
+    if robot.approach is None:  # a gripper without a palm in the plane picks from above
+        robot = replace(robot, approach="top_down" if gripper.palm_thickness == 0 else "planar")
     p.raise_if_any()
     return Config(
         scene,
@@ -166,6 +172,7 @@ def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
         camera,
         approach,
         retreat,
+        robot,
     )
 
 

@@ -4,6 +4,7 @@ declares how each key is read into them)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,6 +95,29 @@ class CameraConfig:
     frame: str = "image"
     transform: tuple | None = None
     z: float = 0.0
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """How the robot's tool is described (DESIGN, "Robot frame").
+
+    ``approach`` None is resolved by :func:`omplgrasp.config.parse_config`:
+    ``top_down`` for a gripper without a palm in the plane (``palm_thickness``
+    0), else ``planar``.  ``tool_axes`` names the tool axes along the approach
+    and the closing directions; ``tcp_offset`` (metres) runs from the
+    end-effector link ``ee_link`` to the TCP along the approach;
+    ``directions`` is the frame of the approach and retreat directions
+    (``ee_link`` or ``base``, the camera's frame); ``yaw_limits`` (radians)
+    bound the yaw of the closing axis about the table normal.
+    """
+
+    approach: str | None = None
+    tool_axes: tuple[str, str] = ("z", "y")
+    tcp_offset: float = 0.0
+    ee_link: str = "tool0"
+    directions: str = "ee_link"
+    finger_joints: tuple[str, str] = ("finger_1_joint", "finger_2_joint")
+    yaw_limits: tuple[float, float] = (-math.pi, math.pi)
 
 
 @dataclass(frozen=True)
