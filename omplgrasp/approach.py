@@ -75,8 +75,10 @@ class Approach:
         return (float(q[0]), float(q[1]), float(q[2]), self.pre_grasp[3])
 
     def tail(self, q: Configuration) -> list[tuple[float, float, float, float]]:
-        """The states a path to the grasp ``q`` ends with: the pre-grasp, the
-        approach's end (unless it is the pre-grasp: a ``top_down`` approach) and ``q``.
+        """The states a path to the grasp ``q`` ends with.
+
+        The pre-grasp, the approach's end (unless it is the pre-grasp: a
+        ``top_down`` approach) and ``q``.
 
         Parameters
         ----------

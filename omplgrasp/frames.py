@@ -66,8 +66,10 @@ class Pose(TypedDict):
 
 
 class Translation(TypedDict):
-    """A straight motion of the tool (moveit_msgs/GripperTranslation): the unit
-    ``direction`` in ``frame``, ``desired_distance`` and ``min_distance`` (metres)."""
+    """A straight motion of the tool, as moveit_msgs/GripperTranslation has it.
+
+    The unit ``direction`` in ``frame``, ``desired_distance`` and ``min_distance`` (metres).
+    """
 
     direction: list[float]
     frame: str

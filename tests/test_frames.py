@@ -176,11 +176,16 @@ def test_homography_maps_points_and_directions_through_its_jacobian():
 
 def test_plan_with_a_homography_camera():
     H = _homography()
-    doc = plan(parse_config({**BOX_CONFIG, "camera": {"frame": "table", "transform": H.tolist()}})).to_dict()
+    cfg = parse_config({**BOX_CONFIG, "camera": {"frame": "table", "transform": H.tolist()}})
+    doc = plan(cfg).to_dict()
+    # the polygons are pixels of the camera image; the grid is the table's, rectified (test_rectify.py)
+    rect = build_problem(cfg).scene.rectification
     g = doc["grasps"][0]
-    X, Y, w = H @ (g["q"][0], g["q"][1], 1.0)
+    px, py, s = np.linalg.inv(rect.to_grid) @ (g["q"][0], g["q"][1], 1.0)
+    X, Y, w = H @ (px / s, py / s, 1.0)
     assert g["pose"]["frame"] == "table" and g["pose"]["position"][:2] == pytest.approx([X / w, Y / w])
-    assert g["pre_grasp"] is not None and g["width_m"] > 0
+    assert doc["scene"]["grid_transform"] == [list(r) for r in rect.grid_transform]
+    assert g["pre_grasp"] is not None and g["width_m"] == pytest.approx(0.001 * g["q"][3])
 
 
 def test_homography_whose_horizon_crosses_the_image_is_refused():

@@ -11,7 +11,16 @@ from omplgrasp import export
 from omplgrasp.cli import main
 from omplgrasp.config import parse_config
 from omplgrasp.errors import OutputError
-from omplgrasp.export import BAG_TOPIC, FINGER_JOINTS, GRASP_TYPE, GRIPPER_FRAME, bag_output, write_bag
+from omplgrasp.export import (
+    BAG_TOPIC,
+    FINGER_JOINTS,
+    GRASP_TYPE,
+    POSE_TYPE,
+    POSES_TOPIC,
+    bag_output,
+    moveit_poses,
+    write_bag,
+)
 from omplgrasp.plan import plan
 
 CAMERA = {"frame": "table", "transform": [[0, -0.001, 0.4], [-0.001, 0, 0.1]], "z": 0.2}
@@ -36,35 +45,48 @@ def read_bag(any_reader, path) -> list:
         ]
 
 
-def assert_bag_holds(any_reader, path, doc) -> None:
+def assert_bag_holds(any_reader, path, doc, target_id="target") -> None:
     """The bag at ``path`` holds the grasps of ``doc`` that have a pre-grasp, in rank order."""
     records = [(i, g) for i, g in enumerate(doc["grasps"]) if g["pre_grasp"] is not None]
-    messages = read_bag(any_reader, path)
+    everything = read_bag(any_reader, path)
+    messages = [m for m in everything if m[0] == BAG_TOPIC]
     assert len(messages) == len(records) > 0
     for (topic, msgtype, _, msg), (i, g) in zip(messages, records):
         assert (topic, msgtype) == (BAG_TOPIC, GRASP_TYPE)
         assert msg.id == f"grasp_{i}"
         assert msg.grasp_pose.header.frame_id == g["pose"]["frame"] == "table"
         p, o = msg.grasp_pose.pose.position, msg.grasp_pose.pose.orientation
-        assert [p.x, p.y, p.z] == g["pose"]["position"]
-        assert [o.x, o.y, o.z, o.w] == g["pose"]["orientation"]
-        assert msg.grasp_quality == g["quality"]["robust"]
+        assert [p.x, p.y, p.z] == g["ee_pose"]["position"]
+        assert [o.x, o.y, o.z, o.w] == g["ee_pose"]["orientation"]
+        assert 0 < msg.grasp_quality <= 1
         assert list(msg.grasp_posture.joint_names) == list(FINGER_JOINTS)
         assert msg.grasp_posture.points[0].positions.sum() == pytest.approx(g["width_m"])
         assert msg.pre_grasp_posture.points[0].positions.sum() == pytest.approx(g["pre_grasp"]["width_m"])
         approach = msg.pre_grasp_approach
-        assert approach.direction.header.frame_id == GRIPPER_FRAME
-        assert [approach.direction.vector.x, approach.direction.vector.y] == [1.0, 0.0]
+        assert approach.direction.header.frame_id == "tool0"
+        v = approach.direction.vector
+        assert [v.x, v.y, v.z] == [0.0, 0.0, 1.0]
         assert approach.desired_distance == pytest.approx(g["pre_grasp_approach"]["desired_distance"])
-        assert msg.post_grasp_retreat.direction.vector.x == -1.0
-        assert list(msg.allowed_touch_objects) == ["target"]
+        assert msg.post_grasp_retreat.direction.vector.z == -1.0
+        assert list(msg.allowed_touch_objects) == [target_id]
+    qualities = [m[3].grasp_quality for m in messages]
+    assert all(a > b for a, b in zip(qualities, qualities[1:]))
+    # the PoseStamped of each grasp: grasp, pre-grasp, retreat, in turn
+    poses = [m for m in everything if m[0] == POSES_TOPIC]
+    assert all(m[1] == POSE_TYPE for m in poses)
+    want = [r[k] for r in moveit_poses(doc) for k in ("grasp", "pre_grasp", "retreat")]
+    assert len(poses) == len(want)
+    for (_, _, _, msg), w in zip(poses, want):
+        p = msg.pose.position
+        assert msg.header.frame_id == w["header"]["frame_id"]
+        assert [p.x, p.y, p.z] == [w["pose"]["position"][k] for k in "xyz"]
 
 
 def test_a_bag_round_trips(any_reader, doc, tmp_path):
     out = write_bag(doc, tmp_path / "grasps", timestamp=1_000_000_000)
     assert out == tmp_path / "grasps" and (out / "metadata.yaml").is_file()
     assert_bag_holds(any_reader, out, doc)
-    times = [t for *_, t, _ in read_bag(any_reader, out)]
+    times = [t for topic, _, t, _ in read_bag(any_reader, out) if topic == BAG_TOPIC]
     assert times == list(range(1_000_000_000, 1_000_000_000 + len(times)))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["grasps"]  # no staging folder left
 
@@ -101,10 +123,21 @@ def test_a_failing_block_removes_the_bag(doc, tmp_path):
 
 def test_command_line_writes_the_bag(any_reader, tmp_path):
     cfg = write_box_config(tmp_path, {"camera": CAMERA})
-    proc = run_cli("plan", str(cfg), "--json", "r.json", "--bag", "bags/grasps", "--quiet", cwd=tmp_path)
+    proc = run_cli(
+        "plan",
+        str(cfg),
+        "--json",
+        "r.json",
+        "--bag",
+        "bags/grasps",
+        "--target-id",
+        "box",
+        "--quiet",
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
-    assert_bag_holds(any_reader, tmp_path / "bags" / "grasps", doc)
+    assert_bag_holds(any_reader, tmp_path / "bags" / "grasps", doc, target_id="box")
 
     # a second run refuses the bag before any work and writes nothing
     proc = run_cli("plan", str(cfg), "--json", "r2.json", "--bag", "bags/grasps", "--quiet", cwd=tmp_path)
