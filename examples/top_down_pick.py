@@ -118,7 +118,8 @@ def main() -> dict:
     p = grasp["grasp_pose"]["pose"]["position"]
     print(f"grasp q = ({', '.join(f'{v:.2f}' for v in best.q)}) cells/rad, yaw flipped: {best.yaw_flipped}")
     print(
-        f"TCP {np.round(best.pose['position'], 4).tolist()} m, closing {np.round(want['closing'], 4).tolist()}"
+        f"TCP {np.round(best.pose['position'], 4).tolist()} m, "
+        f"closing {np.round(want['closing'], 4).tolist()}"
     )
     print(f"quaternion (x, y, z, w) {np.round(best.pose['orientation'], 4).tolist()}: tool z points down")
     print(
