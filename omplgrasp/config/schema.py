@@ -504,14 +504,15 @@ CAMERA = Section(
             "transform",
             _transform,
             "pixel `(x, y)` to the frame's `(X, Y)` in metres, `[[a, b, tx], [c, e, ty]]` "
-            "(`r = scene.resolution_m`), or a 3 x 3 homography of the table plane; the determinant must "
-            "not be 0, a negative one (a mirror) is fine",
+            "(`r = scene.resolution_m`), or a 3 x 3 homography of the table plane (the image is then "
+            "rectified onto a metric grid of the table); the determinant must not be 0, a negative one "
+            "(a mirror) is fine",
             default="[[r, 0, 0], [0, r, 0]]",
         ),
         Key(
             "z",
             Number(lo=-1e6, hi=1e6, unit=" m"),
-            "`Z` (metres) of the gripper frame's origin in that frame",
+            "`Z` (metres) of the TCP (the grasp centre) in that frame",
         ),
     ),
     _built(CameraConfig),
