@@ -50,12 +50,13 @@ import numpy as np
 
 from . import __version__, motion
 from .approach import DISTANCES
+from .build import grid_config, robot_frame
 from .collision import GridCollider
 from .config import Config
 from .frames import RobotFrame
 from .ompl.log import quiet_ompl
 from .plan import Grasp, PlanResult, as_config, plan, rank_key
-from .problem import build_gripper, build_problem, build_scene, grid_config, robot_frame
+from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
 
 __all__ = ["PickEntry", "PickResult", "SceneObject", "plan_all", "retreat_end", "scene_objects"]

@@ -114,16 +114,50 @@ class Rectification:
         return cls(to_grid / to_grid[2, 2], (gh, gw), transform, (int(h), int(w)))
 
     def points(self, x, y) -> tuple[np.ndarray, np.ndarray]:
-        """The grid cells ``(gx, gy)`` of the image pixels ``(x, y)`` (arrays of floats)."""
+        """The grid cells of image pixels.
+
+        Parameters
+        ----------
+        x, y : array_like
+            Image coordinates (pixels).
+
+        Returns
+        -------
+        gx, gy : float arrays
+            Grid coordinates (cells), flattened.
+        """
         return _apply(self.to_grid, x, y)
 
     def point(self, x: float, y: float) -> tuple[float, float]:
-        """The grid cell of the image pixel ``(x, y)``."""
+        """The grid cell of one image pixel.
+
+        Parameters
+        ----------
+        x, y : float
+            Image coordinates (pixels).
+
+        Returns
+        -------
+        (gx, gy) : tuple of float
+        """
         gx, gy = self.points(x, y)
         return float(gx[0]), float(gy[0])
 
     def angle(self, x: float, y: float, theta: float) -> float:
-        """The grid's angle of the image direction ``theta`` (radians) at the pixel ``(x, y)``."""
+        """The grid's angle of an image direction at a pixel.
+
+        Parameters
+        ----------
+        x, y : float
+            The pixel (image coordinates).
+        theta : float
+            The direction in the image (radians).
+
+        Returns
+        -------
+        float
+            Its direction on the grid (radians, ``atan2``).
+        """
         M = self.to_grid
         X, Y, w = M @ np.array([x, y, 1.0])
         J = (M[:2, :2] - np.outer([X / w, Y / w], M[2, :2])) / w
@@ -159,7 +193,13 @@ class Rectification:
         return out.astype(bool) if image.dtype == bool else out
 
     def visible(self) -> np.ndarray:
-        """The grid cells whose centres the camera sees (inside the image)."""
+        """The grid cells whose centres the camera sees.
+
+        Returns
+        -------
+        (H, W) bool array
+            True where a cell centre's image lies inside the image.
+        """
         gh, gw = self.shape
         ys, xs = np.mgrid[0:gh, 0:gw]
         px, py = _apply(np.linalg.inv(self.to_grid), xs.ravel(), ys.ravel())

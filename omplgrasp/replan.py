@@ -47,6 +47,7 @@ import cv2
 import numpy as np
 
 from .approach import pre_grasp
+from .build import robot_frame
 from .collision import GridCollider
 from .config import Config, _array_problem, in_user_units
 from .errors import ConfigError
@@ -64,7 +65,7 @@ from .plan import (
     run_problem,
     same_q,
 )
-from .problem import GraspProblem, build_problem, build_scene, problem_on, robot_frame
+from .problem import GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
 
@@ -120,6 +121,13 @@ class Replanner:
 
     def __init__(self, cfg: Config | Mapping | str | os.PathLike | None = None, **keywords: Any) -> None:
         self.cfg = as_config(cfg, **keywords)
+        t = self.cfg.camera.transform
+        if t is not None and len(t) == 3 and tuple(t[2]) != (0.0, 0.0, 1.0):
+            raise ConfigError(
+                "camera.transform: a Replanner takes an affine transform, not a 3 x 3 homography "
+                "(its frames would be rectified onto another grid); warp the frames onto the table "
+                "yourself (omplgrasp.rectify.Rectification) and give the grid's affine transform"
+            )
         self.result: PlanResult | None = None
         self.frames = 0
         self.reused = 0

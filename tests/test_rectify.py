@@ -133,3 +133,24 @@ def test_config_points_are_pixels_of_the_camera_image():
 def test_rectification_refuses_a_grid_past_max_pixels():
     with pytest.raises(Exception, match="camera.transform: the table-plane grid"):
         Rectification.of(H, (200, 240), 1e-6, 1000)
+
+
+def test_plan_all_plans_on_the_rectified_grid():
+    from omplgrasp.pick import plan_all
+
+    image = drawn_image()
+    picks = plan_all(parse_config(config(image)))
+    assert picks.complete and len(picks.picks) == 1
+    best = picks.picks[0].result.grasps[0]
+    X, Y = best.pose["position"][:2]
+    x0, y0, x1, y1 = BAR
+    assert x0 <= X <= x1 and y0 <= Y <= y1
+    assert best.width_m == pytest.approx(best.q[3] * R)  # not warped a second time: still metric
+
+
+def test_a_replanner_refuses_a_homography():
+    from omplgrasp.errors import ConfigError
+    from omplgrasp.replan import Replanner
+
+    with pytest.raises(ConfigError, match="camera.transform: a Replanner takes an affine transform"):
+        Replanner(parse_config(config(drawn_image())))

@@ -278,3 +278,17 @@ def test_the_top_down_example_matches_its_hand_computed_poses():
         np.testing.assert_allclose(
             best.pose["closing"], example.hand_computed(best.q, not best.yaw_flipped)["closing"]
         )
+
+
+def test_auto_start_on_a_grid_of_more_cells_than_its_lattice():
+    """``start: auto`` on 240 x 200 cells (more than START_POSITIONS): the lattice's step is
+    fractional and its last column rounded up past the grid (an IndexError before)."""
+    from omplgrasp.problem import build_problem
+
+    raw = copy.deepcopy(BOX_CONFIG)
+    raw["scene"] = {
+        "polygons": {"shape": [200, 240], "target": [[110, 90], [130, 90], [130, 110], [110, 110]]}
+    }
+    raw["start"] = "auto"
+    problem = build_problem(parse_config(raw))
+    assert problem.collider.is_free(problem.start)

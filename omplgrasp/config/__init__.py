@@ -24,6 +24,7 @@ the one parser of every section; :mod:`~omplgrasp.config.parse` the
 :class:`Config` and :func:`parse_config`, which reads the sections in turn;
 :mod:`~omplgrasp.config.yamlio` the YAML loader with limits;
 :mod:`~omplgrasp.config.types` the sections' dataclasses;
+:mod:`~omplgrasp.config.robot` the ``robot`` section;
 :mod:`~omplgrasp.config.units` lengths in cells and in the config's unit;
 :mod:`~omplgrasp.config.messages` how problems are worded;
 :mod:`~omplgrasp.config.doc` the README's table of keys.  The names below are

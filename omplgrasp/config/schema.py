@@ -34,6 +34,7 @@ from .limits import (
     STOPS,
 )
 from .messages import Problems, _fmt
+from .robot import ROBOT
 from .types import (
     CameraConfig,
     FieldsConfig,
@@ -41,7 +42,6 @@ from .types import (
     OutputConfig,
     PlannerConfig,
     QualityConfig,
-    RobotConfig,
     SceneConfig,
     TranslationConfig,
 )
@@ -548,103 +548,6 @@ APPROACH = _translation(
 )
 RETREAT = _translation("retreat", "the post-grasp retreat record (metres)")
 
-
-# -- robot ---------------------------------------------------------------------------------------
-#: The tool axes ``robot.tool_axes`` names.
-TOOL_AXES = ("x", "y", "z")
-
-
-def _tool_axes(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    if (
-        not isinstance(v, (list, tuple))
-        or len(v) != 2
-        or not all(isinstance(a, str) and a in TOOL_AXES for a in v)
-        or v[0] == v[1]
-    ):
-        p.add(f"{key}: {_fmt(v)} must be two different axes of x, y, z: [approach, closing], like [z, y]")
-        return None
-    return (v[0], v[1])
-
-
-def _link(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    if not isinstance(v, str) or not v.strip() or len(v) > 256:
-        p.add(f"{key}: {_fmt(v)} must be a frame name (a non-empty string)")
-        return None
-    return v
-
-
-def _joints(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    if (
-        not isinstance(v, (list, tuple))
-        or len(v) != 2
-        or not all(isinstance(j, str) and j.strip() and len(j) <= 256 for j in v)
-        or v[0] == v[1]
-    ):
-        p.add(f"{key}: {_fmt(v)} must be the names of the two finger joints, [finger_1, finger_2]")
-        return None
-    return (v[0], v[1])
-
-
-def _yaw_limits(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    """``[lo, hi]`` radians with ``hi - lo >= pi`` (one of theta, theta + pi always lies in it)."""
-    if (
-        not isinstance(v, (list, tuple))
-        or len(v) != 2
-        or not all(_is_number(a) and _finite(a, 4 * math.pi) for a in v)
-    ):
-        p.add(f"{key}: {_fmt(v)} must be [lo, hi], radians within -4 pi .. 4 pi")
-        return None
-    lo, hi = float(v[0]), float(v[1])
-    if hi - lo < math.pi - 1e-9:
-        p.add(
-            f"{key}: {_fmt(v)} must span at least pi ({math.pi:.5f}) radians: one of a grasp's two "
-            "yaws (theta, theta + pi) must lie in it"
-        )
-        return None
-    return (lo, hi)
-
-
-ROBOT = Section(
-    "robot",
-    (
-        Key(
-            "approach",
-            OneOf(("planar", "top_down"), "planar or top_down", strings=True),
-            "`planar` (the tool approaches in the table plane) or `top_down` (from above, along -Z); "
-            "default `top_down` when `gripper.palm_thickness` is 0, else `planar`",
-            default="",
-        ),
-        Key(
-            "tool_axes",
-            _tool_axes,
-            "the tool axes along the approach and the closing directions; the third completes a "
-            "right-handed frame",
-        ),
-        Key(
-            "tcp_offset",
-            Number(nonneg=True, hi=10.0, unit=" m"),
-            "metres from the end-effector link's origin to the TCP, along the approach",
-        ),
-        Key("ee_link", _link, "the end-effector link: frame of the MoveIt directions"),
-        Key(
-            "directions",
-            OneOf(("ee_link", "base"), "ee_link or base", strings=True),
-            "frame of `pre_grasp_approach` and `post_grasp_retreat`: `ee_link`, or `base` (`camera.frame`)",
-        ),
-        Key("finger_joints", _joints, "the joints of the MoveIt postures (half the width each)"),
-        Key(
-            "yaw_limits",
-            _yaw_limits,
-            "radians: the allowed yaw of the closing axis about the table normal; of theta and "
-            "theta + pi the one in it nearest the start's; must span at least pi",
-            default="[-3.14159, 3.14159]",
-        ),
-    ),
-    _built(RobotConfig),
-    help='how the robot\'s tool is described (see "Robot frame" below)',
-    given_order=True,
-    defaults=_defaults(RobotConfig),
-)
 
 #: The sections, by their top-level key.
 SECTIONS: dict[str, Section] = {
