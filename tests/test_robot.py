@@ -292,3 +292,18 @@ def test_auto_start_on_a_grid_of_more_cells_than_its_lattice():
     raw["start"] = "auto"
     problem = build_problem(parse_config(raw))
     assert problem.collider.is_free(problem.start)
+
+
+def test_the_readme_figure_script_draws_the_conventions(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(
+        "examples_robot_frame_figure", root / "examples" / "robot_frame_figure.py"
+    )
+    figure = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figure)
+    out = figure.main(tmp_path / "robot_frame.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (root / "docs" / "images" / "robot_frame.png").is_file()  # the README's copy
