@@ -54,7 +54,7 @@ def config(image, **extra) -> dict:
         },
         "start": "auto",
         "camera": {"frame": "table", "transform": H.tolist(), "z": 0.01},
-        "planner": {"name": "potential_bfs", "time_limit": 5.0, "seed": 1},
+        "planner": {"name": "potential_bfs", "time_limit": 60.0, "seed": 1},  # converges long before
         **extra,
     }
 

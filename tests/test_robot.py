@@ -25,6 +25,8 @@ def box(palm=4, **robot) -> dict:
     raw = copy.deepcopy(BOX_CONFIG)
     raw["gripper"]["palm_thickness"] = palm
     raw["camera"] = CAMERA
+    # the planner converges long before: a loaded machine does not cut a run short and change it
+    raw["planner"] = {**raw["planner"], "time_limit": 60.0}
     if robot:
         raw["robot"] = robot
     return raw
