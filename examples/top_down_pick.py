@@ -63,7 +63,7 @@ def plan() -> omplgrasp.PlanResult:
         robot=ROBOT,
         approach={"desired_distance": APPROACH, "min_distance": 0.01},
         retreat={"desired_distance": 0.08, "min_distance": 0.02},
-        planner={"time_limit": 5.0, "seed": 1},
+        planner={"time_limit": 20.0, "seed": 1},  # it converges in well under a second
     )
 
 

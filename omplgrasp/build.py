@@ -48,6 +48,7 @@ def build_scene(cfg: Config) -> Scene:
         )
         return Scene.from_masks(target, obstacles, **common)
     poly = s.polygons
+    assert poly is not None  # one source is given (the config's check)
     scale = poly["scale"]
     return Scene.from_polygons(
         _scaled(poly["target"], scale, "scene.polygons.target"),
@@ -97,22 +98,26 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
         target = _as_mask(_mask(s.target_mask, "scene.target_mask", s.max_pixels), "scene.target_mask")
         source_shape = target.shape
     else:
+        assert s.polygons is not None  # one source is given (the config's check)
         source_shape = tuple(s.polygons["shape"])
     horizon = RobotFrame("camera", tuple(map(tuple, H))).horizon_problem(source_shape)
     if horizon is not None:
         raise ConfigError(f"camera.transform: {horizon}")
     rect = Rectification.of(H, source_shape, s.resolution_m, s.max_pixels)
     focus = s.focus if s.focus == "centroid" else [rect.point(x, y) for x, y in s.focus]
-    common = dict(
-        focus=focus, exclude_contour=_grid_boxes(rect, s.exclude_contour), resolution_m=s.resolution_m
-    )
+    boxes = _grid_boxes(rect, s.exclude_contour)
     if s.image is not None:
         select = s.target
         if isinstance(select, dict) and "point" in select:
             select = {"point": list(rect.point(*select["point"]))}
         fill = float(np.median(gray))  # background: the segmentation's minority class is the objects
         scene = Scene.from_image(
-            rect.warp(gray, nearest=False, fill=fill), select=select, **s.segmentation, **common
+            rect.warp(gray, nearest=False, fill=fill),
+            select=select,
+            **s.segmentation,
+            focus=focus,
+            exclude_contour=boxes,
+            resolution_m=s.resolution_m,
         )
     elif s.target_mask is not None:
         obstacles = None
@@ -129,10 +134,16 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
         if not warped.any():
             raise SceneError("scene.target_mask: the target covers no cell of the table-plane grid")
         scene = Scene.from_masks(
-            warped, None if obstacles is None else rect.warp(obstacles, nearest=True, fill=0), **common
+            warped,
+            None if obstacles is None else rect.warp(obstacles, nearest=True, fill=0),
+            focus=focus,
+            exclude_contour=boxes,
+            resolution_m=s.resolution_m,
         )
     else:
-        poly, scale = s.polygons, s.polygons["scale"]
+        poly = s.polygons
+        assert poly is not None
+        scale = poly["scale"]
 
         def on_grid(geom, key):
             return shapely.transform(
@@ -145,7 +156,7 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
             o |= rasterize(on_grid(g, f"scene.polygons.obstacles[{i}]"), rect.shape)
         if not t.any():
             raise SceneError("scene.polygons.target: covers no cell centre of the table-plane grid")
-        scene = Scene.from_masks(t, o, **common)
+        scene = Scene.from_masks(t, o, focus=focus, exclude_contour=boxes, resolution_m=s.resolution_m)
     unseen = ~rect.visible() & ~scene.target  # the camera does not see there: not free
     return dataclasses.replace(scene, obstacles=scene.obstacles | unseen, rectification=rect)
 

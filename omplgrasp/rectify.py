@@ -110,7 +110,8 @@ class Rectification:
         offset = R @ (lo + 0.5)  # the frame's (X, Y) of cell (0, 0)'s centre
         T = np.array([[R[0, 0], R[0, 1], offset[0]], [R[1, 0], R[1, 1], offset[1]], [0.0, 0.0, 1.0]])
         to_grid = np.linalg.solve(T, H)
-        transform = tuple(tuple(float(v) + 0.0 for v in row) for row in T[:2])
+        (a, b, tx), (c, e, ty) = (row.tolist() for row in T[:2])
+        transform = ((a + 0.0, b + 0.0, tx + 0.0), (c + 0.0, e + 0.0, ty + 0.0))
         return cls(to_grid / to_grid[2, 2], (gh, gw), transform, (int(h), int(w)))
 
     def points(self, x, y) -> tuple[np.ndarray, np.ndarray]:
