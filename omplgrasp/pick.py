@@ -53,6 +53,7 @@ import numpy as np
 
 from . import __version__, motion
 from .approach import DISTANCES
+from .build import grid_config, robot_frame
 from .collision import GridCollider
 from .config import Config
 from .frames import RobotFrame
@@ -317,13 +318,14 @@ class _Picking:
     def __init__(self, cfg: Config, say: Callable[[str], None]):
         self.cfg, self.say = cfg, say
         scene = build_scene(cfg)
+        cfg = self.cfg = grid_config(cfg, scene)  # a rectified scene's grid: its masks are not warped again
         self.objects = scene_objects(cfg, scene)
         start = cfg.start
         if start is not None and start[0] == "auto":
             start = build_problem(cfg).start  # resolved once, for the first plan
         self.start = self.first_start = start
         self.gripper = build_gripper(cfg)
-        self.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
+        self.frame = robot_frame(cfg, scene)
         self.entries: list[PickEntry] = []
         self.left = list(range(len(self.objects)))
         self.picked = 0
@@ -431,7 +433,8 @@ def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tupl
     desired distance (metres of ``frame``), or less down to its minimum
     distance where that is not free, at the grasp's opening; the straight
     motion there is free.  Else the grasp's pre-grasp (free before the object
-    left, hence after), or else the grasp itself (no pre-grasp records).
+    left, hence after), or else the grasp itself (no pre-grasp records, or a
+    ``top_down`` tool of ``frame``, which retreats straight up).
 
     Parameters
     ----------
@@ -447,7 +450,7 @@ def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tupl
     tuple of 4 floats
         The configuration ``(x, y, theta, d)`` (cells, radians).
     """
-    if grasp.approach is None:
+    if grasp.approach is None or frame.tool.top_down:
         return tuple(float(v) for v in grasp.q)
     x, y, theta, d = (float(v) for v in grasp.q)
     v = np.array([-math.sin(theta), math.cos(theta)])

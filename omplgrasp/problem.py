@@ -18,10 +18,11 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from .approach import Approach, pre_grasp
+from .build import build_gripper, build_scene, grid_start, robot_frame
 from .candidates import enumerate_lattice, lattice_size
 from .collision import Footprint, GridCollider
 from .config import Config, TranslationConfig, in_user_units, shown_length, shown_point, shown_q, shown_size
-from .errors import ConfigError, PlanningError, SceneError
+from .errors import PlanningError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .fields import border_and_focus_fields, border_field, focus_field
 from .frames import RobotFrame
@@ -104,49 +105,6 @@ def graspable_contour(
         for (x0, y0), (x1, y1) in cand.grasp.contacts:
             cv2.line(touched, (round(x0), round(y0)), (round(x1), round(y1)), 1, 1)
     return cv2.dilate(touched, np.ones((5, 5), np.uint8)) > 0
-
-
-def build_scene(cfg: Config) -> Scene:
-    s = cfg.scene
-    common = dict(focus=s.focus, exclude_contour=s.exclude_contour, resolution_m=s.resolution_m)
-    if s.image is not None:
-        return Scene.from_image(s.image, select=s.target, max_pixels=s.max_pixels, **s.segmentation, **common)
-    if s.target_mask is not None:
-        from .scene import read_image
-
-        def mask(v, key):
-            return v if isinstance(v, np.ndarray) else read_image(v, max_pixels=s.max_pixels, key=key)
-
-        target = mask(s.target_mask, "scene.target_mask")
-        obstacles = None if s.obstacle_mask is None else mask(s.obstacle_mask, "scene.obstacle_mask")
-        return Scene.from_masks(target, obstacles, **common)
-    poly = s.polygons
-    scale = poly["scale"]
-    return Scene.from_polygons(
-        _scaled(poly["target"], scale, "scene.polygons.target"),
-        [_scaled(o, scale, f"scene.polygons.obstacles[{i}]") for i, o in enumerate(poly["obstacles"])],
-        shape=tuple(poly["shape"]),
-        **common,
-    )
-
-
-def _scaled(geom, scale: float, key: str):
-    from .scene import as_geometry
-
-    return as_geometry(geom, key, scale)
-
-
-def build_gripper(cfg: Config) -> Gripper:
-    g = cfg.gripper
-    return Gripper(
-        finger_length=g.finger_length,
-        finger_thickness=g.finger_thickness,
-        palm_thickness=g.palm_thickness,
-        min_opening=g.min_opening,
-        max_opening=g.max_opening,
-        face_points=g.face_points,
-        finger_polygon=g.finger_polygon,
-    )
 
 
 #: Distance (OMPL's, about cells) within which a state reaches a pre-grasp of
@@ -380,7 +338,7 @@ class GraspProblem:
             raise PlanningError(
                 f"finish_path: the path ends at {shown_q(path[-1])}, not at a pre-grasp of pregrasp_goal"
             )
-        return np.vstack([path[:-1], [ap.pre_grasp, ap.entry(q), q]])
+        return np.vstack([path[:-1], ap.tail(q)])
 
 
 def build_problem(
@@ -406,9 +364,6 @@ def _build_problem(
     cfg: Config, graspable_contour: bool | None, stop: Callable[[], bool] | None
 ) -> GraspProblem:
     scene = build_scene(cfg)
-    horizon = RobotFrame.of(cfg.camera, scene.resolution_m).horizon_problem(scene.shape)
-    if horizon is not None:
-        raise ConfigError(f"camera.transform: {horizon}")
     gripper = build_gripper(cfg)
     if cfg.start is None:
         raise PlanningError(
@@ -417,7 +372,7 @@ def _build_problem(
     auto = cfg.start[0] == "auto"
     h, w = scene.shape
     if not auto:
-        x, y = cfg.start[0], cfg.start[1]
+        x, y = grid_start(cfg.start, scene)[:2]
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise PlanningError(
                 f"start: x, y = {shown_point(x, y)} lie outside the {w}x{h} grid{shown_size(w, h)}; "
@@ -463,12 +418,13 @@ def problem_on(
     from .planners import pipeline_class
 
     auto = cfg.start is not None and cfg.start[0] == "auto"
+    start = grid_start(cfg.start, scene)
     if graspable_contour is None:
         graspable_contour = pipeline_class(cfg.planner.name).needs_graspable_contour
     problem = GraspProblem(
         scene,
         gripper,
-        start=None if auto else cfg.start,
+        start=None if auto else start,
         connectivity=cfg.fields.connectivity,
         alpha=cfg.fields.alpha,
         beta=cfg.fields.beta,
@@ -478,8 +434,8 @@ def problem_on(
         stop=stop,
     )
     if auto:
-        problem.set_start(find_start(problem, cfg.start[1]))
-    problem.frame = RobotFrame.of(cfg.camera, scene.resolution_m)
+        problem.set_start(find_start(problem, start[1]))
+    problem.frame = robot_frame(cfg, scene)
     problem.approach = cfg.approach
     return problem
 
