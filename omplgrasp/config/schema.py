@@ -384,9 +384,9 @@ PLANNER = Section(
             _stop,
             "when the paper's planner returns: `converged` once the grasp nearest the focus point has not "
             "improved for 4 times the expansions its first grasp took (at least 2000; its `converge` "
-            "parameter), or when `max_grasps` are found; `first` at the first stable grasp "
-            "(`first_grasp_only`); `time_limit` at the time limit or `max_grasps`, as an anytime planner "
-            "(the paper's)",
+            "parameter), or when `max_grasps` are found; `first` at the first stable grasp with a "
+            "verified path (`first_grasp_only`); `time_limit` at the time limit or `max_grasps`, as an "
+            "anytime planner (the paper's)",
         ),
     ),
     _built(PlannerConfig),
