@@ -30,13 +30,14 @@ _NONE_EXCLUDED = np.zeros((1, 1), np.bool_)
 
 
 @numba.njit(cache=True, nogil=True)
-def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals, excluded):
-    """The target cells of one band with centres at ``v_lo < v <= v_hi``:
+def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_range, normals, excluded):
+    """The target cells of one band with centres at ``v_lo < v <= v_hi`` (``v_range``):
     ``(count, v_min, v_max, mean |n . u|, excluded count)``, the mean over the
     cells that have a contour normal (NaN without one, or when ``normals`` is
     the 1 x 1 placeholder), the last the cells set in ``excluded`` (0 when it
     is the 1 x 1 placeholder)."""
     h, w = target.shape
+    v_lo, v_hi = v_range
     pts = np.empty((u0.shape[0], 2))
     raster.place(u0, sg, v, nv, x, y, theta, d, pts)
     r0, r1 = raster.row_span(pts, nv)
@@ -74,7 +75,7 @@ def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_lo, v_hi, normals, exclu
 def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
     """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
     n, vmin, vmax, _, _ = _band_scan(
-        u0, sg, v, nv, x, y, theta, d, target, -np.inf, v_cap, _NO_NORMALS, _NONE_EXCLUDED
+        u0, sg, v, nv, x, y, theta, d, target, (-np.inf, v_cap), _NO_NORMALS, _NONE_EXCLUDED
     )
     return n, vmin, vmax
 
@@ -83,7 +84,7 @@ def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
 def _band_touches(u0, sg, v, nv, x, y, theta, d, target, excluded):
     """Target cells in one band: ``(count, v_min, v_max, excluded count)``."""
     n, vmin, vmax, _, n_excluded = _band_scan(
-        u0, sg, v, nv, x, y, theta, d, target, -np.inf, np.inf, _NO_NORMALS, excluded
+        u0, sg, v, nv, x, y, theta, d, target, (-np.inf, np.inf), _NO_NORMALS, excluded
     )
     return n, vmin, vmax, n_excluded
 
@@ -94,7 +95,7 @@ def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
     surface whose mean normal is within ``atan(friction)`` of the closing axis."""
     if friction <= 0.0:
         return False
-    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_min, np.inf, normals, _NONE_EXCLUDED)[3]
+    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, (v_min, np.inf), normals, _NONE_EXCLUDED)[3]
     return cos >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12  # False for NaN
 
 

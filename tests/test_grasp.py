@@ -334,7 +334,7 @@ def test_no_planner_grasps_an_excluded_side(planner):
     def sides_touched(result) -> set:
         out = set()
         for g in result.grasps:
-            for (x0, y0), (x1, y1) in g.contacts:  # a contact segment reaching rows 47..73
+            for (x0, y0), (_, y1) in g.contacts:  # a contact segment reaching rows 47..73
                 if max(y0, y1) > 46.5 and min(y0, y1) < 73.5:
                     out.add("left" if x0 < 60 else "right")
         return out
