@@ -19,7 +19,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..ompl.space import motion_distances, wrap_angle
+from ..angles import turn, wrap
+from ..ompl.space import motion_distances
 
 __all__ = ["rrt_connect"]
 
@@ -59,9 +60,9 @@ def _toward(a: np.ndarray, b: np.ndarray, step: float, yaw_weight: float) -> tup
     if dist <= step:
         return b, True
     dq = b - a
-    dq[2] = wrap_angle(dq[2])
+    dq[2] = turn(a[2], b[2])  # the arc OMPL's interpolation and the motion checks sweep
     q = a + dq * (step / dist)
-    q[2] = wrap_angle(q[2])
+    q[2] = wrap(q[2])
     return q, False
 
 
