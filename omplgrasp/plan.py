@@ -227,6 +227,11 @@ def run_problem(
         "orientations_searched",
         "pairs",
         "converged",
+        "navigation_s",
+        "navigation",
+        "nav_best",
+        "nav_reached",
+        "nav_joined",
     ):
         if key in st:
             res.stats[key] = st[key]

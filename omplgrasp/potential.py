@@ -37,6 +37,13 @@ class ControlField(NamedTuple):
     penalty: float
     #: the inner-face points come first, then the two fingertips
     n_face: int
+    #: the navigation guide (:mod:`omplgrasp.navigation`), off when ``nav_scale`` is 0:
+    #: the value of each (theta, y, x) cell and its goal id (-1: not a goal)
+    nav: np.ndarray
+    nav_goal: np.ndarray
+    #: cell width (cells) of the guide; ``Vg`` is ``nav_scale * value + ...``
+    nav_cell: float
+    nav_scale: float
 
 
 @numba.njit(cache=True, nogil=True)
@@ -65,7 +72,27 @@ def _potential(cf, x, y, theta, d):
             total += cf.alpha * b + cf.beta * f
             if i < cf.n_face and b < near:
                 near = b
+    if cf.nav_scale > 0.0:
+        total += cf.nav_scale * cf.nav[_nav_cell(cf, x, y, theta)]
     return total, near
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _nav_cell(cf, x, y, theta):
+    """``(k, j, i)`` of the guide's cell nearest ``(x, y, theta)``, clipped to the grid."""
+    kk, hh, ww = cf.nav.shape
+    k = int(math.floor(theta * kk / (2.0 * math.pi) + 0.5)) % kk
+    j = min(hh - 1, max(0, int(math.floor(y / cf.nav_cell + 0.5))))
+    i = min(ww - 1, max(0, int(math.floor(x / cf.nav_cell + 0.5))))
+    return k, j, i
+
+
+@numba.njit(cache=True, nogil=True)
+def nav_goal_at(cf, q):
+    """The goal id of the guide's cell holding ``q`` (-1: none, or no guide)."""
+    if cf.nav_scale <= 0.0:
+        return -1
+    return cf.nav_goal[_nav_cell(cf, q[0], q[1], q[2])]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -123,7 +150,49 @@ class Potential:
             self.beta,
             self.penalty,
             self.n_face,
+            np.zeros((1, 1, 1)),
+            np.full((1, 1, 1), -1, np.int32),
+            1.0,
+            0.0,
         )
+        #: the navigation guide, if any (:meth:`guided`)
+        self.navigation = None
+
+    def guided(self, navigation) -> Potential:
+        """This potential led by a navigation function: ``Vg = scale * value + Vg``.
+
+        ``scale`` exceeds every ``Vg`` (each control point off the grid), so the
+        navigation value orders configurations and ``Vg`` only breaks its ties
+        (within one cell of the guide).
+
+        Parameters
+        ----------
+        navigation : omplgrasp.navigation.Navigation
+            Its ``value`` and ``goal`` arrays and cell width are read.
+
+        Returns
+        -------
+        Potential
+            A new potential on the same fields.
+        """
+        out = Potential(self.gripper, self.border, self.focus, alpha=self.alpha, beta=self.beta)
+        out.navigation = navigation
+        scale = (len(self.kernel.u0) + 1) * self.penalty
+        out.kernel = self.kernel._replace(
+            nav=np.ascontiguousarray(navigation.value, np.float64),
+            nav_goal=np.ascontiguousarray(navigation.goal, np.int32),
+            nav_cell=float(navigation.space.cell),
+            nav_scale=float(scale),
+        )
+        return out
+
+    @property
+    def key_range(self) -> float:
+        """An upper bound of ``Vg`` (the search keeps its restarts apart by more)."""
+        top = (len(self.kernel.u0) + 1) * self.penalty
+        if self.kernel.nav_scale > 0:
+            top += self.kernel.nav_scale * float(self.kernel.nav.max())
+        return top
 
     def value(self, q: Configuration) -> float:
         """``Vg(q)``: the sum of ``alpha * Vb + beta * Vf`` over the control points.

@@ -22,7 +22,7 @@ from ..contact import _NOV as _GRASP_NO_OVERLAP
 from ..contact import _close as _grasp_close
 from ..contact import _evaluate as _grasp_eval
 from ..motion import motion_free, wrap
-from ..potential import _potential
+from ..potential import _potential, nav_goal_at
 
 
 class SearchParams(NamedTuple):
@@ -146,7 +146,7 @@ def wrap_all(a):
 
 # -- the best-first loop -------------------------------------------------------------
 # Events that hand control back to Python.
-EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL = range(4)
+EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL, EV_GOAL = range(5)
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -303,7 +303,9 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
     """Best-first expansion until an event; returns ``(event, node, best)``.
 
     ``visited`` and ``closed`` are the lattice keys (typed dicts) of the
-    configurations reached and of the grasps closed.
+    configurations reached and of the grasps closed.  With a navigation guide
+    (``cf.nav_scale > 0``) the first frontier node in a goal cell is returned
+    as ``EV_GOAL`` (still on the frontier) for the caller to join that cell's grasps.
 
     Pops the cheapest frontier node; if its inner faces are within the close
     distance of the border, closes the fingers there (recentering): a stable
@@ -325,6 +327,12 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             return EV_EMPTY, -1, best
         if counters[C_NODES] + 9 >= st.q.shape[0] or counters[C_HEAP] + 9 >= hk.shape[0]:
             return EV_FULL, -1, best
+        # a goal cell of the navigation guide, first reached: the caller joins its
+        # grasps (the node stays on the frontier); its key in ``closed`` is -(id + 1)
+        goal = nav_goal_at(cf, st.q[hn[0]])
+        if goal >= 0 and -(goal + 1) not in closed:
+            closed[-(goal + 1)] = True
+            return EV_GOAL, hn[0], best
         node, counters[C_HEAP] = _heap_pop(hk, hn, counters[C_HEAP])
         if st.near[node] <= par.close_distance:
             g = _try_grasp(st, closed, node, q0, par, test, cf, closedq, info)

@@ -245,7 +245,43 @@ TABLE: dict[str, Param] = {
         "expansions without a grasp after which the best-grasp phase joins the lattice's grasps "
         "to the tree (and again after twice as many more, and so on); default 20000",
     ),
+    "potential": Param(
+        str,
+        "paper",
+        None,
+        None,
+        "what orders the search: `paper` (the control points' `Vg`) or `navigation` (a "
+        "configuration-space navigation function to the pre-grasps of the whole-target "
+        "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches); "
+        "default paper",
+    ),
+    "nav_orientations": Param(
+        int,
+        72,
+        4,
+        1440,
+        "orientations of the navigation function's bitmap; default 72",
+    ),
+    "nav_cell": Param(
+        int,
+        1,
+        1,
+        64,
+        "cell width (cells) of the navigation function's bitmap; default 1",
+    ),
+    "nav_whole_cells": Param(
+        bool,
+        False,
+        None,
+        None,
+        "a bitmap cell is free only when every pose in it is (the footprint grown by the "
+        "cell's half-diagonal and angular sweep; narrow passages close); false: when its "
+        "centre pose is; default false",
+    ),
 }
+
+#: The values of each string parameter.
+CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation")}
 
 #: Parameter name -> (type, help).
 PARAMETERS: dict[str, tuple[type, str]] = {k: (p.type, p.help) for k, p in TABLE.items()}
@@ -274,9 +310,14 @@ def parameters_table() -> str:
 
     rows = ["| parameter | type | default | range | meaning |", "|---|---|---|---|---|"]
     for name, p in TABLE.items():
-        default = (
-            "derived" if p.default is None else str(p.default).lower() if p.type is bool else f"{p.default:g}"
-        )
+        if p.default is None:
+            default = "derived"
+        elif p.type is bool:
+            default = str(p.default).lower()
+        elif p.type is str:
+            default = str(p.default)
+        else:
+            default = f"{p.default:g}"
         open_low = p.type is float and p.low == 0 and name not in ZERO_MEANS  # 0 is refused
         span = "" if p.low is None else f"{'(' if open_low else '['}{num(p.low)}, {num(p.high)}]"
         rows.append(f"| `{name}` | {p.type.__name__} | {default} | {span} | {p.help} |")
@@ -337,6 +378,10 @@ class PotentialBestFirst(GraspPlanner):
 
         kind = PARAMETERS[name][0]
         shown = _fmt(value)
+        if kind is str:
+            if value not in CHOICES[name]:
+                raise PlanningError(f"planner.params.{name}: {shown} must be one of {', '.join(CHOICES[name])}")
+            return value
         if kind is bool:
             ok = isinstance(value, bool)
         elif kind is int:
@@ -427,6 +472,7 @@ class PotentialBestFirst(GraspPlanner):
         self._tree = _Tree()
         self._grasps: list[FoundGrasp] = []
         self._reason: str | None = None
+        self._nav_note = ""  # the navigation function joined no goal to the start
         self._stats = {
             "expansions": 0,
             "evaluations": 0,
@@ -508,7 +554,12 @@ class PotentialBestFirst(GraspPlanner):
         return params
 
     def failure_reason(self, exhausted: bool) -> str:
-        """Why the last solve found no grasp: the time limit, or the lattice it exhausted."""
+        """Why the last solve found no grasp: the time limit, or the lattice it exhausted
+        (and, guided, what the navigation function covered when it joined no goal)."""
+        text = self._failure_reason(exhausted)
+        return f"{text}; {self._nav_note}" if self._nav_note else text
+
+    def _failure_reason(self, exhausted: bool) -> str:
         st, par = self.stats(), self.params()
         if exhausted and self.reason():
             return self.reason()

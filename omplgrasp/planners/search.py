@@ -108,6 +108,14 @@ class _Search(BestGraspPhase):
         # epochs of best-first (restarts) are kept apart in one heap by this key offset
         self.span = 4.0 * (len(g.control_template[0]) + 1) * self.pot.penalty
         self.init_best_grasps()
+        #: the navigation function (``potential: navigation``), once built, and the rank
+        #: score of the best goal it joins to the start (None: none, or no guide)
+        self.nav = None
+        self.nav_best: float | None = None
+        self.nav_note = ""
+        area = float(self.checker.scene.target.sum())
+        #: grasps this near the best reachable one (focus distance, cells) end the search
+        self.nav_tol = max(3.0, 0.1 * math.sqrt(area / math.pi))
         self.visited = keyset()
         self.closed = keyset()
         self.params = self.search_params()
@@ -278,7 +286,8 @@ class _Search(BestGraspPhase):
         if self.stats["first_grasp_s"] is None:
             self.stats["first_grasp_s"] = elapsed
         self.stats["stable_contacts"] += 1
-        potential = float(self.tree.vg[gnode])
+        # the guided key holds the navigation value: a grasp reports the paper's Vg
+        potential = float(self.tree.vg[gnode]) if self.nav_best is None else self.p._potential.value(q)
         check = info if isinstance(info, GraspCheck) else None
 
         def checked() -> GraspCheck:
@@ -325,6 +334,8 @@ class _Search(BestGraspPhase):
         self.hk = np.empty(4096)
         self.hn = np.empty(4096, np.int64)
         counters[lattice.C_HEAP] = 0
+        if par["potential"] == "navigation" and not self.guide(ptc):
+            return False  # told to stop while the navigation function was built
         self.root = self.add(self.q0, -1)
         self.best = self.restart_from(self.root)
         self.info = np.full(5, np.nan)
@@ -335,9 +346,13 @@ class _Search(BestGraspPhase):
         self.first_at = self.best_seen = self.improved_at = None
         try:
             while not ptc():
-                if len(self.p._grasps) >= par["max_grasps"] or self.converged():
+                if len(self.p._grasps) >= par["max_grasps"] or self.converged() or self.nav_done():
                     return False
                 event, node = self.best_first()
+                if event == lattice.EV_GOAL:
+                    if self.on_goal(node, ptc):
+                        return False
+                    continue
                 stalled = counters[lattice.C_EXP] - self.since >= self.join_after
                 if stalled and not self.p._grasps and par["best_grasp"]:
                     outcome = self.rescue(ptc)
@@ -444,23 +459,109 @@ class _Search(BestGraspPhase):
         self.best = self.restart_from(self.root)
         return True
 
-    def on_grasp(self, node: int, ptc) -> bool:
+    def on_grasp(self, node: int, ptc, info: GraspCheck | None = None) -> bool:
         """A stable grasp at ``node``: keep it, search around it (and, after the
         first, for the best grasp), then retract and search on.  True when the
-        run ends (first grasp only, told to stop, or ``max_grasps``)."""
+        run ends (first grasp only, told to stop, ``max_grasps``, or the best
+        grasp the navigation function reaches).  ``info``: the grasp's test, if
+        not the compiled loop's contact row."""
         par = self.par
         first = not self.p._grasps
-        self.record_grasp(node, self.info)
-        if par["first_grasp_only"]:
+        self.record_grasp(node, self.info if info is None else info)
+        if par["first_grasp_only"] or self.nav_done():
             return True
         if self.local_search(node, ptc):
             return True  # told to stop: not asked again
-        if first and par["best_grasp"]:
+        if self.nav_done():
+            return True
+        if first and par["best_grasp"] and self.nav_best is None:
+            # (guided, the search's own descent leads to the best reachable grasp)
             self.best_grasps(ptc)
         self.since = self.tree.counters[lattice.C_EXP]
         if ptc() or len(self.p._grasps) >= par["max_grasps"]:
             return True
         self.best = self.restart_from(self.retract(node))
+        return False
+
+    # -- the navigation guide -------------------------------------------------------
+    def guide(self, ptc) -> bool:
+        """Build the navigation function to the enumeration's pre-grasps and, when
+        it joins a goal to the start, lead the search by it.  False when ``ptc``
+        cut the enumeration short."""
+        import time as _time
+
+        from ..navigation import build_navigation
+
+        t0 = _time.perf_counter()
+        cands = self.enumeration(ptc)
+        if self._enum is None:
+            return False
+        scene = self.checker.scene
+        par = self.par
+        nav = build_navigation(
+            scene.target | scene.obstacles,
+            self.p._gripper,
+            cands,
+            self.p._fargs(),
+            orientations=int(par["nav_orientations"]),
+            cell=int(par["nav_cell"]),
+            whole_cells=bool(par["nav_whole_cells"]),
+            enumeration=self._enum_text,
+        )
+        self.nav = nav
+        self.nav_best = nav.best_reachable(self.q0)
+        self.stats["navigation_s"] = _time.perf_counter() - t0
+        self.stats["navigation"] = nav.covered
+        self.stats["nav_best"] = self.nav_best
+        if self.nav_best is None:
+            # the bitmap is conservative: no goal joined is no proof; the paper's potential leads
+            self.nav_note = (
+                f"the navigation function joins no goal to the start ({nav.covered}); "
+                "the search went on led by the paper's potential"
+            )
+            self.p._nav_note = self.nav_note
+            return True
+        self.pot = self.pot.guided(nav)
+        self.span = 4.0 * self.pot.key_range
+        self.params = self.params._replace(epoch_span=float(self.span))
+        return True
+
+    def nav_done(self) -> bool:
+        """Guided, and stopping by ``converge`` or at the first grasp: whether the best
+        grasp is within :attr:`nav_tol` of the best one the navigation function reaches."""
+        par = self.par
+        if self.nav_best is None or not self.p._grasps:
+            return False
+        if par["converge"] <= 0 and not par["first_grasp_only"]:
+            return False  # planner.stop: time_limit
+        done = min(g.focus_distance for g in self.p._grasps) <= self.nav_best + self.nav_tol
+        if done:
+            self.stats["nav_reached"] = True
+        return done
+
+    def on_goal(self, node: int, ptc) -> bool:
+        """The search reached a goal cell of the navigation function at ``node``:
+        join the first of that cell's grasps whose pre-grasp and grasp are reached
+        by free motions (checked exactly) and go on as from a grasp of the search.
+        True when the run ends."""
+        from ..potential import nav_goal_at
+
+        q = self.tree.q[node].copy()
+        goal = int(nav_goal_at(self.pot.kernel, q))
+        if goal < 0:
+            return False
+        nav = self.nav
+        for c in nav.goal_candidates[goal]:
+            if c in self._joined:
+                continue
+            cand = nav.candidates[c]
+            pre, grasp = np.asarray(cand.pregrasp, float), np.asarray(cand.q, float)
+            if not (self.p.motion_free(q, pre) and self.p.motion_free(pre, grasp)):
+                continue
+            self._joined.add(c)
+            self.stats["nav_joined"] = self.stats.get("nav_joined", 0) + 1
+            gnode = self.add(grasp, self.add(pre, node))
+            return self.on_grasp(gnode, ptc, cand.grasp)
         return False
 
     def search_params(self) -> lattice.SearchParams:

@@ -1,0 +1,411 @@
+"""A numerical navigation function in the gripper's configuration space (NF1).
+
+Barraquand and Latombe's NF1 (Latombe, *Robot Motion Planning*, 1991, ch. 7):
+on a bitmap of the free cells of a discretised configuration space, the value
+of a cell is the length (in cells) of the shortest chain of free neighbouring
+cells from it to a goal cell; cells with no such chain have none.  Descending
+it from any cell of a goal's component reaches a goal: it has no local
+minimum other than the goals.
+
+Here the space is ``(x, y, theta)`` at one opening ``d`` (the transit opening,
+``max_opening``): ``K`` orientations ``theta_k = 2 pi k / K`` and square cells
+``cell`` image cells wide centred on ``(i * cell, j * cell)``, 6-connected,
+``theta`` wrapping.  A cell is *free* when every pose in it (its square times
+its angular interval) is collision-free: the footprint's convex parts at the
+cell's centre, grown by the cell's half-diagonal plus the angular sweep
+(``cell / sqrt 2 + R * pi / K``, ``R`` the footprint's radius), hold no
+occupied or off-grid cell centre (one dilation of the occupancy grid by
+the grown footprint per orientation, :func:`cv2.dilate`).  Two neighbouring
+free cells are then joined by a free straight motion between any of their
+poses, so a chain of free cells is a free path; a blocked cell proves nothing
+(the bitmap is conservative).
+
+The goals are cells from which a pre-grasp of a stable grasp is reached by
+one free straight motion (checked exactly), each seeded with the rank of its
+grasp: the value is ``rank level * span + NF1 distance`` (``span`` the largest
+distance plus one), so the descent from the start leads to the best grasp of
+the start's component, and that component says which grasp is the best one
+reachable on this bitmap.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import cv2
+import numba
+import numpy as np
+
+from . import motion
+from .gripper import Gripper
+
+__all__ = ["CSpace", "Navigation", "free_cells", "wavefront", "build_navigation"]
+
+#: Added to the growth of the footprint (cells): keeps rounding off the boundary.
+MARGIN_EPS = 1e-6
+
+
+@dataclass(frozen=True)
+class CSpace:
+    """The free-cell bitmap of ``(x, y, theta)`` at one opening.
+
+    Attributes
+    ----------
+    free : (K, H', W') bool array
+        ``free[k, j, i]``: every pose within the cell centred on
+        ``(i * cell, j * cell, 2 pi k / K)`` is collision-free at ``opening``.
+    cell : int
+        Width of a cell (image cells).
+    opening : float
+        The opening ``d`` of the bitmap (cells).
+    margin : float
+        The growth of the footprint that makes a cell free as a whole (cells).
+    """
+
+    free: np.ndarray
+    cell: int
+    opening: float
+    margin: float
+
+    @property
+    def orientations(self) -> int:
+        return int(self.free.shape[0])
+
+    def index(self, q: Sequence[float]) -> tuple[int, int, int]:
+        """``(k, j, i)`` of the cell holding ``q``'s ``(x, y, theta)`` (may lie off the bitmap)."""
+        k = int(math.floor(q[2] * self.orientations / (2 * math.pi) + 0.5)) % self.orientations
+        return k, int(math.floor(q[1] / self.cell + 0.5)), int(math.floor(q[0] / self.cell + 0.5))
+
+    def centre(self, k: int, j: int, i: int) -> np.ndarray:
+        """The pose ``(x, y, theta, opening)`` at the centre of cell ``(k, j, i)``."""
+        theta = math.remainder(2 * math.pi * k / self.orientations, 2 * math.pi)
+        return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
+
+
+def _grown_kernel(gripper: Gripper, theta: float, opening: float, grow: float, half: int) -> np.ndarray:
+    """The (2 half + 1)^2 mask of integer offsets within ``grow`` of the footprint's
+    parts at ``(0, 0, theta, opening)`` (each part's edges pushed out by ``grow``: a
+    superset of the rounded growth)."""
+    t = gripper.templates
+    a = np.arange(-half, half + 1, dtype=float)
+    px, py = np.meshgrid(a, a)
+    mask = np.zeros(px.shape, bool)
+    for pts in t.place((0.0, 0.0, theta, opening)):
+        edges = np.roll(pts, -1, axis=0) - pts
+        length = np.hypot(edges[:, 0], edges[:, 1])
+        keep = length > 1e-12
+        p0, edges, length = pts[keep], edges[keep], length[keep]
+        normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / length[:, None]
+        if np.sum((pts.mean(axis=0) - p0) * normals) > 0:  # make them point outwards
+            normals = -normals
+        inside = np.ones(px.shape, bool)
+        for (x0, y0), (nx, ny) in zip(p0, normals):
+            inside &= (px - x0) * nx + (py - y0) * ny <= grow
+        mask |= inside
+    return mask
+
+
+def free_cells(
+    occupied: np.ndarray,
+    gripper: Gripper,
+    *,
+    orientations: int,
+    cell: int = 1,
+    opening: float | None = None,
+    whole_cells: bool = True,
+) -> CSpace:
+    """The conservative free-cell bitmap of ``(x, y, theta)`` at one opening.
+
+    Parameters
+    ----------
+    occupied : (H, W) bool array
+        Target and obstacle cells.
+    gripper : Gripper
+        Its footprint (fingers and palm).
+    orientations : int
+        ``K``: orientations ``2 pi k / K`` (radians).
+    cell : int
+        Width of a bitmap cell (image cells).
+    opening : float, optional
+        The opening ``d`` (cells); default ``gripper.max_opening``.
+    whole_cells : bool
+        True: a cell is free when every pose in it is (the footprint grown by
+        the cell's half-diagonal and the angular sweep); False: when the pose at
+        its centre is (no growth: narrow passages stay open, but two free
+        neighbours need not be joined by a free motion).
+
+    Returns
+    -------
+    CSpace
+        ``free[k, j, i]`` only where no pose of the cell (or, without
+        ``whole_cells``, its centre pose) collides or leaves the grid.
+    """
+    occupied = np.asarray(occupied, bool)
+    d = float(gripper.max_opening if opening is None else opening)
+    k = int(orientations)
+    cell = int(cell)
+    radius = float(gripper.radius)
+    grow = MARGIN_EPS
+    if whole_cells:
+        grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
+    half = int(math.ceil(radius + grow)) + 1
+    h, w = occupied.shape
+    # off the grid counts as occupied
+    padded = cv2.copyMakeBorder(occupied.astype(np.uint8), half, half, half, half, cv2.BORDER_CONSTANT, value=1)
+    rows = np.arange(0, h, cell)
+    cols = np.arange(0, w, cell)
+    free = np.zeros((k, len(rows), len(cols)), bool)
+    for kk in range(k):
+        theta = math.remainder(2 * math.pi * kk / k, 2 * math.pi)
+        kernel = _grown_kernel(gripper, theta, d, grow, half).astype(np.uint8)
+        # dilate(src)(x, y) = max over the kernel's offsets (a, b) of src(x + a, y + b)
+        hits = cv2.dilate(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=1)
+        free[kk] = hits[half : half + h : cell, half : half + w : cell] == 0
+    return CSpace(free, cell, d, grow)
+
+
+@numba.njit(cache=True, nogil=True)
+def _wavefront(free, goals, levels):
+    kk, hh, ww = free.shape
+    plane = hh * ww
+    n = kk * plane
+    flat = free.ravel()
+    dist = np.full(n, -1, np.int32)
+    level = np.full(n, -1, np.int32)
+    queue = np.empty(n, np.int64)
+    g = 0
+    tail = 0
+    while g < goals.shape[0]:
+        lv = levels[g]
+        head = tail
+        while g < goals.shape[0] and levels[g] == lv:
+            c = goals[g]
+            g += 1
+            if flat[c] and dist[c] < 0:
+                dist[c] = 0
+                level[c] = lv
+                queue[tail] = c
+                tail += 1
+        while head < tail:
+            c = queue[head]
+            head += 1
+            k = c // plane
+            r = c - k * plane
+            j = r // ww
+            i = r - j * ww
+            nd = dist[c] + 1
+            for m in range(6):
+                k2, j2, i2 = k, j, i
+                if m == 0:
+                    i2 = i - 1
+                elif m == 1:
+                    i2 = i + 1
+                elif m == 2:
+                    j2 = j - 1
+                elif m == 3:
+                    j2 = j + 1
+                elif m == 4:
+                    k2 = (k + 1) % kk
+                else:
+                    k2 = (k - 1 + kk) % kk
+                if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
+                    continue
+                c2 = k2 * plane + j2 * ww + i2
+                if flat[c2] and dist[c2] < 0:
+                    dist[c2] = nd
+                    level[c2] = lv
+                    queue[tail] = c2
+                    tail += 1
+    return dist.reshape(free.shape), level.reshape(free.shape)
+
+
+def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """NF1 from goal cells of rank levels: the lowest level first, each level's wave
+    over the cells no better level reached.
+
+    Parameters
+    ----------
+    free : (K, H, W) bool array
+        The free cells; 6-connected, the first axis (theta) wrapping.
+    goals : (G,) int array
+        Flat indices of the goal cells (blocked ones are ignored).
+    levels : (G,) int array
+        The rank level of each goal (lower is better).
+
+    Returns
+    -------
+    dist : (K, H, W) int32 array
+        Cells from the nearest goal of the cell's level (-1: no goal reached it).
+    level : (K, H, W) int32 array
+        The best level of a goal joined to the cell (-1: none).
+    """
+    goals = np.asarray(goals, np.int64)
+    levels = np.asarray(levels, np.int64)
+    order = np.argsort(levels, kind="stable")
+    return _wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order])
+
+
+@dataclass(eq=False)
+class Navigation:
+    """The navigation function of one problem, and what it covered.
+
+    Attributes
+    ----------
+    space : CSpace
+        The free-cell bitmap.
+    dist, level : (K, H', W') int32 arrays
+        :func:`wavefront` of the goal cells.
+    value : (K, H', W') float64 array
+        ``level * span + dist``; unreached cells ``(levels + 1) * span``.
+    goal : (K, H', W') int32 array
+        The goal id of a goal cell (an index into ``goal_candidates``), else -1.
+    goal_candidates : list of list of int
+        The candidates (indices into ``candidates``) each goal cell reaches, best first.
+    candidates : list
+        The enumeration's stable grasps (:class:`omplgrasp.candidates.Candidate`), ranked.
+    scores : (L,) float array
+        The rank score (focus distance, cells) of each level.
+    covered : str
+        What the enumeration and the bitmap covered, in words.
+    """
+
+    space: CSpace
+    dist: np.ndarray
+    level: np.ndarray
+    value: np.ndarray
+    goal: np.ndarray
+    goal_candidates: list[list[int]]
+    candidates: list
+    scores: np.ndarray
+    covered: str
+    seconds: dict = field(default_factory=dict)
+
+    def start_level(self, q: Sequence[float]) -> int:
+        """The best level reachable from ``q``: of its cell, or of the free cells
+        around it (the start may lie in a blocked cell of the conservative bitmap); -1: none."""
+        k, j, i = self.space.index(q)
+        kk, hh, ww = self.level.shape
+        best = -1
+        for ring in range(0, 3):
+            for dk in range(-ring, ring + 1):
+                for dj in range(-ring, ring + 1):
+                    for di in range(-ring, ring + 1):
+                        j2, i2 = j + dj, i + di
+                        if 0 <= j2 < hh and 0 <= i2 < ww:
+                            lv = int(self.level[(k + dk) % kk, j2, i2])
+                            if lv >= 0 and (best < 0 or lv < best):
+                                best = lv
+            if best >= 0:
+                return best
+        return best
+
+    def best_reachable(self, q: Sequence[float]) -> float | None:
+        """The rank score (focus distance, cells) of the best grasp reachable from
+        ``q`` on this bitmap, or None when no goal is joined to it."""
+        lv = self.start_level(q)
+        return None if lv < 0 else float(self.scores[lv])
+
+
+def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> list[tuple[int, int]]:
+    """``(flat cell, candidate)`` pairs: free cells within ``reach`` cells of a
+    pre-grasp whose centre pose reaches it by one free straight motion."""
+    kk, hh, ww = space.free.shape
+    pairs, starts, ends = [], [], []
+    for c, pre in enumerate(pregrasps):
+        k0, j0, i0 = space.index(pre)
+        for dk in range(-reach, reach + 1):
+            k = (k0 + dk) % kk
+            for dj in range(-reach, reach + 1):
+                for di in range(-reach, reach + 1):
+                    j, i = j0 + dj, i0 + di
+                    if 0 <= j < hh and 0 <= i < ww and space.free[k, j, i]:
+                        pairs.append(((k * hh + j) * ww + i, c))
+                        starts.append(space.centre(k, j, i))
+                        ends.append(pre)
+    if not pairs:
+        return []
+    ok = motion.motions_free(*fargs, np.array(starts), np.ascontiguousarray(ends, float))
+    return [p for p, good in zip(pairs, ok) if good]
+
+
+def build_navigation(
+    occupied: np.ndarray,
+    gripper: Gripper,
+    candidates: list,
+    fargs,
+    *,
+    orientations: int,
+    cell: int,
+    whole_cells: bool = True,
+    enumeration: str = "",
+) -> Navigation:
+    """The navigation function to the pre-grasps of ``candidates``.
+
+    Parameters
+    ----------
+    occupied : (H, W) bool array
+        Target and obstacle cells.
+    gripper : Gripper
+        The footprint.
+    candidates : list of Candidate
+        Stable grasps and their pre-grasps, ranked best first (their focus
+        distances are the rank scores).
+    fargs : tuple
+        The exact motion test's arguments (footprint templates and grid, as
+        :meth:`PotentialBestFirst._fargs` gives).
+    orientations, cell : int
+        The bitmap's ``K`` and cell width (image cells).
+    whole_cells : bool
+        As for :func:`free_cells`.
+    enumeration : str
+        What the enumeration covered, for :attr:`Navigation.covered`.
+
+    Returns
+    -------
+    Navigation
+    """
+    import time
+
+    t0 = time.perf_counter()
+    space = free_cells(occupied, gripper, orientations=orientations, cell=cell, whole_cells=whole_cells)
+    t1 = time.perf_counter()
+    scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
+    pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
+    pairs = _goal_cells(space, fargs, pre, reach=1)
+    goal = np.full(space.free.shape, -1, np.int32)
+    goal_candidates: list[list[int]] = []
+    flat_goal = goal.ravel()
+    for flat, c in pairs:
+        if flat_goal[flat] < 0:
+            flat_goal[flat] = len(goal_candidates)
+            goal_candidates.append([])
+        goal_candidates[flat_goal[flat]].append(c)
+    for lst in goal_candidates:
+        lst.sort()  # candidates are ranked: the lowest index is the best
+    cells = np.array([flat for flat, _ in pairs], np.int64)
+    lv = np.searchsorted(scores, [candidates[c].focus_distance for _, c in pairs]).astype(np.int64)
+    t2 = time.perf_counter()
+    dist, level = wavefront(space.free, cells, lv)
+    span = float(max(1, int(dist.max()) + 1))
+    value = np.where(level >= 0, level * span + dist, (len(scores) + 1) * span)
+    t3 = time.perf_counter()
+    covered = (
+        f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
+        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free, "
+        f"{len(goal_candidates)} goal cells of {len(candidates)} stable grasps"
+        + (f" ({enumeration})" if enumeration else "")
+    )
+    return Navigation(
+        space,
+        dist,
+        level,
+        np.ascontiguousarray(value, np.float64),
+        goal,
+        goal_candidates,
+        list(candidates),
+        scores,
+        covered,
+        {"free_cells": t1 - t0, "goals": t2 - t1, "wavefront": t3 - t2},
+    )
