@@ -153,7 +153,9 @@ def free_cells(
     half = int(math.ceil(radius + grow)) + 1
     h, w = occupied.shape
     # off the grid counts as occupied
-    padded = cv2.copyMakeBorder(occupied.astype(np.uint8), half, half, half, half, cv2.BORDER_CONSTANT, value=1)
+    padded = cv2.copyMakeBorder(
+        occupied.astype(np.uint8), half, half, half, half, cv2.BORDER_CONSTANT, value=1
+    )
     rows = np.arange(0, h, cell)
     cols = np.arange(0, w, cell)
     free = np.zeros((k, len(rows), len(cols)), bool)

@@ -380,7 +380,9 @@ class PotentialBestFirst(GraspPlanner):
         shown = _fmt(value)
         if kind is str:
             if value not in CHOICES[name]:
-                raise PlanningError(f"planner.params.{name}: {shown} must be one of {', '.join(CHOICES[name])}")
+                raise PlanningError(
+                    f"planner.params.{name}: {shown} must be one of {', '.join(CHOICES[name])}"
+                )
             return value
         if kind is bool:
             ok = isinstance(value, bool)
