@@ -14,8 +14,8 @@ Here the space is ``(x, y, theta)`` at one opening ``d`` (the transit opening,
 its angular interval) is collision-free: the footprint's convex parts at the
 cell's centre, grown by the cell's half-diagonal plus the angular sweep
 (``cell / sqrt 2 + R * pi / K``, ``R`` the footprint's radius), hold no
-occupied or off-grid cell centre (one dilation of the occupancy grid by
-the grown footprint per orientation, :func:`cv2.dilate`).  Two neighbouring
+occupied or off-grid cell centre (one FFT correlation of the occupancy grid
+with the grown footprint per orientation, :func:`scipy.fft.rfft2`).  Two neighbouring
 free cells are then joined by a free straight motion between any of their
 poses, so a chain of free cells is a free path; a blocked cell proves nothing
 (the bitmap is conservative).
@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import cv2
 import numba
 import numpy as np
+import scipy.fft as sp_fft
 
 from . import motion
 from .gripper import Gripper
@@ -61,7 +62,8 @@ class CSpace:
     opening : float
         The opening ``d`` of the bitmap (cells).
     margin : float
-        The growth of the footprint that makes a cell free as a whole (cells).
+        The growth of the footprint in the test (cells): the cell's half-diagonal and
+        the angular sweep (whole cells), and the blocks' (cells wider than 1).
     """
 
     free: np.ndarray
@@ -84,12 +86,14 @@ class CSpace:
         return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
 
-def _grown_kernel(gripper: Gripper, theta: float, opening: float, grow: float, half: int) -> np.ndarray:
-    """The (2 half + 1)^2 mask of integer offsets within ``grow`` of the footprint's
-    parts at ``(0, 0, theta, opening)`` (each part's edges pushed out by ``grow``: a
-    superset of the rounded growth)."""
+def _grown_kernel(
+    gripper: Gripper, theta: float, opening: float, grow: float, half: int, step: int = 1
+) -> np.ndarray:
+    """The (2 half + 1)^2 mask of offsets ``step * (a, b)`` within ``grow`` of the
+    footprint's parts at ``(0, 0, theta, opening)`` (each part's edges pushed out by
+    ``grow``: a superset of the rounded growth)."""
     t = gripper.templates
-    a = np.arange(-half, half + 1, dtype=float)
+    a = np.arange(-half, half + 1, dtype=float) * step
     px, py = np.meshgrid(a, a)
     mask = np.zeros(px.shape, bool)
     for pts in t.place((0.0, 0.0, theta, opening)):
@@ -150,22 +154,37 @@ def free_cells(
     grow = MARGIN_EPS
     if whole_cells:
         grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
-    half = int(math.ceil(radius + grow)) + 1
     h, w = occupied.shape
-    # off the grid counts as occupied
+    rows, cols = (h - 1) // cell + 1, (w - 1) // cell + 1
+    # Blocks of cell x cell image cells, block (J, I) holding rows J * cell - cell // 2 ...
+    # (so the centre (I * cell, J * cell) lies in it): a block is occupied when one of its
+    # cells is, or lies off the grid; a block whose square meets the grown footprint is
+    # within grow + (cell // 2) * sqrt 2 of it at the block's centre.  One cell: exact.
+    hb = int(math.ceil((radius + grow) / cell)) + 2  # kernel half-width (blocks)
+    top = hb * cell + cell // 2
+    bottom = (rows + 2 * hb) * cell - h - top
+    right = (cols + 2 * hb) * cell - w - top
     padded = cv2.copyMakeBorder(
-        occupied.astype(np.uint8), half, half, half, half, cv2.BORDER_CONSTANT, value=1
+        occupied.astype(np.uint8), top, max(0, bottom), top, max(0, right), cv2.BORDER_CONSTANT, value=1
     )
-    rows = np.arange(0, h, cell)
-    cols = np.arange(0, w, cell)
-    free = np.zeros((k, len(rows), len(cols)), bool)
+    padded = padded[: (rows + 2 * hb) * cell, : (cols + 2 * hb) * cell]
+    blocks = padded.reshape(rows + 2 * hb, cell, cols + 2 * hb, cell).max(axis=(1, 3))
+    reach = grow + (cell // 2) * math.sqrt(2.0)
+    # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
+    # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
+    shape = blocks.shape
+    fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in shape)
+    occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
+    free = np.zeros((k, rows, cols), bool)
     for kk in range(k):
         theta = math.remainder(2 * math.pi * kk / k, 2 * math.pi)
-        kernel = _grown_kernel(gripper, theta, d, grow, half).astype(np.uint8)
-        # dilate(src)(x, y) = max over the kernel's offsets (a, b) of src(x + a, y + b)
-        hits = cv2.dilate(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=1)
-        free[kk] = hits[half : half + h : cell, half : half + w : cell] == 0
-    return CSpace(free, cell, d, grow)
+        kernel = _grown_kernel(gripper, theta, d, reach, hb, cell)
+        placed = np.zeros(fft_shape)
+        placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
+        hits = sp_fft.irfft2(occupancy * sp_fft.rfft2(placed), fft_shape)
+        # the flipped kernel's origin sits at (2 hb, 2 hb): x is read at x + hb
+        free[kk] = hits[2 * hb : 2 * hb + rows, 2 * hb : 2 * hb + cols] < 0.5
+    return CSpace(free, cell, d, reach)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -310,26 +329,32 @@ class Navigation:
         return None if lv < 0 else float(self.scores[lv])
 
 
-def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> list[tuple[int, int]]:
-    """``(flat cell, candidate)`` pairs: free cells within ``reach`` cells of a
+def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(flat cells, candidates)``: the free cells within ``reach`` cells of each
     pre-grasp whose centre pose reaches it by one free straight motion."""
     kk, hh, ww = space.free.shape
-    pairs, starts, ends = [], [], []
-    for c, pre in enumerate(pregrasps):
-        k0, j0, i0 = space.index(pre)
-        for dk in range(-reach, reach + 1):
-            k = (k0 + dk) % kk
-            for dj in range(-reach, reach + 1):
-                for di in range(-reach, reach + 1):
-                    j, i = j0 + dj, i0 + di
-                    if 0 <= j < hh and 0 <= i < ww and space.free[k, j, i]:
-                        pairs.append(((k * hh + j) * ww + i, c))
-                        starts.append(space.centre(k, j, i))
-                        ends.append(pre)
-    if not pairs:
-        return []
-    ok = motion.motions_free(*fargs, np.array(starts), np.ascontiguousarray(ends, float))
-    return [p for p, good in zip(pairs, ok) if good]
+    n = len(pregrasps)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    r = np.arange(-reach, reach + 1)
+    dk, dj, di = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
+    k0 = np.floor(pregrasps[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64)
+    j0 = np.floor(pregrasps[:, 1] / space.cell + 0.5).astype(np.int64)
+    i0 = np.floor(pregrasps[:, 0] / space.cell + 0.5).astype(np.int64)
+    k = (k0[:, None] + dk) % kk
+    j = j0[:, None] + dj
+    i = i0[:, None] + di
+    cand = np.repeat(np.arange(n), len(dk)).reshape(n, -1)
+    inside = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
+    k, j, i, cand = k[inside], j[inside], i[inside], cand[inside]
+    free = space.free[k, j, i]
+    k, j, i, cand = k[free], j[free], i[free], cand[free]
+    if len(k) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    theta = np.remainder(2 * math.pi * k / kk + math.pi, 2 * math.pi) - math.pi
+    starts = np.column_stack([i * space.cell, j * space.cell, theta, np.full(len(k), space.opening)])
+    ok = motion.motions_free(*fargs, starts.astype(float), np.ascontiguousarray(pregrasps[cand], float))
+    return ((k * hh + j) * ww + i)[ok], cand[ok]
 
 
 def build_navigation(
@@ -375,19 +400,19 @@ def build_navigation(
     t1 = time.perf_counter()
     scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
-    pairs = _goal_cells(space, fargs, pre, reach=1)
+    cells, owners = _goal_cells(space, fargs, pre, reach=1)
     goal = np.full(space.free.shape, -1, np.int32)
     goal_candidates: list[list[int]] = []
-    flat_goal = goal.ravel()
-    for flat, c in pairs:
+    flat_goal = goal.reshape(-1)
+    for flat, c in zip(cells.tolist(), owners.tolist()):
         if flat_goal[flat] < 0:
             flat_goal[flat] = len(goal_candidates)
             goal_candidates.append([])
         goal_candidates[flat_goal[flat]].append(c)
     for lst in goal_candidates:
         lst.sort()  # candidates are ranked: the lowest index is the best
-    cells = np.array([flat for flat, _ in pairs], np.int64)
-    lv = np.searchsorted(scores, [candidates[c].focus_distance for _, c in pairs]).astype(np.int64)
+    focus = np.array([c.focus_distance for c in candidates], float)
+    lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
     t2 = time.perf_counter()
     dist, level = wavefront(space.free, cells, lv)
     span = float(max(1, int(dist.max()) + 1))

@@ -264,10 +264,11 @@ TABLE: dict[str, Param] = {
     ),
     "nav_cell": Param(
         int,
-        1,
+        None,
         1,
         64,
-        "cell width (cells) of the navigation function's bitmap; default 1",
+        "cell width (cells) of the navigation function's bitmap; default: the least with at "
+        "most 3 million bitmap cells",
     ),
     "nav_whole_cells": Param(
         bool,
@@ -279,6 +280,9 @@ TABLE: dict[str, Param] = {
         "centre pose is; default false",
     ),
 }
+
+#: The navigation function's bitmap has at most this many cells by default (``nav_cell``).
+NAV_CELLS = 3_000_000
 
 #: The values of each string parameter.
 CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation")}
@@ -457,6 +461,11 @@ class PotentialBestFirst(GraspPlanner):
         p["coarse_theta_step"] = m * p["theta_step"]
         p.setdefault("close_distance", p["coarse_step"])
         p.setdefault("grasp_separation", float(gripper.finger_thickness))
+        h, w = model.scene.shape
+        cell = 1
+        while p["nav_orientations"] * (-(-h // cell)) * (-(-w // cell)) > NAV_CELLS:
+            cell += 1
+        p.setdefault("nav_cell", cell)
         p.setdefault("alpha", base.alpha)
         p.setdefault("beta", base.beta)
         self._resolved = p

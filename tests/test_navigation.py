@@ -1,0 +1,187 @@
+"""The configuration-space navigation function (:mod:`omplgrasp.navigation`) and the
+paper's search led by it (``planner.params.potential: navigation``).
+
+The wavefront is checked on small hand-made bitmaps with exact expectations; the
+free-cell bitmap against the project's own footprint test; the guided search on
+scenes with counted termination conditions (no clock).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import cv2
+import numpy as np
+import pytest
+from ompl import base as ob
+from support import BOX_CONFIG
+
+from omplgrasp.collision import GridCollider
+from omplgrasp.config import parse_config
+from omplgrasp.gripper import Gripper
+from omplgrasp.navigation import free_cells, wavefront
+from omplgrasp.plan import plan, verify_path
+from omplgrasp.planners import make_planner
+from omplgrasp.problem import build_problem
+from omplgrasp.scene import Scene
+
+
+def _counted(n: int):
+    calls = iter(range(n))
+    return ob.PlannerTerminationCondition(lambda: next(calls, None) is None)
+
+
+# -- the wavefront ---------------------------------------------------------------------------------
+
+
+def test_wavefront_distances_around_a_wall_with_theta_wrapping():
+    # one orientation slice of 3 x 5 cells, a wall in column 2 but for the bottom row
+    free = np.ones((1, 3, 5), bool)
+    free[0, :2, 2] = False
+    goal = np.ravel_multi_index((0, 0, 0), free.shape)
+    dist, level = wavefront(free, [goal], [0])
+    expected = np.array([[0, 1, -1, 7, 8], [1, 2, -1, 6, 7], [2, 3, 4, 5, 6]])
+    np.testing.assert_array_equal(dist[0], expected)
+    np.testing.assert_array_equal(level[0] >= 0, expected >= 0)
+    # four orientations, one cell each: theta wraps (3 is next to 0)
+    ring = np.ones((4, 1, 1), bool)
+    dist, _ = wavefront(ring, [0], [0])
+    np.testing.assert_array_equal(dist.ravel(), [0, 1, 2, 1])
+
+
+def test_wavefront_the_best_level_of_a_component_wins_and_components_stay_apart():
+    free = np.ones((1, 1, 7), bool)
+    free[0, 0, 3] = False  # two components: cells 0-2 and 4-6
+    # goals: cell 0 of level 2, cell 2 of level 1 (better, same component), cell 6 of level 0
+    dist, level = wavefront(free, [0, 2, 6], [2, 1, 0])
+    np.testing.assert_array_equal(level.ravel(), [1, 1, 1, -1, 0, 0, 0])
+    np.testing.assert_array_equal(dist.ravel(), [2, 1, 0, -1, 2, 1, 0])
+    # a blocked goal cell seeds nothing
+    dist, level = wavefront(free, [3], [0])
+    assert (level < 0).all() and (dist < 0).all()
+
+
+# -- the free cells ----------------------------------------------------------------------------------
+
+
+def _clutter(seed: int, shape=(90, 110), density: float = 0.003) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    seeds = (rng.random(shape) < density).astype(np.uint8)
+    return cv2.dilate(seeds, np.ones((5, 5), np.uint8)).astype(bool)
+
+
+def _collider(occ: np.ndarray, gripper: Gripper) -> GridCollider:
+    """The footprint test on ``occ`` (its first blob the target, the rest obstacles)."""
+    target = np.zeros_like(occ)
+    r, c = np.argwhere(occ)[0]
+    target[r, c] = True
+    return GridCollider(Scene.from_masks(target, occ), gripper)
+
+
+@pytest.mark.parametrize("cell", [1, 2, 3])
+def test_free_centre_poses_are_collision_free_by_the_footprint_test(cell):
+    occ = _clutter(1)
+    gripper = Gripper(14, 3, 4, 0, 20)
+    coll = _collider(occ, gripper)
+    space = free_cells(occ, gripper, orientations=24, cell=cell, whole_cells=False)
+    ks, js, is_ = np.nonzero(space.free)
+    assert len(ks) > 100
+    centres = np.array([space.centre(k, j, i) for k, j, i in zip(ks, js, is_)])
+    assert (coll.codes(centres) == 0).all()
+    if cell == 1:
+        # one cell: the test is the footprint test itself at the centres (the growth is 1e-6)
+        kk, hh, ww = space.free.shape
+        grid = np.array([space.centre(k, j, i) for k in range(kk) for j in range(hh) for i in range(ww)])
+        exact = (coll.codes(grid) == 0).reshape(space.free.shape)
+        assert (exact >= space.free).all() and (exact != space.free).mean() < 1e-3
+
+
+@pytest.mark.parametrize("cell", [1, 2])
+def test_every_pose_of_a_whole_free_cell_is_collision_free(cell):
+    occ = _clutter(2, (100, 120), 0.001)
+    gripper = Gripper(14, 3, 4, 0, 20)
+    coll = _collider(occ, gripper)
+    space = free_cells(occ, gripper, orientations=48, cell=cell, whole_cells=True)
+    ks, js, is_ = np.nonzero(space.free)
+    assert len(ks) > 200
+    rng = np.random.default_rng(0)
+    pick = rng.choice(len(ks), size=min(400, len(ks)), replace=False)
+    step = 2 * math.pi / 48
+    poses = []
+    for n in pick:
+        c = space.centre(ks[n], js[n], is_[n])
+        for _ in range(5):
+            dx, dy = rng.uniform(-cell / 2, cell / 2, 2)
+            poses.append((c[0] + dx, c[1] + dy, c[2] + rng.uniform(-step / 2, step / 2), c[3]))
+    assert (coll.codes(np.array(poses)) == 0).all()
+
+
+# -- the guided search ---------------------------------------------------------------------------------
+
+
+def _pegs_config() -> dict:
+    """A box inside a ring of pegs with one way in, on the side away from the start."""
+    raw = copy.deepcopy(BOX_CONFIG)
+    pegs = []
+    for k in range(16):
+        a = 2 * math.pi * k / 16
+        if abs(math.remainder(a - math.pi / 2, 2 * math.pi)) < 0.5:
+            continue  # the way in faces +y, the start is at -y
+        x, y = 80 + 44 * math.cos(a), 80 + 44 * math.sin(a)
+        pegs.append([[x - 5, y - 5], [x + 5, y - 5], [x + 5, y + 5], [x - 5, y + 5]])
+    box = [[70, 70], [90, 70], [90, 90], [70, 90]]
+    raw["scene"]["polygons"] = {"shape": [160, 160], "target": box, "obstacles": pegs}
+    raw["start"] = [80, 18, 0.0, 40]
+    return raw
+
+
+def _solve(raw: dict, params: dict, budget: int):
+    problem = build_problem(parse_config(copy.deepcopy(raw)))
+    planner = make_planner("potential_bfs", problem.si, params)
+    problem.ss.setPlanner(planner)
+    status = problem.ss.solve(_counted(budget))
+    return problem, planner, status
+
+
+def test_navigation_leads_through_the_way_into_a_ring_of_pegs_to_the_best_reachable_grasp():
+    raw = _pegs_config()
+    _, paper, _ = _solve(raw, {"converge": 4.0}, 4000)
+    problem, planner, status = _solve(raw, {"potential": "navigation", "converge": 4.0}, 4000)
+    st = planner.stats()
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    assert st["nav_best"] is not None and st.get("nav_reached")
+    best = planner.grasps()[0]
+    assert best.focus_distance <= st["nav_best"] + 3.0  # the stop rule: the best reachable
+    # the paper's search falls into the ring's local minima; the guided one goes round
+    assert paper.stats()["local_minima"] >= 5 and st["local_minima"] <= 1
+    assert st["expansions"] * 4 < paper.stats()["expansions"]
+    path = planner.grasp_path(best)
+    assert verify_path(problem, path) < 0  # every motion of the returned path is free
+
+
+def test_paper_potential_is_the_default_and_ignores_the_guide():
+    problem, planner, _ = _solve(BOX_CONFIG, {}, 50)
+    assert planner.params()["potential"] == "paper"
+    assert "navigation_s" not in planner.stats()
+
+
+def test_a_bad_potential_is_a_one_line_error():
+    from omplgrasp.errors import PlanningError
+
+    with pytest.raises(PlanningError, match="potential.*paper, navigation"):
+        make_planner(
+            "potential_bfs", build_problem(parse_config(copy.deepcopy(BOX_CONFIG))).si, {"potential": "nf1"}
+        )
+
+
+def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
+    # a wall between the start and the box, with a slot the cells pass but not the gripper
+    raw = copy.deepcopy(BOX_CONFIG)
+    wall = [[[0, 40], [57, 40], [57, 44], [0, 44]], [[63, 40], [120, 40], [120, 44], [63, 44]]]
+    raw["scene"]["polygons"]["obstacles"] = wall
+    raw["planner"] = {"name": "potential_bfs", "time_limit": 1.0, "params": {"potential": "navigation"}}
+    res = plan(parse_config(raw))
+    assert not res.grasps and res.status in ("exhausted", "timeout")  # never "infeasible": no proof
+    assert "the navigation function joins no goal to the start" in res.reason
+    assert "72 orientations" in res.reason and "opening 40" in res.reason
