@@ -55,6 +55,8 @@ class Reason(str, enum.Enum):
     TOO_WIDE = "too_wide"  #: the target is wider than the opening, and the lattice holds no grasp
     LATTICE_EXHAUSTED = "lattice_exhausted"  #: the planner searched all of its finite lattice
     SAMPLES_EXHAUSTED = "samples_exhausted"  #: the antipodal pipeline's samples hold no stable grasp
+    #: the navigation function (``potential: navigation``) joins no goal to the start
+    NAVIGATION_EXHAUSTED = "navigation_exhausted"
     RECHECK_FAILED = "recheck_failed"  #: the planner's grasps failed the re-check
     NO_VERIFIED_PATH = "no_verified_path"  #: grasps, but no verified path to one of them
     INVALID_START = "invalid_start"  #: the planner found no valid start state

@@ -182,6 +182,7 @@ def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
     raw["scene"]["polygons"]["obstacles"] = wall
     raw["planner"] = {"name": "potential_bfs", "time_limit": 1.0, "params": {"potential": "navigation"}}
     res = plan(parse_config(raw))
-    assert not res.grasps and res.status in ("exhausted", "timeout")  # never "infeasible": no proof
+    assert not res.grasps and res.status == "exhausted"  # never "infeasible": no proof
+    assert res.reason_code == "navigation_exhausted"
     assert "the navigation function joins no goal to the start" in res.reason
     assert "72 orientations" in res.reason and "opening 40" in res.reason

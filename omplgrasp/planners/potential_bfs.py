@@ -564,13 +564,15 @@ class PotentialBestFirst(GraspPlanner):
             params.setdefault("converge", CONVERGE)
         return params
 
+    @property
+    def exhausted_code(self) -> str:
+        """``navigation_exhausted`` when the navigation function joined no goal to the
+        start, else ``lattice_exhausted``."""
+        return "navigation_exhausted" if self._nav_note else "lattice_exhausted"
+
     def failure_reason(self, exhausted: bool) -> str:
         """Why the last solve found no grasp: the time limit, or the lattice it exhausted
-        (and, guided, what the navigation function covered when it joined no goal)."""
-        text = self._failure_reason(exhausted)
-        return f"{text}; {self._nav_note}" if self._nav_note else text
-
-    def _failure_reason(self, exhausted: bool) -> str:
+        (guided: what the navigation function covered when it joined no goal)."""
         st, par = self.stats(), self.params()
         if exhausted and self.reason():
             return self.reason()

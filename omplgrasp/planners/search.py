@@ -334,8 +334,11 @@ class _Search(BestGraspPhase):
         self.hk = np.empty(4096)
         self.hn = np.empty(4096, np.int64)
         counters[lattice.C_HEAP] = 0
-        if par["potential"] == "navigation" and not self.guide(ptc):
-            return False  # told to stop while the navigation function was built
+        if par["potential"] == "navigation":
+            if not self.guide(ptc):
+                return False  # told to stop while the navigation function was built
+            if self.nav_best is None:
+                return True  # exhausted: no goal joined to the start
         self.root = self.add(self.q0, -1)
         self.best = self.restart_from(self.root)
         self.info = np.full(5, np.nan)
@@ -486,8 +489,9 @@ class _Search(BestGraspPhase):
     # -- the navigation guide -------------------------------------------------------
     def guide(self, ptc) -> bool:
         """Build the navigation function to the enumeration's pre-grasps and, when
-        it joins a goal to the start, lead the search by it.  False when ``ptc``
-        cut the enumeration short."""
+        it joins a goal to the start, lead the search by it (else the run ends
+        ``exhausted``, with what it covered).  False when ``ptc`` cut the
+        enumeration short."""
         import time as _time
 
         from ..navigation import build_navigation
@@ -514,12 +518,12 @@ class _Search(BestGraspPhase):
         self.stats["navigation"] = nav.covered
         self.stats["nav_best"] = self.nav_best
         if self.nav_best is None:
-            # the bitmap is conservative: no goal joined is no proof; the paper's potential leads
+            # the bitmap has finitely many cells: no goal joined is no proof
             self.nav_note = (
                 f"the navigation function joins no goal to the start ({nav.covered}); "
-                "the search went on led by the paper's potential"
+                "this does not prove that none is reachable"
             )
-            self.p._nav_note = self.nav_note
+            self.p._nav_note = self.p._reason = self.nav_note
             return True
         self.pot = self.pot.guided(nav)
         self.span = 4.0 * self.pot.key_range
