@@ -31,10 +31,34 @@ from pathlib import Path
 import numpy as np
 
 GRIPPERS = {
-    "coins": {"finger_length": 26, "finger_thickness": 5, "palm_thickness": 6, "min_opening": 0, "max_opening": 52},
-    "mid": {"finger_length": 30, "finger_thickness": 6, "palm_thickness": 8, "min_opening": 0, "max_opening": 50},
-    "small": {"finger_length": 20, "finger_thickness": 4, "palm_thickness": 5, "min_opening": 0, "max_opening": 34},
-    "tiny": {"finger_length": 12, "finger_thickness": 3, "palm_thickness": 3, "min_opening": 0, "max_opening": 16},
+    "coins": {
+        "finger_length": 26,
+        "finger_thickness": 5,
+        "palm_thickness": 6,
+        "min_opening": 0,
+        "max_opening": 52,
+    },
+    "mid": {
+        "finger_length": 30,
+        "finger_thickness": 6,
+        "palm_thickness": 8,
+        "min_opening": 0,
+        "max_opening": 50,
+    },
+    "small": {
+        "finger_length": 20,
+        "finger_thickness": 4,
+        "palm_thickness": 5,
+        "min_opening": 0,
+        "max_opening": 34,
+    },
+    "tiny": {
+        "finger_length": 12,
+        "finger_thickness": 3,
+        "palm_thickness": 3,
+        "min_opening": 0,
+        "max_opening": 16,
+    },
 }
 
 
@@ -83,7 +107,9 @@ def scenes(folder: Path) -> list[dict]:
         {
             "name": "pegs",
             "raw": {
-                "scene": {"polygons": {"shape": [256, 256], "target": _square(128, 128, 15), "obstacles": pegs}},
+                "scene": {
+                    "polygons": {"shape": [256, 256], "target": _square(128, 128, 15), "obstacles": pegs}
+                },
                 "gripper": GRIPPERS["mid"],
                 "start": [128.0, 24.0, 0.0, 50.0],
             },
@@ -106,7 +132,11 @@ def scenes(folder: Path) -> list[dict]:
     out.append({"name": "debris", "raw": debris_scene(1)})
     # concave targets with a little clutter
     ell = shapely.box(70, 60, 90, 140).union(shapely.box(70, 120, 140, 140))
-    you = shapely.box(60, 60, 80, 140).union(shapely.box(60, 120, 140, 140)).union(shapely.box(120, 60, 140, 140))
+    you = (
+        shapely.box(60, 60, 80, 140)
+        .union(shapely.box(60, 120, 140, 140))
+        .union(shapely.box(120, 60, 140, 140))
+    )
     ring = shapely.Point(100, 100).buffer(36).difference(shapely.Point(100, 100).buffer(22))
     for name, geom in (("L", ell), ("U", you), ("ring", ring)):
         obs = _debris(rng, 12, 200, [(100, 100, 70), (100, 20, 30)])
@@ -185,7 +215,8 @@ def main() -> None:
     ou.RNG.setSeed(1)
     tmp = tempfile.TemporaryDirectory()
     todo = [s for s in scenes(Path(tmp.name)) if not args.only or s["name"] in args.only]
-    print("| scene | grid | lattice | ref | tol | method | status | first_s | time_s | grasps[0] | met | expansions |")
+    cols = "scene grid lattice ref tol method status first_s time_s grasps[0] met expansions".split()
+    print("| " + " | ".join(cols) + " |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for scene in todo:
@@ -224,7 +255,8 @@ def main() -> None:
                 return "-" if v is None else format(v, spec)
 
             print(
-                f"| {scene['name']} | {w}x{h} | {f(lower)} | {f(ref)} | {tol:.1f} | {method} | {res.status} | "
+                f"| {scene['name']} | {w}x{h} | {f(lower)} | {f(ref)} | {tol:.1f} | {method} | "
+                f"{res.status} | "
                 f"{f(row['first'], '.3f')} | {f(st.get('time_s'), '.2f')} | {f(g0)} | {met} | "
                 f"{f(st.get('expansions'))} |",
                 flush=True,
@@ -234,7 +266,8 @@ def main() -> None:
         firsts = [r["first"] for r in rows if r["method"] == method and r["first"] is not None]
         if firsts:
             print(
-                f"<!-- {method}: first grasp median {statistics.median(firsts):.3f} s, worst {max(firsts):.3f} s "
+                f"<!-- {method}: first grasp median {statistics.median(firsts):.3f} s, "
+                f"worst {max(firsts):.3f} s "
                 f"over {len(firsts)} solved scenes -->"
             )
 

@@ -184,6 +184,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     common(sp)
     sp.add_argument("--png", metavar="FILE", required=True, help="the PNG to write")
+    sp.add_argument(
+        "--navigation",
+        action="store_true",
+        help="draw slices of the navigation function (potential: navigation) instead: its values, "
+        "the start's component and the goal cells",
+    )
 
     sp = sub.add_parser(
         "render",
@@ -402,11 +408,33 @@ def cmd_fields(args) -> int:
     cfg = _load(args)
     outputs, inputs = {"--png": _png_option(args)}, _inputs(cfg)
     check_outputs(outputs, inputs)
+    if getattr(args, "navigation", False):
+        return _navigation_picture(args, cfg, outputs, inputs, say)
     scene = build_scene(cfg)
     f = Fields.compute(scene, cfg.fields.connectivity)
     png = encode_png(render_fields(scene, f.border, f.focus))
     _write(outputs, inputs, {args.png: png}, lambda _msg: None)
     say(f"fields in {f.time_s * 1e3:.1f} ms; wrote {args.png}")
+    return 0
+
+
+def _navigation_picture(args, cfg, outputs, inputs, say) -> int:
+    """``fields --navigation``: slices of the navigation function of the config's problem."""
+    from .fieldmaps import render_navigation
+    from .planners.potential_bfs import navigation_of
+    from .problem import build_problem
+
+    t0 = time.perf_counter()
+    problem = build_problem(cfg)
+    params = cfg.planner.params if cfg.planner.name == "potential_bfs" else {}
+    nav = navigation_of(problem, params)
+    png = encode_png(render_navigation(problem.scene, nav, problem.start))
+    _write(outputs, inputs, {args.png: png}, lambda _msg: None)
+    best = nav.best_reachable(problem.start)
+    reach = (
+        "no goal joined to the start" if best is None else f"best reachable grasp at focus distance {best:g}"
+    )
+    say(f"navigation function in {time.perf_counter() - t0:.2f} s ({nav.covered}); {reach}; wrote {args.png}")
     return 0
 
 

@@ -1,6 +1,9 @@
-"""Pictures of the two fields as heat maps with iso-lines (:func:`render_fields`)."""
+"""Pictures of the two fields as heat maps with iso-lines (:func:`render_fields`), and of
+slices of the navigation function (:func:`render_navigation`)."""
 
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -20,11 +23,12 @@ from .draw import (
     _Style,
     _text,
     _upscale,
+    _wrap,
     choose_scale,
 )
 from .scene import Scene
 
-__all__ = ["render_fields", "iso_step"]
+__all__ = ["render_fields", "render_navigation", "iso_step"]
 
 
 def iso_step(vmax: float, *, lines: float = 12.5) -> int:
@@ -236,3 +240,103 @@ def render_fields(
 
 
 # -- result ---------------------------------------------------------------
+
+
+# -- the navigation function ----------------------------------------------------------
+
+
+def render_navigation(
+    scene: Scene, navigation, start, *, slices: int = 4, scale: int | None = None
+) -> np.ndarray:
+    """Slices of a navigation function (:mod:`omplgrasp.navigation`) side by side.
+
+    The first slice is the orientation of the best goal joined to the start (or
+    the start's, when none is), the others are spread around the turn.  In each
+    slice the cells of the start's component are coloured by their distance to
+    the goal they lead to (viridis, as :func:`render_fields`); free cells of other
+    components are light grey, blocked cells grey; goal cells are red and the
+    start's cell a white dot.  The title strip names the orientation and, when no
+    goal is joined to the start, says that the search is exhausted there.
+
+    Parameters
+    ----------
+    scene : Scene
+    navigation : omplgrasp.navigation.Navigation
+    start : sequence of 4 floats
+        The start ``(x, y, theta, d)``.
+    slices : int
+        The number of orientations drawn.
+    scale : int, optional
+        Pixels per cell of each panel; default :func:`choose_scale`.
+
+    Returns
+    -------
+    uint8 array
+        BGR picture.
+    """
+    from .navigation import wavefront
+
+    space = navigation.space
+    kk, hh, ww = space.free.shape
+    k0, j0, i0 = space.index(start)
+    j0, i0 = min(hh - 1, max(0, j0)), min(ww - 1, max(0, i0))
+    # the start's component: a wave from its cell (or the nearest free cell of its slice)
+    seeds = [np.ravel_multi_index((k0, j0, i0), space.free.shape)]
+    if not space.free[k0, j0, i0]:
+        fj, fi = np.nonzero(space.free[k0])
+        if len(fj):
+            n = int(np.argmin((fj - j0) ** 2 + (fi - i0) ** 2))
+            if (fj[n] - j0) ** 2 + (fi[n] - i0) ** 2 <= 8:
+                seeds = [np.ravel_multi_index((k0, fj[n], fi[n]), space.free.shape)]
+    comp, _ = wavefront(space.free, seeds, [0])
+    comp = comp >= 0
+    level = navigation.start_level(start)
+    if level >= 0:
+        goals = (navigation.goal >= 0) & (navigation.level == level) & (navigation.dist == 0) & comp
+        kg = int(np.nonzero(goals)[0][0]) if goals.any() else k0
+    else:
+        kg = k0
+    ks = [(kg + round(n * kk / slices)) % kk for n in range(slices)]
+    h, w = scene.shape
+    s = choose_scale((h, w * slices), scale=scale)
+    style = _Style(max(h, w * slices) * s)
+    rows = np.minimum(hh - 1, np.floor(np.arange(h) / space.cell + 0.5).astype(int))
+    cols = np.minimum(ww - 1, np.floor(np.arange(w) / space.cell + 0.5).astype(int))
+    panels, titles = [], []
+    for n, k in enumerate(ks):
+        dist = np.where(comp[k], navigation.dist[k], -1)
+        field = dist[rows][:, cols]
+        img, vmax, _ = _heat_panel(scene, field, s, style, show_focus=False)
+        other = (space.free[k] & ~comp[k])[rows][:, cols]
+        img[_upscale(other.astype(np.uint8), s).astype(bool)] = (225, 225, 225)
+        goal = (navigation.goal[k] >= 0)[rows][:, cols]
+        if goal.any():
+            g = cv2.dilate(_upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
+            img[g] = (40, 40, 230)
+        if k == k0:
+            _focus_dots(img, [start[:2]], s, style)
+        deg = math.degrees(math.remainder(2 * math.pi * k / kk, 2 * math.pi))
+        what = "best goal's orientation" if n == 0 and level >= 0 else "orientation"
+        titles.append(f"{what} {deg:.0f} deg   max {vmax} cells")
+        panels.append(img)
+    head = (
+        f"navigation function: {navigation.covered}"
+        if level >= 0
+        else f"no goal joined to the start: exhausted ({navigation.covered})"
+    )
+    pw = max(w * s, MIN_PANEL_PX)
+    font = _fit_font(titles, pw, style)
+    out = []
+    for img, title in zip(panels, titles):
+        if pw > w * s:
+            wide = np.full((h * s, pw, 3), 255, np.uint8)
+            x0 = (pw - w * s) // 2
+            wide[:, x0 : x0 + w * s] = img
+            img = wide
+        out.append(np.vstack([_strip(pw, [title], style, font=font), img]))
+    gap = np.full((out[0].shape[0], max(6, style.pad), 3), 255, np.uint8)
+    body = out[0]
+    for p in out[1:]:
+        body = np.hstack([body, gap, p])
+    top = _strip(body.shape[1], _wrap([head], body.shape[1], style), style)
+    return np.vstack([top, body])

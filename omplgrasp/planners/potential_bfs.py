@@ -44,7 +44,7 @@ from ..potential import Potential
 from .base import FoundGrasp, GraspPlanner
 from .search import CONVERGE_MIN_EXPANSIONS, _rank, _Search, _Tree
 
-__all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
+__all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS", "navigation_of"]
 
 
 class Param(NamedTuple):
@@ -641,3 +641,26 @@ class PotentialBestFirst(GraspPlanner):
         if motion.path_free(*self._fargs(), short) >= 0:
             return path  # cannot happen: every jump was checked
         return short
+
+
+def navigation_of(problem, params: Mapping | None = None):
+    """The navigation function ``potential: navigation`` builds on ``problem``.
+
+    Parameters
+    ----------
+    problem : omplgrasp.problem.GraspProblem
+        The problem (its start, model and space information).
+    params : mapping, optional
+        ``planner.params`` of the paper's planner (``nav_orientations``,
+        ``nav_cell``, ``nav_whole_cells``).
+
+    Returns
+    -------
+    omplgrasp.navigation.Navigation
+        Built as the guided search builds it, from the problem's start.
+    """
+    planner = PotentialBestFirst(problem.si, {**dict(params or {}), "potential": "navigation"})
+    planner.setup()
+    search = _Search(planner, np.array(problem.start, float), time.perf_counter())
+    search.guide(lambda: False)
+    return search.nav
