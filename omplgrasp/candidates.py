@@ -263,6 +263,7 @@ def enumerate_lattice(
     openings: int = 3,
     dedupe_cells: float = 1.0,
     stop: Callable[[], bool] | None = None,
+    keep: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Enumeration:
     """Every stable grasp of the lattice, and what the lattice covered.
 
@@ -289,6 +290,10 @@ def enumerate_lattice(
         ``ob.PlannerTerminationCondition`` is such a function); when it says
         True the enumeration ends there, ``complete`` False, with the grasps
         found so far.
+    keep : callable, optional
+        Given an (N, 4) batch of pre-grasp poses, the (N,) bool mask of those to
+        try (say, those a navigation function can reach); the others are passed by
+        and not counted in ``poses``.
 
     Returns
     -------
@@ -305,6 +310,8 @@ def enumerate_lattice(
                 stopped = True
                 break
             pre = block[i : i + BATCH_POSES]
+            if keep is not None:
+                pre = pre[keep(pre)]
             poses += len(pre)
             _close(checker, focus, pre, dedupe_cells, found)
         if stopped:

@@ -42,7 +42,7 @@ import scipy.fft as sp_fft
 from . import motion
 from .gripper import Gripper
 
-__all__ = ["CSpace", "Navigation", "free_cells", "wavefront", "build_navigation"]
+__all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
 
 #: Added to the growth of the footprint (cells): keeps rounding off the boundary.
 MARGIN_EPS = 1e-6
@@ -79,6 +79,39 @@ class CSpace:
         """``(k, j, i)`` of the cell holding ``q``'s ``(x, y, theta)`` (may lie off the bitmap)."""
         k = int(math.floor(q[2] * self.orientations / (2 * math.pi) + 0.5)) % self.orientations
         return k, int(math.floor(q[1] / self.cell + 0.5)), int(math.floor(q[0] / self.cell + 0.5))
+
+    def indices(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(k, j, i, inside)`` of the cells holding each row ``(x, y, theta, ...)`` of
+        ``poses``; ``j`` and ``i`` are clipped to the bitmap where ``inside`` is False."""
+        poses = np.asarray(poses, float).reshape(len(poses), -1)
+        kk, hh, ww = self.free.shape
+        k = np.floor(poses[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64) % kk
+        j = np.floor(poses[:, 1] / self.cell + 0.5).astype(np.int64)
+        i = np.floor(poses[:, 0] / self.cell + 0.5).astype(np.int64)
+        inside = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
+        return k, np.clip(j, 0, hh - 1), np.clip(i, 0, ww - 1), inside
+
+    def component(self, q: Sequence[float], reach: int = 2) -> np.ndarray:
+        """The free cells joined to ``q``: to its cell or, when that is blocked (the
+        bitmap is conservative), to the free cells within ``reach`` cells of it.
+
+        Returns
+        -------
+        (K, H', W') bool array
+        """
+        kk, hh, ww = self.free.shape
+        k0, j0, i0 = self.index(q)
+        for ring in range(reach + 1):
+            r = np.arange(-ring, ring + 1)
+            dk, dj, di = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
+            k, j, i = (k0 + dk) % kk, j0 + dj, i0 + di
+            ok = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
+            k, j, i = k[ok], j[ok], i[ok]
+            seeds = np.ravel_multi_index((k, j, i), self.free.shape)[self.free[k, j, i]]
+            if len(seeds):
+                dist, _ = wavefront(self.free, seeds, np.zeros(len(seeds), np.int64))
+                return dist >= 0
+        return np.zeros(self.free.shape, bool)
 
     def centre(self, k: int, j: int, i: int) -> np.ndarray:
         """The pose ``(x, y, theta, opening)`` at the centre of cell ``(k, j, i)``."""
@@ -155,35 +188,37 @@ def free_cells(
     if whole_cells:
         grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
     h, w = occupied.shape
-    rows, cols = (h - 1) // cell + 1, (w - 1) // cell + 1
-    # Blocks of cell x cell image cells, block (J, I) holding rows J * cell - cell // 2 ...
-    # (so the centre (I * cell, J * cell) lies in it): a block is occupied when one of its
-    # cells is, or lies off the grid; a block whose square meets the grown footprint is
-    # within grow + (cell // 2) * sqrt 2 of it at the block's centre.  One cell: exact.
-    hb = int(math.ceil((radius + grow) / cell)) + 2  # kernel half-width (blocks)
-    top = hb * cell + cell // 2
-    bottom = (rows + 2 * hb) * cell - h - top
-    right = (cols + 2 * hb) * cell - w - top
+    # Blocks of b x b image cells, block (J, I) holding rows J * b - b // 2 ... (so the
+    # centre (I * b, J * b) lies in it): a block is occupied when one of its cells is, or
+    # lies off the grid; a block whose square meets the grown footprint is within
+    # grow + (b // 2) * sqrt 2 of it at the block's centre.  Whole cells are tested on
+    # blocks of the cell's width; centre poses exactly, on blocks of one cell.
+    b = cell if whole_cells else 1
+    sub = cell // b
+    rows, cols = (h - 1) // b + 1, (w - 1) // b + 1
+    hb = int(math.ceil((radius + grow) / b)) + 2  # kernel half-width (blocks)
+    top = hb * b + b // 2
+    bottom = (rows + 2 * hb) * b - h - top
+    right = (cols + 2 * hb) * b - w - top
     padded = cv2.copyMakeBorder(
         occupied.astype(np.uint8), top, max(0, bottom), top, max(0, right), cv2.BORDER_CONSTANT, value=1
     )
-    padded = padded[: (rows + 2 * hb) * cell, : (cols + 2 * hb) * cell]
-    blocks = padded.reshape(rows + 2 * hb, cell, cols + 2 * hb, cell).max(axis=(1, 3))
-    reach = grow + (cell // 2) * math.sqrt(2.0)
+    padded = padded[: (rows + 2 * hb) * b, : (cols + 2 * hb) * b]
+    blocks = padded.reshape(rows + 2 * hb, b, cols + 2 * hb, b).max(axis=(1, 3))
+    reach = grow + (b // 2) * math.sqrt(2.0)
     # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
     # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
-    shape = blocks.shape
-    fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in shape)
+    fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in blocks.shape)
     occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
-    free = np.zeros((k, rows, cols), bool)
+    free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)
     for kk in range(k):
         theta = math.remainder(2 * math.pi * kk / k, 2 * math.pi)
-        kernel = _grown_kernel(gripper, theta, d, reach, hb, cell)
+        kernel = _grown_kernel(gripper, theta, d, reach, hb, b)
         placed = np.zeros(fft_shape)
         placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
         hits = sp_fft.irfft2(occupancy * sp_fft.rfft2(placed), fft_shape)
         # the flipped kernel's origin sits at (2 hb, 2 hb): x is read at x + hb
-        free[kk] = hits[2 * hb : 2 * hb + rows, 2 * hb : 2 * hb + cols] < 0.5
+        free[kk] = hits[2 * hb : 2 * hb + rows : sub, 2 * hb : 2 * hb + cols : sub] < 0.5
     return CSpace(free, cell, d, reach)
 
 
@@ -329,6 +364,14 @@ class Navigation:
         return None if lv < 0 else float(self.scores[lv])
 
 
+def near_cells(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one cell in x, y and theta (theta wrapping)."""
+    from scipy import ndimage
+
+    grown = ndimage.maximum_filter(mask, size=(1, 3, 3), mode="constant")
+    return grown | np.roll(grown, 1, axis=0) | np.roll(grown, -1, axis=0)
+
+
 def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
     """``(flat cells, candidates)``: the free cells within ``reach`` cells of each
     pre-grasp whose centre pose reaches it by one free straight motion."""
@@ -367,6 +410,7 @@ def build_navigation(
     cell: int,
     whole_cells: bool = True,
     enumeration: str = "",
+    space: CSpace | None = None,
 ) -> Navigation:
     """The navigation function to the pre-grasps of ``candidates``.
 
@@ -388,6 +432,9 @@ def build_navigation(
         As for :func:`free_cells`.
     enumeration : str
         What the enumeration covered, for :attr:`Navigation.covered`.
+    space : CSpace, optional
+        The free-cell bitmap, if built already (else :func:`free_cells` of the
+        other arguments).
 
     Returns
     -------
@@ -396,7 +443,8 @@ def build_navigation(
     import time
 
     t0 = time.perf_counter()
-    space = free_cells(occupied, gripper, orientations=orientations, cell=cell, whole_cells=whole_cells)
+    if space is None:
+        space = free_cells(occupied, gripper, orientations=orientations, cell=cell, whole_cells=whole_cells)
     t1 = time.perf_counter()
     scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)

@@ -89,12 +89,11 @@ def test_free_centre_poses_are_collision_free_by_the_footprint_test(cell):
     assert len(ks) > 100
     centres = np.array([space.centre(k, j, i) for k, j, i in zip(ks, js, is_)])
     assert (coll.codes(centres) == 0).all()
-    if cell == 1:
-        # one cell: the test is the footprint test itself at the centres (the growth is 1e-6)
-        kk, hh, ww = space.free.shape
-        grid = np.array([space.centre(k, j, i) for k in range(kk) for j in range(hh) for i in range(ww)])
-        exact = (coll.codes(grid) == 0).reshape(space.free.shape)
-        assert (exact >= space.free).all() and (exact != space.free).mean() < 1e-3
+    # centre poses: the test is the footprint test itself at the centres (the growth is 1e-6)
+    kk, hh, ww = space.free.shape
+    grid = np.array([space.centre(k, j, i) for k in range(kk) for j in range(hh) for i in range(ww)])
+    exact = (coll.codes(grid) == 0).reshape(space.free.shape)
+    assert (exact >= space.free).all() and (exact != space.free).mean() < 1e-3
 
 
 @pytest.mark.parametrize("cell", [1, 2])
@@ -180,9 +179,18 @@ def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
     raw = copy.deepcopy(BOX_CONFIG)
     wall = [[[0, 40], [57, 40], [57, 44], [0, 44]], [[63, 40], [120, 40], [120, 44], [63, 44]]]
     raw["scene"]["polygons"]["obstacles"] = wall
-    raw["planner"] = {"name": "potential_bfs", "time_limit": 1.0, "params": {"potential": "navigation"}}
+    params = {"potential": "navigation", "nav_exhaust": True}
+    raw["planner"] = {"name": "potential_bfs", "time_limit": 5.0, "params": params}
     res = plan(parse_config(raw))
     assert not res.grasps and res.status == "exhausted"  # never "infeasible": no proof
     assert res.reason_code == "navigation_exhausted"
     assert "the navigation function joins no goal to the start" in res.reason
     assert "72 orientations" in res.reason and "opening 40" in res.reason
+    assert res.stats["expansions"] == 0  # it ended at once
+    # without nav_exhaust the paper's potential leads on, and the reason still says what the guide saw
+    params["nav_exhaust"] = False
+    raw["planner"] = {"name": "potential_bfs", "time_limit": 1.0, "params": params}
+    res = plan(parse_config(raw))
+    assert not res.grasps and res.status in ("exhausted", "timeout") and res.stats["expansions"] > 0
+    assert res.reason_code != "navigation_exhausted"
+    assert "the navigation function joins no goal to the start" in res.reason

@@ -46,7 +46,7 @@ class BestGraspPhase:
         self._enum_text = ""
         self._joined: set[int] = set()
 
-    def enumeration(self, ptc):
+    def enumeration(self, ptc, keep=None):
         """The stable grasps of a lattice over the whole target, ranked by focus
         distance (made once per search).
 
@@ -54,6 +54,7 @@ class BestGraspPhase:
         lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
         small round target holds few) is refined, twice the orientations and
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
+        ``keep`` (the first call's) picks the poses tried (:func:`enumerate_lattice`).
         """
         if self._enum is None:
             checker = self.checker
@@ -64,7 +65,13 @@ class BestGraspPhase:
             self._enum_full = orientations >= 36
             while True:
                 enum = enumerate_lattice(
-                    checker, self.pot.focus, orientations=orientations, spacing=spacing, openings=3, stop=ptc
+                    checker,
+                    self.pot.focus,
+                    orientations=orientations,
+                    spacing=spacing,
+                    openings=3,
+                    stop=ptc,
+                    keep=keep,
                 )
                 if not enum.complete:
                     return []  # cut short by the termination condition: the search ends anyway

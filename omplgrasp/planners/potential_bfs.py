@@ -270,6 +270,15 @@ TABLE: dict[str, Param] = {
         "cell width (cells) of the navigation function's bitmap; default: the least with at "
         "most 3 million bitmap cells",
     ),
+    "nav_exhaust": Param(
+        bool,
+        False,
+        None,
+        None,
+        "when the navigation function joins no goal to the start, end at once `exhausted` "
+        "(reason `navigation_exhausted`: what its bitmap covered); false: the paper's potential "
+        "leads the search instead (the bitmap's orientations may miss a narrow passage); default false",
+    ),
     "nav_whole_cells": Param(
         bool,
         False,
@@ -484,6 +493,7 @@ class PotentialBestFirst(GraspPlanner):
         self._grasps: list[FoundGrasp] = []
         self._reason: str | None = None
         self._nav_note = ""  # the navigation function joined no goal to the start
+        self._nav_exhausted = False  # ... and the search ended there (nav_exhaust)
         self._stats = {
             "expansions": 0,
             "evaluations": 0,
@@ -566,13 +576,19 @@ class PotentialBestFirst(GraspPlanner):
 
     @property
     def exhausted_code(self) -> str:
-        """``navigation_exhausted`` when the navigation function joined no goal to the
-        start, else ``lattice_exhausted``."""
-        return "navigation_exhausted" if self._nav_note else "lattice_exhausted"
+        """``navigation_exhausted`` when the search ended because the navigation function
+        joined no goal to the start (``nav_exhaust``), else ``lattice_exhausted``."""
+        return "navigation_exhausted" if self._nav_exhausted else "lattice_exhausted"
 
     def failure_reason(self, exhausted: bool) -> str:
         """Why the last solve found no grasp: the time limit, or the lattice it exhausted
-        (guided: what the navigation function covered when it joined no goal)."""
+        (and what the navigation function covered when it joined no goal to the start)."""
+        text = self._failure_reason(exhausted)
+        if self._nav_note and not self._nav_exhausted:
+            text = f"{text}; {self._nav_note}"
+        return text
+
+    def _failure_reason(self, exhausted: bool) -> str:
         st, par = self.stats(), self.params()
         if exhausted and self.reason():
             return self.reason()

@@ -337,7 +337,7 @@ class _Search(BestGraspPhase):
         if par["potential"] == "navigation":
             if not self.guide(ptc):
                 return False  # told to stop while the navigation function was built
-            if self.nav_best is None:
+            if self.nav_best is None and par["nav_exhaust"]:
                 return True  # exhausted: no goal joined to the start
         self.root = self.add(self.q0, -1)
         self.best = self.restart_from(self.root)
@@ -489,28 +489,43 @@ class _Search(BestGraspPhase):
     # -- the navigation guide -------------------------------------------------------
     def guide(self, ptc) -> bool:
         """Build the navigation function to the enumeration's pre-grasps and, when
-        it joins a goal to the start, lead the search by it (else the run ends
-        ``exhausted``, with what it covered).  False when ``ptc`` cut the
-        enumeration short."""
+        it joins a goal to the start, lead the search by it (else the paper's
+        potential leads, or with ``nav_exhaust`` the run ends ``exhausted``, with
+        what it covered).  False when ``ptc`` cut the enumeration short."""
         import time as _time
 
-        from ..navigation import build_navigation
+        from ..navigation import build_navigation, free_cells, near_cells
 
         t0 = _time.perf_counter()
-        cands = self.enumeration(ptc)
-        if self._enum is None:
-            return False
         scene = self.checker.scene
         par = self.par
-        nav = build_navigation(
-            scene.target | scene.obstacles,
+        occupied = scene.target | scene.obstacles
+        space = free_cells(
+            occupied,
             self.p._gripper,
-            cands,
-            self.p._fargs(),
             orientations=int(par["nav_orientations"]),
             cell=int(par["nav_cell"]),
             whole_cells=bool(par["nav_whole_cells"]),
-            enumeration=self._enum_text,
+        )
+        # only pre-grasps next to the start's component can be goals: the others are not tried
+        near = near_cells(space.component(self.q0))
+
+        def reachable(poses: np.ndarray) -> np.ndarray:
+            k, j, i, inside = space.indices(poses)
+            return inside & near[k, j, i]
+
+        cands = self.enumeration(ptc, keep=reachable) if near.any() else []
+        if near.any() and self._enum is None:
+            return False
+        nav = build_navigation(
+            occupied,
+            self.p._gripper,
+            cands,
+            self.p._fargs(),
+            orientations=space.orientations,
+            cell=space.cell,
+            enumeration=(self._enum_text + ", near the start's component") if near.any() else "",
+            space=space,
         )
         self.nav = nav
         self.nav_best = nav.best_reachable(self.q0)
@@ -519,11 +534,11 @@ class _Search(BestGraspPhase):
         self.stats["nav_best"] = self.nav_best
         if self.nav_best is None:
             # the bitmap has finitely many cells: no goal joined is no proof
-            self.nav_note = (
-                f"the navigation function joins no goal to the start ({nav.covered}); "
-                "this does not prove that none is reachable"
-            )
-            self.p._nav_note = self.p._reason = self.nav_note
+            self.nav_note = f"the navigation function joins no goal to the start ({nav.covered})"
+            self.p._nav_note = self.nav_note
+            if par["nav_exhaust"]:
+                self.p._nav_exhausted = True
+                self.p._reason = f"{self.nav_note}; this does not prove that none is reachable"
             return True
         self.pot = self.pot.guided(nav)
         self.span = 4.0 * self.pot.key_range
