@@ -194,3 +194,44 @@ def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
     assert not res.grasps and res.status in ("exhausted", "timeout") and res.stats["expansions"] > 0
     assert res.reason_code != "navigation_exhausted"
     assert "the navigation function joins no goal to the start" in res.reason
+
+
+# -- the coins photo (issue 21) -------------------------------------------------------------------------
+
+
+def _coins_config(tmp_path, start) -> dict:
+    data = pytest.importorskip("skimage.data")
+    path = tmp_path / "coins.png"
+    cv2.imwrite(str(path), data.coins())
+    gripper = {
+        "finger_length": 26,
+        "finger_thickness": 5,
+        "palm_thickness": 6,
+        "min_opening": 0,
+        "max_opening": 52,
+    }
+    return {"scene": {"image": str(path), "target": {"select": "center"}}, "gripper": gripper, "start": start}
+
+
+def test_coins_photo_the_guide_reaches_a_stable_grasp_within_a_counted_budget(tmp_path):
+    # a start 114 bitmap cells (of the guide) from the best reachable grasp, between the coins
+    raw = _coins_config(tmp_path, [120.0, 96.0, 0.0, 52.0])
+    problem, planner, status = _solve(raw, {"potential": "navigation", "converge": 4.0}, 400)
+    st = planner.stats()
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    assert st["nav_best"] is not None  # the guide joined the start to a goal
+    assert st["expansions"] <= 3000 and st["local_minima"] <= 2
+    best = planner.grasps()[0]
+    assert best.focus_distance <= st["nav_best"] + 3.0
+    assert verify_path(problem, planner.grasp_path(best)) < 0
+
+
+def test_coins_photo_from_the_first_free_start_ends_exhausted_at_once(tmp_path):
+    # the first free pose from the top-left lies in a pocket no goal is joined to: the paper's
+    # search spends its lattice there (33723 expansions); the guide says so before any expansion
+    raw = _coins_config(tmp_path, [272.0, 36.0, 0.0, 52.0])
+    _, planner, status = _solve(raw, {"potential": "navigation", "nav_exhaust": True}, 400)
+    assert status == ob.PlannerStatus.INFEASIBLE  # plan() reports it "exhausted", not a proof
+    assert planner.stats()["expansions"] == 0
+    assert planner.exhausted_code == "navigation_exhausted"
+    assert "joins no goal to the start" in planner.failure_reason(True)

@@ -268,7 +268,7 @@ TABLE: dict[str, Param] = {
         1,
         64,
         "cell width (cells) of the navigation function's bitmap; default: the least with at "
-        "most 3 million bitmap cells",
+        "most 9 million bitmap cells",
     ),
     "nav_exhaust": Param(
         bool,
@@ -291,7 +291,7 @@ TABLE: dict[str, Param] = {
 }
 
 #: The navigation function's bitmap has at most this many cells by default (``nav_cell``).
-NAV_CELLS = 3_000_000
+NAV_CELLS = 9_000_000
 
 #: The values of each string parameter.
 CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation")}
