@@ -94,6 +94,8 @@ def scenes(folder: Path) -> list[dict]:
         raw = {"scene": {"image": str(path), "target": {"select": "center"}}, "gripper": GRIPPERS["coins"]}
         raw["start"] = first_free_start(raw)
         out.append({"name": "coins", "raw": raw})
+        # a start between the coins that the guide joins to a goal (114 of its cells away)
+        out.append({"name": "coins_mid", "raw": {**raw, "start": [120.0, 96.0, 0.0, 52.0]}})
     except ImportError:
         pass
     # a box in a ring of pegs, the way in facing away from the start

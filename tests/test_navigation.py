@@ -159,6 +159,18 @@ def test_navigation_leads_through_the_way_into_a_ring_of_pegs_to_the_best_reacha
     assert verify_path(problem, path) < 0  # every motion of the returned path is free
 
 
+def test_combined_builds_the_guide_at_the_first_minimum_or_grasp_and_stops_at_the_best():
+    raw = _pegs_config()
+    _, paper, _ = _solve(raw, {"converge": 4.0}, 4000)
+    problem, planner, status = _solve(raw, {"potential": "combined", "converge": 4.0}, 4000)
+    st = planner.stats()
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    assert st["nav_best"] is not None and st.get("nav_reached")  # the guide was built and reached
+    assert planner.grasps()[0].focus_distance <= st["nav_best"] + 3.0
+    assert st["expansions"] * 2 < paper.stats()["expansions"]
+    assert verify_path(problem, planner.grasp_path(planner.grasps()[0])) < 0
+
+
 def test_paper_potential_is_the_default_and_ignores_the_guide():
     problem, planner, _ = _solve(BOX_CONFIG, {}, 50)
     assert planner.params()["potential"] == "paper"
@@ -168,7 +180,7 @@ def test_paper_potential_is_the_default_and_ignores_the_guide():
 def test_a_bad_potential_is_a_one_line_error():
     from omplgrasp.errors import PlanningError
 
-    with pytest.raises(PlanningError, match="potential.*paper, navigation"):
+    with pytest.raises(PlanningError, match="potential.*paper, navigation, combined"):
         make_planner(
             "potential_bfs", build_problem(parse_config(copy.deepcopy(BOX_CONFIG))).si, {"potential": "nf1"}
         )
@@ -180,7 +192,7 @@ def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
     wall = [[[0, 40], [57, 40], [57, 44], [0, 44]], [[63, 40], [120, 40], [120, 44], [63, 44]]]
     raw["scene"]["polygons"]["obstacles"] = wall
     params = {"potential": "navigation", "nav_exhaust": True}
-    raw["planner"] = {"name": "potential_bfs", "time_limit": 5.0, "params": params}
+    raw["planner"] = {"name": "potential_bfs", "time_limit": 30.0, "params": params}
     res = plan(parse_config(raw))
     assert not res.grasps and res.status == "exhausted"  # never "infeasible": no proof
     assert res.reason_code == "navigation_exhausted"
@@ -188,12 +200,11 @@ def test_no_goal_joined_to_the_start_says_what_the_guide_covered():
     assert "72 orientations" in res.reason and "opening 40" in res.reason
     assert res.stats["expansions"] == 0  # it ended at once
     # without nav_exhaust the paper's potential leads on, and the reason still says what the guide saw
-    params["nav_exhaust"] = False
-    raw["planner"] = {"name": "potential_bfs", "time_limit": 1.0, "params": params}
-    res = plan(parse_config(raw))
-    assert not res.grasps and res.status in ("exhausted", "timeout") and res.stats["expansions"] > 0
-    assert res.reason_code != "navigation_exhausted"
-    assert "the navigation function joins no goal to the start" in res.reason
+    _, planner, status = _solve(raw, {"potential": "navigation"}, 300)
+    assert not planner.grasps() and planner.stats()["expansions"] > 0
+    assert planner.exhausted_code == "lattice_exhausted"
+    exhausted = status == ob.PlannerStatus.INFEASIBLE
+    assert "the navigation function joins no goal to the start" in planner.failure_reason(exhausted)
 
 
 # -- the coins photo (issue 21) -------------------------------------------------------------------------

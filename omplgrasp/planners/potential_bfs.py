@@ -250,9 +250,10 @@ TABLE: dict[str, Param] = {
         "paper",
         None,
         None,
-        "what orders the search: `paper` (the control points' `Vg`) or `navigation` (a "
+        "what orders the search: `paper` (the control points' `Vg`), `navigation` (a "
         "configuration-space navigation function to the pre-grasps of the whole-target "
-        "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches); "
+        "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches) "
+        "or `combined` (`paper` until the first local minimum or grasp, then `navigation`); "
         "default paper",
     ),
     "nav_orientations": Param(
@@ -294,7 +295,7 @@ TABLE: dict[str, Param] = {
 NAV_CELLS = 9_000_000
 
 #: The values of each string parameter.
-CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation")}
+CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation", "combined")}
 
 #: Parameter name -> (type, help).
 PARAMETERS: dict[str, tuple[type, str]] = {k: (p.type, p.help) for k, p in TABLE.items()}

@@ -334,6 +334,8 @@ class _Search(BestGraspPhase):
         self.hk = np.empty(4096)
         self.hn = np.empty(4096, np.int64)
         counters[lattice.C_HEAP] = 0
+        #: ``combined``: the guide is built at the first local minimum or grasp
+        self.nav_pending = par["potential"] == "combined"
         if par["potential"] == "navigation":
             if not self.guide(ptc):
                 return False  # told to stop while the navigation function was built
@@ -352,6 +354,11 @@ class _Search(BestGraspPhase):
                 if len(self.p._grasps) >= par["max_grasps"] or self.converged() or self.nav_done():
                     return False
                 event, node = self.best_first()
+                if self.nav_pending and counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]:
+                    if not self.guide_now(ptc):
+                        return False
+                    if self.nav_best is not None:
+                        continue  # best-first again, led by the guide
                 if event == lattice.EV_GOAL:
                     if self.on_goal(node, ptc):
                         return False
@@ -471,7 +478,11 @@ class _Search(BestGraspPhase):
         par = self.par
         first = not self.p._grasps
         self.record_grasp(node, self.info if info is None else info)
-        if par["first_grasp_only"] or self.nav_done():
+        if par["first_grasp_only"]:
+            return True
+        if self.nav_pending and not self.guide_now(ptc, restart=False):
+            return True  # told to stop while the guide was built
+        if self.nav_done():
             return True
         if self.local_search(node, ptc):
             return True  # told to stop: not asked again
@@ -543,6 +554,22 @@ class _Search(BestGraspPhase):
         self.pot = self.pot.guided(nav)
         self.span = 4.0 * self.pot.key_range
         self.params = self.params._replace(epoch_span=float(self.span))
+        return True
+
+    def guide_now(self, ptc, *, restart: bool = True) -> bool:
+        """``combined``: build the guide now (the paper's search stalled, or found its
+        first grasp) and, when it joins a goal to the start, go on led by it: with
+        ``restart``, best-first again from the tree node of lowest guided value (the
+        older frontier stays, for backtracking).  False when ``ptc`` cut it short."""
+        self.nav_pending = False
+        if not self.guide(ptc):
+            return False
+        if self.nav_best is not None:
+            n = self.tree.n
+            vg, _ = self.pot.values(self.tree.q[:n])
+            self.tree.vg[:n] = vg  # the tree's keys, guided
+            if restart:
+                self.best = self.restart_from(int(np.argmin(vg)))
         return True
 
     def nav_done(self) -> bool:
