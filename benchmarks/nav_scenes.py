@@ -6,7 +6,8 @@ a ring of pegs with one narrow way in, a thick part among debris (a tight fit),
 concave targets (an L, a U, a ring), a tiny target, and the debris scene at 512².
 
 For each scene and each of ``paper`` (``potential_bfs``, the paper's potential),
-``navigation`` (``potential_bfs`` with ``potential: navigation``) and
+``navigation`` (``potential_bfs`` with ``potential: navigation``), ``combined``
+(``potential: combined``) and
 ``antipodal_rrtconnect`` (the two-phase pipeline): the status, the time to the
 first grasp and to the end (``planner.stop`` as configured: ``converged``), and
 grasps[0]'s focus distance; against an independent reference: the best stable
@@ -196,6 +197,7 @@ def reference(problem, cell: int = 1) -> tuple[float | None, float | None, str]:
 METHODS = {
     "paper": {"name": "potential_bfs"},
     "navigation": {"name": "potential_bfs", "params": {"potential": "navigation"}},
+    "combined": {"name": "potential_bfs", "params": {"potential": "combined"}},
     "antipodal": {"name": "antipodal_rrtconnect"},
 }
 

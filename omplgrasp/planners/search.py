@@ -553,7 +553,8 @@ class _Search(BestGraspPhase):
             return True
         self.pot = self.pot.guided(nav)
         self.span = 4.0 * self.pot.key_range
-        self.params = self.params._replace(epoch_span=float(self.span))
+        # fine steps everywhere: the guide's corridors may be narrower than a coarse step
+        self.params = self.params._replace(epoch_span=float(self.span), fine_all=True)
         return True
 
     def guide_now(self, ptc, *, restart: bool = True) -> bool:
