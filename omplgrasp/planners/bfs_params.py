@@ -1,0 +1,273 @@
+"""The parameters of the paper's planner (:class:`~omplgrasp.planners.potential_bfs.PotentialBestFirst`):
+their types, defaults, bounds and help, in the order the README lists them."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .search import CONVERGE_MIN_EXPANSIONS
+
+__all__ = ["Param", "TABLE", "PARAMETERS", "BOUNDS", "ZERO_MEANS", "CHOICES", "NAV_CELLS"]
+
+
+class Param(NamedTuple):
+    """One parameter of the paper's planner: its type, default, bounds and help."""
+
+    type: type
+    #: None: derived from the gripper and the other parameters in ``setup()``
+    default: object
+    #: the lowest and highest value (None: unbounded, as for a flag); bounds keep a
+    #: count from running without end or overflowing, a step from making no progress
+    low: float | None
+    high: float | None
+    help: str
+
+
+#: The parameters, in the order the README lists them.
+TABLE: dict[str, Param] = {
+    "coarse_step": Param(
+        float,
+        None,
+        0.1,
+        1000000.0,
+        "step in x and y far from the target (cells); default: a sixth of the finger length",
+    ),
+    "fine_step": Param(
+        float,
+        1.0,
+        0.1,
+        1000000.0,
+        "step in x and y at the contour (cells); default 1",
+    ),
+    "theta_step": Param(
+        float,
+        None,
+        0.001,
+        2 * math.pi,
+        "fine rotation step (radians); default: a fingertip moves one fine step",
+    ),
+    "d_step": Param(
+        float,
+        None,
+        0.01,
+        1000000.0,
+        "fine opening step (cells); default: each finger moves one fine step",
+    ),
+    "near_distance": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "border distance (cells) below which steps are fine and the fingers may close; "
+        "default: 2 coarse steps",
+    ),
+    "far_distance": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "border distance (cells) beyond which steps are coarse; default: the finger length",
+    ),
+    "coarse_theta_step": Param(
+        float,
+        None,
+        0.001,
+        2 * math.pi,
+        "rotation step far from the target (radians); default pi/8",
+    ),
+    "close_distance": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "border distance (cells) of an inner face at which the fingers close",
+    ),
+    "alpha": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "weight of the border field (default: the objective's)",
+    ),
+    "beta": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "weight of the focus field (default: the objective's)",
+    ),
+    "max_grasps": Param(
+        int,
+        16,
+        1,
+        10_000,
+        "stop after this many stable grasps; default 16",
+    ),
+    "retraction_steps": Param(
+        int,
+        12,
+        0,
+        1000,
+        "steps of retraction after a grasp; default 12",
+    ),
+    "random_walk_length": Param(
+        int,
+        30,
+        0,
+        10_000,
+        "steps of a random walk out of a local minimum; default 30",
+    ),
+    "stall_expansions": Param(
+        int,
+        60,
+        1,
+        1_000_000,
+        "expansions without a new best potential that make a local minimum; default 60",
+    ),
+    "local_search_radius": Param(
+        int,
+        2,
+        0,
+        10,
+        "half-width (lattice steps) of the local search around a grasp; default 2",
+    ),
+    "focus_descent_steps": Param(
+        int,
+        6,
+        0,
+        1000,
+        "moves of the local search towards the focus point; default 6",
+    ),
+    "shortcut": Param(
+        bool,
+        True,
+        None,
+        None,
+        "shortcut the returned path (every shortcut is checked); default true",
+    ),
+    "grasp_separation": Param(
+        float,
+        None,
+        0,
+        1000000.0,
+        "grasps closer than this (cells of footprint travel) count as one; default: the finger thickness",
+    ),
+    "seed": Param(
+        int,
+        1,
+        0,
+        2**31 - 1,
+        "seed of the random walks; default 1",
+    ),
+    "converge": Param(
+        float,
+        0.0,
+        0,
+        1000000.0,
+        "stop once the best grasp (nearest the focus point, then the lowest potential) has not "
+        "improved for this many times the "
+        "work (expansions, and closings of the local searches) the first grasp took (at least "
+        f"{CONVERGE_MIN_EXPANSIONS}); 0: search until "
+        "max_grasps or the termination condition; default 0 (planner.stop: converged sets 4)",
+    ),
+    "first_grasp_only": Param(
+        bool,
+        False,
+        None,
+        None,
+        "stop at the first stable grasp (no local search, retraction or best-grasp phase); default false",
+    ),
+    "best_grasp": Param(
+        bool,
+        True,
+        None,
+        None,
+        "after the first grasp, join the better grasps of a lattice over the whole target "
+        "to the search tree; default true",
+    ),
+    "best_tries": Param(
+        int,
+        64,
+        0,
+        100_000,
+        "grasps of the best-grasp phase tried for a connection per attempt; default 64",
+    ),
+    "connect_time": Param(
+        float,
+        0.5,
+        0,
+        1000000.0,
+        "seconds of RRTConnect from the start to the lattice's pre-grasps per round of a search "
+        "that has found no grasp (0: never); default 0.5",
+    ),
+    "join_after": Param(
+        int,
+        20_000,
+        1,
+        10**9,
+        "expansions without a grasp after which the best-grasp phase joins the lattice's grasps "
+        "to the tree (and again after twice as many more, and so on); default 20000",
+    ),
+    "potential": Param(
+        str,
+        "paper",
+        None,
+        None,
+        "what orders the search: `paper` (the control points' `Vg`), `navigation` (a "
+        "configuration-space navigation function to the pre-grasps of the whole-target "
+        "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches) "
+        "or `combined` (`paper` until the first local minimum or grasp, then `navigation`); "
+        "default paper",
+    ),
+    "nav_orientations": Param(
+        int,
+        72,
+        4,
+        1440,
+        "orientations of the navigation function's bitmap; default 72",
+    ),
+    "nav_cell": Param(
+        int,
+        None,
+        1,
+        64,
+        "cell width (cells) of the navigation function's bitmap; default: the least with at "
+        "most 9 million bitmap cells",
+    ),
+    "nav_exhaust": Param(
+        bool,
+        False,
+        None,
+        None,
+        "when the navigation function joins no goal to the start, end at once `exhausted` "
+        "(reason `navigation_exhausted`: what its bitmap covered); false: the paper's potential "
+        "leads the search instead (the bitmap's orientations may miss a narrow passage); default false",
+    ),
+    "nav_whole_cells": Param(
+        bool,
+        False,
+        None,
+        None,
+        "a bitmap cell is free only when every pose in it is (the footprint grown by the "
+        "cell's half-diagonal and angular sweep; narrow passages close); false: when its "
+        "centre pose is; default false",
+    ),
+}
+
+#: The navigation function's bitmap has at most this many cells by default (``nav_cell``).
+NAV_CELLS = 9_000_000
+
+#: The values of each string parameter.
+CHOICES: dict[str, tuple[str, ...]] = {"potential": ("paper", "navigation", "combined")}
+
+#: Parameter name -> (type, help).
+PARAMETERS: dict[str, tuple[type, str]] = {k: (p.type, p.help) for k, p in TABLE.items()}
+#: (lowest, highest) value of each bounded parameter.
+BOUNDS: dict[str, tuple[float, float]] = {k: (p.low, p.high) for k, p in TABLE.items() if p.low is not None}
+
+#: Float parameters for which 0 means something (never, or: no such stop); the
+#: others must be > 0.
+ZERO_MEANS = frozenset({"connect_time", "converge"})
+
+_DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
