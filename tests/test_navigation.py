@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 from ompl import base as ob
-from support import BOX_CONFIG
+from support import BOX_CONFIG, run_cli, write_box_config
 
 from omplgrasp.collision import GridCollider
 from omplgrasp.config import parse_config
@@ -246,3 +246,13 @@ def test_coins_photo_from_the_first_free_start_ends_exhausted_at_once(tmp_path):
     assert planner.stats()["expansions"] == 0
     assert planner.exhausted_code == "navigation_exhausted"
     assert "joins no goal to the start" in planner.failure_reason(True)
+
+
+def test_fields_navigation_draws_the_slices(tmp_path):
+    cfg = write_box_config(tmp_path)
+    out = tmp_path / "nav.png"
+    r = run_cli("fields", str(cfg), "--navigation", "--png", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[1] > 4 * 120  # four slices side by side
+    assert (img == (40, 40, 230)).all(axis=2).any()  # goal cells drawn
