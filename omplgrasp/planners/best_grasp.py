@@ -46,7 +46,7 @@ class BestGraspPhase:
         self._enum_text = ""
         self._joined: set[int] = set()
 
-    def enumeration(self, ptc, keep=None):
+    def enumeration(self, ptc, keep=None, openings: int = 3):
         """The stable grasps of a lattice over the whole target, ranked by focus
         distance (made once per search).
 
@@ -54,12 +54,15 @@ class BestGraspPhase:
         lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
         small round target holds few) is refined, twice the orientations and
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
-        ``keep`` (the first call's) picks the poses tried (:func:`enumerate_lattice`).
+        ``keep`` and ``openings`` (the first call's) pick the poses tried and the
+        pre-grasp openings per centre (:func:`enumerate_lattice`).
         """
         if self._enum is None:
             checker = self.checker
             orientations, spacing = 72, 1.0
-            size = lattice_size(checker, orientations=1, spacing=spacing, openings=3)  # poses per orientation
+            size = lattice_size(
+                checker, orientations=1, spacing=spacing, openings=openings
+            )  # per orientation
             while orientations > 4 and orientations * size > BEST_POSES:
                 orientations //= 2
             self._enum_full = orientations >= 36
@@ -69,13 +72,15 @@ class BestGraspPhase:
                     self.pot.focus,
                     orientations=orientations,
                     spacing=spacing,
-                    openings=3,
+                    openings=openings,
                     stop=ptc,
                     keep=keep,
                 )
                 if not enum.complete:
                     return []  # cut short by the termination condition: the search ends anyway
-                finer = lattice_size(checker, orientations=2 * orientations, spacing=spacing / 2, openings=3)
+                finer = lattice_size(
+                    checker, orientations=2 * orientations, spacing=spacing / 2, openings=openings
+                )
                 if enum.candidates or finer > BEST_POSES:
                     break
                 orientations, spacing = 2 * orientations, spacing / 2

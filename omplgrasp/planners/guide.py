@@ -57,7 +57,8 @@ class NavigationGuide:
             k, j, i, inside = space.indices(poses)
             return inside & near[k, j, i]
 
-        cands = self.enumeration(ptc, keep=reachable) if near.any() else []
+        # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
+        cands = self.enumeration(ptc, keep=reachable, openings=1) if near.any() else []
         if near.any() and self._enum is None:
             return False
         nav = build_navigation(
