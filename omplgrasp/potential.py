@@ -11,12 +11,15 @@ behind an obstacle ranks last but still ranks.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numba
 import numpy as np
 
 from .gripper import Configuration, Gripper
+
+if TYPE_CHECKING:
+    from .navigation import Navigation
 
 __all__ = ["ControlField", "Potential"]
 
@@ -158,7 +161,7 @@ class Potential:
         #: the navigation guide, if any (:meth:`guided`)
         self.navigation = None
 
-    def guided(self, navigation) -> Potential:
+    def guided(self, navigation: Navigation) -> Potential:
         """This potential led by a navigation function: ``Vg = scale * value + Vg``.
 
         ``scale`` exceeds every ``Vg`` (each control point off the grid), so the
