@@ -73,16 +73,39 @@ class CSpace:
 
     @property
     def orientations(self) -> int:
+        """``K``, the bitmap's orientations."""
         return int(self.free.shape[0])
 
     def index(self, q: Sequence[float]) -> tuple[int, int, int]:
-        """``(k, j, i)`` of the cell holding ``q``'s ``(x, y, theta)`` (may lie off the bitmap)."""
+        """``(k, j, i)`` of the cell holding ``q``'s ``(x, y, theta)``.
+
+        Parameters
+        ----------
+        q : sequence of float
+            ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        tuple of 3 int
+            ``k`` wraps; ``j`` and ``i`` may lie off the bitmap.
+        """
         k = int(math.floor(q[2] * self.orientations / (2 * math.pi) + 0.5)) % self.orientations
         return k, int(math.floor(q[1] / self.cell + 0.5)), int(math.floor(q[0] / self.cell + 0.5))
 
     def indices(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(k, j, i, inside)`` of the cells holding each row ``(x, y, theta, ...)`` of
-        ``poses``; ``j`` and ``i`` are clipped to the bitmap where ``inside`` is False."""
+        """``(k, j, i, inside)`` of the cells holding each row of ``poses``.
+
+        Parameters
+        ----------
+        poses : (N, >= 3) array
+            Rows ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        k, j, i : (N,) int64 arrays
+            ``j`` and ``i`` clipped to the bitmap where ``inside`` is False.
+        inside : (N,) bool array
+        """
         poses = np.asarray(poses, float).reshape(len(poses), -1)
         kk, hh, ww = self.free.shape
         k = np.floor(poses[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64) % kk
@@ -92,8 +115,17 @@ class CSpace:
         return k, np.clip(j, 0, hh - 1), np.clip(i, 0, ww - 1), inside
 
     def component(self, q: Sequence[float], reach: int = 2) -> np.ndarray:
-        """The free cells joined to ``q``: to its cell or, when that is blocked (the
-        bitmap is conservative), to the free cells within ``reach`` cells of it.
+        """The free cells joined to ``q``'s cell (or to the free cells near it).
+
+        When ``q``'s cell is blocked (the bitmap is conservative), the free cells
+        within ``reach`` cells of it seed the component instead.
+
+        Parameters
+        ----------
+        q : sequence of float
+            ``(x, y, theta, ...)`` (cells, radians).
+        reach : int
+            How far (cells) the seeds may lie from ``q``'s cell.
 
         Returns
         -------
@@ -114,7 +146,18 @@ class CSpace:
         return np.zeros(self.free.shape, bool)
 
     def centre(self, k: int, j: int, i: int) -> np.ndarray:
-        """The pose ``(x, y, theta, opening)`` at the centre of cell ``(k, j, i)``."""
+        """The pose at the centre of a cell.
+
+        Parameters
+        ----------
+        k, j, i : int
+            The cell: orientation, row and column.
+
+        Returns
+        -------
+        (4,) float array
+            ``(x, y, theta, opening)`` (cells, radians).
+        """
         theta = math.remainder(2 * math.pi * k / self.orientations, 2 * math.pi)
         return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
@@ -278,8 +321,9 @@ def _wavefront(free, goals, levels):
 
 
 def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """NF1 from goal cells of rank levels: the lowest level first, each level's wave
-    over the cells no better level reached.
+    """NF1 from goal cells of rank levels, the lowest level first.
+
+    Each level's wave spreads over the cells no better level reached.
 
     Parameters
     ----------
@@ -325,6 +369,8 @@ class Navigation:
         The rank score (focus distance, cells) of each level.
     covered : str
         What the enumeration and the bitmap covered, in words.
+    seconds : dict
+        Seconds of each part of the build (``free_cells``, ``goals``, ``wavefront``).
     """
 
     space: CSpace
@@ -339,8 +385,19 @@ class Navigation:
     seconds: dict = field(default_factory=dict)
 
     def start_level(self, q: Sequence[float]) -> int:
-        """The best level reachable from ``q``: of its cell, or of the free cells
-        around it (the start may lie in a blocked cell of the conservative bitmap); -1: none."""
+        """The best level reachable from ``q``.
+
+        Parameters
+        ----------
+        q : sequence of float
+            ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        int
+            The best level of ``q``'s cell, or of the free cells around it (the
+            start may lie in a blocked cell of a conservative bitmap); -1: none.
+        """
         k, j, i = self.space.index(q)
         kk, hh, ww = self.level.shape
         best = -1
@@ -358,14 +415,33 @@ class Navigation:
         return best
 
     def best_reachable(self, q: Sequence[float]) -> float | None:
-        """The rank score (focus distance, cells) of the best grasp reachable from
-        ``q`` on this bitmap, or None when no goal is joined to it."""
+        """The rank score of the best grasp reachable from ``q`` on this bitmap.
+
+        Parameters
+        ----------
+        q : sequence of float
+            ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        float or None
+            Its focus distance (cells); None when no goal is joined to ``q``.
+        """
         lv = self.start_level(q)
         return None if lv < 0 else float(self.scores[lv])
 
 
 def near_cells(mask: np.ndarray) -> np.ndarray:
-    """``mask`` grown by one cell in x, y and theta (theta wrapping)."""
+    """``mask`` grown by one cell in x, y and theta (theta wrapping).
+
+    Parameters
+    ----------
+    mask : (K, H, W) bool array
+
+    Returns
+    -------
+    (K, H, W) bool array
+    """
     from scipy import ndimage
 
     grown = ndimage.maximum_filter(mask, size=(1, 3, 3), mode="constant")
@@ -404,7 +480,7 @@ def build_navigation(
     occupied: np.ndarray,
     gripper: Gripper,
     candidates: list,
-    fargs,
+    fargs: tuple,
     *,
     orientations: int,
     cell: int,

@@ -57,6 +57,7 @@ NUMPYDOC_MODULES = (
     "collision",
     "contact",
     "potential",
+    "navigation",
     "feasibility",
     "errors",
     "warmup",
