@@ -81,8 +81,8 @@ class BestGraspPhase:
                 finer = lattice_size(
                     checker, orientations=2 * orientations, spacing=spacing / 2, openings=openings
                 )
-                if enum.candidates or finer > BEST_POSES:
-                    break
+                if enum.candidates or finer > BEST_POSES or enum.poses == 0:
+                    break  # (no pose kept near the start: not worth a finer lattice)
                 orientations, spacing = 2 * orientations, spacing / 2
             self._enum = enum.candidates
             self._enum_text = enum.describe()
