@@ -253,8 +253,8 @@ def render_navigation(
     The first slice is the orientation of the best goal joined to the start (or
     the start's, when none is), the others are spread around the turn.  In each
     slice the cells of the start's component are coloured by their distance to
-    the goal they lead to (viridis, as :func:`render_fields`); free cells of other
-    components are light grey, blocked cells grey; goal cells are red and the
+    the goal they lead to (viridis, as :func:`render_fields`; orange where no goal
+    is joined); free cells of other components are light grey, blocked cells grey; goal cells are red and the
     start's cell a white dot.  The title strip names the orientation and, when no
     goal is joined to the start, says that the search is exhausted there.
 
@@ -309,6 +309,9 @@ def render_navigation(
         img, vmax, _ = _heat_panel(scene, field, s, style, show_focus=False)
         other = (space.free[k] & ~comp[k])[rows][:, cols]
         img[_upscale(other.astype(np.uint8), s).astype(bool)] = (225, 225, 225)
+        # the start's component where no goal's wave reached it (none joined): orange
+        alone = (comp[k] & (navigation.dist[k] < 0))[rows][:, cols]
+        img[_upscale(alone.astype(np.uint8), s).astype(bool)] = (0, 150, 255)
         goal = (navigation.goal[k] >= 0)[rows][:, cols]
         if goal.any():
             g = cv2.dilate(_upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
