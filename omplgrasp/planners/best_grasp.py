@@ -46,7 +46,7 @@ class BestGraspPhase:
         self._enum_text = ""
         self._joined: set[int] = set()
 
-    def enumeration(self, ptc, keep=None, openings: int = 3):
+    def enumeration(self, ptc, keep=None, openings: int = 3, refine: bool = True):
         """The stable grasps of a lattice over the whole target, ranked by focus
         distance (made once per search).
 
@@ -55,7 +55,8 @@ class BestGraspPhase:
         small round target holds few) is refined, twice the orientations and
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
         ``keep`` and ``openings`` (the first call's) pick the poses tried and the
-        pre-grasp openings per centre (:func:`enumerate_lattice`).
+        pre-grasp openings per centre (:func:`enumerate_lattice`); ``refine`` False:
+        no finer lattice.
         """
         if self._enum is None:
             checker = self.checker
@@ -81,7 +82,7 @@ class BestGraspPhase:
                 finer = lattice_size(
                     checker, orientations=2 * orientations, spacing=spacing / 2, openings=openings
                 )
-                if enum.candidates or finer > BEST_POSES or enum.poses == 0:
+                if enum.candidates or finer > BEST_POSES or enum.poses == 0 or not refine:
                     break  # (no pose kept near the start: not worth a finer lattice)
                 orientations, spacing = 2 * orientations, spacing / 2
             self._enum = enum.candidates

@@ -58,7 +58,7 @@ class NavigationGuide:
             return inside & near[k, j, i]
 
         # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
-        cands = self.enumeration(ptc, keep=reachable, openings=1) if near.any() else []
+        cands = self.enumeration(ptc, keep=reachable, openings=1, refine=False) if near.any() else []
         if near.any() and self._enum is None:
             return False
         nav = build_navigation(
