@@ -74,7 +74,7 @@ class BestGraspPhase:
         #: RRT-Connect's generator (the rescue's): seeded by the search's seed, apart from the random walks'
         self.connect_rng = np.random.default_rng([int(self.par["seed"]), CONNECT_STREAM])
 
-    def enumeration(self, ptc):
+    def enumeration(self, ptc, keep=None, openings: int = 3, refine: bool = True):
         """The stable grasps of a lattice over the whole target, ranked by focus
         distance (made once per search).
 
@@ -82,23 +82,36 @@ class BestGraspPhase:
         lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
         small round target holds few) is refined, twice the orientations and
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
+        ``keep`` and ``openings`` (the first call's) pick the poses tried and the
+        pre-grasp openings per centre (:func:`enumerate_lattice`); ``refine`` False:
+        no finer lattice.
         """
         if self._enum is None:
             checker = self.checker
             orientations, spacing = 72, 1.0
-            size = lattice_size(checker, orientations=1, spacing=spacing, openings=3)  # poses per orientation
+            size = lattice_size(
+                checker, orientations=1, spacing=spacing, openings=openings
+            )  # per orientation
             while orientations > 4 and orientations * size > BEST_POSES:
                 orientations //= 2
             self._enum_full = orientations >= 36
             while True:
                 enum = enumerate_lattice(
-                    checker, self.pot.focus, orientations=orientations, spacing=spacing, openings=3, stop=ptc
+                    checker,
+                    self.pot.focus,
+                    orientations=orientations,
+                    spacing=spacing,
+                    openings=openings,
+                    stop=ptc,
+                    keep=keep,
                 )
                 if not enum.complete:
                     return []  # cut short by the termination condition: the search ends anyway
-                finer = lattice_size(checker, orientations=2 * orientations, spacing=spacing / 2, openings=3)
-                if enum.candidates or finer > BEST_POSES:
-                    break
+                finer = lattice_size(
+                    checker, orientations=2 * orientations, spacing=spacing / 2, openings=openings
+                )
+                if enum.candidates or finer > BEST_POSES or enum.poses == 0 or not refine:
+                    break  # (no pose kept near the start: not worth a finer lattice)
                 orientations, spacing = 2 * orientations, spacing / 2
             self._enum = enum.candidates
             self._enum_text = enum.describe()

@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from typing import NamedTuple
 
 import numpy as np
 from ompl import base as ob
@@ -42,222 +41,10 @@ from ..model import model_of
 from ..ompl.space import GraspSpace
 from ..potential import Potential
 from .base import FoundGrasp, GraspPlanner
-from .search import CONVERGE_MIN_EXPANSIONS, _rank, _Search, _Tree
+from .bfs_params import _DEFAULTS, BOUNDS, CHOICES, NAV_CELLS, PARAMETERS, TABLE, ZERO_MEANS
+from .search import _rank, _Search, _Tree
 
-__all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS"]
-
-
-class Param(NamedTuple):
-    """One parameter of the paper's planner: its type, default, bounds and help."""
-
-    type: type
-    #: None: derived from the gripper and the other parameters in ``setup()``
-    default: object
-    #: the lowest and highest value (None: unbounded, as for a flag); bounds keep a
-    #: count from running without end or overflowing, a step from making no progress
-    low: float | None
-    high: float | None
-    help: str
-
-
-#: The parameters, in the order the README lists them.
-TABLE: dict[str, Param] = {
-    "coarse_step": Param(
-        float,
-        None,
-        0.1,
-        1000000.0,
-        "step in x and y far from the target (cells); default: a sixth of the finger length",
-    ),
-    "fine_step": Param(
-        float,
-        1.0,
-        0.1,
-        1000000.0,
-        "step in x and y at the contour (cells); default 1",
-    ),
-    "theta_step": Param(
-        float,
-        None,
-        0.001,
-        2 * math.pi,
-        "fine rotation step (radians); default: a fingertip moves one fine step",
-    ),
-    "d_step": Param(
-        float,
-        None,
-        0.01,
-        1000000.0,
-        "fine opening step (cells); default: each finger moves one fine step",
-    ),
-    "near_distance": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "border distance (cells) below which steps are fine and the fingers may close; "
-        "default: 2 coarse steps",
-    ),
-    "far_distance": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "border distance (cells) beyond which steps are coarse; default: the finger length",
-    ),
-    "coarse_theta_step": Param(
-        float,
-        None,
-        0.001,
-        2 * math.pi,
-        "rotation step far from the target (radians); default pi/8",
-    ),
-    "close_distance": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "border distance (cells) of an inner face at which the fingers close",
-    ),
-    "alpha": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "weight of the border field (default: the objective's)",
-    ),
-    "beta": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "weight of the focus field (default: the objective's)",
-    ),
-    "max_grasps": Param(
-        int,
-        16,
-        1,
-        10_000,
-        "stop after this many stable grasps; default 16",
-    ),
-    "retraction_steps": Param(
-        int,
-        12,
-        0,
-        1000,
-        "steps of retraction after a grasp; default 12",
-    ),
-    "random_walk_length": Param(
-        int,
-        30,
-        0,
-        10_000,
-        "steps of a random walk out of a local minimum; default 30",
-    ),
-    "stall_expansions": Param(
-        int,
-        60,
-        1,
-        1_000_000,
-        "expansions without a new best potential that make a local minimum; default 60",
-    ),
-    "local_search_radius": Param(
-        int,
-        2,
-        0,
-        10,
-        "half-width (lattice steps) of the local search around a grasp; default 2",
-    ),
-    "focus_descent_steps": Param(
-        int,
-        6,
-        0,
-        1000,
-        "moves of the local search towards the focus point; default 6",
-    ),
-    "shortcut": Param(
-        bool,
-        True,
-        None,
-        None,
-        "shortcut the returned path (every shortcut is checked); default true",
-    ),
-    "grasp_separation": Param(
-        float,
-        None,
-        0,
-        1000000.0,
-        "grasps closer than this (cells of footprint travel) count as one; default: the finger thickness",
-    ),
-    "seed": Param(
-        int,
-        1,
-        0,
-        2**31 - 1,
-        "seed of the random walks; default 1",
-    ),
-    "converge": Param(
-        float,
-        0.0,
-        0,
-        1000000.0,
-        "stop once the best grasp (nearest the focus point, then the lowest potential) has not "
-        "improved for this many times the "
-        "work (expansions, and closings of the local searches) the first grasp took (at least "
-        f"{CONVERGE_MIN_EXPANSIONS}); 0: search until "
-        "max_grasps or the termination condition; default 0 (planner.stop: converged sets 4)",
-    ),
-    "first_grasp_only": Param(
-        bool,
-        False,
-        None,
-        None,
-        "stop at the first stable grasp that has a verified path from the start (no local search "
-        "or best-grasp phase; one without is set aside, and the search goes on); default false",
-    ),
-    "best_grasp": Param(
-        bool,
-        True,
-        None,
-        None,
-        "after the first grasp, join the better grasps of a lattice over the whole target "
-        "to the search tree; default true",
-    ),
-    "best_tries": Param(
-        int,
-        64,
-        0,
-        100_000,
-        "grasps of the best-grasp phase tried for a connection per attempt; default 64",
-    ),
-    "connect_samples": Param(
-        int,
-        2000,
-        0,
-        1_000_000,
-        "random samples of RRT-Connect (seeded by seed) from the start to the lattice's pre-grasps "
-        "per round of a search that has found no grasp (0: never); default 2000",
-    ),
-    "join_after": Param(
-        int,
-        20_000,
-        1,
-        10**9,
-        "expansions without a grasp after which the best-grasp phase joins the lattice's grasps "
-        "to the tree (and again after twice as many more, and so on); default 20000",
-    ),
-}
-
-#: Parameter name -> (type, help).
-PARAMETERS: dict[str, tuple[type, str]] = {k: (p.type, p.help) for k, p in TABLE.items()}
-#: (lowest, highest) value of each bounded parameter.
-BOUNDS: dict[str, tuple[float, float]] = {k: (p.low, p.high) for k, p in TABLE.items() if p.low is not None}
-
-#: Float parameters for which 0 means something (never, or: no such stop); the
-#: others must be > 0.
-ZERO_MEANS = frozenset({"converge"})
-
-_DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
+__all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS", "TABLE", "navigation_of"]
 
 
 def parameters_table() -> str:
@@ -275,9 +62,14 @@ def parameters_table() -> str:
 
     rows = ["| parameter | type | default | range | meaning |", "|---|---|---|---|---|"]
     for name, p in TABLE.items():
-        default = (
-            "derived" if p.default is None else str(p.default).lower() if p.type is bool else f"{p.default:g}"
-        )
+        if p.default is None:
+            default = "derived"
+        elif p.type is bool:
+            default = str(p.default).lower()
+        elif p.type is str:
+            default = str(p.default)
+        else:
+            default = f"{p.default:g}"
         open_low = p.type is float and p.low == 0 and name not in ZERO_MEANS  # 0 is refused
         span = "" if p.low is None else f"{'(' if open_low else '['}{num(p.low)}, {num(p.high)}]"
         rows.append(f"| `{name}` | {p.type.__name__} | {default} | {span} | {p.help} |")
@@ -339,6 +131,12 @@ class PotentialBestFirst(GraspPlanner):
 
         kind = PARAMETERS[name][0]
         shown = _fmt(value)
+        if kind is str:
+            if value not in CHOICES[name]:
+                raise PlanningError(
+                    f"planner.params.{name}: {shown} must be one of {', '.join(CHOICES[name])}"
+                )
+            return value
         if kind is bool:
             ok = isinstance(value, bool)
         elif kind is int:
@@ -412,6 +210,11 @@ class PotentialBestFirst(GraspPlanner):
         p["coarse_theta_step"] = m * p["theta_step"]
         p.setdefault("close_distance", p["coarse_step"])
         p.setdefault("grasp_separation", float(gripper.finger_thickness))
+        h, w = model.scene.shape
+        cell = 1
+        while p["nav_orientations"] * (-(-h // cell)) * (-(-w // cell)) > NAV_CELLS:
+            cell += 1
+        p.setdefault("nav_cell", cell)
         p.setdefault("alpha", base.alpha)
         p.setdefault("beta", base.beta)
         self._resolved = p
@@ -429,6 +232,8 @@ class PotentialBestFirst(GraspPlanner):
         self._tree = _Tree()
         self._grasps: list[FoundGrasp] = []
         self._reason: str | None = None
+        self._nav_note = ""  # the navigation function joined no goal to the start
+        self._nav_exhausted = False  # ... and the search ended there (nav_exhaust)
         self._stats = {
             "expansions": 0,
             "evaluations": 0,
@@ -510,11 +315,24 @@ class PotentialBestFirst(GraspPlanner):
             params.setdefault("converge", CONVERGE)
         return params
 
+    @property
+    def exhausted_code(self) -> str:
+        """``navigation_exhausted`` when the search ended because the navigation function
+        joined no goal to the start (``nav_exhaust``), else ``lattice_exhausted``."""
+        return "navigation_exhausted" if self._nav_exhausted else "lattice_exhausted"
+
     def failure_reason(self, exhausted: bool) -> str:
-        """Why the last solve found no grasp: the time limit, or the lattice it exhausted."""
-        st, par, known = self.stats(), self.params(), self.reason()
-        if exhausted and known:
-            return known
+        """Why the last solve found no grasp: the time limit, or the lattice it exhausted
+        (and what the navigation function covered when it joined no goal to the start)."""
+        text = self._failure_reason(exhausted)
+        if self._nav_note and not self._nav_exhausted:
+            text = f"{text}; {self._nav_note}"
+        return text
+
+    def _failure_reason(self, exhausted: bool) -> str:
+        st, par = self.stats(), self.params()
+        if exhausted and self.reason():
+            return self.reason()
         if not exhausted:
             return f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
         steps = (
@@ -580,3 +398,26 @@ class PotentialBestFirst(GraspPlanner):
         if motion.path_free(*self._fargs(), short) >= 0:
             return path  # cannot happen: every jump was checked
         return short
+
+
+def navigation_of(problem, params: Mapping | None = None):
+    """The navigation function ``potential: navigation`` builds on ``problem``.
+
+    Parameters
+    ----------
+    problem : omplgrasp.problem.GraspProblem
+        The problem (its start, model and space information).
+    params : mapping, optional
+        ``planner.params`` of the paper's planner (``nav_orientations``,
+        ``nav_cell``, ``nav_whole_cells``).
+
+    Returns
+    -------
+    omplgrasp.navigation.Navigation
+        Built as the guided search builds it, from the problem's start.
+    """
+    planner = PotentialBestFirst(problem.si, {**dict(params or {}), "potential": "navigation"})
+    planner.setup()
+    search = _Search(planner, np.array(problem.start, float), time.perf_counter())
+    search.guide(lambda: False)
+    return search.nav

@@ -20,6 +20,7 @@ from ..grasp import GraspCheck
 from . import lattice
 from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
+from .guide import NavigationGuide
 from .keyset import keyset, keyset_add, keyset_clear
 
 if TYPE_CHECKING:
@@ -90,7 +91,7 @@ def _rank(g: FoundGrasp) -> tuple:
     return (g.focus_distance, g.potential, g.node)
 
 
-class _Search(BestGraspPhase):
+class _Search(BestGraspPhase, NavigationGuide):
     """One run of the search (the state of a single ``solve`` call)."""
 
     def __init__(self, planner: PotentialBestFirst, q0: np.ndarray, t0: float):
@@ -118,6 +119,7 @@ class _Search(BestGraspPhase):
         self.first_at: int | None = None
         self.best_seen: tuple | None = None
         self.improved_at: int = 0
+        self.init_guide()
 
     def key(self, q) -> int:
         """The lattice key of ``q``, as the compiled loop makes it."""
@@ -285,7 +287,8 @@ class _Search(BestGraspPhase):
         if self.stats["first_grasp_s"] is None:
             self.stats["first_grasp_s"] = elapsed
         self.stats["stable_contacts"] += 1
-        potential = float(self.tree.vg[gnode])
+        # the guided key holds the navigation value: a grasp reports the paper's Vg
+        potential = float(self.tree.vg[gnode]) if self.nav_best is None else self.p._potential.value(q)
         check = info if isinstance(info, GraspCheck) else None
 
         def checked() -> GraspCheck:
@@ -332,6 +335,12 @@ class _Search(BestGraspPhase):
         self.hk = np.empty(4096)
         self.hn = np.empty(4096, np.int64)
         counters[lattice.C_HEAP] = 0
+        self.nav_pending = par["potential"] == "combined"
+        if par["potential"] == "navigation":
+            if not self.guide(ptc):
+                return False  # told to stop while the navigation function was built
+            if self.nav_best is None and par["nav_exhaust"]:
+                return True  # exhausted: no goal joined to the start
         self.root = self.add(self.q0, -1)
         self.best = self.restart_from(self.root)
         self.info = np.full(5, np.nan)
@@ -343,9 +352,18 @@ class _Search(BestGraspPhase):
         self.improved_at = 0
         try:
             while not ptc():
-                if len(self.p._grasps) >= par["max_grasps"] or self.converged():
+                if len(self.p._grasps) >= par["max_grasps"] or self.converged() or self.nav_done():
                     return False
                 event, node = self.best_first()
+                if self.nav_pending and counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]:
+                    if not self.guide_now(ptc):
+                        return False
+                    if self.nav_best is not None:
+                        continue  # best-first again, led by the guide
+                if event == lattice.EV_GOAL:
+                    if self.on_goal(node, ptc):
+                        return False
+                    continue
                 stalled = counters[lattice.C_EXP] - self.since >= self.join_after
                 if stalled and not self.p._grasps and par["best_grasp"]:
                     outcome = self.rescue(ptc)
@@ -468,21 +486,30 @@ class _Search(BestGraspPhase):
         self.best = self.restart_from(self.root)
         return True
 
-    def on_grasp(self, node: int, ptc) -> bool:
+    def on_grasp(self, node: int, ptc, info: GraspCheck | None = None) -> bool:
         """A stable grasp at ``node``: keep it, search around it (and, after the
         first, for the best grasp), then retract and search on.  True when the
-        run ends (first grasp only, told to stop, or ``max_grasps``)."""
+        run ends (first grasp only, told to stop, ``max_grasps``, or the best
+        grasp the navigation function reaches).  ``info``: the grasp's test, if
+        not the compiled loop's contact row."""
         par = self.par
         first = not self.p._grasps
-        self.record_grasp(node, self.info)
+        self.record_grasp(node, self.info if info is None else info)
         if par["first_grasp_only"]:
             if self.first_verified():
                 return True
             self.best = self.restart_from(self.retract(node))  # no verified path: search on
             return False
+        if self.nav_pending and not self.guide_now(ptc, restart=False):
+            return True  # told to stop while the guide was built
+        if self.nav_done():
+            return True
         if self.local_search(node, ptc):
             return True  # told to stop: not asked again
-        if first and par["best_grasp"]:
+        if self.nav_done():
+            return True
+        if first and par["best_grasp"] and self.nav_best is None:
+            # (guided, the search's own descent leads to the best reachable grasp)
             self.best_grasps(ptc)
         self.since = self.tree.counters[lattice.C_EXP]
         if ptc() or len(self.p._grasps) >= par["max_grasps"]:
