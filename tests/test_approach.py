@@ -259,8 +259,7 @@ def test_a_path_ends_at_the_grasp_as_its_q_is_written():
     assert result.solved
     x, y, theta, d = result.grasps[0].q
     turned = (x, y, theta + 2 * math.pi, d)  # the same grasp, its angle written otherwise
-    grasp = SimpleNamespace(q=turned, approach=None)
     planner = SimpleNamespace(grasp_path=lambda found: None, has_search_tree=False)
-    path = _path_to(problem, planner, np.asarray(result.path, float), grasp, None)
+    path = _path_to(problem, planner, np.asarray(result.path, float), turned, None, None)
     assert path is not None and tuple(path[-1]) == turned
     assert np.array_equal(path[:-1], np.asarray(result.path)[:-1])
