@@ -48,6 +48,14 @@ def _finite(v, limit: float = MAX_CELLS) -> bool:
     return _is_number(v) and (math.isfinite(v) if isinstance(v, float) else True) and abs(v) <= limit
 
 
+def frame_name(p: Problems, key: str, v: Any, ctx: Context) -> Any:
+    """A TF frame's name (``camera.frame``, ``robot.ee_link``): a non-empty string."""
+    if not isinstance(v, str) or not v.strip() or len(v) > 256:
+        p.add(f"{key}: {_fmt(v)} must be a frame name (a non-empty string)")
+        return None
+    return v
+
+
 def _number(
     p: Problems, key: str, v, *, positive=False, nonneg=False, integer=False, lo=None, hi=None, unit=""
 ):

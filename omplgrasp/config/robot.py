@@ -7,7 +7,7 @@ import math
 from dataclasses import MISSING, fields
 from typing import Any
 
-from .keys import Context, Key, Number, OneOf, Section, _finite, _is_number
+from .keys import Context, Key, Number, OneOf, Section, _finite, _is_number, frame_name
 from .messages import Problems, _fmt
 from .types import RobotConfig
 
@@ -31,13 +31,6 @@ def _tool_axes(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         p.add(f"{key}: {_fmt(v)} must be two different axes of x, y, z: [approach, closing], like [z, y]")
         return None
     return (v[0], v[1])
-
-
-def _link(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    if not isinstance(v, str) or not v.strip() or len(v) > 256:
-        p.add(f"{key}: {_fmt(v)} must be a frame name (a non-empty string)")
-        return None
-    return v
 
 
 def _joints(p: Problems, key: str, v: Any, ctx: Context) -> Any:
@@ -92,7 +85,7 @@ ROBOT = Section(
             Number(nonneg=True, hi=10.0, unit=" m"),
             "metres from the end-effector link's origin to the TCP, along the approach",
         ),
-        Key("ee_link", _link, "the end-effector link: frame of the MoveIt directions"),
+        Key("ee_link", frame_name, "the end-effector link: frame of the MoveIt directions"),
         Key(
             "directions",
             OneOf(("ee_link", "base"), "ee_link or base", strings=True),

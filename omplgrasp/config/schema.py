@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import scene as sc
-from .keys import Context, Flag, Key, Length, Number, OneOf, Rule, Section, _finite, _is_number
+from .keys import Context, Flag, Key, Length, Number, OneOf, Rule, Section, _finite, _is_number, frame_name
 from .limits import (
     MAX_ANGLE,
     MAX_CELLS,
@@ -468,13 +468,6 @@ QUALITY = Section(
 
 
 # -- camera --------------------------------------------------------------------------------------
-def _frame(p: Problems, key: str, v: Any, ctx: Context) -> Any:
-    if not isinstance(v, str) or not v.strip() or len(v) > 256:
-        p.add(f"camera.frame: {_fmt(v)} must be a frame name (a non-empty string)")
-        return None
-    return v
-
-
 def _transform(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     """``[[a, b, tx], [c, e, ty]]`` or a 3 x 3 homography, invertible."""
     rows = v if isinstance(v, (list, tuple)) else None
@@ -522,7 +515,7 @@ MAX_TRANSFORM = 1e12
 CAMERA = Section(
     "camera",
     (
-        Key("frame", _frame, "the frame's name, copied into every pose"),
+        Key("frame", frame_name, "the frame's name, copied into every pose"),
         Key(
             "transform",
             _transform,
