@@ -50,10 +50,8 @@ def median_s(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
-    args = ap.parse_args()
+def large_case() -> tuple:
+    """The scene, gripper, result document, tree (20,000 x 2) and fields (border, focus) drawn."""
     big = Scene.from_polygons(
         shapely.Point(1000, 1000).buffer(300),
         [shapely.box(200, 200, 600, 500), shapely.box(1500, 900, 1600, 1900)],
@@ -61,6 +59,7 @@ def main() -> None:
     )
     g = Gripper(finger_length=400, finger_thickness=60, palm_thickness=80, min_opening=0, max_opening=700)
     check = GraspChecker(big, g).close((1000, 880, 0.0, 700))
+    assert check.stable
     vf = focus_field(big.target, big.obstacles, big.focus_points)
     vb = border_field(big.target, big.obstacles)
     result = {
@@ -71,6 +70,14 @@ def main() -> None:
         "path": [[300 + 7 * i, 1700 - 7 * i, 0.5 - 0.005 * i, 700] for i in range(101)],
     }
     tree = np.random.default_rng(1).uniform(0, 2000, (20_000, 2))
+    return big, g, result, tree, vb, vf
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    big, g, result, tree, vb, vf = large_case()
     picture = np.random.default_rng(2).integers(0, 255, (2000, 2000, 3), dtype=np.uint8)
     ref = median_s(lambda: cv2.imencode(".png", picture), args.repeat)
     rows = [

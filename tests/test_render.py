@@ -1,5 +1,7 @@
 import dataclasses
+import importlib.util
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -11,6 +13,8 @@ from omplgrasp.fields import border_field, focus_field
 from omplgrasp.grasp import GraspChecker
 from omplgrasp.gripper import Gripper
 from omplgrasp.scene import Scene
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
 @pytest.fixture
@@ -413,24 +417,10 @@ def test_render_fields_all_unreached(scene):
 # -- big scenes, files ----------------------------------------------------------
 def test_large_scene_renders_whole():
     """A 2000^2 scene and a 20,000-node tree render whole (their speed: benchmarks/render_large.py)."""
-    big = Scene.from_polygons(
-        shapely.Point(1000, 1000).buffer(300),
-        [shapely.box(200, 200, 600, 500), shapely.box(1500, 900, 1600, 1900)],
-        shape=(2000, 2000),
-    )
-    g = Gripper(finger_length=400, finger_thickness=60, palm_thickness=80, min_opening=0, max_opening=700)
-    check = GraspChecker(big, g).close((1000, 880, 0.0, 700))
-    assert check.stable
-    vf = focus_field(big.target, big.obstacles, big.focus_points)
-    vb = border_field(big.target, big.obstacles)
-    result = {
-        "status": "exact_solution",
-        "planner": "PotentialBestFirst",
-        "start": [300, 1700, 0.5, 700],
-        "grasps": [grasp_entry(check, g, vf)],
-        "path": [[300 + 7 * i, 1700 - 7 * i, 0.5 - 0.005 * i, 700] for i in range(101)],
-    }
-    tree = np.random.default_rng(1).uniform(0, 2000, (20_000, 2))
+    spec = importlib.util.spec_from_file_location("bench_render_large", BENCHMARKS / "render_large.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    big, g, result, tree, vb, vf = bench.large_case()
     img = render.render_scene(big)
     res = render.render_result(big, g, result, tree=tree)
     fields = render.render_fields(big, vb, vf)
