@@ -34,17 +34,18 @@ KINDS = ("end_to_end", "approach")
 
 
 def small_suite(tmp_path):
-    """Two scenes, two planners, two runs per unit.  The paper's planner ends its
-    runs on its own in about 1.6 s here; the time limit stays well above that, so
-    a loaded machine (parallel jobs, other tests) does not cut a run short and
-    change its grasp."""
+    """Two scenes, two planners, two runs per unit.  Both planners end their runs
+    on their own (the paper's in about 1.6 s here, RRT-Connect at its first
+    path); the time limit stays far above that, so a loaded machine (parallel
+    jobs, other tests) does not cut a run short and change its grasp (6 s did,
+    at a load of 7 on 2 cores)."""
     suite_file = tmp_path / "suite.yaml"
     suite_file.write_text(
         f"""
 benchmark:
   planners: [potential_bfs, rrtconnect]
   runs: 2
-  time_limit: 6.0
+  time_limit: 30.0
   experiments: [end_to_end, approach]
   scenes:
     - {{name: pegs, config: {ROOT / "configs" / "paper_fig3_over.yaml"}}}
