@@ -256,7 +256,8 @@ def render_navigation(
     the goal they lead to (viridis, as :func:`render_fields`; orange where no goal
     is joined); free cells of other components are light grey, blocked cells grey; goal cells are red and the
     start's cell a white dot.  The title strip names the orientation and, when no
-    goal is joined to the start, says that the search is exhausted there.
+    goal is joined to the start, says that the search is exhausted there; a key
+    below the panels names the colours.
 
     Parameters
     ----------
@@ -342,4 +343,10 @@ def render_navigation(
     for p in out[1:]:
         body = np.hstack([body, gap, p])
     top = _strip(body.shape[1], _wrap([head], body.shape[1], style), style)
-    return np.vstack([top, body])
+    key = (
+        "colour: cells to the goal the descent leads to (dark near, bright far) | red: goal cells | "
+        "orange: the start's component, no goal joined | light grey: free, not joined to the start | "
+        "grey: blocked at this orientation | white dot: the start | white outline: the target"
+    )
+    bottom = _strip(body.shape[1], _wrap([key], body.shape[1], style), style)
+    return np.vstack([top, body, bottom])
