@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from .config.keys import _finite, _is_number
 from .errors import ConfigError
 
 __all__ = ["check_result_doc", "MAX_COORDINATE"]
@@ -17,12 +18,9 @@ __all__ = ["check_result_doc", "MAX_COORDINATE"]
 MAX_COORDINATE = 1e6
 
 
-def _number(v, *, finite: bool = True) -> bool:
-    return (
-        isinstance(v, (int, float))
-        and not isinstance(v, bool)
-        and (not finite or (math.isfinite(v) and abs(v) <= MAX_COORDINATE))
-    )
+def _number(v) -> bool:
+    """``v`` a number (not a bool), finite and within 1e6."""
+    return _finite(v, MAX_COORDINATE)
 
 
 def _points(v, n: int | None = None, *, size: int = 2) -> bool:
@@ -42,7 +40,7 @@ def _shape(v) -> bool:
     )
 
 
-_SCALAR = (lambda v: _number(v, finite=False), "a number or null")
+_SCALAR = (_is_number, "a number or null")
 _SECTIONS = {  # section: {key: (check, what it must be)}, keys checked when present and not null
     "scene": {
         "shape": (_shape, "[rows, columns], two integers > 0"),
@@ -70,8 +68,7 @@ _GRASP_FIELDS = {
 def _quality_ok(quality) -> bool:
     return (
         isinstance(quality, dict)
-        and all(_number(quality.get(k), finite=False) for k in ("friction", "epsilon"))
-        and all(math.isfinite(quality[k]) for k in ("friction", "epsilon"))
+        and all(_finite(quality.get(k), math.inf) for k in ("friction", "epsilon"))
         and (quality.get("robust") is None or _number(quality["robust"]))
     )
 
