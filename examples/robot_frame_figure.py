@@ -1,4 +1,4 @@
-"""The README's figure of the tool conventions: docs/images/robot_frame.png.
+"""The figure of the tool conventions in docs/ROBOT_FRAME.md: docs/images/robot_frame.png.
 
 Two grasps of the same box, one by a ``top_down`` tool (no palm in the
 plane: it comes down along -Z) and one by a ``planar`` tool (it approaches in

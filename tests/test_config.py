@@ -572,7 +572,7 @@ def test_config_is_frozen():
     assert (cfg.planner.name, cfg.planner.time_limit) == ("potential_bfs", 1.0)
 
 
-# -- the declarations: one per key, the README's table made of them --------------------------
+# -- the declarations: one per key, the reference's table made of them -----------------------
 def _keys(section: Section, prefix: str | None = None):
     """``(dotted name, key)`` of every key of ``section``, those of its nested sections too."""
     prefix = f"{section.name}." if prefix is None else prefix
@@ -619,11 +619,11 @@ def test_every_field_of_a_section_is_one_declared_key(section, cls):
     assert sorted(section.allowed or [k.name for k in section.keys]) == sorted(k.name for k in section.keys)
 
 
-def test_readme_table_of_keys_is_made_from_the_declarations():
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
+def test_the_reference_table_of_keys_is_made_from_the_declarations():
+    reference = (REPO / "docs" / "CONFIGURATION.md").read_text(encoding="utf-8")
     table = keys_table()
     assert table.startswith("\n".join(HEAD))
-    assert table in readme, "regenerate README's table with omplgrasp.config.doc.keys_table()"
+    assert table in reference, "regenerate it: python -m omplgrasp.config.doc docs/CONFIGURATION.md"
     for section in schema.SECTIONS.values():
         for name, _ in _keys(section):
             assert f"`{name}`" in table

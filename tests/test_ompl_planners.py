@@ -133,8 +133,8 @@ def test_ompl_planner_reaches_a_pregrasp_and_the_grasp(problem, name):
 
 @pytest.mark.parametrize("name", OMPL_PLANNERS)
 def test_default_stable_grasp_goal_is_accepted_or_refused(problem, name):
-    """Which planners take the stable-grasp goal set on ``problem.ss`` (README,
-    "Library API").  The others refuse it at once; a short solve of the
+    """Which planners take the stable-grasp goal set on ``problem.ss`` (docs/LIBRARY.md,
+    "Driving OMPL yourself").  The others refuse it at once; a short solve of the
     accepting ones says only that they took it, not whether they found a grasp."""
     p = problem
     p.ss.setPlanner(getattr(og, PLANNERS[name].cls_name)(p.si))
@@ -224,8 +224,8 @@ print("status:", p.ss.solve(30.0), flush=True)
 
 
 def test_bfmt_with_two_goal_states_segfaults():
-    """Why BFMT* gets one pre-grasp (README, "Library API").  If this fails, the
-    wheel was fixed: update the README and give BFMT* several."""
+    """Why BFMT* gets one pre-grasp (docs/LIBRARY.md, "Driving OMPL yourself").  If this
+    fails, the wheel was fixed: update docs/LIBRARY.md and give BFMT* several."""
     code = textwrap.dedent(_BFMT_TWO_GOALS).format(
         target=TARGET, obstacles=OBSTACLES, shape=SHAPE, gripper=GRIPPER, start=START
     )

@@ -567,15 +567,17 @@ def test_potential_bfs_rejects_bad_values(box_problem_cfg, params):
         make_planner("potential_bfs", problem.si, params)
 
 
-def test_readme_has_the_parameter_table_of_the_papers_planner():
-    """The README's table of ``potential_bfs``'s parameters is the one made of its
-    parameter table, and that table is what the planner checks and defaults to."""
+def test_the_reference_has_the_parameter_table_of_the_papers_planner():
+    """The configuration reference's table of ``potential_bfs``'s parameters is the one
+    made of its parameter table, and that table is what the planner checks and defaults to."""
     from pathlib import Path
 
     from omplgrasp.planners import potential_bfs as pb
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert pb.parameters_table() in readme, "regenerate it with potential_bfs.parameters_table()"
+    reference = (Path(__file__).resolve().parents[1] / "docs" / "CONFIGURATION.md").read_text()
+    assert pb.parameters_table() in reference, (
+        "regenerate it: python -m omplgrasp.config.doc docs/CONFIGURATION.md"
+    )
     for name, p in pb.TABLE.items():
         assert pb.PARAMETERS[name] == (p.type, p.help)
         if p.default is not None:

@@ -184,7 +184,7 @@ def test_a_camera_frame_is_segmented_and_an_identical_one_reused():
 
 def test_bad_frames_are_one_line_errors(first):
     rp, _ = first
-    with pytest.raises(SceneError, match="new Replanner"):  # a frame is a scene (README), not config
+    with pytest.raises(SceneError, match="new Replanner"):  # a frame is a scene (docs/LIBRARY.md), not config
         rp.plan(obstacles=np.zeros((SIZE, SIZE + 1), bool))
     with pytest.raises(SceneError, match="^replan: target is 161x160, the first frame 160x160"):
         Replanner(copy.deepcopy(CONFIG)).plan(target=np.zeros((SIZE, SIZE + 1), bool))  # its first frame

@@ -296,7 +296,7 @@ def test_auto_start_on_a_grid_of_more_cells_than_its_lattice():
     assert problem.collider.is_free(problem.start)
 
 
-def test_the_readme_figure_script_draws_the_conventions(tmp_path):
+def test_the_robot_frame_figure_script_draws_the_conventions(tmp_path):
     import importlib.util
     from pathlib import Path
 
@@ -308,4 +308,4 @@ def test_the_readme_figure_script_draws_the_conventions(tmp_path):
     spec.loader.exec_module(figure)
     out = figure.main(tmp_path / "robot_frame.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert (root / "docs" / "images" / "robot_frame.png").is_file()  # the README's copy
+    assert (root / "docs" / "images" / "robot_frame.png").is_file()  # docs/ROBOT_FRAME.md's copy
