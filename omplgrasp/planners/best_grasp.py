@@ -7,31 +7,27 @@ focus point than its best grasp to its tree by free motions, best first.  A
 search that has found no grasp itself also gets RRT-Connect (seeded, of a
 counted budget: :mod:`omplgrasp.planners.connect`) from the start to the
 lattice's pre-grasps, and a lattice without any grasp ends it
-(``exhausted``, not a proof).  :class:`BestGraspPhase` is mixed into the
-search of :mod:`omplgrasp.planners.potential_bfs`.
+(``exhausted``, not a proof).  :class:`BestGraspPhase` is a collaborator of
+the search (:class:`~omplgrasp.planners.search.GraspSearch`): it reads the
+search's context and reaches the search through :class:`SearchHost`.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
-from .. import motion
 from ..candidates import enumerate_lattice, lattice_size
 from ..feasibility import MAX_POSES
 from ..ompl.space import motion_distances
+from .base import FoundGrasp
 from .connect import rrt_connect
+from .context import SearchContext, SearchCounters, SearchTree
 
-if TYPE_CHECKING:
-    from ..grasp import GraspChecker
-    from ..potential import Potential
-    from .base import FoundGrasp
-    from .potential_bfs import PotentialBestFirst
-    from .search import _Tree
-
-__all__ = ["BestGraspPhase"]
+__all__ = ["BestGraspPhase", "SearchHost"]
 
 #: The best-grasp phase's lattice has at most this many poses (as the up-front "too wide" test's).
 BEST_POSES = MAX_POSES
@@ -47,36 +43,59 @@ CONNECT_STREAM = 0x636F6E6E
 JOIN_BACKOFFS = 4
 
 
+class SearchHost(Protocol):
+    """What the phase uses of its search (:class:`~omplgrasp.planners.search.GraspSearch`)."""
+
+    q0: np.ndarray
+    tree: SearchTree
+    counters: SearchCounters
+    #: the grasps kept, in the order they were kept
+    kept: list[FoundGrasp]
+
+    def add(self, q: Any, parent: int, vg: float | None = None, near: float | None = None) -> int: ...
+
+    def record_grasp(self, gnode: int, info: Any, vf: float | None = None) -> None: ...
+
+    def trim_grasps(self) -> None: ...
+
+    def motion_free(self, q1: np.ndarray, q2: np.ndarray) -> bool: ...
+
+
 class BestGraspPhase:
-    """The best-grasp phase of a search (``self`` is the search: its tree,
-    parameters, checker, potential and statistics)."""
+    """The best-grasp phase of one run of a search: the lattice's grasps and which joined.
 
-    if TYPE_CHECKING:  # what the search (omplgrasp.planners.search._Search) provides
-        p: PotentialBestFirst
-        par: dict[str, Any]
-        stats: dict[str, Any]
-        tree: _Tree
-        q0: np.ndarray
-        pot: Potential
-        checker: GraspChecker
+    Parameters
+    ----------
+    context : SearchContext
+        The search's context.
+    host : SearchHost
+        The search: its tree, grasps and counters, and how it adds nodes and
+        keeps grasps.
+    """
 
-        def add(self, q: Any, parent: int, vg: float | None = None, near: float | None = None) -> int: ...
-
-        def record_grasp(self, gnode: int, info: Any, vf: float | None = None) -> None: ...
-
-        def keep_rank(self, g: FoundGrasp) -> tuple[float, float, float]: ...
-
-    def init_best_grasps(self) -> None:
-        self._enum = None  # the lattice's grasps, made when first needed
-        self._enum_full = False  # that lattice has at least 36 orientations
-        self._enum_text = ""
-        self._joined: set[int] = set()
+    def __init__(self, context: SearchContext, host: SearchHost):
+        self.ctx = context
+        self.host = host
+        #: the lattice's grasps, ranked (None: not made yet, or cut short)
+        self.candidates: list | None = None
+        #: that lattice has at least 36 orientations
+        self.full = False
+        #: what that lattice covered, in words
+        self.description = ""
+        #: indices of the candidates joined to the tree
+        self.joined: set[int] = set()
         #: RRT-Connect's generator (the rescue's): seeded by the search's seed, apart from the random walks'
-        self.connect_rng = np.random.default_rng([int(self.par["seed"]), CONNECT_STREAM])
+        self.rng = np.random.default_rng([int(context.settings.seed), CONNECT_STREAM])
 
-    def enumeration(self, ptc, keep=None, openings: int = 3, refine: bool = True):
+    def enumeration(
+        self,
+        ptc: Callable[[], bool],
+        keep: Callable[[np.ndarray], np.ndarray] | None = None,
+        openings: int = 3,
+        refine: bool = True,
+    ) -> list:
         """The stable grasps of a lattice over the whole target, ranked by focus
-        distance (made once per search).
+        distance (made once per run).
 
         72 orientations and 1-cell lines, fewer orientations for targets whose
         lattice would pass :data:`BEST_POSES`.  A lattice without a grasp (a
@@ -84,21 +103,21 @@ class BestGraspPhase:
         half the spacing, while the finer one stays within :data:`BEST_POSES`.
         ``keep`` and ``openings`` (the first call's) pick the poses tried and the
         pre-grasp openings per centre (:func:`enumerate_lattice`); ``refine`` False:
-        no finer lattice.
+        no finer lattice.  Empty when ``ptc`` cut it short (:attr:`candidates` stays None).
         """
-        if self._enum is None:
-            checker = self.checker
+        if self.candidates is None:
+            checker = self.ctx.checker
             orientations, spacing = 72, 1.0
             size = lattice_size(
                 checker, orientations=1, spacing=spacing, openings=openings
             )  # per orientation
             while orientations > 4 and orientations * size > BEST_POSES:
                 orientations //= 2
-            self._enum_full = orientations >= 36
+            self.full = orientations >= 36
             while True:
                 enum = enumerate_lattice(
                     checker,
-                    self.pot.focus,
+                    self.ctx.potential.focus,
                     orientations=orientations,
                     spacing=spacing,
                     openings=openings,
@@ -113,12 +132,17 @@ class BestGraspPhase:
                 if enum.candidates or finer > BEST_POSES or enum.poses == 0 or not refine:
                     break  # (no pose kept near the start: not worth a finer lattice)
                 orientations, spacing = 2 * orientations, spacing / 2
-            self._enum = enum.candidates
-            self._enum_text = enum.describe()
-            self.stats["best_candidates"] = len(enum.candidates)
-        return self._enum
+            self.candidates = enum.candidates
+            self.description = enum.describe()
+            self.host.counters.best_candidates = len(enum.candidates)
+        return self.candidates
 
-    def best_grasps(self, ptc, *, rescue: bool = False) -> None:
+    @property
+    def exhausted(self) -> bool:
+        """The lattice over the whole target (at least 36 orientations) holds no stable grasp."""
+        return self.candidates is not None and not self.candidates and self.full
+
+    def run(self, ptc: Callable[[], bool], *, rescue: bool = False) -> None:
         """The best-grasp phase: join the lattice's grasps nearer the focus point
         than the best grasp found (all of them before the first) to the tree.
 
@@ -127,63 +151,61 @@ class BestGraspPhase:
         With ``rescue`` (the search has found no grasp itself) RRT-Connect from
         the start then reaches for the pre-grasps that did not join.
         """
+        s, host, counters = self.ctx.settings, self.host, self.host.counters
         cands = self.enumeration(ptc)
-        best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
-        todo = [i for i, c in enumerate(cands) if i not in self._joined and c.focus_distance < best]
-        todo = todo[: self.par["best_tries"]]
+        best = min((g.focus_distance for g in host.kept), default=math.inf)
+        todo = [i for i, c in enumerate(cands) if i not in self.joined and c.focus_distance < best]
+        todo = todo[: s.best_tries]
         if not todo:
             return
         near = self._tree_index()
         for i in todo:
             if ptc():
                 break
-            if len(self.p._grasps) >= self.par["max_grasps"] and cands[i].focus_distance >= self._worst():
+            if len(host.kept) >= s.max_grasps and cands[i].focus_distance >= self._worst():
                 break
-            self.stats["best_tried"] += 1
+            counters.best_tried += 1
             if self.join(cands[i], near):
-                self._joined.add(i)
-                self.stats["best_joined"] += 1
-        if rescue and self.par["connect_samples"] > 0:
+                self.joined.add(i)
+                counters.best_joined += 1
+        if rescue and s.connect_samples > 0:
             # the search has found no grasp itself: RRT-Connect from the start,
             # the best few pre-grasps first (it returns the first one it reaches), then the
             # others; then again for those better than the one reached
-            rest = [cands[i] for i in todo if i not in self._joined]
+            rest = [cands[i] for i in todo if i not in self.joined]
             for _ in range(CONNECT_ROUNDS):
-                best = min((g.focus_distance for g in self.p._grasps), default=math.inf)
+                best = min((g.focus_distance for g in host.kept), default=math.inf)
                 better = [c for c in rest if c.focus_distance < best]
                 if not better or ptc():
                     break
                 first, others = better[:CONNECT_FIRST], better[CONNECT_FIRST:]
-                half = max(1, self.par["connect_samples"] // 2)
+                half = max(1, s.connect_samples // 2)
                 if not self.connect(first, ptc, half) and not self.connect(others, ptc, half):
                     break
-        # better grasps replace the worst ones past max_grasps
-        kept = sorted(self.p._grasps, key=self.keep_rank)
-        del kept[self.par["max_grasps"] :]
-        self.p._grasps[:] = kept
-        self.stats["grasps_found"] = len(kept)
+        host.trim_grasps()  # better grasps replace the worst ones past max_grasps
 
-    def connect(self, cands, ptc, samples: int) -> bool:
+    def connect(self, cands: list, ptc: Callable[[], bool], samples: int) -> bool:
         """Reach the pre-grasps of ``cands`` from the start with RRT-Connect (all of
         them goals at once, ``samples`` random samples at most) and join the grasp
         reached, as the two-phase pipeline's approach would (for a search that
-        has found no grasp).  Its generator is the search's own, seeded by
+        has found no grasp).  Its generator is the run's own, seeded by
         ``seed`` (:func:`omplgrasp.planners.connect.rrt_connect`): the same in
         every run and process."""
-        cands = cands[: self.par["best_tries"]]
+        cands = cands[: self.ctx.settings.best_tries]
         if not cands:
             return False
-        self.stats["connects"] += 1
-        gripper, (h, w) = self.p._gripper, self.pot.focus.shape
+        host = self.host
+        host.counters.connects += 1
+        gripper, (h, w) = self.ctx.gripper, self.ctx.potential.focus.shape
         found = rrt_connect(
-            self.q0,
+            host.q0,
             [c.pregrasp for c in cands],
-            is_free=self.p._collider.is_free,
-            motion_free=self.p.motion_free,
+            is_free=self.ctx.collider.is_free,
+            motion_free=host.motion_free,
             low=(0.0, 0.0, -math.pi, gripper.min_opening),
             high=(w - 1.0, h - 1.0, math.pi, gripper.max_opening),
-            yaw_weight=self.p._radius,
-            rng=self.connect_rng,
+            yaw_weight=self.ctx.radius,
+            rng=self.rng,
             samples=samples,
             stop=ptc,
         )
@@ -193,28 +215,29 @@ class BestGraspPhase:
         cand = cands[reached]
         chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
         chain = np.ascontiguousarray(chain)
-        if motion.path_free(*self.p._fargs(), chain) >= 0:
+        if self.ctx.path_free(chain) >= 0:
             return False
         node = 0  # the root: the search tree's start
         for q in chain[1:-1]:
-            node = self.add(q, node)
-        self.record_grasp(self.add(chain[-1], node), cand.grasp)
-        self.stats["best_joined"] += 1
+            node = host.add(q, node)
+        host.record_grasp(host.add(chain[-1], node), cand.grasp)
+        host.counters.best_joined += 1
         return True
 
     def _worst(self) -> float:
-        return max(g.focus_distance for g in self.p._grasps)
+        return max(g.focus_distance for g in self.host.kept)
 
     def _tree_index(self):
         """The tree's nodes near the target (border distance within ``far_distance``),
         with a k-d tree of their positions."""
         from scipy.spatial import cKDTree  # scipy.spatial: when the phase runs
 
-        n = self.tree.n
-        nodes = np.flatnonzero(self.tree.near[:n] <= self.par["far_distance"])
+        tree = self.host.tree
+        n = tree.n
+        nodes = np.flatnonzero(tree.near[:n] <= self.ctx.settings.far_distance)
         if len(nodes) == 0:
             nodes = np.arange(n)
-        return nodes, cKDTree(self.tree.q[nodes, :2])
+        return nodes, cKDTree(tree.q[nodes, :2])
 
     def join(self, cand, index) -> bool:
         """Join a grasp and its pre-grasp to the tree by free motions; True if it joined.
@@ -224,33 +247,35 @@ class BestGraspPhase:
         straight free motion), is reached from one of the :data:`JOIN_NEIGHBOURS`
         tree nodes nearest it (footprint travel) among the nearest in position.
         """
+        host = self.host
         pre = np.asarray(cand.pregrasp, float)
         q = np.asarray(cand.q, float)
-        if not self.p.motion_free(pre, q):
+        if not host.motion_free(pre, q):
             return False
         nodes, kd = index
-        step = 0.5 * self.p._gripper.finger_length
+        step = 0.5 * self.ctx.gripper.finger_length
         away = np.array([math.sin(pre[2]), -math.cos(pre[2]), 0.0, 0.0]) * step  # -v: back, palm first
         for k in range(JOIN_BACKOFFS + 1):
             entry = pre + k * away
-            if k and not (self.p._collider.is_free(entry) and self.p.motion_free(entry, pre)):
+            if k and not (self.ctx.collider.is_free(entry) and host.motion_free(entry, pre)):
                 break
             start = self._nearest_joinable(entry, nodes, kd)
             if start is not None:
-                node = self.add(entry, start)
+                node = host.add(entry, start)
                 if k:
-                    node = self.add(pre, node)
-                self.record_grasp(self.add(q, node), cand.grasp)
+                    node = host.add(pre, node)
+                host.record_grasp(host.add(q, node), cand.grasp)
                 return True
         return False
 
     def _nearest_joinable(self, target: np.ndarray, nodes, kd) -> int | None:
         """A tree node near ``target`` with a free motion to it, or None."""
+        tree = self.host.tree
         k = min(len(nodes), 4 * JOIN_NEIGHBOURS)
         _, idx = kd.query(target[:2], k=k)
         near = nodes[np.atleast_1d(idx)]
-        dist = motion_distances(self.tree.q[near], target, self.p._radius)
+        dist = motion_distances(tree.q[near], target, self.ctx.radius)
         for i in near[np.argsort(dist)[:JOIN_NEIGHBOURS]]:
-            if self.p.motion_free(self.tree.q[i], target):
+            if self.host.motion_free(tree.q[i], target):
                 return int(i)
         return None

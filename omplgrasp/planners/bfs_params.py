@@ -1,14 +1,35 @@
 """The parameters of the paper's planner (:class:`~omplgrasp.planners.potential_bfs.PotentialBestFirst`):
-their types, defaults, bounds and help, in the order the README lists them."""
+their types, defaults, bounds and help, in the order the README lists them, and
+:class:`Settings`, all of them resolved (:func:`resolve_settings`: the derived
+ones from the gripper and the other parameters), as the search reads them."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import NamedTuple
 
-from .search import CONVERGE_MIN_EXPANSIONS
+from ..gripper import Gripper
+from ..potential import Potential
 
-__all__ = ["Param", "TABLE", "PARAMETERS", "BOUNDS", "ZERO_MEANS", "CHOICES", "NAV_CELLS"]
+__all__ = [
+    "Param",
+    "TABLE",
+    "PARAMETERS",
+    "BOUNDS",
+    "ZERO_MEANS",
+    "CHOICES",
+    "NAV_CELLS",
+    "CONVERGE_MIN_EXPANSIONS",
+    "Settings",
+    "resolve_settings",
+]
+
+#: The least window (expansions and local-search closings) of ``converge``: a first grasp found at once
+#: still leaves the search this much to improve on it.
+CONVERGE_MIN_EXPANSIONS = 2000
 
 
 class Param(NamedTuple):
@@ -271,4 +292,117 @@ BOUNDS: dict[str, tuple[float, float]] = {k: (p.low, p.high) for k, p in TABLE.i
 #: others must be > 0.
 ZERO_MEANS = frozenset({"converge"})
 
-_DEFAULTS = {k: p.default for k, p in TABLE.items() if p.default is not None}
+DEFAULTS: dict[str, object] = {k: p.default for k, p in TABLE.items() if p.default is not None}
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """Every parameter of :data:`TABLE`, resolved (cells, radians): what the search reads.
+
+    Attributes
+    ----------
+    coarse_step, fine_step, theta_step, d_step, near_distance, far_distance, coarse_theta_step,
+    close_distance, alpha, beta, max_grasps, retraction_steps, random_walk_length, stall_expansions,
+    local_search_radius, focus_descent_steps, shortcut, grasp_separation, seed, converge,
+    first_grasp_only, best_grasp, best_tries, connect_samples, join_after, potential,
+    nav_orientations, nav_cell, nav_exhaust, nav_whole_cells
+        As :data:`TABLE` describes them.
+    """
+
+    coarse_step: float
+    fine_step: float
+    theta_step: float
+    d_step: float
+    near_distance: float
+    far_distance: float
+    coarse_theta_step: float
+    close_distance: float
+    alpha: float
+    beta: float
+    max_grasps: int
+    retraction_steps: int
+    random_walk_length: int
+    stall_expansions: int
+    local_search_radius: int
+    focus_descent_steps: int
+    shortcut: bool
+    grasp_separation: float
+    seed: int
+    converge: float
+    first_grasp_only: bool
+    best_grasp: bool
+    best_tries: int
+    connect_samples: int
+    join_after: int
+    potential: str
+    nav_orientations: int
+    nav_cell: int
+    nav_exhaust: bool
+    nav_whole_cells: bool
+
+    def as_dict(self) -> dict[str, object]:
+        """The settings by name (:meth:`PotentialBestFirst.params
+        <omplgrasp.planners.potential_bfs.PotentialBestFirst.params>`).
+
+        Returns
+        -------
+        dict
+        """
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def resolve_settings(
+    given: Mapping[str, object], gripper: Gripper, potential: Potential, shape: tuple[int, int]
+) -> Settings:
+    """The settings of a search: ``given`` (checked values of :data:`TABLE`), the
+    defaults, and the derived parameters (``default: None``) from the gripper.
+
+    The coarse step is a whole multiple of the fine one (one lattice); the
+    rotation step divides the turn into at most 4096 steps and the opening
+    step leaves at most 511 half steps over the opening range (the bits of the
+    lattice key, :mod:`omplgrasp.planners.lattice`); the coarse rotation step
+    is a whole multiple of the fine one.
+
+    Parameters
+    ----------
+    given : mapping
+        Parameter name -> value, as :meth:`PotentialBestFirst.check_param
+        <omplgrasp.planners.potential_bfs.PotentialBestFirst.check_param>` returns it.
+    gripper : Gripper
+        The gripper (cells).
+    potential : Potential
+        The problem's potential (the default ``alpha`` and ``beta``).
+    shape : (int, int)
+        The grid's ``(H, W)`` (the default ``nav_cell``).
+
+    Returns
+    -------
+    Settings
+    """
+    p = {**DEFAULTS, **given}
+    fine = p["fine_step"]
+    coarse = p.get("coarse_step", float(max(fine, round(gripper.finger_length / 6 / fine) * fine)))
+    coarse = max(fine, round(coarse / fine) * fine)
+    n_theta = min(4096, max(8, int(math.ceil(2 * math.pi * gripper.radius / fine))))
+    theta = p.get("theta_step", 2 * math.pi / n_theta)
+    theta = 2 * math.pi / min(4096, max(1, round(2 * math.pi / theta)))
+    d_step = max(p.get("d_step", 2 * fine), 2 * (gripper.max_opening - gripper.min_opening) / 511)
+    near = p.get("near_distance", 2 * coarse)
+    h, w = shape
+    cell = 1
+    while p["nav_orientations"] * (-(-h // cell)) * (-(-w // cell)) > NAV_CELLS:
+        cell += 1
+    p.update(
+        coarse_step=coarse,
+        theta_step=theta,
+        d_step=d_step,
+        near_distance=near,
+        far_distance=p.get("far_distance", max(near, gripper.finger_length)),
+        coarse_theta_step=max(1, round(p.get("coarse_theta_step", math.pi / 8) / theta)) * theta,
+        close_distance=p.get("close_distance", coarse),
+        grasp_separation=p.get("grasp_separation", float(gripper.finger_thickness)),
+        nav_cell=p.get("nav_cell", cell),
+        alpha=p.get("alpha", potential.alpha),
+        beta=p.get("beta", potential.beta),
+    )
+    return Settings(**{name: TABLE[name].type(value) for name, value in p.items()})

@@ -158,7 +158,7 @@ def push_restart(hk, hn, counters, vg, node, span):
     counters[C_EPOCH] += 1
     counters[C_SINCE] = 0
     key = vg - counters[C_EPOCH] * span
-    counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], key, node)
+    counters[C_HEAP] = heap_push(hk, hn, counters[C_HEAP], key, node)
     return key
 
 
@@ -177,7 +177,9 @@ def steps(near, par):
 
 
 @numba.njit(cache=True, nogil=True)
-def _heap_push(hk, hn, size, key, node):
+def heap_push(hk, hn, size, key, node):
+    """Push ``(key, node)`` onto the binary heap of the first ``size`` entries of
+    ``hk`` (keys) and ``hn`` (nodes); returns the new size.  Ties pop by node."""
     i = size
     hk[i] = key
     hn[i] = node
@@ -192,7 +194,8 @@ def _heap_push(hk, hn, size, key, node):
 
 
 @numba.njit(cache=True, nogil=True)
-def _heap_pop(hk, hn, size):
+def heap_pop(hk, hn, size):
+    """Pop the node of the smallest key (ties: the smallest node); returns ``(node, size)``."""
     node = hn[0]
     size -= 1
     hk[0] = hk[size]
@@ -325,7 +328,7 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
         if goal >= 0 and -(goal + 1) not in closed:
             closed[-(goal + 1)] = True
             return EV_GOAL, hn[0], best
-        node, counters[C_HEAP] = _heap_pop(hk, hn, counters[C_HEAP])
+        node, counters[C_HEAP] = heap_pop(hk, hn, counters[C_HEAP])
         if st.near[node] <= par.close_distance:
             g = _try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
             if g >= 0:
@@ -337,7 +340,7 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
                 continue
             visited[keys[k]] = True
             c = _add_node(st, nbrs[k], node, vg[k], near[k])
-            counters[C_HEAP] = _heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
+            counters[C_HEAP] = heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
         if counters[C_HEAP] > 0 and hk[0] < best:
             best = hk[0]
             counters[C_SINCE] = 0

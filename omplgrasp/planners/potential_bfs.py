@@ -29,20 +29,17 @@ configurations in batches in compiled code.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Mapping
 
 import numpy as np
 from ompl import base as ob
 
-from .. import motion
 from ..errors import PlanningError
-from ..model import model_of
 from ..ompl.space import GraspSpace
-from ..potential import Potential
 from .base import FoundGrasp, GraspPlanner
-from .bfs_params import _DEFAULTS, BOUNDS, CHOICES, NAV_CELLS, PARAMETERS, TABLE, ZERO_MEANS
-from .search import _rank, _Search, _Tree
+from .bfs_params import BOUNDS, CHOICES, PARAMETERS, TABLE, ZERO_MEANS
+from .context import SearchContext, SearchCounters
+from .search import GraspSearch
 
 __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS", "TABLE", "navigation_of"]
 
@@ -172,7 +169,7 @@ class PotentialBestFirst(GraspPlanner):
 
     def params(self) -> dict:
         """The parameters in force (after ``setup()``, derived ones included)."""
-        return dict(self._resolved) if self._ready else dict(self._params)
+        return self._context.settings.as_dict() if self._ready else dict(self._params)
 
     def _display_name(self) -> str:
         # The wheel binds no ParamSet: non-default values go into the name, so
@@ -185,114 +182,57 @@ class PotentialBestFirst(GraspPlanner):
 
     def setup(self):
         super().setup()
-        model = model_of(self._si)
-        collider = model.collider
-        self._collider = collider
-        gripper = model.gripper
-        base = model.potential
-        p = dict(_DEFAULTS)
-        p.update(self._params)
-        radius = gripper.radius
-        fine = p["fine_step"]
-        p.setdefault("coarse_step", float(max(fine, round(gripper.finger_length / 6 / fine) * fine)))
-        # coarse steps are whole multiples of the fine step (one lattice)
-        p["coarse_step"] = max(fine, round(p["coarse_step"] / fine) * fine)
-        # the lattice key holds 12 bits of orientation
-        n_theta = min(4096, max(8, int(math.ceil(2 * math.pi * radius / fine))))
-        p.setdefault("theta_step", 2 * math.pi / n_theta)
-        p["theta_step"] = 2 * math.pi / min(4096, max(1, round(2 * math.pi / p["theta_step"])))
-        p.setdefault("d_step", 2 * fine)
-        # the lattice key holds 10 bits of opening: at most 511 half d-steps
-        p["d_step"] = max(p["d_step"], 2 * (gripper.max_opening - gripper.min_opening) / 511)
-        p.setdefault("near_distance", 2 * p["coarse_step"])
-        p.setdefault("far_distance", max(p["near_distance"], gripper.finger_length))
-        m = max(1, round(p.setdefault("coarse_theta_step", math.pi / 8) / p["theta_step"]))
-        p["coarse_theta_step"] = m * p["theta_step"]
-        p.setdefault("close_distance", p["coarse_step"])
-        p.setdefault("grasp_separation", float(gripper.finger_thickness))
-        h, w = model.scene.shape
-        cell = 1
-        while p["nav_orientations"] * (-(-h // cell)) * (-(-w // cell)) > NAV_CELLS:
-            cell += 1
-        p.setdefault("nav_cell", cell)
-        p.setdefault("alpha", base.alpha)
-        p.setdefault("beta", base.beta)
-        self._resolved = p
-        if p["alpha"] == base.alpha and p["beta"] == base.beta:
-            self._potential = base
-        else:
-            self._potential = Potential(gripper, base.border, base.focus, alpha=p["alpha"], beta=p["beta"])
-        self._checker = model.checker  # the problem's one stability test (min_overlap, friction)
-        self._gripper = gripper
-        self._radius = radius
+        self._context = SearchContext.build(self._si, self._params)
         self._ready = True
 
     def clear(self):
         super().clear()
-        self._tree = _Tree()
-        self._grasps: list[FoundGrasp] = []
-        self._reason: str | None = None
-        self._nav_note = ""  # the navigation function joined no goal to the start
-        self._nav_exhausted = False  # ... and the search ended there (nav_exhaust)
-        self._stats = {
-            "expansions": 0,
-            "evaluations": 0,
-            "validity_checks": 0,
-            "local_minima": 0,
-            "retractions": 0,
-            "stable_contacts": 0,
-            "refinements": 0,
-            "best_candidates": 0,
-            "best_tried": 0,
-            "best_joined": 0,
-            "connects": 0,
-            "contacts": 0,
-            "unstable_contacts": 0,
-            "grasps_found": 0,
-            "unverified_grasps": 0,
-            "converged": False,
-            "local_closings": 0,
-            "best_cost": math.inf,
-            "first_grasp_s": None,
-            "solve_s": 0.0,
-        }
+        self._search: GraspSearch | None = None  # the search of the solves since the last clear
         self._pis_used = False
-        self._progress: list[tuple[float, int, float, float]] = []
+
+    @property
+    def context(self) -> SearchContext | None:
+        """The search's context (settings, checker, potential, collider) made by the
+        last ``setup()``; None before it, or after a parameter changed."""
+        return self._context if self._ready else None
 
     # -- results -------------------------------------------------------------
     def grasps(self) -> list[FoundGrasp]:
         """Every stable grasp found, best (closest to the focus point) first."""
-        return sorted(self._grasps, key=_rank)
+        return self._search.grasps() if self._search is not None else []
 
     def reason(self) -> str | None:
         """Why the last solve ended without a grasp, when the planner knows more than its status."""
-        return self._reason
+        return self._search.reason if self._search is not None else None
 
     def stats(self) -> dict:
-        """Counters of the last solve: expansions, evaluations, validity_checks,
-        local_minima, retractions, grasps_found, best_cost, first_grasp_s, solve_s."""
-        return dict(self._stats)
+        """Counters of the solves since the last ``clear`` (up to date during a solve):
+        expansions, evaluations, validity_checks, local_minima, retractions,
+        grasps_found, best_cost, first_grasp_s, solve_s, ... (:class:`SearchCounters
+        <omplgrasp.planners.context.SearchCounters>`)."""
+        counters = self._search.counters if self._search is not None else SearchCounters()
+        return counters.as_dict()
 
     def search_tree(self) -> tuple[np.ndarray, np.ndarray]:
         """``(states (N, 4), parents (N,))`` of the search tree; the root's parent is -1.
 
         (Overriding ``getPlannerData`` aborts the process in the wheel.)
         """
-        n = self._tree.n
-        return self._tree.q[:n].copy(), self._tree.parent[:n].copy()
+        if self._search is None:
+            return np.empty((0, 4)), np.empty(0, np.int64)
+        tree = self._search.tree
+        return tree.q[: tree.n].copy(), tree.parent[: tree.n].copy()
 
     def progress(self) -> list[tuple[float, int, float, float]]:
         """``(seconds since solve began, grasps found, focus distance and overlap of
         the best grasp)`` after each change of the grasps in the last solve."""
-        return list(self._progress)
-
-    def _note_progress(self, elapsed: float) -> None:
-        best = min(self._grasps, key=_rank)
-        self._progress.append((elapsed, len(self._grasps), best.focus_distance, float(best.check.overlap)))
+        return list(self._search.progress) if self._search is not None else []
 
     def path_to(self, node: int) -> np.ndarray:
         """The tree path from the start to ``node`` (not shortcut)."""
-        return self._tree.path(node)
+        if self._search is None:
+            raise IndexError(f"node {node}: the planner has no search tree (no solve since clear)")
+        return self._search.tree.path(node)
 
     def grasp_path(self, found: FoundGrasp) -> np.ndarray | None:
         """The tree path to ``found``, shortcut as the solution is (``shortcut``)."""
@@ -319,14 +259,20 @@ class PotentialBestFirst(GraspPlanner):
     def exhausted_code(self) -> str:
         """``navigation_exhausted`` when the search ended because the navigation function
         joined no goal to the start (``nav_exhaust``), else ``lattice_exhausted``."""
-        return "navigation_exhausted" if self._nav_exhausted else "lattice_exhausted"
+        search = self._search
+        return (
+            "navigation_exhausted"
+            if search is not None and search.navigation_exhausted
+            else "lattice_exhausted"
+        )
 
     def failure_reason(self, exhausted: bool) -> str:
         """Why the last solve found no grasp: the time limit, or the lattice it exhausted
         (and what the navigation function covered when it joined no goal to the start)."""
         text = self._failure_reason(exhausted)
-        if self._nav_note and not self._nav_exhausted:
-            text = f"{text}; {self._nav_note}"
+        search = self._search
+        if search is not None and search.note and not search.navigation_exhausted:
+            text = f"{text}; {search.note}"
         return text
 
     def _failure_reason(self, exhausted: bool) -> str:
@@ -358,46 +304,27 @@ class PotentialBestFirst(GraspPlanner):
         if start_state is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         q0 = GraspSpace.get_q(start_state)
-        if not self._collider.is_free(q0):
+        ctx = self._context
+        if not ctx.collider.is_free(q0):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        t0 = time.perf_counter()
-        search = _Search(self, np.array(q0, float), t0)
-        exhausted = search.run(ptc)
-        self._stats["solve_s"] = time.perf_counter() - t0
-        if not self._grasps:
-            return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE if exhausted else ob.PlannerStatus.TIMEOUT)
-        best = self.grasps()[0]
-        path = self._tree.path(best.node)
-        gs = GraspSpace
-        if self._resolved["shortcut"]:
+        if self._search is None or self._search.ctx is not ctx:
+            self._search = GraspSearch(ctx)
+        outcome = self._search.run(ptc, np.array(q0, float), verify=self.verifies)
+        if not outcome.grasps:
+            return ob.PlannerStatus(
+                ob.PlannerStatus.INFEASIBLE if outcome.exhausted else ob.PlannerStatus.TIMEOUT
+            )
+        path = self._search.tree.path(outcome.grasps[0].node)
+        if ctx.settings.shortcut:
             path = self.shortcut_path(path)
         pdef = self.getProblemDefinition()
-        pdef.addSolutionPath(gs.array_to_path(self._si, path), False, 0.0, self.getName())
+        pdef.addSolutionPath(GraspSpace.array_to_path(self._si, path), False, 0.0, self.getName())
         return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-
-    # -- compiled helpers ---------------------------------------------------------
-    def _fargs(self):
-        t = self._gripper.templates
-        return t.u0, t.sg, t.v, t.nv, self._collider.grid
-
-    def motion_free(self, q1, q2) -> bool:
-        free, n = motion.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float))
-        self._stats["validity_checks"] += n
-        return bool(free)
 
     def shortcut_path(self, path: np.ndarray) -> np.ndarray:
         """The tree path shortened by greedy shortcuts, from the start and then
         from the end (deterministic; every kept motion is checked)."""
-        path = np.ascontiguousarray(path, float)
-        if len(path) < 3:
-            return path
-        short = path[motion.shortcut(*self._fargs(), path)]
-        back = np.ascontiguousarray(short[::-1])
-        short = back[motion.shortcut(*self._fargs(), back)][::-1]
-        short = np.ascontiguousarray(short)
-        if motion.path_free(*self._fargs(), short) >= 0:
-            return path  # cannot happen: every jump was checked
-        return short
+        return self._context.shortcut(path)
 
 
 def navigation_of(problem, params: Mapping | None = None):
@@ -418,6 +345,7 @@ def navigation_of(problem, params: Mapping | None = None):
     """
     planner = PotentialBestFirst(problem.si, {**dict(params or {}), "potential": "navigation"})
     planner.setup()
-    search = _Search(planner, np.array(problem.start, float), time.perf_counter())
-    search.guide(lambda: False)
-    return search.nav
+    search = GraspSearch(planner.context)
+    search.begin(np.array(problem.start, float))
+    search.guide.build(lambda: False)
+    return search.guide.nav
