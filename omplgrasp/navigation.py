@@ -501,7 +501,7 @@ def build_navigation(
         distances are the rank scores).
     fargs : tuple
         The exact motion test's arguments (footprint templates and grid, as
-        :meth:`PotentialBestFirst._fargs` gives).
+        :attr:`SearchContext.motion_args <omplgrasp.planners.context.SearchContext.motion_args>` gives).
     orientations, cell : int
         The bitmap's ``K`` and cell width (image cells).
     whole_cells : bool

@@ -81,9 +81,6 @@ KNOWN_GAPS: dict[str, str] = {
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.solve": (
         "docstring, annotation of ptc, return annotation"
     ),
-    "omplgrasp.planners.potential_bfs.PotentialBestFirst.motion_free": (
-        "docstring, annotation of q1, annotation of q2"
-    ),
     "omplgrasp.planners.two_phase.TwoPhasePlanner.__init__": (
         "annotation of si, annotation of make_inner, return annotation"
     ),

@@ -242,16 +242,20 @@ def test_solve_stops_when_told(raw, n):
     stop, calls = counted(n)
     seen = {}
 
+    def work() -> tuple:  # what the search did so far (its stats are up to date during a solve)
+        st = planner.stats()
+        return st["expansions"], st["evaluations"], st["local_closings"], len(planner.search_tree()[1])
+
     def watch() -> bool:
         done = stop()
         if done and not seen:
-            seen["counters"] = planner._tree.counters.copy()
+            seen["work"] = work()
         return done
 
     problem.ss.solve(ob.PlannerTerminationCondition(watch))
     assert calls["after"] <= 1
     if seen:
-        assert np.array_equal(planner._tree.counters, seen["counters"])
+        assert work() == seen["work"]
 
 
 def test_fuzz_scenes_are_not_all_refused():

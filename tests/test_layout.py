@@ -148,11 +148,11 @@ def test_the_import_reader_sees_relative_and_typing_only_imports(tmp_path):
 
 def test_the_method_map_names_code_that_exists():
     """docs/METHOD.md maps the paper's sections to the code: every dotted name
-    and every ``_Search`` method it gives exists."""
+    and every ``GraspSearch`` method it gives exists."""
     import importlib
     import re
 
-    from omplgrasp.planners.search import _Search
+    from omplgrasp.planners.search import GraspSearch
 
     text = (PACKAGE.parent / "docs" / "METHOD.md").read_text()
     names = set(re.findall(r"`(omplgrasp(?:\.[A-Za-z_]+)+)`", text))
@@ -170,5 +170,5 @@ def test_the_method_map_names_code_that_exists():
             obj = getattr(obj, attr, None)
         if obj is None:
             missing.append(name)
-    missing += [m for m in re.findall(r"`_Search\.([a-z_]+)`", text) if not hasattr(_Search, m)]
+    missing += [m for m in re.findall(r"`GraspSearch\.([a-z_]+)`", text) if not hasattr(GraspSearch, m)]
     assert missing == []

@@ -4,15 +4,18 @@ compiled heap and its epochs (backtracking), retraction, the random walk out of
 a local minimum and the local search around a grasp.
 
 The planner objects are built as the package builds them (``build_problem``,
-``make_planner``, ``setup``) and the search as ``PotentialBestFirst.solve``
-makes it; nothing here looks at the clock (counted termination conditions).
+``make_planner``, ``setup``) and the search is the public
+:class:`~omplgrasp.planners.search.GraspSearch` on the planner's
+:attr:`~omplgrasp.planners.potential_bfs.PotentialBestFirst.context`, as
+``PotentialBestFirst.solve`` runs it; nothing here looks at the clock
+(counted termination conditions).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
-import time
 
 import numpy as np
 import pytest
@@ -23,7 +26,9 @@ from omplgrasp.candidates import focus_distance
 from omplgrasp.config import parse_config
 from omplgrasp.plan import verify_path
 from omplgrasp.planners import PotentialBestFirst, lattice, make_planner
-from omplgrasp.planners.search import _Search
+from omplgrasp.planners.bfs_params import TABLE, Settings
+from omplgrasp.planners.context import GraspSet, NavigationCounters, SearchContext, SearchCounters
+from omplgrasp.planners.search import GraspSearch, SearchOutcome
 from omplgrasp.problem import build_problem
 
 #: A stable grasp of BOX_CONFIG's box (x, y 50..70): fingers up (+y), on its left
@@ -38,8 +43,9 @@ def _search(cfg_raw: dict | None = None, params: dict | None = None):
     planner = make_planner("potential_bfs", problem.si, dict(params or {}))
     assert isinstance(planner, PotentialBestFirst)
     problem.ss.setPlanner(planner)
-    problem.ss.setup()  # PotentialBestFirst.setup(): the resolved parameters
-    search = _Search(planner, np.array(problem.start, float), time.perf_counter())
+    problem.ss.setup()  # PotentialBestFirst.setup(): the resolved parameters, the search's context
+    search = GraspSearch(planner.context)
+    search.begin(np.array(problem.start, float))
     return problem, planner, search
 
 
@@ -218,11 +224,11 @@ def test_heap_pops_the_smallest_key_first_ties_by_node():
     ]
     size = 0
     for key, node in pairs:
-        size = lattice._heap_push(hk, hn, size, key, node)
+        size = lattice.heap_push(hk, hn, size, key, node)
     assert size == len(pairs)
     out = []
     while size:
-        node, size = lattice._heap_pop(hk, hn, size)
+        node, size = lattice.heap_pop(hk, hn, size)
         out.append(int(node))
     assert out == [n for _, n in sorted(pairs)] == [8, 3, 5, 1, 7, 9, 0, 6, 2, 4]
 
@@ -235,13 +241,13 @@ def test_heap_interleaved_pushes_and_pops():
     popped = []
     for step in range(200):
         if ref and rng.random() < 0.45:
-            node, size = lattice._heap_pop(hk, hn, size)
+            node, size = lattice.heap_pop(hk, hn, size)
             want = min(ref)
             ref.remove(want)
             popped.append((int(node), want[1]))
         else:
             key, node = float(rng.integers(0, 20)), step
-            size = lattice._heap_push(hk, hn, size, key, node)
+            size = lattice.heap_push(hk, hn, size, key, node)
             ref.append((key, node))
         assert size == len(ref)
     assert len(popped) > 50 and all(a == b for a, b in popped)
@@ -256,12 +262,12 @@ def test_push_restart_pops_before_the_older_frontier_then_backtracks():
     span = 1000.0
 
     def push(vg, node):  # as best_first pushes a new node
-        counters[lattice.C_HEAP] = lattice._heap_push(
+        counters[lattice.C_HEAP] = lattice.heap_push(
             hk, hn, counters[lattice.C_HEAP], vg - counters[lattice.C_EPOCH] * span, node
         )
 
     def pop():
-        node, counters[lattice.C_HEAP] = lattice._heap_pop(hk, hn, counters[lattice.C_HEAP])
+        node, counters[lattice.C_HEAP] = lattice.heap_pop(hk, hn, counters[lattice.C_HEAP])
         return int(node)
 
     assert lattice.push_restart(hk, hn, counters, 10.0, 0, span) == 10.0 - span
@@ -341,7 +347,7 @@ def test_retraction_moves_up_the_potential_and_opens():
     nodes = list(range(g, s.tree.n))
     assert end == nodes[-1] and len(path) == len(nodes) and np.array_equal(path, s.tree.q[nodes])
     assert np.array_equal(path[0], BOX_GRASP)
-    assert s.stats["retractions"] == 1
+    assert s.counters.retractions == 1
     # every motion free by the problem's motion check, and the whole path by verify_path
     for q1, q2 in zip(path[:-1], path[1:]):
         assert _motion_ok(problem, q1, q2)
@@ -508,9 +514,9 @@ def test_local_search_records_stable_grasps_by_free_motions_towards_the_focus():
     focus = problem.fields.focus
     vf0 = focus_distance(focus, BOX_GRASP)
     assert vf0 == 12.0
-    assert len(planner.grasps()) == 1
+    assert len(s.grasps()) == 1
     s.local_search(g, _never())
-    grasps = planner.grasps()
+    grasps = s.grasps()
     assert len(grasps) > 1
     for fg in grasps:
         assert problem.checker.check(fg.q).stable, fg.q
@@ -544,11 +550,11 @@ def test_local_search_descends_further_with_more_descent_steps():
         problem, planner, s = _search(params={"focus_descent_steps": steps})
         g = _start_grasp(s, problem)
         s.local_search(g, _never())
-        best[steps] = planner.grasps()[0].focus_distance
+        best[steps] = s.grasps()[0].focus_distance
         if steps == 1:
             # one round: every new grasp within the round's reach of the start (slide <= 10 cells
             # along the fingers, 2 fine steps across, a closing)
-            for fg in planner.grasps():
+            for fg in s.grasps():
                 assert abs(fg.q[1] - BOX_GRASP[1]) <= 10 + 1e-9
     assert best[6] < best[1] < 12.0
 
@@ -558,19 +564,160 @@ def test_local_search_stops_at_the_termination_condition():
     g = _start_grasp(s, problem)
     n = s.tree.n
     s.local_search(g, ob.PlannerTerminationCondition(lambda: True))
-    assert s.tree.n == n and len(planner.grasps()) == 1
+    assert s.tree.n == n and len(s.grasps()) == 1
     # focus_descent_steps = 0: nothing either
     problem, planner, s = _search(params={"focus_descent_steps": 0})
     g = _start_grasp(s, problem)
     n = s.tree.n
     s.local_search(g, _never())
-    assert s.tree.n == n and len(planner.grasps()) == 1
+    assert s.tree.n == n and len(s.grasps()) == 1
 
 
 def test_local_search_keeps_to_max_grasps():
     problem, planner, s = _search(params={"max_grasps": 2})
     g = _start_grasp(s, problem)
     s.local_search(g, _never())
-    kept = planner.grasps()
+    kept = s.grasps()
     assert len(kept) == 2  # one round finds more: the best two are kept
     assert kept[0].focus_distance <= kept[1].focus_distance
+
+
+# -- 7. the search object: its context, settings, counters, grasps and outcome -------------------------
+
+#: The keys of ``PotentialBestFirst.stats()`` that the result JSON and the benchmark read, in order.
+STATS_KEYS = [
+    "expansions",
+    "evaluations",
+    "validity_checks",
+    "local_minima",
+    "retractions",
+    "stable_contacts",
+    "refinements",
+    "best_candidates",
+    "best_tried",
+    "best_joined",
+    "connects",
+    "contacts",
+    "unstable_contacts",
+    "grasps_found",
+    "unverified_grasps",
+    "converged",
+    "local_closings",
+    "best_cost",
+    "first_grasp_s",
+    "solve_s",
+]
+
+
+def test_settings_are_the_parameter_table_resolved_and_typed():
+    _, planner, s = _search(params={"coarse_step": 4, "max_grasps": 3})
+    settings = planner.context.settings
+    assert [f.name for f in dataclasses.fields(Settings)] == list(TABLE)
+    for name, p in TABLE.items():
+        assert type(getattr(settings, name)) is p.type, name
+    assert settings.coarse_step == 4.0 and settings.max_grasps == 3
+    assert planner.params() == settings.as_dict()
+    assert s.ctx is planner.context and s.params == planner.context.lattice
+    assert s.params.fine == settings.fine_step
+    assert s.params.n_theta == round(2 * math.pi / settings.theta_step)
+
+
+def test_the_context_is_frozen_and_made_again_after_a_parameter_changes():
+    _, planner, _ = _search()
+    ctx = planner.context
+    assert isinstance(ctx, SearchContext)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ctx.settings = None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ctx.settings.fine_step = 2.0
+    planner.set_param("max_grasps", 2)
+    assert planner.context is None  # not set up for the new value
+    planner.setup()
+    assert planner.context is not ctx and planner.context.settings.max_grasps == 2
+
+
+def test_counters_give_the_stats_keys_and_the_guides_only_once_built():
+    counters = SearchCounters()
+    assert list(counters.as_dict()) == STATS_KEYS
+    assert counters.as_dict()["best_cost"] == math.inf and counters.as_dict()["first_grasp_s"] is None
+    counters.navigation = NavigationCounters(0.5, "72 orientations", None)
+    extra = [k for k in counters.as_dict() if k not in STATS_KEYS]
+    assert extra == ["navigation_s", "navigation", "nav_best"]  # nav_reached, nav_joined: once they happen
+    counters.navigation.nav_reached, counters.navigation.nav_joined = True, 2
+    got = counters.as_dict()
+    assert got["nav_reached"] is True and got["nav_joined"] == 2 and got["nav_best"] is None
+
+
+def test_a_grasp_set_merges_twins_and_keeps_the_best_max_grasps():
+    problem, planner, _ = _search(params={"max_grasps": 2})
+    settings = planner.context.settings
+    kept = GraspSet(settings, problem.gripper.radius)
+    checks = []
+
+    def offer(q, vf, t):
+        check = problem.checker.check(q)
+        kept.offer(np.array(q), len(checks), 1.0, vf, t, lambda: checks.append(q) or check)
+
+    offer(BOX_GRASP, 12.0, 0.1)
+    twin = (BOX_GRASP[0] + 0.5 * settings.grasp_separation, *BOX_GRASP[1:])
+    offer(twin, 13.0, 0.2)  # a twin farther from the focus point: passed by, never tested
+    assert len(kept.kept) == 1 and len(checks) == 1
+    offer(twin, 11.0, 0.3)  # a nearer twin replaces it, with the first one's time
+    (g,) = kept.kept
+    assert g.q == twin and g.focus_distance == 11.0 and g.time_s == 0.1
+    far = (BOX_GRASP[0], BOX_GRASP[1] + 10, *BOX_GRASP[2:])
+    offer(far, 20.0, 0.4)
+    nearer = (BOX_GRASP[0], BOX_GRASP[1] - 10, *BOX_GRASP[2:])
+    offer(nearer, 5.0, 0.5)  # full (max_grasps 2): replaces the worst
+    assert [r.focus_distance for r in kept.ranked()] == [5.0, 11.0]
+    assert [p[1:3] for p in kept.progress] == [(1, 12.0), (1, 11.0), (2, 11.0), (2, 5.0)]
+
+
+def test_a_run_returns_what_the_planners_solve_reports():
+    """GraspSearch.run on the planner's context is the planner's solve: the same
+    grasps, tree, counters and progress (the planner adds only the OMPL wiring)."""
+    params = {"max_grasps": 3}
+    problem, planner, _ = _search(params=params)
+    status = problem.ss.solve(_counted(40))
+    assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    other, planner2, _ = _search(params=params)
+    search = GraspSearch(planner2.context)
+    out = search.run(_counted(40), np.array(other.start, float))
+    assert isinstance(out, SearchOutcome) and not out.exhausted and out.reason is None
+    assert [g.q for g in out.grasps] == [g.q for g in planner.grasps()] and len(out.grasps) == 3
+    assert [g.q for g in out.grasps] == [g.q for g in search.grasps()]
+    states, parents = planner.search_tree()
+    assert np.array_equal(search.tree.q[: search.tree.n], states)
+    assert np.array_equal(search.tree.parent[: search.tree.n], parents)
+    timed = {"solve_s", "first_grasp_s"}
+    mine = {k: v for k, v in search.counters.as_dict().items() if k not in timed}
+    assert mine == {k: v for k, v in planner.stats().items() if k not in timed}
+    assert mine["expansions"] > 0 and mine["grasps_found"] == 3
+    assert [p[1:] for p in out.progress] == [p[1:] for p in planner.progress()]
+
+
+def test_stats_are_up_to_date_during_a_solve_and_still_after_the_stop():
+    problem, planner, _ = _search(params={"best_grasp": False})
+    seen = []
+    calls = iter(range(12))
+
+    def stop() -> bool:
+        seen.append((planner.stats()["expansions"], len(planner.search_tree()[1])))
+        return next(calls, None) is None
+
+    problem.ss.solve(ob.PlannerTerminationCondition(stop))
+    assert seen[1][0] > 0 and seen == sorted(seen)  # counted between batches, never less
+    assert seen[-1] == (planner.stats()["expansions"], len(planner.search_tree()[1]))  # nothing after
+
+
+def test_clear_drops_the_search_and_a_solve_without_clear_goes_on_in_it():
+    problem, planner, _ = _search(params={"max_grasps": 1})
+    problem.ss.solve(_counted(40))
+    first = planner.stats()["expansions"]
+    (g,) = planner.grasps()
+    assert first > 0
+    problem.ss.solve(_counted(40))  # the same tree and grasps: max_grasps ends it at once
+    assert planner.grasps() == [g] and planner.stats()["expansions"] == first
+    planner.clear()
+    assert planner.grasps() == [] and planner.stats() == SearchCounters().as_dict()
+    assert planner.search_tree()[0].shape == (0, 4) and planner.reason() is None

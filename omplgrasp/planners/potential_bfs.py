@@ -101,6 +101,7 @@ class PotentialBestFirst(GraspPlanner):
         for key, value in (params or {}).items():
             self.set_param(key, value)
         self._ready = False
+        self._context: SearchContext | None = None  # made by setup()
         self.clear()
 
     # -- settings ------------------------------------------------------------
@@ -239,7 +240,8 @@ class PotentialBestFirst(GraspPlanner):
         if found.node < 0:
             return None
         path = self.path_to(found.node)
-        return self.shortcut_path(path) if self.params().get("shortcut", True) else path
+        shortcut = self._context.settings.shortcut if self._ready else self._params.get("shortcut", True)
+        return self.shortcut_path(path) if shortcut else path
 
     @classmethod
     def configured_params(cls, params: Mapping, *, stop: str, seed: int) -> dict:
@@ -276,16 +278,17 @@ class PotentialBestFirst(GraspPlanner):
         return text
 
     def _failure_reason(self, exhausted: bool) -> str:
-        st, par = self.stats(), self.params()
+        expansions = self._search.counters.expansions if self._search is not None else 0
         if exhausted and self.reason():
             return self.reason()
         if not exhausted:
-            return f"no stable grasp within the time limit ({st.get('expansions', 0)} expansions)"
+            return f"no stable grasp within the time limit ({expansions} expansions)"
+        s = self._context.settings  # the settings of the last solve
         steps = (
-            f"x, y steps {par['coarse_step']:g} far from the target and {par['fine_step']:g} near it, then "
-            f"{par['fine_step']:g} everywhere; rotation steps {par['coarse_theta_step']:.3g} and "
-            f"{par['theta_step']:.3g} rad; opening step {par['d_step']:g}; lengths in cells; "
-            f"{st.get('expansions', 0)} expansions"
+            f"x, y steps {s.coarse_step:g} far from the target and {s.fine_step:g} near it, then "
+            f"{s.fine_step:g} everywhere; rotation steps {s.coarse_theta_step:.3g} and "
+            f"{s.theta_step:.3g} rad; opening step {s.d_step:g}; lengths in cells; "
+            f"{expansions} expansions"
         )
         return (
             f"the search exhausted the configurations reachable on its lattice without a stable grasp "
