@@ -382,10 +382,12 @@ def resolve_settings(
     p = {**DEFAULTS, **given}
     fine = p["fine_step"]
     coarse = p.get("coarse_step", float(max(fine, round(gripper.finger_length / 6 / fine) * fine)))
-    coarse = max(fine, round(coarse / fine) * fine)
+    coarse = max(fine, round(coarse / fine) * fine)  # whole multiples of the fine step: one lattice
+    # the lattice key holds 12 bits of orientation ...
     n_theta = min(4096, max(8, int(math.ceil(2 * math.pi * gripper.radius / fine))))
     theta = p.get("theta_step", 2 * math.pi / n_theta)
     theta = 2 * math.pi / min(4096, max(1, round(2 * math.pi / theta)))
+    # ... and 10 bits of opening: at most 511 half d-steps
     d_step = max(p.get("d_step", 2 * fine), 2 * (gripper.max_opening - gripper.min_opening) / 511)
     near = p.get("near_distance", 2 * coarse)
     h, w = shape
