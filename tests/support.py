@@ -76,6 +76,25 @@ def run_cli(*args: str, cwd: Path, **kwargs) -> subprocess.CompletedProcess:
     )
 
 
+class Budget:
+    """A termination function that says stop from its ``n + 1``-th call on: a budget
+    of counted work (the planners ask it once per iteration or batch), the same on
+    every machine where a time limit is not.  ``calls`` counts the calls,
+    ``spent`` says whether it said stop."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.calls = 0
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls > self.n
+
+    @property
+    def spent(self) -> bool:
+        return self.calls > self.n
+
+
 def assert_one_line(err: str, key: str, words=()) -> str:
     """The one error line of ``err`` (after ``omplgrasp: error: ``): it starts with ``key``
     and holds every one of ``words``; no traceback."""

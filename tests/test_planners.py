@@ -1,13 +1,14 @@
 """Every registered planner against the planner contract, and the paper's planner in depth.
 
 * the contract: ``run_problem`` and the raw OMPL level (``ss.solve``, ``ss.clear``,
-  ``ss.solve``) on three scenes, every returned path re-verified;
-* the shipped paper configs, 10 seeds each, the paths cross-checked with FCL;
+  ``ss.solve``) on three scenes, whatever is returned re-verified;
+* the shipped paper configs, 10 seeds each (2 in the default run, the other 8
+  marked ``slow``), the paths cross-checked with FCL;
 * determinism, time limits, exhausted searches, ``make_planner`` errors and the
   parameters of ``potential_bfs``.
 
-Time limits are small; only ``test_time_limit_is_honoured`` looks at the clock
-(with a generous margin).
+Runs are bounded by counted budgets (termination-condition calls) or end on their
+own; nothing is asserted on the clock.
 """
 
 from __future__ import annotations
@@ -22,19 +23,17 @@ import shapely
 import shapely.affinity
 from ompl import base as ob
 from ompl import geometric as og
-from support import GRIPPER, checked_states, fcl_with_band
+from support import GRIPPER, Budget, checked_states, fcl_with_band
 
 from omplgrasp.candidates import enumerate_grasps
 from omplgrasp.config import load_config, parse_config
 from omplgrasp.errors import PlanningError
-from omplgrasp.gripper import Gripper
 from omplgrasp.ompl import PathLengthObjective, pregrasp_goal
 from omplgrasp.ompl.validity import FclCollider
-from omplgrasp.plan import PlanResult, run_problem, verify_path
+from omplgrasp.plan import PlanResult, Reason, Status, run_problem, verify_path
 from omplgrasp.planners import PLANNERS, PotentialBestFirst, TwoPhasePlanner, make_planner
 from omplgrasp.planners.potential_bfs import PARAMETERS as BFS_PARAMETERS
 from omplgrasp.problem import GraspProblem, build_problem
-from omplgrasp.scene import Scene
 from omplgrasp.warmup import warmup
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -131,13 +130,87 @@ def _approach_setup(problem: GraspProblem, name: str, pregrasps):
     return ss
 
 
-def _first_solution(ss, seconds: float):
-    timed = ob.timedPlannerTerminationCondition(seconds)
+def _first_solution(ss, ptc):
+    """Solve until ``ptc`` says stop or the first exact solution."""
     exact = ob.exactSolnPlannerTerminationCondition(ss.getProblemDefinition())
-    return ss.solve(ob.plannerOrTerminationCondition(timed, exact))
+    return ss.solve(ob.plannerOrTerminationCondition(ptc, exact))
 
 
 # -- 1. the contract ----------------------------------------------------------------------
+
+#: Counted budgets (termination-condition calls: iterations or batches), the same on every
+#: machine.  The reliable planners end at their first solution, far inside theirs (the most
+#: seen is about 22000, FMT's samples); the others get a short one, and whatever they
+#: return is checked.  A clock stays only as a safety net for a planner that stops asking.
+RELIABLE_BUDGET = 500_000
+OTHER_BUDGET = 3_000
+SAFETY_S = 120.0
+
+#: the reason codes each status of a failed run may carry
+REASONS_OF = {
+    Status.TIMEOUT: {Reason.TIME_LIMIT, Reason.BUILD_TIME, Reason.NO_VERIFIED_PATH, Reason.RECHECK_FAILED},
+    Status.EXHAUSTED: {
+        Reason.TOO_WIDE,
+        Reason.LATTICE_EXHAUSTED,
+        Reason.SAMPLES_EXHAUSTED,
+        Reason.EXCLUDED_CONTOUR,
+        Reason.NAVIGATION_EXHAUSTED,
+    },
+    Status.INFEASIBLE: {Reason.UNREACHABLE},
+    Status.INVALID_START: {Reason.INVALID_START},
+}
+
+
+def _budget(n: int):
+    """A termination condition: ``n`` counted calls, or the safety clock."""
+    budget = Budget(n)
+    ptc = ob.plannerOrTerminationCondition(
+        ob.timedPlannerTerminationCondition(SAFETY_S), ob.PlannerTerminationCondition(budget)
+    )
+    return budget, ptc
+
+
+def _check_result(problem: GraspProblem, res: PlanResult) -> None:
+    """Whatever ``run_problem`` returned is valid: a solved run's grasps pass the
+    re-check and its path is verified from the start to the best one; an unsolved
+    run has no grasp and no path, a reason, and a reason code that fits its status."""
+    assert isinstance(res, PlanResult)
+    if res.status == Status.EXACT_SOLUTION:
+        assert res.solved and res.grasps and res.reason_code is None
+        for g in res.grasps:
+            assert problem.checker.check(g.q).stable and problem.collider.is_free(g.q), g.q
+        _check_path(problem, res.path, problem.start, [res.grasps[0].q])
+    else:
+        assert not res.solved and not res.grasps and len(res.path) == 0, res.status
+        assert res.reason and res.reason_code in REASONS_OF[res.status], (res.status, res.reason_code)
+
+
+def _check_solve(problem: GraspProblem, ss, status, ends) -> None:
+    """A raw solve's status fits what the problem definition holds: an exact
+    solution is a verified path to a goal (``ends``; None: a stable grasp), an
+    approximate one a verified path from the start that ends at no goal, a
+    timeout no path at all."""
+    kind = status.getStatus()
+    assert kind in (
+        ob.PlannerStatus.EXACT_SOLUTION,
+        ob.PlannerStatus.APPROXIMATE_SOLUTION,
+        ob.PlannerStatus.TIMEOUT,
+    ), str(status)
+    assert ss.haveExactSolutionPath() == (kind == ob.PlannerStatus.EXACT_SOLUTION)
+    assert ss.haveSolutionPath() == (kind != ob.PlannerStatus.TIMEOUT)
+    if kind == ob.PlannerStatus.TIMEOUT:
+        return
+    path = problem.grasp_space.path_to_array(ss.getSolutionPath())
+    if kind == ob.PlannerStatus.APPROXIMATE_SOLUTION:
+        _check_path(problem, path, problem.start, [path[-1]])  # valid, in bounds, from the start
+        assert (
+            not ss.getProblemDefinition().getGoal().isSatisfied(ss.getSolutionPath().getState(len(path) - 1))
+        )
+    elif ends is None:
+        assert problem.checker.check(path[-1]).stable
+        _check_path(problem, path, problem.start, [path[-1]])
+    else:
+        _check_path(problem, path, problem.start, ends)
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -146,21 +219,16 @@ def test_planner_contract(name, scene):
     cfg = _scene_config(scene)
     params = {"max_grasps": 2} if name == "potential_bfs" else {}
     expected = name in RELIABLE
-    cfg = cfg.with_planner(name, time_limit=1.5 if expected else 0.75, params=params)
+    n = RELIABLE_BUDGET if expected else OTHER_BUDGET
+    cfg = cfg.with_planner(name, params=params)
 
     # the whole job: run_problem
     problem = build_problem(cfg)
-    res = run_problem(problem, cfg)
-    assert isinstance(res, PlanResult)
-    assert res.status in ("exact_solution", "timeout", "exhausted", "infeasible")
+    budget, ptc = _budget(n)
+    res = run_problem(problem, cfg, termination=ptc)
+    _check_result(problem, res)
     if expected:
-        assert res.solved, (res.status, res.reason)
-    if res.solved:
-        for g in res.grasps:
-            assert problem.checker.check(g.q).stable
-        _check_path(problem, res.path, problem.start, [res.grasps[0].q])
-    else:
-        assert res.reason
+        assert res.solved and not budget.spent, (res.status, res.reason, budget.calls)
 
     # the raw OMPL level: solve, clear, solve again
     problem = build_problem(cfg)
@@ -170,26 +238,18 @@ def test_planner_contract(name, scene):
         cands = enumerate_grasps(problem.checker, problem.fields.focus, orientations=12)[:20]
         ends = [c.pregrasp for c in cands]
         ss = _approach_setup(problem, name, ends)
-    planner = make_planner(name, problem.si, {})
+    planner = make_planner(name, problem.si, params)
     ss.setPlanner(planner)
     for attempt in range(2):
         if attempt:
             ss.clear()
             assert not ss.haveSolutionPath()
-        # it stops at the first exact solution: the limit only bounds a failure
-        # (a loaded machine may need several times the usual second)
-        status = _first_solution(ss, 10.0 if expected else 0.5)
-        assert isinstance(status, ob.PlannerStatus)
+        # it stops at the first exact solution: the budget only bounds a failure
+        budget, ptc = _budget(n)
+        status = _first_solution(ss, ptc)
         if expected:
-            assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION, str(status)
-        if status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION:
-            assert ss.haveExactSolutionPath()
-            path = problem.grasp_space.path_to_array(ss.getSolutionPath())
-            if ends is None:
-                assert problem.checker.check(path[-1]).stable
-                _check_path(problem, path, problem.start, [path[-1]])
-            else:
-                _check_path(problem, path, problem.start, ends)
+            assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION, (str(status), budget.calls)
+        _check_solve(problem, ss, status, ends)
 
 
 def test_registry_names_the_offered_planners():
@@ -246,36 +306,60 @@ PAPER_CONFIGS = sorted(
     if load_config(p).planner.name == "potential_bfs"
 )
 SEEDS = range(1, 11)
-_PAPER_RUNS: dict = {}
+#: the seeds of the default run; the others are marked slow
+FIRST_SEEDS = (1, 2)
+SEED_GROUPS = {
+    "first": FIRST_SEEDS,
+    "rest": tuple(s for s in SEEDS if s not in FIRST_SEEDS),
+}
+PAPER_CASES = [
+    pytest.param(
+        config, group, id=f"{config}-seeds-{group}", marks=[pytest.mark.slow] if group == "rest" else []
+    )
+    for config in PAPER_CONFIGS
+    for group in SEED_GROUPS
+]
 
 
-def _paper_runs(config: str):
-    """``[(problem, result), ...]`` for seeds 1..10 (cached per config).
+@pytest.fixture(scope="module")
+def paper_runs():
+    """``runs(config, group)``: ``[(seed, problem, result), ...]`` for the group's
+    seeds, each run once for the two tests that look at it and freed after this module.
 
     The shipped configs with ``max_grasps = 1``: the search stops at its first
     stable grasp (the shipped 5 s limit, but some configs would use all of it
     to collect up to 8 grasps on 10 seeds).
     """
-    if config not in _PAPER_RUNS:
-        cfg = load_config(os.path.join(ROOT, "configs", config))
-        runs = []
-        for seed in SEEDS:
-            params = dict(cfg.planner.params, max_grasps=1)
-            # the first grasp ends the run; the limit is far above the slowest seed (about 1.3 s)
-            c = cfg.with_planner("potential_bfs", seed=seed, time_limit=30.0, params=params)
-            problem = build_problem(c)
-            runs.append((problem, run_problem(problem, c)))
-        _PAPER_RUNS[config] = runs
-    return _PAPER_RUNS[config]
+    cache: dict = {}
+
+    def runs(config: str, group: str):
+        if (config, group) not in cache:
+            cfg = load_config(os.path.join(ROOT, "configs", config))
+            out = []
+            for seed in SEED_GROUPS[group]:
+                params = dict(cfg.planner.params, max_grasps=1)
+                c = cfg.with_planner("potential_bfs", seed=seed, params=params)
+                problem = build_problem(c)
+                # the first grasp ends the run; the budget (batches of the search) only bounds a failure
+                budget, ptc = _budget(RELIABLE_BUDGET)
+                res = run_problem(problem, c, termination=ptc)
+                assert not budget.spent, (config, seed)
+                out.append((seed, problem, res))
+            cache[config, group] = out
+        return cache[config, group]
+
+    yield runs
+    cache.clear()
 
 
 def test_paper_configs_are_shipped():
     assert len(PAPER_CONFIGS) >= 6
+    assert sorted(SEEDS) == sorted(s for group in SEED_GROUPS.values() for s in group)
 
 
-@pytest.mark.parametrize("config", PAPER_CONFIGS)
-def test_paper_config_finds_a_stable_grasp_for_every_seed(config):
-    for seed, (problem, res) in zip(SEEDS, _paper_runs(config)):
+@pytest.mark.parametrize(("config", "group"), PAPER_CASES)
+def test_paper_config_finds_a_stable_grasp_for_every_seed(paper_runs, config, group):
+    for seed, problem, res in paper_runs(config, group):
         assert res.solved, (config, seed, res.status, res.reason)
         assert res.planner.startswith("PotentialBestFirst")
         for g in res.grasps:
@@ -287,21 +371,21 @@ def test_paper_config_finds_a_stable_grasp_for_every_seed(config):
         assert verify_path(problem, res.path) == -1, (config, seed)
 
 
-@pytest.mark.parametrize("config", PAPER_CONFIGS)
-def test_paper_config_paths_are_collision_free_by_fcl(config):
-    runs = _paper_runs(config)
-    problem0 = runs[0][0]
+@pytest.mark.parametrize(("config", "group"), PAPER_CASES)
+def test_paper_config_paths_are_collision_free_by_fcl(paper_runs, config, group):
+    runs = paper_runs(config, group)
+    problem0 = runs[0][1]
     fcl = fcl_with_band(problem0)
     exact = FclCollider.from_scene(problem0.scene, problem0.gripper)
     checked = near = 0
-    for seed, (problem, res) in zip(SEEDS, runs):
+    for seed, problem, res in runs:
         assert res.solved
         for q in checked_states(problem, res.path):
             checked += 1
             shifted = (q[0] + 1.0, q[1] + 1.0, q[2], q[3])
             assert fcl.is_free(shifted), (config, seed, tuple(q))
             near += not exact.is_free(q)
-    assert checked >= 2 * len(SEEDS)
+    assert checked >= 2 * len(runs)
     # most checked states are clear of everything even for the unshrunk polygons
     assert near <= 0.25 * checked, (near, checked)
 
@@ -310,11 +394,11 @@ def test_paper_config_paths_are_collision_free_by_fcl(config):
 
 
 def _bfs_runs(cfg, seed: int, n: int):
-    c = cfg.with_planner("potential_bfs", seed=seed, time_limit=10.0, params={"max_grasps": 3})
+    c = cfg.with_planner("potential_bfs", seed=seed, params={"max_grasps": 3})
     out = []
     for _ in range(n):
         problem = build_problem(c)
-        res = run_problem(problem, c)
+        res = run_problem(problem, c, termination=_budget(RELIABLE_BUDGET)[1])
         assert res.solved
         out.append((problem, res))
     return out
@@ -344,16 +428,37 @@ def test_same_seed_same_path(box_problem_cfg):
 # -- 4. time limits and exhausted searches --------------------------------------------------------
 
 
-def _ring_problem() -> GraspProblem:
-    """The target inside an obstacle ring no finger fits in; free space around the start.
+#: The target inside an obstacle ring no finger fits in; free space around the start.
+#: A one-cell slit in the ring lets the free space in (so no up-front test proves
+#: the target unreachable) but no part of the gripper through.
+_RING = (shapely.Point(150, 150).buffer(24).difference(shapely.Point(150, 150).buffer(20))).difference(
+    shapely.box(149.5, 120, 150.5, 132)
+)
+RING_RAW = {
+    "scene": {
+        "polygons": {
+            "target": shapely.box(144, 144, 156, 156).wkt,
+            "obstacles": [_RING.wkt],
+            "shape": [300, 300],
+        }
+    },
+    "gripper": {
+        "finger_length": 16,
+        "finger_thickness": 3,
+        "palm_thickness": 4,
+        "min_opening": 0,
+        "max_opening": 30,
+    },
+    "start": [60.0, 60.0, 0.0, 30.0],
+}
 
-    A one-cell slit in the ring lets the free space in (so no up-front test
-    proves the target unreachable) but no part of the gripper through."""
-    ring = shapely.Point(150, 150).buffer(24).difference(shapely.Point(150, 150).buffer(20))
-    ring = ring.difference(shapely.box(149.5, 120, 150.5, 132))
-    scene = Scene.from_polygons(shapely.box(144, 144, 156, 156), [ring], shape=(300, 300))
-    gripper = Gripper(finger_length=16, finger_thickness=3, palm_thickness=4, min_opening=0, max_opening=30)
-    return GraspProblem(scene, gripper, start=(60.0, 60.0, 0.0, 30.0))
+
+def _ring_config(**planner):
+    return parse_config(RING_RAW).with_planner("potential_bfs", **planner)
+
+
+def _ring_problem() -> GraspProblem:
+    return build_problem(_ring_config())
 
 
 def test_termination_condition_is_honoured():
@@ -363,71 +468,88 @@ def test_termination_condition_is_honoured():
     assert not enumerate_grasps(problem.checker, problem.fields.focus, orientations=12)
     planner = make_planner("potential_bfs", problem.si, {})
     problem.ss.setPlanner(planner)
-    calls = {"n": 0, "after": 0}
-
-    def stop():
-        calls["n"] += 1
-        if calls["n"] > 20:
-            calls["after"] += 1
-            return True
-        return False
-
-    status = problem.ss.solve(ob.PlannerTerminationCondition(stop))
+    budget = Budget(20)
+    status = problem.ss.solve(ob.PlannerTerminationCondition(budget))
     assert status.getStatus() == ob.PlannerStatus.TIMEOUT
-    assert calls["after"] <= 2  # it returned at once, without searching on
+    assert budget.calls - budget.n <= 2  # it returned at once, without searching on
     assert planner.grasps() == [] and planner.stats()["expansions"] > 0
 
 
 def test_time_limit_is_honoured():
-    """TIMING (generous): a 0.2 s limit on a scene without any grasp returns in well under 1.2 s."""
-    cfg = parse_config(
-        {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
-    ).with_planner("potential_bfs", time_limit=0.2)
-    # the same through run_problem: planner.time_limit bounds the whole run
-    cfg = parse_config(
-        {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
-    ).with_planner("potential_bfs", time_limit=0.2)
-    res = run_problem(_ring_problem(), cfg)
-    assert res.status == "timeout"
-    assert res.stats["time_s"] < 0.2 + 1.0
+    """planner.time_limit bounds the whole run through run_problem: a 0.2 s limit on a
+    scene without any grasp (and no lattice to exhaust) ends as a timeout, not a result,
+    and says it was the limit; the clock itself is not asserted on."""
+    cfg = _ring_config(time_limit=0.2, params={"best_grasp": False})
+    problem = build_problem(cfg)
+    res = run_problem(problem, cfg)
+    assert res.status == "timeout" and res.reason_code == Reason.TIME_LIMIT, (res.status, res.reason)
+    assert not res.grasps and len(res.path) == 0
+    assert res.reason.startswith("no stable grasp within the time limit")
+    assert problem.ss.getPlanner().stats()["expansions"] > 0  # it searched until the limit came
+
+
+def _pocket_config(**planner):
+    """A tiny pocket walled in on every side but for a one-cell slit (free space
+    leaks out, the gripper does not); the target outside it."""
+    frame = shapely.box(2, 2, 22, 22).difference(shapely.box(4, 4, 20, 20))
+    frame = frame.difference(shapely.box(11.5, 1, 12.5, 5))
+    raw = {
+        "scene": {
+            "polygons": {
+                "target": shapely.box(30, 30, 35, 35).wkt,
+                "obstacles": [frame.wkt],
+                "shape": [40, 40],
+            }
+        },
+        "gripper": {
+            "finger_length": 6,
+            "finger_thickness": 1.5,
+            "palm_thickness": 1.5,
+            "min_opening": 0,
+            "max_opening": 6,
+        },
+        "start": [12.0, 12.0, 0.0, 6.0],
+    }
+    return parse_config(raw).with_planner("potential_bfs", **planner)
 
 
 def test_exhausted_search_is_infeasible():
-    """A tiny pocket walled in on every side but for a one-cell slit (free space
-    leaks out, the gripper does not): the search runs out of configurations."""
-    frame = shapely.box(2, 2, 22, 22).difference(shapely.box(4, 4, 20, 20))
-    frame = frame.difference(shapely.box(11.5, 1, 12.5, 5))
-    scene = Scene.from_polygons(shapely.box(30, 30, 35, 35), [frame], shape=(40, 40))
-    gripper = Gripper(finger_length=6, finger_thickness=1.5, palm_thickness=1.5, min_opening=0, max_opening=6)
-    problem = GraspProblem(scene, gripper, start=(12.0, 12.0, 0.0, 6.0))
+    """The pocket: the search runs out of configurations, long before its budget."""
+    problem = build_problem(_pocket_config())
     # the target itself can be grasped, just not from inside the pocket
     assert enumerate_grasps(problem.checker, problem.fields.focus, orientations=12)
     planner = make_planner("potential_bfs", problem.si, {})
     problem.ss.setPlanner(planner)
-    status = problem.ss.solve(ob.timedPlannerTerminationCondition(30.0))
+    budget, ptc = _budget(RELIABLE_BUDGET)
+    status = problem.ss.solve(ptc)
     assert status.getStatus() == ob.PlannerStatus.INFEASIBLE
-    assert planner.grasps() == []
-    assert planner.stats()["solve_s"] < 10.0  # it stopped on its own, long before the limit
-    cfg = parse_config(
-        {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
-    ).with_planner("potential_bfs", time_limit=30.0)
-    res = run_problem(GraspProblem(scene, gripper, start=(12.0, 12.0, 0.0, 6.0)), cfg)
+    assert planner.grasps() == [] and planner.stats()["expansions"] > 0
+    assert not budget.spent  # it stopped on its own
+    cfg = _pocket_config()
+    problem = build_problem(cfg)
+    budget, ptc = _budget(RELIABLE_BUDGET)
+    res = run_problem(problem, cfg, termination=ptc)
     assert res.status == "exhausted" and not res.solved and "does not prove" in res.reason
+    assert res.reason_code == Reason.LATTICE_EXHAUSTED and not budget.spent
 
 
 def test_no_grasp_results_from_run_problem():
-    problem = _ring_problem()
-    base = parse_config(
-        {"scene": {"polygons": {"target": _BOX, "shape": [140, 140]}}, "start": [70, 112, 0, 60]}
-    )
-    # without the best-grasp phase (whose lattice would end the search as exhausted) the clock stops it
-    cfg = base.with_planner("potential_bfs", time_limit=0.3, params={"best_grasp": False})
-    res = run_problem(problem, cfg)
+    # without the best-grasp phase (whose lattice would end the search as exhausted) the budget stops it
+    cfg = _ring_config(params={"best_grasp": False})
+    budget = Budget(40)
+    res = run_problem(_ring_problem(), cfg, termination=budget)
     assert res.status == "timeout" and not res.solved and res.reason and len(res.path) == 0
-    res = run_problem(_ring_problem(), base.with_planner("potential_bfs", time_limit=60.0))
+    assert res.reason_code == Reason.TIME_LIMIT and budget.spent
+    cfg = _ring_config()
+    budget, ptc = _budget(RELIABLE_BUDGET)
+    res = run_problem(build_problem(cfg), cfg, termination=ptc)
     assert res.status == "exhausted" and res.reason.startswith("no stable grasp on a lattice over the whole")
-    res = run_problem(_ring_problem(), base.with_planner("rrt", time_limit=2.0, orientations=12))
+    assert not budget.spent
+    cfg = _ring_config().with_planner("rrt", orientations=12)
+    budget, ptc = _budget(RELIABLE_BUDGET)
+    res = run_problem(build_problem(cfg), cfg, termination=ptc)
     assert res.status == "exhausted" and not res.solved and "no stable grasp" in res.reason
+    assert not budget.spent
 
 
 # -- 5. make_planner errors and typed setters ------------------------------------------------------
