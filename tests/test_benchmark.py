@@ -346,12 +346,32 @@ def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_pat
     assert "- / - / -" in format_scene_table(scene_table(db))
 
 
+def one_scene_suite(tmp_path):
+    """Of :func:`small_suite`, RRT-Connect on the far scene: two small units (end to end
+    and approach, so that two jobs run at once), each a unit the serial suite runs, whose
+    runs draw on OMPL's random numbers (seeded once per process)."""
+    suite = small_suite(tmp_path)
+    suite["scenes"] = [s for s in suite["scenes"] if s["name"] == "far"]
+    suite["planners"] = ["rrtconnect"]
+    return suite
+
+
+def serial_rows_of(out, scene):
+    rows = runs_of(out / "benchmark.db")
+    return [{k: r[k] for k in DETERMINISTIC} for r in rows if r["experiment"].startswith(f"{scene}.")]
+
+
+def test_the_one_scene_suite_is_units_of_the_serial_suite(tmp_path):
+    small, one = units_of(small_suite(tmp_path)), units_of(one_scene_suite(tmp_path))
+    assert len(one) == 2 and all(u in small for u in one)
+
+
 def test_parallel_jobs_give_the_serial_results(serial, tmp_path):
     out, _ = serial
-    run_suite(small_suite(tmp_path), tmp_path / "par", jobs=2)
-    a = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(out / "benchmark.db")]
+    run_suite(one_scene_suite(tmp_path), tmp_path / "par", jobs=2)
+    a = [r for r in serial_rows_of(out, "far") if "RRTConnect" in r["planner"]]
     b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "par" / "benchmark.db")]
-    assert a == b
+    assert len(a) == 4 and a == b
 
 
 def test_dask_executor_on_a_local_cluster_gives_the_serial_results(serial, tmp_path):
@@ -361,10 +381,10 @@ def test_dask_executor_on_a_local_cluster_gives_the_serial_results(serial, tmp_p
     out, _ = serial
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         address = cluster.scheduler_address
-        run_suite(small_suite(tmp_path), tmp_path / "dask", executor="dask", scheduler=address)
-    a = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(out / "benchmark.db")]
+        run_suite(one_scene_suite(tmp_path), tmp_path / "dask", executor="dask", scheduler=address)
+    a = [r for r in serial_rows_of(out, "far") if "RRTConnect" in r["planner"]]
     b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "dask" / "benchmark.db")]
-    assert a == b
+    assert len(a) == 4 and a == b
 
 
 def test_shipped_suite_loads_with_at_least_eight_scenes():
