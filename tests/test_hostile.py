@@ -3,8 +3,10 @@ of range, OMPL parameters out of range, images whose size cannot be read first.
 
 Every case, through the command line, is exit code 2 and one line on stderr
 naming the key, no traceback and no output file; through the library a typed
-error (a ``ValueError``).  The YAML cases run in a fresh process with a
-generous timeout: today's loader would expand them for minutes.
+error (a ``ValueError``).  The cases call the command line's ``main`` in this
+process, each under an alarm (:func:`within`: a loader that expanded a bomb
+would take minutes); one case of ``plan`` and one of ``render`` run in a real
+process, for the process's own exit code and stderr.
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ import json
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -38,10 +42,33 @@ def write_config(tmp_path: Path, changes: dict | None = None, prefix: str = "") 
     return write_box_config(tmp_path, changes, prefix=prefix)
 
 
+class TooLong(Exception):
+    """An in-process case ran past its alarm."""
+
+
+@contextmanager
+def within(seconds: float = 60.0):
+    """Fail (:class:`TooLong`) a block still running after ``seconds``: the bound a
+    fresh process's timeout gave, for a case run in this process."""
+
+    def ring(signum, frame):
+        raise TooLong(f"still running after {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
 def run_cli(tmp_path: Path, cfg: Path, capsys, extra=()) -> str:
-    """``omplgrasp plan`` in this process: exit 2, no output written; the stderr text."""
+    """``omplgrasp plan`` in this process: exit 2, no output written; the stderr text
+    (``capsys``, or ``capfd`` for what C libraries write on file descriptor 2)."""
     out = tmp_path / "out"
-    code = main(["plan", str(cfg), "--json", str(out / "r.json"), "--png", str(out / "r.png"), *extra])
+    with within():
+        code = main(["plan", str(cfg), "--json", str(out / "r.json"), "--png", str(out / "r.png"), *extra])
     err = capsys.readouterr().err
     assert code == 2, err
     assert not out.exists() or not any(out.iterdir())
@@ -135,15 +162,22 @@ HOSTILE_YAML = {
 
 
 @pytest.mark.parametrize("case", sorted(HOSTILE_YAML))
-def test_hostile_yaml_is_refused_at_once(tmp_path, case):
+def test_hostile_yaml_is_refused_at_once(tmp_path, capsys, case):
     make, key, words = HOSTILE_YAML[case]
     cfg, extra = make(tmp_path)
+    assert_one_line(run_cli(tmp_path, cfg, capsys, extra), key, words)
+
+
+def test_a_bomb_in_a_real_process_is_exit_code_2_and_one_line(tmp_path):
+    """The process itself (``python -m omplgrasp``, its console entry): exit code 2,
+    the one line on its stderr and no traceback, nothing written."""
+    cfg, extra = bomb_file("start")(tmp_path)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "omplgrasp", "plan", str(cfg), "--json", str(out / "r.json"), *extra]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr[-2000:]
-    assert_one_line(proc.stderr, key, words)
-    assert not out.exists()
+    assert_one_line(proc.stderr, "config", ["aliases expand", "line"])
+    assert proc.stdout == "" and not out.exists()
 
 
 def test_the_bombs_are_refused_by_the_loader_in_the_library():
@@ -557,15 +591,12 @@ def _short_idat_png(tmp_path: Path) -> str:
 
 
 @pytest.mark.parametrize("make", [_truncated_png, _short_idat_png], ids=["truncated", "short IDAT"])
-def test_broken_pngs_are_one_line_without_libpng_noise(tmp_path, make):
+def test_broken_pngs_are_one_line_without_libpng_noise(tmp_path, capfd, make):
     name = make(tmp_path)
     cfg = write_config(tmp_path, {"scene": {"polygons": None, "image": name}})
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "omplgrasp", "plan", str(cfg), "--json", str(out / "r.json")]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2, proc.stderr[-2000:]
-    msg = assert_one_line(proc.stderr, "scene.image", [name, "cannot decode", "truncated or damaged"])
-    assert "libpng" not in msg and not out.exists()
+    err = run_cli(tmp_path, cfg, capfd)  # capfd: libpng writes on file descriptor 2 itself
+    msg = assert_one_line(err, "scene.image", [name, "cannot decode", "truncated or damaged"])
+    assert "libpng" not in msg
 
 
 def test_stderr_is_restored_when_the_decoder_raises(tmp_path, monkeypatch, capfd):
@@ -691,25 +722,29 @@ def _fifo(tmp_path: Path) -> str:
     return str(tmp_path / "r.json")
 
 
-@pytest.mark.parametrize(
-    ("make", "words"),
-    [
-        (_fifo, ["is not a regular file"]),
-        (lambda tmp_path: "/dev/zero", ["'/dev/zero' is not a regular file"]),
-    ],
-    ids=["FIFO", "/dev/zero"],
-)
-def test_render_reads_no_file_that_never_ends(tmp_path, make, words):
-    # in a fresh process with a timeout and 2 GB of memory: the old read hung, or grew without bound
+def test_render_reads_no_fifo(tmp_path, capsys):
+    """A FIFO without a writer: the old read waited forever (here: until the alarm)."""
+    png = tmp_path / "r.png"
+    with within():
+        code = main(["render", _fifo(tmp_path), "--png", str(png)])
+    assert code == 2
+    assert_one_line(capsys.readouterr().err, "render:", ["is not a regular file"])
+    assert not png.exists()
+
+
+def test_render_reads_no_file_that_never_ends(tmp_path):
+    """/dev/zero, in a real process with 2 GB of memory and a timeout (the old read grew
+    without bound): the process's exit code 2, one line, no traceback."""
+
     def limited():
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (2_000_000_000, 2_000_000_000))
 
-    cmd = [sys.executable, "-m", "omplgrasp", "render", make(tmp_path), "--png", str(tmp_path / "r.png")]
+    cmd = [sys.executable, "-m", "omplgrasp", "render", "/dev/zero", "--png", str(tmp_path / "r.png")]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, preexec_fn=limited)
     assert proc.returncode == 2, proc.stderr[-2000:]
-    assert_one_line(proc.stderr, "render:", words)
+    assert_one_line(proc.stderr, "render:", ["'/dev/zero' is not a regular file"])
     assert not (tmp_path / "r.png").exists()
 
 
