@@ -102,11 +102,20 @@ def test_a_rescued_plan_repeats_in_one_process():
     assert _outcome(first) == _outcome(second)
 
 
-def test_plan_all_repeats_in_one_process():
-    runs = [omplgrasp.plan_all(copy.deepcopy(WALLED), progress=lambda line: None) for _ in range(2)]
-    picks = [[(e.label, e.order, e.retreat, *_outcome(e.result)) for e in r.objects] for r in runs]
-    assert runs[0].picks
-    assert picks[0] == picks[1]
+@pytest.fixture(scope="module")
+def walled_picks():
+    """One ``plan_all`` of :data:`WALLED` in this process, for the tests that repeat it."""
+    return omplgrasp.plan_all(copy.deepcopy(WALLED), progress=lambda line: None)
+
+
+def _picks(result):
+    return [(e.label, e.order, e.retreat, *_outcome(e.result)) for e in result.objects]
+
+
+def test_plan_all_repeats_in_one_process(walled_picks):
+    again = omplgrasp.plan_all(copy.deepcopy(WALLED), progress=lambda line: None)
+    assert walled_picks.picks
+    assert _picks(walled_picks) == _picks(again)
 
 
 def _timeless(doc):
@@ -118,15 +127,15 @@ def _timeless(doc):
     return doc
 
 
-def test_plan_all_on_the_command_line_repeats(tmp_path):
+def test_plan_all_on_the_command_line_repeats(tmp_path, walled_picks):
+    """A fresh process writes the document of the run in this one (after the tests before it)."""
     cfg = write_yaml(tmp_path / "walled.yaml", WALLED)
-    docs = []
-    for _ in range(2):
-        proc = run_cli("plan", str(cfg), "--all", "--json", "-", "--quiet", cwd=tmp_path)
-        assert proc.returncode == 0, proc.stderr
-        docs.append(_timeless(json.loads(proc.stdout)))
-    assert docs[0]["picked"] >= 1
-    assert docs[0] == docs[1]
+    proc = run_cli("plan", str(cfg), "--all", "--json", "-", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc.pop("config") == str(cfg.resolve())
+    assert doc["picked"] >= 1
+    assert _timeless(doc) == _timeless(json.loads(json.dumps(walled_picks.to_dict())))
 
 
 def test_the_rescue_with_another_seed_gives_a_valid_path():
