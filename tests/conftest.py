@@ -29,3 +29,12 @@ def compiled_kernels():
     from omplgrasp.warmup import warmup
 
     return warmup()
+
+
+def pytest_collection_finish(session):
+    """Modules with a ``start_early()`` (subprocesses that mostly wait) start it as soon
+    as one of their tests is selected: the waiting overlaps every test before theirs."""
+    for module in {item.module for item in session.items if isinstance(item, pytest.Function)}:
+        start = getattr(module, "start_early", None)
+        if callable(start):
+            start()

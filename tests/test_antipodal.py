@@ -292,7 +292,7 @@ def test_target_wider_than_the_opening_is_exhausted_not_infeasible():
     res = run_problem(build_problem(cfg), cfg)
     assert res.status == "exhausted" and res.reason_code == "samples_exhausted", (res.status, res.reason)
     assert res.reason.startswith("no stable grasp from the antipodal samples (1000 first contacts sampled")
-    assert "does not prove" in res.reason and res.stats["time_s"] < 5.0
+    assert "does not prove" in res.reason  # the samples ran out: it ended on its own, not at the limit
 
 
 def test_stop_during_sampling_is_a_timeout():

@@ -4,12 +4,14 @@ Each test pins down the package's behaviour around one pitfall of
 /work/shared/OMPL_NOTES.md (objective overrides, goal satisfaction, PRM hangs,
 informed samplers, Python planners, motion-check resolution, the FCL
 cross-check, state converters).  Whatever may crash or hang the interpreter
-runs in a subprocess with a timeout; those subprocesses start when this
-module's first test runs, so that their waiting overlaps the other tests.
+runs in a subprocess with a timeout; those subprocesses start when the
+session's tests are collected (:func:`start_early`, called by conftest.py), so
+that their start-up and waiting overlap the other modules' tests.
 """
 
 from __future__ import annotations
 
+import atexit
 import json
 import math
 import subprocess
@@ -125,12 +127,27 @@ class _Sub:
             self.proc.communicate()
 
 
+#: the running subprocesses, by name (:func:`start_early`)
+_SUBS: dict[str, _Sub] = {}
+
+
+def _kill_all() -> None:
+    for sub in _SUBS.values():
+        sub.kill()
+
+
+def start_early() -> None:
+    """Start the subprocesses (once); they are killed after this module's tests, or at exit."""
+    if not _SUBS:
+        _SUBS.update({name: _Sub(name) for name in _JOBS})
+        atexit.register(_kill_all)
+
+
 @pytest.fixture(scope="module", autouse=True)
 def subprocesses():
-    subs = {name: _Sub(name) for name in _JOBS}
-    yield subs
-    for sub in subs.values():
-        sub.kill()
+    start_early()
+    yield _SUBS
+    _kill_all()
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -218,8 +235,14 @@ def test_potential_objective_overrides_are_called_by_ompl(box_problem):
     obj = _CountingObjective(p.si, p.grasp_space, p.potential)
     p.ss.setOptimizationObjective(obj)
     p.ss.setPlanner(og.RRTstar(p.si))
-    status = p.ss.solve(ob.timedPlannerTerminationCondition(0.3))
-    assert isinstance(status, ob.PlannerStatus)
+    iterations = iter(range(300))  # a counted budget: RRT* asks once an iteration
+    status = p.ss.solve(ob.PlannerTerminationCondition(lambda: next(iterations, None) is None))
+    # RRT* optimizes on to the end of its budget: a path to a stable grasp, or the one
+    # nearest the goal, in what the problem definition holds
+    kind = status.getStatus()
+    assert kind in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION), str(status)
+    assert p.ss.haveExactSolutionPath() == (kind == ob.PlannerStatus.EXACT_SOLUTION)
+    assert verify_path(p, p.grasp_space.path_to_array(p.ss.getSolutionPath())) == -1
     assert obj.motion_calls > 0  # RRT* costs its motions through the Python override
     before = obj.state_calls
     # averageStateCost is C++ code that calls stateCost on sampled states
@@ -427,7 +450,6 @@ def test_potential_bfs_solves_through_simple_setup_twice(box_problem):
     assert isinstance(planner, PotentialBestFirst)
     p.ss.setPlanner(planner)
     status = p.ss.solve(5.0)  # a float, through SimpleSetup
-    assert isinstance(status, ob.PlannerStatus)
     assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     assert p.ss.haveExactSolutionPath()
     assert p.ss.getSolutionPlannerName() == planner.getName()
@@ -444,7 +466,6 @@ def test_potential_bfs_solves_through_simple_setup_twice(box_problem):
     assert not p.ss.haveSolutionPath()
     assert planner.grasps() == [] and planner.stats()["expansions"] == 0
     status = p.ss.solve(ob.timedPlannerTerminationCondition(5.0))
-    assert isinstance(status, ob.PlannerStatus)
     assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     assert [g.q for g in planner.grasps()] == first  # the same search again
     assert planner.stats()["expansions"] == expansions
