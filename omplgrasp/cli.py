@@ -455,7 +455,7 @@ MAX_RESULT_BYTES = 200_000_000
 
 
 def cmd_render(args) -> int:
-    from .config import _fmt, load_config, read_file
+    from .config import load_config, read_file, shown_value
     from .errors import ConfigError
     from .resultdoc import check_result_doc
 
@@ -473,7 +473,9 @@ def cmd_render(args) -> int:
     if not config:
         raise ConfigError("render: the result names no config; pass --config CONFIG")
     if not isinstance(config, str):
-        raise ConfigError(f"render: the result's config {_fmt(config)} is not a path; pass --config CONFIG")
+        raise ConfigError(
+            f"render: the result's config {shown_value(config)} is not a path; pass --config CONFIG"
+        )
     check_result_doc(name, doc)
     cfg = load_config(config)
     outputs, inputs = {"--png": args.png}, {"the result JSON": name, **_inputs(cfg)}

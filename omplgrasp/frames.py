@@ -34,8 +34,8 @@ from typing import TYPE_CHECKING, Literal, TypedDict
 import numpy as np
 
 if TYPE_CHECKING:
-    from .config import CameraConfig, RobotConfig
     from .gripper import Configuration
+    from .settings.types import CameraConfig, RobotConfig
 
 __all__ = [
     "LinkPose",
@@ -118,7 +118,7 @@ class Tool:
 
         Parameters
         ----------
-        robot : omplgrasp.config.RobotConfig or None
+        robot : omplgrasp.settings.types.RobotConfig or None
             The section; None is the defaults.
         palm_thickness : float
             The gripper's palm (cells): ``approach`` not given is ``top_down``
@@ -234,7 +234,7 @@ class RobotFrame:
 
         Parameters
         ----------
-        camera : omplgrasp.config.CameraConfig or None
+        camera : omplgrasp.settings.types.CameraConfig or None
             The section; None is the image frame (:meth:`default`).
         resolution_m : float
             Metres per cell, for a section without ``transform``.

@@ -15,8 +15,8 @@ import warnings
 import cv2
 import numpy as np
 
-from .config import file_problem
 from .errors import SceneError
+from .settings.messages import file_problem
 
 __all__ = [
     "DEFAULT_MAX_PIXELS",

@@ -32,9 +32,9 @@ from .angles import wrap
 from .motion import motions_free
 
 if TYPE_CHECKING:
-    from .config import QualityConfig
     from .grasp import GraspCheck, GraspChecker
     from .gripper import Configuration
+    from .settings.types import QualityConfig
 
 __all__ = [
     "Quality",

@@ -49,7 +49,7 @@ import numpy as np
 from .approach import pre_grasp
 from .build import robot_frame
 from .collision import GridCollider
-from .config import Config, _array_problem, in_user_units
+from .config import Config, array_problem, in_user_units
 from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .grasp import GraspChecker
@@ -460,7 +460,7 @@ def _mask(a: np.ndarray, key: str) -> np.ndarray:
 def _check_frame(key: str, a, shape: tuple[int, int] | None) -> None:
     if not isinstance(a, np.ndarray):
         raise ConfigError(f"replan: {key} is a {type(a).__name__}; give an array (H, W) or (H, W, 3 | 4)")
-    problem = _array_problem(a)
+    problem = array_problem(a)
     if problem is not None:
         raise ConfigError(f"replan: {key}: {problem}")
     if shape is not None and tuple(a.shape[:2]) != tuple(shape):

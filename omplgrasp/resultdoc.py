@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from .config.keys import _finite, _is_number
 from .errors import ConfigError
+from .settings.keys import finite_number, is_number
 
 __all__ = ["check_result_doc", "MAX_COORDINATE"]
 
@@ -20,7 +20,7 @@ MAX_COORDINATE = 1e6
 
 def _number(v) -> bool:
     """``v`` a number (not a bool), finite and within 1e6."""
-    return _finite(v, MAX_COORDINATE)
+    return finite_number(v, MAX_COORDINATE)
 
 
 def _points(v, n: int | None = None, *, size: int = 2) -> bool:
@@ -40,7 +40,7 @@ def _shape(v) -> bool:
     )
 
 
-_SCALAR = (_is_number, "a number or null")
+_SCALAR = (is_number, "a number or null")
 _SECTIONS = {  # section: {key: (check, what it must be)}, keys checked when present and not null
     "scene": {
         "shape": (_shape, "[rows, columns], two integers > 0"),
@@ -68,7 +68,7 @@ _GRASP_FIELDS = {
 def _quality_ok(quality) -> bool:
     return (
         isinstance(quality, dict)
-        and all(_finite(quality.get(k), math.inf) for k in ("friction", "epsilon"))
+        and all(finite_number(quality.get(k), math.inf) for k in ("friction", "epsilon"))
         and (quality.get("robust") is None or _number(quality["robust"]))
     )
 

@@ -22,11 +22,12 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .config import CELL_DECIMALS, MAX_CELLS, shown_point, shown_size
 from .errors import SceneError
 from .fields import border_cells
 from .imageio import DEFAULT_MAX_PIXELS, HEADER_FORMATS, read_image, to_gray8
 from .segment import segment
+from .settings.limits import CELL_DECIMALS, MAX_CELLS
+from .settings.units import shown_point, shown_size
 
 if TYPE_CHECKING:
     from .rectify import Rectification

@@ -28,8 +28,8 @@ from omplgrasp.config import (
     schema,
 )
 from omplgrasp.config.doc import HEAD, keys_table
-from omplgrasp.config.keys import Section
 from omplgrasp.errors import ConfigError
+from omplgrasp.settings.keys import Section
 
 REPO = Path(__file__).resolve().parents[1]
 FIG2 = REPO / "examples" / "data" / "fig2_object.png"

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import MAX_TIME_LIMIT, _finite, _fmt, _Problems, parse_config, read_yaml
-from ..config.keys import Context, Key, Number, OneOf, Rule, Section
+from ..config import MAX_TIME_LIMIT, Problems, finite_number, parse_config, read_yaml, shown_value
 from ..errors import ConfigError
+from ..settings.keys import Context, Key, Number, OneOf, Rule, Section
 
 __all__ = [
     "load_suite",
@@ -37,24 +37,24 @@ DEFAULT_PLANNERS = ["potential_bfs", "rrtstar", "rrtconnect", "kpiece1", "bitsta
 EXPERIMENTS = ("end_to_end", "approach")
 
 
-def _string(p: _Problems, key: str, v, ctx: Context):
+def _string(p: Problems, key: str, v, ctx: Context):
     if not isinstance(v, str) or not v:
-        p.add(f"{key}: {_fmt(v)} must be a non-empty string")
+        p.add(f"{key}: {shown_value(v)} must be a non-empty string")
         return None
     return v
 
 
-def _text(p: _Problems, key: str, v, ctx: Context):
+def _text(p: Problems, key: str, v, ctx: Context):
     if not isinstance(v, str):
-        p.add(f"{key}: {_fmt(v)} must be a string")
+        p.add(f"{key}: {shown_value(v)} must be a string")
         return None
     return v
 
 
-def _name(p: _Problems, key: str, v, ctx: Context):
+def _name(p: Problems, key: str, v, ctx: Context):
     if not isinstance(v, str) or not _SCENE_NAME.fullmatch(v):
         p.add(
-            f"{key}: {_fmt(v)} must be 1-100 letters, digits, '_', '.' or '-' "
+            f"{key}: {shown_value(v)} must be 1-100 letters, digits, '_', '.' or '-' "
             "(it names the scene's log files), not starting with '.' or '-'"
         )
         return None
@@ -65,10 +65,10 @@ def _list_of(read, what: str):
     """A reader of a list whose every item ``read`` takes (a lone item is refused, not
     read letter by letter)."""
 
-    def reader(p: _Problems, key: str, v, ctx: Context):
+    def reader(p: Problems, key: str, v, ctx: Context):
         if not isinstance(v, list):
             hint = f"; write [{v}]" if isinstance(v, str) and len(v) <= 60 else ""
-            p.add(f"{key}: {_fmt(v)} must be a list of {what}{hint}")
+            p.add(f"{key}: {shown_value(v)} must be a list of {what}{hint}")
             return None
         items = [read(p, f"{key}[{i}]", item, ctx) for i, item in enumerate(v)]
         return None if any(item is None for item in items) else items
@@ -76,7 +76,7 @@ def _list_of(read, what: str):
     return reader
 
 
-def _planner_names(p: _Problems, key: str, v, ctx: Context):
+def _planner_names(p: Problems, key: str, v, ctx: Context):
     """A non-empty list of pipeline names, each named once."""
     from ..planners import ANTIPODAL_PREFIX, PLANNERS, pipeline_names
 
@@ -100,21 +100,21 @@ def _planner_names(p: _Problems, key: str, v, ctx: Context):
     return names
 
 
-def _overrides(p: _Problems, key: str, v, ctx: Context):
+def _overrides(p: Problems, key: str, v, ctx: Context):
     """``set:``: a mapping of dotted config keys to values."""
     if not isinstance(v, dict):
-        p.add(f"{key}: {_fmt(v)} must be a mapping of dotted config keys to values")
+        p.add(f"{key}: {shown_value(v)} must be a mapping of dotted config keys to values")
         return None
     for k in v:
         if not isinstance(k, str) or not k or not all(k.split(".")):
-            p.add(f"{key}: the key {_fmt(k)} must be a dotted config key like planner.time_limit")
+            p.add(f"{key}: the key {shown_value(k)} must be a dotted config key like planner.time_limit")
             return None
     return v
 
 
-def _start(p: _Problems, key: str, v, ctx: Context):
-    if not (isinstance(v, list) and len(v) == 4 and all(_finite(x) for x in v)):
-        p.add(f"{key}: {_fmt(v)} must be [x, y, theta, d], finite numbers")
+def _start(p: Problems, key: str, v, ctx: Context):
+    if not (isinstance(v, list) and len(v) == 4 and all(finite_number(x) for x in v)):
+        p.add(f"{key}: {shown_value(v)} must be [x, y, theta, d], finite numbers")
         return None
     return v
 
@@ -124,7 +124,7 @@ RUNS = Number(integer=True, lo=1, hi=100_000)
 TIME_LIMIT = Number(positive=True, hi=MAX_TIME_LIMIT, unit=" seconds")
 
 
-def _one_kind(key: str, p: _Problems, raw, got: dict, ctx: Context) -> None:
+def _one_kind(key: str, p: Problems, raw, got: dict, ctx: Context) -> None:
     kinds = [k for k in SCENE_KINDS if k in raw]
     if len(kinds) != 1:
         p.add(f"{key}: needs exactly one of config, clutter or coins (has {len(kinds)})")
@@ -158,7 +158,7 @@ def _scene_section(key: str) -> Section:
     )
 
 
-def _scenes(p: _Problems, key: str, v, ctx: Context):
+def _scenes(p: Problems, key: str, v, ctx: Context):
     if not isinstance(v, list) or not v:
         p.add(f"{key}: must be a non-empty list of scenes")
         return None
@@ -230,7 +230,7 @@ def load_suite(
             raise ConfigError("benchmark: must be a mapping with scenes, planners, runs, time_limit")
     else:
         raw = {"benchmark": {"scenes": [{"name": path.stem, "config": str(path)}]}}
-    p = _Problems()
+    p = Problems()
     suite = BENCHMARK.read(p, raw["benchmark"], Context(base=path.parent))
     if "scenes" not in raw["benchmark"]:
         p.add("benchmark.scenes: must be a non-empty list of scenes")

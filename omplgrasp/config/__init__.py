@@ -19,23 +19,22 @@ values); every number must be finite and within the range it is used at
 
 The package: :mod:`~omplgrasp.config.schema` declares every key (how its value
 is read, its default and its help) and the domain constructors of the
-sections; :mod:`~omplgrasp.config.keys` the parts a key is declared with and
-the one parser of every section; :mod:`~omplgrasp.config.parse` the
-:class:`Config` and :func:`parse_config`, which reads the sections in turn;
-:mod:`~omplgrasp.config.yamlio` the YAML loader with limits;
-:mod:`~omplgrasp.config.types` the sections' dataclasses;
+sections; :mod:`~omplgrasp.config.parse` the :class:`Config` and
+:func:`parse_config`, which reads the sections in turn;
+:mod:`~omplgrasp.config.scene` the ``scene`` section;
 :mod:`~omplgrasp.config.robot` the ``robot`` section;
-:mod:`~omplgrasp.config.units` lengths in cells and in the config's unit;
-:mod:`~omplgrasp.config.messages` how problems are worded;
-:mod:`~omplgrasp.config.doc` the README's table of keys.  The names below are
-imported from here.
+:mod:`~omplgrasp.config.yamlio` the YAML loader with limits;
+:mod:`~omplgrasp.config.doc` the README's table of keys.  The leaf settings
+they build on (limits, units, messages, the sections' dataclasses, the parts a
+key is declared with) are :mod:`omplgrasp.settings`, which imports nothing of
+this package.  The names below are imported from here.
 """
 
 # ruff: noqa: F401 (the names of the package are imported from here)
 from __future__ import annotations
 
-from .keys import _finite, _is_number, _length, _number, _range_text
-from .limits import (
+from ..settings.keys import finite_number, is_number, range_text, read_length, read_number
+from ..settings.limits import (
     CELL_DECIMALS,
     CONVERGE,
     MAX_ALIAS_NODES,
@@ -57,19 +56,8 @@ from .limits import (
     SEGMENTATION_DEFAULTS,
     STOPS,
 )
-from .messages import Problems, _fmt, file_problem, read_file
-from .parse import (
-    SCENE_KEYWORDS,
-    Config,
-    config_mapping,
-    load_config,
-    parse_config,
-    pipeline_names,
-    planner_names,
-)
-from .scene import _array_problem, _resolve
-from .schema import TOP_KEYS
-from .types import (
+from ..settings.messages import Problems, file_problem, read_file, shown_value
+from ..settings.types import (
     CameraConfig,
     FieldsConfig,
     GripperConfig,
@@ -80,20 +68,28 @@ from .types import (
     SceneConfig,
     TranslationConfig,
 )
-from .units import in_user_units, shown, shown_length, shown_point, shown_q, shown_size, to_cells
+from ..settings.units import in_user_units, shown, shown_length, shown_point, shown_q, shown_size, to_cells
+from .parse import (
+    SCENE_KEYWORDS,
+    Config,
+    config_mapping,
+    load_config,
+    parse_config,
+    pipeline_names,
+    planner_names,
+)
+from .scene import array_problem, resolve_path
+from .schema import TOP_KEYS
 from .yamlio import (
     BoundedLoader,
     YamlRefused,
-    _plain,
-    _yaml_problem,
     apply_override,
+    plain_value,
     read_yaml,
     safe_load,
     set_key,
+    yaml_problem,
 )
-
-#: The list of a config's problems (the name :mod:`omplgrasp.benchmark` reads suites with).
-_Problems = Problems
 
 __all__ = [
     "Config",

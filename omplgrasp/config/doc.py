@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from ..settings.keys import Key, Section
 from . import schema
-from .keys import Key, Section
 
 #: The table's head.
 HEAD = ("| key | default | meaning |", "|---|---|---|")

@@ -1,8 +1,8 @@
 """``parse_config``: a config mapping checked, section by section, into a :class:`Config`.
 
 The sections' keys are declared in :mod:`omplgrasp.config.schema`; each is read
-by :meth:`~omplgrasp.config.keys.Section.read` and every problem is reported
-at once (:class:`~omplgrasp.config.messages.Problems`).
+by :meth:`~omplgrasp.settings.keys.Section.read` and every problem is reported
+at once (:class:`~omplgrasp.settings.messages.Problems`).
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from .. import planners
 from ..errors import ConfigError
-from . import schema
-from .keys import Context
-from .messages import Problems
-from .schema import TOP_KEYS
-from .types import (
+from ..planners import PLANNERS
+from ..settings.keys import Context
+from ..settings.messages import Problems
+from ..settings.types import (
     CameraConfig,
     FieldsConfig,
     GripperConfig,
@@ -32,7 +32,9 @@ from .types import (
     SceneConfig,
     TranslationConfig,
 )
-from .yamlio import _plain, apply_override, read_yaml, set_key
+from . import schema
+from .schema import TOP_KEYS
+from .yamlio import apply_override, plain_value, read_yaml, set_key
 
 
 @dataclass(frozen=True)
@@ -120,16 +122,12 @@ def config_mapping(raw: Mapping | None = None, **keywords) -> dict:
 def planner_names() -> list[str]:
     """The planners of the registry (``potential_bfs`` and OMPL's); ``planner.name``
     also takes ``antipodal_<name>`` for each OMPL planner (:func:`pipeline_names`)."""
-    from ..planners import PLANNERS
-
     return sorted(PLANNERS)
 
 
 def pipeline_names() -> list[str]:
     """Every value of ``planner.name``."""
-    from ..planners import pipeline_names as names
-
-    return names()
+    return planners.pipeline_names()
 
 
 def parse_config(raw: Any, *, path: str | os.PathLike | None = None) -> Config:
@@ -185,11 +183,12 @@ def _plain_config(raw: Mapping) -> dict:
     """``raw`` with numpy arrays and scalars as the lists and numbers YAML would give
     (``start=np.array([...])``, a transform as an array, ...), but for the arrays of
     :data:`ARRAY_KEYS`."""
-    out = {k: v if k == "scene" else _plain(v) for k, v in raw.items()}
+    out = {k: v if k == "scene" else plain_value(v) for k, v in raw.items()}
     scene = raw.get("scene")
     if isinstance(scene, Mapping):
         out["scene"] = {
-            k: v if k in ARRAY_KEYS and isinstance(v, np.ndarray) else _plain(v) for k, v in scene.items()
+            k: v if k in ARRAY_KEYS and isinstance(v, np.ndarray) else plain_value(v)
+            for k, v in scene.items()
         }
     return out
 
@@ -212,7 +211,7 @@ def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | list[str
                 raise ConfigError(
                     f"overrides: the key {key!r} is not a dotted config key like 'planner.name'"
                 )
-            set_key(raw, key, _plain(value))
+            set_key(raw, key, plain_value(value))
     elif overrides:
         for item in overrides:
             apply_override(raw, item)

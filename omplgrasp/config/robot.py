@@ -7,9 +7,9 @@ import math
 from dataclasses import MISSING, fields
 from typing import Any
 
-from .keys import Context, Key, Number, OneOf, Section, _finite, _is_number, frame_name
-from .messages import Problems, _fmt
-from .types import RobotConfig
+from ..settings.keys import Context, Key, Number, OneOf, Section, finite_number, frame_name, is_number
+from ..settings.messages import Problems, shown_value
+from ..settings.types import RobotConfig
 
 
 def _defaults(cls) -> dict:
@@ -28,7 +28,9 @@ def _tool_axes(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         or not all(isinstance(a, str) and a in TOOL_AXES for a in v)
         or v[0] == v[1]
     ):
-        p.add(f"{key}: {_fmt(v)} must be two different axes of x, y, z: [approach, closing], like [z, y]")
+        p.add(
+            f"{key}: {shown_value(v)} must be two different axes of x, y, z: [approach, closing], like [z, y]"
+        )
         return None
     return (v[0], v[1])
 
@@ -40,7 +42,7 @@ def _joints(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         or not all(isinstance(j, str) and j.strip() and len(j) <= 256 for j in v)
         or v[0] == v[1]
     ):
-        p.add(f"{key}: {_fmt(v)} must be the names of the two finger joints, [finger_1, finger_2]")
+        p.add(f"{key}: {shown_value(v)} must be the names of the two finger joints, [finger_1, finger_2]")
         return None
     return (v[0], v[1])
 
@@ -50,14 +52,14 @@ def _yaw_limits(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     if (
         not isinstance(v, (list, tuple))
         or len(v) != 2
-        or not all(_is_number(a) and _finite(a, 4 * math.pi) for a in v)
+        or not all(is_number(a) and finite_number(a, 4 * math.pi) for a in v)
     ):
-        p.add(f"{key}: {_fmt(v)} must be [lo, hi], radians within -4 pi .. 4 pi")
+        p.add(f"{key}: {shown_value(v)} must be [lo, hi], radians within -4 pi .. 4 pi")
         return None
     lo, hi = float(v[0]), float(v[1])
     if hi - lo < math.pi - 1e-9:
         p.add(
-            f"{key}: {_fmt(v)} must span at least pi ({math.pi:.5f}) radians: one of a grasp's two "
+            f"{key}: {shown_value(v)} must span at least pi ({math.pi:.5f}) radians: one of a grasp's two "
             "yaws (theta, theta + pi) must lie in it"
         )
         return None

@@ -11,24 +11,24 @@ from typing import Any
 
 import numpy as np
 
-from .keys import Context, _finite, _is_number, _number
-from .limits import MAX_CELLS
-from .messages import Problems, _fmt, file_problem
-from .types import SceneConfig
-from .units import to_cells
+from ..settings.keys import Context, finite_number, is_number, read_number
+from ..settings.limits import MAX_CELLS
+from ..settings.messages import Problems, file_problem, shown_value
+from ..settings.types import SceneConfig
+from ..settings.units import to_cells
 
 #: The keys a scene comes from; exactly one of them is given.
 SOURCES = ("image", "target_mask", "polygons")
 
 
-def _resolve(base: Path | None, v: str) -> str:
+def resolve_path(base: Path | None, v: str) -> str:
     path = Path(os.path.expanduser(v))
     if not path.is_absolute() and base is not None:
         path = base / path
     return str(path)
 
 
-def _array_problem(a: np.ndarray) -> str | None:
+def array_problem(a: np.ndarray) -> str | None:
     """Why ``a`` is not an image or bitmap a scene can come from (the end of a
     sentence), or None: ``(H, W)`` or ``(H, W, 1 | 3 | 4)`` (gray, BGR, BGRA as
     OpenCV reads files) of booleans or numbers, finite."""
@@ -49,15 +49,15 @@ def image_source(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     (one channel of ``(H, W, 1)`` kept) or the path of a file, resolved (kept
     even when the file is missing, after adding the problem)."""
     if isinstance(v, np.ndarray):
-        problem = _array_problem(v)
+        problem = array_problem(v)
         if problem is not None:
             p.add(f"{key}: {problem}")
             return None
         return v[:, :, 0] if v.ndim == 3 and v.shape[2] == 1 else v
     if not isinstance(v, str):
-        p.add(f"{key}: {_fmt(v)} must be a file path or an image array")
+        p.add(f"{key}: {shown_value(v)} must be a file path or an image array")
         return None
-    resolved = _resolve(ctx.base, v)
+    resolved = resolve_path(ctx.base, v)
     problem = file_problem(resolved)
     if problem is not None:
         p.add(f"{key}: {v!r} {problem}")
@@ -67,9 +67,9 @@ def image_source(p: Problems, key: str, v: Any, ctx: Context) -> Any:
 def output_path(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     """``output.json``, ``output.png``: a path, resolved."""
     if not isinstance(v, str):
-        p.add(f"{key}: {_fmt(v)} must be a file path")
+        p.add(f"{key}: {shown_value(v)} must be a file path")
         return None
-    return _resolve(ctx.base, v)
+    return resolve_path(ctx.base, v)
 
 
 def one_source(p: Problems, s: Mapping, got: dict, ctx: Context) -> None:
@@ -110,7 +110,9 @@ def polygons(p: Problems, key: str, poly: Any, ctx: Context) -> Any:
         or len(shape) != 2
         or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in shape)
     ):
-        p.add(f"scene.polygons.shape: {_fmt(shape)} must be [H, W], two positive whole numbers of cells")
+        p.add(
+            f"scene.polygons.shape: {shown_value(shape)} must be [H, W], two positive whole numbers of cells"
+        )
     if poly.get("target") is None:
         p.add("scene.polygons.target: missing; give [[x, y], ...] or WKT")
     obstacles = poly.get("obstacles", [])
@@ -127,29 +129,31 @@ def target_selection(p: Problems, key: str, target: Any, ctx: Context) -> Any:
         target = {"select": target}
     if not isinstance(target, Mapping) or len(target) != 1:
         p.add(
-            f"scene.target: {_fmt(target)} must be {{select: center|largest}}, {{label: N}} "
+            f"scene.target: {shown_value(target)} must be {{select: center|largest}}, {{label: N}} "
             "or {point: [x, y]}"
         )
         return "center"
     ((k, v),) = target.items()
     if k == "select":
         if v not in ("center", "largest"):
-            p.add(f"scene.target.select: {_fmt(v)} must be center or largest")
+            p.add(f"scene.target.select: {shown_value(v)} must be center or largest")
             return "center"
         return v
     if k == "label":
         if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= 2**31 - 1:
-            p.add(f"scene.target.label: {_fmt(v)} must be a component number >= 1")
+            p.add(f"scene.target.label: {shown_value(v)} must be a component number >= 1")
             return "center"
         return {"label": v}
     if k == "point":
         unit = "pixels" if scale == 1.0 else "metres"
-        if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(_is_number(a) for a in v):
-            p.add(f"scene.target.point: {_fmt(v)} must be [x, y] ({unit})")
+        if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(is_number(a) for a in v):
+            p.add(f"scene.target.point: {shown_value(v)} must be [x, y] ({unit})")
             return "center"
-        if not all(_finite(a, MAX_CELLS / scale) for a in v):
+        if not all(finite_number(a, MAX_CELLS / scale) for a in v):
             most = MAX_CELLS / scale
-            p.add(f"scene.target.point: {_fmt(v)} must be two finite numbers of at most {most:g} {unit}")
+            p.add(
+                f"scene.target.point: {shown_value(v)} must be two finite numbers of at most {most:g} {unit}"
+            )
             return "center"
         return {"point": [to_cells(a, scale) for a in v]}
     p.unknown("scene.target.", str(k), ["select", "label", "point"])
@@ -161,12 +165,12 @@ def points(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     most :data:`MAX_CELLS` cells; None after adding the problem."""
     scale = ctx.scale
     if not isinstance(v, (list, tuple)) or not all(isinstance(q, (list, tuple)) and len(q) == 2 for q in v):
-        p.add(f"{key}: {_fmt(v)} must be a list of [x, y] points")
+        p.add(f"{key}: {shown_value(v)} must be a list of [x, y] points")
         return None
     for i, pt in enumerate(v):
-        if not all(_finite(a, MAX_CELLS / scale) for a in pt):
+        if not all(finite_number(a, MAX_CELLS / scale) for a in pt):
             p.add(
-                f"{key}[{i}]: {_fmt(pt)} must be two finite numbers of at most {MAX_CELLS / scale:g} "
+                f"{key}[{i}]: {shown_value(pt)} must be two finite numbers of at most {MAX_CELLS / scale:g} "
                 f"{'cells' if scale == 1.0 else 'm'}"
             )
             return None
@@ -178,7 +182,7 @@ def focus(p: Problems, key: str, focus: Any, ctx: Context) -> Any:
     if focus != "centroid":
         pts = points(p, "scene.focus", focus, ctx) if isinstance(focus, (list, tuple)) else None
         if pts is None and not isinstance(focus, (list, tuple)):
-            p.add(f"scene.focus: {_fmt(focus)} must be 'centroid' or a list of [x, y] points")
+            p.add(f"scene.focus: {shown_value(focus)} must be 'centroid' or a list of [x, y] points")
         elif pts is not None and not pts:
             p.add("scene.focus: the list of points is empty")
         focus = pts or "centroid"
@@ -191,14 +195,14 @@ def boxes(p: Problems, key: str, boxes: Any, ctx: Context) -> Any:
     scale = ctx.scale
     ok_boxes = []
     if not isinstance(boxes, (list, tuple)):
-        p.add(f"scene.exclude_contour: {_fmt(boxes)} must be a list of boxes [x0, y0, x1, y1]")
+        p.add(f"scene.exclude_contour: {shown_value(boxes)} must be a list of boxes [x0, y0, x1, y1]")
     else:
         for i, b in enumerate(boxes):
-            if not isinstance(b, (list, tuple)) or len(b) != 4 or not all(_is_number(v) for v in b):
-                p.add(f"scene.exclude_contour[{i}]: {_fmt(b)} must be a box [x0, y0, x1, y1]")
-            elif not all(_finite(v, MAX_CELLS / scale) for v in b):
+            if not isinstance(b, (list, tuple)) or len(b) != 4 or not all(is_number(v) for v in b):
+                p.add(f"scene.exclude_contour[{i}]: {shown_value(b)} must be a box [x0, y0, x1, y1]")
+            elif not all(finite_number(v, MAX_CELLS / scale) for v in b):
                 p.add(
-                    f"scene.exclude_contour[{i}]: {_fmt(b)} must be finite, at most "
+                    f"scene.exclude_contour[{i}]: {shown_value(b)} must be finite, at most "
                     f"{MAX_CELLS / scale:g} {'cells' if scale == 1.0 else 'm'}"
                 )
             else:
@@ -209,7 +213,7 @@ def boxes(p: Problems, key: str, boxes: Any, ctx: Context) -> Any:
 def threshold(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     """``scene.segmentation.threshold``: ``otsu`` or a gray level."""
     if v != "otsu":
-        if _number(p, key, v, lo=0, hi=255, unit=" or 'otsu'") is None:
+        if read_number(p, key, v, lo=0, hi=255, unit=" or 'otsu'") is None:
             return None
         return float(v)
     return v

@@ -18,9 +18,21 @@ from typing import Any
 
 import numpy as np
 
-from . import scene as sc
-from .keys import Context, Flag, Key, Length, Number, OneOf, Rule, Section, _finite, _is_number, frame_name
-from .limits import (
+from ..planners import PLANNERS, check_params, pipeline_names
+from ..settings.keys import (
+    Context,
+    Flag,
+    Key,
+    Length,
+    Number,
+    OneOf,
+    Rule,
+    Section,
+    finite_number,
+    frame_name,
+    is_number,
+)
+from ..settings.limits import (
     MAX_ANGLE,
     MAX_CELLS,
     MAX_FRICTION,
@@ -35,9 +47,8 @@ from .limits import (
     SEGMENTATION_DEFAULTS,
     STOPS,
 )
-from .messages import Problems, _fmt
-from .robot import ROBOT
-from .types import (
+from ..settings.messages import Problems, shown_value
+from ..settings.types import (
     CameraConfig,
     FieldsConfig,
     GripperConfig,
@@ -47,7 +58,9 @@ from .types import (
     SceneConfig,
     TranslationConfig,
 )
-from .units import to_cells
+from ..settings.units import to_cells
+from . import scene as sc
+from .robot import ROBOT
 
 
 def _defaults(cls) -> dict:
@@ -169,7 +182,10 @@ def _opening_range(p: Problems, g: Mapping, got: dict, ctx: Context) -> None:
     lo = got.get("min_opening", GripperConfig.min_opening)
     if "max_opening" in got and got["max_opening"] <= lo:
         shown = g.get("min_opening", GripperConfig.min_opening)
-        p.add(f"gripper.max_opening: {_fmt(g['max_opening'])} must be > gripper.min_opening ({_fmt(shown)})")
+        p.add(
+            f"gripper.max_opening: {shown_value(g['max_opening'])} must be > gripper.min_opening "
+            f"({shown_value(shown)})"
+        )
         del got["max_opening"]
 
 
@@ -249,10 +265,10 @@ def _auto_start(p: Problems, start, scale: float):
     if (
         not isinstance(home, (list, tuple))
         or len(home) != 3
-        or not all(_finite(v, MAX_CELLS / scale) for v in home)
+        or not all(finite_number(v, MAX_CELLS / scale) for v in home)
         or abs(home[2]) > MAX_ANGLE
     ):
-        p.add(f"start.near: {_fmt(home)} must be [x, y, theta], finite (cells or metres, radians)")
+        p.add(f"start.near: {shown_value(home)} must be [x, y, theta], finite (cells or metres, radians)")
         return None
     return ("auto", (to_cells(home[0], scale), to_cells(home[1], scale), float(home[2])))
 
@@ -269,17 +285,17 @@ def build_start(p: Problems, start: Any, gripper: GripperConfig, ctx: Context):
     if (
         not isinstance(start, (list, tuple))
         or len(start) != 4
-        or not all(_is_number(v) and (not isinstance(v, float) or math.isfinite(v)) for v in start)
+        or not all(is_number(v) and (not isinstance(v, float) or math.isfinite(v)) for v in start)
     ):
         p.add(
-            f"start: {_fmt(start)} must be [x, y, theta, d] (cells or metres, radians), auto, "
+            f"start: {shown_value(start)} must be [x, y, theta, d] (cells or metres, radians), auto, "
             "or {near: [x, y, theta]}"
         )
         return None
     if not all(abs(v) <= limit for v, limit in zip(start, limits)):
         unit = "cells" if scale == 1.0 else "m"
         p.add(
-            f"start: {_fmt(start)} must have x, y, d at most {limits[0]:g} {unit} and theta "
+            f"start: {shown_value(start)} must have x, y, d at most {limits[0]:g} {unit} and theta "
             f"within -{MAX_ANGLE:g} .. {MAX_ANGLE:g} radians"
         )
         return None
@@ -287,7 +303,7 @@ def build_start(p: Problems, start: Any, gripper: GripperConfig, ctx: Context):
     start = (to_cells(x, scale), to_cells(y, scale), th, to_cells(d, scale))
     if not gripper.min_opening - 1e-9 <= start[3] <= gripper.max_opening + 1e-9:
         p.add(
-            f"start: d = {_fmt(start[3] / scale)} must lie in gripper.min_opening.."
+            f"start: d = {shown_value(start[3] / scale)} must lie in gripper.min_opening.."
             f"gripper.max_opening ({gripper.min_opening / scale:g}..{gripper.max_opening / scale:g})"
         )
     return start
@@ -308,15 +324,13 @@ START = Key(
 
 # -- planner -------------------------------------------------------------------------------------
 def _planner_name(p: Problems, key: str, name: Any, ctx: Context) -> Any:
-    from ..planners import PLANNERS, pipeline_names
-
     names = pipeline_names()
     if isinstance(name, str) and name.lower() in names:
         return name.lower()
     near = difflib.get_close_matches(str(name).lower(), names, n=1)
     hint = f"did you mean '{near[0]}'? " if near else ""
     p.add(
-        f"planner.name: {_fmt(name)} is not a planner; {hint}valid: {', '.join(sorted(PLANNERS))}, "
+        f"planner.name: {shown_value(name)} is not a planner; {hint}valid: {', '.join(sorted(PLANNERS))}, "
         "and antipodal_<name> for each of them but potential_bfs"
     )
     return None
@@ -325,7 +339,7 @@ def _planner_name(p: Problems, key: str, name: Any, ctx: Context) -> Any:
 def _params(p: Problems, key: str, params: Any, ctx: Context) -> Any:
     params = params or {}  # none (null, [], 0) is no parameters
     if not isinstance(params, Mapping):
-        p.add(f"planner.params: {_fmt(params)} must be a mapping of parameter: value")
+        p.add(f"planner.params: {shown_value(params)} must be a mapping of parameter: value")
         return {}
     return dict(params)
 
@@ -334,8 +348,6 @@ def _params_of_the_planner(p: Problems, pl: Mapping, got: dict, ctx: Context) ->
     """Parameters are checked against the planner they are for (a planner named)."""
     if "name" in pl and "name" not in got:
         return  # not a planner: its problem is added
-    from ..planners import check_params
-
     for line in check_params(got.get("name", PlannerConfig.name), got.get("params", {})):
         p.add(line)
 
@@ -344,7 +356,7 @@ def _stop(p: Problems, key: str, stop: Any, ctx: Context) -> Any:
     if stop not in STOPS:
         near = difflib.get_close_matches(str(stop), STOPS, n=1)
         hint = f"did you mean '{near[0]}'? " if near else ""
-        p.add(f"planner.stop: {_fmt(stop)} is not a stop rule; {hint}give one of {', '.join(STOPS)}")
+        p.add(f"planner.stop: {shown_value(stop)} is not a stop rule; {hint}give one of {', '.join(STOPS)}")
         return None
     return stop
 
@@ -475,23 +487,23 @@ def _transform(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         rows is not None
         and len(rows) in (2, 3)
         and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in rows)
-        and all(_is_number(x) for r in rows for x in r)
+        and all(is_number(x) for r in rows for x in r)
     )
     if not ok:
         p.add(
-            f"camera.transform: {_fmt(v)} must be [[a, b, tx], [c, e, ty]] (pixel x, y to "
+            f"camera.transform: {shown_value(v)} must be [[a, b, tx], [c, e, ty]] (pixel x, y to "
             "metres) or a 3 x 3 homography of the table plane, finite numbers"
         )
         return None
     for i, row in enumerate(rows):
         for j, x in enumerate(row):
-            if not _finite(x, MAX_TRANSFORM):
+            if not finite_number(x, MAX_TRANSFORM):
                 what = (
                     "is not finite"
-                    if not _finite(x, math.inf)
+                    if not finite_number(x, math.inf)
                     else f"is out of range (at most {MAX_TRANSFORM:g})"
                 )
-                p.add(f"camera.transform: row {i + 1}, column {j + 1}: {_fmt(x)} {what}")
+                p.add(f"camera.transform: row {i + 1}, column {j + 1}: {shown_value(x)} {what}")
                 return None
     (a, b, c), (d, e, f), (g, h, i) = [*rows, *([[0, 0, 1]] if len(rows) == 2 else [])]
     if not abs(a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)) > 0:
@@ -499,11 +511,12 @@ def _transform(p: Problems, key: str, v: Any, ctx: Context) -> Any:
         scale = float(np.abs(m).max())
         if scale > 0 and abs(np.linalg.det(m / scale)) > 1e-9:  # invertible, but not in floating point
             p.add(
-                f"camera.transform: {_fmt(v)}: its determinant underflows to 0 (entries too small); scale it"
+                f"camera.transform: {shown_value(v)}: its determinant underflows to 0 "
+                "(entries too small); scale it"
             )
             return None
         what = "a e - b c = 0" if len(rows) == 2 else "its determinant is 0"
-        p.add(f"camera.transform: {_fmt(v)} maps the image to a line ({what})")
+        p.add(f"camera.transform: {shown_value(v)} maps the image to a line ({what})")
         return None
     return tuple(tuple(float(x) for x in r) for r in rows)
 
@@ -546,8 +559,9 @@ def _translation(name: str, help: str) -> Section:
         t = TranslationConfig(**got)
         if t.min_distance > t.desired_distance:
             p.add(
-                f"{name}.min_distance: {_fmt(t.min_distance)} m must be at most {name}.desired_distance "
-                f"({_fmt(t.desired_distance)} m)"
+                f"{name}.min_distance: {shown_value(t.min_distance)} m must be at most "
+                f"{name}.desired_distance "
+                f"({shown_value(t.desired_distance)} m)"
             )
             return TranslationConfig()
         return t

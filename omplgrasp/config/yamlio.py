@@ -22,13 +22,13 @@ from yaml.nodes import MappingNode, ScalarNode
 from yaml.resolver import Resolver
 
 from ..errors import ConfigError
-from . import limits
-from .messages import _fmt, _key, read_file
+from ..settings import limits
+from ..settings.messages import read_file, shown_key, shown_value
 
 
 def _limit(name: str) -> int:
     """The limit ``name`` as :mod:`omplgrasp.config` holds it now (its default in
-    :mod:`~omplgrasp.config.limits`)."""
+    :mod:`~omplgrasp.settings.limits`)."""
     return getattr(sys.modules.get(__package__), name, getattr(limits, name))
 
 
@@ -42,14 +42,16 @@ def apply_override(raw: dict, assignment: str) -> None:
         raise ConfigError(f"--set {assignment!r}: the key must be a dotted path like planner.time_limit")
     max_bytes = _limit("MAX_CONFIG_BYTES")
     if len(text) > max_bytes:
-        raise ConfigError(f"--set {_key(key)}: the value is {len(text)} characters, more than {max_bytes}")
+        raise ConfigError(
+            f"--set {shown_key(key)}: the value is {len(text)} characters, more than {max_bytes}"
+        )
     try:
         value = safe_load(text) if text.strip() else None
     except YamlRefused as exc:
-        raise ConfigError(f"--set {_key(key)}: {_fmt(text)} is refused: {exc}") from None
+        raise ConfigError(f"--set {shown_key(key)}: {shown_value(text)} is refused: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(
-            f"--set {_key(key)}: {_fmt(text)} is not a YAML value ({_yaml_problem(exc)})"
+            f"--set {shown_key(key)}: {shown_value(text)} is not a YAML value ({yaml_problem(exc)})"
         ) from None
     set_key(raw, key, value)
 
@@ -64,24 +66,25 @@ def set_key(raw: dict, key: str, value) -> None:
             child = node[part] = {}
         if not isinstance(child, dict):
             raise ConfigError(
-                f"--set {_key(key)}: {_key(part)} is not a section (its value is {_fmt(child)})"
+                f"--set {shown_key(key)}: {shown_key(part)} is not a section "
+                f"(its value is {shown_value(child)})"
             )
         node = child
     node[parts[-1]] = value
 
 
-def _plain(value):
+def plain_value(value):
     """Numpy scalars and arrays as plain Python values (as YAML would give them)."""
     if hasattr(value, "tolist"):
         return value.tolist()
     if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: plain_value(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain_value(v) for v in value]
     return value
 
 
-def _yaml_problem(exc: yaml.YAMLError) -> str:
+def yaml_problem(exc: yaml.YAMLError) -> str:
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
     return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark else problem
@@ -162,7 +165,7 @@ class _BoundedComposer(Composer):
         if first is not None:
             name = ".".join([*self._path, str(key)]).replace(".[", "[")
             raise YamlRefused(
-                f"key {_fmt(name)} is given twice (first at line {first.start_mark.line + 1})",
+                f"key {shown_value(name)} is given twice (first at line {first.start_mark.line + 1})",
                 key_node.start_mark,
                 "keep only one of them",
             )
@@ -290,7 +293,7 @@ class BoundedLoader(_BoundedComposer, *_PARSER_BASES, SafeConstructor, _Resolver
             return super().construct_object(node, deep=deep)
         except (ValueError, OverflowError, TypeError) as exc:
             reason = str(exc).split(";")[0].splitlines()[0] if str(exc) else type(exc).__name__
-            shown = _fmt(node.value) if isinstance(node, ScalarNode) else node.tag
+            shown = shown_value(node.value) if isinstance(node, ScalarNode) else node.tag
             problem = f"cannot read the value {shown} ({reason})"
             raise ConstructorError(None, None, problem, node.start_mark) from None
 
@@ -325,7 +328,7 @@ def read_yaml(path: str | os.PathLike) -> dict:
     except YamlRefused as exc:
         raise ConfigError(f"config: {str(path)!r} is refused: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"config: {str(path)!r} is not valid YAML ({_yaml_problem(exc)})") from None
+        raise ConfigError(f"config: {str(path)!r} is not valid YAML ({yaml_problem(exc)})") from None
     if raw is None:
         raw = {}
     if not isinstance(raw, dict):

@@ -39,6 +39,7 @@ from ompl import geometric as og
 
 from ..antipodal import DEFAULT_SAMPLES
 from ..errors import PlanningError
+from ..settings.messages import shown_value
 from .base import FoundGrasp, GraspPlanner, grasp_planner
 from .potential_bfs import PotentialBestFirst
 from .two_phase import AntipodalCandidates, LatticeCandidates, TwoPhasePlanner
@@ -298,13 +299,6 @@ def _lookup(name: str) -> str:
     return key
 
 
-def _shown(value) -> str:
-    """A parameter value for a message: short, on one line."""
-    from ..config import _fmt
-
-    return _fmt(value)
-
-
 def _check_grasp_param(cls: type[GraspPlanner], pname: str, value) -> str | None:
     """The problem with a value of a grasp planner's parameter, or None
     (``cls.check_param``; the paper's: type and :data:`~.potential_bfs.BOUNDS`)."""
@@ -313,7 +307,7 @@ def _check_grasp_param(cls: type[GraspPlanner], pname: str, value) -> str | None
     except PlanningError as exc:
         return str(exc)
     except (TypeError, ValueError, OverflowError):
-        return f"planner.params.{pname}: {_shown(value)} is not a value of this parameter"
+        return f"planner.params.{pname}: {shown_value(value)} is not a value of this parameter"
     return None
 
 
@@ -324,13 +318,13 @@ def check_params(name: str, params) -> list[str]:
     of OMPL planner ``<name>``)."""
     key, _ = split_pipeline_name(name)
     if not isinstance(params, Mapping):
-        return [f"planner.params: {_shown(params)} must be a mapping of parameter: value"]
+        return [f"planner.params: {shown_value(params)} must be a mapping of parameter: value"]
     problems = []
     cls = _grasp_class(key)
     valid = list(cls.PARAMETERS) if cls is not None else list(ompl_params(key))
     for pname, value in params.items():
         if pname not in valid:
-            shown = pname if isinstance(pname, str) and len(pname) <= 60 else _shown(pname)
+            shown = pname if isinstance(pname, str) and len(pname) <= 60 else shown_value(pname)
             problems.append(
                 f"planner.params.{shown}: unknown parameter of {key}; valid: {', '.join(sorted(valid))}"
             )
@@ -342,11 +336,11 @@ def check_params(name: str, params) -> list[str]:
             rule = param_rule(key, pname)
             if not isinstance(value, (bool, int, float)):
                 problems.append(
-                    f"planner.params.{pname}: {_shown(value)} must be a number or true/false; "
+                    f"planner.params.{pname}: {shown_value(value)} must be a number or true/false; "
                     f"{pname} takes {rule.describe()}"
                 )
             elif not rule.check(value):
-                problems.append(f"planner.params.{pname}: {_shown(value)} must be {rule.describe()}")
+                problems.append(f"planner.params.{pname}: {shown_value(value)} must be {rule.describe()}")
     return problems
 
 
@@ -403,13 +397,14 @@ def make_planner(name: str, si: ob.SpaceInformation, params: Mapping[str, Any] |
             getattr(planner, setters[pname])(value)
         except TypeError:
             raise PlanningError(
-                f"planner.params.{pname}: {_shown(value)} has the wrong type for {PLANNERS[key].cls_name}."
+                f"planner.params.{pname}: {shown_value(value)} has the wrong type for "
+                f"{PLANNERS[key].cls_name}."
                 f"{setters[pname]}"
             ) from None
         except RuntimeError as exc:  # OMPL's own check (an ompl::Exception)
             reason = " ".join(str(exc).split())
             raise PlanningError(
-                f"planner.params.{pname}: {_shown(value)} is refused by OMPL ({reason})"
+                f"planner.params.{pname}: {shown_value(value)} is refused by OMPL ({reason})"
             ) from None
     if params:
         shown = ",".join(f"{k}={params[k]}" for k in sorted(params))

@@ -40,6 +40,8 @@ from ..errors import PlanningError
 from ..model import model_of
 from ..ompl.space import GraspSpace
 from ..potential import Potential
+from ..settings.limits import CONVERGE
+from ..settings.messages import shown_value as _fmt
 from .base import FoundGrasp, GraspPlanner
 from .bfs_params import _DEFAULTS, BOUNDS, CHOICES, NAV_CELLS, PARAMETERS, TABLE, ZERO_MEANS
 from .search import _rank, _Search, _Tree
@@ -127,8 +129,6 @@ class PotentialBestFirst(GraspPlanner):
             raise PlanningError(
                 f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
             )
-        from ..config import _fmt
-
         kind = PARAMETERS[name][0]
         shown = _fmt(value)
         if kind is str:
@@ -305,8 +305,6 @@ class PotentialBestFirst(GraspPlanner):
     def configured_params(cls, params: Mapping, *, stop: str, seed: int) -> dict:
         """``params`` with ``planner.seed`` and the parameters of ``planner.stop``
         (``first``: ``first_grasp_only``, ``converged``: ``converge``), unless they are set."""
-        from ..config import CONVERGE
-
         params = dict(params)
         params.setdefault("seed", seed)
         if stop == "first":

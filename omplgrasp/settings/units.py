@@ -7,12 +7,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from .limits import CELL_DECIMALS
-
-if TYPE_CHECKING:
-    from .parse import Config
+from .types import SceneConfig
 
 
 def to_cells(v: float, scale: float) -> float:
@@ -32,7 +30,16 @@ _METRES_PER_CELL: ContextVar[float | None] = ContextVar("omplgrasp_metres_per_ce
 
 
 @contextmanager
-def in_user_units(cfg: Config) -> Iterator[None]:
+class _HasUnits(Protocol):
+    """What :func:`in_user_units` reads of a config (a :class:`omplgrasp.config.Config`)."""
+
+    units: str
+
+    @property
+    def scene(self) -> SceneConfig: ...
+
+
+def in_user_units(cfg: _HasUnits) -> Iterator[None]:
     """Messages inside speak the units of ``cfg`` (:func:`shown`)."""
     token = _METRES_PER_CELL.set(cfg.scene.resolution_m if cfg.units == "m" else None)
     try:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .limits import MAX_CELLS
-from .messages import Problems, _fmt
+from .messages import Problems, shown_value
 from .units import to_cells
 
 #: ``(problems, dotted key, value, context) -> value or None``.
@@ -39,24 +39,24 @@ class Context:
     scale: float = 1.0
 
 
-def _is_number(v) -> bool:
+def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _finite(v, limit: float = MAX_CELLS) -> bool:
+def finite_number(v, limit: float = MAX_CELLS) -> bool:
     """``v`` is a number (not a bool), finite and at most ``limit`` in magnitude."""
-    return _is_number(v) and (math.isfinite(v) if isinstance(v, float) else True) and abs(v) <= limit
+    return is_number(v) and (math.isfinite(v) if isinstance(v, float) else True) and abs(v) <= limit
 
 
 def frame_name(p: Problems, key: str, v: Any, ctx: Context) -> Any:
     """A TF frame's name (``camera.frame``, ``robot.ee_link``): a non-empty string."""
     if not isinstance(v, str) or not v.strip() or len(v) > 256:
-        p.add(f"{key}: {_fmt(v)} must be a frame name (a non-empty string)")
+        p.add(f"{key}: {shown_value(v)} must be a frame name (a non-empty string)")
         return None
     return v
 
 
-def _number(
+def read_number(
     p: Problems, key: str, v, *, positive=False, nonneg=False, integer=False, lo=None, hi=None, unit=""
 ):
     """``v`` as a float (an int with ``integer``), or None after adding the problem.
@@ -66,46 +66,46 @@ def _number(
     ``lo .. hi``.  Integers of any size are compared exactly (no OverflowError).
     """
     kind = "whole number" if integer else "number"
-    if not _is_number(v):
-        p.add(f"{key}: {_fmt(v)} must be a {kind}")
+    if not is_number(v):
+        p.add(f"{key}: {shown_value(v)} must be a {kind}")
         return None
     if isinstance(v, float) and not math.isfinite(v):
-        p.add(f"{key}: {_fmt(v)} must be a finite {kind}")
+        p.add(f"{key}: {shown_value(v)} must be a finite {kind}")
         return None
     if integer and isinstance(v, float) and not v.is_integer():
-        p.add(f"{key}: {_fmt(v)} must be a whole number")
+        p.add(f"{key}: {shown_value(v)} must be a whole number")
         return None
     if positive and v <= 0:
-        p.add(f"{key}: {_fmt(v)} must be > 0")
+        p.add(f"{key}: {shown_value(v)} must be > 0")
         return None
     if nonneg and v < 0:
-        p.add(f"{key}: {_fmt(v)} must be >= 0")
+        p.add(f"{key}: {shown_value(v)} must be >= 0")
         return None
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        p.add(f"{key}: {_fmt(v)} must be {_range_text(positive, nonneg, lo, hi)}{unit}")
+        p.add(f"{key}: {shown_value(v)} must be {range_text(positive, nonneg, lo, hi)}{unit}")
         return None
     if isinstance(v, int) and not integer and abs(v) > 1e300:
-        p.add(f"{key}: {_fmt(v)} is too large")
+        p.add(f"{key}: {shown_value(v)} is too large")
         return None
     return int(v) if integer else float(v)
 
 
-def _range_text(positive: bool, nonneg: bool, lo, hi) -> str:
+def range_text(positive: bool, nonneg: bool, lo, hi) -> str:
     """``"in 0 .. 10"``, ``"> 0 and at most 10"``, ``"at least 2"``: the allowed range in words."""
     if lo is None and nonneg:
         lo = 0
     if lo is not None and hi is not None:
-        return f"in {_fmt(lo)} .. {_fmt(hi)}"
+        return f"in {shown_value(lo)} .. {shown_value(hi)}"
     if hi is not None:
-        return f"> 0 and at most {_fmt(hi)}" if positive else f"at most {_fmt(hi)}"
-    return f"at least {_fmt(lo)}"
+        return f"> 0 and at most {shown_value(hi)}" if positive else f"at most {shown_value(hi)}"
+    return f"at least {shown_value(lo)}"
 
 
-def _length(p: Problems, key: str, v, scale: float, *, positive=False, nonneg=False):
+def read_length(p: Problems, key: str, v, scale: float, *, positive=False, nonneg=False):
     """A gripper length in cells (``v * scale``), checked finite and at most
     :data:`MAX_CELLS` cells; None after adding the problem."""
     unit = " cells" if scale == 1.0 else f" m ({MAX_CELLS:g} cells at scene.resolution_m)"
-    x = _number(p, key, v, positive=positive, nonneg=nonneg, hi=MAX_CELLS / scale, unit=unit)
+    x = read_number(p, key, v, positive=positive, nonneg=nonneg, hi=MAX_CELLS / scale, unit=unit)
     return None if x is None else to_cells(x, scale)
 
 
@@ -122,7 +122,7 @@ class Number:
     unit: str = ""
 
     def __call__(self, p: Problems, key: str, value: Any, ctx: Context) -> Any:
-        return _number(
+        return read_number(
             p,
             key,
             value,
@@ -143,7 +143,7 @@ class Length:
     nonneg: bool = False
 
     def __call__(self, p: Problems, key: str, value: Any, ctx: Context) -> Any:
-        return _length(p, key, value, ctx.scale, positive=self.positive, nonneg=self.nonneg)
+        return read_length(p, key, value, ctx.scale, positive=self.positive, nonneg=self.nonneg)
 
 
 @dataclass(frozen=True)
@@ -157,7 +157,7 @@ class OneOf:
 
     def __call__(self, p: Problems, key: str, value: Any, ctx: Context) -> Any:
         if (self.strings and not isinstance(value, str)) or value not in self.values:
-            p.add(f"{key}: {_fmt(value)} must be {self.words}")
+            p.add(f"{key}: {shown_value(value)} must be {self.words}")
             return None
         return value
 
@@ -168,7 +168,7 @@ class Flag:
 
     def __call__(self, p: Problems, key: str, value: Any, ctx: Context) -> Any:
         if not isinstance(value, bool):
-            p.add(f"{key}: {_fmt(value)} must be true or false")
+            p.add(f"{key}: {shown_value(value)} must be true or false")
             return None
         return value
 
@@ -242,7 +242,7 @@ class Section:
         if (raw is None and self.none_is_mapping) or (self.empty_if_false and not raw):
             return {}
         if not isinstance(raw, Mapping):
-            p.add(self.not_mapping.format(name=self.name, value=_fmt(raw)))
+            p.add(self.not_mapping.format(name=self.name, value=shown_value(raw)))
             return None
         return raw
 

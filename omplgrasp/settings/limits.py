@@ -55,5 +55,5 @@ MAX_SAMPLES = 10_000
 MAX_FRICTION = 1000.0
 
 #: Decimals of a cell kept of a length or a coordinate converted from metres
-#: (:func:`~omplgrasp.config.units.to_cells`).
+#: (:func:`~omplgrasp.settings.units.to_cells`).
 CELL_DECIMALS = 9

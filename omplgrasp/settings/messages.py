@@ -1,5 +1,5 @@
 """How a config's problems are worded and gathered: the short value of a message
-(:func:`_fmt`), the list of problems (:class:`Problems`) and why a path is not a
+(:func:`shown_value`), the list of problems (:class:`Problems`) and why a path is not a
 readable file (:func:`file_problem`).
 
 Below every other module of the config (and of the planners, which word their
@@ -39,7 +39,7 @@ class _Short(reprlib.Repr):
 _SHORT = _Short()
 
 
-def _fmt(v) -> str:
+def shown_value(v) -> str:
     """A value as shown in a message: short, on one line (a float alone as ``%g``)."""
     if isinstance(v, float):
         return f"{v:g}"
@@ -49,11 +49,11 @@ def _fmt(v) -> str:
 _PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\[\]-]{1,60}", re.ASCII)
 
 
-def _key(name) -> str:
+def shown_key(name) -> str:
     """A key as shown in a message: as it is when plain (letters, digits, ``_ . - [ ]``,
-    at most 60), else quoted as :func:`_fmt` shows a value (no NUL or escape code
+    at most 60), else quoted as :func:`shown_value` shows a value (no NUL or escape code
     of the input reaches the terminal)."""
-    return name if isinstance(name, str) and _PLAIN_KEY.fullmatch(name) else _fmt(name)
+    return name if isinstance(name, str) and _PLAIN_KEY.fullmatch(name) else shown_value(name)
 
 
 class Problems:
@@ -80,19 +80,19 @@ class Problems:
         key : str
             The dotted prefix of the key (``"gripper."``, ``""`` at the top level).
         name : str
-            The unknown key (quoted unless plain, cut short past 60 characters: :func:`_key`).
+            The unknown key (quoted unless plain, cut short past 60 characters: :func:`shown_key`).
         allowed : iterable of str
             The keys allowed there.
         """
         allowed = list(allowed)
         near = difflib.get_close_matches(name[:60], allowed, n=1)
         hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
-        self.add(f"{key}{_key(name)}: unknown key{hint}")
+        self.add(f"{key}{shown_key(name)}: unknown key{hint}")
 
     def raise_if_any(self) -> None:
         """Raise one :class:`~omplgrasp.errors.ConfigError` of every problem, if there is one.
 
-        The message lists the first :data:`~omplgrasp.config.limits.MAX_PROBLEMS`
+        The message lists the first :data:`~omplgrasp.settings.limits.MAX_PROBLEMS`
         and counts the rest; the error's ``problems`` holds them all.
         """
         if self.lines:
