@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -30,10 +30,22 @@ from . import motion
 from .frames import RobotFrame
 
 if TYPE_CHECKING:
-    from .gripper import Configuration
-    from .problem import GraspProblem
+    from .collision import GridCollider
+    from .gripper import Configuration, Gripper
 
-__all__ = ["Approach", "pre_grasp", "steady_opening", "through_pre_grasp"]
+__all__ = ["Approach", "OnGrid", "pre_grasp", "steady_opening", "through_pre_grasp"]
+
+
+class OnGrid(Protocol):
+    """What the approach reads of a problem: its gripper and its footprint tests
+    (a :class:`~omplgrasp.model.GraspModel`, or a ``GraspProblem``, which holds one)."""
+
+    @property
+    def gripper(self) -> Gripper: ...
+
+    @property
+    def collider(self) -> GridCollider: ...
+
 
 #: Extra opening (cells, both fingers together) tried for the pre-grasp, smallest first.
 OPENINGS = (4.0, 8.0, 16.0)
@@ -105,13 +117,13 @@ def _free(problem, q1, q2) -> bool:
 
 
 def pre_grasp(
-    problem: GraspProblem, frame: RobotFrame, q: Configuration, desired_m: float, min_m: float
+    problem: OnGrid, frame: RobotFrame, q: Configuration, desired_m: float, min_m: float
 ) -> Approach | None:
     """The pre-grasp of the grasp ``q`` (see the module docstring).
 
     Parameters
     ----------
-    problem : GraspProblem
+    problem : OnGrid
         Its gripper and footprint tests.
     frame : RobotFrame
         The frame whose metres the distances are in.
@@ -152,7 +164,7 @@ def pre_grasp(
 
 
 def through_pre_grasp(
-    problem: GraspProblem,
+    problem: OnGrid,
     path: np.ndarray,
     q: Configuration,
     approach: Approach,
@@ -162,7 +174,7 @@ def through_pre_grasp(
 
     Parameters
     ----------
-    problem : GraspProblem
+    problem : OnGrid
         Its gripper and footprint tests.
     path : (N, 4) array
         Configurations from the start towards ``q``.
@@ -192,7 +204,7 @@ def through_pre_grasp(
     return None
 
 
-def steady_opening(problem: GraspProblem, path: np.ndarray, tail: int = 3) -> np.ndarray:
+def steady_opening(problem: OnGrid, path: np.ndarray, tail: int = 3) -> np.ndarray:
     """``path`` with the opening of its transit changed only where it must be.
 
     The transit is every state before the last ``tail`` ones (the pre-grasp,
@@ -206,7 +218,7 @@ def steady_opening(problem: GraspProblem, path: np.ndarray, tail: int = 3) -> np
 
     Parameters
     ----------
-    problem : GraspProblem
+    problem : OnGrid
         Its gripper and footprint tests.
     path : (N, 4) array_like
         Configurations ``(x, y, theta, d)``, ending with the ``tail`` states.

@@ -12,7 +12,9 @@ from .config import Config
 from .errors import ConfigError, SceneError
 from .frames import RobotFrame, Tool
 from .gripper import Gripper
-from .scene import Scene
+from .imageio import to_gray8
+from .rectify import Rectification
+from .scene import Scene, as_geometry, as_mask, rasterize, read_image
 
 __all__ = ["build_gripper", "build_scene", "grid_config", "grid_start", "robot_frame"]
 
@@ -59,8 +61,6 @@ def build_scene(cfg: Config) -> Scene:
 
 
 def _mask(v, key: str, max_pixels: int):
-    from .scene import read_image
-
     return v if isinstance(v, np.ndarray) else read_image(v, max_pixels=max_pixels, key=key)
 
 
@@ -85,17 +85,13 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
     """:func:`build_scene` on the table's metric grid of the homography ``H``."""
     import shapely
 
-    from .imageio import to_gray8
-    from .rectify import Rectification
-    from .scene import _as_mask, rasterize
-
     s = cfg.scene
     if s.image is not None:
         raw = s.image if isinstance(s.image, np.ndarray) else _mask(s.image, "scene.image", s.max_pixels)
         gray = to_gray8(raw)
         source_shape = gray.shape
     elif s.target_mask is not None:
-        target = _as_mask(_mask(s.target_mask, "scene.target_mask", s.max_pixels), "scene.target_mask")
+        target = as_mask(_mask(s.target_mask, "scene.target_mask", s.max_pixels), "scene.target_mask")
         source_shape = target.shape
     else:
         assert s.polygons is not None  # one source is given (the config's check)
@@ -122,7 +118,7 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
     elif s.target_mask is not None:
         obstacles = None
         if s.obstacle_mask is not None:
-            obstacles = _as_mask(
+            obstacles = as_mask(
                 _mask(s.obstacle_mask, "scene.obstacle_mask", s.max_pixels), "scene.obstacle_mask"
             )
             if obstacles.shape != target.shape:
@@ -162,8 +158,6 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
 
 
 def _scaled(geom, scale: float, key: str):
-    from .scene import as_geometry
-
     return as_geometry(geom, key, scale)
 
 

@@ -22,7 +22,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import __version__
-from .errors import OmplgraspError
+from .config import load_config, read_file, shown_value
+from .errors import ConfigError, OmplgraspError
+from .fieldmaps import render_navigation
 from .io import (
     Interrupted,
     OutputError,
@@ -34,6 +36,12 @@ from .io import (
     reset_signals,
     write_outputs,
 )
+from .pick import plan_all
+from .plan import plan
+from .planners.potential_bfs import navigation_of
+from .problem import Fields, build_gripper, build_problem, build_scene
+from .resultdoc import check_result_doc
+from .warmup import warmup
 
 #: Each command's examples, for its ``--help``; all of them for ``omplgrasp --help``.
 EXAMPLES = {
@@ -231,8 +239,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(args):
-    from .config import load_config
-
     return load_config(args.config, overrides=args.overrides)
 
 
@@ -300,13 +306,9 @@ def _write(outputs: dict, inputs: dict, files: dict, say) -> None:
 
 
 def cmd_plan(args) -> int:
-    from .plan import plan
-
     if args.all:
         return cmd_plan_all(args)
     if not args.target_id.strip():
-        from .errors import ConfigError
-
         raise ConfigError("--target-id: '' must be the target's collision object id, a non-empty name")
     say = _reporter(args)
     cfg = _load(args)
@@ -351,8 +353,6 @@ def cmd_plan(args) -> int:
 def _run(run: Callable, cfg, say) -> tuple:
     """``run(cfg, progress=say)`` (:func:`omplgrasp.plan` or :func:`omplgrasp.plan_all`)
     with OMPL seeded and the kernels loaded first, and its result document."""
-    from .warmup import warmup
-
     _seed_ompl(cfg.planner.seed)
     warmup()  # the run would: a signal numba swallows while it loads the kernels is seen here
     raise_if_signalled()
@@ -367,9 +367,6 @@ def cmd_plan_all(args) -> int:
     """``plan --all``: every object in turn (:func:`omplgrasp.pick.plan_all`); 0 when every
     object was picked, else 1.  It writes ``--json`` and ``--png`` only: the config's
     ``output`` section names the files of one plan."""
-    from .errors import ConfigError
-    from .pick import plan_all
-    from .problem import build_gripper, build_scene
     from .render import render_picks
 
     for option in ("tree", "moveit", "bag"):
@@ -392,15 +389,12 @@ def cmd_plan_all(args) -> int:
 
 def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
     """The PNG file of a result over its scene (the plan's own, when ``result`` keeps its model)."""
-    from .problem import build_gripper, build_scene
     from .render import render_result
 
     model = getattr(result, "model", None)
     scene = model.scene if model is not None else build_scene(cfg)
     shape = (doc.get("scene") or {}).get("shape")
     if shape is not None and shape != list(scene.shape):
-        from .errors import ConfigError
-
         raise ConfigError(
             f"render: the result's grid (scene.shape {shape!r}) is not the config's "
             f"{list(scene.shape)}; pass the config the result came from (--config)"
@@ -413,7 +407,6 @@ def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
 
 
 def cmd_fields(args) -> int:
-    from .problem import Fields, build_scene
     from .render import render_fields
 
     say = _reporter(args)
@@ -432,10 +425,6 @@ def cmd_fields(args) -> int:
 
 def _navigation_picture(args, cfg, outputs, inputs, say) -> int:
     """``fields --navigation``: slices of the navigation function of the config's problem."""
-    from .fieldmaps import render_navigation
-    from .planners.potential_bfs import navigation_of
-    from .problem import build_problem
-
     t0 = time.perf_counter()
     problem = build_problem(cfg)
     params = cfg.planner.params if cfg.planner.name == "potential_bfs" else {}
@@ -455,10 +444,6 @@ MAX_RESULT_BYTES = 200_000_000
 
 
 def cmd_render(args) -> int:
-    from .config import load_config, read_file, shown_value
-    from .errors import ConfigError
-    from .resultdoc import check_result_doc
-
     say = _reporter(args)
     _png_option(args)
     name = args.result

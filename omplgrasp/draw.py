@@ -80,38 +80,38 @@ def _fixed(points, s: int) -> np.ndarray:
     return np.round((p * s + (s - 1) / 2.0) * _ONE).astype(np.int32)
 
 
-def _pix(point, s: int) -> tuple[int, int]:
+def to_pixel(point, s: int) -> tuple[int, int]:
     """One image point (cells) -> the nearest pixel (integer OpenCV coordinates)."""
     x, y = point
     return int(round(x * s + (s - 1) / 2.0)), int(round(y * s + (s - 1) / 2.0))
 
 
-def _poly(img, pts, s, color, thickness=1, closed=True):
+def draw_polygon(img, pts, s, color, thickness=1, closed=True):
     cv2.polylines(img, [_fixed(pts, s)], closed, color, max(1, int(thickness)), cv2.LINE_AA, _SHIFT)
 
 
-def _fill(img, pts, s, color):
+def fill_polygon(img, pts, s, color):
     cv2.fillPoly(img, [_fixed(pts, s)], color, cv2.LINE_AA, _SHIFT)
 
 
-def _line(img, a, b, s, color, thickness=1):
+def draw_line(img, a, b, s, color, thickness=1):
     pa, pb = (tuple(int(v) for v in p) for p in _fixed([a, b], s))
     cv2.line(img, pa, pb, color, max(1, int(thickness)), cv2.LINE_AA, _SHIFT)
 
 
-def _blend(img: np.ndarray, layer: np.ndarray, alpha: float) -> np.ndarray:
+def blend(img: np.ndarray, layer: np.ndarray, alpha: float) -> np.ndarray:
     """``alpha * layer + (1 - alpha) * img`` where they differ (elsewhere unchanged)."""
     return cv2.addWeighted(layer, alpha, img, 1.0 - alpha, 0.0)
 
 
-def _upscale(a: np.ndarray, s: int) -> np.ndarray:
+def upscale(a: np.ndarray, s: int) -> np.ndarray:
     if s == 1:
         return a
     h, w = a.shape[:2]
     return cv2.resize(a, (w * s, h * s), interpolation=cv2.INTER_NEAREST)
 
 
-class _Style:
+class Style:
     """Font and line sizes for a picture whose longer side is ``long_px`` pixels."""
 
     def __init__(self, long_px: int, *, gripper_px: float | None = None):
@@ -133,7 +133,7 @@ class _Style:
         return w, h, base
 
 
-def _text(img, text, org, style: _Style, color=WHITE, *, outline=None, font=None):
+def put_text(img, text, org, style: Style, color=WHITE, *, outline=None, font=None):
     """Put ``text`` with its baseline-left at ``org``; ``outline`` draws a halo first."""
     f = style.font if font is None else font
     thick = 1 if f < 0.8 else 2
@@ -143,7 +143,7 @@ def _text(img, text, org, style: _Style, color=WHITE, *, outline=None, font=None
     cv2.putText(img, text, org, _FONT, f, color, thick, cv2.LINE_AA)
 
 
-def _fit_font(texts: Sequence[str], width: int, style: _Style) -> float:
+def fit_font(texts: Sequence[str], width: int, style: Style) -> float:
     """The style's font scale, shrunk until every text fits in ``width`` pixels (with padding)."""
     font = style.font
     widest = max(texts, key=lambda t: style.text_size(t)[0])
@@ -152,24 +152,24 @@ def _fit_font(texts: Sequence[str], width: int, style: _Style) -> float:
     return font
 
 
-def _strip(
-    width: int, lines: Sequence[str], style: _Style, *, color=WHITE, bg=STRIP, font: float | None = None
+def text_strip(
+    width: int, lines: Sequence[str], style: Style, *, color=WHITE, bg=STRIP, font: float | None = None
 ) -> np.ndarray:
     """A dark strip holding one or more lines of text, shrunk to fit ``width``."""
     if font is None:
-        font = _fit_font(lines, width, style)
+        font = fit_font(lines, width, style)
     _, th, base = style.text_size("Ag", font)
     line_h = th + base + style.pad // 2
     strip = np.full((line_h * len(lines) + style.pad, width, 3), bg, np.uint8)
     for i, t in enumerate(lines):
-        _text(
+        put_text(
             strip, t, (style.pad, style.pad // 2 + th + i * line_h + style.pad // 4), style, color, font=font
         )
     return strip
 
 
 # -- scene ----------------------------------------------------------------
-def _scene_cells(scene: Scene) -> np.ndarray:
+def scene_colours(scene: Scene) -> np.ndarray:
     """The scene at one pixel per cell: background, tinted target and obstacles, red excluded cells."""
     h, w = scene.shape
     if scene.image is not None and np.asarray(scene.image).shape[:2] == (h, w):
@@ -192,23 +192,23 @@ def _scene_cells(scene: Scene) -> np.ndarray:
     return img
 
 
-def _outline(img: np.ndarray, mask_up: np.ndarray, color, thickness: int) -> None:
+def draw_outline(img: np.ndarray, mask_up: np.ndarray, color, thickness: int) -> None:
     if not mask_up.any():
         return
     contours, _ = cv2.findContours(mask_up.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     cv2.drawContours(img, contours, -1, color, thickness, cv2.LINE_8)
 
 
-def _focus_dots(img: np.ndarray, points, s: int, style: _Style, radius: int | None = None) -> None:
+def draw_focus_dots(img: np.ndarray, points, s: int, style: Style, radius: int | None = None) -> None:
     """White dots with a dark outline, as in the paper's figures."""
     r = radius if radius is not None else int(np.clip(max(img.shape[:2]) / 120.0, 3, 12))
     for p in points:
-        c = _pix(p, s)
+        c = to_pixel(p, s)
         cv2.circle(img, c, r + max(2, r // 3), INK, -1, cv2.LINE_AA)
         cv2.circle(img, c, r, WHITE, -1, cv2.LINE_AA)
 
 
-def _legend_box(entries, style: _Style) -> np.ndarray:
+def legend_box(entries, style: Style) -> np.ndarray:
     """The legend as a small white picture with a frame: a swatch and a label per entry."""
     pad = style.pad
     _, th, base = style.text_size("Ag")
@@ -253,12 +253,12 @@ def _legend_box(entries, style: _Style) -> np.ndarray:
             for width, col in ((lw + 3, INK), (lw + 1, color)):
                 for p, q in segs:
                     cv2.line(img, p, q, col, width, cv2.LINE_AA)
-        _text(img, text, (xb + pad // 2 + 2 * lw, yc + th // 2), style, INK)
+        put_text(img, text, (xb + pad // 2 + 2 * lw, yc + th // 2), style, INK)
     cv2.rectangle(img, (0, 0), (bw - 1, bh - 1), INK, 1)
     return img
 
 
-def _place_legend(img: np.ndarray, legend: np.ndarray, pad: int) -> np.ndarray:
+def place_legend(img: np.ndarray, legend: np.ndarray, pad: int) -> np.ndarray:
     """Put the legend in a white panel beside ``img`` (at the right), so that it hides
     nothing of the scene."""
     H, W = img.shape[:2]
@@ -271,7 +271,7 @@ def _place_legend(img: np.ndarray, legend: np.ndarray, pad: int) -> np.ndarray:
     return np.hstack([img, panel])
 
 
-def _fmt(v, unit="", digits=3) -> str:
+def format_number(v, unit="", digits=3) -> str:
     if v is None:
         return "-"
     try:
@@ -283,16 +283,16 @@ def _fmt(v, unit="", digits=3) -> str:
     return f"{f:.{digits}g}{unit}"
 
 
-def _cells(v) -> str:
-    text = _fmt(v)
+def format_cells(v) -> str:
+    text = format_number(v)
     return text if text == "-" else text + (" cell" if text == "1" else " cells")
 
 
-def _wrap(parts: Sequence[str], width: int, style: _Style, sep: str = "   |   ") -> list[str]:
+def wrap_parts(parts: Sequence[str], width: int, style: Style, sep: str = "   |   ") -> list[str]:
     """``parts`` joined by ``sep`` on one line, or on several when one line would need a
     tiny font; a part too long for a line of its own is broken between words."""
     line = sep.join(parts)
-    if _fit_font([line], width, style) >= 0.75 * style.font:
+    if fit_font([line], width, style) >= 0.75 * style.font:
         return [line]
     room = width - 2 * style.pad
     lines: list[str] = []
@@ -310,12 +310,12 @@ def _wrap(parts: Sequence[str], width: int, style: _Style, sep: str = "   |   ")
     return lines
 
 
-def _quality_text(quality) -> str:
+def quality_text(quality) -> str:
     """``", epsilon 0.12, robust 0.94"`` of a grasp's quality record (``robust``
     left out when null); ``""`` without a record."""
     if not isinstance(quality, dict) or "epsilon" not in quality:
         return ""
-    text = f", epsilon {_fmt(quality['epsilon'])}"
+    text = f", epsilon {format_number(quality['epsilon'])}"
     if quality.get("robust") is not None:
-        text += f", robust {_fmt(quality['robust'])}"
+        text += f", robust {format_number(quality['robust'])}"
     return text

@@ -49,7 +49,7 @@ import numpy as np
 import yaml
 
 from .errors import OutputError
-from .io import _make_folder, _remove_folders, _write_error, check_outputs, held_signals
+from .io import check_outputs, held_signals, make_folders, remove_empty_folders, write_error
 
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
@@ -442,7 +442,7 @@ def _bag_error(label: str, path: str, exc: Exception) -> OutputError:
     """One line for an error of the bag's writer: an OSError, or the database's own
     (sqlite3: "database or disk is full") or rosbags' that name no errno."""
     if isinstance(exc, OSError):
-        return _write_error(label, path, exc)
+        return write_error(label, path, exc)
     why = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
     full = "full" in why or "space" in why
     fix = "free some space or write to another disk" if full else "check the path or choose another one"
@@ -499,7 +499,7 @@ def bag_output(
     placed = False
     try:
         try:
-            _make_folder(target.parent, made)
+            make_folders(target.parent, made)
             staging.mkdir(mode=0o700)
             _write_bag(doc, staging / target.name, topic, target_id, timestamp, stamp_ns)
         except (OSError, sqlite3.Error, _rosbags(label).rosbag2.WriterError) as exc:
@@ -516,7 +516,7 @@ def bag_output(
             if placed:
                 shutil.rmtree(target, ignore_errors=True)
             shutil.rmtree(staging, ignore_errors=True)
-            _remove_folders(made)
+            remove_empty_folders(made)
         raise
 
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import cv2
 import numpy as np
@@ -44,11 +44,13 @@ from .candidates import enumerate_lattice, lattice_size
 from .fields import border_cells
 
 if TYPE_CHECKING:
-    from .gripper import Gripper
-    from .problem import GraspProblem
+    from .grasp import GraspChecker
+    from .gripper import Configuration, Gripper
+    from .scene import Scene
 
 __all__ = [
     "MAX_POSES",
+    "Posed",
     "MIN_SOLIDITY",
     "ORIENTATIONS",
     "REACH",
@@ -58,6 +60,32 @@ __all__ = [
     "solidity",
     "start_regions",
 ]
+
+
+class _FieldGrids(Protocol):
+    border: np.ndarray  # the border field (cells, -1 unreached)
+    focus: np.ndarray  # the focus field
+
+
+class Posed(Protocol):
+    """What the tests read of a problem (a ``GraspProblem``): its model's scene,
+    gripper, stability test and fields, and its start ``(x, y, theta, d)``."""
+
+    @property
+    def scene(self) -> Scene: ...
+
+    @property
+    def gripper(self) -> Gripper: ...
+
+    @property
+    def checker(self) -> GraspChecker: ...
+
+    @property
+    def fields(self) -> _FieldGrids: ...
+
+    @property
+    def start(self) -> Configuration | None: ...
+
 
 #: A finger's cells lie at most this many cells from the target cells it touches.
 REACH = 3
@@ -106,12 +134,12 @@ def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def start_regions(problem: GraspProblem) -> tuple[np.ndarray, np.ndarray]:
+def start_regions(problem: Posed) -> tuple[np.ndarray, np.ndarray]:
     """The free regions of the grid and those that the start's footprint lies in.
 
     Parameters
     ----------
-    problem : GraspProblem
+    problem : Posed
         Its scene and its start.
 
     Returns
@@ -234,13 +262,13 @@ def proof_applies(gripper: Gripper) -> bool:
 
 
 def diagnose(
-    problem: GraspProblem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
+    problem: Posed, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
 ) -> Diagnosis | None:
     """Why the problem is not worth a search, or None when these tests find no reason.
 
     Parameters
     ----------
-    problem : GraspProblem
+    problem : Posed
     stop : callable, optional
         The run's termination condition (an ``ob.PlannerTerminationCondition``
         or any function): asked before each costly step.

@@ -16,16 +16,17 @@ from .draw import (
     OBSTACLE_FIELD,
     UNREACHED,
     WHITE,
-    _fit_font,
-    _focus_dots,
-    _outline,
-    _strip,
-    _Style,
-    _text,
-    _upscale,
-    _wrap,
+    Style,
     choose_scale,
+    draw_focus_dots,
+    draw_outline,
+    fit_font,
+    put_text,
+    text_strip,
+    upscale,
+    wrap_parts,
 )
+from .navigation import wavefront
 from .scene import Scene
 
 __all__ = ["render_fields", "render_navigation", "iso_step"]
@@ -66,7 +67,7 @@ def _iso_lines(field: np.ndarray, step: int, s: int, width: int = 1) -> np.ndarr
     if s > 1:
         h, w = field.shape
         f = cv2.resize(f, (w * s, h * s), interpolation=cv2.INTER_LINEAR)
-    vu = _upscale(valid.astype(np.uint8), s).astype(bool)
+    vu = upscale(valid.astype(np.uint8), s).astype(bool)
     band = np.floor(f / step).astype(np.int32)
     lines = np.zeros(band.shape, bool)
     dx = (band[:, 1:] != band[:, :-1]) & vu[:, 1:] & vu[:, :-1]
@@ -86,7 +87,7 @@ def _hatch(shape, s: int) -> np.ndarray:
     return ((xx + yy) % period) < max(1, period // 4)
 
 
-def _heat_panel(scene: Scene, field: np.ndarray, s: int, style: _Style, *, show_focus: bool):
+def _heat_panel(scene: Scene, field: np.ndarray, s: int, style: Style, *, show_focus: bool):
     """One field as a heat map at ``s`` pixels per cell; returns ``(panel, vmax, step)``."""
     valid = field >= 0
     vmax = int(field.max()) if valid.any() else 0
@@ -96,24 +97,24 @@ def _heat_panel(scene: Scene, field: np.ndarray, s: int, style: _Style, *, show_
     cells = cv2.applyColorMap(norm, cv2.COLORMAP_VIRIDIS)
     cells[~valid] = UNREACHED
     cells[scene.obstacles] = OBSTACLE_FIELD
-    img = _upscale(cells, s)
+    img = upscale(cells, s)
     step = iso_step(vmax)
     if vmax > 0:
         lines = _iso_lines(field, step, s, max(1, style.unit - 1))
         img[lines] = (img[lines] * 0.35).astype(np.uint8)
-    obst = _upscale(scene.obstacles.astype(np.uint8), s).astype(bool)
+    obst = upscale(scene.obstacles.astype(np.uint8), s).astype(bool)
     if obst.any():
         hatch = obst & _hatch(obst.shape, s)
         img[hatch] = (110, 110, 110)
     edge = max(1, min(style.unit, s))
-    _outline(img, _upscale(scene.target.astype(np.uint8), s), WHITE, edge)
+    draw_outline(img, upscale(scene.target.astype(np.uint8), s), WHITE, edge)
     if scene.excluded.any():
-        ex = _upscale(scene.excluded.astype(np.uint8), s)
+        ex = upscale(scene.excluded.astype(np.uint8), s)
         if s < 3:
             ex = cv2.dilate(ex, np.ones((3, 3), np.uint8))
         img[ex.astype(bool)] = EXCLUDED
     if show_focus:
-        _focus_dots(img, scene.focus_points, s, style)
+        draw_focus_dots(img, scene.focus_points, s, style)
     return img, vmax, step
 
 
@@ -127,7 +128,7 @@ def _nice_ticks(vmax: int, n: int = 5) -> list[int]:
     return ticks
 
 
-def _colour_bar(width: int, vmax: int, step: int, style: _Style) -> np.ndarray:
+def _colour_bar(width: int, vmax: int, step: int, style: Style) -> np.ndarray:
     """A white strip: a horizontal colour bar 0..vmax with ticks, and the swatches of the special cells."""
     pad = style.pad
     _, th, base = style.text_size("0")
@@ -161,9 +162,9 @@ def _colour_bar(width: int, vmax: int, step: int, style: _Style) -> np.ndarray:
             cv2.line(strip, (x, y0 + bar_h), (x, y0 + bar_h + pad // 2), INK, 1)
             tw = style.text_size(str(v))[0]
             tx = int(np.clip(x - tw // 2, 0, width - tw))
-            _text(strip, str(v), (tx, y0 + bar_h + pad // 2 + th + 2), style, INK)
+            put_text(strip, str(v), (tx, y0 + bar_h + pad // 2 + th + 2), style, INK)
     else:
-        _text(strip, "0", (x0, y0 + bar_h + pad // 2 + th + 2), style, INK)
+        put_text(strip, "0", (x0, y0 + bar_h + pad // 2 + th + 2), style, INK)
     if two_rows:
         lx, ly = pad, y0 + row_h
     else:
@@ -175,7 +176,7 @@ def _colour_bar(width: int, vmax: int, step: int, style: _Style) -> np.ndarray:
             sub = strip[ly : ly + bar_h, lx : lx + sw]
             sub[hm] = (110, 110, 110)
         cv2.rectangle(strip, (lx, ly), (lx + sw, ly + bar_h), INK, 1)
-        _text(strip, text, (lx + sw + pad // 2, ly + bar_h - base), style, INK)
+        put_text(strip, text, (lx + sw + pad // 2, ly + bar_h - base), style, INK)
         lx += sw + pad // 2 + style.text_size(text)[0] + pad
     return strip
 
@@ -217,7 +218,7 @@ def render_fields(
         if f.shape != (h, w):
             raise ValueError(f"render_fields: {name} field has shape {f.shape}, the scene {scene.shape}")
     s = choose_scale((h, w), scale=scale)
-    style = _Style(max(h, w) * s)
+    style = Style(max(h, w) * s)
     heats = [
         (*_heat_panel(scene, border, s, style, show_focus=False), "border field Vb"),
         (*_heat_panel(scene, focus, s, style, show_focus=True), "focus field Vf"),
@@ -225,7 +226,7 @@ def render_fields(
     titles = [f"{title}   max {vmax} cells   iso-lines every {step}" for _, vmax, step, title in heats]
     # Panels of tiny pictures are widened (white margins) so that titles and colour bars stay legible.
     pw = max(w * s, MIN_PANEL_PX)
-    font = _fit_font(titles, pw, style)
+    font = fit_font(titles, pw, style)
     panels = []
     for (img, vmax, step, _), title in zip(heats, titles):
         if pw > w * s:
@@ -233,7 +234,7 @@ def render_fields(
             x0 = (pw - w * s) // 2
             wide[:, x0 : x0 + w * s] = img
             img = wide
-        head = _strip(pw, [title], style, font=font)
+        head = text_strip(pw, [title], style, font=font)
         panels.append(np.vstack([head, img, _colour_bar(pw, vmax, step, style)]))
     gap = np.full((panels[0].shape[0], max(6, style.pad), 3), 255, np.uint8)
     return np.hstack([panels[0], gap, panels[1]])
@@ -275,8 +276,6 @@ def render_navigation(
     uint8 array
         BGR picture.
     """
-    from .navigation import wavefront
-
     space = navigation.space
     kk, hh, ww = space.free.shape
     k0, j0, i0 = space.index(start)
@@ -300,7 +299,7 @@ def render_navigation(
     ks = [(kg + round(n * kk / slices)) % kk for n in range(slices)]
     h, w = scene.shape
     s = choose_scale((h, w * slices), scale=scale)
-    style = _Style(max(h, w * slices) * s)
+    style = Style(max(h, w * slices) * s)
     rows = np.minimum(hh - 1, np.floor(np.arange(h) / space.cell + 0.5).astype(int))
     cols = np.minimum(ww - 1, np.floor(np.arange(w) / space.cell + 0.5).astype(int))
     panels, titles = [], []
@@ -309,16 +308,16 @@ def render_navigation(
         field = dist[rows][:, cols]
         img, vmax, _ = _heat_panel(scene, field, s, style, show_focus=False)
         other = (space.free[k] & ~comp[k])[rows][:, cols]
-        img[_upscale(other.astype(np.uint8), s).astype(bool)] = (225, 225, 225)
+        img[upscale(other.astype(np.uint8), s).astype(bool)] = (225, 225, 225)
         # the start's component where no goal's wave reached it (none joined): orange
         alone = (comp[k] & (navigation.dist[k] < 0))[rows][:, cols]
-        img[_upscale(alone.astype(np.uint8), s).astype(bool)] = (0, 150, 255)
+        img[upscale(alone.astype(np.uint8), s).astype(bool)] = (0, 150, 255)
         goal = (navigation.goal[k] >= 0)[rows][:, cols]
         if goal.any():
-            g = cv2.dilate(_upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
+            g = cv2.dilate(upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
             img[g] = (40, 40, 230)
         if k == k0:
-            _focus_dots(img, [start[:2]], s, style)
+            draw_focus_dots(img, [start[:2]], s, style)
         deg = math.degrees(math.remainder(2 * math.pi * k / kk, 2 * math.pi))
         what = "best goal's orientation" if n == 0 and level >= 0 else "orientation"
         titles.append(f"{what} {deg:.0f} deg   max {vmax} cells")
@@ -329,7 +328,7 @@ def render_navigation(
         else f"no goal joined to the start: exhausted ({navigation.covered})"
     )
     pw = max(w * s, MIN_PANEL_PX)
-    font = _fit_font(titles, pw, style)
+    font = fit_font(titles, pw, style)
     out = []
     for img, title in zip(panels, titles):
         if pw > w * s:
@@ -337,16 +336,16 @@ def render_navigation(
             x0 = (pw - w * s) // 2
             wide[:, x0 : x0 + w * s] = img
             img = wide
-        out.append(np.vstack([_strip(pw, [title], style, font=font), img]))
+        out.append(np.vstack([text_strip(pw, [title], style, font=font), img]))
     gap = np.full((out[0].shape[0], max(6, style.pad), 3), 255, np.uint8)
     body = out[0]
     for p in out[1:]:
         body = np.hstack([body, gap, p])
-    top = _strip(body.shape[1], _wrap([head], body.shape[1], style), style)
+    top = text_strip(body.shape[1], wrap_parts([head], body.shape[1], style), style)
     key = (
         "colour: cells to the goal the descent leads to (dark near, bright far) | red: goal cells | "
         "orange: the start's component, no goal joined | light grey: free, not joined to the start | "
         "grey: blocked at this orientation | white dot: the start | white outline: the target"
     )
-    bottom = _strip(body.shape[1], _wrap([key], body.shape[1], style), style)
+    bottom = text_strip(body.shape[1], wrap_parts([key], body.shape[1], style), style)
     return np.vstack([top, body, bottom])

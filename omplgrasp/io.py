@@ -253,7 +253,7 @@ def check_output_path(label: str, path: str | os.PathLike) -> Path:
             "choose a path in a folder"
         ) from None
     except OSError as exc:
-        raise _write_error(label, path, exc) from None
+        raise write_error(label, path, exc) from None
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise OutputError(
             f"{label}: {path!r} is a directory; give a file name in it, e.g. "
@@ -311,7 +311,7 @@ def _suffix(label: str) -> str:
     return ".png" if label.endswith("png") else ".json" if label.endswith("json") else ""
 
 
-def _write_error(label: str, path: str, exc: OSError) -> OutputError:
+def write_error(label: str, path: str, exc: OSError) -> OutputError:
     """One line for an OSError met while writing ``path``: the cause and the fix."""
     why = exc.strerror or exc.__class__.__name__
     if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
@@ -365,10 +365,10 @@ def write_outputs(
                 continue
             target = check_output_path(label, path)
             try:
-                _make_folder(target.parent, made)
+                make_folders(target.parent, made)
                 moves.append((_write_temp(target, data, temps), target, label))
             except OSError as exc:
-                raise _write_error(label, path, exc) from None
+                raise write_error(label, path, exc) from None
             written.append(target)
         for label, path, data in jobs:
             if path == "-":
@@ -388,11 +388,11 @@ def write_outputs(
         with held_signals():  # a second signal must not cut the clean-up short
             _remove_all(temps)
             if not done:
-                _remove_folders(made)
+                remove_empty_folders(made)
     return written
 
 
-def _make_folder(folder: Path, made: list[Path]) -> None:
+def make_folders(folder: Path, made: list[Path]) -> None:
     """Make ``folder`` and its missing parents; append each one made to ``made``."""
     missing = []
     while not folder.exists():
@@ -405,7 +405,7 @@ def _make_folder(folder: Path, made: list[Path]) -> None:
         made.append(f)
 
 
-def _remove_folders(made: list[Path]) -> None:
+def remove_empty_folders(made: list[Path]) -> None:
     """Remove the folders of ``made`` that are still empty, deepest first."""
     for f in reversed(made):
         try:
@@ -474,7 +474,7 @@ def _replace_all(moves: list[tuple[str, Path, str]]) -> None:
             try:
                 os.replace(tmp, target)
             except OSError as exc:
-                raise _write_error(label, str(target), exc) from None
+                raise write_error(label, str(target), exc) from None
             replaced.append((target, old, existed))
     except OutputError:
         for target, old, existed in reversed(replaced):

@@ -25,16 +25,12 @@ from everything the clearance map answers a whole motion at once.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from . import raster
-from .angles import turn, wrap
-
-if TYPE_CHECKING:
-    from .problem import GraspProblem
+from .angles import turn
 
 __all__ = [
     "TOLERANCE",
@@ -43,7 +39,6 @@ __all__ = [
     "path_free",
     "shortcut",
     "sweep_bound",
-    "verify_path",
 ]
 
 #: Cells: pieces of a motion are not halved below a growth of this much.
@@ -262,52 +257,3 @@ def shortcut(fu0, fsg, fv, fnv, grid, qs):
         m += 1
         i = good
     return keep[:m]
-
-
-def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
-    """Index of the first invalid motion of ``path``, or -1 when the path is valid.
-
-    Valid: every state within the space's bounds (the opening's range too),
-    every motion's swept footprint free on the grid (the test the space's
-    motion validator makes for OMPL), the first state's footprint free.  The
-    path is checked as OMPL holds it once its states are set
-    (:meth:`omplgrasp.ompl.space.GraspSpace.set_state`: yaws by
-    :func:`omplgrasp.angles.wrap`), so that each half turn is checked on the
-    arc OMPL's interpolation sweeps.
-
-    Parameters
-    ----------
-    problem : GraspProblem
-        The problem whose configurations ``path`` holds.
-    path : (N, 4) array_like
-        Configurations ``(x, y, theta, d)``.
-
-    Returns
-    -------
-    int
-        ``i`` of the first motion ``path[i] -> path[i + 1]`` that is not valid
-        (0 also when the first state collides; the motion into the first
-        non-finite state), or -1.
-
-    Raises
-    ------
-    ValueError
-        If ``path`` is not an (N, 4) array.
-    """
-    path = np.array(path, float)  # a copy: its yaws are wrapped below
-    if path.ndim != 2 or path.shape[1] != 4:
-        raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")
-    finite = np.isfinite(path).all(axis=1)
-    if not finite.all():
-        return max(0, int(np.argmin(finite)) - 1)  # the motion into the first non-finite state
-    path[:, 2] = wrap(path[:, 2])  # as set_state stores them: theta = +pi is OMPL's -pi
-    if len(path) and not problem.collider.is_free(path[0]):
-        return 0
-    t = problem.gripper.templates
-    bad = path_free(t.u0, t.sg, t.v, t.nv, problem.collider.grid, path)
-    state = problem.si.allocState()
-    for i in range(1, len(path) if bad < 0 else bad + 1):
-        problem.grasp_space.set_state(state, path[i])
-        if not problem.si.satisfiesBounds(state):
-            return i - 1
-    return int(bad)

@@ -59,8 +59,10 @@ from .config import Config
 from .frames import RobotFrame
 from .ompl.log import quiet_ompl
 from .plan import Grasp, PlanResult, as_config, plan, rank_key
+from .planners import pipeline_class
 from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
+from .warmup import warmup
 
 __all__ = ["PickEntry", "PickResult", "PickStats", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
 
@@ -289,9 +291,6 @@ def plan_all(
     >>> picks = plan_all("configs/paper_fig3_far.yaml")  # doctest: +SKIP
     >>> [(e.order, e.label) for e in picks.picks]  # doctest: +SKIP
     """
-    from .planners import pipeline_class
-    from .warmup import warmup
-
     cfg = as_config(cfg)
     own = pipeline_class(cfg.planner.name).pick_params
     if own:

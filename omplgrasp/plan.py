@@ -33,17 +33,18 @@ from .angles import wrap
 from .approach import Approach, pre_grasp, steady_opening, through_pre_grasp
 from .candidates import focus_distance
 from .config import MAX_TIME_LIMIT, Config, config_mapping, load_config, parse_config, read_yaml
-from .errors import ConfigError
+from .errors import ConfigError, PlanningError
 from .feasibility import ORIENTATIONS, diagnose
 from .frames import RobotFrame
 from .grasp import GraspCheck
-from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .ompl.space import motion_distances
+from .ompl.validity import verify_path
 from .planners import FoundGrasp, GraspPlanner, grasp_planner, make_pipeline, pipeline_class
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
-from .result import _DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
+from .result import DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
+from .warmup import warmup
 
 __all__ = [
     "Grasp",
@@ -94,13 +95,11 @@ def plan(
     the fields, the grasp enumeration of the two-phase pipeline and the search.
     OMPL's log level is ``LOG_ERROR`` while it runs (see :func:`omplgrasp.ompl.log.quiet_ompl`).
     """
-    from .warmup import warmup
-
     cfg = as_config(cfg, **keywords)
     with quiet_ompl():
         warm = warmup()
         t0 = time.perf_counter()
-        problem = build_problem(cfg, stop=lambda: _remaining(cfg, t0) <= 0)
+        problem = build_problem(cfg, stop=lambda: time_left(cfg, t0) <= 0)
         built = time.perf_counter() - t0
         log.debug(
             "problem built in %.3f s (fields %.3f s); compiled kernels loaded in %.2f s",
@@ -193,7 +192,7 @@ def run_problem(
     res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
     res.stats = {"time_s": 0.0, "fields_s": problem.fields.time_s, "first_grasp_s": None}
     if termination is None:
-        ptc = ob.timedPlannerTerminationCondition(_remaining(cfg, t0))
+        ptc = ob.timedPlannerTerminationCondition(time_left(cfg, t0))
     elif isinstance(termination, ob.PlannerTerminationCondition):
         ptc = termination
     else:
@@ -203,7 +202,7 @@ def run_problem(
     found = diagnose(problem, stop=ptc, orientations=cfg.planner.orientations if two_phase else ORIENTATIONS)
     if found is not None:
         res.status, res.reason = Status(found.status), found.reason
-        res.reason_code = Reason(found.code) if found.code else _DIAGNOSIS_CODES[found.status]
+        res.reason_code = Reason(found.code) if found.code else DIAGNOSIS_CODES[found.status]
         res.stats["time_s"] = time.perf_counter() - t0
         say(f"{found.status}: {found.reason}")
         return res
@@ -284,8 +283,6 @@ def _as_grasp_planner(planner) -> GraspPlanner:
     """``planner`` as a :class:`~omplgrasp.planners.GraspPlanner`; a :class:`PlanningError` otherwise."""
     found = grasp_planner(planner)
     if found is None:
-        from .errors import PlanningError
-
         raise PlanningError(
             f"plan: {type(planner).__name__} is not a grasp planner; "
             "subclass omplgrasp.planners.GraspPlanner and register it with register_planner"
@@ -314,7 +311,7 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
         check = grid.checker.check(g.q)
         if check.stable and grid.collider.is_free(g.q):
             ap = pre_grasp(problem, frame, g.q, cfg.approach.desired_distance, cfg.approach.min_distance)
-            pairs.append((_grasp(problem, check, model.measure(check), frame, ap, cfg), g))
+            pairs.append((make_grasp(problem, check, model.measure(check), frame, ap, cfg), g))
     if not pairs:
         res.status, res.reason_code, res.reason = _no_grasp(planner, status.getStatus())
         return
@@ -443,13 +440,13 @@ def _no_grasp(planner: GraspPlanner, kind) -> tuple[Status, Reason, str]:
     return (Status.EXHAUSTED if exhausted else Status.TIMEOUT), code, planner.failure_reason(exhausted)
 
 
-def _remaining(cfg: Config, t0: float) -> float:
+def time_left(cfg: Config, t0: float) -> float:
     """Seconds left of the time limit (a limit set past the config's bound, through
     ``Config.with_planner``, is held at it: OMPL's timer overflows near 9.2e9 s)."""
     return max(0.0, min(cfg.planner.time_limit, MAX_TIME_LIMIT) - (time.perf_counter() - t0))
 
 
-def _grasp(
+def make_grasp(
     problem: GraspProblem,
     check: GraspCheck,
     quality: Quality,
@@ -457,6 +454,7 @@ def _grasp(
     approach: Approach | None,
     cfg: Config,
 ) -> Grasp:
+    """The result's :class:`Grasp` of a stable grasp: its polygons, measures, robot poses and approach."""
     f1, f2, palm = problem.gripper.polygons(check.q)
     poses = frame.grasp_poses(
         check.q,

@@ -46,25 +46,25 @@ from .draw import (
     TARGET_EDGE,
     TREE,
     WHITE,
-    _blend,
-    _cells,
-    _fill,
-    _fmt,
-    _focus_dots,
-    _legend_box,
-    _line,
-    _outline,
-    _pix,
-    _place_legend,
-    _poly,
-    _quality_text,
-    _scene_cells,
-    _strip,
-    _Style,
-    _text,
-    _upscale,
-    _wrap,
+    Style,
+    blend,
     choose_scale,
+    draw_focus_dots,
+    draw_line,
+    draw_outline,
+    draw_polygon,
+    fill_polygon,
+    format_cells,
+    format_number,
+    legend_box,
+    place_legend,
+    put_text,
+    quality_text,
+    scene_colours,
+    text_strip,
+    to_pixel,
+    upscale,
+    wrap_parts,
 )
 from .fieldmaps import iso_step, render_fields
 from .gripper import Gripper
@@ -105,20 +105,20 @@ def render_scene(scene: Scene, *, scale: int | None = None) -> np.ndarray:
     """
     h, w = scene.shape
     s = choose_scale((h, w), scale=scale)
-    img = _upscale(_scene_cells(scene), s)
+    img = upscale(scene_colours(scene), s)
     if s >= 10:
         img[::s, :] = (img[::s, :] * 0.9).astype(np.uint8)
         img[:, ::s] = (img[:, ::s] * 0.9).astype(np.uint8)
-    style = _Style(max(img.shape[:2]))
+    style = Style(max(img.shape[:2]))
     edge = max(1, min(style.unit, s))
-    _outline(img, _upscale(scene.obstacles.astype(np.uint8), s), OBSTACLE_EDGE, edge)
-    _outline(img, _upscale(scene.target.astype(np.uint8), s), TARGET_EDGE, edge)
+    draw_outline(img, upscale(scene.obstacles.astype(np.uint8), s), OBSTACLE_EDGE, edge)
+    draw_outline(img, upscale(scene.target.astype(np.uint8), s), TARGET_EDGE, edge)
     if scene.excluded.any():
-        ex = _upscale(scene.excluded.astype(np.uint8), s)
+        ex = upscale(scene.excluded.astype(np.uint8), s)
         if s < 3:  # make thin excluded contours visible
             ex = cv2.dilate(ex, np.ones((3, 3), np.uint8))
         img[ex.astype(bool)] = EXCLUDED
-    _focus_dots(img, scene.focus_points, s, style)
+    draw_focus_dots(img, scene.focus_points, s, style)
     return img
 
 
@@ -181,9 +181,9 @@ def _overlap_bracket(img, q, contacts, s, style, width):
     tick = float(np.clip(0.3 * half * s, 4.0, 10.0 * style.unit)) / s
     segs = [(at(0, lo), at(0, hi)), (at(-tick, lo), at(tick, lo)), (at(-tick, hi), at(tick, hi))]
     for p, q2 in segs:
-        _line(img, p, q2, s, INK, width + 2)
+        draw_line(img, p, q2, s, INK, width + 2)
     for p, q2 in segs:
-        _line(img, p, q2, s, OVERLAP, width)
+        draw_line(img, p, q2, s, OVERLAP, width)
     return True
 
 
@@ -222,7 +222,7 @@ def _friction_cones(img, q, contacts, mu, s, style, width):
             f = f * (length / float(np.hypot(*f)))
             rays += [(p, p + f) for p in (np.asarray(a, float), np.asarray(b, float))]
     for p, q2 in rays:
-        _line(img, p, q2, s, FRICTION, width)
+        draw_line(img, p, q2, s, FRICTION, width)
 
 
 def _legend_entries(has):
@@ -243,7 +243,7 @@ def _legend_entries(has):
         if has["contacts"]:
             out.append(("contacts", "contact", CONTACT))
         if has.get("friction"):
-            out.append((f"friction cone (mu = {_fmt(has['friction'])})", "cone", FRICTION))
+            out.append((f"friction cone (mu = {format_number(has['friction'])})", "cone", FRICTION))
         if has["overlap"]:
             out.append(("projection overlap", "overlap", OVERLAP))
     if has["others"]:
@@ -260,8 +260,8 @@ def _caption(result: dict, grasps: list) -> list[str]:
         f"status {result.get('status', '?')}",
         f"grasps {len(grasps)}" + (f" ({stable} stable)" if stable != len(grasps) else ""),
         "best focus distance "
-        + (_cells(best.get("focus_distance")) + _quality_text(best.get("quality")) if best else "-"),
-        "time " + _fmt(stats.get("time_s"), " s"),
+        + (format_cells(best.get("focus_distance")) + quality_text(best.get("quality")) if best else "-"),
+        "time " + format_number(stats.get("time_s"), " s"),
     ]
     if not grasps and result.get("reason"):  # why there is none, in the words of the result
         code = result.get("reason_code")
@@ -319,7 +319,7 @@ def render_result(
     h, w = scene.shape
     s = choose_scale((h, w), scale=scale)
     img = render_scene(scene, scale=s)
-    style = _Style(max(img.shape[:2]), gripper_px=gripper.size * s)
+    style = Style(max(img.shape[:2]), gripper_px=gripper.size * s)
     lw = style.unit
     if s >= 3:
         style.bold = max(4, 3 * lw)
@@ -346,7 +346,7 @@ def render_result(
     others = [g for g in grasps[1:] if g.get("stable", True)]
     for g in others:
         for poly in _grasp_polygons(gripper, g):
-            _poly(img, poly, s, OTHER, style.thin)
+            draw_polygon(img, poly, s, OTHER, style.thin)
     has["others"] = len(others)
     if start is not None:
         img = _draw_start(img, gripper, start, s, lw)
@@ -354,14 +354,14 @@ def render_result(
         img = _draw_best(img, gripper, result, grasps[0], s, style, has)
 
     # Focus points stay on top.
-    _focus_dots(img, scene.focus_points, s, style)
+    draw_focus_dots(img, scene.focus_points, s, style)
 
-    img = _place_legend(img, _legend_box(_legend_entries(has), style), style.pad)
-    caption = _strip(img.shape[1], _wrap(_caption(result, grasps), img.shape[1], style), style)
+    img = place_legend(img, legend_box(_legend_entries(has), style), style.pad)
+    caption = text_strip(img.shape[1], wrap_parts(_caption(result, grasps), img.shape[1], style), style)
     return np.vstack([img, caption])
 
 
-def _draw_tree(img: np.ndarray, tree: np.ndarray, s: int, style: _Style) -> bool:
+def _draw_tree(img: np.ndarray, tree: np.ndarray, s: int, style: Style) -> bool:
     """Explored grasp centres as tiny dots; whether any is on the picture."""
     pts = np.asarray(tree, float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -387,13 +387,13 @@ def _draw_path(img: np.ndarray, scene: Scene, gripper: Gripper, path: list, s: i
     layer = img.copy()
     for i in _ghost_indices(len(path)):
         for poly in gripper.outlines(path[i]):
-            _poly(layer, poly, s, PATH, lw)
-    img = _blend(img, layer, 0.45 if scene.image is None else 0.7)
+            draw_polygon(layer, poly, s, PATH, lw)
+    img = blend(img, layer, 0.45 if scene.image is None else 0.7)
     centres = np.asarray([(q[0], q[1]) for q in path])
     if len(centres) > 1:
-        _poly(img, centres, s, PATH_LINE, 2 * lw, closed=False)
+        draw_polygon(img, centres, s, PATH_LINE, 2 * lw, closed=False)
     for i in _ghost_indices(len(path)):
-        cv2.circle(img, _pix(centres[i], s), lw + 1, PATH_LINE, -1, cv2.LINE_AA)
+        cv2.circle(img, to_pixel(centres[i], s), lw + 1, PATH_LINE, -1, cv2.LINE_AA)
     return img
 
 
@@ -402,16 +402,16 @@ def _draw_start(img: np.ndarray, gripper: Gripper, start, s: int, lw: int) -> np
     polys = gripper.outlines(start)
     layer = img.copy()
     for poly in polys:
-        _fill(layer, poly, s, START)
-    img = _blend(img, layer, 0.25)
+        fill_polygon(layer, poly, s, START)
+    img = blend(img, layer, 0.25)
     for poly in polys:
-        _poly(img, poly, s, START, 2 * lw)
-    cv2.circle(img, _pix(start[:2], s), 2 * lw + 1, START, -1, cv2.LINE_AA)
+        draw_polygon(img, poly, s, START, 2 * lw)
+    cv2.circle(img, to_pixel(start[:2], s), 2 * lw + 1, START, -1, cv2.LINE_AA)
     return img
 
 
 def _draw_best(
-    img: np.ndarray, gripper: Gripper, result: dict, best: dict, s: int, style: _Style, has: dict
+    img: np.ndarray, gripper: Gripper, result: dict, best: dict, s: int, style: Style, has: dict
 ) -> np.ndarray:
     """The best grasp: bold, its contact segments, friction cones and projection
     overlap; notes what it drew in ``has`` (the legend's entries)."""
@@ -419,10 +419,10 @@ def _draw_best(
     polys = _grasp_polygons(gripper, best)
     layer = img.copy()
     for poly in polys:
-        _fill(layer, poly, s, BEST)
-    img = _blend(img, layer, 0.3)
+        fill_polygon(layer, poly, s, BEST)
+    img = blend(img, layer, 0.3)
     for poly in polys:
-        _poly(img, poly, s, BEST, style.bold)
+        draw_polygon(img, poly, s, BEST, style.bold)
     contacts = best.get("contacts")
     q = _q(best.get("q"))
     try:
@@ -431,9 +431,9 @@ def _draw_best(
         contacts = None
     if contacts is not None and np.all(np.isfinite(contacts)):
         for a, b in contacts:
-            _line(img, a, b, s, INK, 4 * lw + 2)
+            draw_line(img, a, b, s, INK, 4 * lw + 2)
         for a, b in contacts:
-            _line(img, a, b, s, CONTACT, 4 * lw)
+            draw_line(img, a, b, s, CONTACT, 4 * lw)
         has["contacts"] = True
         mu = _friction_of(result, best)
         if q is not None and mu > 0:
@@ -442,20 +442,20 @@ def _draw_best(
         if q is not None:
             has["overlap"] = _overlap_bracket(img, q, contacts, s, style, max(1, lw + 1))
     if q is not None:
-        cv2.circle(img, _pix(q[:2], s), 2 * lw + 1, BEST, -1, cv2.LINE_AA)
+        cv2.circle(img, to_pixel(q[:2], s), 2 * lw + 1, BEST, -1, cv2.LINE_AA)
     return img
 
 
-def _badge(img, point, text: str, colour, s: int, style: _Style) -> None:
+def _badge(img, point, text: str, colour, s: int, style: Style) -> None:
     """``text`` in white on a disc of ``colour`` with a white rim, centred on ``point`` (cells);
     the disc covers a focus dot of :func:`render_scene` there."""
     tw, th, _ = style.text_size(text)
     dot = int(np.clip(max(img.shape[:2]) / 120.0, 3, 12))
     r = max(tw // 2 + style.pad // 2, th // 2 + style.pad // 2, dot + dot // 3 + 2)
-    c = _pix(point, s)
+    c = to_pixel(point, s)
     cv2.circle(img, c, r + max(1, style.unit), WHITE, -1, cv2.LINE_AA)
     cv2.circle(img, c, r, colour, -1, cv2.LINE_AA)
-    _text(img, text, (c[0] - tw // 2, c[1] + th // 2), style, WHITE)
+    put_text(img, text, (c[0] - tw // 2, c[1] + th // 2), style, WHITE)
 
 
 def render_picks(scene: Scene, gripper: Gripper, picks: dict, *, scale: int | None = None) -> np.ndarray:
@@ -499,36 +499,36 @@ def render_picks(scene: Scene, gripper: Gripper, picks: dict, *, scale: int | No
     alike = replace(scene, target=occupied, obstacles=np.zeros_like(occupied), focus_points=points)
     s = choose_scale(scene.shape, scale=scale)
     img = render_scene(alike, scale=s)
-    style = _Style(max(img.shape[:2]), gripper_px=gripper.size * s)
+    style = Style(max(img.shape[:2]), gripper_px=gripper.size * s)
     lw = style.unit
     start = _q(picks.get("start"))
     if start is not None:
         for poly in gripper.outlines(start):
-            _poly(img, poly, s, START, 2 * lw)
+            draw_polygon(img, poly, s, START, 2 * lw)
     for entry, result in zip(entries, results):
         if entry.get("order") is None:
             continue
         centres = [q[:2] for q in (_q(p) for p in (result.get("path") or [])) if q is not None]
         if len(centres) > 1:
-            _poly(img, np.asarray(centres), s, PATH_LINE, lw, closed=False)
+            draw_polygon(img, np.asarray(centres), s, PATH_LINE, lw, closed=False)
         grasps = [g for g in (result.get("grasps") or []) if isinstance(g, dict)]
         for poly in _grasp_polygons(gripper, grasps[0]) if grasps else []:
-            _poly(img, poly, s, BEST, 2 * lw)
+            draw_polygon(img, poly, s, BEST, 2 * lw)
     for point, text, colour in badges:
         _badge(img, point, text, colour, s, style)
     legend = [("object", "fill", TARGET), ("path (grasp centre)", "path", PATH), ("grasp", "bold", BEST)]
     if start is not None:
         legend.insert(1, ("start", "bold", START))
-    img = _place_legend(img, _legend_box(legend, style), style.pad)
+    img = place_legend(img, legend_box(legend, style), style.pad)
     planner = next((r["planner"] for r in results if r.get("planner")), "?")
     parts = [
         f"picked {picks.get('picked', '?')} of {len(entries)} objects",
         f"planner {planner}",
         f"plans {(picks.get('stats') or {}).get('plans', '?')}",
-        "time " + _fmt((picks.get("stats") or {}).get("time_s"), " s"),
+        "time " + format_number((picks.get("stats") or {}).get("time_s"), " s"),
         "numbers: pick order, x: not picked",
     ]
-    caption = _strip(img.shape[1], _wrap(parts, img.shape[1], style), style)
+    caption = text_strip(img.shape[1], wrap_parts(parts, img.shape[1], style), style)
     return np.vstack([img, caption])
 
 

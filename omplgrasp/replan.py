@@ -11,7 +11,7 @@ new frame (a camera image of the same size, or new bitmaps)
    :func:`omplgrasp.plan` builds it;
 2. re-checks the last result in the frame's problem: every grasp with its
    grasp checker and collision grid, the path with the exact swept-footprint
-   test (:func:`omplgrasp.motion.verify_path`), the best grasp's pre-grasp
+   test (:func:`omplgrasp.ompl.validity.verify_path`), the best grasp's pre-grasp
    with the straight-approach test the path was made with.  When all pass
    (the path ends at the best grasp and begins at the start), the result is
    returned re-verified and re-measured (potential, focus distance, quality
@@ -53,22 +53,23 @@ from .config import Config, array_problem, in_user_units
 from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .grasp import GraspChecker
-from .motion import verify_path
 from .ompl.log import quiet_ompl
+from .ompl.validity import verify_path
 from .plan import (
     PlanResult,
     Status,
-    _grasp,
-    _remaining,
     as_config,
+    make_grasp,
     note_build_time,
     rank_key,
     run_problem,
     same_q,
+    time_left,
 )
 from .problem import GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
+from .warmup import warmup
 
 __all__ = ["Replanner", "REPLAN_CODES"]
 
@@ -195,13 +196,11 @@ class Replanner:
         PlanningError
             A start in collision (as :func:`omplgrasp.plan`).
         """
-        from .warmup import warmup
-
         cfg = self.cfg if start is None else dataclasses.replace(self.cfg, start=_start(start))
         with quiet_ompl(), in_user_units(cfg):
             warm = warmup()
             t0 = time.perf_counter()
-            stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
+            stop = lambda: time_left(cfg, t0) <= 0  # noqa: E731
             scene = self._frame_scene(cfg, image, target, obstacles)
             current, kept = self._frame_problem(cfg, scene, stop)
             result = self._reuse(current, cfg, t0, kept=kept)
@@ -336,12 +335,12 @@ class Replanner:
             res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
         else:
             model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
-            grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
+            grasps = [make_grasp(problem, check, model.measure(check), frame, ap, cfg)]
             for g in old.grasps[1:]:
                 other = problem.checker.check(g.q)
                 if other.stable and problem.collider.is_free(g.q):
                     ap_g = pre_grasp(problem, frame, g.q, a.desired_distance, a.min_distance)
-                    grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
+                    grasps.append(make_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
             grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, cfg.quality.rank))
             res.grasps = grasps
         res.path = np.array(old.path, float)
@@ -357,7 +356,7 @@ class Replanner:
 
 
 class _FrameView:
-    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
+    """What the re-checks of a frame read of a problem (:func:`omplgrasp.ompl.validity.verify_path`,
     :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
     scene, collision grid and grasp checker, and the space, potential and fields
     of the last problem built whole, whose fields hold where the records read

@@ -96,7 +96,7 @@ class PlanStats(TypedDict, total=False):
 
 
 #: The reason code of each status of an up-front test (:class:`omplgrasp.feasibility.Diagnosis`).
-_DIAGNOSIS_CODES = {
+DIAGNOSIS_CODES = {
     "infeasible": Reason.UNREACHABLE,
     "exhausted": Reason.TOO_WIDE,
     "timeout": Reason.TIME_LIMIT,

@@ -187,11 +187,11 @@ class Scene:
             An unreadable or empty bitmap, masks of different sizes, a focus
             point off the target, a bad box or resolution.
         """
-        target = _as_mask(target_mask, "scene.target_mask")
+        target = as_mask(target_mask, "scene.target_mask")
         if obstacle_mask is None:
             obstacles = np.zeros_like(target)
         else:
-            obstacles = _as_mask(obstacle_mask, "scene.obstacle_mask")
+            obstacles = as_mask(obstacle_mask, "scene.obstacle_mask")
             if obstacles.shape != target.shape:
                 raise SceneError(
                     f"scene.obstacle_mask: shape {obstacles.shape[1]}x{obstacles.shape[0]} differs "
@@ -358,7 +358,7 @@ class Scene:
 
 
 # -- helpers ---------------------------------------------------------------
-def _as_mask(mask, key: str) -> np.ndarray:
+def as_mask(mask, key: str) -> np.ndarray:
     """A bitmap as a bool mask: non-zero = occupied.  Of a 4-channel bitmap
     whose alpha varies, the alpha is the mask (a transparent cell is free);
     else the colour channels are."""

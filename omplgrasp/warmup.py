@@ -19,22 +19,22 @@ import functools
 import time
 
 import numpy as np
+from ompl import base as ob
+
+from .candidates import enumerate_grasps
+from .feasibility import diagnose
+from .gripper import Gripper
+from .ompl.log import quiet_ompl
+from .ompl.validity import verify_path
+from .planners import make_planner
+from .planners.keyset import keyset, keyset_clear
+from .problem import GraspProblem
+from .scene import Scene
 
 
 @functools.cache
 def warmup() -> float:
     """Run every kernel on a tiny problem; returns the seconds it took (once per process)."""
-    from ompl import base as ob
-
-    from .candidates import enumerate_grasps
-    from .feasibility import diagnose
-    from .gripper import Gripper
-    from .ompl.log import quiet_ompl
-    from .planners import make_planner
-    from .planners.keyset import keyset, keyset_clear
-    from .problem import GraspProblem
-    from .scene import Scene
-
     t0 = time.perf_counter()
     target = np.zeros((64, 64), bool)
     target[28:36, 26:38] = True
@@ -59,8 +59,6 @@ def warmup() -> float:
     problem.objective.motionCost(
         problem.state((32.0, 14.0, 0.0, 16.0)), problem.state((30.0, 14.0, 0.1, 14.0))
     )
-    from .plan import verify_path
-
     if planner.grasps():
         verify_path(problem, planner.path_to(planner.grasps()[0].node))
     keyset_clear(keyset())  # the search's refinement (a fine lattice from the start) clears a key set

@@ -13,7 +13,8 @@ from omplgrasp.cli import main
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
 from omplgrasp.frames import RobotFrame
-from omplgrasp.motion import motion_free, verify_path
+from omplgrasp.motion import motion_free
+from omplgrasp.ompl.validity import verify_path
 from omplgrasp.plan import run_problem
 from omplgrasp.problem import START_POSITIONS, build_problem, find_start
 from omplgrasp.replan import Replanner

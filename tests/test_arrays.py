@@ -7,7 +7,7 @@ from support import BOX_CONFIG, SMALL_GRIPPER
 import omplgrasp
 from omplgrasp.config import Config
 from omplgrasp.errors import ConfigError
-from omplgrasp.motion import verify_path
+from omplgrasp.ompl.validity import verify_path
 
 
 def _frame() -> np.ndarray:

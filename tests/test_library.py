@@ -11,7 +11,7 @@ import pytest
 from omplgrasp.collision import Footprint
 from omplgrasp.config import load_config
 from omplgrasp.errors import PlanningError
-from omplgrasp.motion import verify_path
+from omplgrasp.ompl.validity import verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
 

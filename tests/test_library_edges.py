@@ -19,7 +19,7 @@ from support import BOX_CONFIG, SMALL_GRIPPER, run_cli, write_yaml
 import omplgrasp
 from omplgrasp import errors
 from omplgrasp.config import parse_config
-from omplgrasp.motion import verify_path
+from omplgrasp.ompl.validity import verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
 

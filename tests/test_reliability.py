@@ -516,7 +516,7 @@ def test_graspable_contour_leaves_out_the_parts_only_pinched():
     field attracts to the rest of the contour; a convex target keeps it all."""
     from omplgrasp.config import load_config
     from omplgrasp.fields import border_cells
-    from omplgrasp.problem import graspable_contour
+    from omplgrasp.model import graspable_contour
 
     repo = Path(__file__).resolve().parents[1]
     problem = build_problem(load_config(repo / "configs" / "paper_fig4_fine.yaml"))

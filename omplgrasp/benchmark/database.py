@@ -106,7 +106,7 @@ def _group_stats(runs: list[dict]) -> dict:
     }
 
 
-def _planner_order(planner: str) -> tuple:
+def planner_order(planner: str) -> tuple:
     """The paper's planner first, then the others by name."""
     return (not planner.startswith("Potential"), planner)
 
@@ -119,7 +119,7 @@ def summarize(db: Path) -> dict:
     groups: dict[tuple, list[dict]] = {}
     for r in read_runs(db):
         groups.setdefault((r["kind"], r["planner"]), []).append(r)
-    keys = sorted(groups, key=lambda k: (k[0], _planner_order(k[1])))
+    keys = sorted(groups, key=lambda k: (k[0], planner_order(k[1])))
     return {"rows": [{"experiment": k, "planner": p, **_group_stats(groups[(k, p)])} for k, p in keys]}
 
 
@@ -141,7 +141,7 @@ def format_scene_table(rows: list[dict]) -> str:
     """Two blocks, a row per scene and a column per planner: the first stable
     grasp (median time / success / focus distance), then the quality of the
     best grasp (median epsilon / robust / overlap)."""
-    planners = sorted({r["planner"] for r in rows}, key=_planner_order)
+    planners = sorted({r["planner"] for r in rows}, key=planner_order)
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     cell = {(r["scene"], r["planner"]): r for r in rows}
     head = f"{'scene':12} " + " ".join(f"{p[:22]:>22}" for p in planners)

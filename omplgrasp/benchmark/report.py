@@ -14,7 +14,7 @@ import math
 import sqlite3
 from pathlib import Path
 
-from .database import _planner_order, read_runs, scene_table, succeeded
+from .database import planner_order, read_runs, scene_table, succeeded
 
 __all__ = ["plot", "write_report", "PLOTS", "CLOCKS"]
 
@@ -59,7 +59,7 @@ def plot(db: Path, out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     runs = read_runs(db)
-    planners = sorted({r["planner"] for r in runs}, key=_planner_order)
+    planners = sorted({r["planner"] for r in runs}, key=planner_order)
     colour = _colours(planners)
     written = []
     for kind, metric, label, log in PLOTS:
@@ -146,7 +146,7 @@ def _success_bars(db: Path, out: Path, kind: str, colour: dict, plt) -> Path | N
     if not rows:
         return None
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
-    names = sorted({r["planner"] for r in rows}, key=_planner_order)
+    names = sorted({r["planner"] for r in rows}, key=planner_order)
     cell = {(r["scene"], r["planner"]): r for r in rows}
     width = 0.8 / len(names)
     fig, ax = plt.subplots(figsize=(max(6, 0.5 * len(names) * len(scenes) + 1.5), 3.8))
@@ -220,7 +220,7 @@ def _table(rows: list[dict], kind: str) -> list[str]:
         return "| " + " | ".join(cells) + " |"
 
     scenes = {s: i for i, s in enumerate(dict.fromkeys(r["scene"] for r in rows))}  # the suite's order
-    rows = sorted(rows, key=lambda r: (scenes[r["scene"]], _planner_order(r["planner"])))
+    rows = sorted(rows, key=lambda r: (scenes[r["scene"]], planner_order(r["planner"])))
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head), *map(line, rows)]
 
 

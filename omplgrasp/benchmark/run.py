@@ -12,7 +12,8 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..config import apply_override
+from ..errors import ConfigError, OutputError
 from .database import format_scene_table, format_summary, scene_table, summarize, write_database
 from .ompllog import merge_logs, parse_log
 from .report import plot, write_report
@@ -156,8 +157,6 @@ def run_benchmark_cli(args: argparse.Namespace, say: Callable[[str], None]) -> i
     planners = [p.strip() for p in args.planners.split(",")] if args.planners is not None else None
     suite = load_suite(args.config, planners=planners, runs=args.runs, time_limit=args.time_limit)
     if getattr(args, "overrides", None):
-        from ..config import apply_override
-
         for scene in suite["scenes"]:
             for item in args.overrides:
                 apply_override(scene["raw"], item)
@@ -191,8 +190,6 @@ def run_benchmark_cli(args: argparse.Namespace, say: Callable[[str], None]) -> i
 def _output_folder(out: str) -> None:
     """Make the benchmark's output folder, or a one-line :class:`OutputError`
     (a regular file, a folder under a file, no permission)."""
-    from ..errors import OutputError
-
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise OutputError(f"--out: {out!r} is not a folder; give a folder for the logs, database and plots")

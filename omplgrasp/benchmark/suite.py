@@ -18,8 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import MAX_TIME_LIMIT, Problems, finite_number, parse_config, read_yaml, shown_value
+from ..collision import GridCollider
+from ..config import MAX_TIME_LIMIT, Problems, finite_number, parse_config, read_yaml, set_key, shown_value
 from ..errors import ConfigError
+from ..planners import ANTIPODAL_PREFIX, PLANNERS, pipeline_names
+from ..problem import build_gripper, build_scene
 from ..settings.keys import Context, Key, Number, OneOf, Rule, Section
 
 __all__ = [
@@ -78,8 +81,6 @@ def _list_of(read, what: str):
 
 def _planner_names(p: Problems, key: str, v, ctx: Context):
     """A non-empty list of pipeline names, each named once."""
-    from ..planners import ANTIPODAL_PREFIX, PLANNERS, pipeline_names
-
     names = _list_of(_text, "planner names")(p, key, v, ctx)
     if names is None:
         return None
@@ -277,8 +278,6 @@ def _scene_of(entry: dict, key: str, base: Path) -> dict | None:
         _absolute_paths(raw, cpath.parent)
         raw.pop("output", None)
         for k, v in (entry.get("set") or {}).items():
-            from ..config import set_key
-
             set_key(raw, k, v)
         parse_config(raw, path=cpath)  # bad scenes fail here, before any run
         return {"name": entry.get("name", cpath.stem), "raw": raw, "config_dir": str(cpath.parent)}
@@ -378,9 +377,6 @@ def coins_scene(image: str, opts: dict) -> dict:
 
 def first_free_start(raw: dict) -> list[float]:
     """The first collision-free ``[x, y, theta, d_max]`` on a 4-cell raster from the top-left."""
-    from ..collision import GridCollider
-    from ..problem import build_gripper, build_scene
-
     cfg = parse_config({**raw, "start": None})
     scene, gripper = build_scene(cfg), build_gripper(cfg)
     coll = GridCollider(scene, gripper)

@@ -21,7 +21,14 @@ from pathlib import Path
 
 from ompl import base as ob
 
+from ..candidates import enumerate_grasps
 from ..config import parse_config
+from ..ompl.goal import PathLengthObjective, pregrasp_goal
+from ..plan import configured_planner
+from ..planners import PLANNERS, grasp_planner, make_planner, ompl_planner_names, pipeline_class
+from ..problem import build_problem
+from ..quality import QualityModel
+from ..warmup import warmup
 
 __all__ = [
     "EXTRA_COLUMNS",
@@ -72,8 +79,6 @@ def units_of(suite: dict) -> list[dict]:
     pre-grasp goal (it finds its grasps), and an antipodal pipeline's approach
     is its OMPL planner's.
     """
-    from ..planners import ompl_planner_names
-
     ompl = ompl_planner_names()
     return [
         {
@@ -168,8 +173,6 @@ def grasp_history(planner: ob.Planner) -> list[tuple[float, int, float, float]]:
     searches; for one without that record, such as the two-phase pipeline,
     it is made from its grasps and their times.  Empty for a plain OMPL planner.
     """
-    from ..planners import grasp_planner
-
     gp = grasp_planner(planner)
     return [] if gp is None else list(gp.progress())
 
@@ -218,11 +221,6 @@ def unit_main(unit: dict) -> dict:
     ou.setLogLevel(ou.LOG_ERROR)
     ou.RNG.setSeed(max(1, int(unit["seed"])))  # first thing: before any OMPL sampler exists
     from ompl import tools as ot
-
-    from ..plan import configured_planner
-    from ..planners import grasp_planner, make_planner, pipeline_class
-    from ..problem import build_problem
-    from ..warmup import warmup
 
     warmup()
     raw = json.loads(json.dumps(unit["raw"]))
@@ -305,10 +303,6 @@ def _approach_setup(problem, name: str):
     from ompl import base as ob
     from ompl import geometric as og
 
-    from ..candidates import enumerate_grasps
-    from ..ompl.goal import PathLengthObjective, pregrasp_goal
-    from ..planners import PLANNERS
-
     cands = enumerate_grasps(problem.checker, problem.fields.focus)
     if not cands:
         return None
@@ -330,8 +324,6 @@ def _best_grasp_quality(problem, cfg, check, seed: int) -> dict:
     ``planner.seed = seed``."""
     if check is None:
         return {"overlap": None, "epsilon": None, "robust": None, "force_closure": None}
-    from ..quality import QualityModel
-
     model = QualityModel.configured(problem.checker, cfg.quality, seed)
     quality = model.measure(check)
     return {

@@ -6,7 +6,7 @@ an obstacle and the gripper is inside the grid; touching is valid.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import cv2
 import numpy as np
@@ -15,6 +15,7 @@ from ompl import base as ob
 from shapely.geometry import Polygon
 
 from .. import motion
+from ..angles import wrap
 from ..collision import GridCollider
 from ..gripper import Gripper
 from ..model import GraspModel
@@ -24,7 +25,26 @@ from .space import GraspSpace
 if TYPE_CHECKING:
     import fcl
 
-__all__ = ["GridValidityChecker", "GridMotionValidator", "FclValidityChecker", "FclCollider", "mask_polygons"]
+__all__ = [
+    "GridValidityChecker",
+    "GridMotionValidator",
+    "FclValidityChecker",
+    "FclCollider",
+    "OnSpace",
+    "mask_polygons",
+    "verify_path",
+]
+
+
+class OnSpace(Protocol):
+    """What :func:`verify_path` reads of a problem (a ``GraspProblem``): its grid
+    model and the ``ob.SpaceInformation`` whose bounds a path keeps."""
+
+    @property
+    def model(self) -> GraspModel: ...
+
+    @property
+    def si(self) -> ob.SpaceInformation: ...
 
 
 class GridValidityChecker(ob.StateValidityChecker):
@@ -197,3 +217,52 @@ class FclValidityChecker(ob.StateValidityChecker):
 
     def isValid(self, state) -> bool:
         return self.collider.is_free(GraspSpace.get_q(state))
+
+
+def verify_path(problem: OnSpace, path: np.ndarray) -> int:
+    """Index of the first invalid motion of ``path``, or -1 when the path is valid.
+
+    Valid: every state within the space's bounds (the opening's range too),
+    every motion's swept footprint free on the grid (the test the space's
+    motion validator makes for OMPL), the first state's footprint free.  The
+    path is checked as OMPL holds it once its states are set
+    (:meth:`omplgrasp.ompl.space.GraspSpace.set_state`: yaws by
+    :func:`omplgrasp.angles.wrap`), so that each half turn is checked on the
+    arc OMPL's interpolation sweeps.
+
+    Parameters
+    ----------
+    problem : OnSpace
+        The problem whose configurations ``path`` holds (a ``GraspProblem``).
+    path : (N, 4) array_like
+        Configurations ``(x, y, theta, d)``.
+
+    Returns
+    -------
+    int
+        ``i`` of the first motion ``path[i] -> path[i + 1]`` that is not valid
+        (0 also when the first state collides; the motion into the first
+        non-finite state), or -1.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` is not an (N, 4) array.
+    """
+    path = np.array(path, float)  # a copy: its yaws are wrapped below
+    if path.ndim != 2 or path.shape[1] != 4:
+        raise ValueError(f"verify_path: a path is an (N, 4) array of (x, y, theta, d), not {path.shape}")
+    finite = np.isfinite(path).all(axis=1)
+    if not finite.all():
+        return max(0, int(np.argmin(finite)) - 1)  # the motion into the first non-finite state
+    path[:, 2] = wrap(path[:, 2])  # as set_state stores them: theta = +pi is OMPL's -pi
+    if len(path) and not problem.model.collider.is_free(path[0]):
+        return 0
+    t = problem.model.gripper.templates
+    bad = motion.path_free(t.u0, t.sg, t.v, t.nv, problem.model.collider.grid, path)
+    state = problem.si.allocState()
+    for i in range(1, len(path) if bad < 0 else bad + 1):
+        GraspSpace.set_state(state, path[i])
+        if not problem.si.satisfiesBounds(state):
+            return i - 1
+    return int(bad)

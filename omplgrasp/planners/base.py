@@ -21,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 from ompl import base as ob
 
+from ..errors import PlanningError
 from ..grasp import GraspCheck
 
 __all__ = ["FoundGrasp", "GraspPlanner", "grasp_planner"]
@@ -119,8 +120,6 @@ class GraspPlanner(ob.Planner):
         PlanningError
             When ``name`` is not a parameter or the value is not one of it.
         """
-        from ..errors import PlanningError
-
         if name not in cls.PARAMETERS:
             valid = ", ".join(cls.PARAMETERS) or "none"
             raise PlanningError(f"planner.params.{name}: unknown parameter of {cls.__name__}; valid: {valid}")
