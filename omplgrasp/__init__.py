@@ -17,10 +17,6 @@ import logging  # noqa: E402
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())  # progress lines: the application's choice
 
-from .io import exit_at_once_on_signals_if_command_line  # noqa: E402
-
-exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
-
 from . import planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import (  # noqa: E402

@@ -10,7 +10,8 @@ back, so a failed or interrupted run replaces no old output and leaves no
 temporary file.  A path that is a symbolic link is written through: the
 link stays, the file it points to is replaced.
 
-:func:`catch_signals` (installed by the command line before anything else)
+:func:`catch_signals` (installed by the console entry point, :func:`omplgrasp.cli.entry`,
+first thing; importing the package installs no handler)
 makes SIGINT and SIGTERM raise :class:`Interrupted` and remembers them, so
 that a signal whose exception some library swallowed or turned into another
 one (numba's cache loading gives a ``SystemError``, a C++ callback of OMPL
@@ -42,7 +43,6 @@ __all__ = [
     "catch_signals",
     "check_outputs",
     "encode_png",
-    "exit_at_once_on_signals_if_command_line",
     "finish_signals",
     "held_signals",
     "raise_if_signalled",
@@ -106,31 +106,6 @@ def _quiet_after_signal(hook):
 
     quiet._omplgrasp = True
     return quiet
-
-
-def exit_at_once_on_signals_if_command_line() -> None:
-    """While the package loads for the command line, SIGINT and SIGTERM end the process at once.
-
-    Meant as the first statement of ``omplgrasp/__init__.py``: its imports
-    (numba, OMPL, OpenCV) take a good part of a second and write nothing, so
-    leaving at once (exit code 130 or 143 and one line on stderr) loses
-    nothing, where Python would print an import-time traceback for SIGINT and
-    die silently for SIGTERM.  :func:`catch_signals` takes over in
-    :func:`omplgrasp.cli.entry`.  Only in ``python -m omplgrasp`` and the
-    ``omplgrasp`` script: a program that imports the package keeps its handlers.
-    """
-    argv = getattr(sys, "orig_argv", [])
-    by_m = "-m" in argv[:-1] and argv[argv.index("-m") + 1] == "omplgrasp"
-    if not (by_m or os.path.basename(sys.argv[0] if sys.argv else "") == "omplgrasp"):
-        return
-    for signum in SIGNALS:
-        if signal.getsignal(signum) is not signal.SIG_IGN:
-            signal.signal(signum, _exit_at_once)
-
-
-def _exit_at_once(signum: int, frame) -> None:
-    os.write(2, b"omplgrasp: interrupted\n" if signum == signal.SIGINT else b"omplgrasp: terminated\n")
-    os._exit(128 + signum)
 
 
 def reset_signals() -> None:

@@ -1,14 +1,21 @@
 """The package's shape stays one a newcomer can read: small modules, short
-functions with few parameters, and no import cycle between modules.
+functions with few parameters, layers an import graph shows and no import
+cycle between modules.
 
 The limits are the redesign's: a module of at most 600 lines, a function of at
-most 120 lines and 12 parameters (``self`` and ``cls`` not counted).  Imports
-under ``if TYPE_CHECKING:`` and inside functions are not module dependencies.
+most 120 lines and 12 parameters (``self`` and ``cls`` not counted).  Every
+import counts -- at module level, inside functions and under ``if
+TYPE_CHECKING:`` -- but for the few in :data:`DEFERRED`: imports inside a
+function that put off loading a heavy optional part (the pictures, the ROS
+exports, the benchmark runner).  Third-party imports deferred the same way
+(dask, rosbags, matplotlib) are outside the package's graph.
 """
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -17,6 +24,51 @@ PACKAGE = Path(__file__).resolve().parents[1] / "omplgrasp"
 MAX_MODULE_LINES = 600
 MAX_FUNCTION_LINES = 120
 MAX_PARAMETERS = 12
+
+#: Package modules that may be imported inside a function, and only there
+#: (by the command line, which needs each for one command).
+DEFERRED = {
+    "omplgrasp.render": "the pictures: only for --png and the render and fields commands",
+    "omplgrasp.export": "MoveIt and rosbag files: only for --moveit and --bag",
+    "omplgrasp.benchmark": "the benchmark runner: only for the benchmark command",
+}
+
+#: The layers, bottom to top: a module imports from its own layer or a lower one.
+#: A name stands for the module and, ending in ``.*``, for the package and its modules.
+LAYERS = {
+    "settings and errors": ["errors", "angles", "settings.*"],
+    "grid": [
+        "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper",
+        "collision", "contact", "motion", "navigation", "potential", "frames",
+    ],
+    "grasps": ["grasp", "candidates", "antipodal", "quality", "approach", "feasibility"],
+    "model and OMPL": ["model", "ompl.*"],
+    "planners": ["planners.*"],
+    "config": ["config.*"],
+    "problem": ["build", "problem", "warmup"],
+    "API": ["plan", "result", "replan", "pick"],
+    "outputs": ["io", "draw", "fieldmaps", "render", "export", "resultdoc"],
+    "app": ["cli", "__main__", "benchmark.*", ""],
+}  # fmt: skip
+
+#: Import edges under rework elsewhere (issue 24: the paper's search as one object
+#: that owns its state): typing-only references from the search's helpers back to
+#: the planner.  Each entry must still be needed (a test says when to drop it).
+PENDING_EDGES = {
+    ("omplgrasp.planners.best_grasp", "omplgrasp.planners.potential_bfs"),
+    ("omplgrasp.planners.best_grasp", "omplgrasp.planners.search"),
+    ("omplgrasp.planners.search", "omplgrasp.planners.potential_bfs"),
+}
+
+#: Modules whose private names others still import, being renamed elsewhere
+#: (issue 24: result codes as an IntEnum, the search's state).  A test says when
+#: an entry is no longer needed.
+PENDING_PRIVATE = {
+    "omplgrasp.contact": "the kernels' result codes and entry points (_NC1 ... _TIP, _evaluate)",
+    "omplgrasp.potential": "the potential kernel the lattice search inlines (_potential)",
+    "omplgrasp.planners.search": "the search's tree and ranking (_Search, _Tree, _rank)",
+    "omplgrasp.planners.bfs_params": "the search's defaults (_DEFAULTS)",
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -29,27 +81,69 @@ def _modules() -> dict[str, Path]:
     return out
 
 
-def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
-    """The package modules ``name`` imports when it is imported."""
+def _statements(tree: ast.AST):
+    """Every import statement of a module with where it is: ``"module"``,
+    ``"function"`` or ``"typing"`` (under ``if TYPE_CHECKING:``)."""
+
+    def visit(node, where):
+        for child in ast.iter_child_nodes(node):
+            here = where
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                here = "function"
+            elif (
+                isinstance(node, ast.If) and child in node.body and "TYPE_CHECKING" in ast.unparse(node.test)
+            ):
+                here = "typing" if where == "module" else where
+            if isinstance(child, (ast.Import, ast.ImportFrom)):
+                yield child, here
+            yield from visit(child, here)
+
+    yield from visit(tree, "module")
+
+
+def _targets(stmt, name: str, path: Path, modules) -> list[tuple[str, list[str]]]:
+    """The package modules an import statement of ``name`` loads, each with the names it takes."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    found = set()
-    for node in ast.parse(path.read_text()).body:
-        body = [node]
-        if isinstance(node, ast.If):
-            body = [] if "TYPE_CHECKING" in ast.unparse(node.test) else node.body
-        for stmt in body:
-            if isinstance(stmt, ast.ImportFrom):
-                base = stmt.module or ""
-                if stmt.level:
-                    parts = package.split(".")
-                    parts = parts[: len(parts) - stmt.level + 1]
-                    base = ".".join(parts + ([stmt.module] if stmt.module else []))
-                subs = [f"{base}.{a.name}" for a in stmt.names if f"{base}.{a.name}" in modules]
-                found.update(subs if len(subs) == len(stmt.names) else [base, *subs])
-            elif isinstance(stmt, ast.Import):
-                found.update(a.name for a in stmt.names)
-    # a module's own package (imported before it anyway) is no dependency
-    return {m for m in found if m in modules and m != name and not name.startswith(m + ".")}
+    if isinstance(stmt, ast.Import):
+        return [(a.name, []) for a in stmt.names if a.name in modules]
+    base = stmt.module or ""
+    if stmt.level:
+        parts = package.split(".")
+        parts = parts[: len(parts) - stmt.level + 1]
+        base = ".".join(parts + ([stmt.module] if stmt.module else []))
+    out = [(f"{base}.{a.name}", []) for a in stmt.names if f"{base}.{a.name}" in modules]
+    names = [a.name for a in stmt.names if f"{base}.{a.name}" not in modules]
+    if names and base in modules:
+        out.append((base, names))
+    return out
+
+
+def _deferred(target: str) -> bool:
+    return any(target == d or target.startswith(d + ".") for d in DEFERRED)
+
+
+def _edges(name: str, path: Path, modules) -> list[tuple[str, str, list[str]]]:
+    """``(module, where, names)`` of every package module ``name`` imports
+    (its own packages, imported before it anyway, left out)."""
+    out = []
+    for stmt, where in _statements(ast.parse(path.read_text())):
+        for target, names in _targets(stmt, name, path, modules):
+            if target != name and not name.startswith(target + "."):
+                out.append((target, where, names))
+    return out
+
+
+def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    """The package modules ``name`` depends on: every import but a deferred one in a function."""
+    return {t for t, where, _ in _edges(name, path, modules) if not (where == "function" and _deferred(t))}
+
+
+def _graph(modules=None) -> dict[str, set[str]]:
+    modules = modules or _modules()
+    graph = {name: _imports(name, path, modules) for name, path in modules.items()}
+    for a, b in PENDING_EDGES:
+        graph[a].discard(b)
+    return graph
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -110,9 +204,93 @@ def test_no_function_is_too_long_or_takes_too_many_parameters():
 
 
 def test_no_import_cycle():
+    """Not even through an import inside a function or one for typing."""
+    assert _cycles(_graph()) == []
+
+
+def test_the_pending_exemptions_are_still_needed():
+    """An exemption whose import is gone fails here: take it out of the list."""
     modules = _modules()
-    graph = {name: _imports(name, path, modules) for name, path in modules.items()}
-    assert _cycles(graph) == []
+    full = {name: _imports(name, path, modules) for name, path in modules.items()}
+    assert [edge for edge in PENDING_EDGES if edge[1] not in full[edge[0]]] == []
+    private = {t for t, *_ in _private_imports(modules)}
+    assert sorted(set(PENDING_PRIVATE) - private) == []
+
+
+def test_only_a_heavy_optional_part_is_imported_inside_a_function():
+    """An import inside a function of a module the package loads anyway does
+    nothing but hide a dependency (or a cycle): it belongs at the top."""
+    modules = _modules()
+    inside = [
+        f"{name} -> {target}"
+        for name, path in modules.items()
+        for target, where, _ in _edges(name, path, modules)
+        if where == "function" and not _deferred(target)
+    ]
+    assert inside == []
+    assert all(d in modules for d in DEFERRED)
+
+
+def _layer_of(name: str) -> int:
+    short = name.removeprefix("omplgrasp").removeprefix(".")
+    found = [
+        i
+        for i, members in enumerate(LAYERS.values())
+        for m in members
+        if short == m.removesuffix(".*") or (m.endswith(".*") and short.startswith(m[:-1]))
+    ]
+    assert len(found) == 1, f"{name}: in {len(found)} layers of LAYERS; put it in one"
+    return found[0]
+
+
+def test_the_layers_bottom_to_top():
+    """The order a newcomer reads the package in, written once."""
+    assert list(LAYERS) == [
+        "settings and errors",
+        "grid",
+        "grasps",
+        "model and OMPL",
+        "planners",
+        "config",
+        "problem",
+        "API",
+        "outputs",
+        "app",
+    ]
+    order = [_layer_of(f"omplgrasp.{m}") for m in ("errors", "scene", "grasp", "model", "planners")]
+    order += [_layer_of(f"omplgrasp.{m}") for m in ("config", "problem", "plan", "render", "cli")]
+    assert order == sorted(order) == list(range(10))
+
+
+def test_no_module_imports_from_a_higher_layer():
+    """Every module has a layer; none imports from a layer above its own, not
+    even inside a function or for typing (but a :data:`DEFERRED` part)."""
+    graph = _graph()
+    layers = list(LAYERS)
+    upward = [
+        f"{name} ({layers[_layer_of(name)]}) -> {target} ({layers[_layer_of(target)]})"
+        for name in sorted(graph)
+        for target in sorted(graph[name])
+        if _layer_of(target) > _layer_of(name)
+    ]
+    assert upward == []
+
+
+def _private_imports(modules) -> list[tuple[str, str, str]]:
+    """``(module imported, importer, name)`` of each private name one package module takes from another."""
+    out = []
+    for name, path in modules.items():
+        for target, _, names in _edges(name, path, modules):
+            out += [(target, name, n) for n in names if n.startswith("_") and not n.startswith("__")]
+    return out
+
+
+def test_no_module_imports_a_private_name_of_another():
+    """What one module uses of another is public (a ``_`` name is the module's own)."""
+    taken = [
+        f"{by} takes {n} from {t}" for t, by, n in _private_imports(_modules()) if t not in PENDING_PRIVATE
+    ]
+    assert taken == []
 
 
 @pytest.mark.parametrize(
@@ -127,7 +305,8 @@ def test_the_cycle_finder_finds_cycles(graph, cycles):
     assert sorted(_cycles(graph)) == cycles
 
 
-def test_the_import_reader_sees_relative_and_typing_only_imports(tmp_path):
+def test_the_import_reader_sees_every_import(tmp_path):
+    """Relative imports, imports for typing and imports inside functions all count."""
     pkg = tmp_path / "pkg"
     (pkg / "sub").mkdir(parents=True)
     (pkg / "__init__.py").write_text("")
@@ -138,12 +317,28 @@ def test_the_import_reader_sees_relative_and_typing_only_imports(tmp_path):
     (pkg / "sub" / "__init__.py").write_text("from ..a import x\n")
     for m in ("b", "d"):
         (pkg / f"{m}.py").write_text("")
-    (pkg / "sub" / "c.py").write_text("def f(): from ..a import x\n")
-    modules = {"pkg": pkg, "pkg.a": pkg / "a.py", "pkg.b": pkg / "b.py", "pkg.d": pkg / "d.py"}
+    (pkg / "sub" / "c.py").write_text("def f():\n    from ..b import _y\n")
+    modules = {"pkg": pkg / "__init__.py", "pkg.a": pkg / "a.py", "pkg.b": pkg / "b.py", "pkg.d": pkg / "d.py"}
     modules |= {"pkg.sub": pkg / "sub" / "__init__.py", "pkg.sub.c": pkg / "sub" / "c.py"}
-    assert _imports("pkg.a", modules["pkg.a"], modules) == {"pkg.b", "pkg.sub.c"}
+    assert _imports("pkg.a", modules["pkg.a"], modules) == {"pkg.b", "pkg.sub.c", "pkg.d"}
     assert _imports("pkg.sub", modules["pkg.sub"], modules) == {"pkg.a"}
-    assert _imports("pkg.sub.c", modules["pkg.sub.c"], modules) == set()
+    assert _edges("pkg.sub.c", modules["pkg.sub.c"], modules) == [("pkg.b", "function", ["_y"])]
+    assert _private_imports(modules) == [("pkg.b", "pkg.sub.c", "_y")]
+
+
+def test_importing_the_package_installs_no_signal_handler():
+    """SIGINT and SIGTERM are the program's: only the console entry point
+    (:func:`omplgrasp.cli.entry`) installs handlers, whatever ``argv`` says."""
+    code = (
+        "import signal, sys\n"
+        "sys.argv[0] = 'omplgrasp'\n"
+        "before = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]\n"
+        "import omplgrasp, omplgrasp.cli\n"
+        "after = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]\n"
+        "print(before == after)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.stdout.strip() == "True", done.stderr
 
 
 def test_the_method_map_names_code_that_exists():

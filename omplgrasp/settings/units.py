@@ -29,7 +29,6 @@ def to_cells(v: float, scale: float) -> float:
 _METRES_PER_CELL: ContextVar[float | None] = ContextVar("omplgrasp_metres_per_cell", default=None)
 
 
-@contextmanager
 class _HasUnits(Protocol):
     """What :func:`in_user_units` reads of a config (a :class:`omplgrasp.config.Config`)."""
 
@@ -39,6 +38,7 @@ class _HasUnits(Protocol):
     def scene(self) -> SceneConfig: ...
 
 
+@contextmanager
 def in_user_units(cfg: _HasUnits) -> Iterator[None]:
     """Messages inside speak the units of ``cfg`` (:func:`shown`)."""
     token = _METRES_PER_CELL.set(cfg.scene.resolution_m if cfg.units == "m" else None)
