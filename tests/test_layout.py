@@ -318,8 +318,9 @@ def test_the_import_reader_sees_every_import(tmp_path):
     for m in ("b", "d"):
         (pkg / f"{m}.py").write_text("")
     (pkg / "sub" / "c.py").write_text("def f():\n    from ..b import _y\n")
-    modules = {"pkg": pkg / "__init__.py", "pkg.a": pkg / "a.py", "pkg.b": pkg / "b.py", "pkg.d": pkg / "d.py"}
-    modules |= {"pkg.sub": pkg / "sub" / "__init__.py", "pkg.sub.c": pkg / "sub" / "c.py"}
+    modules = {"pkg": pkg / "__init__.py", "pkg.sub": pkg / "sub" / "__init__.py"}
+    modules |= {f"pkg.{m}": pkg / f"{m}.py" for m in ("a", "b", "d")}
+    modules["pkg.sub.c"] = pkg / "sub" / "c.py"
     assert _imports("pkg.a", modules["pkg.a"], modules) == {"pkg.b", "pkg.sub.c", "pkg.d"}
     assert _imports("pkg.sub", modules["pkg.sub"], modules) == {"pkg.a"}
     assert _edges("pkg.sub.c", modules["pkg.sub.c"], modules) == [("pkg.b", "function", ["_y"])]
