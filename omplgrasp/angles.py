@@ -27,7 +27,7 @@ import math
 
 import numba
 
-__all__ = ["TWO_PI", "turn", "wrap"]
+__all__ = ["TWO_PI", "lattice_angle", "turn", "wrap"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -77,3 +77,13 @@ def turn(a, b):
     if d > math.pi or d < -math.pi:  # yaws outside [-pi, pi): more than a turn apart
         d = wrap(d)
     return d
+
+
+def lattice_angle(k: int, n: int) -> float:
+    """The yaw (radians, in ``[-pi, pi]``) of orientation ``k`` of ``n`` evenly spaced ones.
+
+    ``2 pi k / n`` to the nearest multiple of ``2 pi`` (``math.remainder``): the
+    half turn of an even ``n`` is ``+pi``, where :func:`wrap` gives ``-pi`` (the
+    same yaw; the navigation lattice's slices have always been drawn this way).
+    """
+    return math.remainder(TWO_PI * k / n, TWO_PI)

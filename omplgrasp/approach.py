@@ -33,18 +33,20 @@ if TYPE_CHECKING:
     from .collision import GridCollider
     from .gripper import Configuration, Gripper
 
-__all__ = ["Approach", "OnGrid", "pre_grasp", "steady_opening", "through_pre_grasp"]
+__all__ = ["Approach", "pre_grasp", "steady_opening", "through_pre_grasp"]
 
 
-class OnGrid(Protocol):
+class _OnGrid(Protocol):
     """What the approach reads of a problem: its gripper and its footprint tests
     (a :class:`~omplgrasp.model.GraspModel`, or a ``GraspProblem``, which holds one)."""
 
     @property
-    def gripper(self) -> Gripper: ...
+    def gripper(self) -> Gripper:
+        """The gripper (cells)."""
 
     @property
-    def collider(self) -> GridCollider: ...
+    def collider(self) -> GridCollider:
+        """The footprint against the grid."""
 
 
 #: Extra opening (cells, both fingers together) tried for the pre-grasp, smallest first.
@@ -117,13 +119,13 @@ def _free(problem, q1, q2) -> bool:
 
 
 def pre_grasp(
-    problem: OnGrid, frame: RobotFrame, q: Configuration, desired_m: float, min_m: float
+    problem: _OnGrid, frame: RobotFrame, q: Configuration, desired_m: float, min_m: float
 ) -> Approach | None:
     """The pre-grasp of the grasp ``q`` (see the module docstring).
 
     Parameters
     ----------
-    problem : OnGrid
+    problem : GraspModel or GraspProblem
         Its gripper and footprint tests.
     frame : RobotFrame
         The frame whose metres the distances are in.
@@ -164,7 +166,7 @@ def pre_grasp(
 
 
 def through_pre_grasp(
-    problem: OnGrid,
+    problem: _OnGrid,
     path: np.ndarray,
     q: Configuration,
     approach: Approach,
@@ -174,7 +176,7 @@ def through_pre_grasp(
 
     Parameters
     ----------
-    problem : OnGrid
+    problem : GraspModel or GraspProblem
         Its gripper and footprint tests.
     path : (N, 4) array
         Configurations from the start towards ``q``.
@@ -204,7 +206,7 @@ def through_pre_grasp(
     return None
 
 
-def steady_opening(problem: OnGrid, path: np.ndarray, tail: int = 3) -> np.ndarray:
+def steady_opening(problem: _OnGrid, path: np.ndarray, tail: int = 3) -> np.ndarray:
     """``path`` with the opening of its transit changed only where it must be.
 
     The transit is every state before the last ``tail`` ones (the pre-grasp,
@@ -218,7 +220,7 @@ def steady_opening(problem: OnGrid, path: np.ndarray, tail: int = 3) -> np.ndarr
 
     Parameters
     ----------
-    problem : OnGrid
+    problem : GraspModel or GraspProblem
         Its gripper and footprint tests.
     path : (N, 4) array_like
         Configurations ``(x, y, theta, d)``, ending with the ``tail`` states.

@@ -50,7 +50,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_POSES",
-    "Posed",
     "MIN_SOLIDITY",
     "ORIENTATIONS",
     "REACH",
@@ -67,24 +66,29 @@ class _FieldGrids(Protocol):
     focus: np.ndarray  # the focus field
 
 
-class Posed(Protocol):
+class _Posed(Protocol):
     """What the tests read of a problem (a ``GraspProblem``): its model's scene,
     gripper, stability test and fields, and its start ``(x, y, theta, d)``."""
 
     @property
-    def scene(self) -> Scene: ...
+    def scene(self) -> Scene:
+        """The target, the obstacles and the focus points on the grid."""
 
     @property
-    def gripper(self) -> Gripper: ...
+    def gripper(self) -> Gripper:
+        """The gripper (cells)."""
 
     @property
-    def checker(self) -> GraspChecker: ...
+    def checker(self) -> GraspChecker:
+        """The stability test with the configured settings."""
 
     @property
-    def fields(self) -> _FieldGrids: ...
+    def fields(self) -> _FieldGrids:
+        """The border and focus fields."""
 
     @property
-    def start(self) -> Configuration | None: ...
+    def start(self) -> Configuration | None:
+        """The start ``(x, y, theta, d)`` (cells, radians), or None."""
 
 
 #: A finger's cells lie at most this many cells from the target cells it touches.
@@ -134,12 +138,12 @@ def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def start_regions(problem: Posed) -> tuple[np.ndarray, np.ndarray]:
+def start_regions(problem: _Posed) -> tuple[np.ndarray, np.ndarray]:
     """The free regions of the grid and those that the start's footprint lies in.
 
     Parameters
     ----------
-    problem : Posed
+    problem : GraspProblem
         Its scene and its start.
 
     Returns
@@ -262,13 +266,13 @@ def proof_applies(gripper: Gripper) -> bool:
 
 
 def diagnose(
-    problem: Posed, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
+    problem: _Posed, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
 ) -> Diagnosis | None:
     """Why the problem is not worth a search, or None when these tests find no reason.
 
     Parameters
     ----------
-    problem : Posed
+    problem : GraspProblem
     stop : callable, optional
         The run's termination condition (an ``ob.PlannerTerminationCondition``
         or any function): asked before each costly step.

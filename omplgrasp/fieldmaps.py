@@ -8,6 +8,7 @@ import math
 import cv2
 import numpy as np
 
+from .angles import lattice_angle
 from .draw import (
     BLACK,
     EXCLUDED,
@@ -318,7 +319,7 @@ def render_navigation(
             img[g] = (40, 40, 230)
         if k == k0:
             draw_focus_dots(img, [start[:2]], s, style)
-        deg = math.degrees(math.remainder(2 * math.pi * k / kk, 2 * math.pi))
+        deg = math.degrees(lattice_angle(k, kk))
         what = "best goal's orientation" if n == 0 and level >= 0 else "orientation"
         titles.append(f"{what} {deg:.0f} deg   max {vmax} cells")
         panels.append(img)

@@ -45,7 +45,17 @@ __all__ = ["Fields", "GraspModel", "graspable_contour", "model_of"]
 
 @dataclass(frozen=True)
 class Fields:
-    """The two wavefront fields (cells, int32, -1 unreached) and their cost."""
+    """The two wavefront fields (cells, int32, -1 unreached) and their cost.
+
+    Attributes
+    ----------
+    border : (H, W) int32 array
+        The border field: wavefront steps from the target's contour.
+    focus : (H, W) int32 array
+        The focus field: wavefront steps from the focus points.
+    time_s : float
+        Seconds it took to compute both.
+    """
 
     border: np.ndarray
     focus: np.ndarray
@@ -59,9 +69,28 @@ class Fields:
         checker: GraspChecker | None = None,
         stop: Callable[[], bool] | None = None,
     ) -> Fields:
-        """Both fields.  With a ``checker``, the border field of a non-convex
-        target attracts only to the parts of its contour that a stable grasp
-        touches (see :func:`graspable_contour`; ``stop`` cuts its lattice short)."""
+        """Both fields of a scene.
+
+        With a ``checker``, the border field of a non-convex target attracts
+        only to the parts of its contour that a stable grasp touches (see
+        :func:`graspable_contour`).
+
+        Parameters
+        ----------
+        scene : Scene
+            The target, obstacles, focus points and excluded cells.
+        connectivity : int
+            4 or 8: the wavefront's neighbours.
+        checker : GraspChecker, optional
+            The stability test; without one, the whole contour attracts.
+        stop : callable, optional
+            Asked while the lattice of :func:`graspable_contour` runs: it is
+            cut short (the whole contour attracts) when this says stop.
+
+        Returns
+        -------
+        Fields
+        """
         t0 = time.perf_counter()
         if checker is None:  # the two fields are independent: computed concurrently
             fields = border_and_focus_fields(
@@ -84,14 +113,27 @@ CONTOUR_MAX_POSES = 400_000
 def graspable_contour(
     checker: GraspChecker, focus: np.ndarray, stop: Callable[[], bool] | None = None
 ) -> np.ndarray:
-    """Target cells near a contact of some stable grasp of a coarse lattice
-    (all target cells when the target is nearly convex, the lattice too large,
-    ``stop`` says stop before it is done, or it holds no grasp).
+    """Target cells near a contact of some stable grasp of a coarse lattice.
 
-    On a non-convex target much of the contour may offer no stable grasp (a
-    wrench's curved head: only fingertip pinches); attracting the search there
+    All target cells when the target is nearly convex, the lattice too large,
+    ``stop`` says stop before it is done, or it holds no grasp.  On a non-convex
+    target much of the contour may offer no stable grasp (a wrench's curved
+    head: only fingertip pinches); attracting the search there
     costs it seconds of local minima.  The lattice (12 orientations) is coarse:
     its grasps mark the regions, the search then finds the grasps itself.
+
+    Parameters
+    ----------
+    checker : GraspChecker
+        The stability test (its scene is the target's).
+    focus : (H, W) int32 array
+        The focus field: the lattice's grasps nearest the focus first.
+    stop : callable, optional
+        Asked while the lattice runs.
+
+    Returns
+    -------
+    (H, W) bool array
     """
     scene = checker.scene
     everything = np.ones(scene.shape, bool)

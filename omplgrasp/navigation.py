@@ -40,6 +40,7 @@ import numpy as np
 import scipy.fft as sp_fft
 
 from . import motion
+from .angles import lattice_angle, wrap
 from .gripper import Gripper
 
 __all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
@@ -158,7 +159,7 @@ class CSpace:
         (4,) float array
             ``(x, y, theta, opening)`` (cells, radians).
         """
-        theta = math.remainder(2 * math.pi * k / self.orientations, 2 * math.pi)
+        theta = lattice_angle(k, self.orientations)
         return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
 
@@ -255,7 +256,7 @@ def free_cells(
     occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
     free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)
     for kk in range(k):
-        theta = math.remainder(2 * math.pi * kk / k, 2 * math.pi)
+        theta = lattice_angle(kk, k)
         kernel = _grown_kernel(gripper, theta, d, reach, hb, b)
         placed = np.zeros(fft_shape)
         placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
@@ -470,7 +471,7 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     k, j, i, cand = k[free], j[free], i[free], cand[free]
     if len(k) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    theta = np.remainder(2 * math.pi * k / kk + math.pi, 2 * math.pi) - math.pi
+    theta = wrap(2 * math.pi * k / kk)
     starts = np.column_stack([i * space.cell, j * space.cell, theta, np.full(len(k), space.opening)])
     ok = motion.motions_free(*fargs, starts.astype(float), np.ascontiguousarray(pregrasps[cand], float))
     return ((k * hh + j) * ww + i)[ok], cand[ok]

@@ -358,10 +358,23 @@ class Scene:
 
 
 # -- helpers ---------------------------------------------------------------
-def as_mask(mask, key: str) -> np.ndarray:
-    """A bitmap as a bool mask: non-zero = occupied.  Of a 4-channel bitmap
-    whose alpha varies, the alpha is the mask (a transparent cell is free);
-    else the colour channels are."""
+def as_mask(mask: np.ndarray, key: str) -> np.ndarray:
+    """A bitmap as a bool mask: non-zero = occupied.
+
+    Of a 4-channel bitmap whose alpha varies, the alpha is the mask (a
+    transparent cell is free); else the colour channels are.
+
+    Parameters
+    ----------
+    mask : (H, W) or (H, W, C) array
+        The bitmap, as read from a file or given.
+    key : str
+        The config key it came from, for messages.
+
+    Returns
+    -------
+    (H, W) bool array
+    """
     if not isinstance(mask, np.ndarray):
         mask = read_image(mask, key=key)
     if mask.ndim == 3 and mask.shape[2] == 4:

@@ -30,21 +30,22 @@ __all__ = [
     "GridMotionValidator",
     "FclValidityChecker",
     "FclCollider",
-    "OnSpace",
     "mask_polygons",
     "verify_path",
 ]
 
 
-class OnSpace(Protocol):
+class _OnSpace(Protocol):
     """What :func:`verify_path` reads of a problem (a ``GraspProblem``): its grid
     model and the ``ob.SpaceInformation`` whose bounds a path keeps."""
 
     @property
-    def model(self) -> GraspModel: ...
+    def model(self) -> GraspModel:
+        """The grid model (:class:`~omplgrasp.model.GraspModel`)."""
 
     @property
-    def si(self) -> ob.SpaceInformation: ...
+    def si(self) -> ob.SpaceInformation:
+        """The space information whose bounds a path keeps."""
 
 
 class GridValidityChecker(ob.StateValidityChecker):
@@ -219,7 +220,7 @@ class FclValidityChecker(ob.StateValidityChecker):
         return self.collider.is_free(GraspSpace.get_q(state))
 
 
-def verify_path(problem: OnSpace, path: np.ndarray) -> int:
+def verify_path(problem: _OnSpace, path: np.ndarray) -> int:
     """Index of the first invalid motion of ``path``, or -1 when the path is valid.
 
     Valid: every state within the space's bounds (the opening's range too),
@@ -232,7 +233,7 @@ def verify_path(problem: OnSpace, path: np.ndarray) -> int:
 
     Parameters
     ----------
-    problem : OnSpace
+    problem : GraspProblem
         The problem whose configurations ``path`` holds (a ``GraspProblem``).
     path : (N, 4) array_like
         Configurations ``(x, y, theta, d)``.
