@@ -17,7 +17,7 @@ import logging  # noqa: E402
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())  # progress lines: the application's choice
 
-from . import planners  # noqa: E402
+from . import kernelcache, planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import (  # noqa: E402
     ConfigError,
@@ -31,6 +31,8 @@ from .pick import PickResult, plan_all  # noqa: E402
 from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
 from .replan import Replanner  # noqa: E402
+
+kernelcache.refresh()  # before any kernel runs: a source a kernel inlines may have changed
 
 __all__ = [
     "Config",

@@ -36,7 +36,7 @@ DEFERRED = {
 #: The layers, bottom to top: a module imports from its own layer or a lower one.
 #: A name stands for the module and, ending in ``.*``, for the package and its modules.
 LAYERS = {
-    "settings and errors": ["errors", "angles", "settings.*"],
+    "settings and errors": ["errors", "angles", "kernelcache", "settings.*"],
     "grid": [
         "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper",
         "collision", "contact", "motion", "navigation", "potential", "frames",

@@ -1,0 +1,81 @@
+"""numba's caches follow every source a kernel reads (:mod:`omplgrasp.kernelcache`).
+
+A package of two modules: ``a.f`` inlines ``b.g``.  Changing ``b`` alone leaves
+``a``'s cache looking valid to numba; :func:`omplgrasp.kernelcache.refresh`
+empties it, so the next call runs the new ``g``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+MODULE = Path(__file__).resolve().parents[1] / "omplgrasp" / "kernelcache.py"
+
+A = """import numba
+from .b import g
+
+
+@numba.njit(cache=True)
+def f(x):
+    return g(x)
+"""
+
+B = """import numba
+
+
+@numba.njit(cache=True, inline="always")
+def g(x):
+    return x + {step}
+"""
+
+# kernelcache alone (it imports nothing of omplgrasp): a process that loads it needs no package
+RUN = """import importlib.util, sys
+sys.path.insert(0, {root!r})
+spec = importlib.util.spec_from_file_location("kernelcache", {module!r})
+kernelcache = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(kernelcache)
+import kpkg.a
+print(kernelcache.refresh("kpkg") if {refresh} else [])
+print(kpkg.a.f(1.0), kpkg.a.f.stats.cache_hits.most_common(1))
+"""
+
+
+def _run(root, refresh: bool = True) -> tuple[list, float, bool]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}  # the caches beside the sources
+    done = subprocess.run(
+        [sys.executable, "-c", RUN.format(root=str(root), module=str(MODULE), refresh=refresh)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert done.returncode == 0, done.stderr
+    flushed, line = done.stdout.strip().splitlines()
+    value, hits = line.split(" ", 1)
+    return eval(flushed), float(value), hits != "[]"
+
+
+def test_a_change_to_an_inlined_source_refreshes_the_cache(tmp_path):
+    pkg = tmp_path / "kpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text(A)
+    (pkg / "b.py").write_text(B.format(step="1.0"))
+
+    assert _run(tmp_path) == (["kpkg.a", "kpkg.b"], 2.0, False)  # no digest yet; compiled
+    assert _run(tmp_path) == ([], 2.0, True)  # unchanged: loaded from the cache
+
+    (pkg / "b.py").write_text(B.format(step="20.0"))
+    assert _run(tmp_path, refresh=False)[1:] == (2.0, True)  # numba alone: a's old code
+    assert _run(tmp_path) == (["kpkg.a", "kpkg.b"], 21.0, False)  # refreshed: compiled anew
+    assert _run(tmp_path) == ([], 21.0, True)
+
+
+def test_importing_the_package_leaves_its_caches_in_step():
+    """``import omplgrasp`` refreshes before any kernel runs: a second look finds nothing to do."""
+    code = "from omplgrasp import kernelcache\nprint(kernelcache.refresh())\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.stdout.strip() == "[]", done.stderr
