@@ -16,7 +16,8 @@ from ompl import util as ou
 
 from omplgrasp import load_config, plan
 from omplgrasp.io import atomic_write_bytes
-from omplgrasp.problem import Fields, build_gripper, build_scene
+from omplgrasp.model import Fields
+from omplgrasp.problem import build_gripper, build_scene
 from omplgrasp.render import render_fields, render_result, save_png
 
 ROOT = Path(__file__).resolve().parents[1]

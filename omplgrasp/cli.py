@@ -36,10 +36,11 @@ from .io import (
     reset_signals,
     write_outputs,
 )
+from .model import Fields
 from .pick import plan_all
 from .plan import plan
 from .planners.potential_bfs import navigation_of
-from .problem import Fields, build_gripper, build_problem, build_scene
+from .problem import build_gripper, build_problem, build_scene
 from .resultdoc import check_result_doc
 from .warmup import warmup
 

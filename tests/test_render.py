@@ -489,8 +489,8 @@ def test_picture_without_a_grasp_says_why(scene, gripper):
     result.update(reason=reason, reason_code="unreachable")
     parts = render._caption(result, [])
     assert parts[-1] == f"reason (unreachable): {reason}"
-    style = render._Style(600)
-    lines = render._wrap(parts, 600, style)
+    style = render.Style(600)
+    lines = render.wrap_parts(parts, 600, style)
     assert len(lines) > 2 and " ".join(lines).count("enclosed") == 1
     assert all(style.text_size(line)[0] <= 600 - 2 * style.pad for line in lines if " " in line)
     assert " ".join(lines).replace("   |   ", " ").split() == " ".join(parts).split()  # no word lost
