@@ -7,6 +7,17 @@ workspace (its text carries no title, authors or year; docs/METHOD.md maps its
 sections to the code), built on OMPL.  Beyond the method: pads with friction, and
 every grasp measured (force closure, the Ferrari-Canny epsilon, robustness
 to pose errors: :mod:`omplgrasp.quality`) and ranked by it.
+
+The modules in layers, bottom to top (a module imports only from its own
+layer or lower ones; tests/test_layout.py holds the list): settings and errors
+(:mod:`omplgrasp.settings`, :mod:`omplgrasp.errors`, :mod:`omplgrasp.angles`);
+the grid (scene, fields, raster, collision, gripper, contact, motion,
+navigation, potential, frames); grasps (grasp, candidates, antipodal, quality,
+approach, feasibility); the model and OMPL (:mod:`omplgrasp.model`,
+:mod:`omplgrasp.ompl`); the planners; the config (YAML, schema, parse); the
+problem (build, problem, warmup); the API (plan, result, replan, pick); the
+outputs (io, draw, fieldmaps, render, export, resultdoc); the app (cli,
+benchmark).
 """
 
 from __future__ import annotations

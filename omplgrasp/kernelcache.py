@@ -43,9 +43,9 @@ def refresh(package: str = "omplgrasp") -> list[str]:
         one recorded).
     """
     modules = {
-        name: Path(module.__file__)
+        name: Path(file)
         for name, module in list(sys.modules.items())
-        if (name == package or name.startswith(package + ".")) and getattr(module, "__file__", None)
+        if (name == package or name.startswith(package + ".")) and (file := getattr(module, "__file__", None))
     }
     refreshed: list[str] = []
     graph: dict[str, set[str]] = {}  # each module's imports, read once
