@@ -53,6 +53,7 @@ from .config import Config, array_problem, in_user_units
 from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .grasp import GraspChecker
+from .model import GraspModel
 from .ompl.log import quiet_ompl
 from .ompl.validity import verify_path
 from .plan import (
@@ -139,7 +140,7 @@ class Replanner:
 
     def _nearly_convex(self, target: np.ndarray) -> bool:
         """Whether the border field's seeds are the target's whole border, whatever the
-        obstacles (:func:`omplgrasp.problem.graspable_contour`); kept per target."""
+        obstacles (:func:`omplgrasp.model.graspable_contour`); kept per target."""
         if self._convex is None or not np.array_equal(self._convex[0], target):
             self._convex = (target, solidity(target) >= MIN_SOLIDITY)
         return self._convex[1]
@@ -375,6 +376,7 @@ class _FrameView:
         )
         self.si, self.grasp_space = base.si, base.grasp_space  # the same grid size and gripper
         self.potential, self.fields = base.potential, base.fields
+        self.model = GraspModel(scene, self.gripper, self.collider, self.checker, self.fields, self.potential)
         self.start = start
 
 
@@ -384,7 +386,7 @@ def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
     Both fields are wavefronts from seeds that depend on the target alone (the
     caller makes sure of the border field's: a nearly convex target, or a
     planner without the graspable-contour narrowing,
-    :func:`omplgrasp.problem.graspable_contour`), through cells whose
+    :func:`omplgrasp.model.graspable_contour`), through cells whose
     passability only the obstacles change.  Let ``C`` be the
     cells whose obstacle changed and ``D`` the least old value on ``C`` and its
     8-neighbours.  A cell whose old value is below ``D`` keeps it: its old

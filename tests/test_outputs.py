@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 from support import SMALL_GRIPPER, run_cli, write_yaml
 
+from omplgrasp import cli
 from omplgrasp import io as oio
 from omplgrasp.cli import main
 
@@ -649,6 +650,7 @@ def test_a_signal_a_library_loses_still_wins(tmp_path, capsys, monkeypatch, hand
         return real(*args, **kwargs)
 
     monkeypatch.setattr(module, where, losing)
+    monkeypatch.setattr(cli, where, losing)  # the command line's own name for it
     cfg = make_config(tmp_path)
     before = old_outputs(tmp_path / "out")
     code = main(["plan", str(cfg), "--json", str(tmp_path / "out" / "r.json"), "--quiet"])
