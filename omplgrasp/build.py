@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import shapely
 
 from .config import Config
 from .errors import ConfigError, SceneError
@@ -83,8 +84,6 @@ def _grid_boxes(rect, boxes) -> tuple:
 
 def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
     """:func:`build_scene` on the table's metric grid of the homography ``H``."""
-    import shapely
-
     s = cfg.scene
     if s.image is not None:
         raw = s.image if isinstance(s.image, np.ndarray) else _mask(s.image, "scene.image", s.max_pixels)

@@ -21,6 +21,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from ompl import util as ou
+
 from . import __version__
 from .config import load_config, read_file, shown_value
 from .errors import ConfigError, OmplgraspError
@@ -244,8 +246,6 @@ def _load(args):
 
 
 def _seed_ompl(seed: int) -> None:
-    from ompl import util as ou
-
     ou.setLogLevel(ou.LOG_ERROR)
     if _seeded.cache_info().currsize == 0:
         _seeded(seed)
@@ -255,8 +255,6 @@ def _seed_ompl(seed: int) -> None:
 def _seeded(seed: int) -> int:
     """Seed OMPL's generators once per process: OMPL takes a seed only before
     its first sampler exists (later ones are refused with an error line)."""
-    from ompl import util as ou
-
     ou.RNG.setSeed(max(1, int(seed)))
     return seed
 

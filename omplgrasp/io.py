@@ -32,6 +32,9 @@ import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
+import cv2
+import numpy as np
+
 from .errors import OutputError
 
 __all__ = [
@@ -485,9 +488,6 @@ def _mode(path: Path) -> int:
 
 def encode_png(image) -> bytes:
     """A uint8 gray or BGR image as the bytes of a PNG file."""
-    import cv2
-    import numpy as np
-
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim not in (2, 3):
         raise ValueError(f"needs a uint8 gray or BGR image, got {image.dtype} {image.shape}")

@@ -31,6 +31,7 @@ reachable on this bitmap.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -517,8 +518,6 @@ def build_navigation(
     -------
     Navigation
     """
-    import time
-
     t0 = time.perf_counter()
     if space is None:
         space = free_cells(occupied, gripper, orientations=orientations, cell=cell, whole_cells=whole_cells)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numba
 import numpy as np
 
@@ -354,8 +355,6 @@ def polygon_cells(pts, nv):
 def clearance(occupied: np.ndarray) -> np.ndarray:
     """(H, W) float32 exact Euclidean distance (cells) of each cell centre to the
     nearest occupied cell centre (0 on occupied cells; large when none)."""
-    import cv2
-
     occ = np.asarray(occupied, bool)
     if not occ.any():
         return np.full(occ.shape, np.float32(1e9))

@@ -16,7 +16,10 @@ import re
 import tempfile
 from pathlib import Path
 
+import cv2
 import numpy as np
+import shapely
+from shapely import affinity
 
 from ..collision import GridCollider
 from ..config import MAX_TIME_LIMIT, Problems, finite_number, parse_config, read_yaml, set_key, shown_value
@@ -292,8 +295,6 @@ def _scene_of(entry: dict, key: str, base: Path) -> dict | None:
     img_dir = Path(tempfile.gettempdir()) / "omplgrasp-bench"
     img_dir.mkdir(exist_ok=True)
     img = img_dir / "coins.png"
-    import cv2
-
     if not img.exists():
         cv2.imwrite(str(img), data.coins())
     raw = coins_scene(str(img), entry["coins"])
@@ -324,9 +325,6 @@ def clutter_scene(seed: int, n_obstacles: int, size: int = 320) -> dict:
     gripper, so the scene stays solvable however dense it gets; the start is
     in the top-left corner.
     """
-    import shapely
-    from shapely import affinity
-
     rng = np.random.default_rng(seed)
     c = size / 2
     target = affinity.rotate(

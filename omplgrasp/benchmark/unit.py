@@ -11,6 +11,7 @@ into one OMPL log.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -20,6 +21,9 @@ import tempfile
 from pathlib import Path
 
 from ompl import base as ob
+from ompl import geometric as og
+from ompl import tools as ot
+from ompl import util as ou
 
 from ..candidates import enumerate_grasps
 from ..config import parse_config
@@ -216,12 +220,8 @@ def progress_samples(
 # -- the unit's process --------------------------------------------------------------------------
 def unit_main(unit: dict) -> dict:
     """Run one unit in this process (see :func:`run_unit`); OMPL's seed is set first."""
-    from ompl import util as ou
-
     ou.setLogLevel(ou.LOG_ERROR)
     ou.RNG.setSeed(max(1, int(unit["seed"])))  # first thing: before any OMPL sampler exists
-    from ompl import tools as ot
-
     warmup()
     raw = json.loads(json.dumps(unit["raw"]))
     raw.setdefault("planner", {})["time_limit"] = unit["time_limit"]
@@ -300,9 +300,6 @@ def unit_main(unit: dict) -> dict:
 def _approach_setup(problem, name: str):
     """The ``approach`` problem: start to the pre-grasps of the best 50 enumerated
     grasps, with the planner's objective; None when the enumeration finds none."""
-    from ompl import base as ob
-    from ompl import geometric as og
-
     cands = enumerate_grasps(problem.checker, problem.fields.focus)
     if not cands:
         return None
@@ -342,8 +339,6 @@ def _real(v) -> float | None:
 
 def main() -> None:
     """``python -m omplgrasp.benchmark --unit JSON``: run one unit, print its result as JSON."""
-    import argparse
-
     ap = argparse.ArgumentParser(description="run one benchmark unit (internal)")
     ap.add_argument("--unit", required=True)
     args = ap.parse_args()
