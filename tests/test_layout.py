@@ -14,6 +14,7 @@ exports, the benchmark runner).  Third-party imports deferred the same way
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -325,6 +326,24 @@ def test_the_import_reader_sees_every_import(tmp_path):
     assert _imports("pkg.sub", modules["pkg.sub"], modules) == {"pkg.a"}
     assert _edges("pkg.sub.c", modules["pkg.sub.c"], modules) == [("pkg.b", "function", ["_y"])]
     assert _private_imports(modules) == [("pkg.b", "pkg.sub.c", "_y")]
+
+
+#: Wrapping an angle by hand: a remainder of 2 pi, or ``math.remainder`` / ``fmod``.
+HAND_WRAP = re.compile(r"remainder\(|fmod\(|%\s*\(?\s*(?:2(?:\.0)?\s*\*\s*(?:math|np)\.pi|TWO_PI|math\.tau)")
+
+
+def test_angles_are_wrapped_in_one_place():
+    """:mod:`omplgrasp.angles` holds the one convention (OMPL's ``[-pi, pi)``); no module rolls its own."""
+    assert HAND_WRAP.search("theta = math.remainder(a, 2 * math.pi)")
+    assert HAND_WRAP.search("(a + math.pi) % (2 * math.pi) - math.pi")
+    found = [
+        f"{name}:{i}"
+        for name, path in _modules().items()
+        if name != "omplgrasp.angles"
+        for i, line in enumerate(path.read_text().splitlines(), 1)
+        if HAND_WRAP.search(line)
+    ]
+    assert found == []
 
 
 def test_importing_the_package_installs_no_signal_handler():
