@@ -7,6 +7,17 @@ workspace (its text carries no title, authors or year; docs/METHOD.md maps its
 sections to the code), built on OMPL.  Beyond the method: pads with friction, and
 every grasp measured (force closure, the Ferrari-Canny epsilon, robustness
 to pose errors: :mod:`omplgrasp.quality`) and ranked by it.
+
+The modules in layers, bottom to top (a module imports only from its own
+layer or lower ones; tests/test_layout.py holds the list): settings and errors
+(:mod:`omplgrasp.settings`, :mod:`omplgrasp.errors`, :mod:`omplgrasp.angles`);
+the grid (scene, fields, raster, collision, gripper, contact, motion,
+navigation, potential, frames); grasps (grasp, candidates, antipodal, quality,
+approach, feasibility); the model and OMPL (:mod:`omplgrasp.model`,
+:mod:`omplgrasp.ompl`); the planners; the config (YAML, schema, parse); the
+problem (build, problem, warmup); the API (plan, result, replan, pick); the
+outputs (io, draw, fieldmaps, render, export, resultdoc); the app (cli,
+benchmark).
 """
 
 from __future__ import annotations
@@ -17,11 +28,7 @@ import logging  # noqa: E402
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())  # progress lines: the application's choice
 
-from .io import exit_at_once_on_signals_if_command_line  # noqa: E402
-
-exit_at_once_on_signals_if_command_line()  # before numba, OMPL and OpenCV load
-
-from . import planners  # noqa: E402
+from . import kernelcache, planners  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import (  # noqa: E402
     ConfigError,
@@ -35,6 +42,8 @@ from .pick import PickResult, plan_all  # noqa: E402
 from .plan import Grasp, PlanResult, Reason, Status, plan  # noqa: E402
 from .problem import GraspProblem, build_problem  # noqa: E402
 from .replan import Replanner  # noqa: E402
+
+kernelcache.refresh()  # before any kernel runs: a source a kernel inlines may have changed
 
 __all__ = [
     "Config",

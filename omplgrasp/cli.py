@@ -21,8 +21,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from ompl import util as ou
+
 from . import __version__
-from .errors import OmplgraspError
+from .config import load_config, read_file, shown_value
+from .errors import ConfigError, OmplgraspError
+from .fieldmaps import render_navigation
 from .io import (
     Interrupted,
     OutputError,
@@ -34,6 +38,13 @@ from .io import (
     reset_signals,
     write_outputs,
 )
+from .model import Fields
+from .pick import plan_all
+from .plan import plan
+from .planners.potential_bfs import navigation_of
+from .problem import build_gripper, build_problem, build_scene
+from .resultdoc import check_result_doc
+from .warmup import warmup
 
 #: Each command's examples, for its ``--help``; all of them for ``omplgrasp --help``.
 EXAMPLES = {
@@ -231,14 +242,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(args):
-    from .config import load_config
-
     return load_config(args.config, overrides=args.overrides)
 
 
 def _seed_ompl(seed: int) -> None:
-    from ompl import util as ou
-
     ou.setLogLevel(ou.LOG_ERROR)
     if _seeded.cache_info().currsize == 0:
         _seeded(seed)
@@ -248,8 +255,6 @@ def _seed_ompl(seed: int) -> None:
 def _seeded(seed: int) -> int:
     """Seed OMPL's generators once per process: OMPL takes a seed only before
     its first sampler exists (later ones are refused with an error line)."""
-    from ompl import util as ou
-
     ou.RNG.setSeed(max(1, int(seed)))
     return seed
 
@@ -300,13 +305,9 @@ def _write(outputs: dict, inputs: dict, files: dict, say) -> None:
 
 
 def cmd_plan(args) -> int:
-    from .plan import plan
-
     if args.all:
         return cmd_plan_all(args)
     if not args.target_id.strip():
-        from .errors import ConfigError
-
         raise ConfigError("--target-id: '' must be the target's collision object id, a non-empty name")
     say = _reporter(args)
     cfg = _load(args)
@@ -351,8 +352,6 @@ def cmd_plan(args) -> int:
 def _run(run: Callable, cfg, say) -> tuple:
     """``run(cfg, progress=say)`` (:func:`omplgrasp.plan` or :func:`omplgrasp.plan_all`)
     with OMPL seeded and the kernels loaded first, and its result document."""
-    from .warmup import warmup
-
     _seed_ompl(cfg.planner.seed)
     warmup()  # the run would: a signal numba swallows while it loads the kernels is seen here
     raise_if_signalled()
@@ -367,9 +366,6 @@ def cmd_plan_all(args) -> int:
     """``plan --all``: every object in turn (:func:`omplgrasp.pick.plan_all`); 0 when every
     object was picked, else 1.  It writes ``--json`` and ``--png`` only: the config's
     ``output`` section names the files of one plan."""
-    from .errors import ConfigError
-    from .pick import plan_all
-    from .problem import build_gripper, build_scene
     from .render import render_picks
 
     for option in ("tree", "moveit", "bag"):
@@ -392,15 +388,12 @@ def cmd_plan_all(args) -> int:
 
 def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
     """The PNG file of a result over its scene (the plan's own, when ``result`` keeps its model)."""
-    from .problem import build_gripper, build_scene
     from .render import render_result
 
     model = getattr(result, "model", None)
     scene = model.scene if model is not None else build_scene(cfg)
     shape = (doc.get("scene") or {}).get("shape")
     if shape is not None and shape != list(scene.shape):
-        from .errors import ConfigError
-
         raise ConfigError(
             f"render: the result's grid (scene.shape {shape!r}) is not the config's "
             f"{list(scene.shape)}; pass the config the result came from (--config)"
@@ -413,7 +406,6 @@ def _picture(cfg, doc, *, tree=False, result=None) -> bytes:
 
 
 def cmd_fields(args) -> int:
-    from .problem import Fields, build_scene
     from .render import render_fields
 
     say = _reporter(args)
@@ -432,10 +424,6 @@ def cmd_fields(args) -> int:
 
 def _navigation_picture(args, cfg, outputs, inputs, say) -> int:
     """``fields --navigation``: slices of the navigation function of the config's problem."""
-    from .fieldmaps import render_navigation
-    from .planners.potential_bfs import navigation_of
-    from .problem import build_problem
-
     t0 = time.perf_counter()
     problem = build_problem(cfg)
     params = cfg.planner.params if cfg.planner.name == "potential_bfs" else {}
@@ -455,10 +443,6 @@ MAX_RESULT_BYTES = 200_000_000
 
 
 def cmd_render(args) -> int:
-    from .config import _fmt, load_config, read_file
-    from .errors import ConfigError
-    from .resultdoc import check_result_doc
-
     say = _reporter(args)
     _png_option(args)
     name = args.result
@@ -473,7 +457,9 @@ def cmd_render(args) -> int:
     if not config:
         raise ConfigError("render: the result names no config; pass --config CONFIG")
     if not isinstance(config, str):
-        raise ConfigError(f"render: the result's config {_fmt(config)} is not a path; pass --config CONFIG")
+        raise ConfigError(
+            f"render: the result's config {shown_value(config)} is not a path; pass --config CONFIG"
+        )
     check_result_doc(name, doc)
     cfg = load_config(config)
     outputs, inputs = {"--png": args.png}, {"the result JSON": name, **_inputs(cfg)}

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import cv2
 import numpy as np
@@ -44,8 +44,9 @@ from .candidates import enumerate_lattice, lattice_size
 from .fields import border_cells
 
 if TYPE_CHECKING:
-    from .gripper import Gripper
-    from .problem import GraspProblem
+    from .grasp import GraspChecker
+    from .gripper import Configuration, Gripper
+    from .scene import Scene
 
 __all__ = [
     "MAX_POSES",
@@ -58,6 +59,37 @@ __all__ = [
     "solidity",
     "start_regions",
 ]
+
+
+class _FieldGrids(Protocol):
+    border: np.ndarray  # the border field (cells, -1 unreached)
+    focus: np.ndarray  # the focus field
+
+
+class _Posed(Protocol):
+    """What the tests read of a problem (a ``GraspProblem``): its model's scene,
+    gripper, stability test and fields, and its start ``(x, y, theta, d)``."""
+
+    @property
+    def scene(self) -> Scene:
+        """The target, the obstacles and the focus points on the grid."""
+
+    @property
+    def gripper(self) -> Gripper:
+        """The gripper (cells)."""
+
+    @property
+    def checker(self) -> GraspChecker:
+        """The stability test with the configured settings."""
+
+    @property
+    def fields(self) -> _FieldGrids:
+        """The border and focus fields."""
+
+    @property
+    def start(self) -> Configuration | None:
+        """The start ``(x, y, theta, d)`` (cells, radians), or None."""
+
 
 #: A finger's cells lie at most this many cells from the target cells it touches.
 REACH = 3
@@ -106,7 +138,7 @@ def _start_cells(problem) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def start_regions(problem: GraspProblem) -> tuple[np.ndarray, np.ndarray]:
+def start_regions(problem: _Posed) -> tuple[np.ndarray, np.ndarray]:
     """The free regions of the grid and those that the start's footprint lies in.
 
     Parameters
@@ -234,7 +266,7 @@ def proof_applies(gripper: Gripper) -> bool:
 
 
 def diagnose(
-    problem: GraspProblem, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
+    problem: _Posed, *, stop: Callable[[], bool] | None = None, orientations: int = ORIENTATIONS
 ) -> Diagnosis | None:
     """Why the problem is not worth a search, or None when these tests find no reason.
 

@@ -10,7 +10,8 @@ back, so a failed or interrupted run replaces no old output and leaves no
 temporary file.  A path that is a symbolic link is written through: the
 link stays, the file it points to is replaced.
 
-:func:`catch_signals` (installed by the command line before anything else)
+:func:`catch_signals` (installed by the console entry point, :func:`omplgrasp.cli.entry`,
+first thing; importing the package installs no handler)
 makes SIGINT and SIGTERM raise :class:`Interrupted` and remembers them, so
 that a signal whose exception some library swallowed or turned into another
 one (numba's cache loading gives a ``SystemError``, a C++ callback of OMPL
@@ -31,6 +32,9 @@ import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
+import cv2
+import numpy as np
+
 from .errors import OutputError
 
 __all__ = [
@@ -42,7 +46,6 @@ __all__ = [
     "catch_signals",
     "check_outputs",
     "encode_png",
-    "exit_at_once_on_signals_if_command_line",
     "finish_signals",
     "held_signals",
     "raise_if_signalled",
@@ -106,31 +109,6 @@ def _quiet_after_signal(hook):
 
     quiet._omplgrasp = True
     return quiet
-
-
-def exit_at_once_on_signals_if_command_line() -> None:
-    """While the package loads for the command line, SIGINT and SIGTERM end the process at once.
-
-    Meant as the first statement of ``omplgrasp/__init__.py``: its imports
-    (numba, OMPL, OpenCV) take a good part of a second and write nothing, so
-    leaving at once (exit code 130 or 143 and one line on stderr) loses
-    nothing, where Python would print an import-time traceback for SIGINT and
-    die silently for SIGTERM.  :func:`catch_signals` takes over in
-    :func:`omplgrasp.cli.entry`.  Only in ``python -m omplgrasp`` and the
-    ``omplgrasp`` script: a program that imports the package keeps its handlers.
-    """
-    argv = getattr(sys, "orig_argv", [])
-    by_m = "-m" in argv[:-1] and argv[argv.index("-m") + 1] == "omplgrasp"
-    if not (by_m or os.path.basename(sys.argv[0] if sys.argv else "") == "omplgrasp"):
-        return
-    for signum in SIGNALS:
-        if signal.getsignal(signum) is not signal.SIG_IGN:
-            signal.signal(signum, _exit_at_once)
-
-
-def _exit_at_once(signum: int, frame) -> None:
-    os.write(2, b"omplgrasp: interrupted\n" if signum == signal.SIGINT else b"omplgrasp: terminated\n")
-    os._exit(128 + signum)
 
 
 def reset_signals() -> None:
@@ -253,7 +231,7 @@ def check_output_path(label: str, path: str | os.PathLike) -> Path:
             "choose a path in a folder"
         ) from None
     except OSError as exc:
-        raise _write_error(label, path, exc) from None
+        raise write_error(label, path, exc) from None
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise OutputError(
             f"{label}: {path!r} is a directory; give a file name in it, e.g. "
@@ -311,7 +289,7 @@ def _suffix(label: str) -> str:
     return ".png" if label.endswith("png") else ".json" if label.endswith("json") else ""
 
 
-def _write_error(label: str, path: str, exc: OSError) -> OutputError:
+def write_error(label: str, path: str, exc: OSError) -> OutputError:
     """One line for an OSError met while writing ``path``: the cause and the fix."""
     why = exc.strerror or exc.__class__.__name__
     if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
@@ -365,10 +343,10 @@ def write_outputs(
                 continue
             target = check_output_path(label, path)
             try:
-                _make_folder(target.parent, made)
+                make_folders(target.parent, made)
                 moves.append((_write_temp(target, data, temps), target, label))
             except OSError as exc:
-                raise _write_error(label, path, exc) from None
+                raise write_error(label, path, exc) from None
             written.append(target)
         for label, path, data in jobs:
             if path == "-":
@@ -388,11 +366,11 @@ def write_outputs(
         with held_signals():  # a second signal must not cut the clean-up short
             _remove_all(temps)
             if not done:
-                _remove_folders(made)
+                remove_empty_folders(made)
     return written
 
 
-def _make_folder(folder: Path, made: list[Path]) -> None:
+def make_folders(folder: Path, made: list[Path]) -> None:
     """Make ``folder`` and its missing parents; append each one made to ``made``."""
     missing = []
     while not folder.exists():
@@ -405,7 +383,7 @@ def _make_folder(folder: Path, made: list[Path]) -> None:
         made.append(f)
 
 
-def _remove_folders(made: list[Path]) -> None:
+def remove_empty_folders(made: list[Path]) -> None:
     """Remove the folders of ``made`` that are still empty, deepest first."""
     for f in reversed(made):
         try:
@@ -474,7 +452,7 @@ def _replace_all(moves: list[tuple[str, Path, str]]) -> None:
             try:
                 os.replace(tmp, target)
             except OSError as exc:
-                raise _write_error(label, str(target), exc) from None
+                raise write_error(label, str(target), exc) from None
             replaced.append((target, old, existed))
     except OutputError:
         for target, old, existed in reversed(replaced):
@@ -510,9 +488,6 @@ def _mode(path: Path) -> int:
 
 def encode_png(image) -> bytes:
     """A uint8 gray or BGR image as the bytes of a PNG file."""
-    import cv2
-    import numpy as np
-
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim not in (2, 3):
         raise ValueError(f"needs a uint8 gray or BGR image, got {image.dtype} {image.shape}")

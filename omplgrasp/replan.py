@@ -11,7 +11,7 @@ new frame (a camera image of the same size, or new bitmaps)
    :func:`omplgrasp.plan` builds it;
 2. re-checks the last result in the frame's problem: every grasp with its
    grasp checker and collision grid, the path with the exact swept-footprint
-   test (:func:`omplgrasp.motion.verify_path`), the best grasp's pre-grasp
+   test (:func:`omplgrasp.ompl.validity.verify_path`), the best grasp's pre-grasp
    with the straight-approach test the path was made with.  When all pass
    (the path ends at the best grasp and begins at the start), the result is
    returned re-verified and re-measured (potential, focus distance, quality
@@ -49,26 +49,28 @@ import numpy as np
 from .approach import pre_grasp
 from .build import robot_frame
 from .collision import GridCollider
-from .config import Config, _array_problem, in_user_units
+from .config import Config, array_problem, in_user_units
 from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
 from .grasp import GraspChecker
-from .motion import verify_path
+from .model import GraspModel
 from .ompl.log import quiet_ompl
+from .ompl.validity import verify_path
 from .plan import (
     PlanResult,
     Status,
-    _grasp,
-    _remaining,
     as_config,
+    make_grasp,
     note_build_time,
     rank_key,
     run_problem,
     same_q,
+    time_left,
 )
 from .problem import GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
+from .warmup import warmup
 
 __all__ = ["Replanner", "REPLAN_CODES"]
 
@@ -138,7 +140,7 @@ class Replanner:
 
     def _nearly_convex(self, target: np.ndarray) -> bool:
         """Whether the border field's seeds are the target's whole border, whatever the
-        obstacles (:func:`omplgrasp.problem.graspable_contour`); kept per target."""
+        obstacles (:func:`omplgrasp.model.graspable_contour`); kept per target."""
         if self._convex is None or not np.array_equal(self._convex[0], target):
             self._convex = (target, solidity(target) >= MIN_SOLIDITY)
         return self._convex[1]
@@ -195,13 +197,11 @@ class Replanner:
         PlanningError
             A start in collision (as :func:`omplgrasp.plan`).
         """
-        from .warmup import warmup
-
         cfg = self.cfg if start is None else dataclasses.replace(self.cfg, start=_start(start))
         with quiet_ompl(), in_user_units(cfg):
             warm = warmup()
             t0 = time.perf_counter()
-            stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
+            stop = lambda: time_left(cfg, t0) <= 0  # noqa: E731
             scene = self._frame_scene(cfg, image, target, obstacles)
             current, kept = self._frame_problem(cfg, scene, stop)
             result = self._reuse(current, cfg, t0, kept=kept)
@@ -336,12 +336,12 @@ class Replanner:
             res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
         else:
             model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
-            grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
+            grasps = [make_grasp(problem, check, model.measure(check), frame, ap, cfg)]
             for g in old.grasps[1:]:
                 other = problem.checker.check(g.q)
                 if other.stable and problem.collider.is_free(g.q):
                     ap_g = pre_grasp(problem, frame, g.q, a.desired_distance, a.min_distance)
-                    grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
+                    grasps.append(make_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
             grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, cfg.quality.rank))
             res.grasps = grasps
         res.path = np.array(old.path, float)
@@ -357,7 +357,7 @@ class Replanner:
 
 
 class _FrameView:
-    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
+    """What the re-checks of a frame read of a problem (:func:`omplgrasp.ompl.validity.verify_path`,
     :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
     scene, collision grid and grasp checker, and the space, potential and fields
     of the last problem built whole, whose fields hold where the records read
@@ -376,6 +376,7 @@ class _FrameView:
         )
         self.si, self.grasp_space = base.si, base.grasp_space  # the same grid size and gripper
         self.potential, self.fields = base.potential, base.fields
+        self.model = GraspModel(scene, self.gripper, self.collider, self.checker, self.fields, self.potential)
         self.start = start
 
 
@@ -385,7 +386,7 @@ def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
     Both fields are wavefronts from seeds that depend on the target alone (the
     caller makes sure of the border field's: a nearly convex target, or a
     planner without the graspable-contour narrowing,
-    :func:`omplgrasp.problem.graspable_contour`), through cells whose
+    :func:`omplgrasp.model.graspable_contour`), through cells whose
     passability only the obstacles change.  Let ``C`` be the
     cells whose obstacle changed and ``D`` the least old value on ``C`` and its
     8-neighbours.  A cell whose old value is below ``D`` keeps it: its old
@@ -460,7 +461,7 @@ def _mask(a: np.ndarray, key: str) -> np.ndarray:
 def _check_frame(key: str, a, shape: tuple[int, int] | None) -> None:
     if not isinstance(a, np.ndarray):
         raise ConfigError(f"replan: {key} is a {type(a).__name__}; give an array (H, W) or (H, W, 3 | 4)")
-    problem = _array_problem(a)
+    problem = array_problem(a)
     if problem is not None:
         raise ConfigError(f"replan: {key}: {problem}")
     if shape is not None and tuple(a.shape[:2]) != tuple(shape):

@@ -22,11 +22,12 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .config import CELL_DECIMALS, MAX_CELLS, shown_point, shown_size
 from .errors import SceneError
 from .fields import border_cells
 from .imageio import DEFAULT_MAX_PIXELS, HEADER_FORMATS, read_image, to_gray8
 from .segment import segment
+from .settings.limits import CELL_DECIMALS, MAX_CELLS
+from .settings.units import shown_point, shown_size
 
 if TYPE_CHECKING:
     from .rectify import Rectification
@@ -186,11 +187,11 @@ class Scene:
             An unreadable or empty bitmap, masks of different sizes, a focus
             point off the target, a bad box or resolution.
         """
-        target = _as_mask(target_mask, "scene.target_mask")
+        target = as_mask(target_mask, "scene.target_mask")
         if obstacle_mask is None:
             obstacles = np.zeros_like(target)
         else:
-            obstacles = _as_mask(obstacle_mask, "scene.obstacle_mask")
+            obstacles = as_mask(obstacle_mask, "scene.obstacle_mask")
             if obstacles.shape != target.shape:
                 raise SceneError(
                     f"scene.obstacle_mask: shape {obstacles.shape[1]}x{obstacles.shape[0]} differs "
@@ -357,10 +358,23 @@ class Scene:
 
 
 # -- helpers ---------------------------------------------------------------
-def _as_mask(mask, key: str) -> np.ndarray:
-    """A bitmap as a bool mask: non-zero = occupied.  Of a 4-channel bitmap
-    whose alpha varies, the alpha is the mask (a transparent cell is free);
-    else the colour channels are."""
+def as_mask(mask: np.ndarray, key: str) -> np.ndarray:
+    """A bitmap as a bool mask: non-zero = occupied.
+
+    Of a 4-channel bitmap whose alpha varies, the alpha is the mask (a
+    transparent cell is free); else the colour channels are.
+
+    Parameters
+    ----------
+    mask : (H, W) or (H, W, C) array
+        The bitmap, as read from a file or given.
+    key : str
+        The config key it came from, for messages.
+
+    Returns
+    -------
+    (H, W) bool array
+    """
     if not isinstance(mask, np.ndarray):
         mask = read_image(mask, key=key)
     if mask.ndim == 3 and mask.shape[2] == 4:

@@ -11,6 +11,7 @@ into one OMPL log.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -20,8 +21,18 @@ import tempfile
 from pathlib import Path
 
 from ompl import base as ob
+from ompl import geometric as og
+from ompl import tools as ot
+from ompl import util as ou
 
+from ..candidates import enumerate_grasps
 from ..config import parse_config
+from ..ompl.goal import PathLengthObjective, pregrasp_goal
+from ..plan import configured_planner
+from ..planners import PLANNERS, grasp_planner, make_planner, ompl_planner_names, pipeline_class
+from ..problem import build_problem
+from ..quality import QualityModel
+from ..warmup import warmup
 
 __all__ = [
     "EXTRA_COLUMNS",
@@ -72,8 +83,6 @@ def units_of(suite: dict) -> list[dict]:
     pre-grasp goal (it finds its grasps), and an antipodal pipeline's approach
     is its OMPL planner's.
     """
-    from ..planners import ompl_planner_names
-
     ompl = ompl_planner_names()
     return [
         {
@@ -168,8 +177,6 @@ def grasp_history(planner: ob.Planner) -> list[tuple[float, int, float, float]]:
     searches; for one without that record, such as the two-phase pipeline,
     it is made from its grasps and their times.  Empty for a plain OMPL planner.
     """
-    from ..planners import grasp_planner
-
     gp = grasp_planner(planner)
     return [] if gp is None else list(gp.progress())
 
@@ -213,17 +220,8 @@ def progress_samples(
 # -- the unit's process --------------------------------------------------------------------------
 def unit_main(unit: dict) -> dict:
     """Run one unit in this process (see :func:`run_unit`); OMPL's seed is set first."""
-    from ompl import util as ou
-
     ou.setLogLevel(ou.LOG_ERROR)
     ou.RNG.setSeed(max(1, int(unit["seed"])))  # first thing: before any OMPL sampler exists
-    from ompl import tools as ot
-
-    from ..plan import configured_planner
-    from ..planners import grasp_planner, make_planner, pipeline_class
-    from ..problem import build_problem
-    from ..warmup import warmup
-
     warmup()
     raw = json.loads(json.dumps(unit["raw"]))
     raw.setdefault("planner", {})["time_limit"] = unit["time_limit"]
@@ -302,13 +300,6 @@ def unit_main(unit: dict) -> dict:
 def _approach_setup(problem, name: str):
     """The ``approach`` problem: start to the pre-grasps of the best 50 enumerated
     grasps, with the planner's objective; None when the enumeration finds none."""
-    from ompl import base as ob
-    from ompl import geometric as og
-
-    from ..candidates import enumerate_grasps
-    from ..ompl.goal import PathLengthObjective, pregrasp_goal
-    from ..planners import PLANNERS
-
     cands = enumerate_grasps(problem.checker, problem.fields.focus)
     if not cands:
         return None
@@ -330,8 +321,6 @@ def _best_grasp_quality(problem, cfg, check, seed: int) -> dict:
     ``planner.seed = seed``."""
     if check is None:
         return {"overlap": None, "epsilon": None, "robust": None, "force_closure": None}
-    from ..quality import QualityModel
-
     model = QualityModel.configured(problem.checker, cfg.quality, seed)
     quality = model.measure(check)
     return {
@@ -350,8 +339,6 @@ def _real(v) -> float | None:
 
 def main() -> None:
     """``python -m omplgrasp.benchmark --unit JSON``: run one unit, print its result as JSON."""
-    import argparse
-
     ap = argparse.ArgumentParser(description="run one benchmark unit (internal)")
     ap.add_argument("--unit", required=True)
     args = ap.parse_args()

@@ -12,8 +12,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..planners.potential_bfs import parameters_table
+from ..settings.keys import Key, Section
 from . import schema
-from .keys import Key, Section
 
 #: The table's head.
 HEAD = ("| key | default | meaning |", "|---|---|---|")

@@ -36,6 +36,8 @@ from ompl import base as ob
 
 from ..errors import PlanningError
 from ..ompl.space import GraspSpace
+from ..settings.limits import CONVERGE
+from ..settings.messages import shown_value as _fmt
 from .base import FoundGrasp, GraspPlanner
 from .bfs_params import BOUNDS, CHOICES, PARAMETERS, TABLE, ZERO_MEANS
 from .context import SearchContext, SearchCounters
@@ -125,8 +127,6 @@ class PotentialBestFirst(GraspPlanner):
             raise PlanningError(
                 f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
             )
-        from ..config import _fmt
-
         kind = PARAMETERS[name][0]
         shown = _fmt(value)
         if kind is str:
@@ -247,8 +247,6 @@ class PotentialBestFirst(GraspPlanner):
     def configured_params(cls, params: Mapping, *, stop: str, seed: int) -> dict:
         """``params`` with ``planner.seed`` and the parameters of ``planner.stop``
         (``first``: ``first_grasp_only``, ``converged``: ``converge``), unless they are set."""
-        from ..config import CONVERGE
-
         params = dict(params)
         params.setdefault("seed", seed)
         if stop == "first":
