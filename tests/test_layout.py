@@ -52,23 +52,12 @@ LAYERS = {
     "app": ["cli", "__main__", "benchmark.*", ""],
 }  # fmt: skip
 
-#: Import edges under rework elsewhere (issue 24: the paper's search as one object
-#: that owns its state): typing-only references from the search's helpers back to
-#: the planner.  Each entry must still be needed (a test says when to drop it).
-PENDING_EDGES = {
-    ("omplgrasp.planners.best_grasp", "omplgrasp.planners.potential_bfs"),
-    ("omplgrasp.planners.best_grasp", "omplgrasp.planners.search"),
-    ("omplgrasp.planners.search", "omplgrasp.planners.potential_bfs"),
-}
-
 #: Modules whose private names others still import, being renamed elsewhere
 #: (issue 24: result codes as an IntEnum, the search's state).  A test says when
 #: an entry is no longer needed.
 PENDING_PRIVATE = {
     "omplgrasp.contact": "the kernels' result codes and entry points (_NC1 ... _TIP, _evaluate)",
     "omplgrasp.potential": "the potential kernel the lattice search inlines (_potential)",
-    "omplgrasp.planners.search": "the search's tree and ranking (_Search, _Tree, _rank)",
-    "omplgrasp.planners.bfs_params": "the search's defaults (_DEFAULTS)",
 }
 
 
@@ -142,8 +131,6 @@ def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
 def _graph(modules=None) -> dict[str, set[str]]:
     modules = modules or _modules()
     graph = {name: _imports(name, path, modules) for name, path in modules.items()}
-    for a, b in PENDING_EDGES:
-        graph[a].discard(b)
     return graph
 
 
@@ -212,8 +199,6 @@ def test_no_import_cycle():
 def test_the_pending_exemptions_are_still_needed():
     """An exemption whose import is gone fails here: take it out of the list."""
     modules = _modules()
-    full = {name: _imports(name, path, modules) for name, path in modules.items()}
-    assert [edge for edge in PENDING_EDGES if edge[1] not in full[edge[0]]] == []
     private = {t for t, *_ in _private_imports(modules)}
     assert sorted(set(PENDING_PRIVATE) - private) == []
 
