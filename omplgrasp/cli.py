@@ -147,7 +147,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     def common(sp):
-        sp.add_argument("config", help="YAML config (see README: Config reference)")
+        sp.add_argument("config", help="YAML config (keys: docs/CONFIGURATION.md)")
         sp.add_argument(
             "--set",
             dest="overrides",

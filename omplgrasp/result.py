@@ -1,6 +1,6 @@
 """The result of a plan: :class:`PlanResult` and its :class:`Grasp` records, the
 ``status`` and ``reason_code`` vocabularies, and the ``omplgrasp.result/1``
-JSON document they make (README: "The result JSON").
+JSON document they make (docs/RESULT.md).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ class Reason(str, enum.Enum):
 
 class PlanStats(TypedDict, total=False):
     """``PlanResult.stats``: what a plan measured and counted (a plain dict, as the
-    JSON's ``stats``; README, "The result JSON").  Times are seconds; a planner
+    JSON's ``stats``; docs/RESULT.md).  Times are seconds; a planner
     fills the counters it keeps."""
 
     time_s: float  #: the whole planning time: fields, enumeration, search, re-checks
@@ -228,7 +228,7 @@ class PlanResult:
         return self.status == Status.EXACT_SOLUTION and bool(self.grasps)
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``omplgrasp.result/1`` document (README, "The result JSON")."""
+        """The ``omplgrasp.result/1`` document (docs/RESULT.md)."""
         out: dict[str, Any] = {
             "schema": SCHEMA,
             "status": self.status.value,

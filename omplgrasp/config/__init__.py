@@ -24,7 +24,7 @@ sections; :mod:`~omplgrasp.config.parse` the :class:`Config` and
 :mod:`~omplgrasp.config.scene` the ``scene`` section;
 :mod:`~omplgrasp.config.robot` the ``robot`` section;
 :mod:`~omplgrasp.config.yamlio` the YAML loader with limits;
-:mod:`~omplgrasp.config.doc` the README's table of keys.  The leaf settings
+:mod:`~omplgrasp.config.doc` the table of keys in docs/CONFIGURATION.md.  The leaf settings
 they build on (limits, units, messages, the sections' dataclasses, the parts a
 key is declared with) are :mod:`omplgrasp.settings`, which imports nothing of
 this package.  The names below are imported from here.

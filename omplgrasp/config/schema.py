@@ -1,5 +1,5 @@
 """Every key of a config, declared once: how its value is read (type, range,
-unit), its default (the section's dataclass) and its help (the README's table
+unit), its default (the section's dataclass) and its help (docs/CONFIGURATION.md's table
 of keys, :func:`omplgrasp.config.doc.keys_table`), section by section in the
 order the keys are checked.
 

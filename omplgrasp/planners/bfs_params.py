@@ -1,5 +1,5 @@
 """The parameters of the paper's planner (:class:`~omplgrasp.planners.potential_bfs.PotentialBestFirst`):
-their types, defaults, bounds and help, in the order the README lists them, and
+their types, defaults, bounds and help, in the order docs/CONFIGURATION.md lists them, and
 :class:`Settings`, all of them resolved (:func:`resolve_settings`: the derived
 ones from the gripper and the other parameters), as the search reads them."""
 
@@ -45,7 +45,7 @@ class Param(NamedTuple):
     help: str
 
 
-#: The parameters, in the order the README lists them.
+#: The parameters, in the order docs/CONFIGURATION.md lists them.
 TABLE: dict[str, Param] = {
     "coarse_step": Param(
         float,

@@ -47,7 +47,7 @@ __all__ = ["PotentialBestFirst", "FoundGrasp", "PARAMETERS", "TABLE", "navigatio
 
 
 def parameters_table() -> str:
-    """The README's table of the parameters, made from :data:`TABLE`.
+    """The table of the parameters in docs/CONFIGURATION.md, made from :data:`TABLE`.
 
     Returns
     -------

@@ -1,7 +1,7 @@
 """The parts a config is declared with, and the one parser of every section.
 
 A :class:`Section` lists its keys (:class:`Key`: the reader of its value and its
-help, the README's row) and the checks of several keys together (:class:`Rule`)
+help, its row of docs/CONFIGURATION.md) and the checks of several keys together (:class:`Rule`)
 in the order they are checked; :meth:`Section.read` reads a mapping with them,
 reporting every problem, and hands the values read to the section's domain
 constructor (``build``), which owns what the values mean.
@@ -175,9 +175,9 @@ class Flag:
 
 @dataclass(frozen=True)
 class Key:
-    """One key of a section: how its value is read, and its row of the README's table.
+    """One key of a section: how its value is read, and its row of docs/CONFIGURATION.md's table.
 
-    ``default`` is the README's default (by default the section's own, shown as
+    ``default`` is the default the reference shows (by default the section's own, shown as
     YAML would write it); ``with_previous`` shares the previous key's row;
     ``field`` is the name the value is kept under (the key's own by default);
     ``merge`` keeps a mapping the reader returns key by key; ``none_absent``
@@ -212,14 +212,14 @@ class Section:
     """The keys of one mapping (``scene``, ``scene.segmentation``, ``quality.noise``, ...).
 
     ``build(problems, values, context)`` makes the section's value of the values
-    read; ``help`` is the README's heading row of the section (None: no
+    read; ``help`` is the reference's heading row of the section (None: no
     heading).  ``allowed`` are the keys an unknown key is compared with (the keys
     by default); ``given_order`` reads the keys in the order given, unknown
     ones among them (else the unknown ones first, then the keys in the order
     declared); ``not_mapping`` words a value that is not a mapping; with
     ``empty_if_false`` any false value (``0``, ``[]``) is the empty mapping,
     without it only ``None`` is (unless ``none_is_mapping`` is False).
-    ``defaults`` are the defaults of the keys' fields, for the README.
+    ``defaults`` are the defaults of the keys' fields, for the reference.
     """
 
     name: str
