@@ -48,11 +48,9 @@ import numpy as np
 
 from .approach import pre_grasp
 from .build import robot_frame
-from .collision import GridCollider
 from .config import Config, _array_problem, in_user_units
 from .errors import ConfigError, SceneError
 from .feasibility import MIN_SOLIDITY, solidity
-from .grasp import GraspChecker
 from .motion import verify_path
 from .ompl.log import quiet_ompl
 from .plan import (
@@ -66,9 +64,19 @@ from .plan import (
     run_problem,
     same_q,
 )
-from .problem import GraspProblem, build_problem, build_scene, problem_on
+from .planners import pipeline_class
+from .problem import Fields, GraspProblem, build_problem, build_scene, problem_on
 from .quality import QualityModel
 from .scene import Scene
+from .tracking import (
+    FrameView,
+    RigidMotion,
+    carried_transit,
+    estimate_motion,
+    regrasp,
+    route,
+    updated_checker,
+)
 
 __all__ = ["Replanner", "REPLAN_CODES"]
 
@@ -84,6 +92,12 @@ REPLAN_CODES = {
     "path_blocked": "a motion of the last path collides in the frame's scene",
     "grasp_lost": "the last best grasp is no longer stable and free",
     "approach_changed": "the last best grasp's straight approach is no longer the path's",
+    "tracked": "the target moved; the last grasps, carried with its motion, hold and the last path "
+    "reaches the carried pre-grasp; no search",
+    "repaired": "the last best grasp (carried with the target when it moved) holds; the last path, "
+    "blocked or not reaching its pre-grasp, was re-connected by a short search",
+    "shape_changed": "the target changed other than by a rigid motion",
+    "repair_failed": "the last best grasp holds but the short search found no path to it",
 }
 
 
@@ -132,7 +146,9 @@ class Replanner:
         self.result: PlanResult | None = None
         self.frames = 0
         self.reused = 0
-        self._current: GraspProblem | _FrameView | None = None  # the last frame's
+        self.tracked = 0
+        self.repaired = 0
+        self._current: GraspProblem | FrameView | None = None  # the last frame's
         self._base: GraspProblem | None = None  # the last problem built whole
         self._convex: tuple[np.ndarray, bool] | None = None
 
@@ -146,7 +162,7 @@ class Replanner:
     @property
     def problem(self) -> GraspProblem | None:
         """The last frame's problem (built on first use after a frame that needed none)."""
-        if isinstance(self._current, _FrameView):
+        if isinstance(self._current, FrameView):
             with quiet_ompl(), in_user_units(self.cfg):
                 # a frame of the first frame's size: the grid, horizon and gripper were checked on it
                 self._current = self._base = problem_on(self.cfg, self._current.scene, self._current.gripper)
@@ -203,20 +219,28 @@ class Replanner:
             t0 = time.perf_counter()
             stop = lambda: _remaining(cfg, t0) <= 0  # noqa: E731
             scene = self._frame_scene(cfg, image, target, obstacles)
-            current, kept = self._frame_problem(cfg, scene, stop)
-            result = self._reuse(current, cfg, t0, kept=kept)
+            served, code = self._track(cfg, scene, t0, stop)
+            if served is not None:
+                current, result = served
+            else:
+                current, kept = self._frame_problem(cfg, scene, stop)
+                result = self._reuse(current, cfg, t0, kept=kept)
+                if result in ("path_blocked", "approach_changed"):
+                    repaired = self._carry(current, cfg, t0, RigidMotion.identity())
+                    result = result if isinstance(repaired, str) else repaired
             if isinstance(result, str):
-                code = result
-                if isinstance(current, _FrameView):
+                code = code or result
+                if isinstance(current, FrameView):
                     current = problem_on(cfg, current.scene, current.gripper, stop=stop)
                 built = time.perf_counter() - t0
                 result = run_problem(current, cfg, t0=t0, progress=progress)
-                result.stats["reused"] = False
-                result.stats["replan"] = code
+                result.stats.update(reused=False, tracked=False, repaired=False, replan=code)
                 note_build_time(result, built, cfg)
             else:
-                self.reused += 1
-                (progress or log.info)("re-planned: the last path and grasp hold in the new frame")
+                self.reused += result.stats["reused"]
+                self.tracked += result.stats["tracked"]
+                self.repaired += result.stats["repaired"]
+                (progress or log.info)(f"re-planned without a full search: {result.stats['replan']}")
         result.stats["warmup_s"] = warm
         self.cfg, self._current, self.result = cfg, current, result
         if isinstance(current, GraspProblem):
@@ -261,7 +285,7 @@ class Replanner:
 
     def _frame_problem(
         self, cfg: Config, scene: Scene | None, stop: Callable[[], bool]
-    ) -> tuple[GraspProblem | _FrameView, bool]:
+    ) -> tuple[GraspProblem | FrameView, bool]:
         """What the frame is checked (and searched) in, and whether it is the last frame's own.
 
         The last frame's problem when the scene is the same; a view of the
@@ -286,7 +310,7 @@ class Replanner:
         if scene is None or _same_scene(scene, last.scene):
             if not explicit or same_q(cfg.start, last.start):
                 return last, True
-            if isinstance(last, _FrameView):
+            if isinstance(last, FrameView):
                 return problem_on(cfg, last.scene, last.gripper, stop=stop), False
             last.set_start(cfg.start)
             return last, False
@@ -294,12 +318,12 @@ class Replanner:
         if explicit and old is not None and old.solved and same_q(old.path[0], cfg.start):
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
             if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
-                return _FrameView(scene, base, tuple(cfg.start)), False
+                return FrameView(scene, base, tuple(cfg.start)), False
         return problem_on(cfg, scene, last.gripper, stop=stop), False
 
     # -- reuse --------------------------------------------------------------------
     def _reuse(
-        self, problem: GraspProblem | _FrameView, cfg: Config, t0: float, *, kept: bool
+        self, problem: GraspProblem | FrameView, cfg: Config, t0: float, *, kept: bool
     ) -> PlanResult | str:
         """The last result, re-verified in ``problem``, or the code of why it does not hold."""
         old = self.result
@@ -322,61 +346,79 @@ class Replanner:
         ap = pre_grasp(problem, frame, best.q, a.desired_distance, a.min_distance)
         if not _same_approach(ap, best, old.path):
             return "approach_changed"
-        res = PlanResult(
-            status=Status.EXACT_SOLUTION,
-            planner=old.planner,
-            scene=problem.scene.summary(),
-            gripper=problem.gripper.as_dict(),
-            start=problem.start,
-            frame=frame.frame,
-            robot=frame.tool.as_dict(),
-        )
-        res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
         if kept:  # the very scene the last result was checked and measured in
-            res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
-        else:
-            model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
-            grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
-            for g in old.grasps[1:]:
-                other = problem.checker.check(g.q)
-                if other.stable and problem.collider.is_free(g.q):
-                    ap_g = pre_grasp(problem, frame, g.q, a.desired_distance, a.min_distance)
-                    grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
-            grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, cfg.quality.rank))
-            res.grasps = grasps
-        res.path = np.array(old.path, float)
-        elapsed = time.perf_counter() - t0
-        res.stats = {
-            "time_s": elapsed,
-            "fields_s": 0.0 if kept or isinstance(problem, _FrameView) else problem.fields.time_s,
-            "first_grasp_s": elapsed,
-            "reused": True,
-            "replan": "reused",
-        }
-        return res
+            return _served(problem, cfg, frame, old, old.path, t0, "reused", kept=True)
+        return _served(problem, cfg, frame, old, old.path, t0, "reused", first=(check, ap))
 
-
-class _FrameView:
-    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
-    :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
-    scene, collision grid and grasp checker, and the space, potential and fields
-    of the last problem built whole, whose fields hold where the records read
-    them (:func:`_fields_hold`)."""
-
-    def __init__(self, scene: Scene, base: GraspProblem, start: tuple) -> None:
-        self.scene = scene
-        self.gripper = base.gripper
-        self.collider = GridCollider(scene, base.gripper)
-        self.checker = GraspChecker(
+    # -- tracking and repair -------------------------------------------------------
+    def _track(
+        self, cfg: Config, scene: Scene | None, t0: float, stop: Callable[[], bool]
+    ) -> tuple[tuple[FrameView, PlanResult] | None, str | None]:
+        """A frame whose target moved, served by carrying the last result with the
+        target's motion (:meth:`_carry`) in a view of the frame's own collision grid,
+        grasp checker and fields; else None and the code of why not (None when the
+        frame is not one to track: the target did not move, no last result, a start
+        not given or not the last path's)."""
+        last, old = self._current, self.result
+        if scene is None or last is None or old is None or not old.solved or not len(old.path):
+            return None, None
+        explicit = cfg.start is not None and cfg.start[0] != "auto"
+        if not explicit or not same_q(old.path[0], cfg.start) or self._base is None:
+            return None, None
+        if np.array_equal(scene.target, last.scene.target):
+            return None, None
+        motion = estimate_motion(last.scene.target, scene.target)
+        if motion is None:
+            return None, "shape_changed"
+        checker = updated_checker(last.checker, scene)
+        if not checker.collider.is_free(cfg.start):
+            return None, None  # the full build says why
+        narrowed = pipeline_class(cfg.planner.name).needs_graspable_contour
+        by = checker if narrowed and not self._nearly_convex(scene.target) else None
+        fields = Fields.compute(scene, cfg.fields.connectivity, by, stop)
+        view = FrameView(
             scene,
-            base.gripper,
-            min_overlap=base.checker.min_overlap,
-            friction=base.checker.friction,
-            collider=self.collider,
+            self._base,
+            tuple(cfg.start),
+            fields=fields,
+            checker=checker,
+            alpha=cfg.fields.alpha,
+            beta=cfg.fields.beta,
         )
-        self.si, self.grasp_space = base.si, base.grasp_space  # the same grid size and gripper
-        self.potential, self.fields = base.potential, base.fields
-        self.start = start
+        result = self._carry(view, cfg, t0, motion)
+        if isinstance(result, str):
+            return None, result
+        return (view, result), None
+
+    def _carry(
+        self, problem: GraspProblem | FrameView, cfg: Config, t0: float, motion: RigidMotion
+    ) -> PlanResult | str:
+        """The last result moved with the target: its grasps carried and re-checked (closed
+        again from a little wider when the carried one does not hold), its path routed
+        to the carried grasp's pre-grasp in ``problem`` (:func:`omplgrasp.tracking.route`);
+        or the code of why not."""
+        old = self.result
+        best = old.grasps[0]
+        if best.approach is None or not same_q(old.path[-1], best.q):
+            return "grasp_lost"
+        check = regrasp(problem.checker, motion.configuration(best.q))
+        if check is None:
+            return "grasp_lost"
+        frame = robot_frame(cfg, problem.scene)
+        a = cfg.approach
+        ap = pre_grasp(problem, frame, check.q, a.desired_distance, a.min_distance)
+        if ap is None:
+            return "approach_changed"
+        transit = carried_transit(old.path, len(best.approach.tail(best.q)), motion, problem.gripper.radius)
+        routed = route(problem, transit, check.q, ap, np.random.default_rng([cfg.planner.seed, self.frames]))
+        if routed is None:
+            return "repair_failed"
+        path, searched = routed
+        moved = motion.angle != 0.0 or motion.shift != (0.0, 0.0)
+        code = "repaired" if searched or not moved else "tracked"
+        res = _served(problem, cfg, frame, old, path, t0, code, first=(check, ap), motion=motion)
+        res.stats.update(tracked=moved, repaired=code == "repaired")
+        return res
 
 
 def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
@@ -420,6 +462,62 @@ def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
             if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
                 return False
     return True
+
+
+def _served(
+    problem,
+    cfg: Config,
+    frame,
+    old: PlanResult,
+    path,
+    t0: float,
+    code: str,
+    *,
+    first=None,
+    kept: bool = False,
+    motion: RigidMotion | None = None,
+) -> PlanResult:
+    """A result served without a search: the grasp ``first = (check, approach)`` and the
+    last result's other grasps (moved by ``motion``) that hold, re-measured in
+    ``problem``; or, ``kept``, the last grasps as measured."""
+    res = PlanResult(
+        status=Status.EXACT_SOLUTION,
+        planner=old.planner,
+        scene=problem.scene.summary(),
+        gripper=problem.gripper.as_dict(),
+        start=problem.start,
+        frame=frame.frame,
+        robot=frame.tool.as_dict(),
+    )
+    res.gripper.update(min_overlap=problem.checker.min_overlap, friction=problem.checker.friction)
+    if kept:
+        res.grasps = [g for g in old.grasps if _holds(problem, g.q)]
+    else:
+        a = cfg.approach
+        model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
+        check, ap = first
+        grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
+        for g in old.grasps[1:]:
+            q = g.q if motion is None else motion.configuration(g.q)
+            other = problem.checker.check(q)
+            if other.stable and problem.collider.is_free(q):
+                ap_g = pre_grasp(problem, frame, q, a.desired_distance, a.min_distance)
+                grasps.append(_grasp(problem, other, model.measure(other), frame, ap_g, cfg))
+        grasps[1:] = sorted(grasps[1:], key=lambda g: rank_key(g, cfg.quality.rank))
+        res.grasps = grasps
+    res.path = np.array(path, float)
+    elapsed = time.perf_counter() - t0
+    own = isinstance(problem, GraspProblem) or not problem.fields_borrowed
+    res.stats = {
+        "time_s": elapsed,
+        "fields_s": problem.fields.time_s if own and not kept else 0.0,
+        "first_grasp_s": elapsed,
+        "reused": code == "reused",
+        "tracked": False,
+        "repaired": False,
+        "replan": code,
+    }
+    return res
 
 
 def _holds(problem: GraspProblem, q) -> bool:

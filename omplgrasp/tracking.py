@@ -1,0 +1,448 @@
+"""Tracking a moved target between frames, for :class:`omplgrasp.Replanner`.
+
+When the target moved between two frames, its rigid motion (a turn and a
+shift in the image plane) is estimated from the two target bitmaps
+(:func:`estimate_motion`): image moments give the first guess (the shift of
+the centroid, the turn of the principal axis), then an ICP-like alignment of
+the boundary cells refines it (point to nearest point, the worst tenth of the
+pairs left out each round so that a few cells of segmentation jitter do not
+pull it).  The estimate is rejected, as a change of shape rather than a
+motion, when the target's area changed by more than :data:`AREA_TOLERANCE`,
+the aligned boundaries lie more than :data:`MAX_RESIDUAL` cells apart (root
+mean square of the nearest distances), or more than :data:`MAX_OUTLIERS` of
+either boundary's cells lie farther than :data:`OUTLIER_CELLS` from the
+other.
+
+Nothing here decides validity: the Replanner carries the last grasp,
+pre-grasp and path with the estimate and then checks them exactly in the new
+frame (grasp checker, collision grid, :func:`omplgrasp.motion.verify_path`).
+A poor estimate costs a full plan, never an invalid result.
+
+:class:`FrameView` is what those checks read of a frame: its own scene,
+collision grid, grasp checker and fields, the last full problem's space.
+:func:`updated_collider` and :func:`updated_checker` make the frame's
+collision grid and grasp checker from the last frame's, recomputing only the
+rows whose cells changed (the clearance map, a lower bound that only speeds
+up the exact tests, is lowered near the newly occupied cells).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from . import raster
+from .angles import wrap
+from .collision import GridCollider
+from .contact import _NONE_EXCLUDED, row_runs
+from .grasp import GraspChecker
+from .potential import Potential
+from .problem import Fields
+from .scene import Scene
+
+__all__ = [
+    "FrameView",
+    "RigidMotion",
+    "carried_transit",
+    "estimate_motion",
+    "route",
+    "updated_checker",
+    "updated_collider",
+]
+
+#: Largest relative change of the target's area that may still be a motion.
+AREA_TOLERANCE = 0.15
+#: Largest root mean square distance (cells) of the aligned boundaries.
+MAX_RESIDUAL = 1.5
+#: A boundary cell this far (cells) from the other aligned boundary is an outlier ...
+OUTLIER_CELLS = 4.0
+#: ... and at most this fraction of either boundary may be.
+MAX_OUTLIERS = 0.08
+#: Rounds of the alignment, and the fraction of pairs it keeps each round.
+ICP_ROUNDS = 30
+ICP_KEEP = 0.9
+
+
+@dataclass(frozen=True)
+class RigidMotion:
+    """``p' = R(angle) p + shift`` in grid coordinates (x right, y down, cells).
+
+    Attributes
+    ----------
+    angle : float
+        The turn (radians), as a gripper's ``theta`` turns with it.
+    shift : (float, float)
+        The translation (cells) after the turn about the origin.
+    residual : float
+        Root mean square distance (cells) of the aligned boundaries.
+    """
+
+    angle: float
+    shift: tuple[float, float]
+    residual: float = 0.0
+
+    @classmethod
+    def identity(cls) -> RigidMotion:
+        return cls(0.0, (0.0, 0.0))
+
+    def points(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) points moved."""
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        return np.column_stack(
+            [c * xy[:, 0] - s * xy[:, 1] + self.shift[0], s * xy[:, 0] + c * xy[:, 1] + self.shift[1]]
+        )
+
+    def configuration(self, q) -> tuple[float, float, float, float]:
+        """A gripper configuration ``(x, y, theta, d)`` moved with the target."""
+        ((x, y),) = self.points([q[0], q[1]])
+        return (float(x), float(y), float(wrap(float(q[2]) + self.angle)), float(q[3]))
+
+    def configurations(self, qs: np.ndarray) -> np.ndarray:
+        """(N, 4) configurations moved with the target."""
+        qs = np.array(qs, float).reshape(-1, 4)
+        qs[:, :2] = self.points(qs[:, :2])
+        qs[:, 2] = wrap(qs[:, 2] + self.angle)
+        return qs
+
+
+def _boundary(mask: np.ndarray, x0: int, y0: int) -> np.ndarray:
+    """(N, 2) float ``(x, y)`` of the cells of ``mask`` with a 4-neighbour outside it."""
+    m = mask.view(np.uint8)
+    inner = cv2.erode(m, np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8), borderValue=0)
+    ys, xs = np.nonzero(m & ~inner.astype(bool))
+    return np.column_stack([xs + x0, ys + y0]).astype(float)
+
+
+def _axis(mask: np.ndarray) -> tuple[float, float, float, float]:
+    """Centroid ``(x, y)``, principal-axis angle and elongation (eigenvalue ratio) of a crop."""
+    m = cv2.moments(mask.view(np.uint8), binaryImage=True)
+    cx, cy = m["m10"] / m["m00"], m["m01"] / m["m00"]
+    a, b, c = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
+    root = math.sqrt(max(0.0, (a - c) ** 2 / 4 + b * b))
+    lo, hi = (a + c) / 2 - root, (a + c) / 2 + root
+    return cx, cy, 0.5 * math.atan2(2 * b, a - c), hi / max(lo, 1e-9)
+
+
+def _kabsch(p: np.ndarray, q: np.ndarray) -> tuple[float, np.ndarray]:
+    """The turn and shift that take the points ``p`` nearest to ``q`` (least squares)."""
+    mp, mq = p.mean(axis=0), q.mean(axis=0)
+    h = (p - mp).T @ (q - mq)
+    angle = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(angle), math.sin(angle)
+    return angle, mq - np.array([c * mp[0] - s * mp[1], s * mp[0] + c * mp[1]])
+
+
+def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
+    """The rigid motion that takes the target bitmap ``old`` onto ``new``, or None.
+
+    None when no rigid motion explains the change (the module docstring's
+    tests): the shape changed, or the target was lost.  Turns of less than a
+    quarter turn between frames are found; a shape with a symmetry (a box)
+    is matched to the turn nearest zero.
+    """
+    from scipy.spatial import cKDTree
+
+    old, new = np.asarray(old, bool), np.asarray(new, bool)
+    n_old, n_new = int(old.sum()), int(new.sum())
+    if n_old == 0 or n_new == 0 or abs(n_new - n_old) > AREA_TOLERANCE * n_old:
+        return None
+    boxes = [cv2.boundingRect(m.view(np.uint8)) for m in (old, new)]
+    h, w = old.shape
+    pad = 2
+    x0, y0 = max(0, min(b[0] for b in boxes) - pad), max(0, min(b[1] for b in boxes) - pad)
+    x1 = min(w, max(b[0] + b[2] for b in boxes) + pad)
+    y1 = min(h, max(b[1] + b[3] for b in boxes) + pad)
+    a_old, a_new = np.ascontiguousarray(old[y0:y1, x0:x1]), np.ascontiguousarray(new[y0:y1, x0:x1])
+    p, q = _boundary(a_old, x0, y0), _boundary(a_new, x0, y0)
+    (cxo, cyo, th_o, el_o), (cxn, cyn, th_n, el_n) = _axis(a_old), _axis(a_new)
+    turn = 0.0
+    if min(el_o, el_n) > 1.2:  # an axis to turn by; modulo a half turn, the one nearest zero
+        turn = (th_n - th_o + math.pi / 2) % math.pi - math.pi / 2
+    c, s = math.cos(turn), math.sin(turn)
+    x0o, y0o = cxo + x0, cyo + y0
+    motion = RigidMotion(turn, (cxn + x0 - (c * x0o - s * y0o), cyn + y0 - (s * x0o + c * y0o)))
+    tree = cKDTree(q)
+    for _ in range(ICP_ROUNDS):
+        moved = motion.points(p)
+        dist, idx = tree.query(moved)
+        keep = dist <= np.quantile(dist, ICP_KEEP)
+        angle, shift = _kabsch(moved[keep], q[idx[keep]])
+        motion = _compose(angle, shift, motion)
+        if abs(angle) < 1e-5 and float(np.hypot(*shift)) < 1e-3:
+            break
+    moved = motion.points(p)
+    forward = tree.query(moved)[0]
+    back = cKDTree(moved).query(q)[0]
+    kept = np.sort(forward)[: max(1, int(ICP_KEEP * len(forward)))]
+    residual = float(np.sqrt(np.mean(kept**2)))
+    outliers = max(float(np.mean(forward > OUTLIER_CELLS)), float(np.mean(back > OUTLIER_CELLS)))
+    if residual > MAX_RESIDUAL or outliers > MAX_OUTLIERS:
+        return None
+    return RigidMotion(motion.angle, motion.shift, residual)
+
+
+def _compose(angle: float, shift: np.ndarray, motion: RigidMotion) -> RigidMotion:
+    """The motion ``(angle, shift)`` after ``motion``."""
+    c, s = math.cos(angle), math.sin(angle)
+    tx, ty = motion.shift
+    return RigidMotion(
+        float(wrap(motion.angle + angle)),
+        (float(c * tx - s * ty + shift[0]), float(s * tx + c * ty + shift[1])),
+    )
+
+
+# -- the frame's problem, made cheaply ----------------------------------------
+
+
+class FrameView:
+    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
+    :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
+    scene, collision grid and grasp checker; its own fields when given (a
+    moved target), else those of the last problem built whole, which the
+    caller made sure hold where the records read them; the space of that
+    problem (the same grid size and gripper)."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        base,
+        start: tuple,
+        *,
+        fields: Fields | None = None,
+        checker: GraspChecker | None = None,
+        alpha: float = 1.0,
+        beta: float = 1.0,
+    ) -> None:
+        self.scene = scene
+        self.gripper = base.gripper
+        if checker is None:
+            collider = GridCollider(scene, base.gripper)
+            checker = GraspChecker(
+                scene,
+                base.gripper,
+                min_overlap=base.checker.min_overlap,
+                friction=base.checker.friction,
+                collider=collider,
+            )
+        self.checker, self.collider = checker, checker.collider
+        self.si, self.grasp_space = base.si, base.grasp_space
+        #: whether the fields are the last full problem's
+        self.fields_borrowed = fields is None
+        if fields is None:
+            self.potential, self.fields = base.potential, base.fields
+        else:
+            self.fields = fields
+            self.potential = Potential(
+                base.gripper, fields.border, fields.focus, alpha=alpha, beta=beta, target=scene.target
+            )
+        self.start = start
+
+
+def _changed_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.flatnonzero((a != b).any(axis=1))
+
+
+def updated_collider(old: GridCollider, scene: Scene) -> GridCollider:
+    """The collision grid of ``scene`` (of ``old``'s size and gripper), made from ``old``'s.
+
+    Its row prefix sums are recomputed on the rows whose cells changed; its
+    clearance map (an early out of the exact tests: a cell's clearance may be
+    below its distance to the nearest occupied cell, never above) keeps the
+    old values, lowered to the distance to the newly occupied cells within
+    a window around them and held at most at that window's margin elsewhere.
+    Every answer of its tests is that of ``GridCollider(scene, gripper)``.
+    """
+    before = old.scene
+    tpre, opre, clear, radius = old.grid
+    rows_t = _changed_rows(before.target, scene.target)
+    rows_o = _changed_rows(before.obstacles, scene.obstacles)
+    if len(rows_t):
+        tpre = tpre.copy()
+        tpre[rows_t] = raster.prefix_rows(scene.target[rows_t])
+    if len(rows_o):
+        opre = opre.copy()
+        opre[rows_o] = raster.prefix_rows(scene.obstacles[rows_o])
+    occupied = scene.target | scene.obstacles
+    new = occupied & ~(before.target | before.obstacles)
+    if new.any():
+        margin = int(math.ceil(3 * radius)) + 8
+        h, w = occupied.shape
+        x, y, bw, bh = cv2.boundingRect(new.view(np.uint8))
+        x0, y0 = max(0, x - margin), max(0, y - margin)
+        x1, y1 = min(w, x + bw + margin), min(h, y + bh + margin)
+        near = cv2.distanceTransform((~new[y0:y1, x0:x1]).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        window = np.minimum(clear[y0:y1, x0:x1], near)
+        clear = np.minimum(clear, np.float32(margin))
+        clear[y0:y1, x0:x1] = window
+    out = copy.copy(old)
+    out.scene = scene
+    out.grid = (tpre, opre, clear, radius)
+    return out
+
+
+def updated_checker(old: GraspChecker, scene: Scene) -> GraspChecker:
+    """The grasp checker of ``scene`` (of ``old``'s size, gripper and settings), made from
+    ``old``'s with :func:`updated_collider`: its row runs recomputed on the rows whose
+    cells changed.  With friction (contour normals) a new checker is built whole."""
+    collider = updated_collider(old.collider, scene)
+    if old.friction > 0:
+        return GraspChecker(
+            scene, old.gripper, min_overlap=old.min_overlap, friction=old.friction, collider=collider
+        )
+    before = old.scene
+    k = old.kernel
+    target, obstacles = np.ascontiguousarray(scene.target), np.ascontiguousarray(scene.obstacles)
+    runs = {}
+    for name, a, b in (
+        ("target", before.target, target),
+        ("obstacle", before.obstacles & ~before.target, obstacles & ~target),
+    ):
+        nxt, prv = getattr(k, f"{name}_next"), getattr(k, f"{name}_prev")
+        rows = _changed_rows(a, b)
+        if len(rows):
+            nxt, prv = nxt.copy(), prv.copy()
+            nxt[rows], prv[rows] = row_runs(b[rows])
+        runs[f"{name}_next"], runs[f"{name}_prev"] = nxt, prv
+    excluded = scene.excluded
+    out = copy.copy(old)
+    out.scene, out.collider = scene, collider
+    out._target, out._obstacles = target, obstacles
+    out.kernel = k._replace(
+        target=target,
+        grid=collider.grid,
+        excluded=np.ascontiguousarray(excluded, np.bool_) if excluded.any() else _NONE_EXCLUDED,
+        **runs,
+    )
+    return out
+
+
+# -- carrying and repairing the last path ---------------------------------------
+
+#: The poses near a carried grasp from which the fingers are closed again when it does
+#: not hold as it is: shifts (cells) along the closing axis and along the fingers,
+#: turns (radians), and openings wider than the grasp's (cells).
+REGRASP_ACROSS = (0.0, -1.0, 1.0)
+REGRASP_ALONG = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)
+REGRASP_TURNS = (0.0, -0.01, 0.01, -0.02, 0.02)
+REGRASP_OPENINGS = (3.0, 6.0)
+
+
+def regrasp(checker: GraspChecker, q):
+    """A stable, free grasp at the carried grasp ``q`` or, when ``q`` does not hold (a
+    cell of the target's raster more or less at a contact), the nearest one of the
+    fingers closed again from the poses of :data:`REGRASP_ACROSS` ... around it (one
+    batch, :meth:`omplgrasp.grasp.GraspChecker.close_many`); or None.  Each is the
+    checker's exact test and the collision grid's."""
+    check = checker.check(q)
+    if check.stable and checker.collider.is_free(q):
+        return check
+    x, y, theta, d = (float(v) for v in q)
+    top = float(checker.gripper.max_opening)
+    radius = float(checker.gripper.radius)
+    rows, cost = [], []
+    for dth in REGRASP_TURNS:
+        c, s = math.cos(theta + dth), math.sin(theta + dth)
+        for du in REGRASP_ACROSS:
+            for dv in REGRASP_ALONG:
+                for extra in REGRASP_OPENINGS:
+                    rows.append(
+                        (
+                            x + du * c - dv * s,
+                            y + du * s + dv * c,
+                            float(wrap(theta + dth)),
+                            min(top, d + extra),
+                        )
+                    )
+                    cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
+    order = np.argsort(cost, kind="stable")
+    qs = np.array(rows, float)[order]
+    codes, closed, info = checker.close_many(qs)
+    stable = np.flatnonzero(codes == 0)
+    if not len(stable):
+        return None
+    free = checker.collider.codes(closed[stable]) == 0
+    if not free.any():
+        return None
+    out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
+    return out if out.stable else None
+
+
+#: Random samples of the short RRT-Connect search that re-connects a path to its pre-grasp.
+REPAIR_SAMPLES = 200
+#: That search samples within this many gripper radii of the ends it joins.
+REPAIR_REACH = 2.0
+#: The transit states within this many gripper radii of the last pre-grasp move with the target.
+CARRY_REACH = 1.5
+
+
+def carried_transit(path: np.ndarray, tail: int, motion: RigidMotion, radius: float) -> np.ndarray:
+    """The transit of the last path (its states before the ``tail`` ones: pre-grasp,
+    approach, grasp), its last states near the pre-grasp moved with the target
+    (the start never)."""
+    transit = np.array(path[: len(path) - tail], float)
+    pre = np.asarray(path[len(path) - tail], float)
+    k = len(transit)
+    while k > 1 and math.hypot(*(transit[k - 1, :2] - pre[:2])) <= CARRY_REACH * radius:
+        k -= 1
+    if k < len(transit):
+        transit[k:] = motion.configurations(transit[k:])
+    return transit
+
+
+def route(view, transit: np.ndarray, q, approach, rng: np.random.Generator) -> tuple[np.ndarray, bool] | None:
+    """A verified path from ``transit[0]`` to the grasp ``q`` through its straight ``approach``,
+    and whether it needed a search; None without one.
+
+    First as :func:`omplgrasp.plan` routes a planner's path: the latest state
+    of ``transit`` with a free motion to the pre-grasp, then the approach and
+    the closing (:func:`omplgrasp.approach.through_pre_grasp`,
+    :func:`omplgrasp.approach.steady_opening`).  Else the free prefix of
+    ``transit`` in this frame, joined to the pre-grasp by a seeded
+    RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn near the gap
+    (:func:`omplgrasp.planners.connect.rrt_connect`).  Every path returned
+    passed :func:`omplgrasp.motion.verify_path` in ``view``.
+    """
+    from .approach import steady_opening, through_pre_grasp
+    from .motion import motion_free, verify_path
+    from .planners.connect import rrt_connect
+
+    routed = through_pre_grasp(view, transit, q, approach)
+    if routed is not None:
+        routed = steady_opening(view, routed)
+        if verify_path(view, routed) < 0:
+            return routed, False
+    bad = verify_path(view, transit)
+    if bad == 0 and not view.collider.is_free(transit[0]):
+        return None
+    prefix = transit if bad < 0 else transit[: bad + 1]
+    goal = np.asarray(approach.pre_grasp, float)
+    g, t = view.gripper, view.gripper.templates
+    grid = view.collider.grid
+    h, w = view.scene.shape
+    reach = REPAIR_REACH * g.radius
+    ends = np.vstack([prefix[-1], goal])
+    lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
+    hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
+    low = (lo_xy[0], lo_xy[1], -math.pi, g.min_opening)
+    high = (hi_xy[0], hi_xy[1], math.pi, g.max_opening)
+    found = rrt_connect(
+        prefix[-1],
+        [goal],
+        is_free=view.collider.is_free,
+        motion_free=lambda a, b: bool(motion_free(t.u0, t.sg, t.v, t.nv, grid, a, b)[0]),
+        low=low,
+        high=high,
+        yaw_weight=g.radius,
+        rng=rng,
+        samples=REPAIR_SAMPLES,
+    )
+    if found is None:
+        return None
+    path = np.vstack([prefix[:-1], found[0][:-1], np.array(approach.tail(q))])
+    path = steady_opening(view, path)
+    return (path, True) if verify_path(view, path) < 0 else None
