@@ -151,6 +151,8 @@ class Replanner:
         self._current: GraspProblem | FrameView | None = None  # the last frame's
         self._base: GraspProblem | None = None  # the last problem built whole
         self._convex: tuple[np.ndarray, bool] | None = None
+        #: the target and grasps of the last searched frame, and the target's motion since
+        self._key: tuple[np.ndarray, list, RigidMotion] | None = None
 
     def _nearly_convex(self, target: np.ndarray) -> bool:
         """Whether the border field's seeds are the target's whole border, whatever the
@@ -221,7 +223,8 @@ class Replanner:
             scene = self._frame_scene(cfg, image, target, obstacles)
             served, code = self._track(cfg, scene, t0, stop)
             if served is not None:
-                current, result = served
+                current, result, moved = served
+                self._key = (self._key[0], self._key[1], moved)
             else:
                 current, kept = self._frame_problem(cfg, scene, stop)
                 result = self._reuse(current, cfg, t0, kept=kept)
@@ -235,6 +238,8 @@ class Replanner:
                 built = time.perf_counter() - t0
                 result = run_problem(current, cfg, t0=t0, progress=progress)
                 result.stats.update(reused=False, tracked=False, repaired=False, replan=code)
+                solved = [g.q for g in result.grasps] if result.solved else None
+                self._key = None if solved is None else (current.scene.target, solved, RigidMotion.identity())
                 note_build_time(result, built, cfg)
             else:
                 self.reused += result.stats["reused"]
@@ -318,7 +323,9 @@ class Replanner:
         if explicit and old is not None and old.solved and same_q(old.path[0], cfg.start):
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
             if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
-                return FrameView(scene, base, tuple(cfg.start)), False
+                return FrameView(
+                    scene, base, tuple(cfg.start), checker=updated_checker(last.checker, scene)
+                ), False
         return problem_on(cfg, scene, last.gripper, stop=stop), False
 
     # -- reuse --------------------------------------------------------------------
@@ -365,10 +372,11 @@ class Replanner:
         explicit = cfg.start is not None and cfg.start[0] != "auto"
         if not explicit or not same_q(old.path[0], cfg.start) or self._base is None:
             return None, None
-        if np.array_equal(scene.target, last.scene.target):
+        if np.array_equal(scene.target, last.scene.target) or self._key is None:
             return None, None
-        motion = estimate_motion(last.scene.target, scene.target)
-        if motion is None:
+        target, qs, before = self._key
+        moved = estimate_motion(target, scene.target)  # from the last searched frame
+        if moved is None:
             return None, "shape_changed"
         checker = updated_checker(last.checker, scene)
         if not checker.collider.is_free(cfg.start):
@@ -385,23 +393,27 @@ class Replanner:
             alpha=cfg.fields.alpha,
             beta=cfg.fields.beta,
         )
-        result = self._carry(view, cfg, t0, motion)
+        result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
         if isinstance(result, str):
             return None, result
-        return (view, result), None
+        return (view, result, moved), None
 
     def _carry(
-        self, problem: GraspProblem | FrameView, cfg: Config, t0: float, motion: RigidMotion
+        self, problem: GraspProblem | FrameView, cfg: Config, t0: float, motion: RigidMotion, key=None
     ) -> PlanResult | str:
         """The last result moved with the target: its grasps carried and re-checked (closed
         again from a little wider when the carried one does not hold), its path routed
         to the carried grasp's pre-grasp in ``problem`` (:func:`omplgrasp.tracking.route`);
-        or the code of why not."""
+        or the code of why not.  ``motion`` moves the last frame's path; ``key = (qs,
+        motion)``, the grasps of the last searched frame and their motion to this one,
+        moves the grasps (by default the last result's grasps, by ``motion``): the
+        estimate from that frame does not add up the errors of one frame's to the next."""
         old = self.result
         best = old.grasps[0]
         if best.approach is None or not same_q(old.path[-1], best.q):
             return "grasp_lost"
-        check = regrasp(problem.checker, motion.configuration(best.q))
+        qs, carry = key if key is not None else ([g.q for g in old.grasps], motion)
+        check = regrasp(problem.checker, carry.configuration(qs[0]))
         if check is None:
             return "grasp_lost"
         frame = robot_frame(cfg, problem.scene)
@@ -416,7 +428,8 @@ class Replanner:
         path, searched = routed
         moved = motion.angle != 0.0 or motion.shift != (0.0, 0.0)
         code = "repaired" if searched or not moved else "tracked"
-        res = _served(problem, cfg, frame, old, path, t0, code, first=(check, ap), motion=motion)
+        others = [carry.configuration(q) for q in qs[1:]]
+        res = _served(problem, cfg, frame, old, path, t0, code, first=(check, ap), others=others)
         res.stats.update(tracked=moved, repaired=code == "repaired")
         return res
 
@@ -475,7 +488,7 @@ def _served(
     *,
     first=None,
     kept: bool = False,
-    motion: RigidMotion | None = None,
+    others=None,
 ) -> PlanResult:
     """A result served without a search: the grasp ``first = (check, approach)`` and the
     last result's other grasps (moved by ``motion``) that hold, re-measured in
@@ -497,8 +510,7 @@ def _served(
         model = QualityModel.configured(problem.checker, cfg.quality, cfg.planner.seed)
         check, ap = first
         grasps = [_grasp(problem, check, model.measure(check), frame, ap, cfg)]
-        for g in old.grasps[1:]:
-            q = g.q if motion is None else motion.configuration(g.q)
+        for q in [g.q for g in old.grasps[1:]] if others is None else others:
             other = problem.checker.check(q)
             if other.stable and problem.collider.is_free(q):
                 ap_g = pre_grasp(problem, frame, q, a.desired_distance, a.min_distance)

@@ -57,14 +57,17 @@ __all__ = [
 #: Largest relative change of the target's area that may still be a motion.
 AREA_TOLERANCE = 0.15
 #: Largest root mean square distance (cells) of the aligned boundaries.
-MAX_RESIDUAL = 1.5
+MAX_RESIDUAL = 2.0
 #: A boundary cell this far (cells) from the other aligned boundary is an outlier ...
 OUTLIER_CELLS = 4.0
 #: ... and at most this fraction of either boundary may be.
-MAX_OUTLIERS = 0.08
+MAX_OUTLIERS = 0.1
 #: Rounds of the alignment, and the fraction of pairs it keeps each round.
 ICP_ROUNDS = 30
 ICP_KEEP = 0.9
+#: The clearance map is lowered within the gripper's radius and this many cells of the
+#: newly occupied cells, and held at most there elsewhere (:func:`updated_collider`).
+CLEARANCE_MARGIN = 16
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,16 @@ class RigidMotion:
     @classmethod
     def identity(cls) -> RigidMotion:
         return cls(0.0, (0.0, 0.0))
+
+    def inverse(self) -> RigidMotion:
+        """The motion back."""
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        tx, ty = self.shift
+        return RigidMotion(-self.angle, (-(c * tx + s * ty), -(-s * tx + c * ty)), self.residual)
+
+    def then(self, other: RigidMotion) -> RigidMotion:
+        """This motion, then ``other``."""
+        return _compose(other.angle, np.asarray(other.shift, float), self)
 
     def points(self, xy: np.ndarray) -> np.ndarray:
         """(N, 2) points moved."""
@@ -243,45 +256,66 @@ class FrameView:
         self.start = start
 
 
-def _changed_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.flatnonzero((a != b).any(axis=1))
+def _changes(before: Scene, scene: Scene) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int, int]]]:
+    """The rows whose target cells changed, those whose obstacle cells changed, and the
+    bounding boxes ``(x0, y0, x1, y1)`` of the changed target cells and of the changed
+    obstacle cells (those that changed)."""
+    dt, do = before.target != scene.target, before.obstacles != scene.obstacles
+    rows_t, rows_o = np.flatnonzero(dt.any(axis=1)), np.flatnonzero(do.any(axis=1))
+    boxes = []
+    for rows, diff in ((rows_t, dt), (rows_o, do)):
+        if len(rows):
+            r0, r1 = int(rows[0]), int(rows[-1]) + 1
+            x, _, w, _ = cv2.boundingRect(diff[r0:r1].view(np.uint8))
+            boxes.append((x, r0, x + w, r1))
+    return rows_t, rows_o, boxes
 
 
-def updated_collider(old: GridCollider, scene: Scene) -> GridCollider:
+def updated_collider(old: GridCollider, scene: Scene, changes=None) -> GridCollider:
     """The collision grid of ``scene`` (of ``old``'s size and gripper), made from ``old``'s.
 
     Its row prefix sums are recomputed on the rows whose cells changed; its
     clearance map (an early out of the exact tests: a cell's clearance may be
     below its distance to the nearest occupied cell, never above) keeps the
     old values, lowered to the distance to the newly occupied cells within
-    a window around them and held at most at that window's margin elsewhere.
-    Every answer of its tests is that of ``GridCollider(scene, gripper)``.
+    the gripper's radius and :data:`CLEARANCE_MARGIN` cells of them, and held
+    at most at that margin elsewhere.  Every answer of its tests is that of
+    ``GridCollider(scene, gripper)``.
     """
     before = old.scene
     tpre, opre, clear, radius = old.grid
-    rows_t = _changed_rows(before.target, scene.target)
-    rows_o = _changed_rows(before.obstacles, scene.obstacles)
+    rows_t, rows_o, boxes = _changes(before, scene) if changes is None else changes
     if len(rows_t):
         tpre = tpre.copy()
         tpre[rows_t] = raster.prefix_rows(scene.target[rows_t])
     if len(rows_o):
         opre = opre.copy()
         opre[rows_o] = raster.prefix_rows(scene.obstacles[rows_o])
-    occupied = scene.target | scene.obstacles
-    new = occupied & ~(before.target | before.obstacles)
-    if new.any():
-        margin = int(math.ceil(3 * radius)) + 8
-        h, w = occupied.shape
-        x, y, bw, bh = cv2.boundingRect(new.view(np.uint8))
-        x0, y0 = max(0, x - margin), max(0, y - margin)
-        x1, y1 = min(w, x + bw + margin), min(h, y + bh + margin)
-        near = cv2.distanceTransform((~new[y0:y1, x0:x1]).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        window = np.minimum(clear[y0:y1, x0:x1], near)
-        clear = np.minimum(clear, np.float32(margin))
-        clear[y0:y1, x0:x1] = window
+    margin = int(math.ceil(radius)) + CLEARANCE_MARGIN
+    if boxes:
+        capped = getattr(old, "clearance_cap", None) == margin
+        clear = clear.copy() if capped else np.minimum(clear, np.float32(margin))
+    h, w = clear.shape
+    for bx0, by0, bx1, by1 in boxes:
+        x0, y0, x1, y1 = (
+            max(0, bx0 - margin),
+            max(0, by0 - margin),
+            min(w, bx1 + margin),
+            min(h, by1 + margin),
+        )
+        b = (slice(by0, by1), slice(bx0, bx1))
+        new = np.zeros((y1 - y0, x1 - x0), bool)
+        new[by0 - y0 : by1 - y0, bx0 - x0 : bx1 - x0] = (scene.target[b] | scene.obstacles[b]) & ~(
+            before.target[b] | before.obstacles[b]
+        )
+        if new.any():
+            near = cv2.distanceTransform((~new).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            np.minimum(clear[y0:y1, x0:x1], near, out=clear[y0:y1, x0:x1])
     out = copy.copy(old)
     out.scene = scene
     out.grid = (tpre, opre, clear, radius)
+    if boxes:
+        out.clearance_cap = margin  # every value is at most this
     return out
 
 
@@ -289,24 +323,25 @@ def updated_checker(old: GraspChecker, scene: Scene) -> GraspChecker:
     """The grasp checker of ``scene`` (of ``old``'s size, gripper and settings), made from
     ``old``'s with :func:`updated_collider`: its row runs recomputed on the rows whose
     cells changed.  With friction (contour normals) a new checker is built whole."""
-    collider = updated_collider(old.collider, scene)
+    changes = _changes(old.scene, scene)
+    collider = updated_collider(old.collider, scene, changes)
     if old.friction > 0:
         return GraspChecker(
             scene, old.gripper, min_overlap=old.min_overlap, friction=old.friction, collider=collider
         )
-    before = old.scene
     k = old.kernel
     target, obstacles = np.ascontiguousarray(scene.target), np.ascontiguousarray(scene.obstacles)
+    rows_t, rows_o, _ = changes
     runs = {}
-    for name, a, b in (
-        ("target", before.target, target),
-        ("obstacle", before.obstacles & ~before.target, obstacles & ~target),
+    for name, rows, mask in (
+        ("target", rows_t, target),
+        ("obstacle", np.union1d(rows_t, rows_o), obstacles),
     ):
         nxt, prv = getattr(k, f"{name}_next"), getattr(k, f"{name}_prev")
-        rows = _changed_rows(a, b)
         if len(rows):
+            part = mask[rows] if name == "target" else mask[rows] & ~target[rows]
             nxt, prv = nxt.copy(), prv.copy()
-            nxt[rows], prv[rows] = row_runs(b[rows])
+            nxt[rows], prv[rows] = row_runs(part)
         runs[f"{name}_next"], runs[f"{name}_prev"] = nxt, prv
     excluded = scene.excluded
     out = copy.copy(old)
@@ -326,10 +361,10 @@ def updated_checker(old: GraspChecker, scene: Scene) -> GraspChecker:
 #: The poses near a carried grasp from which the fingers are closed again when it does
 #: not hold as it is: shifts (cells) along the closing axis and along the fingers,
 #: turns (radians), and openings wider than the grasp's (cells).
-REGRASP_ACROSS = (0.0, -1.0, 1.0)
+REGRASP_ACROSS = (0.0,)  # the closing recentres the hand on the first finger to touch
 REGRASP_ALONG = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)
-REGRASP_TURNS = (0.0, -0.01, 0.01, -0.02, 0.02)
-REGRASP_OPENINGS = (3.0, 6.0)
+REGRASP_TURNS = tuple(0.01 * k for k in (0, -1, 1, -2, 2, -3, 3, -4, 4, -6, 6, -8, 8, -10, 10))
+REGRASP_OPENINGS = (4.0,)
 
 
 def regrasp(checker: GraspChecker, q):

@@ -10,7 +10,9 @@ checker of that grid.
 from __future__ import annotations
 
 import copy
+import math
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -18,6 +20,7 @@ from hypothesis import strategies as st
 from support import SMALL_GRIPPER, dense_states
 
 from omplgrasp import ConfigError, PlanningError, Replanner, SceneError
+from omplgrasp.angles import wrap
 from omplgrasp.candidates import focus_distance
 from omplgrasp.collision import GridCollider
 from omplgrasp.grasp import GraspChecker
@@ -26,6 +29,7 @@ from omplgrasp.plan import same_q
 from omplgrasp.problem import Fields, GraspProblem
 from omplgrasp.replan import _fields_hold
 from omplgrasp.scene import Scene
+from omplgrasp.tracking import estimate_motion, updated_checker
 
 SIZE = 160
 #: A 20 x 20 box at the centre, the small gripper above it, its fingertips towards it.
@@ -131,7 +135,10 @@ def test_a_moved_obstacle_that_cuts_the_old_path_forces_a_new_free_path(first):
             break
     assert cut is not None, "no block on the old path found"
     again = rp.plan(obstacles=cut)
-    assert not again.stats["reused"] and again.stats["replan"] == "path_blocked"
+    # the grasp holds: the path is repaired (its free prefix re-connected), not searched for anew
+    assert not again.stats["reused"] and again.stats["replan"] == "repaired"
+    assert again.stats["repaired"] and not again.stats["tracked"] and rp.repaired == 1
+    assert same_q(again.grasps[0].q, res.grasps[0].q)
     assert_valid(rp, again, target, cut)
     assert not np.array_equal(again.path, res.path)
 
@@ -327,3 +334,152 @@ def test_a_gap_opened_far_from_the_grasp_that_shortens_its_fields_is_seen():
     new = Fields.compute(scene, 4)
     assert new.focus[10, 50] < old.focus[10, 50] and new.border[10, 50] < old.border[10, 50]
     assert not _fields_hold(base, scene, [grasp])
+
+
+# -- tracking a moved target ---------------------------------------------------------
+
+
+def moved(mask: np.ndarray, dx: float, dy: float, degrees: float) -> np.ndarray:
+    """``mask`` turned by ``degrees`` about its centroid and shifted by (dx, dy), nearest cell."""
+    cy, cx = np.argwhere(mask).mean(axis=0)
+    m = cv2.getRotationMatrix2D((float(cx), float(cy)), degrees, 1.0)
+    m[:, 2] += (dx, dy)
+    return cv2.warpAffine(mask.astype(np.uint8), m, mask.shape[::-1], flags=cv2.INTER_NEAREST) > 0
+
+
+def jittered(mask: np.ndarray, seed: int) -> np.ndarray:
+    """A noisy segmentation of ``mask``: cells of its boundary dropped and cells just outside
+    added at random (a cell of jitter)."""
+    rng = np.random.default_rng(seed)
+    m = mask.astype(np.uint8)
+    edge = mask & ~(cv2.erode(m, np.ones((3, 3), np.uint8)) > 0)
+    ring = (cv2.dilate(m, np.ones((3, 3), np.uint8)) > 0) & ~mask
+    return (mask & ~(edge & (rng.random(mask.shape) < 0.3))) | (ring & (rng.random(mask.shape) < 0.3))
+
+
+@pytest.fixture
+def bar():
+    """A first frame whose target is a 14 x 30 bar, obstacles in a corner."""
+    target = block(73, 65, 87, 95)
+    obstacles = block(5, 140, 15, 150)
+    raw = copy.deepcopy(CONFIG)
+    raw["scene"] = {"target_mask": target, "obstacle_mask": obstacles}
+    rp = Replanner(raw)
+    res = rp.plan()
+    assert res.solved
+    return rp, res, target, obstacles
+
+
+def test_a_moving_target_is_tracked_not_planned_again(bar):
+    rp, res, target, obstacles = bar
+    for k in range(1, 6):  # drifting 1.5 cells and turning 0.5 degrees a frame
+        t = moved(target, 1.2 * k, 0.9 * k, 0.5 * k)
+        again = rp.plan(target=t, obstacles=obstacles & ~t)
+        assert again.stats["replan"] == "tracked", (k, again.stats["replan"])
+        assert again.stats["tracked"] and not again.stats["reused"] and not again.stats["repaired"]
+        assert_valid(rp, again, t, obstacles & ~t)
+        # measured in the frame's own fields, as a cold build of the frame makes them
+        assert again.grasps[0].potential == rp.problem.potential.value(again.grasps[0].q)
+        assert again.grasps[0].focus_distance == focus_distance(rp.problem.fields.focus, again.grasps[0].q)
+    assert (rp.frames, rp.tracked, rp.reused) == (6, 5, 0)
+    # the grasp moved with the target
+    cx0, cy0 = np.argwhere(target).mean(axis=0)[::-1]
+    cx, cy = np.argwhere(t).mean(axis=0)[::-1]
+    q0, q = res.grasps[0].q, again.grasps[0].q
+    assert abs((q[0] - q0[0]) - (cx - cx0)) < 2 and abs((q[1] - q0[1]) - (cy - cy0)) < 2
+
+
+def test_an_obstacle_on_the_carried_grasp_falls_back_to_a_full_plan(bar):
+    rp, res, target, obstacles = bar
+    t = moved(target, 2, 1, 1.0)
+    motion = estimate_motion(target, t)
+    assert motion is not None
+    carried = motion.configuration(res.grasps[0].q)
+    f1, _, _ = rp.problem.gripper.polygons(carried)
+    cx, cy = np.asarray(f1).mean(axis=0)  # where finger 1 would close on the moved target
+    o = (obstacles | block(int(cx) - 3, int(cy) - 3, int(cx) + 4, int(cy) + 4)) & ~t
+    assert not stable_in(t, o, rp.problem.gripper, carried)
+    again = rp.plan(target=t, obstacles=o)
+    assert again.stats["replan"] == "grasp_lost"
+    assert not (again.stats["tracked"] or again.stats["reused"] or again.stats["repaired"])
+    assert_valid(rp, again, t, o)
+    assert rp.tracked == 0
+
+
+def test_a_target_turned_a_lot_gives_a_valid_result_either_way(bar):
+    rp, res, target, obstacles = bar
+    for degrees in (40, 80):
+        t = moved(target, 0, 0, degrees)
+        again = rp.plan(target=t, obstacles=obstacles & ~t)
+        assert_valid(rp, again, t, obstacles & ~t)
+        if again.stats["tracked"]:  # carried with the estimated turn: the bar's own
+            assert abs(wrap(again.grasps[0].q[2] - res.grasps[0].q[2] - math.radians(-degrees))) < 0.15
+
+
+def test_segmentation_noise_is_tracked_through(bar):
+    rp, res, target, obstacles = bar
+    for k in range(1, 6):
+        t = jittered(moved(target, k, 0.5 * k, 0.4 * k), seed=k)
+        again = rp.plan(target=t, obstacles=obstacles & ~t)
+        assert_valid(rp, again, t, obstacles & ~t)
+        assert again.stats["replan"] != "shape_changed"
+    assert rp.tracked + rp.repaired >= 4
+
+
+def test_the_motion_estimate_is_the_motion_under_noise():
+    target = block(60, 50, 74, 80)
+    for k, (dx, dy, deg) in enumerate([(0, 0, 0), (3, -2, 0), (1.5, 1, 2.0), (-2, 4, -5.0), (0, 0, 20.0)]):
+        t = moved(target, dx, dy, deg)
+        for a, b in ((target, t), (jittered(target, 2 * k), jittered(t, 2 * k + 1))):
+            m = estimate_motion(a, b)
+            assert m is not None
+            # cv2 turns counter-clockwise on screen (y down): our angle is minus its own
+            assert abs(wrap(m.angle + math.radians(deg))) < 0.05
+            cy, cx = np.argwhere(target).mean(axis=0)
+            x, y, _, _ = m.configuration((cx, cy, 0.0, 0.0))
+            cyn, cxn = np.argwhere(t).mean(axis=0)
+            assert math.hypot(x - cxn, y - cyn) < 1.0
+
+
+def test_a_shape_change_is_not_taken_for_a_motion(bar):
+    rp, res, target, obstacles = bar
+    assert estimate_motion(target, block(66, 72, 96, 86)) is not None  # the bar turned a quarter: a motion
+    longer = block(73, 65, 87, 105)  # a third longer
+    ell = block(73, 65, 87, 95) & ~block(80, 65, 87, 80)  # an L
+    for changed in (longer, ell):
+        assert estimate_motion(target, changed) is None
+        again = rp.plan(target=changed, obstacles=obstacles & ~changed)
+        assert not again.stats["tracked"]
+        assert_valid(rp, again, changed, obstacles & ~changed)
+        if changed is longer:  # the last grasp, near the top, holds as it is: reused, checked exactly
+            assert again.stats["replan"] == "reused"
+        else:  # the L cut it away: a full plan
+            assert again.stats["replan"] == "shape_changed" and not again.stats["reused"]
+        rp.plan(target=target, obstacles=obstacles)  # back for the next
+
+
+def test_a_grid_updated_from_the_last_frame_answers_as_a_new_one(bar):
+    """The collision grid and grasp checker made incrementally over frames answer every
+    footprint test, grasp test and closing as ones built whole for the frame."""
+    rp, _, target, obstacles = bar
+    g = rp.problem.gripper
+    checker = rp.problem.checker
+    rng = np.random.default_rng(3)
+    for k in range(1, 6):
+        t = moved(target, 2 * k, -k, 3.0 * k)
+        o = (obstacles | block(20 + 9 * k, 30, 32 + 9 * k, 44)) & ~t
+        scene = Scene.from_masks(t, o)
+        checker = updated_checker(checker, scene)
+        fresh = GraspChecker(scene, g, min_overlap=1.0)
+        qs = np.column_stack(
+            [
+                rng.uniform(40, 120, 4000),
+                rng.uniform(30, 120, 4000),
+                rng.uniform(-np.pi, np.pi, 4000),
+                rng.uniform(g.min_opening, g.max_opening, 4000),
+            ]
+        )
+        assert np.array_equal(checker.collider.codes(qs, early=False), fresh.collider.codes(qs, early=False))
+        for a, b in zip(checker.close_many(qs[:1500]), fresh.close_many(qs[:1500])):
+            assert np.array_equal(a, b, equal_nan=True)
+        assert [checker.check(q).reason for q in qs[:300]] == [fresh.check(q).reason for q in qs[:300]]
