@@ -16,21 +16,26 @@ new frame (a camera image of the same size, or new bitmaps)
    (the path ends at the best grasp and begins at the start), the result is
    returned re-verified and re-measured (potential, focus distance, quality
    in the new fields and scene) without a search: ``stats["reused"]``;
-3. otherwise runs the configured planner on the frame's problem, as
+3. when the target moved, tracks it (:mod:`omplgrasp.tracking`): estimates
+   its rigid motion since the last searched frame, carries the last grasps
+   with it and re-checks them exactly (closing the fingers again near a
+   carried grasp that misses by a raster cell), routes the last path to the
+   carried grasp's own straight approach or repairs it (its free prefix
+   joined to the pre-grasp by a short seeded RRT-Connect), all in a view of
+   the frame's own fields and of a collision grid and grasp checker updated
+   from the last frame's where cells changed: ``stats["tracked"]``; a path
+   a moved obstacle blocked is repaired the same way: ``stats["repaired"]``;
+4. otherwise runs the configured planner on the frame's problem, as
    :func:`omplgrasp.plan` does, and that result is checked the same way.
 
 A returned path always passed the verification :func:`omplgrasp.plan`
-applies to its own, in the scene of that frame.  A reused grasp is a valid
-one, not necessarily the one a fresh plan would find (an obstacle that moved
-away may have freed a grasp nearer the focus point).
+applies to its own, in the scene of that frame; a carried grasp that does not
+hold is a full plan, never an unchecked result.  A reused or tracked grasp is
+a valid one, not necessarily the one a fresh plan would find (an obstacle that
+moved away may have freed a grasp nearer the focus point).
 
-Not reused, and why: the fields are wavefronts around the obstacles, so
-their values change wherever a moved obstacle lies on or next to a shortest
-path; they are computed anew for every changed frame (about 6 ms on a 512^2
-grid).  The search tree's potentials and collision tests depend on the
-fields and the obstacles, so each search starts afresh.  A free prefix of the
-last path is not handed to the planner as its start: the planner searches
-from one start, and the result's path must begin at the robot's.
+The fields (wavefronts around the obstacles) are computed anew for every
+changed frame whose grasp records they may not hold at; a search starts afresh.
 """
 
 from __future__ import annotations
@@ -122,8 +127,10 @@ class Replanner:
         The last frame's problem.
     result : PlanResult or None
         The last frame's result.
-    frames, reused : int
-        Frames planned, and of them those whose result was reused without a search.
+    frames, reused, tracked, repaired : int
+        Frames planned, and of them those whose result was reused without a search,
+        those whose grasps were carried with a target motion, and those whose path
+        was repaired (``stats["reused"]``, ``stats["tracked"]``, ``stats["repaired"]``).
 
     Examples
     --------

@@ -160,17 +160,19 @@ def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
     """
     from scipy.spatial import cKDTree
 
-    old, new = np.asarray(old, bool), np.asarray(new, bool)
-    n_old, n_new = int(old.sum()), int(new.sum())
-    if n_old == 0 or n_new == 0 or abs(n_new - n_old) > AREA_TOLERANCE * n_old:
-        return None
+    old, new = np.ascontiguousarray(old, bool), np.ascontiguousarray(new, bool)
     boxes = [cv2.boundingRect(m.view(np.uint8)) for m in (old, new)]
+    if boxes[0][2] == 0 or boxes[1][2] == 0:
+        return None
     h, w = old.shape
     pad = 2
     x0, y0 = max(0, min(b[0] for b in boxes) - pad), max(0, min(b[1] for b in boxes) - pad)
     x1 = min(w, max(b[0] + b[2] for b in boxes) + pad)
     y1 = min(h, max(b[1] + b[3] for b in boxes) + pad)
     a_old, a_new = np.ascontiguousarray(old[y0:y1, x0:x1]), np.ascontiguousarray(new[y0:y1, x0:x1])
+    n_old, n_new = np.count_nonzero(a_old), np.count_nonzero(a_new)
+    if abs(n_new - n_old) > AREA_TOLERANCE * n_old:
+        return None
     p, q = _boundary(a_old, x0, y0), _boundary(a_new, x0, y0)
     (cxo, cyo, th_o, el_o), (cxn, cyn, th_n, el_n) = _axis(a_old), _axis(a_new)
     turn = 0.0
@@ -183,7 +185,7 @@ def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
     for _ in range(ICP_ROUNDS):
         moved = motion.points(p)
         dist, idx = tree.query(moved)
-        keep = dist <= np.quantile(dist, ICP_KEEP)
+        keep = dist <= np.partition(dist, int(ICP_KEEP * (len(dist) - 1)))[int(ICP_KEEP * (len(dist) - 1))]
         angle, shift = _kabsch(moved[keep], q[idx[keep]])
         motion = _compose(angle, shift, motion)
         if abs(angle) < 1e-5 and float(np.hypot(*shift)) < 1e-3:
