@@ -392,13 +392,7 @@ class Replanner:
         by = checker if narrowed and not self._nearly_convex(scene.target) else None
         fields = Fields.compute(scene, cfg.fields.connectivity, by, stop)
         view = FrameView(
-            scene,
-            self._base,
-            tuple(cfg.start),
-            fields=fields,
-            checker=checker,
-            alpha=cfg.fields.alpha,
-            beta=cfg.fields.beta,
+            scene, self._base, tuple(cfg.start), fields=fields, checker=checker, weights=cfg.fields
         )
         result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
         if isinstance(result, str):
@@ -428,8 +422,12 @@ class Replanner:
         ap = pre_grasp(problem, frame, check.q, a.desired_distance, a.min_distance)
         if ap is None:
             return "approach_changed"
-        transit = carried_transit(old.path, len(best.approach.tail(best.q)), motion, problem.gripper.radius)
-        routed = route(problem, transit, check.q, ap, np.random.default_rng([cfg.planner.seed, self.frames]))
+        tail = len(best.approach.tail(best.q))
+        transits = [np.array(old.path[:-tail], float)]  # as it was, then its end moved with the target
+        carried = carried_transit(old.path, tail, motion, problem.gripper.radius)
+        if not np.array_equal(carried, transits[0]):
+            transits.append(carried)
+        routed = route(problem, transits, check.q, ap, np.random.default_rng([cfg.planner.seed, self.frames]))
         if routed is None:
             return "repair_failed"
         path, searched = routed

@@ -4,7 +4,7 @@ When the target moved between two frames, its rigid motion (a turn and a
 shift in the image plane) is estimated from the two target bitmaps
 (:func:`estimate_motion`): image moments give the first guess (the shift of
 the centroid, the turn of the principal axis), then an ICP-like alignment of
-the boundary cells refines it (point to nearest point, the worst tenth of the
+the outer contour's cells refines it (point to nearest point, the worst tenth of the
 pairs left out each round so that a few cells of segmentation jitter do not
 pull it).  The estimate is rejected, as a change of shape rather than a
 motion, when the target's area changed by more than :data:`AREA_TOLERANCE`,
@@ -61,7 +61,7 @@ MAX_RESIDUAL = 2.0
 #: A boundary cell this far (cells) from the other aligned boundary is an outlier ...
 OUTLIER_CELLS = 4.0
 #: ... and at most this fraction of either boundary may be.
-MAX_OUTLIERS = 0.1
+MAX_OUTLIERS = 0.15
 #: Rounds of the alignment, and the fraction of pairs it keeps each round.
 ICP_ROUNDS = 30
 ICP_KEEP = 0.9
@@ -124,11 +124,11 @@ class RigidMotion:
 
 
 def _boundary(mask: np.ndarray, x0: int, y0: int) -> np.ndarray:
-    """(N, 2) float ``(x, y)`` of the cells of ``mask`` with a 4-neighbour outside it."""
-    m = mask.view(np.uint8)
-    inner = cv2.erode(m, np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8), borderValue=0)
-    ys, xs = np.nonzero(m & ~inner.astype(bool))
-    return np.column_stack([xs + x0, ys + y0]).astype(float)
+    """(N, 2) float ``(x, y)`` of the cells of the outer contours of ``mask`` (holes left
+    out: a speck of segmentation noise inside the target is no boundary to align)."""
+    contours, _ = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    pts = np.vstack([c.reshape(-1, 2) for c in contours]) if contours else np.zeros((0, 2), int)
+    return (np.unique(pts, axis=0) + (x0, y0)).astype(float)
 
 
 def _axis(mask: np.ndarray) -> tuple[float, float, float, float]:
@@ -230,8 +230,7 @@ class FrameView:
         *,
         fields: Fields | None = None,
         checker: GraspChecker | None = None,
-        alpha: float = 1.0,
-        beta: float = 1.0,
+        weights=None,
     ) -> None:
         self.scene = scene
         self.gripper = base.gripper
@@ -252,8 +251,9 @@ class FrameView:
             self.potential, self.fields = base.potential, base.fields
         else:
             self.fields = fields
+            a, b = (1.0, 1.0) if weights is None else (weights.alpha, weights.beta)  # the config's fields
             self.potential = Potential(
-                base.gripper, fields.border, fields.focus, alpha=alpha, beta=beta, target=scene.target
+                base.gripper, fields.border, fields.focus, alpha=a, beta=b, target=scene.target
             )
         self.start = start
 
@@ -431,32 +431,44 @@ def carried_transit(path: np.ndarray, tail: int, motion: RigidMotion, radius: fl
     return transit
 
 
-def route(view, transit: np.ndarray, q, approach, rng: np.random.Generator) -> tuple[np.ndarray, bool] | None:
-    """A verified path from ``transit[0]`` to the grasp ``q`` through its straight ``approach``,
-    and whether it needed a search; None without one.
+def route(
+    view, transits: list[np.ndarray], q, approach, rng: np.random.Generator
+) -> tuple[np.ndarray, bool] | None:
+    """A verified path from the start (each transit's first state) to the grasp ``q``
+    through its straight ``approach``, and whether it needed a search; None without one.
 
-    First as :func:`omplgrasp.plan` routes a planner's path: the latest state
-    of ``transit`` with a free motion to the pre-grasp, then the approach and
-    the closing (:func:`omplgrasp.approach.through_pre_grasp`,
-    :func:`omplgrasp.approach.steady_opening`).  Else the free prefix of
-    ``transit`` in this frame, joined to the pre-grasp by a seeded
-    RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn near the gap
-    (:func:`omplgrasp.planners.connect.rrt_connect`).  Every path returned
-    passed :func:`omplgrasp.motion.verify_path` in ``view``.
+    First as :func:`omplgrasp.plan` routes a planner's path, for each of
+    ``transits`` in turn: the latest state with a free motion to the pre-grasp,
+    then the approach and the closing (:func:`omplgrasp.approach.through_pre_grasp`,
+    :func:`omplgrasp.approach.steady_opening`).  Else the free prefix of the
+    first transit in this frame, routed the same way, or joined to the
+    pre-grasp by a seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn
+    near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut.
+    Every path returned passed :func:`omplgrasp.motion.verify_path` in ``view``.
     """
     from .approach import steady_opening, through_pre_grasp
-    from .motion import motion_free, verify_path
+    from .motion import motion_free, shortcut, verify_path
     from .planners.connect import rrt_connect
 
-    routed = through_pre_grasp(view, transit, q, approach)
-    if routed is not None:
-        routed = steady_opening(view, routed)
-        if verify_path(view, routed) < 0:
-            return routed, False
+    def routed(transit: np.ndarray) -> np.ndarray | None:
+        path = through_pre_grasp(view, transit, q, approach)
+        if path is None:
+            return None
+        path = steady_opening(view, path)
+        return path if verify_path(view, path) < 0 else None
+
+    for transit in transits:
+        path = routed(transit)
+        if path is not None:
+            return path, False
+    transit = transits[0]
     bad = verify_path(view, transit)
     if bad == 0 and not view.collider.is_free(transit[0]):
         return None
     prefix = transit if bad < 0 else transit[: bad + 1]
+    path = routed(prefix)
+    if path is not None:
+        return path, True
     goal = np.asarray(approach.pre_grasp, float)
     g, t = view.gripper, view.gripper.templates
     grid = view.collider.grid
@@ -465,21 +477,22 @@ def route(view, transit: np.ndarray, q, approach, rng: np.random.Generator) -> t
     ends = np.vstack([prefix[-1], goal])
     lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
     hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
-    low = (lo_xy[0], lo_xy[1], -math.pi, g.min_opening)
-    high = (hi_xy[0], hi_xy[1], math.pi, g.max_opening)
     found = rrt_connect(
         prefix[-1],
         [goal],
         is_free=view.collider.is_free,
         motion_free=lambda a, b: bool(motion_free(t.u0, t.sg, t.v, t.nv, grid, a, b)[0]),
-        low=low,
-        high=high,
+        low=(lo_xy[0], lo_xy[1], -math.pi, g.min_opening),
+        high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
         yaw_weight=g.radius,
         rng=rng,
         samples=REPAIR_SAMPLES,
     )
     if found is None:
         return None
-    path = np.vstack([prefix[:-1], found[0][:-1], np.array(approach.tail(q))])
-    path = steady_opening(view, path)
+    chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
+    chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
+    if verify_path(view, chain) < 0:
+        chain = chain[shortcut(t.u0, t.sg, t.v, t.nv, grid, chain)]
+    path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
     return (path, True) if verify_path(view, path) < 0 else None

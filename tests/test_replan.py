@@ -446,6 +446,9 @@ def test_a_shape_change_is_not_taken_for_a_motion(bar):
     assert estimate_motion(target, block(66, 72, 96, 86)) is not None  # the bar turned a quarter: a motion
     longer = block(73, 65, 87, 105)  # a third longer
     ell = block(73, 65, 87, 95) & ~block(80, 65, 87, 80)  # an L
+    assert (
+        estimate_motion(target, block(70, 70, 90, 91)) is None
+    )  # 14 x 30 -> 20 x 21: the area, not the shape
     for changed in (longer, ell):
         assert estimate_motion(target, changed) is None
         again = rp.plan(target=changed, obstacles=obstacles & ~changed)
