@@ -128,7 +128,7 @@ def _boundary(mask: np.ndarray, x0: int, y0: int) -> np.ndarray:
     out: a speck of segmentation noise inside the target is no boundary to align)."""
     contours, _ = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     pts = np.vstack([c.reshape(-1, 2) for c in contours]) if contours else np.zeros((0, 2), int)
-    return (np.unique(pts, axis=0) + (x0, y0)).astype(float)
+    return (pts + (x0, y0)).astype(float)  # a cell twice on a one-cell-wide part: no matter
 
 
 def _axis(mask: np.ndarray) -> tuple[float, float, float, float]:
@@ -188,7 +188,7 @@ def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
         keep = dist <= np.partition(dist, int(ICP_KEEP * (len(dist) - 1)))[int(ICP_KEEP * (len(dist) - 1))]
         angle, shift = _kabsch(moved[keep], q[idx[keep]])
         motion = _compose(angle, shift, motion)
-        if abs(angle) < 1e-5 and float(np.hypot(*shift)) < 1e-3:
+        if abs(angle) < 1e-4 and float(np.hypot(*shift)) < 1e-2:  # a hundredth of a cell
             break
     moved = motion.points(p)
     forward = tree.query(moved)[0]
