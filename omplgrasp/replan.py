@@ -415,6 +415,8 @@ class Replanner:
             return "grasp_lost"
         qs, carry = key if key is not None else ([g.q for g in old.grasps], motion)
         check = regrasp(problem.checker, carry.configuration(qs[0]))
+        if check is None and key is not None:  # the last frame's grasp, carried one frame
+            check = regrasp(problem.checker, motion.configuration(best.q))
         if check is None:
             return "grasp_lost"
         frame = robot_frame(cfg, problem.scene)
