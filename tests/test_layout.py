@@ -47,7 +47,7 @@ LAYERS = {
     "planners": ["planners.*"],
     "config": ["config.*"],
     "problem": ["build", "problem", "warmup"],
-    "API": ["plan", "result", "replan", "pick"],
+    "API": ["plan", "result", "tracking", "replan", "pick"],
     "outputs": ["io", "draw", "fieldmaps", "render", "export", "resultdoc"],
     "app": ["cli", "__main__", "benchmark.*", ""],
 }  # fmt: skip
