@@ -15,7 +15,7 @@ other.
 
 Nothing here decides validity: the Replanner carries the last grasp,
 pre-grasp and path with the estimate and then checks them exactly in the new
-frame (grasp checker, collision grid, :func:`omplgrasp.motion.verify_path`).
+frame (grasp checker, collision grid, :func:`omplgrasp.ompl.validity.verify_path`).
 A poor estimate costs a full plan, never an invalid result.
 
 :class:`FrameView` is what those checks read of a frame: its own scene,
@@ -34,13 +34,18 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from . import raster
 from .angles import wrap
+from .approach import steady_opening, through_pre_grasp
 from .collision import GridCollider
 from .contact import _NONE_EXCLUDED, row_runs
 from .grasp import GraspChecker
 from .model import Fields, GraspModel
+from .motion import motion_free, shortcut
+from .ompl.validity import verify_path
+from .planners.connect import rrt_connect
 from .potential import Potential
 from .scene import Scene
 
@@ -158,7 +163,6 @@ def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
     quarter turn between frames are found; a shape with a symmetry (a box)
     is matched to the turn nearest zero.
     """
-    from scipy.spatial import cKDTree
 
     old, new = np.ascontiguousarray(old, bool), np.ascontiguousarray(new, bool)
     boxes = [cv2.boundingRect(m.view(np.uint8)) for m in (old, new)]
@@ -215,7 +219,7 @@ def _compose(angle: float, shift: np.ndarray, motion: RigidMotion) -> RigidMotio
 
 
 class FrameView:
-    """What the re-checks of a frame read of a problem (:func:`omplgrasp.motion.verify_path`,
+    """What the re-checks of a frame read of a problem (:func:`omplgrasp.ompl.validity.verify_path`,
     :func:`omplgrasp.approach.pre_grasp`, the grasp records): the frame's own
     scene, collision grid and grasp checker; its own fields when given (a
     moved target), else those of the last problem built whole, which the
@@ -445,11 +449,8 @@ def route(
     first transit in this frame, routed the same way, or joined to the
     pre-grasp by a seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn
     near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut.
-    Every path returned passed :func:`omplgrasp.motion.verify_path` in ``view``.
+    Every path returned passed :func:`omplgrasp.ompl.validity.verify_path` in ``view``.
     """
-    from .approach import steady_opening, through_pre_grasp
-    from .motion import motion_free, shortcut, verify_path
-    from .planners.connect import rrt_connect
 
     def routed(transit: np.ndarray) -> np.ndarray | None:
         path = through_pre_grasp(view, transit, q, approach)
