@@ -72,9 +72,6 @@ KNOWN_GAPS: dict[str, str] = {
     # omplgrasp.planners
     "omplgrasp.planners.check_params": "annotation of params",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.__init__": "annotation of si, return annotation",
-    "omplgrasp.planners.potential_bfs.PotentialBestFirst.check_param": (
-        "annotation of value, return annotation"
-    ),
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.set_param": "annotation of value",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.setup": "docstring, return annotation",
     "omplgrasp.planners.potential_bfs.PotentialBestFirst.clear": "docstring, return annotation",

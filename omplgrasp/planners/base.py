@@ -14,6 +14,7 @@ A planner of its own registers under a name with
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
@@ -23,6 +24,7 @@ from ompl import base as ob
 
 from ..errors import PlanningError
 from ..grasp import GraspCheck
+from ..settings.messages import shown_value
 
 __all__ = ["FoundGrasp", "GraspPlanner", "grasp_planner"]
 
@@ -70,6 +72,11 @@ class GraspPlanner(ob.Planner):
     ----------
     PARAMETERS : dict
         Parameter name -> ``(type, help)``: what ``planner.params`` takes.
+    BOUNDS, CHOICES, ZERO_MEANS : mapping
+        A number's ``(lo, hi)``, a string's values, the numbers that may be 0
+        (:meth:`check_param`).
+    config_name : str
+        The planner's ``planner.name`` in messages (default: the class name).
     needs_graspable_contour : bool
         The planner descends the border field: :func:`omplgrasp.build_problem`
         narrows it to the graspable contour of a non-convex target.
@@ -92,6 +99,10 @@ class GraspPlanner(ob.Planner):
     """
 
     PARAMETERS: ClassVar[dict[str, tuple[type, str]]] = {}
+    BOUNDS: ClassVar[Mapping[str, tuple[float, float]]] = {}
+    CHOICES: ClassVar[Mapping[str, tuple[str, ...]]] = {}
+    ZERO_MEANS: ClassVar[frozenset[str]] = frozenset()
+    config_name: ClassVar[str] = ""
     needs_graspable_contour: ClassVar[bool] = False
     two_phase: ClassVar[bool] = False
     has_search_tree: ClassVar[bool] = False
@@ -101,7 +112,12 @@ class GraspPlanner(ob.Planner):
 
     @classmethod
     def check_param(cls, name: str, value: object) -> object:
-        """``value`` of parameter ``name``, converted to its type.
+        """``value`` of parameter ``name``, converted to its type: the one check
+        of a grasp planner's parameter (``planner.params``, ``set_param``).
+
+        A ``bool`` takes ``true``/``false`` only, an ``int`` an integer >= 0, a
+        ``float`` a finite number > 0 (>= 0 for :attr:`ZERO_MEANS`), a ``str``
+        one of its :attr:`CHOICES`; numbers lie within their :attr:`BOUNDS`.
 
         Parameters
         ----------
@@ -122,10 +138,36 @@ class GraspPlanner(ob.Planner):
         """
         if name not in cls.PARAMETERS:
             valid = ", ".join(cls.PARAMETERS) or "none"
-            raise PlanningError(f"planner.params.{name}: unknown parameter of {cls.__name__}; valid: {valid}")
+            owner = cls.config_name or cls.__name__
+            raise PlanningError(f"planner.params.{name}: unknown parameter of {owner}; valid: {valid}")
         kind = cls.PARAMETERS[name][0]
-        if kind is bool and not isinstance(value, bool):
-            raise PlanningError(f"planner.params.{name}: {value!r} must be true or false")
+        shown = shown_value(value)
+        if kind is str:
+            if value not in cls.CHOICES[name]:
+                raise PlanningError(
+                    f"planner.params.{name}: {shown} must be one of {', '.join(cls.CHOICES[name])}"
+                )
+            return value
+        if kind is bool:
+            ok = isinstance(value, bool)
+        elif kind is int:
+            ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
+        else:
+            ok = (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and (isinstance(value, int) or math.isfinite(value))
+                and (value > 0 or (value == 0 and name in cls.ZERO_MEANS))
+            )
+        if not ok:
+            positive = "a number >= 0" if name in cls.ZERO_MEANS else "a number > 0"
+            want = {bool: "true or false", int: "an integer >= 0", float: positive}[kind]
+            raise PlanningError(f"planner.params.{name}: {shown} must be {want}")
+        lo, hi = cls.BOUNDS.get(name, (-math.inf, math.inf))
+        if value > hi:
+            raise PlanningError(f"planner.params.{name}: {shown} must be at most {shown_value(hi)}")
+        if value < lo:
+            raise PlanningError(f"planner.params.{name}: {shown} must be at least {shown_value(lo)}")
         return kind(value)
 
     @classmethod

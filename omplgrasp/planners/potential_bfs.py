@@ -34,10 +34,8 @@ from collections.abc import Mapping
 import numpy as np
 from ompl import base as ob
 
-from ..errors import PlanningError
 from ..ompl.space import GraspSpace
 from ..settings.limits import CONVERGE
-from ..settings.messages import shown_value as _fmt
 from .base import FoundGrasp, GraspPlanner
 from .bfs_params import BOUNDS, CHOICES, PARAMETERS, TABLE, ZERO_MEANS
 from .context import SearchContext, SearchCounters
@@ -88,6 +86,8 @@ class PotentialBestFirst(GraspPlanner):
     """
 
     PARAMETERS = PARAMETERS
+    BOUNDS, CHOICES, ZERO_MEANS = BOUNDS, CHOICES, ZERO_MEANS
+    config_name = "potential_bfs"
     needs_graspable_contour = True
     has_search_tree = True
     counts_own_checks = True
@@ -107,56 +107,6 @@ class PotentialBestFirst(GraspPlanner):
         self.clear()
 
     # -- settings ------------------------------------------------------------
-    @staticmethod
-    def check_param(name: str, value):
-        """The value converted to the parameter's type, or a :class:`PlanningError`.
-
-        Parameters
-        ----------
-        name : str
-            One of :data:`PARAMETERS`.
-        value : object
-            The value given.
-
-        Returns
-        -------
-        object
-            The value as the planner takes it.
-        """
-        if name not in PARAMETERS:
-            raise PlanningError(
-                f"planner.params.{name}: unknown parameter of potential_bfs; valid: {', '.join(PARAMETERS)}"
-            )
-        kind = PARAMETERS[name][0]
-        shown = _fmt(value)
-        if kind is str:
-            if value not in CHOICES[name]:
-                raise PlanningError(
-                    f"planner.params.{name}: {shown} must be one of {', '.join(CHOICES[name])}"
-                )
-            return value
-        if kind is bool:
-            ok = isinstance(value, bool)
-        elif kind is int:
-            ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
-        else:
-            ok = (
-                isinstance(value, (int, float))
-                and not isinstance(value, bool)
-                and (isinstance(value, int) or math.isfinite(value))
-                and (value > 0 or (value == 0 and name in ZERO_MEANS))
-            )
-        if not ok:
-            positive = "a number >= 0" if name in ZERO_MEANS else "a number > 0"
-            want = {bool: "true or false", int: "an integer >= 0", float: positive}[kind]
-            raise PlanningError(f"planner.params.{name}: {shown} must be {want}")
-        lo, hi = BOUNDS.get(name, (-math.inf, math.inf))
-        if value > hi:
-            raise PlanningError(f"planner.params.{name}: {shown} must be at most {_fmt(hi)}")
-        if value < lo:
-            raise PlanningError(f"planner.params.{name}: {shown} must be at least {_fmt(lo)}")
-        return kind(value)
-
     def set_param(self, name: str, value) -> None:
         """Set a parameter by name (see :data:`PARAMETERS`)."""
         self._params[name] = self.check_param(name, value)
