@@ -136,9 +136,7 @@ def _lattice_stub(h: int, w: int) -> SimpleNamespace:
     )
 
 
-@settings(max_examples=200, derandomize=True, deadline=None, database=None)
-@given(h=st.integers(2, 1200), w=st.integers(2, 1200), corner=st.booleans())
-def test_the_start_lattice_lies_on_every_grid(h, w, corner):
+def _start_lattice_on(h, w, corner):
     # the lattice reached row h (or column w) on ~37 % of sizes: an IndexError
     near = (w - 1.0, h - 1.0, 0.0) if corner else None
     x, y, _, d = find_start(_lattice_stub(h, w), near)
@@ -146,6 +144,22 @@ def test_the_start_lattice_lies_on_every_grid(h, w, corner):
     if corner:  # the lattice reaches to within a step of the far corner
         step = max(1.0, math.sqrt(h * w / START_POSITIONS))
         assert w - 1 - x < step and h - 1 - y < step
+
+
+SIZES = {"h": st.integers(2, 1200), "w": st.integers(2, 1200), "corner": st.booleans()}
+
+
+@settings(max_examples=50, derandomize=True, deadline=None, database=None)
+@given(**SIZES)
+def test_the_start_lattice_lies_on_every_grid(h, w, corner):
+    _start_lattice_on(h, w, corner)
+
+
+@pytest.mark.slow
+@settings(max_examples=200, derandomize=True, deadline=None, database=None)
+@given(**SIZES)
+def test_the_start_lattice_lies_on_every_grid_of_more_sizes(h, w, corner):
+    _start_lattice_on(h, w, corner)
 
 
 @pytest.mark.parametrize("start", ["auto", {"near": [300, 200, 0.0]}])
