@@ -32,6 +32,44 @@ def reference_bfs(passable, seeds, connectivity=4):
     return dist
 
 
+def sparse_bfs(passable, seeds, connectivity=4):
+    """:func:`reference_bfs` as a shortest-path search of SciPy's (compiled) on the
+    graph of the grid's steps, for grids the plain queue takes seconds on: a
+    step leads from a seed or a passable cell into a passable one."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    h, w = passable.shape
+    index = np.arange(h * w).reshape(h, w)
+    steps = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+    if connectivity == 8:
+        steps += [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+    source = passable | seeds
+    rows, cols = [], []
+    for dr, dc in steps:
+        a = (slice(max(0, -dr), h - max(0, dr)), slice(max(0, -dc), w - max(0, dc)))
+        b = (slice(max(0, dr), h - max(0, -dr)), slice(max(0, dc), w - max(0, -dc)))
+        ok = source[a] & passable[b]
+        rows.append(index[a][ok])
+        cols.append(index[b][ok])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h * w, h * w)).tocsr()
+    dist = dijkstra(graph, unweighted=True, indices=np.flatnonzero(seeds), min_only=True)
+    return np.where(np.isfinite(dist), dist, -1).astype(np.int32).reshape(h, w)
+
+
+def test_the_sparse_reference_is_the_plain_one():
+    rng = np.random.default_rng(7)
+    for connectivity in (4, 8):
+        for _ in range(20):
+            h, w = rng.integers(1, 30, 2)
+            passable = rng.random((h, w)) > 0.3
+            seeds = rng.random((h, w)) < 0.05
+            seeds.flat[rng.integers(0, h * w)] = True
+            expected = reference_bfs(passable, seeds, connectivity)
+            np.testing.assert_array_equal(sparse_bfs(passable, seeds, connectivity), expected)
+
+
 def grid(rows):
     return np.array([[ch == "#" for ch in row] for row in rows])
 
@@ -158,7 +196,7 @@ def test_long_distances_beyond_uint16_are_exact():
     target = np.zeros_like(obstacles)
     target[0, 0] = True
     out = focus_field(target, obstacles, [(0, 0)])
-    expected = reference_bfs(~obstacles, target)
+    expected = sparse_bfs(~obstacles, target)
     assert expected.max() > 70000
     np.testing.assert_array_equal(out, expected)
 
@@ -286,9 +324,9 @@ def test_fields_beyond_uint16_match_reference_bfs(n, seed, connectivity):
     target = np.zeros_like(obstacles)
     target[0, : rng.integers(1, 5)] = True  # a target at the corridor's start
     focus = [(float(rng.integers(0, 10)), 0.0), (float(rng.integers(0, n)), float(2 * rng.integers(0, 3)))]
-    expected_border = reference_bfs(~target & ~obstacles, border_cells(target), connectivity)
+    expected_border = sparse_bfs(~target & ~obstacles, border_cells(target), connectivity)
     assert expected_border.max() > 65535
-    expected_focus = reference_bfs(~obstacles, focus_seeds(target.shape, obstacles, focus), connectivity)
+    expected_focus = sparse_bfs(~obstacles, focus_seeds(target.shape, obstacles, focus), connectivity)
     np.testing.assert_array_equal(border_field(target, obstacles, connectivity=connectivity), expected_border)
     np.testing.assert_array_equal(focus_field(target, obstacles, focus, connectivity), expected_focus)
 
