@@ -68,15 +68,17 @@ def runs_of(db):
 
 
 @pytest.fixture(scope="module")
-def serial(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("serial")
+def suite_run(tmp_path_factory):
+    """The small suite's output folder and summary, two jobs at once (the serial
+    and the Dask runs of its units are compared with it below)."""
+    tmp = tmp_path_factory.mktemp("suite")
     suite = small_suite(tmp)
-    summary = run_suite(suite, tmp / "out")
+    summary = run_suite(suite, tmp / "out", jobs=2)
     return tmp / "out", summary
 
 
-def test_suite_database_has_every_run_and_the_extra_columns(serial):
-    out, summary = serial
+def test_suite_database_has_every_run_and_the_extra_columns(suite_run):
+    out, summary = suite_run
     db = out / "benchmark.db"
     runs = runs_of(db)
     # per scene, end_to_end: 2 planners x 2 runs; approach: rrtconnect only (2 runs)
@@ -98,10 +100,10 @@ def test_suite_database_has_every_run_and_the_extra_columns(serial):
     }
 
 
-def test_one_experiment_per_scene_and_kind_holds_every_planner(serial):
+def test_one_experiment_per_scene_and_kind_holds_every_planner(suite_run):
     """Planner Arena compares the planners of one experiment: its queries join the
     runs to their planner configurations within one experiment id."""
-    out, _ = serial
+    out, _ = suite_run
     con = sqlite3.connect(out / "benchmark.db")
     experiments = con.execute("SELECT id, name, runcount FROM experiments ORDER BY id").fetchall()
     assert len(experiments) == len(SCENES) * len(KINDS)
@@ -124,9 +126,9 @@ def test_one_experiment_per_scene_and_kind_holds_every_planner(serial):
     con.close()
 
 
-def test_time_and_time_to_first_grasp_share_one_clock(serial):
+def test_time_and_time_to_first_grasp_share_one_clock(suite_run):
     """Both from the start of planning, the fields inside both: time >= time to the first grasp."""
-    out, _ = serial
+    out, _ = suite_run
     runs = runs_of(out / "benchmark.db")
     for r in runs:
         assert r["time"] == pytest.approx(r["solve_time"] + r["fields_time"], abs=1e-9)
@@ -137,10 +139,10 @@ def test_time_and_time_to_first_grasp_share_one_clock(serial):
             assert r["fields_time"] == 0 and r["time_to_first_grasp"] is None
 
 
-def test_progress_rows_of_every_end_to_end_planner(serial):
+def test_progress_rows_of_every_end_to_end_planner(suite_run):
     """Sampled as OMPL samples progress properties (every 0.05 s of the run), on the
     runs' clock: no grasp before the time to the first one, at least one from then on."""
-    out, _ = serial
+    out, _ = suite_run
     con = sqlite3.connect(out / "benchmark.db")
     con.row_factory = sqlite3.Row
     assert set(PROGRESS_PROPERTIES) <= {row[1] for row in con.execute("PRAGMA table_info(progress)")}
@@ -169,9 +171,9 @@ def test_progress_rows_of_every_end_to_end_planner(serial):
     assert max(s["grasps_found"] for s in pbf) > 1
 
 
-def test_the_paper_planners_search_tree_is_in_graph_states(serial):
+def test_the_paper_planners_search_tree_is_in_graph_states(suite_run):
     """The wheel cannot call a Python getPlannerData; the tree's size fills OMPL's columns."""
-    out, _ = serial
+    out, _ = suite_run
     for r in runs_of(out / "benchmark.db"):
         if r["planner"] == "geometric_PotentialBestFirst[converge=4]":
             assert r["graph_states"] > 1 and r["graph_motions"] == r["graph_states"] - 1
@@ -179,9 +181,9 @@ def test_the_paper_planners_search_tree_is_in_graph_states(serial):
             assert r["graph_states"] == 0
 
 
-def test_merged_logs_read_back_as_written(serial):
+def test_merged_logs_read_back_as_written(suite_run):
     """One OMPL log per experiment, every planner's specs in its setup text."""
-    out, _ = serial
+    out, _ = suite_run
     logs = sorted((out / "logs").glob("*.log"))
     assert [p.name for p in logs] == sorted(f"{s}.{k}.log" for s in SCENES for k in KINDS)
     text = (out / "logs" / "pegs.end_to_end.log").read_text()
@@ -214,9 +216,9 @@ def test_run_clock_and_progress_samples():
 QUALITY_COLUMNS = ("overlap", "epsilon", "robust", "force_closure")
 
 
-def test_best_grasp_quality_columns_without_friction(serial):
+def test_best_grasp_quality_columns_without_friction(suite_run):
     """The peg configs have no gripper.friction: no force closure, epsilon 0, robust a fraction."""
-    out, _ = serial
+    out, _ = suite_run
     e2e = [r for r in runs_of(out / "benchmark.db") if r["experiment"].endswith(".end_to_end")]
     assert len(e2e) == 8
     for r in e2e:
@@ -225,8 +227,8 @@ def test_best_grasp_quality_columns_without_friction(serial):
         assert 0.0 <= r["robust"] <= 1.0
 
 
-def test_summary_plots_and_logs(serial):
-    out, summary = serial
+def test_summary_plots_and_logs(suite_run):
+    out, summary = suite_run
     rows = {(r["experiment"], r["planner"]): r for r in summary["rows"]}
     assert rows[("end_to_end", "PotentialBestFirst[converge=4]")]["success_pct"] == 100.0
     assert rows[("approach", "RRTConnect")]["median_path_length"] > 0
@@ -250,8 +252,8 @@ def test_summary_plots_and_logs(serial):
         assert (out / name).stat().st_size > 5000
 
 
-def test_report_has_a_row_per_scene_and_planner_and_links_its_plots(serial):
-    out, _ = serial
+def test_report_has_a_row_per_scene_and_planner_and_links_its_plots(suite_run):
+    out, _ = suite_run
     text = (out / "report.md").read_text()
     assert "time >= time_to_first_grasp" in text
     for scene in SCENES:
@@ -328,9 +330,9 @@ def test_best_grasp_quality_is_what_plan_reports(with_friction):
     assert best.quality.force_closure == bool(r["force_closure"])
 
 
-def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_path):
+def test_a_database_without_the_quality_columns_still_summarizes(suite_run, tmp_path):
     """A database of an older version (no quality columns): '-' in the tables."""
-    out, _ = serial
+    out, _ = suite_run
     db = tmp_path / "old.db"
     shutil.copy(out / "benchmark.db", db)
     con = sqlite3.connect(db)
@@ -348,43 +350,43 @@ def test_a_database_without_the_quality_columns_still_summarizes(serial, tmp_pat
 
 def one_scene_suite(tmp_path):
     """Of :func:`small_suite`, RRT-Connect on the far scene: two small units (end to end
-    and approach, so that two jobs run at once), each a unit the serial suite runs, whose
-    runs draw on OMPL's random numbers (seeded once per process)."""
+    and approach), each a unit :func:`suite_run` runs, whose runs draw on OMPL's random
+    numbers (seeded once per process)."""
     suite = small_suite(tmp_path)
     suite["scenes"] = [s for s in suite["scenes"] if s["name"] == "far"]
     suite["planners"] = ["rrtconnect"]
     return suite
 
 
-def serial_rows_of(out, scene):
-    rows = runs_of(out / "benchmark.db")
-    return [{k: r[k] for k in DETERMINISTIC} for r in rows if r["experiment"].startswith(f"{scene}.")]
+def rows_of(db, scene=None):
+    rows = runs_of(db)
+    return [
+        {k: r[k] for k in DETERMINISTIC} for r in rows if scene is None or r["experiment"].startswith(scene)
+    ]
 
 
-def test_the_one_scene_suite_is_units_of_the_serial_suite(tmp_path):
+def test_the_one_scene_suite_is_units_of_the_small_suite(tmp_path):
     small, one = units_of(small_suite(tmp_path)), units_of(one_scene_suite(tmp_path))
     assert len(one) == 2 and all(u in small for u in one)
 
 
-def test_parallel_jobs_give_the_serial_results(serial, tmp_path):
-    out, _ = serial
-    run_suite(one_scene_suite(tmp_path), tmp_path / "par", jobs=2)
-    a = [r for r in serial_rows_of(out, "far") if "RRTConnect" in r["planner"]]
-    b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "par" / "benchmark.db")]
-    assert len(a) == 4 and a == b
+def test_serial_runs_give_the_parallel_results(suite_run, tmp_path):
+    out, _ = suite_run
+    run_suite(one_scene_suite(tmp_path), tmp_path / "serial", jobs=1)
+    a = [r for r in rows_of(out / "benchmark.db", "far.") if "RRTConnect" in r["planner"]]
+    assert len(a) == 4 and a == rows_of(tmp_path / "serial" / "benchmark.db")
 
 
-def test_dask_executor_on_a_local_cluster_gives_the_serial_results(serial, tmp_path):
+def test_dask_executor_on_a_local_cluster_gives_the_same_results(suite_run, tmp_path):
     pytest.importorskip("dask.distributed")
     from dask.distributed import LocalCluster
 
-    out, _ = serial
+    out, _ = suite_run
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         address = cluster.scheduler_address
         run_suite(one_scene_suite(tmp_path), tmp_path / "dask", executor="dask", scheduler=address)
-    a = [r for r in serial_rows_of(out, "far") if "RRTConnect" in r["planner"]]
-    b = [{k: r[k] for k in DETERMINISTIC} for r in runs_of(tmp_path / "dask" / "benchmark.db")]
-    assert len(a) == 4 and a == b
+    a = [r for r in rows_of(out / "benchmark.db", "far.") if "RRTConnect" in r["planner"]]
+    assert len(a) == 4 and a == rows_of(tmp_path / "dask" / "benchmark.db")
 
 
 def test_shipped_suite_loads_with_at_least_eight_scenes():
