@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial import cKDTree
 
 from . import raster
 from .angles import wrap
@@ -185,6 +184,8 @@ def estimate_motion(old: np.ndarray, new: np.ndarray) -> RigidMotion | None:
     c, s = math.cos(turn), math.sin(turn)
     x0o, y0o = cxo + x0, cyo + y0
     motion = RigidMotion(turn, (cxn + x0 - (c * x0o - s * y0o), cyn + y0 - (s * x0o + c * y0o)))
+    from scipy.spatial import cKDTree  # scipy.spatial loads only when a target moved
+
     tree = cKDTree(q)
     for _ in range(ICP_ROUNDS):
         moved = motion.points(p)

@@ -95,7 +95,9 @@ def test_replanner_frames_keep_at_most_the_current_problem(models):
         searched += not result.stats["reused"]
         del result
     assert searched >= 8  # frames that built a new problem
-    assert models() == 1  # the last frame's problem, kept for the next; none of the frames before
+    # the last problem built whole and, when the last frame was tracked, that frame's
+    # view of it (its own collision grid and checker); none of the frames before
+    assert models() <= 2
     del rp
     assert models() == 0
 
