@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import motion
 from .frames import RobotFrame
 
 if TYPE_CHECKING:
@@ -97,11 +96,7 @@ class Approach:
 
 
 def _free(problem, q1, q2) -> bool:
-    t = problem.gripper.templates
-    free, _ = motion.motion_free(
-        t.u0, t.sg, t.v, t.nv, problem.collider.grid, np.asarray(q1, float), np.asarray(q2, float)
-    )
-    return bool(free)
+    return problem.collider.motion_free(q1, q2)[0]
 
 
 def pre_grasp(

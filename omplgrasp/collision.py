@@ -4,6 +4,11 @@ A configuration collides when a footprint cell (a cell whose centre lies in a
 finger or the palm) is a target or obstacle cell, or lies off the grid.
 Touching is allowed: a target cell right in front of an inner face is a
 contact, not a collision.
+
+:class:`GridCollider` is the one Python face of the compiled footprint and
+motion tests (:mod:`omplgrasp.raster`, :mod:`omplgrasp.motion`): it holds the
+footprint's :class:`~omplgrasp.gripper.Templates` and the :class:`Grid` and
+hands them to the kernels, so that no caller unpacks them.
 """
 
 from __future__ import annotations
@@ -13,15 +18,19 @@ import math
 
 import numpy as np
 
-from . import raster
+from . import motion, raster
 from .gripper import Configuration, Gripper
+from .raster import Grid, bound
 from .scene import Scene
 
-__all__ = ["Footprint", "GridCollider"]
+__all__ = ["Footprint", "Grid", "GridCollider", "bound"]
 
 
 class Footprint(enum.IntEnum):
-    """Result of a footprint test (precedence: out of bounds, obstacle, target)."""
+    """Result of a footprint test (precedence: out of bounds, obstacle, target).
+
+    The values are the compiled kernels' codes (:data:`omplgrasp.raster.FREE` ...).
+    """
 
     FREE = raster.FREE
     OUT_OF_BOUNDS = raster.OUT_OF_BOUNDS
@@ -30,7 +39,7 @@ class Footprint(enum.IntEnum):
 
 
 class GridCollider:
-    """Footprint tests of one gripper on one scene's grid.
+    """Footprint and motion tests of one gripper on one scene's grid.
 
     Row prefix sums of the target and obstacle masks make a test cost one
     step per footprint row; a clearance map answers at once far from
@@ -47,18 +56,18 @@ class GridCollider:
     def __init__(self, scene: Scene, gripper: Gripper) -> None:
         self.scene = scene
         self.gripper = gripper
-        self._t = gripper.templates
+        #: the footprint the kernels test (:attr:`omplgrasp.gripper.Gripper.templates`)
+        self.foot = gripper.templates
         self.radius = gripper.radius
-        #: what the compiled footprint test reads: (target prefix sums, obstacle
-        #: prefix sums, clearance, radius).  A plain tuple, not a named one: the
-        #: validity checks call the kernels from Python once per state, and numba
-        #: takes about 1.7 us longer to type a named tuple on each call.
-        self.grid = (
+        #: what the compiled tests read of the grid
+        self.grid = Grid(
             raster.prefix_rows(scene.target),
             raster.prefix_rows(scene.obstacles),
             raster.clearance(scene.target | scene.obstacles),
-            self.radius,
+            float(self.radius),
         )
+        self._code = None  # the entry points, bound on first use
+        self._motion = None
 
     def code(self, q: Configuration, *, early: bool = False) -> Footprint:
         """The footprint test at ``q = (x, y, theta, d)``; a non-finite ``q`` is off the grid.
@@ -78,8 +87,12 @@ class GridCollider:
         x, y, theta, d = map(float, q)
         if not math.isfinite(x + y + theta + d):
             return Footprint.OUT_OF_BOUNDS
-        t = self._t
-        return Footprint(raster.footprint_code(t.u0, t.sg, t.v, t.nv, x, y, theta, d, self.grid, early))
+        return Footprint(self._footprint(x, y, theta, d, bool(early)))
+
+    def _footprint(self, x: float, y: float, theta: float, d: float, early: bool) -> int:
+        if self._code is None:
+            self._code = bound(raster.footprint_code, self.foot, x, y, theta, d, self.grid, early)
+        return self._code(self.foot, x, y, theta, d, self.grid, early)
 
     def codes(self, qs: np.ndarray, *, early: bool = True) -> np.ndarray:
         """int8 :class:`Footprint` codes of every row of an (N, 4) array.
@@ -98,13 +111,13 @@ class GridCollider:
             One :class:`Footprint` value per row.
         """
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
-        t = self._t
         finite = np.isfinite(qs).all(axis=1)
         probes = self.gripper.probes
+        early = bool(early)
         if finite.all():
-            return raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs, self.grid, early, probes)
+            return raster.footprint_codes(self.foot, qs, self.grid, early, probes)
         out = np.full(len(qs), np.int8(Footprint.OUT_OF_BOUNDS))
-        out[finite] = raster.footprint_codes(t.u0, t.sg, t.v, t.nv, qs[finite], self.grid, early, probes)
+        out[finite] = raster.footprint_codes(self.foot, qs[finite], self.grid, early, probes)
         return out
 
     def is_free(self, q: Configuration) -> bool:
@@ -119,4 +132,55 @@ class GridCollider:
         -------
         bool
         """
-        return self.code(q, early=True) == Footprint.FREE
+        x, y, theta, d = map(float, q)
+        if not math.isfinite(x + y + theta + d):
+            return False
+        return self._footprint(x, y, theta, d, True) == raster.FREE
+
+    # -- motions (omplgrasp.motion) ------------------------------------------------------
+    def motion_free(self, q1: Configuration, q2: Configuration) -> tuple[bool, int]:
+        """Whether the straight motion ``q1 -> q2`` is free (:func:`omplgrasp.motion.motion_free`).
+
+        Parameters
+        ----------
+        q1, q2 : Configuration
+            The motion's ends ``(x, y, theta, d)``; ``q1`` is taken as checked.
+
+        Returns
+        -------
+        free : bool
+        tests : int
+            The swept-hull and footprint tests made.
+        """
+        a = _q(q1)
+        b = _q(q2)
+        if self._motion is None:
+            self._motion = bound(motion.motion_free, self.foot, self.grid, a, b)
+        free, tests = self._motion(self.foot, self.grid, a, b)
+        return bool(free), int(tests)
+
+    def motions_free(self, q1s: np.ndarray, q2s: np.ndarray) -> np.ndarray:
+        """(N,) bool: :meth:`motion_free` of each pair of rows ``q1s[i] -> q2s[i]`` of two (N, 4) arrays."""
+        a = np.ascontiguousarray(q1s, np.float64).reshape(-1, 4)
+        b = np.ascontiguousarray(q2s, np.float64).reshape(-1, 4)
+        if a.shape != b.shape:
+            raise ValueError(f"motions_free: {a.shape} and {b.shape} ends differ in number")
+        return motion.motions_free(self.foot, self.grid, a, b)
+
+    def path_free(self, qs: np.ndarray) -> int:
+        """Index of the first colliding motion of a path of (N, 4) configurations, or -1
+        (:func:`omplgrasp.motion.path_free`; its first state is taken as checked)."""
+        qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
+        return int(motion.path_free(self.foot, self.grid, qs))
+
+    def shortcut(self, qs: np.ndarray) -> np.ndarray:
+        """Indices of the states a greedy shortcutting of a valid path keeps
+        (:func:`omplgrasp.motion.shortcut`)."""
+        return motion.shortcut(self.foot, self.grid, np.ascontiguousarray(qs, np.float64).reshape(-1, 4))
+
+
+def _q(q: Configuration) -> np.ndarray:
+    out = np.array(q, np.float64)  # a copy: the kernel's own, C-contiguous
+    if out.shape != (4,):
+        raise ValueError(f"a configuration is (x, y, theta, d), not an array of shape {out.shape}")
+    return out

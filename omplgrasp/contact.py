@@ -2,11 +2,13 @@
 
 The kernels behind :class:`omplgrasp.grasp.GraspChecker` (whose module
 docstring gives the rules) and the paper's planner's compiled loop: they
-take their data as one :class:`StabilityTest`.
+take their data as one :class:`StabilityTest`, return a :class:`Code` and
+fill the :class:`Info` slots of a row.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from typing import NamedTuple
 
@@ -16,35 +18,74 @@ import numpy as np
 from . import raster
 from .gripper import Templates
 
-__all__ = ["StabilityTest", "row_runs"]
+__all__ = ["Code", "Info", "StabilityTest", "row_runs"]
 
-# Integer codes of the compiled kernels (0 = stable grasp).
-_STABLE, _NC1, _NC2, _CT, _CO, _NOV, _OOB, _TIP, _EXC = range(9)
+# The kernels' result codes (0 = stable grasp), as the compiled code returns them;
+# :class:`Code` names the same ints (tests/test_grasp.py checks that they agree).
+STABLE, NO_CONTACT_1, NO_CONTACT_2, HITS_TARGET, HITS_OBSTACLE = range(5)
+NO_OVERLAP, OUT_OF_BOUNDS, TIP_CONTACT, EXCLUDED = range(5, 9)
+
+
+class Code(enum.IntEnum):
+    """What the compiled grasp test and finger closing return (:func:`evaluate`, :func:`close`)."""
+
+    STABLE = STABLE
+    NO_CONTACT_1 = NO_CONTACT_1  #: finger 1 touches nothing (also: closing on nothing)
+    NO_CONTACT_2 = NO_CONTACT_2
+    HITS_TARGET = HITS_TARGET  #: the footprint overlaps the target
+    HITS_OBSTACLE = HITS_OBSTACLE  #: ... an obstacle (also: a finger closes onto one first)
+    NO_OVERLAP = NO_OVERLAP  #: the contact intervals overlap too little
+    OUT_OF_BOUNDS = OUT_OF_BOUNDS
+    TIP_CONTACT = TIP_CONTACT  #: only fingertip-edge contacts on a finger
+    EXCLUDED = EXCLUDED  #: a face touches an excluded contour cell
+
+
+# The slots of the grasp test's ``info`` (the contact intervals along v and their overlap).
+LO1, HI1, LO2, HI2, OVERLAP = range(5)
+N_INFO = 5
+
+
+class Info(enum.IntEnum):
+    """Slots of the ``info`` rows the grasp test fills (cells along ``v``)."""
+
+    LO1 = LO1  #: finger 1's contact interval
+    HI1 = HI1
+    LO2 = LO2  #: finger 2's
+    HI2 = HI2
+    OVERLAP = OVERLAP  #: ``min(hi1, hi2) - max(lo1, lo2)``
+
+
+# The bands of :attr:`omplgrasp.gripper.Gripper.contact_bands`: in front of each
+# face, then past each fingertip (typed ints: a literal would compile once more).
+FACE1, FACE2, TIP1, TIP2 = (np.int64(i) for i in range(4))
+
 #: Contacts this close to a fingertip (cells) are the tip's, not the face's.
 TIP_ZONE = 1.5
 
 #: The placeholder of the normals where friction is 0 (no cell has one).
-_NO_NORMALS = np.full((1, 1, 2), np.nan)
+NO_NORMALS = np.full((1, 1, 2), np.nan)
 #: The placeholder of the excluded cells where none is excluded.
-_NONE_EXCLUDED = np.zeros((1, 1), np.bool_)
+NONE_EXCLUDED = np.zeros((1, 1), np.bool_)
 
 
 @numba.njit(cache=True, nogil=True)
-def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_range, normals, excluded):
-    """The target cells of one band with centres at ``v_lo < v <= v_hi`` (``v_range``):
-    ``(count, v_min, v_max, mean |n . u|, excluded count)``, the mean over the
-    cells that have a contour normal (NaN without one, or when ``normals`` is
-    the 1 x 1 placeholder), the last the cells set in ``excluded`` (0 when it
-    is the 1 x 1 placeholder)."""
-    h, w = target.shape
+def _band_scan(bands, p, q, target, normals, excluded, v_range, with_normals, with_excluded):
+    """The target cells of band ``p`` at ``q = (x, y, theta, d)`` with centres at
+    ``v_lo < v <= v_hi`` (``v_range``): ``(count, v_min, v_max, mean |n . u|,
+    excluded count)``, the mean over the cells that have a contour normal (NaN
+    without one, or unless ``with_normals``), the last the cells set in
+    ``excluded`` (0 unless ``with_excluded``).  The grids are the
+    :class:`StabilityTest`'s (whose placeholders count as none)."""
+    x, y, theta, d = q
     v_lo, v_hi = v_range
-    pts = np.empty((u0.shape[0], 2))
-    raster.place(u0, sg, v, nv, x, y, theta, d, pts)
+    h, w = target.shape
+    pts = np.empty((bands.u0.shape[1], 2))
+    nv = raster.place(bands, p, x, y, theta, d, pts)
     r0, r1 = raster.row_span(pts, nv)
     c = math.cos(theta)
     s = math.sin(theta)
-    with_normals = normals.shape[0] == h and normals.shape[1] == w
-    with_excluded = excluded.shape[0] == h and excluded.shape[1] == w
+    with_normals = with_normals and normals.shape[0] == h and normals.shape[1] == w
+    with_excluded = with_excluded and excluded.shape[0] == h and excluded.shape[1] == w
     n = 0
     n_excluded = 0
     vmin = np.inf
@@ -71,31 +112,34 @@ def _band_scan(u0, sg, v, nv, x, y, theta, d, target, v_range, normals, excluded
     return n, vmin, vmax, (acc / n_acc if n_acc else np.nan), n_excluded
 
 
-@numba.njit(cache=True, nogil=True)
-def _band_contact(u0, sg, v, nv, x, y, theta, d, target, v_cap=np.inf):
-    """Target cells in one band (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
+@numba.njit(cache=True, nogil=True, inline="always")
+def _band_contact(st, p, q, v_cap):
+    """Target cells in band ``p`` (centres at ``v <= v_cap``): ``(count, v_min, v_max)``."""
     n, vmin, vmax, _, _ = _band_scan(
-        u0, sg, v, nv, x, y, theta, d, target, (-np.inf, v_cap), _NO_NORMALS, _NONE_EXCLUDED
+        st.bands, p, q, st.target, st.normals, st.excluded, (-np.inf, v_cap), raster.NO, raster.NO
     )
     return n, vmin, vmax
 
 
-@numba.njit(cache=True, nogil=True)
-def _band_touches(u0, sg, v, nv, x, y, theta, d, target, excluded):
-    """Target cells in one band: ``(count, v_min, v_max, excluded count)``."""
+@numba.njit(cache=True, nogil=True, inline="always")
+def _band_touches(st, p, q):
+    """Target cells in face band ``p``: ``(count, v_min, v_max, excluded count)``."""
     n, vmin, vmax, _, n_excluded = _band_scan(
-        u0, sg, v, nv, x, y, theta, d, target, (-np.inf, np.inf), _NO_NORMALS, excluded
+        st.bands, p, q, st.target, st.normals, st.excluded, (-np.inf, np.inf), raster.NO, raster.YES
     )
     return n, vmin, vmax, n_excluded
 
 
-@numba.njit(cache=True, nogil=True)
-def _tip_holds(u0, sg, v, nv, x, y, theta, d, target, normals, v_min, friction):
-    """The target cells of one face band past ``v_min`` (the tip zone) lie on a
+@numba.njit(cache=True, nogil=True, inline="always")
+def _tip_holds(st, p, q, v_min):
+    """The target cells of face band ``p`` past ``v_min`` (the tip zone) lie on a
     surface whose mean normal is within ``atan(friction)`` of the closing axis."""
-    if friction <= 0.0:
+    if st.friction <= 0.0:
         return False
-    cos = _band_scan(u0, sg, v, nv, x, y, theta, d, target, (v_min, np.inf), normals, _NONE_EXCLUDED)[3]
+    cos = _band_scan(
+        st.bands, p, q, st.target, st.normals, st.excluded, (v_min, np.inf), raster.YES, raster.NO
+    )[3]
+    friction = st.friction
     return cos >= 1.0 / math.sqrt(1.0 + friction * friction) - 1e-12  # False for NaN
 
 
@@ -112,7 +156,7 @@ class StabilityTest(NamedTuple):
     min_opening: float
     target: np.ndarray
     #: the footprint test's grid (:attr:`omplgrasp.collision.GridCollider.grid`)
-    grid: tuple
+    grid: raster.Grid
     #: the stability settings: ``overlap + friction * d >= min_overlap``
     min_overlap: float
     friction: float
@@ -170,59 +214,50 @@ def row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _evaluate(st, x, y, theta, d, out):
-    """Grasp test at one q; fills ``out`` = (lo1, hi1, lo2, hi2, overlap), returns a code."""
-    f, b, target, normals, friction = st.foot, st.bands, st.target, st.normals, st.friction
-    bu0, bsg, bv, bnv = b.u0, b.sg, b.v, b.nv
-    face_lo, face_hi = st.face_lo, st.face_hi
-    code = raster.footprint_code(f.u0, f.sg, f.v, f.nv, x, y, theta, d, st.grid, False)
+def evaluate(st, x, y, theta, d, out):
+    """Grasp test at one q; fills ``out`` (the :class:`Info` slots), returns a :class:`Code`."""
+    face_lo, face_hi, friction = st.face_lo, st.face_hi, st.friction
+    code = raster.footprint_code(st.foot, x, y, theta, d, st.grid, raster.NO)
     if code == raster.OUT_OF_BOUNDS:
-        return _OOB
+        return OUT_OF_BOUNDS
     if code == raster.HITS_OBSTACLE:
-        return _CO
+        return HITS_OBSTACLE
     if code == raster.HITS_TARGET:
-        return _CT
-    n1, a1, b1, e1 = _band_touches(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, st.excluded)
-    n2, a2, b2, e2 = _band_touches(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, st.excluded)
+        return HITS_TARGET
+    q = (x, y, theta, d)
+    n1, a1, b1, e1 = _band_touches(st, FACE1, q)
+    n2, a2, b2, e2 = _band_touches(st, FACE2, q)
     if n1 == 0:
-        return _NC1
+        return NO_CONTACT_1
     if n2 == 0:
-        return _NC2
+        return NO_CONTACT_2
     if e1 > 0 or e2 > 0:  # a face on a fragile part of the contour
-        return _EXC
-    if bnv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
+        return EXCLUDED
+    if st.bands.nv.shape[0] > 2:  # the bands past the fingertips (none for fingers thinner than 1 cell)
         cap = face_hi - TIP_ZONE
-        if (
-            b1 > cap
-            and _band_contact(bu0[2], bsg[2], bv[2], bnv[2], x, y, theta, d, target)[0] > 0
-            and not _tip_holds(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, normals, cap, friction)
-        ):
-            n1, a1, b1 = _band_contact(bu0[0], bsg[0], bv[0], bnv[0], x, y, theta, d, target, cap)
-        if (
-            b2 > cap
-            and _band_contact(bu0[3], bsg[3], bv[3], bnv[3], x, y, theta, d, target)[0] > 0
-            and not _tip_holds(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, normals, cap, friction)
-        ):
-            n2, a2, b2 = _band_contact(bu0[1], bsg[1], bv[1], bnv[1], x, y, theta, d, target, cap)
+        if b1 > cap and _band_contact(st, TIP1, q, np.inf)[0] > 0 and not _tip_holds(st, FACE1, q, cap):
+            n1, a1, b1 = _band_contact(st, FACE1, q, cap)
+        if b2 > cap and _band_contact(st, TIP2, q, np.inf)[0] > 0 and not _tip_holds(st, FACE2, q, cap):
+            n2, a2, b2 = _band_contact(st, FACE2, q, cap)
         if n1 == 0 or n2 == 0:
-            return _TIP
+            return TIP_CONTACT
     lo1 = max(a1 - 0.5, face_lo)
     hi1 = min(b1 + 0.5, face_hi)
     lo2 = max(a2 - 0.5, face_lo)
     hi2 = min(b2 + 0.5, face_hi)
     overlap = min(hi1, hi2) - max(lo1, lo2)
-    out[0] = lo1
-    out[1] = hi1
-    out[2] = lo2
-    out[3] = hi2
-    out[4] = overlap
+    out[LO1] = lo1
+    out[HI1] = hi1
+    out[LO2] = lo2
+    out[HI2] = hi2
+    out[OVERLAP] = overlap
     if overlap + friction * d < st.min_overlap - 1e-9:
-        return _NOV
-    return _STABLE
+        return NO_OVERLAP
+    return STABLE
 
 
 @numba.njit(cache=True, nogil=True)
-def _close(st, x, y, theta, d, recenter, out):
+def close(st, x, y, theta, d, recenter, out):
     """Close the fingers from ``q``; fills ``out`` = closed (x, y, theta, d), returns a code.
 
     Finger 2 meets the occupied cell of largest ``u`` between the faces, finger
@@ -233,10 +268,9 @@ def _close(st, x, y, theta, d, recenter, out):
     obstacle first or closes on nothing.
     """
     target = st.target
-    gu0, gsg, gv, gnv = st.gap.u0[0], st.gap.sg[0], st.gap.v[0], st.gap.nv[0]
     h, w = target.shape
-    pts = np.empty((gu0.shape[0], 2))
-    raster.place(gu0, gsg, gv, gnv, x, y, theta, d, pts)
+    pts = np.empty((st.gap.u0.shape[1], 2))
+    gnv = raster.place(st.gap, 0, x, y, theta, d, pts)
     r0, r1 = raster.row_span(pts, gnv)
     c = math.cos(theta)
     s = math.sin(theta)
@@ -274,44 +308,47 @@ def _close(st, x, y, theta, d, recenter, out):
     umin = min(t_min, o_min)
     half = 0.5 * d
     if t_max == -np.inf:
-        return _NC1
+        return NO_CONTACT_1
     f2 = min(half, umax + 0.5)
     f1 = max(-half, umin - 0.5)
     if recenter:
         if max_is_obstacle:
-            return _CO
+            return HITS_OBSTACLE
         if min_is_obstacle:
-            return _CO
+            return HITS_OBSTACLE
     else:
-        close = min(half - f2, f1 + half)
+        shut = min(half - f2, f1 + half)
         if (half - f2 <= f1 + half and max_is_obstacle) or (f1 + half <= half - f2 and min_is_obstacle):
-            return _CO
-        f2 = half - close
-        f1 = -half + close
+            return HITS_OBSTACLE
+        f2 = half - shut
+        f1 = -half + shut
     nd = f2 - f1
     if nd < st.min_opening:
-        return _NC1
+        return NO_CONTACT_1
     mid = 0.5 * (f1 + f2)
     out[0] = x + mid * c
     out[1] = y + mid * s
     out[2] = theta
     out[3] = nd
-    return 0
+    return STABLE
 
 
 @numba.njit(cache=True, nogil=True)
-def _close_and_evaluate_batch(Q, st, recenter):
+def close_and_evaluate(Q, st, recenter):
+    """:func:`close` then :func:`evaluate` from every row of ``Q``: ``(codes, closed, info)``
+    (``closed`` the row itself where the closing failed, ``info`` NaN there)."""
     n = Q.shape[0]
     codes = np.empty(n, np.int8)
     closed = np.empty((n, 4))
-    info = np.full((n, 5), np.nan)
+    info = np.full((n, N_INFO), np.nan)
     q = np.empty(4)
     for i in range(n):
-        code = _close(st, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], recenter, q)
-        if code != 0:
-            closed[i] = Q[i]
+        code = close(st, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], recenter, q)
+        src = Q[i] if code != STABLE else q
+        for j in range(4):  # a loop, not a row assignment: no shape check to compile
+            closed[i, j] = src[j]
+        if code != STABLE:
             codes[i] = code
             continue
-        closed[i] = q
-        codes[i] = _evaluate(st, q[0], q[1], q[2], q[3], info[i])
+        codes[i] = evaluate(st, q[0], q[1], q[2], q[3], info[i])
     return codes, closed, info

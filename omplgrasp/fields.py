@@ -128,7 +128,8 @@ def _wavefront_padded(dist, seeds, width_padded, diagonal, free, queue_size):
     while size < 2 * seeds.size + 16:
         size *= 2
     queue = np.empty(size, np.uint32)
-    queue[: seeds.size] = seeds
+    for i in range(seeds.size):  # a loop, not a slice: no shape check to compile
+        queue[i] = seeds[i]
     head, tail = _U(0), _U(seeds.size)
     while True:
         status, head, tail = _propagate(dist, queue, head, tail, width_padded, diagonal, free)

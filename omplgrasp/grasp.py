@@ -44,22 +44,17 @@ import numpy as np
 
 from .collision import Footprint, GridCollider
 from .contact import (
-    _CO,
-    _CT,
-    _EXC,
-    _NC1,
-    _NC2,
-    _NO_NORMALS,
-    _NONE_EXCLUDED,
-    _NOV,
-    _OOB,
-    _TIP,
+    N_INFO,
+    NO_NORMALS,
+    NONE_EXCLUDED,
+    Code,
     StabilityTest,
-    _close_and_evaluate_batch,
-    _evaluate,
+    close_and_evaluate,
+    evaluate,
     row_runs,
 )
 from .gripper import Configuration, Gripper
+from .raster import bound
 from .scene import Scene
 
 __all__ = [
@@ -87,23 +82,25 @@ class Reason(enum.Enum):
 
 
 _REASONS = {
-    _NC1: Reason.NO_CONTACT_FINGER_1,
-    _NC2: Reason.NO_CONTACT_FINGER_2,
-    _CT: Reason.COLLISION_TARGET,
-    _CO: Reason.COLLISION_OBSTACLE,
-    _NOV: Reason.NO_OVERLAP,
-    _OOB: Reason.OUT_OF_BOUNDS,
-    _TIP: Reason.TIP_CONTACT,
-    _EXC: Reason.EXCLUDED_CONTACT,
+    Code.NO_CONTACT_1: Reason.NO_CONTACT_FINGER_1,
+    Code.NO_CONTACT_2: Reason.NO_CONTACT_FINGER_2,
+    Code.HITS_TARGET: Reason.COLLISION_TARGET,
+    Code.HITS_OBSTACLE: Reason.COLLISION_OBSTACLE,
+    Code.NO_OVERLAP: Reason.NO_OVERLAP,
+    Code.OUT_OF_BOUNDS: Reason.OUT_OF_BOUNDS,
+    Code.TIP_CONTACT: Reason.TIP_CONTACT,
+    Code.EXCLUDED: Reason.EXCLUDED_CONTACT,
 }
+#: the codes without contact data (all but a stable grasp and too little overlap)
+_NO_CONTACTS = frozenset(_REASONS) - {Code.NO_OVERLAP}
 
 #: Contour points on each side of a point in the line fit of its normal.
 NORMAL_WINDOW = 6
 
 _FOOTPRINT_REASON = {
-    Footprint.OUT_OF_BOUNDS: _OOB,
-    Footprint.HITS_OBSTACLE: _CO,
-    Footprint.HITS_TARGET: _CT,
+    Footprint.OUT_OF_BOUNDS: Code.OUT_OF_BOUNDS,
+    Footprint.HITS_OBSTACLE: Code.HITS_OBSTACLE,
+    Footprint.HITS_TARGET: Code.HITS_TARGET,
 }
 
 
@@ -187,7 +184,7 @@ class GraspChecker:
         self._target = np.ascontiguousarray(scene.target)
         self._obstacles = np.ascontiguousarray(scene.obstacles)
         # the contour's normals matter only to fingertip contacts with friction
-        normals = surface_normals(scene.target) if friction > 0 else _NO_NORMALS
+        normals = surface_normals(scene.target) if friction > 0 else NO_NORMALS
         lo, hi = gripper.face_extent
         #: what the compiled test reads: the gripper, the grid and the stability settings
         self.kernel = StabilityTest(
@@ -202,14 +199,15 @@ class GraspChecker:
             self.min_overlap,
             self.friction,
             normals,
-            np.ascontiguousarray(scene.excluded, np.bool_) if scene.excluded.any() else _NONE_EXCLUDED,
+            np.ascontiguousarray(scene.excluded, np.bool_) if scene.excluded.any() else NONE_EXCLUDED,
             *row_runs(self._target),
             *row_runs(self._obstacles & ~self._target),
         )
+        self._evaluate = None  # the test's entry point, bound on first use
 
     def _result(self, q, code, info) -> GraspCheck:
         q = tuple(float(v) for v in q)
-        if code in (_CT, _CO, _OOB, _NC1, _NC2, _TIP, _EXC):
+        if code in _NO_CONTACTS:
             return GraspCheck(q, _REASONS[code])
         lo1, hi1, lo2, hi2, overlap = info
         x, y, theta, d = q
@@ -234,8 +232,10 @@ class GraspChecker:
         GraspCheck
         """
         x, y, theta, d = map(float, q)
-        info = np.full(5, np.nan)
-        code = _evaluate(self.kernel, x, y, theta, d, info)
+        info = np.full(N_INFO, np.nan)
+        if self._evaluate is None:  # the entry point: numba's dispatch would type the named tuple each call
+            self._evaluate = bound(evaluate, self.kernel, x, y, theta, d, info)
+        code = self._evaluate(self.kernel, x, y, theta, d, info)
         return self._result((x, y, theta, d), code, info)
 
     def close(self, q: Configuration, *, recenter: bool = True) -> GraspCheck:
@@ -284,7 +284,7 @@ class GraspChecker:
             The contact intervals and overlap of each row, for :meth:`result`.
         """
         qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
-        return _close_and_evaluate_batch(qs, self.kernel, bool(recenter))
+        return close_and_evaluate(qs, self.kernel, bool(recenter))
 
     def result(self, q: Configuration, code: int, info: np.ndarray) -> GraspCheck:
         """A :class:`GraspCheck` from one row of :meth:`close_many`.

@@ -99,7 +99,7 @@ class Templates(NamedTuple):
         out = []
         for p in range(len(self.nv)):
             pts = np.empty((int(self.nv[p]), 2))
-            raster.place(self.u0[p], self.sg[p], self.v[p], int(self.nv[p]), x, y, theta, d, pts)
+            raster.place(self, p, x, y, theta, d, pts)
             out.append(pts)
         return out
 

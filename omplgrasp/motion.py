@@ -83,19 +83,21 @@ def _at(q1, q2, dth, t, out):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _free_at(fu0, fsg, fv, fnv, grid, q):
-    return raster.footprint_code(fu0, fsg, fv, fnv, q[0], q[1], q[2], q[3], grid, True) == raster.FREE
+def _free_at(foot, grid, q):
+    return raster.footprint_code(foot, q[0], q[1], q[2], q[3], grid, raster.YES) == raster.FREE
 
 
 @numba.njit(cache=True, nogil=True)
-def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
+def motion_free(foot, grid, q1, q2):
     """Whether the motion ``q1 -> q2`` is free (``q1`` itself is taken as checked).
+
+    From Python: :meth:`omplgrasp.collision.GridCollider.motion_free`.
 
     Parameters
     ----------
-    fu0, fsg, fv, fnv : arrays
-        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
-    grid : tuple
+    foot : Templates
+        The footprint (:attr:`omplgrasp.gripper.Gripper.templates`).
+    grid : Grid
         :attr:`omplgrasp.collision.GridCollider.grid`.
     q1, q2 : (4,) float arrays
         The motion's ends ``(x, y, theta, d)``.
@@ -112,8 +114,8 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
         return False, 0  # a non-finite end is off every grid
     dth = turn(q1[2], q2[2])
     # |p''| <= dth^2 R + |dth| |dd| for every footprint point p(t), t in [0, 1]
-    bend = dth * dth * grid[3] + abs(dth) * abs(q2[3] - q1[3])
-    arc = grid[3] * abs(dth)  # the farthest footprint point's travel along its arc
+    bend = dth * dth * grid.radius + abs(dth) * abs(q2[3] - q1[3])
+    arc = grid.radius * abs(dth)  # the farthest footprint point's travel along its arc
     ta = np.empty(_STACK)
     tb = np.empty(_STACK)
     ta[0] = 0.0
@@ -132,7 +134,7 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
         # a point's curve strays from its chord by at most |p''| (b - a)^2 / 8
         s = bend * (b - a) * (b - a) / 8.0
         tests += 1
-        if raster.swept_code(fu0, fsg, fv, fnv, qa, qb, grid, s) == raster.FREE:
+        if raster.swept_code(foot, qa, qb, grid, s) == raster.FREE:
             continue
         # the grown hulls exceed the swept area by at most s + R |dtheta| (b - a)
         if s + arc * (b - a) <= TOLERANCE or top + 2 > _STACK:
@@ -142,12 +144,12 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
         if not end_checked:
             end_checked = True
             tests += 1
-            if not _free_at(fu0, fsg, fv, fnv, grid, q2):
+            if not _free_at(foot, grid, q2):
                 return False, tests
         t = 0.5 * (a + b)
         _at(q1, q2, dth, t, qa)
         tests += 1
-        if not _free_at(fu0, fsg, fv, fnv, grid, qa):
+        if not _free_at(foot, grid, qa):
             return False, tests
         ta[top] = t
         tb[top] = b
@@ -158,14 +160,14 @@ def motion_free(fu0, fsg, fv, fnv, grid, q1, q2):
 
 
 @numba.njit(cache=True, nogil=True)
-def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s):
+def motions_free(foot, grid, q1s, q2s):
     """:func:`motion_free` for each pair of rows ``q1s[i] -> q2s[i]``.
 
     Parameters
     ----------
-    fu0, fsg, fv, fnv : arrays
-        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
-    grid : tuple
+    foot : Templates
+        The footprint (:attr:`omplgrasp.gripper.Gripper.templates`).
+    grid : Grid
         :attr:`omplgrasp.collision.GridCollider.grid`.
     q1s, q2s : (N, 4) float arrays
         The motions' ends.
@@ -177,19 +179,19 @@ def motions_free(fu0, fsg, fv, fnv, grid, q1s, q2s):
     """
     out = np.empty(q1s.shape[0], np.bool_)
     for i in range(q1s.shape[0]):
-        out[i], _ = motion_free(fu0, fsg, fv, fnv, grid, q1s[i], q2s[i])
+        out[i], _ = motion_free(foot, grid, q1s[i], q2s[i])
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def path_free(fu0, fsg, fv, fnv, grid, qs):
+def path_free(foot, grid, qs):
     """Index of the first colliding motion of a path of configurations, or -1.
 
     Parameters
     ----------
-    fu0, fsg, fv, fnv : arrays
-        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
-    grid : tuple
+    foot : Templates
+        The footprint (:attr:`omplgrasp.gripper.Gripper.templates`).
+    grid : Grid
         :attr:`omplgrasp.collision.GridCollider.grid`.
     qs : (N, 4) float array
         The path; its first state is taken as checked.
@@ -200,14 +202,14 @@ def path_free(fu0, fsg, fv, fnv, grid, qs):
         ``i`` of the first motion ``qs[i] -> qs[i + 1]`` that is not free, or -1.
     """
     for i in range(qs.shape[0] - 1):
-        free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + 1])
+        free, _ = motion_free(foot, grid, qs[i], qs[i + 1])
         if not free:
             return i
     return -1
 
 
 @numba.njit(cache=True, nogil=True)
-def shortcut(fu0, fsg, fv, fnv, grid, qs):
+def shortcut(foot, grid, qs):
     """Greedy shortcutting of a valid path.
 
     From each kept state jump to a far state reachable by one free straight
@@ -216,9 +218,9 @@ def shortcut(fu0, fsg, fv, fnv, grid, qs):
 
     Parameters
     ----------
-    fu0, fsg, fv, fnv : arrays
-        The footprint's :class:`~omplgrasp.gripper.Templates` (``gripper.templates``).
-    grid : tuple
+    foot : Templates
+        The footprint (:attr:`omplgrasp.gripper.Gripper.templates`).
+    grid : Grid
         :attr:`omplgrasp.collision.GridCollider.grid`.
     qs : (N, 4) float array
         A valid path (every motion free).
@@ -239,21 +241,21 @@ def shortcut(fu0, fsg, fv, fnv, grid, qs):
         span = 2
         bad = n
         while i + span < n:
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[i + span])
+            free, _ = motion_free(foot, grid, qs[i], qs[i + span])
             if not free:
                 bad = i + span
                 break
             good = i + span
             span *= 2
         if bad == n and good < n - 1:
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[n - 1])
+            free, _ = motion_free(foot, grid, qs[i], qs[n - 1])
             if free:
                 good = n - 1
             else:
                 bad = n - 1
         while bad - good > 1:
             mid = (good + bad) // 2
-            free, _ = motion_free(fu0, fsg, fv, fnv, grid, qs[i], qs[mid])
+            free, _ = motion_free(foot, grid, qs[i], qs[mid])
             if free:
                 good = mid
             else:
@@ -303,8 +305,7 @@ def verify_path(problem: GraspProblem, path: np.ndarray) -> int:
     path[:, 2] = wrap(path[:, 2])  # as set_state stores them: theta = +pi is OMPL's -pi
     if len(path) and not problem.collider.is_free(path[0]):
         return 0
-    t = problem.gripper.templates
-    bad = path_free(t.u0, t.sg, t.v, t.nv, problem.collider.grid, path)
+    bad = problem.collider.path_free(path)
     state = problem.si.allocState()
     for i in range(1, len(path) if bad < 0 else bad + 1):
         problem.grasp_space.set_state(state, path[i])

@@ -51,7 +51,7 @@ from typing import Any, TypedDict
 import cv2
 import numpy as np
 
-from . import __version__, motion
+from . import __version__
 from .approach import DISTANCES
 from .build import grid_config, robot_frame
 from .collision import GridCollider
@@ -456,11 +456,10 @@ def retreat_end(collider: GridCollider, frame: RobotFrame, grasp: Grasp) -> tupl
     v = np.array([-math.sin(theta), math.cos(theta)])
     metres_per_cell = float(np.linalg.norm(frame.jacobian(x, y) @ v))
     desired, least = grasp.retreat
-    t = collider.gripper.templates
     q = np.array([x, y, theta, d])
     for dist in np.linspace(desired, least, DISTANCES) if desired > least else [desired]:
         back = dist / metres_per_cell
         end = np.array([x - back * v[0], y - back * v[1], theta, d])
-        if collider.is_free(end) and motion.motion_free(t.u0, t.sg, t.v, t.nv, collider.grid, q, end)[0]:
+        if collider.is_free(end) and collider.motion_free(q, end)[0]:
             return tuple(float(c) for c in end)
     return grasp.approach.pre_grasp

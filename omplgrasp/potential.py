@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from .gripper import Configuration, Gripper
+from .raster import bound
 
 if TYPE_CHECKING:
     from .navigation import Navigation
@@ -160,6 +161,7 @@ class Potential:
         )
         #: the navigation guide, if any (:meth:`guided`)
         self.navigation = None
+        self._value = None  # :meth:`value`'s entry point, bound on first use
 
     def guided(self, navigation: Navigation) -> Potential:
         """This potential led by a navigation function: ``Vg = scale * value + Vg``.
@@ -212,7 +214,9 @@ class Potential:
             cell adds :attr:`penalty` instead.
         """
         x, y, theta, d = map(float, q)
-        return _potential(self.kernel, x, y, theta, d)[0]
+        if self._value is None:  # the entry point: numba's dispatch would type the named tuple each call
+            self._value = bound(_potential, self.kernel, x, y, theta, d)
+        return self._value(self.kernel, x, y, theta, d)[0]
 
     def values(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Vg, near)`` for every row of an (N, 4) array.

@@ -29,7 +29,6 @@ import cv2
 import numpy as np
 
 from .angles import wrap
-from .motion import motions_free
 
 if TYPE_CHECKING:
     from .config import QualityConfig
@@ -361,8 +360,7 @@ class QualityModel:
             return 0.0
         codes, closed, _ = checker.close_many(pre)
         ok = np.flatnonzero(codes == 0)
-        t = checker.gripper.templates
-        free = motions_free(t.u0, t.sg, t.v, t.nv, checker.collider.grid, pre[ok], closed[ok])
+        free = checker.collider.motions_free(pre[ok], closed[ok])
         return int(np.count_nonzero(free)) / self.samples
 
     def measure(self, check: GraspCheck) -> Quality:

@@ -6,36 +6,70 @@ A cell ``(c, r)`` (column, row) belongs to a polygon when its centre
 polygon's edges, so the cost of a footprint test is the number of rows it
 spans, not the number of cells: occupancy is counted with per-row prefix sums.
 
-Polygons are stored as gripper-frame templates: vertex ``k`` of polygon ``p``
-sits at ``u = U0[p, k] + SG[p, k] * d / 2`` and ``v = V[p, k]``, so one template
-serves every opening ``d`` (fingers move with ``d``, the palm does not).
+Polygons are stored as gripper-frame templates
+(:class:`omplgrasp.gripper.Templates`, the kernels take one whole): vertex
+``k`` of polygon ``p`` sits at ``u = u0[p, k] + sg[p, k] * d / 2`` and ``v =
+v[p, k]``, so one template serves every opening ``d`` (fingers move with
+``d``, the palm does not).  The grid a footprint is tested on is one
+:class:`Grid`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-# Footprint codes, shared by the kernels and :mod:`omplgrasp.collision`.
+# Footprint codes, shared by the kernels and :class:`omplgrasp.collision.Footprint`
+# (tests/test_collision.py checks that the two agree).
 FREE = 0
 OUT_OF_BOUNDS = 1
 HITS_TARGET = 2
 HITS_OBSTACLE = 3
 
+#: A constant flag of a kernel called from a kernel: a literal ``True`` would
+#: make numba compile the callee once more, for the literal.
+YES = np.bool_(True)
+NO = np.bool_(False)
+
+
+class Grid(NamedTuple):
+    """What a footprint test reads of the grid (:attr:`omplgrasp.collision.GridCollider.grid`)."""
+
+    #: (H, W + 1) int32 row prefix sums of the target and of the obstacle cells (:func:`prefix_rows`)
+    target: np.ndarray
+    obstacles: np.ndarray
+    #: (H, W) float32 distance of each cell to the nearest occupied cell (:func:`clearance`)
+    clearance: np.ndarray
+    #: the footprint's radius: cells from the grasp centre to its farthest vertex
+    radius: float
+
 _EPS = 1e-9
 
 
+def bound(kernel, *args):
+    """The compiled entry point of a numba ``kernel`` for the types of ``args``.
+
+    Calling it skips numba's dispatch, which types every argument on each
+    call: microseconds for a named tuple, more than a footprint test.  Only
+    for arguments of exactly those types (a caller's own arrays, floats made
+    with ``float``): the entry point does not check them.
+    """
+    return kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
-def place(template_u0, template_sg, template_v, nv, x, y, theta, d, out):
-    """Image coordinates of one template polygon at ``q``; returns the count."""
+def place(t, p, x, y, theta, d, out):
+    """Image coordinates of polygon ``p`` of the templates ``t`` at ``q`` into ``out``; returns the count."""
     c = math.cos(theta)
     s = math.sin(theta)
     half = 0.5 * d
+    nv = t.nv[p]
     for k in range(nv):
-        u = template_u0[k] + template_sg[k] * half
-        v = template_v[k]
+        u = t.u0[p, k] + t.sg[p, k] * half
+        v = t.v[p, k]
         out[k, 0] = x + u * c - v * s
         out[k, 1] = y + u * s + v * c
     return nv
@@ -95,27 +129,23 @@ def clear_disc(clearance, x, y, reach):
 
 
 @numba.njit(cache=True, nogil=True)
-def footprint_code(U0, SG, V, NV, x, y, theta, d, grid, early):
-    """Footprint test of the template polygons at ``q`` on the grid.
+def footprint_code(foot, x, y, theta, d, grid, early):
+    """Footprint test of the template polygons ``foot`` at ``q`` on the :class:`Grid`.
 
-    ``grid = (tpre, opre, clearance, radius)``: (H, W + 1) row prefix sums of
-    target and obstacle cells, the (H, W) Euclidean distance of each cell to
-    the nearest occupied cell, and the footprint's radius (cells from the
-    grasp centre to its farthest vertex).  Where the clearance exceeds the
-    radius no footprint row needs a look.
-    Returns FREE, OUT_OF_BOUNDS, HITS_OBSTACLE or HITS_TARGET (in that order of
-    precedence).  With ``early`` the first hit is returned at once.
+    Where the clearance exceeds the footprint's radius no footprint row needs
+    a look.  Returns FREE, OUT_OF_BOUNDS, HITS_OBSTACLE or HITS_TARGET (in that
+    order of precedence).  With ``early`` the first hit is returned at once.
     """
-    tpre, opre, clearance, radius = grid
+    tpre, opre = grid.target, grid.obstacles
     h = tpre.shape[0]
     w = tpre.shape[1] - 1
-    if clear_disc(clearance, x, y, radius):
+    if clear_disc(grid.clearance, x, y, grid.radius):
         return FREE
-    pts = np.empty((U0.shape[1], 2))
+    pts = np.empty((foot.u0.shape[1], 2))
     hit_t = False
     hit_o = False
-    for p in range(U0.shape[0]):
-        nv = place(U0[p], SG[p], V[p], NV[p], x, y, theta, d, pts)
+    for p in range(foot.u0.shape[0]):
+        nv = place(foot, p, x, y, theta, d, pts)
         r0, r1 = row_span(pts, nv)
         for r in range(r0, r1 + 1):
             lo, hi = row_interval(pts, nv, r)
@@ -231,7 +261,7 @@ def convex_hull(pts, n, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def swept_code(U0, SG, V, NV, qa, qb, grid, s):
+def swept_code(foot, qa, qb, grid, s):
     """Whether the footprint sweeps an occupied or off-grid cell centre between
     ``qa`` and ``qb`` (x, y, theta, d arrays; theta of ``qb`` unwrapped next to
     ``qa``'s), through the hull of each part's two places grown by ``s``.
@@ -243,18 +273,18 @@ def swept_code(U0, SG, V, NV, qa, qb, grid, s):
     chord lies in the hull of the part's two places.  Returns FREE, or the
     code of the first hit (OUT_OF_BOUNDS, HITS_OBSTACLE, HITS_TARGET).
     """
-    tpre, opre, clearance, radius = grid
+    tpre, opre, clearance = grid.target, grid.obstacles, grid.clearance
     # every swept point lies within radius of a centre on the segment qa-qb
     x = 0.5 * (qa[0] + qb[0])
     y = 0.5 * (qa[1] + qb[1])
-    if clear_disc(clearance, x, y, radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])):
+    if clear_disc(clearance, x, y, grid.radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])):
         return FREE
-    k = U0.shape[1]
+    k = foot.u0.shape[1]
     both = np.empty((2 * k, 2))
     hull = np.empty((2 * k + 1, 2))
-    for p in range(U0.shape[0]):
-        nv = place(U0[p], SG[p], V[p], NV[p], qa[0], qa[1], qa[2], qa[3], both)
-        place(U0[p], SG[p], V[p], NV[p], qb[0], qb[1], qb[2], qb[3], both[nv:])
+    for p in range(foot.u0.shape[0]):
+        nv = place(foot, p, qa[0], qa[1], qa[2], qa[3], both)
+        place(foot, p, qb[0], qb[1], qb[2], qb[3], both[nv:])
         m = convex_hull(both, 2 * nv, hull)
         # far from everything a part needs no scan: its hull's bounding disc
         hx = 0.0
@@ -284,7 +314,7 @@ def probe_code(probes, x, y, theta, d, grid):
     each is then a footprint cell, so a hit there is a hit of the footprint.
     Returns FREE when no probe's cell is occupied (which proves nothing).
     """
-    tpre, opre = grid[0], grid[1]
+    tpre, opre = grid.target, grid.obstacles
     h = tpre.shape[0]
     w = tpre.shape[1] - 1
     c = math.cos(theta)
@@ -310,7 +340,7 @@ PROBE_CLEARANCE = 0.75
 
 
 @numba.njit(cache=True, nogil=True)
-def footprint_codes(U0, SG, V, NV, Q, grid, early, probes):
+def footprint_codes(foot, Q, grid, early, probes):
     """:func:`footprint_code` for every row ``(x, y, theta, d)`` of ``Q``.
 
     With ``early`` the footprint's ``probes`` (:func:`probe_code`) are looked
@@ -324,7 +354,7 @@ def footprint_codes(U0, SG, V, NV, Q, grid, early, probes):
             if code != FREE:
                 out[i] = code
                 continue
-        out[i] = footprint_code(U0, SG, V, NV, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], grid, early)
+        out[i] = footprint_code(foot, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3], grid, early)
     return out
 
 
@@ -343,7 +373,9 @@ def polygon_cells(pts, nv):
             if n == cap:
                 cap *= 2
                 grown = np.empty((cap, 2), np.int64)
-                grown[:n] = out[:n]
+                for i in range(n):  # a loop, not a slice: no shape check to compile
+                    grown[i, 0] = out[i, 0]
+                    grown[i, 1] = out[i, 1]
                 out = grown
             out[n, 0] = c
             out[n, 1] = r

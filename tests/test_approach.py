@@ -20,12 +20,8 @@ from omplgrasp.replan import Replanner
 
 
 def _free(problem, a, b) -> bool:
-    t = problem.gripper.templates
-    return bool(
-        motion_free(t.u0, t.sg, t.v, t.nv, problem.collider.grid, np.asarray(a, float), np.asarray(b, float))[
-            0
-        ]
-    )
+    c = problem.collider
+    return bool(motion_free(c.foot, c.grid, np.asarray(a, float), np.asarray(b, float))[0])
 
 
 @pytest.mark.parametrize("planner", ["potential_bfs", "rrtconnect"])

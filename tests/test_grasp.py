@@ -190,7 +190,7 @@ def _reference_extremes(checker, q):
     gap = checker.gripper.gap
     x, y, theta, d = q
     pts = np.empty((int(gap.nv[0]), 2))
-    raster.place(gap.u0[0], gap.sg[0], gap.v[0], int(gap.nv[0]), x, y, theta, d, pts)
+    raster.place(gap, 0, x, y, theta, d, pts)
     r0, r1 = raster.row_span(pts, int(gap.nv[0]))
     target, obstacles = checker.scene.target, checker.scene.obstacles
     h, w = target.shape
@@ -230,7 +230,7 @@ def test_closing_agrees_with_a_scan_of_every_gap_cell(gripper, seed):
     a scan of every gap cell (the extremes decide where the fingers stop)."""
     import numpy as np
 
-    from omplgrasp.contact import _close
+    from omplgrasp.contact import close
 
     rng = np.random.default_rng(seed)
     h, w = 90, 110
@@ -258,7 +258,7 @@ def test_closing_agrees_with_a_scan_of_every_gap_cell(gripper, seed):
     hits = 0
     for q in qs:
         t, o = _reference_extremes(checker, q)
-        code = _close(checker.kernel, *q, True, out)
+        code = close(checker.kernel, *q, True, out)
         if not t:
             assert code != 0
             continue
@@ -355,3 +355,30 @@ def test_the_whole_contour_excluded_ends_exhausted_before_any_search(planner):
     assert result.status == "exhausted" and result.reason_code == "excluded_contour"
     assert not result.grasps and "expansions" not in result.stats
     assert result.reason.startswith("excluded contour: scene.exclude_contour covers all")
+
+
+def test_result_codes_and_info_slots_name_the_compiled_ints():
+    """``Code`` and ``Info`` are the ints the kernels return and fill, and the
+    kernels return them: off the grid, in free space, at a stable grasp."""
+    import numpy as np
+
+    from omplgrasp import contact, raster
+    from omplgrasp.collision import Footprint
+    from omplgrasp.grasp import _REASONS
+
+    assert [int(c) for c in contact.Code] == list(range(9))
+    assert all(getattr(contact, c.name) == c for c in contact.Code)
+    assert [int(i) for i in contact.Info] == list(range(contact.N_INFO))
+    assert all(getattr(contact, i.name) == i for i in contact.Info)
+    assert all(getattr(raster, f.name) == f for f in Footprint)
+    assert set(_REASONS) == set(contact.Code) - {contact.Code.STABLE}
+
+    target = np.zeros((60, 60), bool)
+    target[26:35, 25:35] = True
+    checker = GraspChecker(Scene.from_masks(target, np.zeros_like(target)), Gripper(10, 3, 3, 0, 20))
+    info = np.full(contact.N_INFO, np.nan)
+    assert contact.evaluate(checker.kernel, -50.0, 30.0, 0.0, 14.0, info) == contact.Code.OUT_OF_BOUNDS
+    assert contact.evaluate(checker.kernel, 20.0, 12.0, 0.0, 6.0, info) == contact.Code.NO_CONTACT_1
+    assert contact.evaluate(checker.kernel, 29.5, 30.0, 0.0, 11.0, info) == contact.Code.STABLE
+    check = checker.check((29.5, 30.0, 0.0, 11.0))
+    assert check.reason is None and check.overlap == info[contact.Info.OVERLAP]

@@ -53,8 +53,7 @@ def random_free(collider: GridCollider, rng, n: int, lo: float, hi: float) -> np
 
 
 def _foot(collider):
-    t = collider.gripper.templates
-    return t.u0, t.sg, t.v, t.nv, collider.grid
+    return collider.foot, collider.grid
 
 
 # -- the grown footprint ----------------------------------------------------------------------
@@ -75,13 +74,13 @@ def test_swept_hulls_are_exact_for_translations_and_hold_every_point_within_the_
     for _ in range(300):
         qa = rng.uniform([55, 55, -math.pi, 0], [105, 105, math.pi, 44])
         # the plain test when the two places coincide
-        plain = raster.footprint_code(*foot[:4], *qa, foot[4], True)
-        assert raster.swept_code(*foot[:4], qa, qa.copy(), foot[4], 0.0) == plain
+        plain = raster.footprint_code(foot[0], *qa, foot[1], True)
+        assert raster.swept_code(foot[0], qa, qa.copy(), foot[1], 0.0) == plain
         qb = qa + np.append(rng.uniform(-6, 6, 2), [0.0, rng.uniform(-6, 6)])
         qb[3] = np.clip(qb[3], 0, 44)
         hulls = _part_hulls(qa, qb)
         # a translation: the hulls are the swept area, exactly (up to 1e-6 at their edges)
-        code = raster.swept_code(*foot[:4], qa, qb, foot[4], 0.0)
+        code = raster.swept_code(foot[0], qa, qb, foot[1], 0.0)
         inside = any(shapely.covers(h.buffer(1e-6), occupied).any() for h in hulls)
         outside = not any(shapely.covers(h.buffer(-1e-6), occupied).any() for h in hulls)
         if inside == (not outside):
@@ -89,7 +88,7 @@ def test_swept_hulls_are_exact_for_translations_and_hold_every_point_within_the_
             assert (code != raster.FREE) == inside, (qa, qb)
         # grown by s: every point within s of a hull counts
         s = float(rng.choice([0.2, 1.0, 3.0]))
-        grown = raster.swept_code(*foot[:4], qa, qb, foot[4], s)
+        grown = raster.swept_code(foot[0], qa, qb, foot[1], s)
         if any((shapely.distance(h, occupied) <= s - 1e-6).any() for h in hulls):
             hits += 1
             assert grown != raster.FREE, (qa, qb, s)

@@ -58,10 +58,10 @@ def test_an_obstacle_where_the_palm_would_be(bar_scene, palm, free):
     assert grid.is_free(Q) == free
     assert FclCollider.from_scene(bar_scene, g).is_free(Q) == free
     # straight down over the bar, the fingers on either side of it
-    t = g.templates
     above = np.array([60.0, 20.0, 0.0, 20.0])
     assert grid.is_free(above)
-    assert motion_free(t.u0, t.sg, t.v, t.nv, grid.grid, above, np.asarray(Q))[0] == free
+    assert motion_free(grid.foot, grid.grid, above, np.asarray(Q))[0] == free
+    assert grid.motion_free(above, Q) == motion_free(grid.foot, grid.grid, above, np.asarray(Q))
 
 
 def test_negative_palm_is_refused():

@@ -14,7 +14,6 @@ import shapely
 from ompl import base as ob
 from shapely.geometry import Polygon
 
-from .. import motion
 from ..collision import GridCollider
 from ..gripper import Gripper
 from ..model import GraspModel
@@ -63,9 +62,7 @@ class GridMotionValidator(ob.MotionValidator):
         # would be a cycle through C++ that Python's collector cannot see (the whole
         # problem would live on; see tests/test_memory.py)
         self._space = si.getStateSpace()
-        self._grid = collider.grid
-        t = collider.gripper.templates
-        self._foot = (t.u0, t.sg, t.v, t.nv)
+        self._collider = collider
         self.motions = 0
         self.tests = 0
 
@@ -73,11 +70,9 @@ class GridMotionValidator(ob.MotionValidator):
         self.motions += 1
         if not self._space.satisfiesBounds(s2):
             return False
-        free, tests = motion.motion_free(
-            *self._foot, self._grid, np.array(GraspSpace.get_q(s1)), np.array(GraspSpace.get_q(s2))
-        )
+        free, tests = self._collider.motion_free(GraspSpace.get_q(s1), GraspSpace.get_q(s2))
         self.tests += tests
-        return bool(free)
+        return free
 
 
 def mask_polygons(mask: np.ndarray) -> list[Polygon]:

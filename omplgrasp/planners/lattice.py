@@ -18,12 +18,11 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from .. import contact
 from ..angles import wrap
-from ..contact import _NOV as _GRASP_NO_OVERLAP
-from ..contact import _close as _grasp_close
-from ..contact import _evaluate as _grasp_eval
 from ..motion import motion_free
 from ..potential import _potential, nav_goal_at
+from ..raster import NO, YES
 
 
 class SearchParams(NamedTuple):
@@ -126,7 +125,7 @@ def expand(q, steps, par, q0, foot, grid, cf):
                 nbrs[k, 3] = par.d_max
             if nbrs[k, 3] < par.d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, grid, q, nbrs[k])
+        free, n = motion_free(foot, grid, q, nbrs[k])
         checks += n
         if not free:
             continue
@@ -227,7 +226,8 @@ def _expand_counted(st, q, stp, par, q0, foot, grid, cf):
 @numba.njit(cache=True, nogil=True, inline="always")
 def _add_node(st, q, parent, vg, near):
     c = st.counters[C_NODES]
-    st.q[c] = q
+    for j in range(4):  # a loop, not a row assignment: no shape check to compile
+        st.q[c, j] = q[j]
     st.parent[c] = parent
     st.vg[c] = vg
     st.near[c] = near
@@ -241,23 +241,22 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     closed before and reached by a free motion, else -1."""
     q = st.q[node]
     counters = st.counters
-    code = _grasp_close(test, q[0], q[1], q[2], q[3], True, closedq)
+    code = contact.close(test, q[0], q[1], q[2], q[3], YES, closedq)
     counters[C_CHECKS] += 1
-    if code != 0:
+    if code != contact.STABLE:
         return -1
-    code = _grasp_eval(test, closedq[0], closedq[1], closedq[2], closedq[3], info)
-    if code != 0 and code != _GRASP_NO_OVERLAP:
+    code = contact.evaluate(test, closedq[0], closedq[1], closedq[2], closedq[3], info)
+    if code != contact.STABLE and code != contact.NO_OVERLAP:
         return -1
     key = _key(closedq, q0, par)
     if key in closed:
         return -1
     closed[key] = True
     counters[C_CONTACTS] += 1
-    if code != 0:
+    if code != contact.STABLE:
         counters[C_UNSTABLE] += 1
         return -1
-    foot = test.foot
-    free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, test.grid, q, closedq)
+    free, n = motion_free(test.foot, test.grid, q, closedq)
     counters[C_CHECKS] += n
     if not free:
         return -1
@@ -269,7 +268,7 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
 def _random_walk(st, visited, node, q0, par, foot, grid, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
-    coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, False)
+    coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, NO)
     end = node
     for _ in range(par.walk_length):
         nbrs, ok, vg, near, keys = _expand_counted(st, st.q[end], coarse, par, q0, foot, grid, cf)

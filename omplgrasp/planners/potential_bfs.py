@@ -377,11 +377,10 @@ class PotentialBestFirst(GraspPlanner):
 
     # -- compiled helpers ---------------------------------------------------------
     def _fargs(self):
-        t = self._gripper.templates
-        return t.u0, t.sg, t.v, t.nv, self._collider.grid
+        return self._collider.foot, self._collider.grid
 
     def motion_free(self, q1, q2) -> bool:
-        free, n = motion.motion_free(*self._fargs(), np.asarray(q1, float), np.asarray(q2, float))
+        free, n = self._collider.motion_free(q1, q2)
         self._stats["validity_checks"] += n
         return bool(free)
 

@@ -38,7 +38,6 @@ from ompl import util as ou
 from ..antipodal import DEFAULT_SAMPLES, Sampling, sample_antipodal
 from ..candidates import Candidate, Enumeration, enumerate_lattice
 from ..model import model_of
-from ..motion import path_free
 from ..ompl.goal import PathLengthObjective, pregrasp_goal, reached_pregrasp
 from ..ompl.space import GraspSpace
 from .base import FoundGrasp, GraspPlanner
@@ -197,7 +196,7 @@ class TwoPhasePlanner(GraspPlanner):
         self._reason = None
         model = model_of(self._si)
         checker = self._si.getStateValidityChecker()  # counts the approach's checks
-        potential, collider, gripper = model.potential, model.collider, model.gripper
+        potential, collider = model.potential, model.collider
         pis = self.getPlannerInputStates()
         pis.restart()
         start = pis.nextStart()
@@ -270,9 +269,7 @@ class TwoPhasePlanner(GraspPlanner):
         approach = gs.path_to_array(inner_pdef.getSolutionPath())
         cand = chosen[reached_pregrasp([c.pregrasp for c in chosen], approach[-1])]
         path = np.vstack([approach[:-1], [cand.pregrasp], [cand.q]])
-        t = gripper.templates
-        closing = np.ascontiguousarray(path[-2:])
-        if path_free(t.u0, t.sg, t.v, t.nv, collider.grid, closing) >= 0:
+        if collider.path_free(path[-2:]) >= 0:
             self._stats["solve_s"] = time.perf_counter() - t0
             self._reason = "the approach reached a pre-grasp whose closing motion to its grasp collides"
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
