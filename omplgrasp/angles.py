@@ -17,22 +17,23 @@ motion's turn from :func:`turn`, so they sweep the arc that OMPL's own
 interpolation (``si.getStateSpace().interpolate``, ``PathGeometric.interpolate``)
 sweeps, in both directions.
 
-Both functions are compiled (numba) and run from Python as well; :func:`wrap`
-takes a float or a float array.
+Both run from Python (plain float arithmetic, or numpy's on arrays) and in
+compiled kernels (a numba overload, the same operations: bit for bit the same
+results); :func:`wrap` takes a float or a float array.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
+import numpy as np
+from numba.extending import overload
 
 __all__ = ["TWO_PI", "turn", "wrap"]
 
 TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def wrap(a):
     """Angle(s) wrapped to ``[-pi, pi)`` (radians), as OMPL bounds a yaw.
 
@@ -47,11 +48,17 @@ def wrap(a):
         ``(a + pi) mod 2 pi - pi``; ``-pi`` where that rounds to ``pi`` (just
         below ``-pi``), NaN where ``a`` is not finite.
     """
+    if isinstance(a, (int, float)):
+        return _wrap(float(a))
+    with np.errstate(invalid="ignore"):  # NaN where not finite, as for a float
+        return _wrap(np.asarray(a, np.float64))
+
+
+def _wrap(a):
     r = (a + math.pi) % TWO_PI - math.pi
     return r - TWO_PI * (r >= math.pi)  # r itself (bit for bit) but for the rounding to pi
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def turn(a, b):
     """The signed turn (radians) of OMPL's interpolation from yaw ``a`` to yaw ``b``.
 
@@ -68,6 +75,10 @@ def turn(a, b):
         In ``[-pi, pi]``: ``+pi`` for ``b - a = pi``, ``-pi`` for ``b - a = -pi``,
         so that ``turn(b, a) = -turn(a, b)``.
     """
+    return _turn(float(a), float(b))
+
+
+def _turn(a, b):
     d = b - a
     # OMPL: from + (d - 2 pi) t past a half turn one way, from + (d + 2 pi) t the other
     if d > math.pi:
@@ -77,3 +88,14 @@ def turn(a, b):
     if d > math.pi or d < -math.pi:  # yaws outside [-pi, pi): more than a turn apart
         d = wrap(d)
     return d
+
+
+# In compiled code the same two functions, compiled into their callers.
+@overload(wrap, inline="always")
+def _wrap_overload(a):
+    return _wrap
+
+
+@overload(turn, inline="always")
+def _turn_overload(a, b):
+    return _turn

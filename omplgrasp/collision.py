@@ -170,8 +170,7 @@ class GridCollider:
     def path_free(self, qs: np.ndarray) -> int:
         """Index of the first colliding motion of a path of (N, 4) configurations, or -1
         (:func:`omplgrasp.motion.path_free`; its first state is taken as checked)."""
-        qs = np.ascontiguousarray(qs, np.float64).reshape(-1, 4)
-        return int(motion.path_free(self.foot, self.grid, qs))
+        return motion.path_free(self.foot, self.grid, np.asarray(qs, np.float64).reshape(-1, 4))
 
     def shortcut(self, qs: np.ndarray) -> np.ndarray:
         """Indices of the states a greedy shortcutting of a valid path keeps

@@ -32,6 +32,7 @@ import numpy as np
 
 from . import raster
 from .angles import turn, wrap
+from .raster import bound
 
 if TYPE_CHECKING:
     from .problem import GraspProblem
@@ -183,9 +184,10 @@ def motions_free(foot, grid, q1s, q2s):
     return out
 
 
-@numba.njit(cache=True, nogil=True)
-def path_free(foot, grid, qs):
+def path_free(foot, grid, qs: np.ndarray) -> int:
     """Index of the first colliding motion of a path of configurations, or -1.
+
+    From Python: :meth:`omplgrasp.collision.GridCollider.path_free`.
 
     Parameters
     ----------
@@ -201,20 +203,22 @@ def path_free(foot, grid, qs):
     int
         ``i`` of the first motion ``qs[i] -> qs[i + 1]`` that is not free, or -1.
     """
-    for i in range(qs.shape[0] - 1):
-        free, _ = motion_free(foot, grid, qs[i], qs[i + 1])
-        if not free:
-            return i
-    return -1
+    qs = np.ascontiguousarray(qs, np.float64)
+    if len(qs) < 2:
+        return -1
+    # every motion by the batch kernel (one compiled kernel less; a valid path
+    # has them all checked anyway)
+    bad = np.flatnonzero(~motions_free(foot, grid, qs[:-1], np.ascontiguousarray(qs[1:])))
+    return int(bad[0]) if len(bad) else -1
 
 
-@numba.njit(cache=True, nogil=True)
-def shortcut(foot, grid, qs):
+def shortcut(foot, grid, qs: np.ndarray) -> np.ndarray:
     """Greedy shortcutting of a valid path.
 
     From each kept state jump to a far state reachable by one free straight
     motion (exponential then binary search over the index); every jump is
-    checked.
+    checked.  Python around the compiled :func:`motion_free` (a few dozen
+    motions a path: one compiled kernel less).
 
     Parameters
     ----------
@@ -230,7 +234,15 @@ def shortcut(foot, grid, qs):
     (M,) int64 array
         The indices of the states kept, increasing, from 0 to ``N - 1``.
     """
+    qs = np.ascontiguousarray(qs, np.float64)
     n = qs.shape[0]
+    if n == 0:
+        return np.zeros(0, np.int64)
+    entry = bound(motion_free, foot, grid, qs[0], qs[0])
+
+    def check(a, b):  # the kernel's entry point: no dispatch per motion
+        return entry(foot, grid, a, b)
+
     keep = np.empty(n, np.int64)
     m = 0
     i = 0
@@ -241,21 +253,21 @@ def shortcut(foot, grid, qs):
         span = 2
         bad = n
         while i + span < n:
-            free, _ = motion_free(foot, grid, qs[i], qs[i + span])
+            free, _ = check(qs[i], qs[i + span])
             if not free:
                 bad = i + span
                 break
             good = i + span
             span *= 2
         if bad == n and good < n - 1:
-            free, _ = motion_free(foot, grid, qs[i], qs[n - 1])
+            free, _ = check(qs[i], qs[n - 1])
             if free:
                 good = n - 1
             else:
                 bad = n - 1
         while bad - good > 1:
             mid = (good + bad) // 2
-            free, _ = motion_free(foot, grid, qs[i], qs[mid])
+            free, _ = check(qs[i], qs[mid])
             if free:
                 good = mid
             else:

@@ -91,7 +91,7 @@ def _nav_cell(cf, x, y, theta):
     return k, j, i
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def nav_goal_at(cf, q):
     """The goal id of the guide's cell holding ``q`` (-1: none, or no guide)."""
     if cf.nav_scale <= 0.0:

@@ -175,7 +175,7 @@ def steps(near, par):
     return k * fine, k * par.theta_step, k * par.d_step, False
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _heap_push(hk, hn, size, key, node):
     i = size
     hk[i] = key
@@ -190,7 +190,7 @@ def _heap_push(hk, hn, size, key, node):
     return size + 1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _heap_pop(hk, hn, size):
     node = hn[0]
     size -= 1
@@ -213,7 +213,7 @@ def _heap_pop(hk, hn, size):
     return node, size
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _expand_counted(st, q, stp, par, q0, foot, grid, cf):
     """:func:`expand` that counts its work in the state's counters."""
     nbrs, ok, vg, near, keys, checks = expand(q, stp, par, q0, foot, grid, cf)
@@ -235,7 +235,7 @@ def _add_node(st, q, parent, vg, near):
     return c
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     """Close the fingers at ``node``; the new tree node of a stable grasp not
     closed before and reached by a free motion, else -1."""
@@ -264,7 +264,7 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     return _add_node(st, closedq, node, vg, near)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _random_walk(st, visited, node, q0, par, foot, grid, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
