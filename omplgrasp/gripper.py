@@ -96,11 +96,15 @@ class Templates(NamedTuple):
             The vertices ``(x, y)`` of each polygon, in order.
         """
         x, y, theta, d = map(float, q)
+        # the operations of the compiled :func:`omplgrasp.raster.place`, in its order (the same bits)
+        c, s = math.cos(theta), math.sin(theta)
+        half = 0.5 * d
         out = []
         for p in range(len(self.nv)):
-            pts = np.empty((int(self.nv[p]), 2))
-            raster.place(self, p, x, y, theta, d, pts)
-            out.append(pts)
+            n = int(self.nv[p])
+            u = self.u0[p, :n] + self.sg[p, :n] * half
+            v = self.v[p, :n]
+            out.append(np.column_stack([x + u * c - v * s, y + u * s + v * c]))
         return out
 
 

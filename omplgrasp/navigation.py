@@ -37,7 +37,6 @@ from dataclasses import dataclass, field
 import cv2
 import numba
 import numpy as np
-import scipy.fft as sp_fft
 
 from . import motion
 from .gripper import Gripper
@@ -251,6 +250,8 @@ def free_cells(
     reach = grow + (b // 2) * math.sqrt(2.0)
     # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
     # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
+    import scipy.fft as sp_fft  # here: a plan that builds no guide does not import scipy
+
     fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in blocks.shape)
     occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
     free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)

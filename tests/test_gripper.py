@@ -186,3 +186,16 @@ def test_batch_codes_with_probes_tell_free_poses_as_the_full_test(gripper, rng, 
     full = coll.codes(qs, early=False)
     np.testing.assert_array_equal(early == 0, full == 0)
     assert (full == 0).sum() > 100 and (full != 0).sum() > 500
+
+
+def test_placed_templates_are_the_compiled_placement_bit_for_bit(rng):
+    """``Templates.place`` (numpy) computes what the kernels' ``raster.place`` does, to the bit."""
+    from omplgrasp import raster
+
+    g = Gripper(finger_length=30, finger_thickness=5, palm_thickness=6, min_opening=0, max_opening=40)
+    for t in (g.templates, g.outline_templates, g.contact_bands, g.gap):
+        for q in rng.uniform([-50, -50, -7, 0], [150, 150, 7, 40], (50, 4)):
+            for p, pts in enumerate(t.place(q)):
+                out = np.empty_like(pts)
+                assert raster.place(t, p, *map(float, q), out) == len(pts)
+                assert out.tobytes() == pts.tobytes()
