@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
 from .. import contact
 from ..angles import wrap
@@ -74,10 +75,15 @@ class SearchState(NamedTuple):
     counters: np.ndarray
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     """One int64 for the cell of the fine lattice through ``q0`` holding ``q``
-    (21 bits each for x and y, 12 for theta, 10 for d)."""
+    (21 bits each for x and y, 12 for theta, 10 for d).  Python, and compiled
+    into the kernels that call it (the same operations)."""
+    key = _lattice_key(q, q0, fine, theta_step, n_theta, d_unit)
+    return key - (1 << 64) if key >= 1 << 63 else key  # int64's wrap-around, as compiled
+
+
+def _lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     kx = int(math.floor((q[0] - q0[0]) / fine + 0.5)) + (1 << 20)
     ky = int(math.floor((q[1] - q0[1]) / fine + 0.5)) + (1 << 20)
     kt = int(math.floor(wrap(q[2] - q0[2]) / theta_step + 0.5)) % n_theta
@@ -85,7 +91,6 @@ def lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     return (kx << 43) | (ky << 22) | (kt << 10) | kd
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def _key(q, q0, par):
     return lattice_key(q, q0, par.fine, par.theta_step, par.n_theta, 0.5 * par.d_step)
 
@@ -161,18 +166,35 @@ def push_restart(hk, hn, counters, vg, node, span):
     return key
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def steps(near, par):
     """Steps in (x, y), theta and d, and whether the fingers may close, at
-    border distance ``near``: fine at the contour, coarse far away."""
+    border distance ``near``: fine at the contour, coarse far away.  Python,
+    and compiled into the kernels that call it (the same operations)."""
     fine = par.fine
     if near <= par.near_distance or par.fine_all:
         return fine, par.theta_step, par.d_step, True
     kmax = par.coarse_step / fine
     if near > par.far_distance:
         return par.coarse_step, par.coarse_theta_step, kmax * par.d_step, False
-    k = max(1.0, min(kmax, math.floor(near / (2.0 * fine))))
+    k = max(1.0, min(kmax, float(math.floor(near / (2.0 * fine)))))
     return k * fine, k * par.theta_step, k * par.d_step, False
+
+
+# The three functions above in compiled code: numba overloads, compiled into each
+# caller (no compiled entry point of their own to compile and load for Python).
+@overload(lattice_key, inline="always")
+def _lattice_key_overload(q, q0, fine, theta_step, n_theta, d_unit):
+    return _lattice_key
+
+
+@overload(_key, inline="always")
+def _key_overload(q, q0, par):
+    return _key
+
+
+@overload(steps, inline="always")
+def _steps_overload(near, par):
+    return steps
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
