@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 # Footprint codes, shared by the kernels and :class:`omplgrasp.collision.Footprint`
-# (tests/test_collision.py checks that the two agree).
+# (tests/test_grasp.py checks that the two agree).
 FREE = 0
 OUT_OF_BOUNDS = 1
 HITS_TARGET = 2
