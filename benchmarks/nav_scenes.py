@@ -179,8 +179,7 @@ def reference(problem, cell: int = 1) -> tuple[float | None, float | None, str]:
     if not enum.candidates:
         return None, None, enum.describe()
     sc = problem.scene
-    t = problem.gripper.templates
-    fargs = (t.u0, t.sg, t.v, t.nv, problem.collider.grid)
+    fargs = (problem.collider.foot, problem.collider.grid)
     nav = build_navigation(
         sc.target | sc.obstacles,
         problem.gripper,

@@ -59,12 +59,10 @@ def frames(seed: int, n: int, step: int, box: int) -> tuple[dict, np.ndarray, li
 def free_in_frame(target, obstacles, gripper, path) -> bool:
     """The exact swept-footprint test of the whole path on a grid of the frame's bitmaps."""
     from omplgrasp.collision import GridCollider
-    from omplgrasp.motion import path_free
     from omplgrasp.scene import Scene
 
     collider = GridCollider(Scene.from_masks(target, obstacles), gripper)
-    t = gripper.templates
-    return collider.is_free(path[0]) and path_free(t.u0, t.sg, t.v, t.nv, collider.grid, path) < 0
+    return collider.is_free(path[0]) and collider.path_free(path) < 0
 
 
 def run(seed: int, n: int, step: int, box: int) -> dict:

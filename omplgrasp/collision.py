@@ -160,7 +160,23 @@ class GridCollider:
         return bool(free), int(tests)
 
     def motions_free(self, q1s: np.ndarray, q2s: np.ndarray) -> np.ndarray:
-        """(N,) bool: :meth:`motion_free` of each pair of rows ``q1s[i] -> q2s[i]`` of two (N, 4) arrays."""
+        """:meth:`motion_free` of each pair ``q1s[i] -> q2s[i]`` (:func:`omplgrasp.motion.motions_free`).
+
+        Parameters
+        ----------
+        q1s, q2s : (N, 4) array_like
+            The motions' ends.
+
+        Returns
+        -------
+        (N,) bool array
+            Whether each motion is free.
+
+        Raises
+        ------
+        ValueError
+            If the two arrays hold different numbers of configurations.
+        """
         a = np.ascontiguousarray(q1s, np.float64).reshape(-1, 4)
         b = np.ascontiguousarray(q2s, np.float64).reshape(-1, 4)
         if a.shape != b.shape:
@@ -168,13 +184,33 @@ class GridCollider:
         return motion.motions_free(self.foot, self.grid, a, b)
 
     def path_free(self, qs: np.ndarray) -> int:
-        """Index of the first colliding motion of a path of (N, 4) configurations, or -1
-        (:func:`omplgrasp.motion.path_free`; its first state is taken as checked)."""
+        """Index of the first colliding motion of a path, or -1 (:func:`omplgrasp.motion.path_free`).
+
+        Parameters
+        ----------
+        qs : (N, 4) array_like
+            The path's configurations; its first state is taken as checked.
+
+        Returns
+        -------
+        int
+            ``i`` of the first motion ``qs[i] -> qs[i + 1]`` that is not free, or -1.
+        """
         return motion.path_free(self.foot, self.grid, np.asarray(qs, np.float64).reshape(-1, 4))
 
     def shortcut(self, qs: np.ndarray) -> np.ndarray:
-        """Indices of the states a greedy shortcutting of a valid path keeps
-        (:func:`omplgrasp.motion.shortcut`)."""
+        """Greedy shortcutting of a valid path (:func:`omplgrasp.motion.shortcut`).
+
+        Parameters
+        ----------
+        qs : (N, 4) array_like
+            A valid path (every motion free).
+
+        Returns
+        -------
+        (M,) int64 array
+            The indices of the states kept, increasing, from 0 to ``N - 1``.
+        """
         return motion.shortcut(self.foot, self.grid, np.ascontiguousarray(qs, np.float64).reshape(-1, 4))
 
 

@@ -32,9 +32,10 @@ import numpy as np
 
 from . import raster
 from .angles import turn, wrap
-from .raster import bound
+from .raster import Grid, bound
 
 if TYPE_CHECKING:
+    from .gripper import Templates
     from .problem import GraspProblem
 
 __all__ = [
@@ -184,7 +185,7 @@ def motions_free(foot, grid, q1s, q2s):
     return out
 
 
-def path_free(foot, grid, qs: np.ndarray) -> int:
+def path_free(foot: Templates, grid: Grid, qs: np.ndarray) -> int:
     """Index of the first colliding motion of a path of configurations, or -1.
 
     From Python: :meth:`omplgrasp.collision.GridCollider.path_free`.
@@ -212,7 +213,7 @@ def path_free(foot, grid, qs: np.ndarray) -> int:
     return int(bad[0]) if len(bad) else -1
 
 
-def shortcut(foot, grid, qs: np.ndarray) -> np.ndarray:
+def shortcut(foot: Templates, grid: Grid, qs: np.ndarray) -> np.ndarray:
     """Greedy shortcutting of a valid path.
 
     From each kept state jump to a far state reachable by one free straight
