@@ -115,7 +115,6 @@ def valid_in_frame(target, obstacles, gripper, res) -> bool:
     exact swept-footprint test, its best grasp stable and free, at the path's end."""
     from omplgrasp.collision import GridCollider
     from omplgrasp.grasp import GraspChecker
-    from omplgrasp.motion import path_free
     from omplgrasp.plan import same_q
     from omplgrasp.scene import Scene
 
@@ -123,8 +122,8 @@ def valid_in_frame(target, obstacles, gripper, res) -> bool:
         return False
     scene = Scene.from_masks(target, obstacles)
     collider = GridCollider(scene, gripper)
-    t, path, q = gripper.templates, res.path, res.grasps[0].q
-    if not (collider.is_free(path[0]) and path_free(t.u0, t.sg, t.v, t.nv, collider.grid, path) < 0):
+    path, q = res.path, res.grasps[0].q
+    if not (collider.is_free(path[0]) and collider.path_free(path) < 0):
         return False
     check = GraspChecker(scene, gripper, collider=collider).check(q)
     return bool(check.stable and collider.is_free(q) and same_q(path[-1], q))

@@ -14,7 +14,6 @@ import shapely
 from ompl import base as ob
 from shapely.geometry import Polygon
 
-from .. import motion
 from ..angles import wrap
 from ..collision import GridCollider
 from ..gripper import Gripper
@@ -84,9 +83,7 @@ class GridMotionValidator(ob.MotionValidator):
         # would be a cycle through C++ that Python's collector cannot see (the whole
         # problem would live on; see tests/test_memory.py)
         self._space = si.getStateSpace()
-        self._grid = collider.grid
-        t = collider.gripper.templates
-        self._foot = (t.u0, t.sg, t.v, t.nv)
+        self._collider = collider
         self.motions = 0
         self.tests = 0
 
@@ -94,11 +91,9 @@ class GridMotionValidator(ob.MotionValidator):
         self.motions += 1
         if not self._space.satisfiesBounds(s2):
             return False
-        free, tests = motion.motion_free(
-            *self._foot, self._grid, np.array(GraspSpace.get_q(s1)), np.array(GraspSpace.get_q(s2))
-        )
+        free, tests = self._collider.motion_free(GraspSpace.get_q(s1), GraspSpace.get_q(s2))
         self.tests += tests
-        return bool(free)
+        return free
 
 
 def mask_polygons(mask: np.ndarray) -> list[Polygon]:
@@ -259,8 +254,7 @@ def verify_path(problem: _OnSpace, path: np.ndarray) -> int:
     path[:, 2] = wrap(path[:, 2])  # as set_state stores them: theta = +pi is OMPL's -pi
     if len(path) and not problem.model.collider.is_free(path[0]):
         return 0
-    t = problem.model.gripper.templates
-    bad = motion.path_free(t.u0, t.sg, t.v, t.nv, problem.model.collider.grid, path)
+    bad = problem.model.collider.path_free(path)
     state = problem.si.allocState()
     for i in range(1, len(path) if bad < 0 else bad + 1):
         GraspSpace.set_state(state, path[i])

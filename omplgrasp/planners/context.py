@@ -129,8 +129,7 @@ class SearchContext:
     @cached_property
     def motion_args(self) -> tuple:
         """The exact motion test's arguments: the footprint templates and the grid."""
-        t = self.gripper.templates
-        return t.u0, t.sg, t.v, t.nv, self.collider.grid
+        return self.collider.foot, self.collider.grid
 
     def motion_free(self, q1: np.ndarray, q2: np.ndarray) -> tuple[bool, int]:
         """Whether the straight motion ``q1 -> q2`` is free, and the footprint tests it took.

@@ -17,13 +17,13 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
+from .. import contact
 from ..angles import wrap
-from ..contact import _NOV as _GRASP_NO_OVERLAP
-from ..contact import _close as _grasp_close
-from ..contact import _evaluate as _grasp_eval
 from ..motion import motion_free
 from ..potential import _potential, nav_goal_at
+from ..raster import NO, YES
 
 
 class SearchParams(NamedTuple):
@@ -75,10 +75,15 @@ class SearchState(NamedTuple):
     counters: np.ndarray
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     """One int64 for the cell of the fine lattice through ``q0`` holding ``q``
-    (21 bits each for x and y, 12 for theta, 10 for d)."""
+    (21 bits each for x and y, 12 for theta, 10 for d).  Python, and compiled
+    into the kernels that call it (the same operations)."""
+    key = _lattice_key(q, q0, fine, theta_step, n_theta, d_unit)
+    return key - (1 << 64) if key >= 1 << 63 else key  # int64's wrap-around, as compiled
+
+
+def _lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     kx = int(math.floor((q[0] - q0[0]) / fine + 0.5)) + (1 << 20)
     ky = int(math.floor((q[1] - q0[1]) / fine + 0.5)) + (1 << 20)
     kt = int(math.floor(wrap(q[2] - q0[2]) / theta_step + 0.5)) % n_theta
@@ -86,7 +91,6 @@ def lattice_key(q, q0, fine, theta_step, n_theta, d_unit):
     return (kx << 43) | (ky << 22) | (kt << 10) | kd
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def _key(q, q0, par):
     return lattice_key(q, q0, par.fine, par.theta_step, par.n_theta, 0.5 * par.d_step)
 
@@ -126,7 +130,7 @@ def expand(q, steps, par, q0, foot, grid, cf):
                 nbrs[k, 3] = par.d_max
             if nbrs[k, 3] < par.d_min - 1e-9 or nbrs[k, 3] == q[3]:
                 continue
-        free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, grid, q, nbrs[k])
+        free, n = motion_free(foot, grid, q, nbrs[k])
         checks += n
         if not free:
             continue
@@ -162,21 +166,38 @@ def push_restart(hk, hn, counters, vg, node, span):
     return key
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
 def steps(near, par):
     """Steps in (x, y), theta and d, and whether the fingers may close, at
-    border distance ``near``: fine at the contour, coarse far away."""
+    border distance ``near``: fine at the contour, coarse far away.  Python,
+    and compiled into the kernels that call it (the same operations)."""
     fine = par.fine
     if near <= par.near_distance or par.fine_all:
         return fine, par.theta_step, par.d_step, True
     kmax = par.coarse_step / fine
     if near > par.far_distance:
         return par.coarse_step, par.coarse_theta_step, kmax * par.d_step, False
-    k = max(1.0, min(kmax, math.floor(near / (2.0 * fine))))
+    k = max(1.0, min(kmax, float(math.floor(near / (2.0 * fine)))))
     return k * fine, k * par.theta_step, k * par.d_step, False
 
 
-@numba.njit(cache=True, nogil=True)
+# The three functions above in compiled code: numba overloads, compiled into each
+# caller (no compiled entry point of their own to compile and load for Python).
+@overload(lattice_key, inline="always")
+def _lattice_key_overload(q, q0, fine, theta_step, n_theta, d_unit):
+    return _lattice_key
+
+
+@overload(_key, inline="always")
+def _key_overload(q, q0, par):
+    return _key
+
+
+@overload(steps, inline="always")
+def _steps_overload(near, par):
+    return steps
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def heap_push(hk, hn, size, key, node):
     """Push ``(key, node)`` onto the binary heap of the first ``size`` entries of
     ``hk`` (keys) and ``hn`` (nodes); returns the new size.  Ties pop by node."""
@@ -193,7 +214,7 @@ def heap_push(hk, hn, size, key, node):
     return size + 1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def heap_pop(hk, hn, size):
     """Pop the node of the smallest key (ties: the smallest node); returns ``(node, size)``."""
     node = hn[0]
@@ -217,7 +238,7 @@ def heap_pop(hk, hn, size):
     return node, size
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _expand_counted(st, q, stp, par, q0, foot, grid, cf):
     """:func:`expand` that counts its work in the state's counters."""
     nbrs, ok, vg, near, keys, checks = expand(q, stp, par, q0, foot, grid, cf)
@@ -230,7 +251,8 @@ def _expand_counted(st, q, stp, par, q0, foot, grid, cf):
 @numba.njit(cache=True, nogil=True, inline="always")
 def _add_node(st, q, parent, vg, near):
     c = st.counters[C_NODES]
-    st.q[c] = q
+    for j in range(4):  # a loop, not a row assignment: no shape check to compile
+        st.q[c, j] = q[j]
     st.parent[c] = parent
     st.vg[c] = vg
     st.near[c] = near
@@ -238,29 +260,28 @@ def _add_node(st, q, parent, vg, near):
     return c
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     """Close the fingers at ``node``; the new tree node of a stable grasp not
     closed before and reached by a free motion, else -1."""
     q = st.q[node]
     counters = st.counters
-    code = _grasp_close(test, q[0], q[1], q[2], q[3], True, closedq)
+    code = contact.close(test, q[0], q[1], q[2], q[3], YES, closedq)
     counters[C_CHECKS] += 1
-    if code != 0:
+    if code != contact.STABLE:
         return -1
-    code = _grasp_eval(test, closedq[0], closedq[1], closedq[2], closedq[3], info)
-    if code != 0 and code != _GRASP_NO_OVERLAP:
+    code = contact.evaluate(test, closedq[0], closedq[1], closedq[2], closedq[3], info)
+    if code != contact.STABLE and code != contact.NO_OVERLAP:
         return -1
     key = _key(closedq, q0, par)
     if key in closed:
         return -1
     closed[key] = True
     counters[C_CONTACTS] += 1
-    if code != 0:
+    if code != contact.STABLE:
         counters[C_UNSTABLE] += 1
         return -1
-    foot = test.foot
-    free, n = motion_free(foot.u0, foot.sg, foot.v, foot.nv, test.grid, q, closedq)
+    free, n = motion_free(test.foot, test.grid, q, closedq)
     counters[C_CHECKS] += n
     if not free:
         return -1
@@ -268,11 +289,11 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     return _add_node(st, closedq, node, vg, near)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _random_walk(st, visited, node, q0, par, foot, grid, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
-    coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, False)
+    coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, NO)
     end = node
     for _ in range(par.walk_length):
         nbrs, ok, vg, near, keys = _expand_counted(st, st.q[end], coarse, par, q0, foot, grid, cf)
