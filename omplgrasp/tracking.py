@@ -39,10 +39,9 @@ from . import raster
 from .angles import wrap
 from .approach import steady_opening, through_pre_grasp
 from .collision import GridCollider
-from .contact import _NONE_EXCLUDED, row_runs
+from .contact import NONE_EXCLUDED, row_runs
 from .grasp import GraspChecker
 from .model import Fields, GraspModel
-from .motion import motion_free, shortcut
 from .ompl.validity import verify_path
 from .planners.connect import rrt_connect
 from .potential import Potential
@@ -321,7 +320,7 @@ def updated_collider(old: GridCollider, scene: Scene, changes=None) -> GridColli
             np.minimum(clear[y0:y1, x0:x1], near, out=clear[y0:y1, x0:x1])
     out = copy.copy(old)
     out.scene = scene
-    out.grid = (tpre, opre, clear, radius)
+    out.grid = raster.Grid(tpre, opre, clear, radius)
     if boxes:
         out.clearance_cap = margin  # every value is at most this
     return out
@@ -358,7 +357,7 @@ def updated_checker(old: GraspChecker, scene: Scene) -> GraspChecker:
     out.kernel = k._replace(
         target=target,
         grid=collider.grid,
-        excluded=np.ascontiguousarray(excluded, np.bool_) if excluded.any() else _NONE_EXCLUDED,
+        excluded=np.ascontiguousarray(excluded, np.bool_) if excluded.any() else NONE_EXCLUDED,
         **runs,
     )
     return out
@@ -473,8 +472,7 @@ def route(
     if path is not None:
         return path, True
     goal = np.asarray(approach.pre_grasp, float)
-    g, t = view.gripper, view.gripper.templates
-    grid = view.collider.grid
+    g = view.gripper
     h, w = view.scene.shape
     reach = REPAIR_REACH * g.radius
     ends = np.vstack([prefix[-1], goal])
@@ -484,7 +482,7 @@ def route(
         prefix[-1],
         [goal],
         is_free=view.collider.is_free,
-        motion_free=lambda a, b: bool(motion_free(t.u0, t.sg, t.v, t.nv, grid, a, b)[0]),
+        motion_free=lambda a, b: view.collider.motion_free(a, b)[0],
         low=(lo_xy[0], lo_xy[1], -math.pi, g.min_opening),
         high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
         yaw_weight=g.radius,
@@ -496,6 +494,6 @@ def route(
     chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
     chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
     if verify_path(view, chain) < 0:
-        chain = chain[shortcut(t.u0, t.sg, t.v, t.nv, grid, chain)]
+        chain = chain[view.collider.shortcut(chain)]
     path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
     return (path, True) if verify_path(view, path) < 0 else None
