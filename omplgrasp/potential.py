@@ -51,7 +51,7 @@ class ControlField(NamedTuple):
 
 
 @numba.njit(cache=True, nogil=True)
-def _potential(cf, x, y, theta, d):
+def potential_at(cf, x, y, theta, d):
     """``(Vg, near)``: the potential and the smallest ``Vb`` of the face points."""
     border, focus = cf.border, cf.focus
     h, w = border.shape
@@ -105,7 +105,7 @@ def _potentials(cf, Q):
     vg = np.empty(n)
     near = np.empty(n)
     for i in range(n):
-        vg[i], near[i] = _potential(cf, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3])
+        vg[i], near[i] = potential_at(cf, Q[i, 0], Q[i, 1], Q[i, 2], Q[i, 3])
     return vg, near
 
 
@@ -215,7 +215,7 @@ class Potential:
         """
         x, y, theta, d = map(float, q)
         if self._value is None:  # the entry point: numba's dispatch would type the named tuple each call
-            self._value = bound(_potential, self.kernel, x, y, theta, d)
+            self._value = bound(potential_at, self.kernel, x, y, theta, d)
         return self._value(self.kernel, x, y, theta, d)[0]
 
     def values(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -56,7 +56,6 @@ LAYERS = {
 #: (issue 24: result codes as an IntEnum, the search's state).  A test says when
 #: an entry is no longer needed.
 PENDING_PRIVATE = {
-    "omplgrasp.potential": "the potential kernel the lattice search inlines (_potential)",
 }
 
 

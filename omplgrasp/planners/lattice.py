@@ -22,7 +22,7 @@ from numba.extending import overload
 from .. import contact
 from ..angles import wrap
 from ..motion import motion_free
-from ..potential import _potential, nav_goal_at
+from ..potential import nav_goal_at, potential_at
 from ..raster import NO, YES
 
 
@@ -136,7 +136,7 @@ def expand(q, steps, par, q0, foot, grid, cf):
             continue
         ok[k] = True
         keys[k] = _key(nbrs[k], q0, par)
-        vg[k], near[k] = _potential(cf, nbrs[k, 0], nbrs[k, 1], nbrs[k, 2], nbrs[k, 3])
+        vg[k], near[k] = potential_at(cf, nbrs[k, 0], nbrs[k, 1], nbrs[k, 2], nbrs[k, 3])
     return nbrs, ok, vg, near, keys, checks
 
 
@@ -261,7 +261,7 @@ def _add_node(st, q, parent, vg, near):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
+def try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     """Close the fingers at ``node``; the new tree node of a stable grasp not
     closed before and reached by a free motion, else -1."""
     q = st.q[node]
@@ -285,12 +285,12 @@ def _try_grasp(st, closed, node, q0, par, test, cf, closedq, info):
     counters[C_CHECKS] += n
     if not free:
         return -1
-    vg, near = _potential(cf, closedq[0], closedq[1], closedq[2], closedq[3])
+    vg, near = potential_at(cf, closedq[0], closedq[1], closedq[2], closedq[3])
     return _add_node(st, closedq, node, vg, near)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _random_walk(st, visited, node, q0, par, foot, grid, cf):
+def random_walk(st, visited, node, q0, par, foot, grid, cf):
     """Coarse moves in random directions from ``node`` (Barraquand and
     Latombe's RPP, to leave a local minimum); returns the walk's end node."""
     coarse = (par.coarse_step, par.coarse_theta_step, par.coarse_step / par.fine * par.d_step, NO)
@@ -351,7 +351,7 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             return EV_GOAL, hn[0], best
         node, counters[C_HEAP] = heap_pop(hk, hn, counters[C_HEAP])
         if st.near[node] <= par.close_distance:
-            g = _try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
+            g = try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
             if g >= 0:
                 return EV_GRASP, g, best
         stp = steps(st.near[node], par)
@@ -371,6 +371,6 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             if counters[C_SINCE] >= par.stall_expansions and counters[C_NODES] + 9 * walk + 9 < st.q.shape[0]:
                 # best-first stalls in a local minimum: a random walk, then best-first from its end
                 counters[C_MINIMA] += 1
-                end = _random_walk(st, visited, node, q0, par, foot, grid, cf)
+                end = random_walk(st, visited, node, q0, par, foot, grid, cf)
                 best = push_restart(hk, hn, counters, st.vg[end], end, span)
     return EV_BUDGET, -1, best
