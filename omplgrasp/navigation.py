@@ -35,7 +35,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import cv2
 import numba
 import numpy as np
 import scipy.fft as sp_fft
@@ -43,6 +42,7 @@ import scipy.fft as sp_fft
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
+from .navcells import LazyCells, cell_tables, footprint_mask, padded_blocks
 
 __all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
 
@@ -66,12 +66,16 @@ class CSpace:
     margin : float
         The growth of the footprint in the test (cells): the cell's half-diagonal and
         the angular sweep (whole cells), and the blocks' (cells wider than 1).
+    lazy : LazyCells or None
+        When set, ``free`` holds only the cells tested so far (the others count as
+        blocked): :meth:`test` and :meth:`wave` test the cells they reach.
     """
 
     free: np.ndarray
     cell: int
     opening: float
     margin: float
+    lazy: LazyCells | None = None
 
     @property
     def orientations(self) -> int:
@@ -141,11 +145,31 @@ class CSpace:
             k, j, i = (k0 + dk) % kk, j0 + dj, i0 + di
             ok = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
             k, j, i = k[ok], j[ok], i[ok]
-            seeds = np.ravel_multi_index((k, j, i), self.free.shape)[self.free[k, j, i]]
+            flat = np.ravel_multi_index((k, j, i), self.free.shape)
+            seeds = flat[self.test(flat)]
             if len(seeds):
-                dist, _ = wavefront(self.free, seeds, np.zeros(len(seeds), np.int64))
+                dist, _ = self.wave(seeds, np.zeros(len(seeds), np.int64))
                 return dist >= 0
         return np.zeros(self.free.shape, bool)
+
+    def test(self, flat: np.ndarray) -> np.ndarray:
+        """Whether each cell (flat indices) is free, testing it if the bitmap is lazy."""
+        flat = np.asarray(flat, np.int64)
+        return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
+
+    def wave(self, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`wavefront` on this bitmap (testing the cells it reaches, if lazy)."""
+        if self.lazy is None:
+            return wavefront(self.free, goals, levels)
+        goals = np.asarray(goals, np.int64)
+        levels = np.asarray(levels, np.int64)
+        order = np.argsort(levels, kind="stable")
+        return self.lazy.wavefront(goals[order], levels[order])
+
+    @property
+    def tested(self) -> int:
+        """How many cells were tested (all but for a lazy bitmap)."""
+        return int(self.free.size if self.lazy is None else self.lazy.tested.sum())
 
     def centre(self, k: int, j: int, i: int) -> np.ndarray:
         """The pose at the centre of a cell.
@@ -164,31 +188,6 @@ class CSpace:
         return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
 
-def _grown_kernel(
-    gripper: Gripper, theta: float, opening: float, grow: float, half: int, step: int = 1
-) -> np.ndarray:
-    """The (2 half + 1)^2 mask of offsets ``step * (a, b)`` within ``grow`` of the
-    footprint's parts at ``(0, 0, theta, opening)`` (each part's edges pushed out by
-    ``grow``: a superset of the rounded growth)."""
-    t = gripper.templates
-    a = np.arange(-half, half + 1, dtype=float) * step
-    px, py = np.meshgrid(a, a)
-    mask = np.zeros(px.shape, bool)
-    for pts in t.place((0.0, 0.0, theta, opening)):
-        edges = np.roll(pts, -1, axis=0) - pts
-        length = np.hypot(edges[:, 0], edges[:, 1])
-        keep = length > 1e-12
-        p0, edges, length = pts[keep], edges[keep], length[keep]
-        normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / length[:, None]
-        if np.sum((pts.mean(axis=0) - p0) * normals) > 0:  # make them point outwards
-            normals = -normals
-        inside = np.ones(px.shape, bool)
-        for (x0, y0), (nx, ny) in zip(p0, normals):
-            inside &= (px - x0) * nx + (py - y0) * ny <= grow
-        mask |= inside
-    return mask
-
-
 def free_cells(
     occupied: np.ndarray,
     gripper: Gripper,
@@ -197,6 +196,7 @@ def free_cells(
     cell: int = 1,
     opening: float | None = None,
     whole_cells: bool = True,
+    lazy: bool = False,
 ) -> CSpace:
     """The conservative free-cell bitmap of ``(x, y, theta)`` at one opening.
 
@@ -217,6 +217,10 @@ def free_cells(
         the cell's half-diagonal and the angular sweep); False: when the pose at
         its centre is (no growth: narrow passages stay open, but two free
         neighbours need not be joined by a free motion).
+    lazy : bool
+        True: test no cell yet (:class:`~omplgrasp.navcells.LazyCells`: the
+        component and the wavefront test the cells they reach, the same test
+        compiled per cell); False: every cell, one FFT correlation per orientation.
 
     Returns
     -------
@@ -232,6 +236,12 @@ def free_cells(
     grow = MARGIN_EPS
     if whole_cells:
         grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
+    if lazy:
+        tables, reach = cell_tables(
+            occupied, gripper, orientations=k, cell=cell, opening=d, grow=grow, whole_cells=whole_cells
+        )
+        cells = LazyCells(tables)
+        return CSpace(cells.free, cell, d, reach, cells)
     h, w = occupied.shape
     # Blocks of b x b image cells, block (J, I) holding rows J * b - b // 2 ... (so the
     # centre (I * b, J * b) lies in it): a block is occupied when one of its cells is, or
@@ -242,14 +252,7 @@ def free_cells(
     sub = cell // b
     rows, cols = (h - 1) // b + 1, (w - 1) // b + 1
     hb = int(math.ceil((radius + grow) / b)) + 2  # kernel half-width (blocks)
-    top = hb * b + b // 2
-    bottom = (rows + 2 * hb) * b - h - top
-    right = (cols + 2 * hb) * b - w - top
-    padded = cv2.copyMakeBorder(
-        occupied.astype(np.uint8), top, max(0, bottom), top, max(0, right), cv2.BORDER_CONSTANT, value=1
-    )
-    padded = padded[: (rows + 2 * hb) * b, : (cols + 2 * hb) * b]
-    blocks = padded.reshape(rows + 2 * hb, b, cols + 2 * hb, b).max(axis=(1, 3))
+    blocks = padded_blocks(occupied, b, hb)
     reach = grow + (b // 2) * math.sqrt(2.0)
     # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
     # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
@@ -258,7 +261,7 @@ def free_cells(
     free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)
     for kk in range(k):
         theta = lattice_angle(kk, k)
-        kernel = _grown_kernel(gripper, theta, d, reach, hb, b)
+        kernel = footprint_mask(gripper, theta, d, reach, hb, b)
         placed = np.zeros(fft_shape)
         placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
         hits = sp_fft.irfft2(occupancy * sp_fft.rfft2(placed), fft_shape)
@@ -468,7 +471,7 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     cand = np.repeat(np.arange(n), len(dk)).reshape(n, -1)
     inside = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
     k, j, i, cand = k[inside], j[inside], i[inside], cand[inside]
-    free = space.free[k, j, i]
+    free = space.test((k * hh + j) * ww + i)
     k, j, i, cand = k[free], j[free], i[free], cand[free]
     if len(k) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -538,13 +541,15 @@ def build_navigation(
     focus = np.array([c.focus_distance for c in candidates], float)
     lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
     t2 = time.perf_counter()
-    dist, level = wavefront(space.free, cells, lv)
+    dist, level = space.wave(cells, lv)
     span = float(max(1, int(dist.max()) + 1))
     value = np.where(level >= 0, level * span + dist, (len(scores) + 1) * span)
     t3 = time.perf_counter()
     covered = (
         f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
-        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free, "
+        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free"
+        + (f" (of {space.tested} tested)" if space.lazy is not None else "")
+        + ", "
         f"{len(goal_candidates)} goal cells of {len(candidates)} stable grasps"
         + (f" ({enumeration})" if enumeration else "")
     )

@@ -63,6 +63,7 @@ class NavigationGuide:
             orientations=int(s.nav_orientations),
             cell=int(s.nav_cell),
             whole_cells=bool(s.nav_whole_cells),
+            lazy=True,  # the cells the start's component and the wave reach are tested
         )
         # only pre-grasps next to the start's component can be goals: the others are not tried
         near = near_cells(space.component(self.q0))

@@ -1,0 +1,426 @@
+"""The free-cell test of the navigation function's bitmap, one cell at a time.
+
+:mod:`omplgrasp.navigation` defines a free cell of ``(x, y, theta)`` as one whose
+grown footprint (the offsets :func:`footprint_mask` gives at the cell's
+orientation) holds no occupied or off-grid grid point.  Testing every cell is one
+FFT correlation per orientation (:func:`omplgrasp.navigation.free_cells`);
+here the same test is compiled per cell, so that a wavefront tests only the
+cells it reaches (:class:`LazyCells`):
+
+- the mask of each orientation is cut into square tiles; a tile is free when the
+  clearance of the grid (the exact Euclidean distance transform of the occupied
+  points) at its centre exceeds the tile's radius, and blocked when it is below
+  the radius of the disc of mask points around that centre;
+- the other tiles are tested row by row on per-row prefix sums of the grid.
+
+Every step decides exactly what the correlation decides (the tests check it
+against :func:`~omplgrasp.navigation.free_cells` cell for cell), only sooner.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import cv2
+import numba
+import numpy as np
+
+from .angles import lattice_angle
+from .gripper import Gripper
+
+__all__ = ["footprint_mask", "padded_blocks", "CellTables", "cell_tables", "LazyCells", "test_all_cells"]
+
+#: Tile width of the masks (grid points).
+TILE = 6
+#: Slack of the clearance tests against the distance transform's float32 rounding.
+EDT_EPS = 1e-3
+
+
+@numba.njit(cache=True, nogil=True)
+def _mask(polys, nv, grow, half, step):
+    n = 2 * half + 1
+    out = np.zeros((n, n), np.bool_)
+    for p in range(polys.shape[0]):
+        m = nv[p]
+        x0 = np.empty(m)
+        y0 = np.empty(m)
+        nx = np.empty(m)
+        ny = np.empty(m)
+        e = 0
+        cx = 0.0
+        cy = 0.0
+        for v in range(m):
+            cx += polys[p, v, 0]
+            cy += polys[p, v, 1]
+        cx /= m
+        cy /= m
+        side = 0.0
+        for v in range(m):
+            w = (v + 1) % m
+            ex = polys[p, w, 0] - polys[p, v, 0]
+            ey = polys[p, w, 1] - polys[p, v, 1]
+            length = math.hypot(ex, ey)
+            if length <= 1e-12:
+                continue
+            x0[e], y0[e] = polys[p, v, 0], polys[p, v, 1]
+            nx[e], ny[e] = ey / length, -ex / length
+            side += (cx - x0[e]) * nx[e] + (cy - y0[e]) * ny[e]
+            e += 1
+        if side > 0:  # make them point outwards
+            for q in range(e):
+                nx[q], ny[q] = -nx[q], -ny[q]
+        for r in range(n):
+            py = (r - half) * float(step)
+            for c in range(n):
+                px = (c - half) * float(step)
+                inside = True
+                for q in range(e):
+                    if (px - x0[q]) * nx[q] + (py - y0[q]) * ny[q] > grow:
+                        inside = False
+                        break
+                if inside:
+                    out[r, c] = True
+    return out
+
+
+def footprint_mask(
+    gripper: Gripper, theta: float, opening: float, grow: float, half: int, step: int = 1
+) -> np.ndarray:
+    """The ``(2 half + 1)^2`` mask of offsets ``step * (a, b)`` (row ``b``, column ``a``)
+    within ``grow`` of the footprint's convex parts at ``(0, 0, theta, opening)``
+    (each part's edges pushed out by ``grow``: a superset of the rounded growth).
+
+    Parameters
+    ----------
+    gripper : Gripper
+    theta, opening : float
+        The pose's orientation (radians) and opening (cells).
+    grow : float
+        How far the parts' edges are pushed out (cells).
+    half, step : int
+        The mask's half-width (grid points) and grid spacing (cells).
+
+    Returns
+    -------
+    (2 half + 1, 2 half + 1) bool array
+    """
+    parts = gripper.templates.place((0.0, 0.0, theta, opening))
+    nv = np.array([len(p) for p in parts], np.int64)
+    polys = np.zeros((len(parts), int(nv.max()), 2))
+    for p, pts in enumerate(parts):
+        polys[p, : len(pts)] = pts
+    return _mask(polys, nv, float(grow), int(half), int(step))
+
+
+def padded_blocks(occupied: np.ndarray, b: int, hb: int) -> np.ndarray:
+    """``occupied`` as blocks of ``b x b`` cells, ``hb`` blocks of off-grid (occupied)
+    border around: block ``(J, I)`` of the grid holds rows ``J * b - b // 2 ...`` (its
+    centre ``(I * b, J * b)`` lies in it) and is occupied when one of its cells is.
+
+    Returns
+    -------
+    (rows + 2 hb, cols + 2 hb) uint8 array
+        ``rows, cols = (H - 1) // b + 1, (W - 1) // b + 1``; block ``(J, I)`` at ``(J + hb, I + hb)``.
+    """
+    h, w = occupied.shape
+    rows, cols = (h - 1) // b + 1, (w - 1) // b + 1
+    top = hb * b + b // 2
+    bottom = (rows + 2 * hb) * b - h - top
+    right = (cols + 2 * hb) * b - w - top
+    padded = cv2.copyMakeBorder(
+        occupied.astype(np.uint8), top, max(0, bottom), top, max(0, right), cv2.BORDER_CONSTANT, value=1
+    )
+    padded = padded[: (rows + 2 * hb) * b, : (cols + 2 * hb) * b]
+    return padded.reshape(rows + 2 * hb, b, cols + 2 * hb, b).max(axis=(1, 3))
+
+
+@numba.njit(cache=True, nogil=True)
+def _tiles(mask, half, tile):
+    """Tiles of one mask: ``(cy, cx, r, rin, runs (dy, x0, x1), run counts)``."""
+    n = 2 * half + 1
+    nt = ((n + tile - 1) // tile) ** 2
+    cys = np.empty(nt, np.int64)
+    cxs = np.empty(nt, np.int64)
+    rs = np.empty(nt)
+    rins = np.empty(nt)
+    counts = np.empty(nt, np.int64)
+    dys = np.empty(n * n, np.int64)
+    x0s = np.empty(n * n, np.int64)
+    x1s = np.empty(n * n, np.int64)
+    t = 0
+    q = 0
+    for ty in range(0, n, tile):
+        for tx in range(0, n, tile):
+            sy = 0.0
+            sx = 0.0
+            m = 0
+            for r in range(ty, min(n, ty + tile)):
+                for c in range(tx, min(n, tx + tile)):
+                    if mask[r, c]:
+                        sy += r
+                        sx += c
+                        m += 1
+            if m == 0:
+                continue
+            cy = int(math.floor(sy / m + 0.5))
+            cx = int(math.floor(sx / m + 0.5))
+            rad = 0.0
+            runs = 0
+            for r in range(ty, min(n, ty + tile)):
+                c = tx
+                while c < min(n, tx + tile):
+                    if mask[r, c]:
+                        c0 = c
+                        while c < min(n, tx + tile) and mask[r, c]:
+                            rad = max(rad, math.hypot(r - cy, c - cx))
+                            c += 1
+                        dys[q] = r - half
+                        x0s[q] = c0 - half
+                        x1s[q] = c - 1 - half
+                        q += 1
+                        runs += 1
+                    else:
+                        c += 1
+            # rin: every grid point nearer than it to the centre is in the mask
+            reach = int(math.ceil(rad)) + 1
+            rin = float(min(cy + 1, cx + 1, n - cy, n - cx, reach))
+            for r in range(max(0, cy - reach), min(n, cy + reach + 1)):
+                for c in range(max(0, cx - reach), min(n, cx + reach + 1)):
+                    if not mask[r, c]:
+                        rin = min(rin, math.hypot(r - cy, c - cx))
+            cys[t] = cy - half
+            cxs[t] = cx - half
+            rs[t] = rad
+            rins[t] = rin
+            counts[t] = runs
+            t += 1
+    return cys[:t], cxs[:t], rs[:t], rins[:t], dys[:q], x0s[:q], x1s[:q], counts[:t]
+
+
+class CellTables(NamedTuple):
+    """What the compiled cell test reads (grid units: blocks of ``b`` cells)."""
+
+    #: per-row prefix sums of the padded grid: ``rows[y, x]`` occupied points left of ``x``
+    rows: np.ndarray
+    #: the padded grid's clearance: distance to the nearest occupied point
+    edt: np.ndarray
+    #: grid point of cell ``(j, i)``: ``(pad + j * sub, pad + i * sub)``
+    pad: int
+    sub: int
+    #: the bitmap's shape
+    kk: int
+    hh: int
+    ww: int
+    #: per orientation: the mask's radius and its tiles ``tile_ptr[k] ... tile_ptr[k + 1]``
+    radius: np.ndarray
+    tile_ptr: np.ndarray
+    tile_cy: np.ndarray
+    tile_cx: np.ndarray
+    tile_r: np.ndarray
+    tile_rin: np.ndarray
+    #: per tile: its rows ``run_ptr[t] ... run_ptr[t + 1]`` (offset ``dy``, columns ``x0 ... x1``)
+    run_ptr: np.ndarray
+    run_dy: np.ndarray
+    run_x0: np.ndarray
+    run_x1: np.ndarray
+
+
+def cell_tables(
+    occupied: np.ndarray,
+    gripper: Gripper,
+    *,
+    orientations: int,
+    cell: int,
+    opening: float,
+    grow: float,
+    whole_cells: bool,
+) -> tuple[CellTables, float]:
+    """The tables of the cell test, and the growth of the footprint (cells), for the
+    bitmap :func:`omplgrasp.navigation.free_cells` defines with the same arguments
+    (``grow``: the growth without the blocks' share)."""
+    occupied = np.asarray(occupied, bool)
+    h, w = occupied.shape
+    b = cell if whole_cells else 1
+    sub = cell // b
+    hb = int(math.ceil((float(gripper.radius) + grow) / b)) + 2
+    blocks = padded_blocks(occupied, b, hb)
+    reach = grow + (b // 2) * math.sqrt(2.0)
+    rows = np.zeros((blocks.shape[0], blocks.shape[1] + 1), np.int32)
+    np.cumsum(blocks, axis=1, out=rows[:, 1:])
+    edt = cv2.distanceTransform((blocks == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    parts = [[] for _ in range(8)]
+    radius = np.zeros(orientations)
+    ptr = [0]
+    for k in range(orientations):
+        mask = footprint_mask(gripper, lattice_angle(k, orientations), opening, reach, hb, b)
+        yy, xx = np.nonzero(mask)
+        radius[k] = float(np.hypot(yy - hb, xx - hb).max()) if len(yy) else 0.0
+        for store, arr in zip(parts, _tiles(mask, hb, TILE)):
+            store.append(arr)
+        ptr.append(ptr[-1] + len(parts[0][-1]))
+    cy, cx, r, rin, dy, x0, x1, counts = (np.concatenate(p) for p in parts)
+    tables = CellTables(
+        np.ascontiguousarray(rows),
+        np.ascontiguousarray(edt, np.float32),
+        hb,
+        sub,
+        int(orientations),
+        (h - 1) // cell + 1,
+        (w - 1) // cell + 1,
+        radius,
+        np.array(ptr, np.int64),
+        cy,
+        cx,
+        r,
+        rin,
+        np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+        dy,
+        x0,
+        x1,
+    )
+    return tables, reach
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_free(tb, k, j, i):
+    gy = tb.pad + j * tb.sub
+    gx = tb.pad + i * tb.sub
+    edt, rows = tb.edt, tb.rows
+    if edt[gy, gx] > tb.radius[k] + EDT_EPS:
+        return True
+    for t in range(tb.tile_ptr[k], tb.tile_ptr[k + 1]):
+        e = edt[gy + tb.tile_cy[t], gx + tb.tile_cx[t]]
+        if e > tb.tile_r[t] + EDT_EPS:
+            continue
+        if e < tb.tile_rin[t] - EDT_EPS:
+            return False
+        for q in range(tb.run_ptr[t], tb.run_ptr[t + 1]):
+            y = gy + tb.run_dy[q]
+            if rows[y, gx + tb.run_x1[q] + 1] - rows[y, gx + tb.run_x0[q]] > 0:
+                return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _is_free(tb, free, tested, c):
+    if not tested[c]:
+        plane = tb.hh * tb.ww
+        k = c // plane
+        r = c - k * plane
+        j = r // tb.ww
+        tested[c] = True
+        free[c] = _cell_free(tb, k, j, r - j * tb.ww)
+    return free[c]
+
+
+@numba.njit(cache=True, nogil=True)
+def _test_cells(tb, free, tested, cells):
+    out = np.empty(cells.shape[0], np.bool_)
+    for n in range(cells.shape[0]):
+        out[n] = _is_free(tb, free, tested, cells[n])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _lazy_wavefront(tb, free, tested, goals, levels):
+    kk, hh, ww = tb.kk, tb.hh, tb.ww
+    plane = hh * ww
+    n = kk * plane
+    dist = np.full(n, -1, np.int32)
+    level = np.full(n, -1, np.int32)
+    queue = np.empty(n, np.int64)
+    g = 0
+    tail = 0
+    while g < goals.shape[0]:
+        lv = levels[g]
+        head = tail
+        while g < goals.shape[0] and levels[g] == lv:
+            c = goals[g]
+            g += 1
+            if dist[c] < 0 and _is_free(tb, free, tested, c):
+                dist[c] = 0
+                level[c] = lv
+                queue[tail] = c
+                tail += 1
+        while head < tail:
+            c = queue[head]
+            head += 1
+            k = c // plane
+            r = c - k * plane
+            j = r // ww
+            i = r - j * ww
+            nd = dist[c] + 1
+            for m in range(6):
+                k2, j2, i2 = k, j, i
+                if m == 0:
+                    i2 = i - 1
+                elif m == 1:
+                    i2 = i + 1
+                elif m == 2:
+                    j2 = j - 1
+                elif m == 3:
+                    j2 = j + 1
+                elif m == 4:
+                    k2 = (k + 1) % kk
+                else:
+                    k2 = (k - 1 + kk) % kk
+                if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
+                    continue
+                c2 = k2 * plane + j2 * ww + i2
+                if dist[c2] < 0 and _is_free(tb, free, tested, c2):
+                    dist[c2] = nd
+                    level[c2] = lv
+                    queue[tail] = c2
+                    tail += 1
+    return dist, level
+
+
+@numba.njit(cache=True, nogil=True)
+def _all_cells(tb):
+    out = np.empty((tb.kk, tb.hh, tb.ww), np.bool_)
+    for k in range(tb.kk):
+        for j in range(tb.hh):
+            for i in range(tb.ww):
+                out[k, j, i] = _cell_free(tb, k, j, i)
+    return out
+
+
+def test_all_cells(tables: CellTables) -> np.ndarray:
+    """Every cell tested: the whole ``(K, H', W')`` bitmap (as the FFT correlation gives it)."""
+    return _all_cells(tables)
+
+
+class LazyCells:
+    """A bitmap whose cells are tested when first asked for.
+
+    ``free`` and ``tested`` are flat views shared with the compiled tests: a cell
+    not tested yet counts as not free in ``free``.
+
+    Parameters
+    ----------
+    tables : CellTables
+    """
+
+    def __init__(self, tables: CellTables):
+        self.tables = tables
+        shape = (tables.kk, tables.hh, tables.ww)
+        self.free = np.zeros(shape, bool)
+        self.tested = np.zeros(shape, bool)
+
+    def test(self, cells: np.ndarray) -> np.ndarray:
+        """Whether each flat cell index is free (testing the cells not tested yet)."""
+        cells = np.ascontiguousarray(cells, np.int64)
+        return _test_cells(self.tables, self.free.reshape(-1), self.tested.reshape(-1), cells)
+
+    def wavefront(self, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`omplgrasp.navigation.wavefront` of the goals (flat cells, sorted by level),
+        testing the cells the wave reaches."""
+        dist, level = _lazy_wavefront(
+            self.tables,
+            self.free.reshape(-1),
+            self.tested.reshape(-1),
+            np.ascontiguousarray(goals, np.int64),
+            np.ascontiguousarray(levels, np.int64),
+        )
+        return dist.reshape(self.free.shape), level.reshape(self.free.shape)
