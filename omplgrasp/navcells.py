@@ -29,7 +29,15 @@ import numpy as np
 from .angles import lattice_angle
 from .gripper import Gripper
 
-__all__ = ["footprint_mask", "padded_blocks", "CellTables", "cell_tables", "LazyCells", "test_all_cells"]
+__all__ = [
+    "footprint_mask",
+    "padded_blocks",
+    "CellTables",
+    "cell_tables",
+    "LazyCells",
+    "test_all_cells",
+    "dense_wavefront",
+]
 
 #: Tile width of the masks (grid points).
 TILE = 6
@@ -212,13 +220,15 @@ class CellTables(NamedTuple):
     kk: int
     hh: int
     ww: int
-    #: per orientation: the mask's radius and its tiles ``tile_ptr[k] ... tile_ptr[k + 1]``
+    #: per orientation: the mask's radius and its tiles ``tile_ptr[k] ... tile_ptr[k + 1]``,
+    #: by ``tile_far`` (the distance of a tile's centre from the pose plus its radius)
     radius: np.ndarray
     tile_ptr: np.ndarray
     tile_cy: np.ndarray
     tile_cx: np.ndarray
     tile_r: np.ndarray
     tile_rin: np.ndarray
+    tile_far: np.ndarray
     #: per tile: its rows ``run_ptr[t] ... run_ptr[t + 1]`` (offset ``dy``, columns ``x0 ... x1``)
     run_ptr: np.ndarray
     run_dy: np.ndarray
@@ -256,7 +266,13 @@ def cell_tables(
         mask = footprint_mask(gripper, lattice_angle(k, orientations), opening, reach, hb, b)
         yy, xx = np.nonzero(mask)
         radius[k] = float(np.hypot(yy - hb, xx - hb).max()) if len(yy) else 0.0
-        for store, arr in zip(parts, _tiles(mask, hb, TILE)):
+        cy, cx, r, rin, dy, x0, x1, counts = _tiles(mask, hb, TILE)
+        # nearest first: the tiles nearer than the clearance at the pose are free unread
+        order = np.argsort(np.hypot(cy, cx) + r, kind="stable")
+        first = np.cumsum(counts) - counts
+        runs = np.concatenate([np.arange(first[t], first[t] + counts[t]) for t in order])
+        sorted_ = (cy[order], cx[order], r[order], rin[order], dy[runs], x0[runs], x1[runs], counts[order])
+        for store, arr in zip(parts, sorted_):
             store.append(arr)
         ptr.append(ptr[-1] + len(parts[0][-1]))
     cy, cx, r, rin, dy, x0, x1, counts = (np.concatenate(p) for p in parts)
@@ -274,6 +290,7 @@ def cell_tables(
         cx,
         r,
         rin,
+        np.hypot(cy, cx) + r,
         np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         dy,
         x0,
@@ -282,14 +299,18 @@ def cell_tables(
     return tables, reach
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _cell_free(tb, k, j, i):
     gy = tb.pad + j * tb.sub
     gx = tb.pad + i * tb.sub
     edt, rows = tb.edt, tb.rows
-    if edt[gy, gx] > tb.radius[k] + EDT_EPS:
+    e0 = edt[gy, gx] - EDT_EPS
+    if e0 > tb.radius[k]:
         return True
-    for t in range(tb.tile_ptr[k], tb.tile_ptr[k + 1]):
+    t0 = tb.tile_ptr[k]
+    while t0 < tb.tile_ptr[k + 1] and tb.tile_far[t0] < e0:
+        t0 += 1  # the clearance is 1-Lipschitz: free
+    for t in range(t0, tb.tile_ptr[k + 1]):
         e = edt[gy + tb.tile_cy[t], gx + tb.tile_cx[t]]
         if e > tb.tile_r[t] + EDT_EPS:
             continue
@@ -302,7 +323,7 @@ def _cell_free(tb, k, j, i):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _is_free(tb, free, tested, c):
     if not tested[c]:
         plane = tb.hh * tb.ww
@@ -314,6 +335,13 @@ def _is_free(tb, free, tested, c):
     return free[c]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _known_free(tb, free, tested, c):
+    if tb is None or tested[c]:
+        return free[c]
+    return _is_free(tb, free, tested, c)
+
+
 @numba.njit(cache=True, nogil=True)
 def _test_cells(tb, free, tested, cells):
     out = np.empty(cells.shape[0], np.bool_)
@@ -323,8 +351,44 @@ def _test_cells(tb, free, tested, cells):
 
 
 @numba.njit(cache=True, nogil=True)
-def _lazy_wavefront(tb, free, tested, goals, levels):
+def _near_free(tb, free, tested, k, j, i):
+    out = np.zeros(k.shape[0], np.bool_)
     kk, hh, ww = tb.kk, tb.hh, tb.ww
+    for n in range(k.shape[0]):
+        for ring in range(2):  # its own cell first
+            for dk in range(-ring, ring + 1):
+                for dj in range(-ring, ring + 1):
+                    for di in range(-ring, ring + 1):
+                        j2, i2 = j[n] + dj, i[n] + di
+                        if out[n] or j2 < 0 or j2 >= hh or i2 < 0 or i2 >= ww:
+                            continue
+                        if _is_free(tb, free, tested, ((k[n] + dk) % kk * hh + j2) * ww + i2):
+                            out[n] = True
+            if out[n]:
+                break
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _dense_wavefront(free, goals, levels, stop, slack):
+    kk, hh, ww = free.shape
+    return _wave(None, free.ravel(), free.ravel(), kk, hh, ww, goals, levels, stop, slack)
+
+
+def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The wave of :func:`omplgrasp.navigation.wavefront` on a ``(K, H, W)`` bitmap whose
+    cells are all known (goals sorted by level)."""
+    dist, level = _dense_wavefront(free, goals, levels, int(stop), int(slack))
+    return dist.reshape(free.shape), level.reshape(free.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack):
+    return _wave(tb, free, tested, tb.kk, tb.hh, tb.ww, goals, levels, stop, slack)
+
+
+@numba.njit(cache=True, nogil=True)
+def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack):
     plane = hh * ww
     n = kk * plane
     dist = np.full(n, -1, np.int32)
@@ -332,20 +396,25 @@ def _lazy_wavefront(tb, free, tested, goals, levels):
     queue = np.empty(n, np.int64)
     g = 0
     tail = 0
+    settled = -1  # the distance at which the wave reached ``stop``
     while g < goals.shape[0]:
         lv = levels[g]
         head = tail
         while g < goals.shape[0] and levels[g] == lv:
             c = goals[g]
             g += 1
-            if dist[c] < 0 and _is_free(tb, free, tested, c):
+            if dist[c] < 0 and _known_free(tb, free, tested, c):
                 dist[c] = 0
                 level[c] = lv
                 queue[tail] = c
                 tail += 1
+                if c == stop:
+                    settled = 0
         while head < tail:
             c = queue[head]
             head += 1
+            if settled >= 0 and dist[c] >= settled + slack:
+                return dist, level
             k = c // plane
             r = c - k * plane
             j = r // ww
@@ -368,11 +437,17 @@ def _lazy_wavefront(tb, free, tested, goals, levels):
                 if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
                     continue
                 c2 = k2 * plane + j2 * ww + i2
-                if dist[c2] < 0 and _is_free(tb, free, tested, c2):
+                if dist[c2] >= 0:
+                    continue
+                if _known_free(tb, free, tested, c2):
                     dist[c2] = nd
                     level[c2] = lv
                     queue[tail] = c2
                     tail += 1
+                    if c2 == stop and settled < 0:
+                        settled = nd
+        if settled >= 0:
+            break  # the later levels lie in other components
     return dist, level
 
 
@@ -413,14 +488,30 @@ class LazyCells:
         cells = np.ascontiguousarray(cells, np.int64)
         return _test_cells(self.tables, self.free.reshape(-1), self.tested.reshape(-1), cells)
 
-    def wavefront(self, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def near_free(self, k: np.ndarray, j: np.ndarray, i: np.ndarray) -> np.ndarray:
+        """Whether each cell ``(k, j, i)`` (``j``, ``i`` may lie off the bitmap), or one
+        next to it in x, y and theta, is free (testing them as needed)."""
+        k, j, i = (np.ascontiguousarray(a, np.int64) for a in (k, j, i))
+        return _near_free(self.tables, self.free.reshape(-1), self.tested.reshape(-1), k, j, i)
+
+    def wavefront(
+        self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:func:`omplgrasp.navigation.wavefront` of the goals (flat cells, sorted by level),
-        testing the cells the wave reaches."""
+        testing the cells the wave reaches.
+
+        With a ``stop`` cell (flat index), the wave ends once it has settled every
+        cell within ``slack`` of ``stop``'s distance (of ``stop``'s level, the best
+        one joined to it; no later level): the cells farther than that, and the
+        worse levels' components, stay unreached.
+        """
         dist, level = _lazy_wavefront(
             self.tables,
             self.free.reshape(-1),
             self.tested.reshape(-1),
             np.ascontiguousarray(goals, np.int64),
             np.ascontiguousarray(levels, np.int64),
+            int(stop),
+            int(slack),
         )
         return dist.reshape(self.free.shape), level.reshape(self.free.shape)

@@ -35,14 +35,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 import scipy.fft as sp_fft
 
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
-from .navcells import LazyCells, cell_tables, footprint_mask, padded_blocks
+from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, padded_blocks
 
 __all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
 
@@ -157,14 +156,25 @@ class CSpace:
         flat = np.asarray(flat, np.int64)
         return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
 
-    def wave(self, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`wavefront` on this bitmap (testing the cells it reaches, if lazy)."""
+    def wave(
+        self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`wavefront` on this bitmap; if lazy, testing the cells it reaches, and
+        ending ``slack`` cells beyond a ``stop`` cell (flat index; -1: none)."""
         if self.lazy is None:
-            return wavefront(self.free, goals, levels)
+            return wavefront(self.free, goals, levels, stop, slack)
         goals = np.asarray(goals, np.int64)
         levels = np.asarray(levels, np.int64)
         order = np.argsort(levels, kind="stable")
-        return self.lazy.wavefront(goals[order], levels[order])
+        return self.lazy.wavefront(goals[order], levels[order], stop, slack)
+
+    def near_free(self, poses: np.ndarray) -> np.ndarray:
+        """Whether the cell of each row ``(x, y, theta, ...)`` of ``poses``, or one next to
+        it (x, y and theta), is free: an ``(N,)`` bool array (testing cells if lazy)."""
+        k, j, i, inside = self.indices(poses)
+        if self.lazy is not None:
+            return inside & self.lazy.near_free(k, j, i)
+        return inside & near_cells(self.free)[k, j, i]
 
     @property
     def tested(self) -> int:
@@ -250,85 +260,45 @@ def free_cells(
     # blocks of the cell's width; centre poses exactly, on blocks of one cell.
     b = cell if whole_cells else 1
     sub = cell // b
-    rows, cols = (h - 1) // b + 1, (w - 1) // b + 1
     hb = int(math.ceil((radius + grow) / b)) + 2  # kernel half-width (blocks)
     blocks = padded_blocks(occupied, b, hb)
     reach = grow + (b // 2) * math.sqrt(2.0)
-    # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
-    # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
-    fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in blocks.shape)
-    occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
-    free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)
+    # hits(x) = sum over the kernel's offsets a of blocks(x + a), read at the cells' centres
+    # x = hb + j * sub only: a sum over the sub^2 phases p of correlations of blocks[p::sub]
+    # with kernel[p::sub] (one inverse FFT of 1/sub^2 the size per orientation); the padding
+    # keeps every offset of a kept x inside, so nothing wraps.  Single precision: a count
+    # of at most the kernel's cells, read against 0.5, rounds far below that (the tests
+    # check the bitmap cell for cell against the exact per-cell test).
+    n = 2 * hb + 1
+    span = -(-n // sub)  # the phases' kernel width
+    fft_shape = tuple(sp_fft.next_fast_len(-(-m // sub), real=True) for m in blocks.shape)
+    phases = [(py, px) for py in range(sub) for px in range(sub)]
+    spectra = [sp_fft.rfft2(blocks[py::sub, px::sub].astype(np.float32), fft_shape) for py, px in phases]
+    grid = np.zeros((span * sub, span * sub), np.float32)
+    hh, ww = (h - 1) // cell + 1, (w - 1) // cell + 1
+    free = np.zeros((k, hh, ww), bool)
     for kk in range(k):
-        theta = lattice_angle(kk, k)
-        kernel = footprint_mask(gripper, theta, d, reach, hb, b)
-        placed = np.zeros(fft_shape)
-        placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
-        hits = sp_fft.irfft2(occupancy * sp_fft.rfft2(placed), fft_shape)
-        # the flipped kernel's origin sits at (2 hb, 2 hb): x is read at x + hb
-        free[kk] = hits[2 * hb : 2 * hb + rows : sub, 2 * hb : 2 * hb + cols : sub] < 0.5
+        grid[:n, :n] = footprint_mask(gripper, lattice_angle(kk, k), d, reach, hb, b)
+        total = 0
+        for (py, px), occupancy in zip(phases, spectra):
+            placed = np.zeros(fft_shape, np.float32)
+            placed[:span, :span] = grid[py::sub, px::sub][::-1, ::-1]  # flipped: a correlation
+            total = total + occupancy * sp_fft.rfft2(placed)
+        hits = sp_fft.irfft2(total, fft_shape)
+        # the flipped kernel's origin sits at (span - 1, span - 1): cell j is read at j + span - 1
+        free[kk] = hits[span - 1 : span - 1 + hh, span - 1 : span - 1 + ww] < 0.5
     return CSpace(free, cell, d, reach)
 
 
-@numba.njit(cache=True, nogil=True)
-def _wavefront(free, goals, levels):
-    kk, hh, ww = free.shape
-    plane = hh * ww
-    n = kk * plane
-    flat = free.ravel()
-    dist = np.full(n, -1, np.int32)
-    level = np.full(n, -1, np.int32)
-    queue = np.empty(n, np.int64)
-    g = 0
-    tail = 0
-    while g < goals.shape[0]:
-        lv = levels[g]
-        head = tail
-        while g < goals.shape[0] and levels[g] == lv:
-            c = goals[g]
-            g += 1
-            if flat[c] and dist[c] < 0:
-                dist[c] = 0
-                level[c] = lv
-                queue[tail] = c
-                tail += 1
-        while head < tail:
-            c = queue[head]
-            head += 1
-            k = c // plane
-            r = c - k * plane
-            j = r // ww
-            i = r - j * ww
-            nd = dist[c] + 1
-            for m in range(6):
-                k2, j2, i2 = k, j, i
-                if m == 0:
-                    i2 = i - 1
-                elif m == 1:
-                    i2 = i + 1
-                elif m == 2:
-                    j2 = j - 1
-                elif m == 3:
-                    j2 = j + 1
-                elif m == 4:
-                    k2 = (k + 1) % kk
-                else:
-                    k2 = (k - 1 + kk) % kk
-                if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
-                    continue
-                c2 = k2 * plane + j2 * ww + i2
-                if flat[c2] and dist[c2] < 0:
-                    dist[c2] = nd
-                    level[c2] = lv
-                    queue[tail] = c2
-                    tail += 1
-    return dist.reshape(free.shape), level.reshape(free.shape)
-
-
-def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wavefront(
+    free: np.ndarray, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """NF1 from goal cells of rank levels, the lowest level first.
 
-    Each level's wave spreads over the cells no better level reached.
+    Each level's wave spreads over the cells no better level reached.  With a
+    ``stop`` cell (flat index) the wave ends once every cell within ``slack`` of
+    ``stop``'s distance is settled (``stop``'s level is the best one joined to it;
+    the farther cells and the worse levels stay unreached).
 
     Parameters
     ----------
@@ -349,7 +319,7 @@ def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[
     goals = np.asarray(goals, np.int64)
     levels = np.asarray(levels, np.int64)
     order = np.argsort(levels, kind="stable")
-    return _wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order])
+    return dense_wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order], stop, slack)
 
 
 @dataclass(eq=False)
@@ -492,6 +462,8 @@ def build_navigation(
     whole_cells: bool = True,
     enumeration: str = "",
     space: CSpace | None = None,
+    start: Sequence[float] | None = None,
+    slack: int = 0,
 ) -> Navigation:
     """The navigation function to the pre-grasps of ``candidates``.
 
@@ -516,6 +488,11 @@ def build_navigation(
     space : CSpace, optional
         The free-cell bitmap, if built already (else :func:`free_cells` of the
         other arguments).
+    start : sequence of float, optional
+        When the cell of ``start`` is free: the wave ends ``slack``
+        cells beyond it (:meth:`CSpace.wave`); the start's level is the same.
+    slack : int
+        How far (cells) beyond the start the wave settles the start's level.
 
     Returns
     -------
@@ -541,7 +518,13 @@ def build_navigation(
     focus = np.array([c.focus_distance for c in candidates], float)
     lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
     t2 = time.perf_counter()
-    dist, level = space.wave(cells, lv)
+    stop = -1
+    if start is not None:
+        k0, j0, i0 = space.index(start)
+        kk, hh, ww = space.free.shape
+        if 0 <= j0 < hh and 0 <= i0 < ww and space.test([(k0 * hh + j0) * ww + i0])[0]:
+            stop = (k0 * hh + j0) * ww + i0
+    dist, level = space.wave(cells, lv, stop, slack)
     span = float(max(1, int(dist.max()) + 1))
     value = np.where(level >= 0, level * span + dist, (len(scores) + 1) * span)
     t3 = time.perf_counter()

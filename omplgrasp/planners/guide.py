@@ -20,7 +20,11 @@ from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
 from .context import SearchContext
 
-__all__ = ["NavigationGuide"]
+__all__ = ["NavigationGuide", "NAV_SLACK"]
+
+#: The guide's wave ends this many cells beyond the start (the cells farther from every
+#: goal than the start by more stay unreached: the descent never climbs that far).
+NAV_SLACK = 16
 
 
 class NavigationGuide:
@@ -63,19 +67,19 @@ class NavigationGuide:
             orientations=int(s.nav_orientations),
             cell=int(s.nav_cell),
             whole_cells=bool(s.nav_whole_cells),
-            lazy=True,  # the cells the start's component and the wave reach are tested
         )
         # only pre-grasps next to the start's component can be goals: the others are not tried
         near = near_cells(space.component(self.q0))
+        seeded = bool(near.any())
+        phase = self.phase
 
-        def reachable(poses: np.ndarray) -> np.ndarray:
+        def keep(poses: np.ndarray) -> np.ndarray:
             k, j, i, inside = space.indices(poses)
             return inside & near[k, j, i]
 
-        phase = self.phase
         # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
-        cands = phase.enumeration(ptc, keep=reachable, openings=1, refine=False) if near.any() else []
-        if near.any() and phase.candidates is None:
+        cands = phase.enumeration(ptc, keep=keep, openings=1, refine=False) if seeded else []
+        if seeded and phase.candidates is None:
             return False
         self.nav = build_navigation(
             occupied,
@@ -84,8 +88,10 @@ class NavigationGuide:
             self.ctx.motion_args,
             orientations=space.orientations,
             cell=space.cell,
-            enumeration=(phase.description + ", near the start's component") if near.any() else "",
+            enumeration=(phase.description + ", near the start's component") if seeded else "",
             space=space,
+            start=self.q0,
+            slack=NAV_SLACK,
         )
         self.best = self.nav.best_reachable(self.q0)
         return True
