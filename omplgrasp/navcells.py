@@ -35,7 +35,7 @@ __all__ = [
     "CellTables",
     "cell_tables",
     "LazyCells",
-    "test_all_cells",
+    "every_cell",
     "dense_wavefront",
 ]
 
@@ -461,7 +461,7 @@ def _all_cells(tb):
     return out
 
 
-def test_all_cells(tables: CellTables) -> np.ndarray:
+def every_cell(tables: CellTables) -> np.ndarray:
     """Every cell tested: the whole ``(K, H', W')`` bitmap (as the FFT correlation gives it)."""
     return _all_cells(tables)
 

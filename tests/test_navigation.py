@@ -20,7 +20,8 @@ from support import BOX_CONFIG, run_cli, write_box_config
 from omplgrasp.collision import GridCollider
 from omplgrasp.config import parse_config
 from omplgrasp.gripper import Gripper
-from omplgrasp.navigation import free_cells, wavefront
+from omplgrasp.navcells import every_cell
+from omplgrasp.navigation import build_navigation, free_cells, wavefront
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
@@ -62,6 +63,23 @@ def test_wavefront_the_best_level_of_a_component_wins_and_components_stay_apart(
     assert (level < 0).all() and (dist < 0).all()
 
 
+def test_the_wave_ends_slack_cells_past_the_stop_cell_and_keeps_its_level():
+    free = np.ones((1, 3, 5), bool)
+    free[0, :2, 2] = False
+    # stop at (0, 0, 1), reached at distance 1: every cell within 1 + 1 is settled, no farther one
+    dist, level = wavefront(free, [0], [0], stop=1, slack=1)
+    expected = np.array([[0, 1, -1, -1, -1], [1, 2, -1, -1, -1], [2, -1, -1, -1, -1]])
+    np.testing.assert_array_equal(dist[0], expected)
+    # two components: the better level's (cells 4-6) is done first; the stop's level (cells 0-2)
+    # is settled and the worse level after it never spreads
+    free = np.ones((1, 1, 9), bool)
+    free[0, 0, [3, 7]] = False
+    dist, level = wavefront(free, [6, 0, 8], [0, 1, 2], stop=1, slack=0)
+    np.testing.assert_array_equal(level.ravel(), [1, 1, -1, -1, 0, 0, 0, -1, -1])
+    full_dist, full_level = wavefront(free, [6, 0, 8], [0, 1, 2])
+    assert full_level.ravel()[8] == 2 and full_level.ravel()[1] == level.ravel()[1]
+
+
 # -- the free cells ----------------------------------------------------------------------------------
 
 
@@ -94,6 +112,41 @@ def test_free_centre_poses_are_collision_free_by_the_footprint_test(cell):
     grid = np.array([space.centre(k, j, i) for k in range(kk) for j in range(hh) for i in range(ww)])
     exact = (coll.codes(grid) == 0).reshape(space.free.shape)
     assert (exact >= space.free).all() and (exact != space.free).mean() < 1e-3
+
+
+@pytest.mark.parametrize("whole", [False, True])
+@pytest.mark.parametrize("cell", [1, 2, 3])
+def test_the_fft_bitmap_is_the_exact_per_cell_test_cell_for_cell(cell, whole):
+    # the FFT correlations (single precision, read at the cells' centres in cell^2 phases)
+    # against the same footprint masks tested one cell at a time on integer prefix sums and
+    # an exact distance transform: no rounding may free a cell the mask does not
+    for seed, shape, density, k in ((3, (97, 113), 0.003, 36), (4, (80, 64), 0.002, 20)):
+        occ = _clutter(seed, shape, density)
+        gripper = Gripper(14, 3, 4, 0, 20)
+        space = free_cells(occ, gripper, orientations=k, cell=cell, whole_cells=whole)
+        lazy = free_cells(occ, gripper, orientations=k, cell=cell, whole_cells=whole, lazy=True)
+        assert space.margin == lazy.margin and 0 < space.free.sum() < space.free.size
+        np.testing.assert_array_equal(every_cell(lazy.lazy.tables), space.free)
+
+
+def test_a_lazy_bitmap_tests_only_what_its_waves_reach_and_gives_the_same_function():
+    occ = _clutter(5, (100, 120), 0.002)
+    occ[40:60, 50:70] = True  # the target
+    gripper = Gripper(14, 3, 4, 0, 20)
+    dense = free_cells(occ, gripper, orientations=24, cell=1, whole_cells=False)
+    lazy = free_cells(occ, gripper, orientations=24, cell=1, whole_cells=False, lazy=True)
+    q = (60.0, 10.0, 0.0, 20.0)
+    np.testing.assert_array_equal(lazy.component(q), dense.component(q))
+    assert lazy.tested < lazy.free.size  # the blocked cells' far side was never tested
+    assert (lazy.free <= dense.free).all()  # a cell not tested counts as blocked
+    goals = np.flatnonzero(dense.free[:, 30:34, 55:65].any(axis=(1, 2)) | False)
+    cells = np.ravel_multi_index((goals, np.full(len(goals), 32), np.full(len(goals), 60)), dense.free.shape)
+    levels = np.arange(len(cells)) % 3
+    for stop, slack in ((-1, 0), (np.ravel_multi_index((0, 10, 60), dense.free.shape), 4)):
+        d0, l0 = dense.wave(cells, levels, stop, slack)
+        d1, l1 = lazy.wave(cells, levels, stop, slack)
+        np.testing.assert_array_equal(d0, d1)
+        np.testing.assert_array_equal(l0, l1)
 
 
 @pytest.mark.parametrize("cell", [1, 2])
