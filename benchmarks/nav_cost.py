@@ -1,11 +1,12 @@
 """Cost of the navigation function's parts against the grid size and the orientations.
 
 A grid of debris (2 % of it occupied, 5-cell squares) and the benchmark suite's
-middle gripper (fingers 30 x 6, palm 8, opening 50): the free-cell bitmap (one FFT
-correlation per orientation), the start's component and the wavefront (compiled
-BFS) for each grid size and ``K``, 1-cell cells, centre poses.
+middle gripper (fingers 30 x 6, palm 8, opening 50): the free-cell bitmap (FFT
+correlations per orientation) and the wavefront (compiled BFS) from 50 seeds over
+the whole space, for each grid size and ``K``, centre poses; the least wall time
+of ``--repeats`` runs (the machine is shared).
 
-    python benchmarks/nav_cost.py [--sizes 128 256 512] [--orientations 36 72 144]
+    python benchmarks/nav_cost.py [--sizes 128 256 512] [--orientations 36 72 144] [--cell 1]
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="*", default=[128, 256, 512])
     ap.add_argument("--orientations", type=int, nargs="*", default=[36, 72, 144])
     ap.add_argument("--cell", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     gripper = Gripper(30, 6, 8, 0, 50)
     free_cells(np.zeros((64, 64), bool), gripper, orientations=4)  # warm the kernels
@@ -35,14 +37,17 @@ def main() -> None:
         rng = np.random.default_rng(0)
         occ = cv2.dilate((rng.random((n, n)) < 0.0008).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
         for k in args.orientations:
-            t0 = time.perf_counter()
-            space = free_cells(occ, gripper, orientations=k, cell=args.cell, whole_cells=False)
-            t1 = time.perf_counter()
-            seeds = np.flatnonzero(space.free.ravel())[:50]
-            wavefront(space.free, seeds, np.zeros(len(seeds), np.int64))
-            t2 = time.perf_counter()
+            bitmap = wave = float("inf")
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                space = free_cells(occ, gripper, orientations=k, cell=args.cell, whole_cells=False)
+                t1 = time.perf_counter()
+                seeds = np.flatnonzero(space.free.ravel())[:50]
+                wavefront(space.free, seeds, np.zeros(len(seeds), np.int64))
+                t2 = time.perf_counter()
+                bitmap, wave = min(bitmap, t1 - t0), min(wave, t2 - t1)
             cells = f"{space.free.size / 1e6:.1f} M"
-            print(f"| {n}² | {k} | {cells} | {t1 - t0:.3f} | {t2 - t1:.3f} | {t2 - t0:.3f} |")
+            print(f"| {n}² | {k} | {cells} | {bitmap:.3f} | {wave:.3f} | {bitmap + wave:.3f} |", flush=True)
 
 
 if __name__ == "__main__":

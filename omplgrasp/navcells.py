@@ -37,6 +37,7 @@ __all__ = [
     "LazyCells",
     "every_cell",
     "dense_wavefront",
+    "nav_values",
 ]
 
 #: Tile width of the masks (grid points).
@@ -515,3 +516,34 @@ class LazyCells:
             int(slack),
         )
         return dist.reshape(self.free.shape), level.reshape(self.free.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _values(dist, level, levels):
+    span = 1
+    for n in range(dist.shape[0]):
+        span = max(span, dist[n] + 1)
+    out = np.empty(dist.shape[0])
+    for n in range(dist.shape[0]):
+        out[n] = level[n] * float(span) + dist[n] if level[n] >= 0 else (levels + 1) * float(span)
+    return out
+
+
+def nav_values(dist: np.ndarray, level: np.ndarray, levels: int) -> np.ndarray:
+    """The navigation function's values ``level * span + dist`` (``span`` the largest
+    distance plus one); ``(levels + 1) * span`` where no goal is joined.
+
+    Parameters
+    ----------
+    dist, level : int32 arrays of one shape
+        :func:`omplgrasp.navigation.wavefront`'s.
+    levels : int
+        How many rank levels there are.
+
+    Returns
+    -------
+    float64 array of the same shape
+    """
+    d = np.ascontiguousarray(dist, np.int32).reshape(-1)
+    lv = np.ascontiguousarray(level, np.int32).reshape(-1)
+    return _values(d, lv, int(levels)).reshape(np.shape(dist))

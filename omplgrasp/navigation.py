@@ -14,8 +14,9 @@ Here the space is ``(x, y, theta)`` at one opening ``d`` (the transit opening,
 its angular interval) is collision-free: the footprint's convex parts at the
 cell's centre, grown by the cell's half-diagonal plus the angular sweep
 (``cell / sqrt 2 + R * pi / K``, ``R`` the footprint's radius), hold no
-occupied or off-grid cell centre (one FFT correlation of the occupancy grid
-with the grown footprint per orientation, :func:`scipy.fft.rfft2`).  Two neighbouring
+occupied or off-grid cell centre (FFT correlations of the occupancy grid with
+the grown footprint, :func:`scipy.fft.rfft2`, read at the cells' centres only;
+:mod:`omplgrasp.navcells` holds the same test compiled per cell).  Two neighbouring
 free cells are then joined by a free straight motion between any of their
 poses, so a chain of free cells is a free path; a blocked cell proves nothing
 (the bitmap is conservative).
@@ -25,7 +26,8 @@ one free straight motion (checked exactly), each seeded with the rank of its
 grasp: the value is ``rank level * span + NF1 distance`` (``span`` the largest
 distance plus one), so the descent from the start leads to the best grasp of
 the start's component, and that component says which grasp is the best one
-reachable on this bitmap.
+reachable on this bitmap.  Given the start, the wave ends a few cells past it
+(:func:`wavefront`'s ``stop``): the cells farther from every goal stay unreached.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import scipy.fft as sp_fft
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
-from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, padded_blocks
+from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, nav_values, padded_blocks
 
 __all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
 
@@ -525,8 +527,7 @@ def build_navigation(
         if 0 <= j0 < hh and 0 <= i0 < ww and space.test([(k0 * hh + j0) * ww + i0])[0]:
             stop = (k0 * hh + j0) * ww + i0
     dist, level = space.wave(cells, lv, stop, slack)
-    span = float(max(1, int(dist.max()) + 1))
-    value = np.where(level >= 0, level * span + dist, (len(scores) + 1) * span)
+    value = nav_values(dist, level, len(scores))
     t3 = time.perf_counter()
     covered = (
         f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "

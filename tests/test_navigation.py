@@ -21,7 +21,7 @@ from omplgrasp.collision import GridCollider
 from omplgrasp.config import parse_config
 from omplgrasp.gripper import Gripper
 from omplgrasp.navcells import every_cell
-from omplgrasp.navigation import build_navigation, free_cells, wavefront
+from omplgrasp.navigation import free_cells, wavefront
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
