@@ -154,15 +154,36 @@ class CSpace:
         return np.zeros(self.free.shape, bool)
 
     def test(self, flat: np.ndarray) -> np.ndarray:
-        """Whether each cell (flat indices) is free, testing it if the bitmap is lazy."""
+        """Whether each cell is free, testing it if the bitmap is lazy.
+
+        Parameters
+        ----------
+        flat : (N,) int array
+            Flat indices of cells of :attr:`free`.
+
+        Returns
+        -------
+        (N,) bool array
+        """
         flat = np.asarray(flat, np.int64)
         return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
 
     def wave(
         self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`wavefront` on this bitmap; if lazy, testing the cells it reaches, and
-        ending ``slack`` cells beyond a ``stop`` cell (flat index; -1: none)."""
+        """:func:`wavefront` on this bitmap (if lazy, testing the cells it reaches).
+
+        Parameters
+        ----------
+        goals, levels : (G,) int arrays
+            As for :func:`wavefront`.
+        stop, slack : int
+            As for :func:`wavefront` (``stop`` -1: no early end).
+
+        Returns
+        -------
+        dist, level : (K, H', W') int32 arrays
+        """
         if self.lazy is None:
             return wavefront(self.free, goals, levels, stop, slack)
         goals = np.asarray(goals, np.int64)
@@ -171,8 +192,19 @@ class CSpace:
         return self.lazy.wavefront(goals[order], levels[order], stop, slack)
 
     def near_free(self, poses: np.ndarray) -> np.ndarray:
-        """Whether the cell of each row ``(x, y, theta, ...)`` of ``poses``, or one next to
-        it (x, y and theta), is free: an ``(N,)`` bool array (testing cells if lazy)."""
+        """Whether each pose's cell, or one next to it, is free (testing it if lazy).
+
+        Next to: in x, y and theta (theta wrapping).
+
+        Parameters
+        ----------
+        poses : (N, >= 3) array
+            Rows ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        (N,) bool array
+        """
         k, j, i, inside = self.indices(poses)
         if self.lazy is not None:
             return inside & self.lazy.near_free(k, j, i)
@@ -180,7 +212,12 @@ class CSpace:
 
     @property
     def tested(self) -> int:
-        """How many cells were tested (all but for a lazy bitmap)."""
+        """How many cells were tested (all, but for a lazy bitmap).
+
+        Returns
+        -------
+        int
+        """
         return int(self.free.size if self.lazy is None else self.lazy.tested.sum())
 
     def centre(self, k: int, j: int, i: int) -> np.ndarray:
@@ -310,6 +347,10 @@ def wavefront(
         Flat indices of the goal cells (blocked ones are ignored).
     levels : (G,) int array
         The rank level of each goal (lower is better).
+    stop : int
+        A cell (flat index) past which the wave ends; -1: none.
+    slack : int
+        How far (cells) past ``stop``'s distance the wave still settles cells.
 
     Returns
     -------
