@@ -14,8 +14,9 @@ Here the space is ``(x, y, theta)`` at one opening ``d`` (the transit opening,
 its angular interval) is collision-free: the footprint's convex parts at the
 cell's centre, grown by the cell's half-diagonal plus the angular sweep
 (``cell / sqrt 2 + R * pi / K``, ``R`` the footprint's radius), hold no
-occupied or off-grid cell centre (one FFT correlation of the occupancy grid
-with the grown footprint per orientation, :func:`scipy.fft.rfft2`).  Two neighbouring
+occupied or off-grid cell centre (FFT correlations of the occupancy grid with
+the grown footprint, :func:`scipy.fft.rfft2`, read at the cells' centres only;
+:mod:`omplgrasp.navcells` holds the same test compiled per cell).  Two neighbouring
 free cells are then joined by a free straight motion between any of their
 poses, so a chain of free cells is a free path; a blocked cell proves nothing
 (the bitmap is conservative).
@@ -25,7 +26,8 @@ one free straight motion (checked exactly), each seeded with the rank of its
 grasp: the value is ``rank level * span + NF1 distance`` (``span`` the largest
 distance plus one), so the descent from the start leads to the best grasp of
 the start's component, and that component says which grasp is the best one
-reachable on this bitmap.
+reachable on this bitmap.  Given the start, the wave ends a few cells past it
+(:func:`wavefront`'s ``stop``): the cells farther from every goal stay unreached.
 """
 
 from __future__ import annotations
@@ -35,13 +37,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import cv2
-import numba
 import numpy as np
 
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
+from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, nav_values, padded_blocks
 
 __all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
 
@@ -65,12 +66,16 @@ class CSpace:
     margin : float
         The growth of the footprint in the test (cells): the cell's half-diagonal and
         the angular sweep (whole cells), and the blocks' (cells wider than 1).
+    lazy : LazyCells or None
+        When set, ``free`` holds only the cells tested so far (the others count as
+        blocked): :meth:`test` and :meth:`wave` test the cells they reach.
     """
 
     free: np.ndarray
     cell: int
     opening: float
     margin: float
+    lazy: LazyCells | None = None
 
     @property
     def orientations(self) -> int:
@@ -140,11 +145,79 @@ class CSpace:
             k, j, i = (k0 + dk) % kk, j0 + dj, i0 + di
             ok = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
             k, j, i = k[ok], j[ok], i[ok]
-            seeds = np.ravel_multi_index((k, j, i), self.free.shape)[self.free[k, j, i]]
+            flat = np.ravel_multi_index((k, j, i), self.free.shape)
+            seeds = flat[self.test(flat)]
             if len(seeds):
-                dist, _ = wavefront(self.free, seeds, np.zeros(len(seeds), np.int64))
+                dist, _ = self.wave(seeds, np.zeros(len(seeds), np.int64))
                 return dist >= 0
         return np.zeros(self.free.shape, bool)
+
+    def test(self, flat: np.ndarray) -> np.ndarray:
+        """Whether each cell is free, testing it if the bitmap is lazy.
+
+        Parameters
+        ----------
+        flat : (N,) int array
+            Flat indices of cells of :attr:`free`.
+
+        Returns
+        -------
+        (N,) bool array
+        """
+        flat = np.asarray(flat, np.int64)
+        return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
+
+    def wave(
+        self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`wavefront` on this bitmap (if lazy, testing the cells it reaches).
+
+        Parameters
+        ----------
+        goals, levels : (G,) int arrays
+            As for :func:`wavefront`.
+        stop, slack : int
+            As for :func:`wavefront` (``stop`` -1: no early end).
+
+        Returns
+        -------
+        dist, level : (K, H', W') int32 arrays
+        """
+        if self.lazy is None:
+            return wavefront(self.free, goals, levels, stop, slack)
+        goals = np.asarray(goals, np.int64)
+        levels = np.asarray(levels, np.int64)
+        order = np.argsort(levels, kind="stable")
+        return self.lazy.wavefront(goals[order], levels[order], stop, slack)
+
+    def near_free(self, poses: np.ndarray) -> np.ndarray:
+        """Whether each pose's cell, or one next to it, is free (testing it if lazy).
+
+        Next to: in x, y and theta (theta wrapping).
+
+        Parameters
+        ----------
+        poses : (N, >= 3) array
+            Rows ``(x, y, theta, ...)`` (cells, radians).
+
+        Returns
+        -------
+        (N,) bool array
+        """
+        k, j, i, inside = self.indices(poses)
+        if self.lazy is not None:
+            return inside & self.lazy.near_free(k, j, i)
+        return inside & near_cells(self.free)[k, j, i]
+
+    @property
+    def tested(self) -> int:
+        """How many cells were tested (all, but for a lazy bitmap).
+
+        Returns
+        -------
+        int
+        """
+        return int(self.free.size if self.lazy is None else self.lazy.tested.sum())
 
     def centre(self, k: int, j: int, i: int) -> np.ndarray:
         """The pose at the centre of a cell.
@@ -163,31 +236,6 @@ class CSpace:
         return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
 
-def _grown_kernel(
-    gripper: Gripper, theta: float, opening: float, grow: float, half: int, step: int = 1
-) -> np.ndarray:
-    """The (2 half + 1)^2 mask of offsets ``step * (a, b)`` within ``grow`` of the
-    footprint's parts at ``(0, 0, theta, opening)`` (each part's edges pushed out by
-    ``grow``: a superset of the rounded growth)."""
-    t = gripper.templates
-    a = np.arange(-half, half + 1, dtype=float) * step
-    px, py = np.meshgrid(a, a)
-    mask = np.zeros(px.shape, bool)
-    for pts in t.place((0.0, 0.0, theta, opening)):
-        edges = np.roll(pts, -1, axis=0) - pts
-        length = np.hypot(edges[:, 0], edges[:, 1])
-        keep = length > 1e-12
-        p0, edges, length = pts[keep], edges[keep], length[keep]
-        normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / length[:, None]
-        if np.sum((pts.mean(axis=0) - p0) * normals) > 0:  # make them point outwards
-            normals = -normals
-        inside = np.ones(px.shape, bool)
-        for (x0, y0), (nx, ny) in zip(p0, normals):
-            inside &= (px - x0) * nx + (py - y0) * ny <= grow
-        mask |= inside
-    return mask
-
-
 def free_cells(
     occupied: np.ndarray,
     gripper: Gripper,
@@ -196,6 +244,7 @@ def free_cells(
     cell: int = 1,
     opening: float | None = None,
     whole_cells: bool = True,
+    lazy: bool = False,
 ) -> CSpace:
     """The conservative free-cell bitmap of ``(x, y, theta)`` at one opening.
 
@@ -216,6 +265,10 @@ def free_cells(
         the cell's half-diagonal and the angular sweep); False: when the pose at
         its centre is (no growth: narrow passages stay open, but two free
         neighbours need not be joined by a free motion).
+    lazy : bool
+        True: test no cell yet (:class:`~omplgrasp.navcells.LazyCells`: the
+        component and the wavefront test the cells they reach, the same test
+        compiled per cell); False: every cell, one FFT correlation per orientation.
 
     Returns
     -------
@@ -231,6 +284,12 @@ def free_cells(
     grow = MARGIN_EPS
     if whole_cells:
         grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
+    if lazy:
+        tables, reach = cell_tables(
+            occupied, gripper, orientations=k, cell=cell, opening=d, grow=grow, whole_cells=whole_cells
+        )
+        cells = LazyCells(tables)
+        return CSpace(cells.free, cell, d, reach, cells)
     h, w = occupied.shape
     # Blocks of b x b image cells, block (J, I) holding rows J * b - b // 2 ... (so the
     # centre (I * b, J * b) lies in it): a block is occupied when one of its cells is, or
@@ -239,94 +298,47 @@ def free_cells(
     # blocks of the cell's width; centre poses exactly, on blocks of one cell.
     b = cell if whole_cells else 1
     sub = cell // b
-    rows, cols = (h - 1) // b + 1, (w - 1) // b + 1
     hb = int(math.ceil((radius + grow) / b)) + 2  # kernel half-width (blocks)
-    top = hb * b + b // 2
-    bottom = (rows + 2 * hb) * b - h - top
-    right = (cols + 2 * hb) * b - w - top
-    padded = cv2.copyMakeBorder(
-        occupied.astype(np.uint8), top, max(0, bottom), top, max(0, right), cv2.BORDER_CONSTANT, value=1
-    )
-    padded = padded[: (rows + 2 * hb) * b, : (cols + 2 * hb) * b]
-    blocks = padded.reshape(rows + 2 * hb, b, cols + 2 * hb, b).max(axis=(1, 3))
+    blocks = padded_blocks(occupied, b, hb)
     reach = grow + (b // 2) * math.sqrt(2.0)
-    # hits(x) = sum over the kernel's offsets a of blocks(x + a): one FFT correlation per
-    # orientation (the padding keeps every offset of a kept x inside, so nothing wraps)
+    # hits(x) = sum over the kernel's offsets a of blocks(x + a), read at the cells' centres
+    # x = hb + j * sub only: a sum over the sub^2 phases p of correlations of blocks[p::sub]
+    # with kernel[p::sub] (one inverse FFT of 1/sub^2 the size per orientation); the padding
+    # keeps every offset of a kept x inside, so nothing wraps.  Single precision: a count
+    # of at most the kernel's cells, read against 0.5, rounds far below that (the tests
+    # check the bitmap cell for cell against the exact per-cell test).
     import scipy.fft as sp_fft  # here: a plan that builds no guide does not import scipy
 
-    fft_shape = tuple(sp_fft.next_fast_len(n, real=True) for n in blocks.shape)
-    occupancy = sp_fft.rfft2(blocks.astype(np.float64), fft_shape)
-    free = np.zeros((k, (h - 1) // cell + 1, (w - 1) // cell + 1), bool)
+    n = 2 * hb + 1
+    span = -(-n // sub)  # the phases' kernel width
+    fft_shape = tuple(sp_fft.next_fast_len(-(-m // sub), real=True) for m in blocks.shape)
+    phases = [(py, px) for py in range(sub) for px in range(sub)]
+    spectra = [sp_fft.rfft2(blocks[py::sub, px::sub].astype(np.float32), fft_shape) for py, px in phases]
+    grid = np.zeros((span * sub, span * sub), np.float32)
+    hh, ww = (h - 1) // cell + 1, (w - 1) // cell + 1
+    free = np.zeros((k, hh, ww), bool)
     for kk in range(k):
-        theta = lattice_angle(kk, k)
-        kernel = _grown_kernel(gripper, theta, d, reach, hb, b)
-        placed = np.zeros(fft_shape)
-        placed[: 2 * hb + 1, : 2 * hb + 1] = kernel[::-1, ::-1]  # flipped: a correlation
-        hits = sp_fft.irfft2(occupancy * sp_fft.rfft2(placed), fft_shape)
-        # the flipped kernel's origin sits at (2 hb, 2 hb): x is read at x + hb
-        free[kk] = hits[2 * hb : 2 * hb + rows : sub, 2 * hb : 2 * hb + cols : sub] < 0.5
+        grid[:n, :n] = footprint_mask(gripper, lattice_angle(kk, k), d, reach, hb, b)
+        total = 0
+        for (py, px), occupancy in zip(phases, spectra):
+            placed = np.zeros(fft_shape, np.float32)
+            placed[:span, :span] = grid[py::sub, px::sub][::-1, ::-1]  # flipped: a correlation
+            total = total + occupancy * sp_fft.rfft2(placed)
+        hits = sp_fft.irfft2(total, fft_shape)
+        # the flipped kernel's origin sits at (span - 1, span - 1): cell j is read at j + span - 1
+        free[kk] = hits[span - 1 : span - 1 + hh, span - 1 : span - 1 + ww] < 0.5
     return CSpace(free, cell, d, reach)
 
 
-@numba.njit(cache=True, nogil=True)
-def _wavefront(free, goals, levels):
-    kk, hh, ww = free.shape
-    plane = hh * ww
-    n = kk * plane
-    flat = free.ravel()
-    dist = np.full(n, -1, np.int32)
-    level = np.full(n, -1, np.int32)
-    queue = np.empty(n, np.int64)
-    g = 0
-    tail = 0
-    while g < goals.shape[0]:
-        lv = levels[g]
-        head = tail
-        while g < goals.shape[0] and levels[g] == lv:
-            c = goals[g]
-            g += 1
-            if flat[c] and dist[c] < 0:
-                dist[c] = 0
-                level[c] = lv
-                queue[tail] = c
-                tail += 1
-        while head < tail:
-            c = queue[head]
-            head += 1
-            k = c // plane
-            r = c - k * plane
-            j = r // ww
-            i = r - j * ww
-            nd = dist[c] + 1
-            for m in range(6):
-                k2, j2, i2 = k, j, i
-                if m == 0:
-                    i2 = i - 1
-                elif m == 1:
-                    i2 = i + 1
-                elif m == 2:
-                    j2 = j - 1
-                elif m == 3:
-                    j2 = j + 1
-                elif m == 4:
-                    k2 = (k + 1) % kk
-                else:
-                    k2 = (k - 1 + kk) % kk
-                if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
-                    continue
-                c2 = k2 * plane + j2 * ww + i2
-                if flat[c2] and dist[c2] < 0:
-                    dist[c2] = nd
-                    level[c2] = lv
-                    queue[tail] = c2
-                    tail += 1
-    return dist.reshape(free.shape), level.reshape(free.shape)
-
-
-def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wavefront(
+    free: np.ndarray, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """NF1 from goal cells of rank levels, the lowest level first.
 
-    Each level's wave spreads over the cells no better level reached.
+    Each level's wave spreads over the cells no better level reached.  With a
+    ``stop`` cell (flat index) the wave ends once every cell within ``slack`` of
+    ``stop``'s distance is settled (``stop``'s level is the best one joined to it;
+    the farther cells and the worse levels stay unreached).
 
     Parameters
     ----------
@@ -336,6 +348,10 @@ def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[
         Flat indices of the goal cells (blocked ones are ignored).
     levels : (G,) int array
         The rank level of each goal (lower is better).
+    stop : int
+        A cell (flat index) past which the wave ends; -1: none.
+    slack : int
+        How far (cells) past ``stop``'s distance the wave still settles cells.
 
     Returns
     -------
@@ -347,7 +363,7 @@ def wavefront(free: np.ndarray, goals: np.ndarray, levels: np.ndarray) -> tuple[
     goals = np.asarray(goals, np.int64)
     levels = np.asarray(levels, np.int64)
     order = np.argsort(levels, kind="stable")
-    return _wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order])
+    return dense_wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order], stop, slack)
 
 
 @dataclass(eq=False)
@@ -469,7 +485,7 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     cand = np.repeat(np.arange(n), len(dk)).reshape(n, -1)
     inside = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
     k, j, i, cand = k[inside], j[inside], i[inside], cand[inside]
-    free = space.free[k, j, i]
+    free = space.test((k * hh + j) * ww + i)
     k, j, i, cand = k[free], j[free], i[free], cand[free]
     if len(k) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -490,6 +506,8 @@ def build_navigation(
     whole_cells: bool = True,
     enumeration: str = "",
     space: CSpace | None = None,
+    start: Sequence[float] | None = None,
+    slack: int = 0,
 ) -> Navigation:
     """The navigation function to the pre-grasps of ``candidates``.
 
@@ -514,6 +532,11 @@ def build_navigation(
     space : CSpace, optional
         The free-cell bitmap, if built already (else :func:`free_cells` of the
         other arguments).
+    start : sequence of float, optional
+        When the cell of ``start`` is free: the wave ends ``slack``
+        cells beyond it (:meth:`CSpace.wave`); the start's level is the same.
+    slack : int
+        How far (cells) beyond the start the wave settles the start's level.
 
     Returns
     -------
@@ -539,13 +562,20 @@ def build_navigation(
     focus = np.array([c.focus_distance for c in candidates], float)
     lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
     t2 = time.perf_counter()
-    dist, level = wavefront(space.free, cells, lv)
-    span = float(max(1, int(dist.max()) + 1))
-    value = np.where(level >= 0, level * span + dist, (len(scores) + 1) * span)
+    stop = -1
+    if start is not None:
+        k0, j0, i0 = space.index(start)
+        kk, hh, ww = space.free.shape
+        if 0 <= j0 < hh and 0 <= i0 < ww and space.test([(k0 * hh + j0) * ww + i0])[0]:
+            stop = (k0 * hh + j0) * ww + i0
+    dist, level = space.wave(cells, lv, stop, slack)
+    value = nav_values(dist, level, len(scores))
     t3 = time.perf_counter()
     covered = (
         f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
-        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free, "
+        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free"
+        + (f" (of {space.tested} tested)" if space.lazy is not None else "")
+        + ", "
         f"{len(goal_candidates)} goal cells of {len(candidates)} stable grasps"
         + (f" ({enumeration})" if enumeration else "")
     )
