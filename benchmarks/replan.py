@@ -139,10 +139,10 @@ class Phases:
 
     def install(self) -> None:
         import omplgrasp.replan as rp
+        from omplgrasp.grasp import GraspChecker
 
         for name, phase in (
             ("estimate_motion", "estimate"),
-            ("updated_checker", "grid"),
             ("regrasp", "checks"),
             ("pre_grasp", "checks"),
             ("verify_path", "checks"),
@@ -152,6 +152,7 @@ class Phases:
         ):
             setattr(rp, name, self._timed(getattr(rp, name), phase))
         rp.Replanner._frame_scene = self._timed(rp.Replanner._frame_scene, "scene")
+        GraspChecker.updated = self._timed(GraspChecker.updated, "grid")
         real_on, real_fields = rp.problem_on, rp.Fields
 
         @functools.wraps(real_on)

@@ -13,9 +13,12 @@ hands them to the kernels, so that no caller unpacks them.
 
 from __future__ import annotations
 
+import copy
 import enum
 import math
+from typing import NamedTuple
 
+import cv2
 import numpy as np
 
 from . import motion, raster
@@ -23,7 +26,46 @@ from .gripper import Configuration, Gripper
 from .raster import Grid, bound
 from .scene import Scene
 
-__all__ = ["Footprint", "Grid", "GridCollider", "bound"]
+__all__ = ["CLEARANCE_MARGIN", "Changes", "Footprint", "Grid", "GridCollider", "bound", "changes"]
+
+
+#: :meth:`GridCollider.updated` lowers the clearance map within the gripper's radius and
+#: this many cells of the newly occupied cells, and holds it at most there elsewhere.
+CLEARANCE_MARGIN = 16
+
+
+class Changes(NamedTuple):
+    """What changed between two scenes of one grid (:func:`changes`)."""
+
+    #: the rows whose target cells changed, and those whose obstacle cells changed
+    target_rows: np.ndarray
+    obstacle_rows: np.ndarray
+    #: ``(x0, y0, x1, y1)`` boxes of the changed target cells and of the changed obstacle
+    #: cells (those that changed)
+    boxes: list[tuple[int, int, int, int]]
+
+
+def changes(before: Scene, scene: Scene) -> Changes:
+    """What changed from ``before`` to ``scene``.
+
+    Parameters
+    ----------
+    before, scene : Scene
+        Two scenes of one grid shape.
+
+    Returns
+    -------
+    Changes
+    """
+    dt, do = before.target != scene.target, before.obstacles != scene.obstacles
+    rows_t, rows_o = np.flatnonzero(dt.any(axis=1)), np.flatnonzero(do.any(axis=1))
+    boxes = []
+    for rows, diff in ((rows_t, dt), (rows_o, do)):
+        if len(rows):
+            r0, r1 = int(rows[0]), int(rows[-1]) + 1
+            x, _, w, _ = cv2.boundingRect(diff[r0:r1].view(np.uint8))
+            boxes.append((x, r0, x + w, r1))
+    return Changes(rows_t, rows_o, boxes)
 
 
 class Footprint(enum.IntEnum):
@@ -66,8 +108,62 @@ class GridCollider:
             raster.clearance(scene.target | scene.obstacles),
             float(self.radius),
         )
+        #: the largest value of the clearance map when it was lowered by :meth:`updated`
+        self.clearance_cap: float | None = None
         self._code = None  # the entry points, bound on first use
         self._motion = None
+
+    def updated(self, scene: Scene, changes: Changes) -> GridCollider:
+        """The collider of ``scene`` (of this one's size and gripper), made from this one's.
+
+        Its row prefix sums are recomputed on the rows whose cells changed; its
+        clearance map (an early out of the exact tests: a cell's clearance may be
+        below its distance to the nearest occupied cell, never above) keeps the
+        old values, lowered to the distance to the newly occupied cells within
+        the gripper's radius and :data:`CLEARANCE_MARGIN` cells of them, and held
+        at most at that margin elsewhere.  Every answer of its tests is that of
+        ``GridCollider(scene, gripper)``.
+
+        Parameters
+        ----------
+        scene : Scene
+            The new grid, of this one's shape.
+        changes : Changes
+            What changed from :attr:`scene` to ``scene`` (:func:`changes`).
+
+        Returns
+        -------
+        GridCollider
+        """
+        before = self.scene
+        tpre, opre, clear, radius = self.grid
+        if len(changes.target_rows):
+            tpre = tpre.copy()
+            tpre[changes.target_rows] = raster.prefix_rows(scene.target[changes.target_rows])
+        if len(changes.obstacle_rows):
+            opre = opre.copy()
+            opre[changes.obstacle_rows] = raster.prefix_rows(scene.obstacles[changes.obstacle_rows])
+        margin = int(math.ceil(radius)) + CLEARANCE_MARGIN
+        if changes.boxes:
+            clear = clear.copy() if self.clearance_cap == margin else np.minimum(clear, np.float32(margin))
+        h, w = clear.shape
+        for bx0, by0, bx1, by1 in changes.boxes:
+            x0, y0 = max(0, bx0 - margin), max(0, by0 - margin)
+            x1, y1 = min(w, bx1 + margin), min(h, by1 + margin)
+            b = (slice(by0, by1), slice(bx0, bx1))
+            new = np.zeros((y1 - y0, x1 - x0), bool)
+            new[by0 - y0 : by1 - y0, bx0 - x0 : bx1 - x0] = (scene.target[b] | scene.obstacles[b]) & ~(
+                before.target[b] | before.obstacles[b]
+            )
+            if new.any():
+                near = cv2.distanceTransform((~new).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+                np.minimum(clear[y0:y1, x0:x1], near, out=clear[y0:y1, x0:x1])
+        out = copy.copy(self)  # the same gripper, footprint and bound entry points
+        out.scene = scene
+        out.grid = Grid(tpre, opre, clear, radius)
+        if changes.boxes:
+            out.clearance_cap = margin
+        return out
 
     def code(self, q: Configuration, *, early: bool = False) -> Footprint:
         """The footprint test at ``q = (x, y, theta, d)``; a non-finite ``q`` is off the grid.

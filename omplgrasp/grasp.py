@@ -35,6 +35,7 @@ bit.
 
 from __future__ import annotations
 
+import copy
 import enum
 import math
 from dataclasses import dataclass
@@ -42,7 +43,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .collision import Footprint, GridCollider
+from .collision import Changes, Footprint, GridCollider, changes
 from .contact import (
     N_INFO,
     NO_NORMALS,
@@ -138,6 +139,11 @@ class GraspCheck:
         return self.reason in (None, Reason.NO_OVERLAP)
 
 
+def _excluded(scene: Scene) -> np.ndarray:
+    """The excluded contour cells as the compiled test reads them (a 1 x 1 placeholder for none)."""
+    return np.ascontiguousarray(scene.excluded, np.bool_) if scene.excluded.any() else NONE_EXCLUDED
+
+
 class GraspChecker:
     """Contact, stability and finger closing for one gripper on one scene.
 
@@ -199,11 +205,60 @@ class GraspChecker:
             self.min_overlap,
             self.friction,
             normals,
-            np.ascontiguousarray(scene.excluded, np.bool_) if scene.excluded.any() else NONE_EXCLUDED,
+            _excluded(scene),
             *row_runs(self._target),
             *row_runs(self._obstacles & ~self._target),
         )
         self._evaluate = None  # the test's entry point, bound on first use
+
+    def updated(self, scene: Scene, changed: Changes | None = None) -> GraspChecker:
+        """The checker of ``scene`` (of this one's size, gripper and settings), made from this one's.
+
+        Its collider is :meth:`~omplgrasp.collision.GridCollider.updated`, its row
+        runs are recomputed on the rows whose cells changed.  With friction
+        (contour normals) a new checker is built whole.
+
+        Parameters
+        ----------
+        scene : Scene
+            The new grid, of this one's shape.
+        changed : Changes, optional
+            What changed from :attr:`scene` to ``scene`` (default:
+            :func:`omplgrasp.collision.changes` of the two).
+
+        Returns
+        -------
+        GraspChecker
+        """
+        changed = changes(self.scene, scene) if changed is None else changed
+        collider = self.collider.updated(scene, changed)
+        if self.friction > 0:
+            return GraspChecker(
+                scene, self.gripper, min_overlap=self.min_overlap, friction=self.friction, collider=collider
+            )
+        k = self.kernel
+        target, obstacles = np.ascontiguousarray(scene.target), np.ascontiguousarray(scene.obstacles)
+        runs = {}
+        for name, rows, mask in (
+            ("target", changed.target_rows, target),
+            ("obstacle", np.union1d(changed.target_rows, changed.obstacle_rows), obstacles),
+        ):
+            nxt, prv = getattr(k, f"{name}_next"), getattr(k, f"{name}_prev")
+            if len(rows):
+                part = mask[rows] if name == "target" else mask[rows] & ~target[rows]
+                nxt, prv = nxt.copy(), prv.copy()
+                nxt[rows], prv[rows] = row_runs(part)
+            runs[f"{name}_next"], runs[f"{name}_prev"] = nxt, prv
+        out = copy.copy(self)  # the same settings and bound entry point
+        out.scene, out.collider = scene, collider
+        out._target, out._obstacles = target, obstacles
+        out.kernel = k._replace(
+            target=target,
+            grid=collider.grid,
+            excluded=_excluded(scene),
+            **runs,
+        )
+        return out
 
     def _result(self, q, code, info) -> GraspCheck:
         q = tuple(float(v) for v in q)

@@ -81,7 +81,6 @@ from .tracking import (
     estimate_motion,
     regrasp,
     route,
-    updated_checker,
 )
 from .warmup import warmup
 
@@ -331,7 +330,7 @@ class Replanner:
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
             if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
                 return FrameView(
-                    scene, base, tuple(cfg.start), checker=updated_checker(last.checker, scene)
+                    scene, base, tuple(cfg.start), checker=last.checker.updated(scene)
                 ), False
         return problem_on(cfg, scene, last.gripper, stop=stop), False
 
@@ -385,7 +384,7 @@ class Replanner:
         moved = estimate_motion(target, scene.target)  # from the last searched frame
         if moved is None:
             return None, "shape_changed"
-        checker = updated_checker(last.checker, scene)
+        checker = last.checker.updated(scene)
         if not checker.collider.is_free(cfg.start):
             return None, None  # the full build says why
         narrowed = pipeline_class(cfg.planner.name).needs_graspable_contour

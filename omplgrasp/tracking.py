@@ -20,26 +20,24 @@ A poor estimate costs a full plan, never an invalid result.
 
 :class:`FrameView` is what those checks read of a frame: its own scene,
 collision grid, grasp checker and fields, the last full problem's space.
-:func:`updated_collider` and :func:`updated_checker` make the frame's
-collision grid and grasp checker from the last frame's, recomputing only the
-rows whose cells changed (the clearance map, a lower bound that only speeds
-up the exact tests, is lowered near the newly occupied cells).
+:meth:`omplgrasp.grasp.GraspChecker.updated` makes the frame's collision grid
+and grasp checker from the last frame's, recomputing only the rows whose cells
+changed (the clearance map, a lower bound that only speeds up the exact tests,
+is lowered near the newly occupied cells).
 """
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from . import raster
 from .angles import wrap
 from .approach import steady_opening, through_pre_grasp
-from .collision import GridCollider
-from .contact import NONE_EXCLUDED, row_runs
+from .collision import Footprint, GridCollider
+from .contact import Code
 from .grasp import GraspChecker
 from .model import Fields, GraspModel
 from .ompl.validity import verify_path
@@ -53,8 +51,6 @@ __all__ = [
     "carried_transit",
     "estimate_motion",
     "route",
-    "updated_checker",
-    "updated_collider",
 ]
 
 #: Largest relative change of the target's area that may still be a motion.
@@ -68,9 +64,6 @@ MAX_OUTLIERS = 0.15
 #: Rounds of the alignment, and the fraction of pairs it keeps each round.
 ICP_ROUNDS = 30
 ICP_KEEP = 0.9
-#: The clearance map is lowered within the gripper's radius and this many cells of the
-#: newly occupied cells, and held at most there elsewhere (:func:`updated_collider`).
-CLEARANCE_MARGIN = 16
 
 
 @dataclass(frozen=True)
@@ -263,106 +256,6 @@ class FrameView:
         self.start = start
 
 
-def _changes(before: Scene, scene: Scene) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int, int]]]:
-    """The rows whose target cells changed, those whose obstacle cells changed, and the
-    bounding boxes ``(x0, y0, x1, y1)`` of the changed target cells and of the changed
-    obstacle cells (those that changed)."""
-    dt, do = before.target != scene.target, before.obstacles != scene.obstacles
-    rows_t, rows_o = np.flatnonzero(dt.any(axis=1)), np.flatnonzero(do.any(axis=1))
-    boxes = []
-    for rows, diff in ((rows_t, dt), (rows_o, do)):
-        if len(rows):
-            r0, r1 = int(rows[0]), int(rows[-1]) + 1
-            x, _, w, _ = cv2.boundingRect(diff[r0:r1].view(np.uint8))
-            boxes.append((x, r0, x + w, r1))
-    return rows_t, rows_o, boxes
-
-
-def updated_collider(old: GridCollider, scene: Scene, changes=None) -> GridCollider:
-    """The collision grid of ``scene`` (of ``old``'s size and gripper), made from ``old``'s.
-
-    Its row prefix sums are recomputed on the rows whose cells changed; its
-    clearance map (an early out of the exact tests: a cell's clearance may be
-    below its distance to the nearest occupied cell, never above) keeps the
-    old values, lowered to the distance to the newly occupied cells within
-    the gripper's radius and :data:`CLEARANCE_MARGIN` cells of them, and held
-    at most at that margin elsewhere.  Every answer of its tests is that of
-    ``GridCollider(scene, gripper)``.
-    """
-    before = old.scene
-    tpre, opre, clear, radius = old.grid
-    rows_t, rows_o, boxes = _changes(before, scene) if changes is None else changes
-    if len(rows_t):
-        tpre = tpre.copy()
-        tpre[rows_t] = raster.prefix_rows(scene.target[rows_t])
-    if len(rows_o):
-        opre = opre.copy()
-        opre[rows_o] = raster.prefix_rows(scene.obstacles[rows_o])
-    margin = int(math.ceil(radius)) + CLEARANCE_MARGIN
-    if boxes:
-        capped = getattr(old, "clearance_cap", None) == margin
-        clear = clear.copy() if capped else np.minimum(clear, np.float32(margin))
-    h, w = clear.shape
-    for bx0, by0, bx1, by1 in boxes:
-        x0, y0, x1, y1 = (
-            max(0, bx0 - margin),
-            max(0, by0 - margin),
-            min(w, bx1 + margin),
-            min(h, by1 + margin),
-        )
-        b = (slice(by0, by1), slice(bx0, bx1))
-        new = np.zeros((y1 - y0, x1 - x0), bool)
-        new[by0 - y0 : by1 - y0, bx0 - x0 : bx1 - x0] = (scene.target[b] | scene.obstacles[b]) & ~(
-            before.target[b] | before.obstacles[b]
-        )
-        if new.any():
-            near = cv2.distanceTransform((~new).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            np.minimum(clear[y0:y1, x0:x1], near, out=clear[y0:y1, x0:x1])
-    out = copy.copy(old)
-    out.scene = scene
-    out.grid = raster.Grid(tpre, opre, clear, radius)
-    if boxes:
-        out.clearance_cap = margin  # every value is at most this
-    return out
-
-
-def updated_checker(old: GraspChecker, scene: Scene) -> GraspChecker:
-    """The grasp checker of ``scene`` (of ``old``'s size, gripper and settings), made from
-    ``old``'s with :func:`updated_collider`: its row runs recomputed on the rows whose
-    cells changed.  With friction (contour normals) a new checker is built whole."""
-    changes = _changes(old.scene, scene)
-    collider = updated_collider(old.collider, scene, changes)
-    if old.friction > 0:
-        return GraspChecker(
-            scene, old.gripper, min_overlap=old.min_overlap, friction=old.friction, collider=collider
-        )
-    k = old.kernel
-    target, obstacles = np.ascontiguousarray(scene.target), np.ascontiguousarray(scene.obstacles)
-    rows_t, rows_o, _ = changes
-    runs = {}
-    for name, rows, mask in (
-        ("target", rows_t, target),
-        ("obstacle", np.union1d(rows_t, rows_o), obstacles),
-    ):
-        nxt, prv = getattr(k, f"{name}_next"), getattr(k, f"{name}_prev")
-        if len(rows):
-            part = mask[rows] if name == "target" else mask[rows] & ~target[rows]
-            nxt, prv = nxt.copy(), prv.copy()
-            nxt[rows], prv[rows] = row_runs(part)
-        runs[f"{name}_next"], runs[f"{name}_prev"] = nxt, prv
-    excluded = scene.excluded
-    out = copy.copy(old)
-    out.scene, out.collider = scene, collider
-    out._target, out._obstacles = target, obstacles
-    out.kernel = k._replace(
-        target=target,
-        grid=collider.grid,
-        excluded=np.ascontiguousarray(excluded, np.bool_) if excluded.any() else NONE_EXCLUDED,
-        **runs,
-    )
-    return out
-
-
 # -- carrying and repairing the last path ---------------------------------------
 
 #: The poses near a carried grasp from which the fingers are closed again when it does
@@ -404,10 +297,10 @@ def regrasp(checker: GraspChecker, q):
     order = np.argsort(cost, kind="stable")
     qs = np.array(rows, float)[order]
     codes, closed, info = checker.close_many(qs)
-    stable = np.flatnonzero(codes == 0)
+    stable = np.flatnonzero(codes == Code.STABLE)
     if not len(stable):
         return None
-    free = checker.collider.codes(closed[stable]) == 0
+    free = checker.collider.codes(closed[stable]) == Footprint.FREE
     if not free.any():
         return None
     out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it

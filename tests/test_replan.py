@@ -29,7 +29,7 @@ from omplgrasp.plan import same_q
 from omplgrasp.problem import Fields, GraspProblem
 from omplgrasp.replan import _fields_hold
 from omplgrasp.scene import Scene
-from omplgrasp.tracking import estimate_motion, updated_checker
+from omplgrasp.tracking import estimate_motion
 
 SIZE = 160
 #: A 20 x 20 box at the centre, the small gripper above it, its fingertips towards it.
@@ -472,7 +472,7 @@ def test_a_grid_updated_from_the_last_frame_answers_as_a_new_one(bar):
         t = moved(target, 2 * k, -k, 3.0 * k)
         o = (obstacles | block(20 + 9 * k, 30, 32 + 9 * k, 44)) & ~t
         scene = Scene.from_masks(t, o)
-        checker = updated_checker(checker, scene)
+        checker = checker.updated(scene)
         fresh = GraspChecker(scene, g, min_overlap=1.0)
         qs = np.column_stack(
             [
