@@ -215,7 +215,7 @@ class BestGraspPhase:
         cand = cands[reached]
         chain = np.vstack([path[:-1], [cand.pregrasp], [cand.q]])
         chain = np.ascontiguousarray(chain)
-        if self.ctx.path_free(chain) >= 0:
+        if self.ctx.collider.path_free(chain) >= 0:
             return False
         node = 0  # the root: the search tree's start
         for q in chain[1:-1]:

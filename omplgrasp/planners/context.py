@@ -21,7 +21,6 @@ from functools import cached_property
 import numpy as np
 from ompl import base as ob
 
-from .. import motion
 from ..angles import wrap
 from ..collision import GridCollider
 from ..grasp import GraspCheck, GraspChecker
@@ -131,29 +130,6 @@ class SearchContext:
         """The exact motion test's arguments: the footprint templates and the grid."""
         return self.collider.foot, self.collider.grid
 
-    def motion_free(self, q1: np.ndarray, q2: np.ndarray) -> tuple[bool, int]:
-        """Whether the straight motion ``q1 -> q2`` is free, and the footprint tests it took.
-
-        Parameters
-        ----------
-        q1, q2 : 4 floats
-            ``(x, y, theta, d)`` (cells, radians).
-
-        Returns
-        -------
-        tuple of bool and int
-        """
-        free, n = motion.motion_free(*self.motion_args, np.asarray(q1, float), np.asarray(q2, float))
-        return bool(free), n
-
-    def motions_free(self, q1s: np.ndarray, q2s: np.ndarray) -> np.ndarray:
-        """:meth:`motion_free` of each pair of rows ``q1s[i] -> q2s[i]`` (a bool array)."""
-        return motion.motions_free(*self.motion_args, q1s, q2s)
-
-    def path_free(self, path: np.ndarray) -> int:
-        """The first colliding motion of ``path`` (-1: none)."""
-        return motion.path_free(*self.motion_args, path)
-
     def shortcut(self, path: np.ndarray) -> np.ndarray:
         """``path`` shortened by greedy shortcuts, from the start and then from the
         end (deterministic; every kept motion is checked).
@@ -170,12 +146,11 @@ class SearchContext:
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
-        args = self.motion_args
-        short = path[motion.shortcut(*args, path)]
+        collider = self.collider
+        short = path[collider.shortcut(path)]
         back = np.ascontiguousarray(short[::-1])
-        short = back[motion.shortcut(*args, back)][::-1]
-        short = np.ascontiguousarray(short)
-        if motion.path_free(*args, short) >= 0:
+        short = np.ascontiguousarray(back[collider.shortcut(back)][::-1])
+        if collider.path_free(short) >= 0:
             return path  # cannot happen: every jump was checked
         return short
 

@@ -215,7 +215,7 @@ class GraspSearch:
 
     def motion_free(self, q1: np.ndarray, q2: np.ndarray) -> bool:
         """Whether the straight motion ``q1 -> q2`` is free (its tests counted)."""
-        free, n = self.ctx.motion_free(q1, q2)
+        free, n = self.ctx.collider.motion_free(q1, q2)
         self.counters.validity_checks += n
         return free
 
@@ -281,14 +281,14 @@ class GraspSearch:
                     np.full(len(offsets), min(self.params.d_max, qg[3] + 2 * s.d_step)),
                 ]
             )
-            free = ctx.motions_free(np.repeat(qg[None, :], len(pres), axis=0), pres)
+            free = ctx.collider.motions_free(np.repeat(qg[None, :], len(pres), axis=0), pres)
             pres = pres[free]
             self.counters.local_closings += len(pres)
             codes, closed, info = ctx.checker.close_many(pres)
             stable = np.flatnonzero(codes == 0)
             if len(stable) == 0:
                 return False
-            ok = ctx.motions_free(pres[stable], closed[stable])
+            ok = ctx.collider.motions_free(pres[stable], closed[stable])
             stable = stable[ok]
             best_node, best_vf = None, focus_distance(focus, qg)
             vg_pre, near_pre = self.pot.values(pres[stable])
