@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..candidates import enumerate_lattice, lattice_size
+from ..candidates import enumerate_lattice, lattice_size, regular_orientations
 from ..feasibility import MAX_POSES
 from ..ompl.space import motion_distances
 from .base import FoundGrasp
@@ -104,10 +104,18 @@ class BestGraspPhase:
         ``keep`` and ``openings`` (the first call's) pick the poses tried and the
         pre-grasp openings per centre (:func:`enumerate_lattice`); ``refine`` False:
         no finer lattice.  Empty when ``ptc`` cut it short (:attr:`candidates` stays None).
+
+        Guided (``potential: navigation`` or ``combined``: the enumeration gives the
+        navigation function its goals) it covers more: the regular orientations of
+        :func:`~omplgrasp.candidates.regular_orientations` (at least 72: a finger
+        turns by at most a cell over the target), the target's face-aligned ones and
+        the tight-fit centres (``faces``, ``tight``).  ``potential: paper`` keeps the
+        paper's lattice.
         """
         if self.candidates is None:
             checker = self.ctx.checker
-            orientations, spacing = 72, 1.0
+            guided = self.ctx.settings.potential != "paper"
+            orientations, spacing = (regular_orientations(checker) if guided else 72), 1.0
             size = lattice_size(
                 checker, orientations=1, spacing=spacing, openings=openings
             )  # per orientation
@@ -123,6 +131,8 @@ class BestGraspPhase:
                     openings=openings,
                     stop=ptc,
                     keep=keep,
+                    faces=guided,
+                    tight=guided,
                 )
                 if not enum.complete:
                     return []  # cut short by the termination condition: the search ends anyway
