@@ -49,7 +49,8 @@ __all__ = [
 
 #: Poses tested per batch of :func:`enumerate_lattice`; ``stop`` is asked before each batch.
 BATCH_POSES = 20_000
-#: A face (a straight run of the target's contour) is at least this long (cells).
+#: A face (a straight run of the target's contour) is at least this long (cells), and
+#: longer than a round contour's runs (:func:`face_orientations`).
 FACE_LENGTH = 3.0
 #: A dominant face direction holds at least this share of the contour's length.
 FACE_SHARE = 0.1
@@ -225,12 +226,15 @@ def face_orientations(target: np.ndarray, *, axes: int = FACE_AXES, share: float
     """Orientations whose closing axis is normal to the target's dominant faces.
 
     The target's contours (holes included) are cut into straight runs
-    (``cv2.approxPolyDP``, 1 cell), each run's direction fitted to its contour
-    cells (least squares: a staircase edge gives its true slope).  The runs of
-    at least :data:`FACE_LENGTH` cells vote, by length, for their normal's
+    (``cv2.approxPolyDP``, 1 cell; neighbouring runs within :data:`FACE_MERGE`
+    that stay within a cell of one line are one), each run's direction fitted
+    to its contour cells (least squares: a staircase edge gives its true
+    slope).  A face is a run at least :data:`FACE_LENGTH` long and 1.25 times
+    the longest chord within a cell of a circle of the target's radius (a
+    round contour has none); the faces vote, by length, for their normal's
     direction (modulo a half turn, 1-degree bins, smoothed over 3); each peak
     holding at least ``share`` of the voted length is a face direction
-    ``alpha`` (the length-weighted mean of its runs' normals), the strongest
+    ``alpha`` (the length-weighted mean of its faces' normals), the strongest
     ``axes`` of them giving ``alpha`` and ``alpha + pi`` (the palm on either
     side).
 
@@ -248,8 +252,12 @@ def face_orientations(target: np.ndarray, *, axes: int = FACE_AXES, share: float
     (M,) float array
         Orientations ``theta`` (radians, wrapped to ``[-pi, pi)``, sorted), ``M`` even.
     """
-    normals, lengths = _face_runs(target)
-    if len(normals) == 0 or axes < 1:
+    rows, cols = np.nonzero(target)
+    if len(rows) == 0 or axes < 1:
+        return np.zeros(0)
+    radius = float(np.hypot(cols - cols.mean(), rows - rows.mean()).max()) + 1.0
+    normals, lengths = _face_runs(target, max(FACE_LENGTH, 2.5 * math.sqrt(2 * radius)))
+    if len(normals) == 0:
         return np.zeros(0)
     bins = np.floor(normals / math.pi * 180).astype(int) % 180
     votes = np.bincount(bins, lengths, minlength=180)
@@ -267,12 +275,9 @@ def face_orientations(target: np.ndarray, *, axes: int = FACE_AXES, share: float
     return np.sort(np.asarray(out))
 
 
-def _face_runs(target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _face_runs(target: np.ndarray, shortest: float) -> tuple[np.ndarray, np.ndarray]:
     """The normal directions (radians, modulo a half turn) and lengths of the straight runs
-    of the target's contours at least :data:`FACE_LENGTH` long.
-
-    ``cv2.approxPolyDP`` (1 cell) cuts a contour at its corners, and may cut a
-    straight edge: neighbouring runs within :data:`FACE_MERGE` of each other are one."""
+    of the target's contours at least ``shortest`` long."""
     img = np.ascontiguousarray(target, dtype=np.uint8)
     contours, _ = cv2.findContours(img, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     normals, lengths = [], []
@@ -285,28 +290,31 @@ def _face_runs(target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         i = 0
         while len(runs) > 1 and i < len(runs):
             j = (i + 1) % len(runs)
-            apart = abs(math.remainder(runs[i][2] - runs[j][2], math.pi))
-            if apart < FACE_MERGE:
-                runs[i] = _run(pts, runs[i][0], runs[j][1])  # one edge: fit it whole
+            merged = _run(pts, runs[i][0], runs[j][1])
+            if abs(math.remainder(runs[i][2] - runs[j][2], math.pi)) < FACE_MERGE and merged[4] <= 1.0:
+                runs[i] = merged  # one straight edge cut in two: fit it whole
                 del runs[j]
                 i = max(0, i - 1) if j > i else i - 1
             else:
                 i += 1
-        for _, _, direction, length in runs:
-            if length >= FACE_LENGTH:
+        for _, _, direction, length, _ in runs:
+            if length >= shortest:
                 normals.append((direction + math.pi / 2) % math.pi)
                 lengths.append(length)
     return np.asarray(normals, float), np.asarray(lengths, float)
 
 
-def _run(pts: np.ndarray, a: int, b: int) -> tuple[int, int, float, float]:
-    """``(a, b, direction, length)`` of the run of the closed contour ``pts`` from index ``a``
-    to ``b``: its direction fitted (least squares) to its cells but the corner ones."""
+def _run(pts: np.ndarray, a: int, b: int) -> tuple[int, int, float, float, float]:
+    """``(a, b, direction, length, deviation)`` of the run of the closed contour ``pts`` from
+    index ``a`` to ``b``: its direction fitted (least squares) to its cells but the corner
+    ones, and their largest distance from that line."""
     run = pts[a : b + 1] if b > a else np.vstack([pts[a:], pts[: b + 1]])
     length = float(np.hypot(*(run[-1] - run[0])))
     inner = run[1:-1] if len(run) >= 6 else run
     dx, dy = (inner - inner.mean(axis=0)).T
-    return a, b, 0.5 * math.atan2(2 * float(dx @ dy), float(dx @ dx - dy @ dy)), length
+    direction = 0.5 * math.atan2(2 * float(dx @ dy), float(dx @ dx - dy @ dy))
+    deviation = float(np.abs(dy * math.cos(direction) - dx * math.sin(direction)).max())
+    return a, b, direction, length, deviation
 
 
 def _indices_on(pts: np.ndarray, corners: np.ndarray) -> list[int]:
