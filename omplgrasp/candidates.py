@@ -59,8 +59,8 @@ FACE_MERGE = math.radians(8.0)
 #: At most this many dominant face directions (each gives two orientations).
 FACE_AXES = 4
 #: :func:`regular_orientations`' bounds: the fewest a complete lattice has (36, as the
-#: best-grasp phase counts one), and the paper's 72 (a finer regular step doubles the
-#: enumeration's poses and the navigation guide's first grasp waits for them).
+#: best-grasp phase counts one), and the paper's 72 (a finer step costs the navigation
+#: guide's first grasp in proportion: ``planner.params.nav_goal_orientations``).
 REGULAR_ORIENTATIONS = (36, 72)
 
 
@@ -157,9 +157,10 @@ class Enumeration:
     tight: int | None = None
 
     def describe(self) -> str:
-        """What was covered, e.g. ``36 orientations, spacing 1 cell, 3 openings, 81234 poses tried``,
-        or ``150 orientations (146 regular, 4 face-aligned), spacing 1 cell, 1 openings,
-        12 tight-fit centres, 81234 poses tried``.
+        """What was covered, e.g. ``36 orientations, spacing 1 cell, 3 openings, 81234 poses tried``.
+
+        With face-aligned orientations and tight fits, e.g. ``76 orientations (72 regular,
+        4 face-aligned), spacing 1 cell, 1 openings, 12 tight-fit centres, 81234 poses tried``.
 
         Returns
         -------
@@ -291,7 +292,8 @@ def _face_runs(target: np.ndarray, shortest: float) -> tuple[np.ndarray, np.ndar
         while len(runs) > 1 and i < len(runs):
             j = (i + 1) % len(runs)
             merged = _run(pts, runs[i][0], runs[j][1])
-            if abs(math.remainder(runs[i][2] - runs[j][2], math.pi)) < FACE_MERGE and merged[4] <= 1.0:
+            apart = 0.5 * abs(float(wrap(2 * (runs[i][2] - runs[j][2]))))  # directions: modulo pi
+            if apart < FACE_MERGE and merged[4] <= 1.0:
                 runs[i] = merged  # one straight edge cut in two: fit it whole
                 del runs[j]
                 i = max(0, i - 1) if j > i else i - 1
@@ -542,7 +544,7 @@ def enumerate_lattice(
     if faces:
         _, _, radius = _extent(checker)
         extra = face_orientations(checker.scene.target)
-        apart = np.abs(np.remainder(extra[:, None] - thetas[None, :] + math.pi, 2 * math.pi) - math.pi)
+        apart = np.abs(wrap(extra[:, None] - thetas[None, :]))
         extra = extra[apart.min(axis=1, initial=math.inf) * radius >= 0.25]
     found: dict[tuple, Candidate] = {}
     covered = poses = n_tight = 0

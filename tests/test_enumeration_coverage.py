@@ -144,3 +144,7 @@ def test_navigation_guide_covers_faces_and_tight_fits_paper_mode_does_not():
     assert res.grasps
     paper = plan(parse_config({**raw, "planner": {**guided, "params": {}}}))
     assert "navigation" not in paper.stats
+    # a finer regular step, when asked for (a finger's contact turns by at most a cell)
+    finer = {**guided, "params": {"potential": "navigation", "nav_goal_orientations": 144}}
+    res = plan(parse_config({**raw, "planner": finer}))
+    assert "(144 regular, " in res.stats["navigation"] and res.grasps

@@ -107,15 +107,17 @@ class BestGraspPhase:
 
         Guided (``potential: navigation`` or ``combined``: the enumeration gives the
         navigation function its goals) it covers more: the regular orientations of
-        :func:`~omplgrasp.candidates.regular_orientations` (at least 72: a finger
-        turns by at most a cell over the target), the target's face-aligned ones and
+        :func:`~omplgrasp.candidates.regular_orientations` (a finger turns by at most
+        a cell over the target; 36 to ``nav_goal_orientations``), the target's face-aligned ones and
         the tight-fit centres (``faces``, ``tight``).  ``potential: paper`` keeps the
         paper's lattice.
         """
         if self.candidates is None:
             checker = self.ctx.checker
             guided = self.ctx.settings.potential != "paper"
-            orientations, spacing = (regular_orientations(checker) if guided else 72), 1.0
+            most = int(self.ctx.settings.nav_goal_orientations)
+            orientations = regular_orientations(checker, bounds=(36, most)) if guided else 72
+            spacing = 1.0
             size = lattice_size(
                 checker, orientations=1, spacing=spacing, openings=openings
             )  # per orientation

@@ -249,6 +249,16 @@ TABLE: dict[str, Param] = {
         1440,
         "orientations of the navigation function's bitmap; default 72",
     ),
+    "nav_goal_orientations": Param(
+        int,
+        72,
+        36,
+        1440,
+        "the most regular orientations of the whole-target enumeration that gives the "
+        "navigation function its goals (a step that turns a finger by at most a cell over "
+        "the target, at least 36; the target's face-aligned orientations and tight fits besides; "
+        "more cost the guide's first grasp in proportion); default 72",
+    ),
     "nav_cell": Param(
         int,
         None,
@@ -305,7 +315,7 @@ class Settings:
     close_distance, alpha, beta, max_grasps, retraction_steps, random_walk_length, stall_expansions,
     local_search_radius, focus_descent_steps, shortcut, grasp_separation, seed, converge,
     first_grasp_only, best_grasp, best_tries, connect_samples, join_after, potential,
-    nav_orientations, nav_cell, nav_exhaust, nav_whole_cells
+    nav_orientations, nav_goal_orientations, nav_cell, nav_exhaust, nav_whole_cells
         As :data:`TABLE` describes them.
     """
 
@@ -336,6 +346,7 @@ class Settings:
     join_after: int
     potential: str
     nav_orientations: int
+    nav_goal_orientations: int
     nav_cell: int
     nav_exhaust: bool
     nav_whole_cells: bool
