@@ -7,7 +7,7 @@ that pose is collision-free close the fingers there and test the grasp.
 Stable grasps are deduplicated and ranked by closeness to the focus point.
 
 Besides the regular orientations, the enumeration can try orientations
-normal to the target's dominant faces (:func:`face_orientations`: a regular
+normal to the target's dominant faces (:func:`omplgrasp.coverage.face_orientations`: a regular
 step misses a face a fraction of a step off its lattice) and pre-grasps
 centred on the target's extent between the fingers (tight fits: a part
 nearly as wide as the opening fits at one centre only, which a line of
@@ -27,10 +27,10 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
 from .angles import wrap
+from .coverage import Slabs, face_orientations
 from .grasp import GraspCheck, GraspChecker
 
 if TYPE_CHECKING:
@@ -41,7 +41,6 @@ __all__ = [
     "Enumeration",
     "enumerate_grasps",
     "enumerate_lattice",
-    "face_orientations",
     "focus_distance",
     "lattice_size",
     "regular_orientations",
@@ -49,15 +48,6 @@ __all__ = [
 
 #: Poses tested per batch of :func:`enumerate_lattice`; ``stop`` is asked before each batch.
 BATCH_POSES = 20_000
-#: A face (a straight run of the target's contour) is at least this long (cells), and
-#: longer than a round contour's runs (:func:`face_orientations`).
-FACE_LENGTH = 3.0
-#: A dominant face direction holds at least this share of the contour's length.
-FACE_SHARE = 0.1
-#: Neighbouring straight runs of a contour this near in direction (radians) are one face.
-FACE_MERGE = math.radians(8.0)
-#: At most this many dominant face directions (each gives two orientations).
-FACE_AXES = 4
 #: :func:`regular_orientations`' bounds: the fewest a complete lattice has (36, as the
 #: best-grasp phase counts one), and the paper's 72 (a finer step costs the navigation
 #: guide's first grasp in proportion: ``planner.params.nav_goal_orientations``).
@@ -140,7 +130,7 @@ class Enumeration:
         Whether the whole lattice was searched.
     faces : int
         The face-aligned orientations besides the regular ones
-        (:func:`face_orientations`).
+        (:func:`~omplgrasp.coverage.face_orientations`).
     tight : int or None
         The tight-fit pre-grasps (centred on the target's extent between the
         fingers) among ``poses``; None: not tried.
@@ -223,115 +213,6 @@ def regular_orientations(checker: GraspChecker, *, bounds: tuple[int, int] = REG
     return int(min(bounds[1], max(bounds[0], math.ceil(2 * math.pi * reach))))
 
 
-def face_orientations(target: np.ndarray, *, axes: int = FACE_AXES, share: float = FACE_SHARE) -> np.ndarray:
-    """Orientations whose closing axis is normal to the target's dominant faces.
-
-    The target's contours (holes included) are cut into straight runs
-    (``cv2.approxPolyDP``, 1 cell; neighbouring runs within :data:`FACE_MERGE`
-    that stay within a cell of one line are one), each run's direction fitted
-    to its contour cells (least squares: a staircase edge gives its true
-    slope).  A face is a run at least :data:`FACE_LENGTH` long and 1.25 times
-    the longest chord within a cell of a circle of the target's radius (a
-    round contour has none); the faces vote, by length, for their normal's
-    direction (modulo a half turn, 1-degree bins, smoothed over 3); each peak
-    holding at least ``share`` of the voted length is a face direction
-    ``alpha`` (the length-weighted mean of its faces' normals), the strongest
-    ``axes`` of them giving ``alpha`` and ``alpha + pi`` (the palm on either
-    side).
-
-    Parameters
-    ----------
-    target : (H, W) bool array
-        The target's cells.
-    axes : int
-        The most face directions.
-    share : float
-        The least share of the voted length a face direction holds.
-
-    Returns
-    -------
-    (M,) float array
-        Orientations ``theta`` (radians, wrapped to ``[-pi, pi)``, sorted), ``M`` even.
-    """
-    rows, cols = np.nonzero(target)
-    if len(rows) == 0 or axes < 1:
-        return np.zeros(0)
-    radius = float(np.hypot(cols - cols.mean(), rows - rows.mean()).max()) + 1.0
-    normals, lengths = _face_runs(target, max(FACE_LENGTH, 2.5 * math.sqrt(2 * radius)))
-    if len(normals) == 0:
-        return np.zeros(0)
-    bins = np.floor(normals / math.pi * 180).astype(int) % 180
-    votes = np.bincount(bins, lengths, minlength=180)
-    smooth = votes + np.roll(votes, 1) + np.roll(votes, -1)
-    peaks = np.flatnonzero((smooth >= np.roll(smooth, 1)) & (smooth > np.roll(smooth, -1)))
-    peaks = peaks[smooth[peaks] >= share * lengths.sum()]
-    out: list[float] = []
-    for b in peaks[np.argsort(-smooth[peaks], kind="stable")][:axes]:
-        near = np.abs((bins - b + 90) % 180 - 90) <= 1  # the runs of the peak's 3 bins
-        doubled = 2 * normals[near]  # directions modulo a half turn: a mean of doubled angles
-        alpha = 0.5 * math.atan2(
-            float(np.sum(lengths[near] * np.sin(doubled))), float(np.sum(lengths[near] * np.cos(doubled)))
-        )
-        out += [float(wrap(alpha)), float(wrap(alpha + math.pi))]
-    return np.sort(np.asarray(out))
-
-
-def _face_runs(target: np.ndarray, shortest: float) -> tuple[np.ndarray, np.ndarray]:
-    """The normal directions (radians, modulo a half turn) and lengths of the straight runs
-    of the target's contours at least ``shortest`` long."""
-    img = np.ascontiguousarray(target, dtype=np.uint8)
-    contours, _ = cv2.findContours(img, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    normals, lengths = [], []
-    for contour in contours:
-        pts = contour[:, 0, :].astype(float)
-        if len(pts) < 4:
-            continue
-        cut = _indices_on(pts, cv2.approxPolyDP(contour, 1.0, True)[:, 0, :])
-        runs = [_run(pts, a, b) for a, b in zip(cut, cut[1:] + cut[:1])]
-        i = 0
-        while len(runs) > 1 and i < len(runs):
-            j = (i + 1) % len(runs)
-            merged = _run(pts, runs[i][0], runs[j][1])
-            apart = 0.5 * abs(float(wrap(2 * (runs[i][2] - runs[j][2]))))  # directions: modulo pi
-            if apart < FACE_MERGE and merged[4] <= 1.0:
-                runs[i] = merged  # one straight edge cut in two: fit it whole
-                del runs[j]
-                i = max(0, i - 1) if j > i else i - 1
-            else:
-                i += 1
-        for _, _, direction, length, _ in runs:
-            if length >= shortest:
-                normals.append((direction + math.pi / 2) % math.pi)
-                lengths.append(length)
-    return np.asarray(normals, float), np.asarray(lengths, float)
-
-
-def _run(pts: np.ndarray, a: int, b: int) -> tuple[int, int, float, float, float]:
-    """``(a, b, direction, length, deviation)`` of the run of the closed contour ``pts`` from
-    index ``a`` to ``b``: its direction fitted (least squares) to its cells but the corner
-    ones, and their largest distance from that line."""
-    run = pts[a : b + 1] if b > a else np.vstack([pts[a:], pts[: b + 1]])
-    length = float(np.hypot(*(run[-1] - run[0])))
-    inner = run[1:-1] if len(run) >= 6 else run
-    dx, dy = (inner - inner.mean(axis=0)).T
-    direction = 0.5 * math.atan2(2 * float(dx @ dy), float(dx @ dx - dy @ dy))
-    deviation = float(np.abs(dy * math.cos(direction) - dx * math.sin(direction)).max())
-    return a, b, direction, length, deviation
-
-
-def _indices_on(pts: np.ndarray, corners: np.ndarray) -> list[int]:
-    """The indices in the closed contour ``pts`` of ``corners`` (points of it, in its order)."""
-    out: list[int] = []
-    at = 0
-    for c in corners:
-        hits = np.flatnonzero((pts == c).all(axis=1))
-        after = hits[hits >= at]
-        i = int(after[0] if len(after) else hits[0])
-        out.append(i)
-        at = i
-    return out
-
-
 def lattice_size(checker: GraspChecker, *, orientations: int, spacing: float, openings: int) -> int:
     """The number of poses :func:`lattice` makes, without making them.
 
@@ -393,27 +274,33 @@ def _regular(orientations: int) -> np.ndarray:
 
 
 def _orientation_poses(
-    checker: GraspChecker, thetas: np.ndarray, *, spacing: float, openings: int, tight: bool
+    checker: GraspChecker, thetas: np.ndarray, *, spacing: float, openings: int, tight: bool, prune: bool = False
 ) -> Iterator[tuple[np.ndarray, int]]:
-    """The poses of :func:`lattice` at each of ``thetas``, one (N, 4) array per
-    orientation, and how many of them (its last rows) are tight fits (``tight``)."""
+    """The poses of :func:`lattice` at each of ``thetas`` (with ``prune``, those whose gap may
+    hold a target cell), one (N, 4) array per orientation, and how many of them (its last
+    rows) are tight fits (``tight``)."""
     g = checker.gripper
     cx, cy, cols, rows = _target_cells(checker)
     radius = _extent(checker)[2]
     lo, hi = g.face_extent
     ds = _openings(g, openings)
     vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
+    du, dv = cols - cx, rows - cy
     for theta in thetas:
         c, s = math.cos(theta), math.sin(theta)
+        slabs = Slabs(du * c + dv * s, dv * c - du * s, vs, lo, hi, spacing) if tight or prune else None
         out = []
         for d in ds:
             us = np.arange(-radius - d / 2, radius + d / 2 + 1e-9, max(1.0, d / 4))
             uu, vv = np.meshgrid(us, vs)
-            out.append((uu.ravel(), vv.ravel(), d))
+            if prune:
+                holds = slabs.holds(us, d)
+                out.append((uu[holds], vv[holds], d))
+            else:
+                out.append((uu.ravel(), vv.ravel(), d))
         n_tight = 0
         if tight:
-            du, dv = cols - cx, rows - cy
-            k, umin, umax = _clusters(du * c + dv * s, dv * c - du * s, vs, lo, hi, spacing, g.finger_thickness)
+            k, umin, umax = slabs.clusters(g.finger_thickness)
             for d in ds:
                 width, margin = umax - umin, 0.5 * (d - (umax - umin))
                 fit = (width < d) & (margin < 0.5 * max(1.0, d / 4))  # the lattice's line may miss it
@@ -424,37 +311,6 @@ def _orientation_poses(
             x, y = cx + u * c - v * s, cy + u * s + v * c
             poses.append(np.stack([x, y, np.full_like(x, theta), np.full_like(x, d)], axis=1))
         yield np.concatenate(poses), n_tight
-
-
-def _clusters(
-    u: np.ndarray, v: np.ndarray, vs: np.ndarray, lo: float, hi: float, spacing: float, gap: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The target's extents between the fingers: ``(line, u_min, u_max)`` of each cluster of
-    target cells (``(u, v)`` along and across the closing axis) in the slab ``v in
-    [vs[line] + lo, vs[line] + hi]`` of each line, its cells' gaps along ``u`` at most
-    ``gap`` (a finger does not fit between them).  The slabs are whole ``spacing``-wide bins
-    of ``v`` (the slab's ends rounded out), the extents exact."""
-    m = max(1, math.ceil((hi - lo) / spacing - 1e-9))  # the bins of a slab
-    jb = np.floor((v - (vs[0] + lo)) / spacing + 1e-9).astype(np.int64)
-    u0 = math.floor(float(u.min()))
-    ib = np.floor(u - u0).astype(np.int64)
-    from scipy import ndimage  # scipy.ndimage: when tight fits are enumerated
-
-    shape = (len(vs), int(ib.max()) + 1)
-    low, high = np.full(shape, np.inf), np.full(shape, -np.inf)
-    inside = jb < len(vs)
-    np.minimum.at(low, (jb[inside], ib[inside]), u[inside])
-    np.maximum.at(high, (jb[inside], ib[inside]), u[inside])
-    # slab k: the bins k .. k + m - 1 (exact per-bin extremes, their extremes over the window)
-    low = ndimage.minimum_filter1d(low, m, axis=0, mode="constant", cval=np.inf, origin=-(m // 2))
-    high = ndimage.maximum_filter1d(high, m, axis=0, mode="constant", cval=-np.inf, origin=-(m // 2))
-    line, col = np.nonzero(np.isfinite(low))  # row-major: by line, then along u
-    a, b = low[line, col], high[line, col]
-    new = np.ones(len(line), bool)
-    new[1:] = (line[1:] != line[:-1]) | (a[1:] - b[:-1] > gap)
-    first = np.flatnonzero(new)
-    last = np.append(first[1:] - 1, len(line) - 1)
-    return line[first], a[first], b[last]
 
 
 def enumerate_grasps(
@@ -493,6 +349,7 @@ def enumerate_lattice(
     keep: Callable[[np.ndarray], np.ndarray] | None = None,
     faces: bool = False,
     tight: bool = False,
+    prune: bool = False,
 ) -> Enumeration:
     """Every stable grasp of the lattice, and what the lattice covered.
 
@@ -525,7 +382,7 @@ def enumerate_lattice(
         try (say, those a navigation function can reach); the others are passed by
         and not counted in ``poses``.
     faces : bool
-        Also the orientations of :func:`face_orientations` (after the regular
+        Also the orientations of :func:`~omplgrasp.coverage.face_orientations` (after the regular
         ones; those that turn a finger by less than a quarter cell from a
         regular one are left out), with the same lines of centres.
     tight : bool
@@ -533,6 +390,9 @@ def enumerate_lattice(
         extent of the target between the fingers that fits the opening with a
         margin (each side) under half the line's spacing of centres: the line's
         own centres may pass it by.
+    prune : bool
+        Pass by the lattice's poses whose gap holds no target cell (none within a
+        cell of it: their closing meets nothing), not counted in ``poses``.
 
     Returns
     -------
@@ -550,7 +410,7 @@ def enumerate_lattice(
     covered = poses = n_tight = 0
     stopped = False
     blocks = _orientation_poses(
-        checker, np.concatenate([thetas, extra]), spacing=spacing, openings=openings, tight=tight
+        checker, np.concatenate([thetas, extra]), spacing=spacing, openings=openings, tight=tight, prune=prune
     )
     for block, tail in blocks:
         is_tight = np.arange(len(block)) >= len(block) - tail

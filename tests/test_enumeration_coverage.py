@@ -10,13 +10,9 @@ import numpy as np
 import shapely
 import shapely.affinity
 
-from omplgrasp.candidates import (
-    Enumeration,
-    enumerate_lattice,
-    face_orientations,
-    regular_orientations,
-)
+from omplgrasp.candidates import Enumeration, enumerate_lattice, regular_orientations
 from omplgrasp.config import parse_config
+from omplgrasp.coverage import face_orientations
 from omplgrasp.plan import plan
 from omplgrasp.problem import build_problem
 
@@ -109,6 +105,24 @@ def test_tight_fit_is_found():
     for c in fits:
         assert problem.checker.check(c.q).stable  # the project's own test, at the grasp
         assert c.q[3] < 64
+
+
+def test_pruned_poses_would_have_closed_on_nothing():
+    """``prune`` passes by the poses with no target between the fingers: the same grasps
+    from fewer poses (a concave part among obstacles, three openings)."""
+    you = shapely.box(60, 60, 80, 140).union(shapely.box(60, 120, 140, 140)).union(shapely.box(120, 60, 140, 140))
+    raw, _ = _problem(you, {**LONG_FINGERS, "finger_length": 20, "max_opening": 34})
+    raw["scene"]["polygons"]["obstacles"] = [
+        [[95, 70], [105, 70], [105, 80], [95, 80]],
+        [[40, 100], [48, 100], [48, 108], [40, 108]],
+        [[150, 50], [156, 50], [156, 58], [150, 58]],
+    ]
+    problem = build_problem(parse_config(raw))
+    kw = dict(orientations=36, openings=3, faces=True, tight=True)
+    full = enumerate_lattice(problem.checker, problem.fields.focus, **kw)
+    pruned = enumerate_lattice(problem.checker, problem.fields.focus, prune=True, **kw)
+    assert full.candidates and pruned.poses < 0.7 * full.poses
+    assert [(c.q, c.pregrasp) for c in pruned.candidates] == [(c.q, c.pregrasp) for c in full.candidates]
 
 
 def test_regular_step_follows_the_sizes():

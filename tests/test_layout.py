@@ -42,7 +42,7 @@ LAYERS = {
         "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper",
         "collision", "contact", "motion", "navcells", "navigation", "potential", "frames",
     ],
-    "grasps": ["grasp", "candidates", "antipodal", "quality", "approach", "feasibility"],
+    "grasps": ["grasp", "coverage", "candidates", "antipodal", "quality", "approach", "feasibility"],
     "model and OMPL": ["model", "ompl.*"],
     "planners": ["planners.*"],
     "config": ["config.*"],

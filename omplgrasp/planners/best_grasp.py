@@ -109,7 +109,8 @@ class BestGraspPhase:
         navigation function its goals) it covers more: the regular orientations of
         :func:`~omplgrasp.candidates.regular_orientations` (a finger turns by at most
         a cell over the target; 36 to ``nav_goal_orientations``), the target's face-aligned ones and
-        the tight-fit centres (``faces``, ``tight``).  ``potential: paper`` keeps the
+        the tight-fit centres, passing by the poses with nothing between the fingers
+        (``faces``, ``tight``, ``prune``).  ``potential: paper`` keeps the
         paper's lattice.
         """
         if self.candidates is None:
@@ -135,6 +136,7 @@ class BestGraspPhase:
                     keep=keep,
                     faces=guided,
                     tight=guided,
+                    prune=guided,
                 )
                 if not enum.complete:
                     return []  # cut short by the termination condition: the search ends anyway
