@@ -48,6 +48,8 @@ __all__ = [
 
 #: Poses tested per batch of :func:`enumerate_lattice`; ``stop`` is asked before each batch.
 BATCH_POSES = 20_000
+#: The slab arrays of at most this many cells are made at once (:class:`~omplgrasp.coverage.Slabs`).
+SLAB_CELLS = 2_000_000
 #: :func:`regular_orientations`' bounds: the fewest a complete lattice has (36, as the
 #: best-grasp phase counts one), and the paper's 72 (a finer step costs the navigation
 #: guide's first grasp in proportion: ``planner.params.nav_goal_orientations``).
@@ -286,21 +288,28 @@ def _orientation_poses(
     ds = _openings(g, openings)
     vs = np.arange(-radius - hi, radius - lo + spacing, spacing)
     du, dv = cols - cx, rows - cy
-    for theta in thetas:
+    chunk = max(1, SLAB_CELLS // (len(vs) * (int(2 * radius / max(1.0, g.finger_thickness)) + 2)))
+    slabs = fits = None
+    for n, theta in enumerate(thetas):
         c, s = math.cos(theta), math.sin(theta)
-        slabs = Slabs(du * c + dv * s, dv * c - du * s, vs, lo, hi, spacing) if tight or prune else None
+        o = n % chunk
+        if (tight or prune) and o == 0:
+            cs, ss = np.cos(thetas[n : n + chunk])[:, None], np.sin(thetas[n : n + chunk])[:, None]
+            slabs = Slabs(du * cs + dv * ss, dv * cs - du * ss, vs, lo, hi, spacing, g.finger_thickness)
+            fits = slabs.clusters() if tight else None
         out = []
         for d in ds:
             us = np.arange(-radius - d / 2, radius + d / 2 + 1e-9, max(1.0, d / 4))
             uu, vv = np.meshgrid(us, vs)
             if prune:
-                holds = slabs.holds(us, d)
+                holds = slabs.holds(o, us, d)
                 out.append((uu[holds], vv[holds], d))
             else:
                 out.append((uu.ravel(), vv.ravel(), d))
         n_tight = 0
         if tight:
-            k, umin, umax = slabs.clusters(g.finger_thickness)
+            mine = fits[0] == o
+            k, umin, umax = fits[1][mine], fits[2][mine], fits[3][mine]
             for d in ds:
                 width, margin = umax - umin, 0.5 * (d - (umax - umin))
                 fit = (width < d) & (margin < 0.5 * max(1.0, d / 4))  # the lattice's line may miss it

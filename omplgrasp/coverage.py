@@ -143,71 +143,79 @@ def _indices_on(pts: np.ndarray, corners: np.ndarray) -> list[int]:
 
 
 class Slabs:
-    """The target's cells seen from one orientation's lines of grasp centres.
+    """The target's cells seen from a few orientations' lines of grasp centres.
 
-    Each line ``k`` (``v = vs[k]`` across the closing axis) has a slab, the band
-    ``v in [vs[k] + lo, vs[k] + hi]`` the fingers' inner faces span, made of whole
-    ``spacing``-wide bins of ``v`` (its ends rounded out); along the closing axis
-    the slab is cut in 1-cell bins holding the exact extremes of their cells' ``u``.
+    Each line ``k`` (``v = vs[k]`` across the closing axis) of each orientation has a
+    slab, the band ``v in [vs[k] + lo, vs[k] + hi]`` the fingers' inner faces span,
+    made of whole ``spacing``-wide bins of ``v`` (its ends rounded out); along the
+    closing axis the slab is cut in ``gap``-wide bins (at least a cell) holding the
+    exact extremes of their cells' ``u``.  All orientations at once: (orientations,
+    lines, bins) arrays.
 
     Parameters
     ----------
-    u, v : (N,) float arrays
-        The target's cells along and across the closing axis (cells, from any origin).
+    u, v : (O, N) float arrays
+        The target's cells along and across the closing axis of each orientation (cells).
     vs : (K,) float array
         The lines' ``v``, ``spacing`` apart, ascending.
     lo, hi : float
         The inner faces' extent along ``v`` (:attr:`omplgrasp.gripper.Gripper.face_extent`).
     spacing : float
         The lines' spacing (cells).
+    gap : float
+        The finger's thickness (cells): cells farther apart along ``u`` than this lie in
+        different bins, and a finger fits between them.
     """
 
-    def __init__(self, u: np.ndarray, v: np.ndarray, vs: np.ndarray, lo: float, hi: float, spacing: float):
+    def __init__(
+        self, u: np.ndarray, v: np.ndarray, vs: np.ndarray, lo: float, hi: float, spacing: float, gap: float
+    ):
+        self.gap, self.width = float(gap), max(1.0, float(gap))
         self.m = max(1, math.ceil((hi - lo) / spacing - 1e-9))  # the bins of a slab
         jb = np.floor((v - (vs[0] + lo)) / spacing + 1e-9).astype(np.int64)
         self.u0 = math.floor(float(u.min()))
-        ib = np.floor(u - self.u0).astype(np.int64)
-        shape = (len(vs), int(ib.max()) + 1)
+        ib = np.floor((u - self.u0) / self.width).astype(np.int64)
+        ob = np.broadcast_to(np.arange(len(u))[:, None], u.shape)
+        shape = (len(u), len(vs), int(ib.max()) + 1)
         self.low, self.high = np.full(shape, np.inf), np.full(shape, -np.inf)
         inside = (jb >= 0) & (jb < len(vs))
-        np.minimum.at(self.low, (jb[inside], ib[inside]), u[inside])
-        np.maximum.at(self.high, (jb[inside], ib[inside]), u[inside])
+        at = (ob[inside], jb[inside], ib[inside])
+        np.minimum.at(self.low, at, u[inside])
+        np.maximum.at(self.high, at, u[inside])
+        self._count: np.ndarray | None = None
 
-    def clusters(self, gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The target's extents between the fingers: ``(line, u_min, u_max)`` of each cluster
-        of a slab's cells whose gaps along ``u`` are at most ``gap`` (a finger does not fit
-        between them); the extents are exact.
-
-        Parameters
-        ----------
-        gap : float
-            The finger's thickness (cells).
+    def clusters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The target's extents between the fingers: ``(orientation, line, u_min, u_max)`` of
+        each cluster of a slab's cells whose gaps along ``u`` are at most ``gap`` (a finger
+        does not fit between them); the extents are exact.
 
         Returns
         -------
-        line : (M,) int array
+        orientation, line : (M,) int arrays
         u_min, u_max : (M,) float arrays
         """
         from scipy import ndimage  # scipy.ndimage: when tight fits are enumerated
 
         m = self.m  # slab k: the bins k .. k + m - 1
-        low = ndimage.minimum_filter1d(self.low, m, axis=0, mode="constant", cval=np.inf, origin=-(m // 2))
-        high = ndimage.maximum_filter1d(self.high, m, axis=0, mode="constant", cval=-np.inf, origin=-(m // 2))
-        line, col = np.nonzero(np.isfinite(low))  # row-major: by line, then along u
-        a, b = low[line, col], high[line, col]
+        low = ndimage.minimum_filter1d(self.low, m, axis=1, mode="constant", cval=np.inf, origin=-(m // 2))
+        high = ndimage.maximum_filter1d(self.high, m, axis=1, mode="constant", cval=-np.inf, origin=-(m // 2))
+        o, line, col = np.nonzero(np.isfinite(low))  # row-major: by orientation, line, then along u
+        a, b = low[o, line, col], high[o, line, col]
         new = np.ones(len(line), bool)
-        new[1:] = (line[1:] != line[:-1]) | (a[1:] - b[:-1] > gap)
+        new[1:] = (o[1:] != o[:-1]) | (line[1:] != line[:-1]) | (a[1:] - b[:-1] > self.gap)
         first = np.flatnonzero(new)
         last = np.append(first[1:] - 1, len(line) - 1)
-        return line[first], a[first], b[last]
+        return o[first], line[first], a[first], b[last]
 
-    def holds(self, us: np.ndarray, d: float) -> np.ndarray:
-        """Whether the gap of a pre-grasp (opening ``d``) at each of ``us`` on each line may hold
-        a target cell: one lies within a cell of the gap (along ``u``, and beyond the slab's ends
-        along ``v``); where none does, its closing meets nothing.
+    def holds(self, o: int, us: np.ndarray, d: float) -> np.ndarray:
+        """Whether the gap of a pre-grasp (opening ``d``) at each of ``us`` on each line of
+        orientation ``o`` may hold a target cell: one lies within a cell of the gap (along
+        ``u``, and beyond the slab's ends along ``v``); where none does, its closing meets nothing.
 
         Parameters
         ----------
+        o : int
+            The orientation.
         us : (J,) float array
             The pre-grasps' centres along ``u`` (the origin of the cells' ``u``).
         d : float
@@ -217,13 +225,20 @@ class Slabs:
         -------
         (K, J) bool array
         """
-        from scipy import ndimage  # scipy.ndimage: when empty gaps are passed by
+        if self._count is None:
+            from scipy import ndimage  # scipy.ndimage: when empty gaps are passed by
 
-        size = self.m + 2  # slab k and a bin beyond each end: the bins k - 1 .. k + m
-        occupied = np.isfinite(self.low).astype(np.uint8)
-        occupied = ndimage.maximum_filter1d(occupied, size, axis=0, mode="constant", cval=0, origin=1 - size // 2)
-        count = np.concatenate([np.zeros((len(occupied), 1), np.int64), np.cumsum(occupied, axis=1)], axis=1)
-        n = occupied.shape[1]
-        a = np.clip(np.floor(us - d / 2 - 1 - self.u0).astype(np.int64), 0, n)
-        b = np.clip(np.floor(us + d / 2 + 1 - self.u0).astype(np.int64) + 1, 0, n)
+            size = self.m + 2  # slab k and a bin beyond each end: the bins k - 1 .. k + m
+            occupied = np.isfinite(self.low).astype(np.uint8)
+            occupied = ndimage.maximum_filter1d(
+                occupied, size, axis=1, mode="constant", cval=0, origin=1 - size // 2
+            )
+            self._count = np.concatenate(
+                [np.zeros(occupied.shape[:2] + (1,), np.int32), np.cumsum(occupied, axis=2, dtype=np.int32)],
+                axis=2,
+            )
+        count = self._count[o]
+        n = count.shape[1] - 1
+        a = np.clip(np.floor((us - d / 2 - 1 - self.u0) / self.width).astype(np.int64), 0, n)
+        b = np.clip(np.floor((us + d / 2 + 1 - self.u0) / self.width).astype(np.int64) + 1, 0, n)
         return count[:, b] - count[:, a] > 0
