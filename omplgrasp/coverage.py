@@ -177,11 +177,12 @@ class Slabs:
         ib = np.floor((u - self.u0) / self.width).astype(np.int64)
         ob = np.broadcast_to(np.arange(len(u))[:, None], u.shape)
         shape = (len(u), len(vs), int(ib.max()) + 1)
-        self.low, self.high = np.full(shape, np.inf), np.full(shape, -np.inf)
         inside = (jb >= 0) & (jb < len(vs))
-        at = (ob[inside], jb[inside], ib[inside])
-        np.minimum.at(self.low, at, u[inside])
-        np.maximum.at(self.high, at, u[inside])
+        at = np.ravel_multi_index((ob[inside], jb[inside], ib[inside]), shape)  # 1-D: numpy's fast ufunc.at
+        low, high = np.full(math.prod(shape), np.inf), np.full(math.prod(shape), -np.inf)
+        np.minimum.at(low, at, u[inside])
+        np.maximum.at(high, at, u[inside])
+        self.low, self.high = low.reshape(shape), high.reshape(shape)
         self._count: np.ndarray | None = None
 
     def clusters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
