@@ -7,12 +7,14 @@ that pose is collision-free close the fingers there and test the grasp.
 Stable grasps are deduplicated and ranked by closeness to the focus point.
 
 Besides the regular orientations, the enumeration can try orientations
-normal to the target's dominant faces (:func:`omplgrasp.coverage.face_orientations`: a regular
-step misses a face a fraction of a step off its lattice) and pre-grasps
-centred on the target's extent between the fingers (tight fits: a part
-nearly as wide as the opening fits at one centre only, which a line of
-centres a quarter opening apart passes by); :func:`regular_orientations` is
-a regular step that follows the target's and the gripper's sizes.
+normal to the target's dominant faces
+(:func:`omplgrasp.coverage.face_orientations`: a regular step misses a face
+a fraction of a step off its lattice) and pre-grasps centred on the target's
+extent between the fingers (tight fits: a part nearly as wide as the opening
+fits at one centre only, which a line of centres a quarter opening apart
+passes by), and pass by the poses with no target between the fingers;
+:func:`regular_orientations` is a regular step that follows the target's and
+the gripper's sizes.
 
 The lattice is finite: a lattice without a stable grasp proves nothing about
 the poses between its orientations and lines (:class:`Enumeration` says what
