@@ -229,7 +229,7 @@ def run(seed: int, n: int, scenario: str, phases: Phases) -> list[dict]:
                 "warm_s": t1 - t0,
                 "cold_s": t2 - t1,
                 "code": res.stats["replan"],
-                "searched": res.stats["replan"] not in ("reused", "tracked", "repaired"),
+                "searched": res.stats["replan"] not in ("reused", "tracked", "repaired", "reshaped"),
                 "warm_ok": valid_in_frame(target, obstacles, gripper, res),
                 "warm_solved": res.solved,
                 "cold_solved": cold.solved,

@@ -48,7 +48,6 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-import cv2
 import numpy as np
 
 from .approach import pre_grasp
@@ -79,6 +78,7 @@ from .tracking import (
     RigidMotion,
     carried_transit,
     estimate_motion,
+    fields_hold,
     regrasp,
     route,
 )
@@ -102,7 +102,10 @@ REPLAN_CODES = {
     "reaches the carried pre-grasp; no search",
     "repaired": "the last best grasp (carried with the target when it moved) holds; the last path, "
     "blocked or not reaching its pre-grasp, was re-connected by a short search",
-    "shape_changed": "the target changed other than by a rigid motion",
+    "shape_changed": "the target changed other than by a rigid motion, and the last best grasp, "
+    "carried as the target last moved, does not hold",
+    "reshaped": "the target changed other than by a rigid motion; the last best grasp, carried as "
+    "the target last moved, holds and the last path reaches (or was re-connected to) its pre-grasp",
     "repair_failed": "the last best grasp holds but the short search found no path to it",
 }
 
@@ -158,16 +161,20 @@ class Replanner:
         self.repaired = 0
         self._current: GraspProblem | FrameView | None = None  # the last frame's
         self._base: GraspProblem | None = None  # the last problem built whole
-        self._convex: tuple[np.ndarray, bool] | None = None
-        #: the target and grasps of the last searched frame, and the target's motion since
+        self._convex: list[tuple[np.ndarray, bool]] = []
+        #: the target and grasps of the last searched (or reshaped) frame, and the target's motion since
         self._key: tuple[np.ndarray, list, RigidMotion] | None = None
+        #: the target's motion from the frame before the last to the last
+        self._step = RigidMotion.identity()
 
     def _nearly_convex(self, target: np.ndarray) -> bool:
         """Whether the border field's seeds are the target's whole border, whatever the
         obstacles (:func:`omplgrasp.model.graspable_contour`); kept per target."""
-        if self._convex is None or not np.array_equal(self._convex[0], target):
-            self._convex = (target, solidity(target) >= MIN_SOLIDITY)
-        return self._convex[1]
+        for t, convex in self._convex:
+            if t is target or np.array_equal(t, target):
+                return convex
+        self._convex = [(target, solidity(target) >= MIN_SOLIDITY), *self._convex[:1]]
+        return self._convex[0][1]
 
     @property
     def problem(self) -> GraspProblem | None:
@@ -230,8 +237,14 @@ class Replanner:
             served, code = self._track(cfg, scene, t0, stop)
             if served is not None:
                 current, result, moved = served
-                self._key = (self._key[0], self._key[1], moved)
+                if result.stats["replan"] == "reshaped":  # tracked from the new shape on
+                    self._key = (scene.target, [g.q for g in result.grasps], RigidMotion.identity())
+                else:
+                    self._step = self._key[2].inverse().then(moved)
+                    self._key = (self._key[0], self._key[1], moved)
             else:
+                if code is None:  # the target did not move (or is not tracked)
+                    self._step = RigidMotion.identity()
                 current, kept = self._frame_problem(cfg, scene, stop)
                 result = self._reuse(current, cfg, t0, kept=kept)
                 if result in ("path_blocked", "approach_changed"):
@@ -302,7 +315,7 @@ class Replanner:
         The last frame's problem when the scene is the same; a view of the
         frame's own collision grid over the last problem's fields when the
         start is given, the last result begins there and those fields
-        provably hold where its grasps are measured (:func:`_fields_hold`);
+        provably hold where its grasps are measured (:func:`omplgrasp.tracking.fields_hold`);
         else the frame's problem, built whole.
         """
         last = self._current
@@ -328,7 +341,7 @@ class Replanner:
         old, base = self.result, self._base
         if explicit and old is not None and old.solved and same_q(old.path[0], cfg.start):
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
-            if seeds_fixed and _fields_hold(base, scene, [g.q for g in old.grasps]):
+            if seeds_fixed and fields_hold(base, scene, [g.q for g in old.grasps]):
                 return FrameView(
                     scene, base, tuple(cfg.start), checker=last.checker.updated(scene)
                 ), False
@@ -382,20 +395,26 @@ class Replanner:
             return None, None
         target, qs, before = self._key
         moved = estimate_motion(target, scene.target)  # from the last searched frame
-        if moved is None:
-            return None, "shape_changed"
+        reshaped = moved is None
+        if reshaped:  # no rigid motion explains it: a guess, as the target last moved, checked exactly
+            moved = before.then(self._step)
         checker = last.checker.updated(scene)
         if not checker.collider.is_free(cfg.start):
             return None, None  # the full build says why
         narrowed = pipeline_class(cfg.planner.name).needs_graspable_contour
-        by = checker if narrowed and not self._nearly_convex(scene.target) else None
+        # not narrowed when the shape the estimate matched is nearly convex either (a jittered
+        # boundary may lower a moved target's solidity; a rigid motion does not)
+        convex = self._nearly_convex(scene.target) or (not reshaped and self._nearly_convex(target))
+        by = checker if narrowed and not convex else None
         fields = Fields.compute(scene, cfg.fields.connectivity, by, stop)
         view = FrameView(
             scene, self._base, tuple(cfg.start), fields=fields, checker=checker, weights=cfg.fields
         )
         result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
         if isinstance(result, str):
-            return None, result
+            return None, "shape_changed" if reshaped else result
+        if reshaped:
+            result.stats.update(replan="reshaped", tracked=False)
         return (view, result, moved), None
 
     def _carry(
@@ -438,49 +457,6 @@ class Replanner:
         res = _served(problem, cfg, frame, old, path, t0, code, first=(check, ap), others=others)
         res.stats.update(tracked=moved, repaired=code == "repaired")
         return res
-
-
-def _fields_hold(base: GraspProblem, scene: Scene, qs) -> bool:
-    """Whether ``base``'s fields hold, in ``scene``, at every cell the grasp records of ``qs`` read.
-
-    Both fields are wavefronts from seeds that depend on the target alone (the
-    caller makes sure of the border field's: a nearly convex target, or a
-    planner without the graspable-contour narrowing,
-    :func:`omplgrasp.model.graspable_contour`), through cells whose
-    passability only the obstacles change.  Let ``C`` be the
-    cells whose obstacle changed and ``D`` the least old value on ``C`` and its
-    8-neighbours.  A cell whose old value is below ``D`` keeps it: its old
-    shortest path has only values below ``D``, so it avoids ``C``; a new path
-    through ``C`` enters it from a neighbour reached at ``D`` or more.  A cell
-    blocked in both scenes keeps -1.  The records read the cells within the
-    gripper's radius (and 3 cells) of each grasp centre.
-    """
-    b = base.scene
-    if (
-        b.shape != scene.shape
-        or b.focus_points != scene.focus_points
-        or not np.array_equal(b.target, scene.target)
-        or not np.array_equal(b.excluded, scene.excluded)
-    ):
-        return False
-    changed = b.obstacles != scene.obstacles
-    near = cv2.dilate(changed.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    h, w = scene.shape
-    r = int(math.ceil(base.gripper.radius)) + 3
-    for field, blocked in (
-        (base.fields.border, scene.obstacles | scene.target),
-        (base.fields.focus, scene.obstacles),
-    ):
-        values = field[near]
-        values = values[values >= 0]
-        bound = int(values.min()) if len(values) else np.iinfo(np.int64).max
-        for q in qs:
-            x, y = int(round(float(q[0]))), int(round(float(q[1])))
-            win = (slice(max(0, y - r), max(0, y + r + 1)), slice(max(0, x - r), max(0, x + r + 1)))
-            f = field[win]
-            if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
-                return False
-    return True
 
 
 def _served(

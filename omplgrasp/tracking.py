@@ -50,6 +50,8 @@ __all__ = [
     "RigidMotion",
     "carried_transit",
     "estimate_motion",
+    "fields_hold",
+    "regrasp",
     "route",
 ]
 
@@ -256,55 +258,107 @@ class FrameView:
         self.start = start
 
 
+def fields_hold(base, scene: Scene, qs) -> bool:
+    """Whether ``base``'s fields hold, in ``scene``, at every cell the grasp records of ``qs`` read.
+
+    Both fields are wavefronts from seeds that depend on the target alone (the
+    caller makes sure of the border field's: a nearly convex target, or a
+    planner without the graspable-contour narrowing,
+    :func:`omplgrasp.model.graspable_contour`), through cells whose
+    passability only the obstacles change.  Let ``C`` be the
+    cells whose obstacle changed and ``D`` the least old value on ``C`` and its
+    8-neighbours.  A cell whose old value is below ``D`` keeps it: its old
+    shortest path has only values below ``D``, so it avoids ``C``; a new path
+    through ``C`` enters it from a neighbour reached at ``D`` or more.  A cell
+    blocked in both scenes keeps -1.  The records read the cells within the
+    gripper's radius (and 3 cells) of each grasp centre.
+    """
+    b = base.scene
+    if (
+        b.shape != scene.shape
+        or b.focus_points != scene.focus_points
+        or not np.array_equal(b.target, scene.target)
+        or not np.array_equal(b.excluded, scene.excluded)
+    ):
+        return False
+    changed = b.obstacles != scene.obstacles
+    near = cv2.dilate(changed.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    h, w = scene.shape
+    r = int(math.ceil(base.gripper.radius)) + 3
+    for field, blocked in (
+        (base.fields.border, scene.obstacles | scene.target),
+        (base.fields.focus, scene.obstacles),
+    ):
+        values = field[near]
+        values = values[values >= 0]
+        bound = int(values.min()) if len(values) else np.iinfo(np.int64).max
+        for q in qs:
+            x, y = int(round(float(q[0]))), int(round(float(q[1])))
+            win = (slice(max(0, y - r), max(0, y + r + 1)), slice(max(0, x - r), max(0, x + r + 1)))
+            f = field[win]
+            if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
+                return False
+    return True
+
+
 # -- carrying and repairing the last path ---------------------------------------
 
 #: The poses near a carried grasp from which the fingers are closed again when it does
-#: not hold as it is: shifts (cells) along the closing axis and along the fingers,
-#: turns (radians), and openings wider than the grasp's (cells).
-REGRASP_ACROSS = (0.0,)  # the closing recentres the hand on the first finger to touch
-REGRASP_ALONG = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)
-REGRASP_TURNS = tuple(0.01 * k for k in (0, -1, 1, -2, 2, -3, 3, -4, 4, -6, 6, -8, 8, -10, 10))
-REGRASP_OPENINGS = (4.0,)
+#: not hold as it is, in two rings tried in turn (the second when the first holds no
+#: grasp: a jittered boundary that grew into a finger or the palm): shifts (cells)
+#: across (along the closing axis) and along the fingers, turns (radians), and openings
+#: wider than the grasp's (cells).
+REGRASP_RINGS = (
+    {
+        "across": (0.0,),  # the closing recentres the hand on the first finger to touch
+        "along": (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0),
+        "turns": tuple(0.01 * k for k in (0, -1, 1, -2, 2, -3, 3, -4, 4, -6, 6, -8, 8, -10, 10)),
+        "openings": (4.0,),
+    },
+    {
+        "across": (0.0, -4.0, 4.0),
+        "along": tuple(2.0 * k for k in range(-5, 6)),
+        "turns": tuple(0.05 * k for k in range(-8, 9)),
+        "openings": (4.0, 12.0, 20.0),
+    },
+)
+
+
+def _ring(q, ring: dict, top: float, radius: float) -> np.ndarray:
+    """The open poses of one ring of :data:`REGRASP_RINGS` around ``q``, nearest first."""
+    x, y, theta, d = (float(v) for v in q)
+    rows, cost = [], []
+    for dth in ring["turns"]:
+        c, s = math.cos(theta + dth), math.sin(theta + dth)
+        for du in ring["across"]:
+            for dv in ring["along"]:
+                for extra in ring["openings"]:
+                    rows.append((x + du * c - dv * s, y + du * s + dv * c, float(wrap(theta + dth)), min(top, d + extra)))
+                    cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
+    return np.array(rows, float)[np.argsort(cost, kind="stable")]
 
 
 def regrasp(checker: GraspChecker, q):
     """A stable, free grasp at the carried grasp ``q`` or, when ``q`` does not hold (a
     cell of the target's raster more or less at a contact), the nearest one of the
-    fingers closed again from the poses of :data:`REGRASP_ACROSS` ... around it (one
-    batch, :meth:`omplgrasp.grasp.GraspChecker.close_many`); or None.  Each is the
+    fingers closed again from the poses of :data:`REGRASP_RINGS` around it (a batch
+    a ring, :meth:`omplgrasp.grasp.GraspChecker.close_many`); or None.  Each is the
     checker's exact test and the collision grid's."""
     check = checker.check(q)
     if check.stable and checker.collider.is_free(q):
         return check
-    x, y, theta, d = (float(v) for v in q)
-    top = float(checker.gripper.max_opening)
-    radius = float(checker.gripper.radius)
-    rows, cost = [], []
-    for dth in REGRASP_TURNS:
-        c, s = math.cos(theta + dth), math.sin(theta + dth)
-        for du in REGRASP_ACROSS:
-            for dv in REGRASP_ALONG:
-                for extra in REGRASP_OPENINGS:
-                    rows.append(
-                        (
-                            x + du * c - dv * s,
-                            y + du * s + dv * c,
-                            float(wrap(theta + dth)),
-                            min(top, d + extra),
-                        )
-                    )
-                    cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
-    order = np.argsort(cost, kind="stable")
-    qs = np.array(rows, float)[order]
-    codes, closed, info = checker.close_many(qs)
-    stable = np.flatnonzero(codes == Code.STABLE)
-    if not len(stable):
-        return None
-    free = checker.collider.codes(closed[stable]) == Footprint.FREE
-    if not free.any():
-        return None
-    out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
-    return out if out.stable else None
+    top, radius = float(checker.gripper.max_opening), float(checker.gripper.radius)
+    for ring in REGRASP_RINGS:
+        codes, closed, _ = checker.close_many(_ring(q, ring, top, radius))
+        stable = np.flatnonzero(codes == Code.STABLE)
+        if not len(stable):
+            continue
+        free = checker.collider.codes(closed[stable]) == Footprint.FREE
+        if free.any():
+            out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
+            if out.stable:
+                return out
+    return None
 
 
 #: Random samples of the short RRT-Connect search that re-connects a path to its pre-grasp.

@@ -27,9 +27,8 @@ from omplgrasp.grasp import GraspChecker
 from omplgrasp.gripper import Gripper
 from omplgrasp.plan import same_q
 from omplgrasp.problem import Fields, GraspProblem
-from omplgrasp.replan import _fields_hold
 from omplgrasp.scene import Scene
-from omplgrasp.tracking import estimate_motion
+from omplgrasp.tracking import estimate_motion, fields_hold
 
 SIZE = 160
 #: A 20 x 20 box at the centre, the small gripper above it, its fingertips towards it.
@@ -272,7 +271,7 @@ _box = st.tuples(st.integers(0, N - 1), st.integers(0, N - 1), st.integers(1, 8)
     connectivity=st.sampled_from([4, 8]),
 )
 def test_fields_said_to_hold_near_a_grasp_are_the_new_fields_there(boxes, shift, toggles, q, connectivity):
-    """Against a recomputation: where :func:`_fields_hold` says the last fields hold,
+    """Against a recomputation: where :func:`fields_hold` says the last fields hold,
     the new scene's fields are equal to them, cell by cell (the first box moved,
     a few cells toggled)."""
     target = np.zeros((N, N), bool)
@@ -293,7 +292,7 @@ def test_fields_said_to_hold_near_a_grasp_are_the_new_fields_there(boxes, shift,
     base, _, old = _fields_problem(target, before, connectivity)
     scene = Scene.from_masks(target, after)
     qq = (float(q[0]), float(q[1]), 0.0, 12.0)
-    if _fields_hold(base, scene, [qq]):
+    if fields_hold(base, scene, [qq]):
         new = Fields.compute(scene, connectivity)
         r = int(np.ceil(base.gripper.radius)) + 3
         win = (slice(max(0, q[1] - r), q[1] + r + 1), slice(max(0, q[0] - r), q[0] + r + 1))
@@ -301,7 +300,7 @@ def test_fields_said_to_hold_near_a_grasp_are_the_new_fields_there(boxes, shift,
         assert np.array_equal(new.focus[win], old.focus[win])
 
 
-def test_fields_hold_far_from_a_change_and_not_near_it():
+def testfields_hold_far_from_a_change_and_not_near_it():
     target = np.zeros((120, 120), bool)
     target[50:70, 50:70] = True
     before = np.zeros_like(target)
@@ -310,13 +309,13 @@ def test_fields_hold_far_from_a_change_and_not_near_it():
     grasp = (60.0, 60.0, 0.0, 12.0)
     moved = np.zeros_like(target)
     moved[100:106, 8:14] = True  # far from the grasp: values there are below the change's
-    assert _fields_hold(base, Scene.from_masks(target, moved), [grasp])
+    assert fields_hold(base, Scene.from_masks(target, moved), [grasp])
     close = np.zeros_like(target)
     close[50:56, 40:46] = True  # within the grasp's reach
-    assert not _fields_hold(base, Scene.from_masks(target, close), [grasp])
+    assert not fields_hold(base, Scene.from_masks(target, close), [grasp])
     other = target.copy()
     other[70, 50] = True  # another target: other seeds
-    assert not _fields_hold(base, Scene.from_masks(other, moved), [grasp])
+    assert not fields_hold(base, Scene.from_masks(other, moved), [grasp])
 
 
 def test_a_gap_opened_far_from_the_grasp_that_shortens_its_fields_is_seen():
@@ -333,7 +332,7 @@ def test_a_gap_opened_far_from_the_grasp_that_shortens_its_fields_is_seen():
     scene = Scene.from_masks(target, opened)
     new = Fields.compute(scene, 4)
     assert new.focus[10, 50] < old.focus[10, 50] and new.border[10, 50] < old.border[10, 50]
-    assert not _fields_hold(base, scene, [grasp])
+    assert not fields_hold(base, scene, [grasp])
 
 
 # -- tracking a moved target ---------------------------------------------------------
@@ -454,11 +453,14 @@ def test_a_shape_change_is_not_taken_for_a_motion(bar):
         again = rp.plan(target=changed, obstacles=obstacles & ~changed)
         assert not again.stats["tracked"]
         assert_valid(rp, again, changed, obstacles & ~changed)
-        if changed is longer:  # the last grasp, near the top, holds as it is: reused, checked exactly
-            assert again.stats["replan"] == "reused"
-        else:  # the L cut it away: a full plan
-            assert again.stats["replan"] == "shape_changed" and not again.stats["reused"]
-        rp.plan(target=target, obstacles=obstacles)  # back for the next
+        if changed is longer:  # the last grasp, near the top, holds as it is: kept, checked exactly
+            assert again.stats["replan"] == "reshaped" and not again.stats["reused"]
+            assert same_q(again.grasps[0].q, res.grasps[0].q)
+        else:  # the L cut it away: a grasp closed again near it, or a full plan
+            assert not stable_in(changed, obstacles & ~changed, rp.problem.gripper, res.grasps[0].q)
+            assert again.stats["replan"] in ("reshaped", "shape_changed") and not again.stats["reused"]
+        back = rp.plan(target=target, obstacles=obstacles)  # back for the next
+        assert_valid(rp, back, target, obstacles)
 
 
 def test_a_grid_updated_from_the_last_frame_answers_as_a_new_one(bar):
