@@ -342,9 +342,7 @@ class Replanner:
         if explicit and old is not None and old.solved and same_q(old.path[0], cfg.start):
             seeds_fixed = cfg.planner.name != "potential_bfs" or self._nearly_convex(base.scene.target)
             if seeds_fixed and fields_hold(base, scene, [g.q for g in old.grasps]):
-                return FrameView(
-                    scene, base, tuple(cfg.start), checker=last.checker.updated(scene)
-                ), False
+                return FrameView(scene, base, tuple(cfg.start), checker=last.checker.updated(scene)), False
         return problem_on(cfg, scene, last.gripper, stop=stop), False
 
     # -- reuse --------------------------------------------------------------------

@@ -333,7 +333,14 @@ def _ring(q, ring: dict, top: float, radius: float) -> np.ndarray:
         for du in ring["across"]:
             for dv in ring["along"]:
                 for extra in ring["openings"]:
-                    rows.append((x + du * c - dv * s, y + du * s + dv * c, float(wrap(theta + dth)), min(top, d + extra)))
+                    rows.append(
+                        (
+                            x + du * c - dv * s,
+                            y + du * s + dv * c,
+                            float(wrap(theta + dth)),
+                            min(top, d + extra),
+                        )
+                    )
                     cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
     return np.array(rows, float)[np.argsort(cost, kind="stable")]
 
@@ -418,24 +425,12 @@ def route(
     path = routed(prefix)
     if path is not None:
         return path, True
-    goal = np.asarray(approach.pre_grasp, float)
-    g = view.gripper
-    h, w = view.scene.shape
-    reach = REPAIR_REACH * g.radius
-    ends = np.vstack([prefix[-1], goal])
-    lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
-    hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
-    found = rrt_connect(
-        prefix[-1],
-        [goal],
-        is_free=view.collider.is_free,
-        motion_free=lambda a, b: view.collider.motion_free(a, b)[0],
-        low=(lo_xy[0], lo_xy[1], -math.pi, g.min_opening),
-        high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
-        yaw_weight=g.radius,
-        rng=rng,
-        samples=REPAIR_SAMPLES,
-    )
+    if bad >= 0:  # a detour around what blocks it, back onto the transit's free rest
+        bridged = _bridge(view, transit, bad, rng)
+        path = None if bridged is None else routed(bridged)
+        if path is not None:
+            return path, True
+    found = _join(view, prefix[-1], np.asarray(approach.pre_grasp, float), rng)
     if found is None:
         return None
     chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
@@ -444,3 +439,40 @@ def route(
         chain = chain[view.collider.shortcut(chain)]
     path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
     return (path, True) if verify_path(view, path) < 0 else None
+
+
+def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator):
+    """A seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples from ``a`` to ``b``, drawn
+    within :data:`REPAIR_REACH` gripper radii of them (its path, or None)."""
+    g = view.gripper
+    h, w = view.scene.shape
+    reach = REPAIR_REACH * g.radius
+    ends = np.vstack([a, b])
+    lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
+    hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
+    return rrt_connect(
+        a,
+        [b],
+        is_free=view.collider.is_free,
+        motion_free=lambda p, q: view.collider.motion_free(p, q)[0],
+        low=(lo_xy[0], lo_xy[1], -math.pi, g.min_opening),
+        high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
+        yaw_weight=g.radius,
+        rng=rng,
+        samples=REPAIR_SAMPLES,
+    )
+
+
+def _bridge(view, transit: np.ndarray, bad: int, rng: np.random.Generator) -> np.ndarray | None:
+    """``transit`` whose motion ``bad`` collides, that motion replaced by a short search
+    (:func:`_join`) from its state ``bad`` to the first later state from which the rest
+    of the transit is free; or None."""
+    for j in range(bad + 1, len(transit)):
+        if view.collider.is_free(transit[j]) and verify_path(view, transit[j:]) < 0:
+            found = _join(view, transit[bad], transit[j], rng)
+            if found is None:
+                return None
+            out = np.ascontiguousarray(np.vstack([transit[:bad], found[0], transit[j + 1 :]]))
+            out[:, 2] = wrap(out[:, 2])
+            return out if verify_path(view, out) < 0 else None
+    return None
