@@ -19,12 +19,17 @@ new frame (a camera image of the same size, or new bitmaps)
 3. when the target moved, tracks it (:mod:`omplgrasp.tracking`): estimates
    its rigid motion since the last searched frame, carries the last grasps
    with it and re-checks them exactly (closing the fingers again near a
-   carried grasp that misses by a raster cell), routes the last path to the
-   carried grasp's own straight approach or repairs it (its free prefix
-   joined to the pre-grasp by a short seeded RRT-Connect), all in a view of
-   the frame's own fields and of a collision grid and grasp checker updated
-   from the last frame's where cells changed: ``stats["tracked"]``; a path
-   a moved obstacle blocked is repaired the same way: ``stats["repaired"]``;
+   carried grasp that misses by a raster cell or a jittered boundary's
+   bulge), routes the last path to the carried grasp's own straight approach
+   or repairs it (a blocked motion bridged round what blocks it, or the free
+   prefix joined to the pre-grasp, by a short seeded RRT-Connect), all in a
+   view of the frame's own fields and of a collision grid and grasp checker
+   updated from the last frame's where cells changed: ``stats["tracked"]``;
+   a path a moved obstacle blocked is repaired the same way:
+   ``stats["repaired"]``.  A target whose change no rigid motion explains (a
+   segmentation that grew or cut it) is carried the same way as it last
+   moved (constant velocity, a guess the exact checks judge), and tracked
+   from its new shape on when its grasp holds: ``"reshaped"``;
 4. otherwise runs the configured planner on the frame's problem, as
    :func:`omplgrasp.plan` does, and that result is checked the same way.
 
@@ -36,6 +41,11 @@ moved away may have freed a grasp nearer the focus point).
 
 The fields (wavefronts around the obstacles) are computed anew for every
 changed frame whose grasp records they may not hold at; a search starts afresh.
+A tracked frame's border field is narrowed to the graspable contour only when
+neither its target nor the shape the motion estimate matched is nearly convex
+(a jittered boundary lowers the solidity of a moved box; a rigid motion does
+not): its records are then measured in the unnarrowed field, where a cold
+build of such a frame would narrow it.
 """
 
 from __future__ import annotations
@@ -410,7 +420,7 @@ class Replanner:
         )
         result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
         if isinstance(result, str):
-            return None, "shape_changed" if reshaped else result
+            return None, "shape_changed" if reshaped and result == "grasp_lost" else result
         if reshaped:
             result.stats.update(replan="reshaped", tracked=False)
         return (view, result, moved), None
@@ -427,7 +437,7 @@ class Replanner:
         estimate from that frame does not add up the errors of one frame's to the next."""
         old = self.result
         best = old.grasps[0]
-        if best.approach is None or not same_q(old.path[-1], best.q):
+        if not same_q(old.path[-1], best.q):
             return "grasp_lost"
         qs, carry = key if key is not None else ([g.q for g in old.grasps], motion)
         check = regrasp(problem.checker, carry.configuration(qs[0]))
@@ -440,7 +450,8 @@ class Replanner:
         ap = pre_grasp(problem, frame, check.q, a.desired_distance, a.min_distance)
         if ap is None:
             return "approach_changed"
-        tail = len(best.approach.tail(best.q))
+        # the path's own approach, or its last state (a grasp reached without a straight approach)
+        tail = 1 if best.approach is None else len(best.approach.tail(best.q))
         transits = [np.array(old.path[:-tail], float)]  # as it was, then its end moved with the target
         carried = carried_transit(old.path, tail, motion, problem.gripper.radius)
         if not np.array_equal(carried, transits[0]):

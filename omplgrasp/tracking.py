@@ -16,7 +16,11 @@ other.
 Nothing here decides validity: the Replanner carries the last grasp,
 pre-grasp and path with the estimate and then checks them exactly in the new
 frame (grasp checker, collision grid, :func:`omplgrasp.ompl.validity.verify_path`).
-A poor estimate costs a full plan, never an invalid result.
+A poor estimate costs a full plan, never an invalid result.  A carried grasp
+that does not hold is closed again from poses around it (:func:`regrasp`: a near
+ring, then a wider one); a carried path is routed to the grasp's pre-grasp, a
+motion of it that collides bridged round the obstacle, or its free prefix
+re-connected (:func:`route`).
 
 :class:`FrameView` is what those checks read of a frame: its own scene,
 collision grid, grasp checker and fields, the last full problem's space.

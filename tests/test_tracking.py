@@ -1,0 +1,110 @@
+"""Tracking through segmentation noise and shape changes: the carried grasp closed
+again from a wider ring, a reshaped target carried as it last moved, and every
+result of a noisy, reshaped, cluttered sequence valid in its own frame."""
+
+from __future__ import annotations
+
+import copy
+
+import cv2
+import numpy as np
+import pytest
+from test_replan import CONFIG, assert_valid, block, jittered, moved, stable_in
+
+import omplgrasp.tracking as tracking
+from omplgrasp import Replanner
+from omplgrasp.grasp import GraspChecker
+from omplgrasp.plan import same_q
+from omplgrasp.scene import Scene
+from omplgrasp.tracking import estimate_motion, regrasp
+
+
+@pytest.fixture
+def bar():
+    """A first frame whose target is a 14 x 30 bar, obstacles in a corner."""
+    target = block(73, 65, 87, 95)
+    obstacles = block(5, 140, 15, 150)
+    raw = copy.deepcopy(CONFIG)
+    raw["scene"] = {"target_mask": target, "obstacle_mask": obstacles}
+    rp = Replanner(raw)
+    res = rp.plan()
+    assert res.solved
+    return rp, res, target, obstacles
+
+
+def bulge(target: np.ndarray, q, gripper) -> np.ndarray:
+    """``target`` with a blob of segmentation noise where finger 1 of the grasp ``q``
+    stands, a few cells deep: the grasp collides with the target there."""
+    f1, _, _ = gripper.polygons(q)
+    cx, cy = np.asarray(f1).mean(axis=0)
+    out = target.copy()
+    cv2.circle(out.view(np.uint8), (int(round(cx)), int(round(cy))), 3, 1, -1)
+    return out
+
+
+def test_a_grasp_a_bulge_hits_is_closed_again_from_the_wider_ring(bar, monkeypatch):
+    rp, res, target, obstacles = bar
+    g = rp.problem.gripper
+    q = res.grasps[0].q
+    t = bulge(target, q, g)
+    scene = Scene.from_masks(t, obstacles & ~t)
+    checker = GraspChecker(scene, g, min_overlap=1.0)
+    assert not stable_in(t, obstacles & ~t, g, q)
+    out = regrasp(checker, q)
+    assert out is not None and out.stable
+    assert stable_in(t, obstacles & ~t, g, out.q)  # on a grid built whole for the frame
+    with monkeypatch.context() as m:  # the near ring alone: the bulge is in its way
+        m.setattr(tracking, "REGRASP_RINGS", tracking.REGRASP_RINGS[:1])
+        near = regrasp(checker, q)
+    assert near is None or stable_in(t, obstacles & ~t, g, near.q)
+
+
+def test_a_grown_target_keeps_the_grasp_and_is_tracked_on_from_its_new_shape(bar):
+    rp, res, target, obstacles = bar
+    for k in range(1, 4):  # drifting: a velocity to carry a reshaped frame with
+        t = moved(target, 1.0 * k, 0.5 * k, 0.3 * k)
+        again = rp.plan(target=t, obstacles=obstacles & ~t)
+        assert again.stats["replan"] in ("tracked", "repaired"), again.stats["replan"]
+    grown = moved(block(73, 65, 87, 105), 4.0, 2.0, 1.2)  # a third longer, away from the grasp
+    assert estimate_motion(t, grown) is None
+    again = rp.plan(target=grown, obstacles=obstacles & ~grown)
+    assert_valid(rp, again, grown, obstacles & ~grown)
+    assert again.stats["replan"] == "reshaped" and not (again.stats["tracked"] or again.stats["reused"])
+    for k in range(1, 3):  # the grown bar drifts on: tracked from its new shape
+        t = moved(block(73, 65, 87, 105), 4.0 + k, 2.0 + 0.5 * k, 1.2 + 0.3 * k)
+        on = rp.plan(target=t, obstacles=obstacles & ~t)
+        assert_valid(rp, on, t, obstacles & ~t)
+        assert on.stats["replan"] in ("tracked", "repaired"), on.stats["replan"]
+
+
+def test_a_target_replaced_by_another_is_never_served_an_invalid_grasp(bar):
+    rp, res, target, obstacles = bar
+    other = np.zeros_like(target)  # elsewhere, another shape: the carried grasp misses it
+    cv2.circle(other.view(np.uint8), (40, 115), 11, 1, -1)
+    assert estimate_motion(target, other) is None
+    again = rp.plan(target=other, obstacles=obstacles & ~other)
+    assert_valid(rp, again, other, obstacles & ~other)
+    assert again.stats["replan"] == "shape_changed"
+    assert not same_q(again.grasps[0].q, res.grasps[0].q)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_result_of_a_noisy_reshaped_cluttered_sequence_is_valid(bar, seed):
+    """Drift, jitter, every fourth frame grown or cut, an obstacle sweeping across the
+    workspace: each result checked on a grid built whole for its frame."""
+    rp, res, target, obstacles = bar
+    rng = np.random.default_rng(seed)
+    served = 0
+    for k in range(1, 13):
+        src = target
+        if k % 4 == 0:
+            src = block(73, 65, 87, 105) if rng.random() < 0.5 else block(73, 75, 87, 95)
+        t = jittered(moved(src, 0.8 * k, 0.6 * k, 0.4 * k), seed=100 * seed + k)
+        x = 20 + 9 * k
+        o = (obstacles | block(x, 40 + int(rng.integers(-8, 9)), x + 8, 52)) & ~t
+        if not GraspChecker(Scene.from_masks(t, o), rp.problem.gripper).collider.is_free(rp.problem.start):
+            continue
+        again = rp.plan(target=t, obstacles=o)
+        assert_valid(rp, again, t, o)
+        served += again.stats["replan"] in ("tracked", "repaired", "reshaped", "reused")
+    assert served >= 6
