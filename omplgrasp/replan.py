@@ -42,10 +42,10 @@ moved away may have freed a grasp nearer the focus point).
 The fields (wavefronts around the obstacles) are computed anew for every
 changed frame whose grasp records they may not hold at; a search starts afresh.
 A tracked frame's border field is narrowed to the graspable contour only when
-neither its target nor the shape the motion estimate matched is nearly convex
-(a jittered boundary lowers the solidity of a moved box; a rigid motion does
-not): its records are then measured in the unnarrowed field, where a cold
-build of such a frame would narrow it.
+neither its target nor any target tracked since the last change of shape was
+nearly convex (a jittered boundary lowers the solidity of a moved box; a rigid
+motion does not): its records are then measured in the unnarrowed field,
+where a cold build of such a frame would narrow it.
 """
 
 from __future__ import annotations
@@ -176,6 +176,8 @@ class Replanner:
         self._key: tuple[np.ndarray, list, RigidMotion] | None = None
         #: the target's motion from the frame before the last to the last
         self._step = RigidMotion.identity()
+        #: whether a target since the last change of shape was nearly convex
+        self._track_convex = False
 
     def _nearly_convex(self, target: np.ndarray) -> bool:
         """Whether the border field's seeds are the target's whole border, whatever the
@@ -269,6 +271,10 @@ class Replanner:
                 result.stats.update(reused=False, tracked=False, repaired=False, replan=code)
                 solved = [g.q for g in result.grasps] if result.solved else None
                 self._key = None if solved is None else (current.scene.target, solved, RigidMotion.identity())
+                same = code not in (None, "first_frame", "shape_changed")  # the target tracked on
+                self._track_convex = (same and self._track_convex) or self._nearly_convex(
+                    current.scene.target
+                )
                 note_build_time(result, built, cfg)
             else:
                 self.reused += result.stats["reused"]
@@ -410,9 +416,9 @@ class Replanner:
         if not checker.collider.is_free(cfg.start):
             return None, None  # the full build says why
         narrowed = pipeline_class(cfg.planner.name).needs_graspable_contour
-        # not narrowed when the shape the estimate matched is nearly convex either (a jittered
-        # boundary may lower a moved target's solidity; a rigid motion does not)
-        convex = self._nearly_convex(scene.target) or (not reshaped and self._nearly_convex(target))
+        # not narrowed when a target tracked since the last change of shape was nearly convex
+        # (a jittered boundary may lower a moved target's solidity; a rigid motion does not)
+        convex = self._track_convex or self._nearly_convex(scene.target)
         by = checker if narrowed and not convex else None
         fields = Fields.compute(scene, cfg.fields.connectivity, by, stop)
         view = FrameView(
@@ -421,6 +427,7 @@ class Replanner:
         result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
         if isinstance(result, str):
             return None, "shape_changed" if reshaped and result == "grasp_lost" else result
+        self._track_convex = convex
         if reshaped:
             result.stats.update(replan="reshaped", tracked=False)
         return (view, result, moved), None

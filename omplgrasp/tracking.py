@@ -328,6 +328,10 @@ REGRASP_RINGS = (
 )
 
 
+#: Closings a batch, nearest first.
+REGRASP_BATCH = 256
+
+
 def _ring(q, ring: dict, top: float, radius: float) -> np.ndarray:
     """The open poses of one ring of :data:`REGRASP_RINGS` around ``q``, nearest first."""
     x, y, theta, d = (float(v) for v in q)
@@ -360,15 +364,17 @@ def regrasp(checker: GraspChecker, q):
         return check
     top, radius = float(checker.gripper.max_opening), float(checker.gripper.radius)
     for ring in REGRASP_RINGS:
-        codes, closed, _ = checker.close_many(_ring(q, ring, top, radius))
-        stable = np.flatnonzero(codes == Code.STABLE)
-        if not len(stable):
-            continue
-        free = checker.collider.codes(closed[stable]) == Footprint.FREE
-        if free.any():
-            out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
-            if out.stable:
-                return out
+        poses = _ring(q, ring, top, radius)
+        for k in range(0, len(poses), REGRASP_BATCH):  # nearest first: the first batch that holds one
+            codes, closed, _ = checker.close_many(poses[k : k + REGRASP_BATCH])
+            stable = np.flatnonzero(codes == Code.STABLE)
+            if not len(stable):
+                continue
+            free = checker.collider.codes(closed[stable]) == Footprint.FREE
+            if free.any():
+                out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
+                if out.stable:
+                    return out
     return None
 
 
