@@ -484,5 +484,5 @@ def _bridge(view, transit: np.ndarray, bad: int, rng: np.random.Generator) -> np
                 return None
             out = np.ascontiguousarray(np.vstack([transit[:bad], found[0], transit[j + 1 :]]))
             out[:, 2] = wrap(out[:, 2])
-            return out if verify_path(view, out) < 0 else None
+            return out[view.collider.shortcut(out)] if verify_path(view, out) < 0 else None
     return None
