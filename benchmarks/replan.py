@@ -18,7 +18,8 @@ target's and the obstacles'), as a segmentation would give them:
     or two from frame to frame (a blurred, noisy threshold of its bitmap);
 ``shape``
     ``drift`` whose target changes shape every 8th frame (its box grows or
-    shrinks by a third along one side): those frames are no rigid motion.
+    shrinks by a third along one side): those frames are no rigid motion
+    (the carried grasp, re-checked exactly, may still hold: ``reshaped``).
 
 The fresh plans get their configs parsed before the clock starts.  Both run
 in this process, frame by frame in turn, so they share its load.  Every

@@ -382,6 +382,8 @@ def regrasp(checker: GraspChecker, q):
 REPAIR_SAMPLES = 200
 #: That search samples within this many gripper radii of the ends it joins.
 REPAIR_REACH = 2.0
+#: The last try joins the prefix to the pre-grasp with this many times the samples and reach.
+REPAIR_WIDER = 3
 #: The transit states within this many gripper radii of the last pre-grasp move with the target.
 CARRY_REACH = 1.5
 
@@ -412,7 +414,10 @@ def route(
     :func:`omplgrasp.approach.steady_opening`).  Else the free prefix of the
     first transit in this frame, routed the same way, or joined to the
     pre-grasp by a seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn
-    near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut.
+    near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut;
+    else the transit with the motion that collides bridged by the same short
+    search, back onto its free rest (:func:`_bridge`), routed; last the prefix
+    joined by a search of :data:`REPAIR_WIDER` times the samples and reach.
     Every path returned passed :func:`omplgrasp.ompl.validity.verify_path` in ``view``.
     """
 
@@ -435,28 +440,31 @@ def route(
     path = routed(prefix)
     if path is not None:
         return path, True
-    if bad >= 0:  # a detour around what blocks it, back onto the transit's free rest
-        bridged = _bridge(view, transit, bad, rng)
-        path = None if bridged is None else routed(bridged)
-        if path is not None:
-            return path, True
-    found = _join(view, prefix[-1], np.asarray(approach.pre_grasp, float), rng)
-    if found is None:
-        return None
-    chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
-    chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
-    if verify_path(view, chain) < 0:
-        chain = chain[view.collider.shortcut(chain)]
-    path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
-    return (path, True) if verify_path(view, path) < 0 else None
+    for scale in (1, REPAIR_WIDER):
+        found = _join(view, prefix[-1], np.asarray(approach.pre_grasp, float), rng, scale)
+        if found is not None:
+            chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
+            chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
+            if verify_path(view, chain) < 0:
+                chain = chain[view.collider.shortcut(chain)]
+            path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
+            if verify_path(view, path) < 0:
+                return path, True
+        if bad >= 0 and scale == 1:  # a detour around what blocks it, back onto the transit's free rest
+            bridged = _bridge(view, transit, bad, rng)
+            path = None if bridged is None else routed(bridged)
+            if path is not None:
+                return path, True
+    return None
 
 
-def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator):
-    """A seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples from ``a`` to ``b``, drawn
-    within :data:`REPAIR_REACH` gripper radii of them (its path, or None)."""
+def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator, scale: int = 1):
+    """A seeded RRT-Connect of ``scale`` times :data:`REPAIR_SAMPLES` samples from ``a`` to
+    ``b``, drawn within ``scale`` times :data:`REPAIR_REACH` gripper radii of them (its
+    path, or None)."""
     g = view.gripper
     h, w = view.scene.shape
-    reach = REPAIR_REACH * g.radius
+    reach = scale * REPAIR_REACH * g.radius
     ends = np.vstack([a, b])
     lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
     hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
@@ -469,7 +477,7 @@ def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator):
         high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
         yaw_weight=g.radius,
         rng=rng,
-        samples=REPAIR_SAMPLES,
+        samples=scale * REPAIR_SAMPLES,
     )
 
 
