@@ -358,6 +358,10 @@ def jittered(mask: np.ndarray, seed: int) -> np.ndarray:
 
 @pytest.fixture
 def bar():
+    return bar_frame()
+
+
+def bar_frame():
     """A first frame whose target is a 14 x 30 bar, obstacles in a corner."""
     target = block(73, 65, 87, 95)
     obstacles = block(5, 140, 15, 150)

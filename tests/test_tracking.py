@@ -4,15 +4,12 @@ result of a noisy, reshaped, cluttered sequence valid in its own frame."""
 
 from __future__ import annotations
 
-import copy
-
 import cv2
 import numpy as np
 import pytest
-from test_replan import CONFIG, assert_valid, block, jittered, moved, stable_in
+from test_replan import assert_valid, bar_frame, block, jittered, moved, stable_in
 
 import omplgrasp.tracking as tracking
-from omplgrasp import Replanner
 from omplgrasp.grasp import GraspChecker
 from omplgrasp.plan import same_q
 from omplgrasp.scene import Scene
@@ -21,15 +18,7 @@ from omplgrasp.tracking import estimate_motion, regrasp
 
 @pytest.fixture
 def bar():
-    """A first frame whose target is a 14 x 30 bar, obstacles in a corner."""
-    target = block(73, 65, 87, 95)
-    obstacles = block(5, 140, 15, 150)
-    raw = copy.deepcopy(CONFIG)
-    raw["scene"] = {"target_mask": target, "obstacle_mask": obstacles}
-    rp = Replanner(raw)
-    res = rp.plan()
-    assert res.solved
-    return rp, res, target, obstacles
+    return bar_frame()
 
 
 def bulge(target: np.ndarray, q, gripper) -> np.ndarray:
