@@ -45,7 +45,7 @@ def test_a_grasp_a_bulge_hits_is_closed_again_from_the_wider_ring(bar, monkeypat
     with monkeypatch.context() as m:  # the near ring alone: the bulge is in its way
         m.setattr(tracking, "REGRASP_RINGS", tracking.REGRASP_RINGS[:1])
         near = regrasp(checker, q)
-    assert near is None or stable_in(t, obstacles & ~t, g, near.q)
+    assert near is None  # the wider ring found what the near one could not
 
 
 def test_a_grown_target_keeps_the_grasp_and_is_tracked_on_from_its_new_shape(bar):
@@ -97,3 +97,30 @@ def test_every_result_of_a_noisy_reshaped_cluttered_sequence_is_valid(bar, seed)
         assert_valid(rp, again, t, o)
         served += again.stats["replan"] in ("tracked", "repaired", "reshaped", "reused")
     assert served >= 6
+
+
+def test_a_jittered_box_below_the_solidity_threshold_is_tracked_without_the_contour_lattice(bar, monkeypatch):
+    """The border field of a tracked frame is narrowed as the track's shape is: a nearly
+    convex bar whose jittered boundary lowers its solidity costs no lattice of closings."""
+    import omplgrasp.replan as replan
+    from omplgrasp.feasibility import MIN_SOLIDITY, solidity
+
+    rp, res, target, obstacles = bar
+    t = moved(target, 1.0, 0.5, 0.3)
+    rows = np.flatnonzero(t.any(axis=1))
+    for r in rows[2:-2:2]:  # every other row of the bar's sides dented 3 cells deep: a comb
+        cols = np.flatnonzero(t[r])
+        t[r, cols[:3]] = t[r, cols[-3:]] = False
+    assert solidity(t) < MIN_SOLIDITY <= solidity(target)
+    seen = []
+    real = replan.Fields.compute
+
+    def compute(scene, connectivity=4, checker=None, stop=None):
+        seen.append(checker)
+        return real(scene, connectivity, checker, stop)
+
+    monkeypatch.setattr(replan.Fields, "compute", staticmethod(compute))
+    again = rp.plan(target=t, obstacles=obstacles & ~t)
+    assert again.stats["replan"] in ("tracked", "repaired", "reshaped"), again.stats["replan"]
+    assert seen == [None]  # the frame's fields, unnarrowed
+    assert_valid(rp, again, t, obstacles & ~t)  # (its cold build narrows them: a second call)
