@@ -18,7 +18,8 @@ target's and the obstacles'), as a segmentation would give them:
     or two from frame to frame (a blurred, noisy threshold of its bitmap);
 ``shape``
     ``drift`` whose target changes shape every 8th frame (its box grows or
-    shrinks by a third along one side): those frames are no rigid motion.
+    shrinks by a third along one side): those frames are no rigid motion
+    (the carried grasp, re-checked exactly, may still hold: ``reshaped``).
 
 The fresh plans get their configs parsed before the clock starts.  Both run
 in this process, frame by frame in turn, so they share its load.  Every
@@ -229,7 +230,7 @@ def run(seed: int, n: int, scenario: str, phases: Phases) -> list[dict]:
                 "warm_s": t1 - t0,
                 "cold_s": t2 - t1,
                 "code": res.stats["replan"],
-                "searched": res.stats["replan"] not in ("reused", "tracked", "repaired"),
+                "searched": res.stats["replan"] not in ("reused", "tracked", "repaired", "reshaped"),
                 "warm_ok": valid_in_frame(target, obstacles, gripper, res),
                 "warm_solved": res.solved,
                 "cold_solved": cold.solved,

@@ -16,7 +16,11 @@ other.
 Nothing here decides validity: the Replanner carries the last grasp,
 pre-grasp and path with the estimate and then checks them exactly in the new
 frame (grasp checker, collision grid, :func:`omplgrasp.ompl.validity.verify_path`).
-A poor estimate costs a full plan, never an invalid result.
+A poor estimate costs a full plan, never an invalid result.  A carried grasp
+that does not hold is closed again from poses around it (:func:`regrasp`: a near
+ring, then a wider one); a carried path is routed to the grasp's pre-grasp, a
+motion of it that collides bridged round the obstacle, or its free prefix
+re-connected (:func:`route`).
 
 :class:`FrameView` is what those checks read of a frame: its own scene,
 collision grid, grasp checker and fields, the last full problem's space.
@@ -50,6 +54,8 @@ __all__ = [
     "RigidMotion",
     "carried_transit",
     "estimate_motion",
+    "fields_hold",
+    "regrasp",
     "route",
 ]
 
@@ -256,35 +262,85 @@ class FrameView:
         self.start = start
 
 
+def fields_hold(base, scene: Scene, qs) -> bool:
+    """Whether ``base``'s fields hold, in ``scene``, at every cell the grasp records of ``qs`` read.
+
+    Both fields are wavefronts from seeds that depend on the target alone (the
+    caller makes sure of the border field's: a nearly convex target, or a
+    planner without the graspable-contour narrowing,
+    :func:`omplgrasp.model.graspable_contour`), through cells whose
+    passability only the obstacles change.  Let ``C`` be the
+    cells whose obstacle changed and ``D`` the least old value on ``C`` and its
+    8-neighbours.  A cell whose old value is below ``D`` keeps it: its old
+    shortest path has only values below ``D``, so it avoids ``C``; a new path
+    through ``C`` enters it from a neighbour reached at ``D`` or more.  A cell
+    blocked in both scenes keeps -1.  The records read the cells within the
+    gripper's radius (and 3 cells) of each grasp centre.
+    """
+    b = base.scene
+    if (
+        b.shape != scene.shape
+        or b.focus_points != scene.focus_points
+        or not np.array_equal(b.target, scene.target)
+        or not np.array_equal(b.excluded, scene.excluded)
+    ):
+        return False
+    changed = b.obstacles != scene.obstacles
+    near = cv2.dilate(changed.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    h, w = scene.shape
+    r = int(math.ceil(base.gripper.radius)) + 3
+    for field, blocked in (
+        (base.fields.border, scene.obstacles | scene.target),
+        (base.fields.focus, scene.obstacles),
+    ):
+        values = field[near]
+        values = values[values >= 0]
+        bound = int(values.min()) if len(values) else np.iinfo(np.int64).max
+        for q in qs:
+            x, y = int(round(float(q[0]))), int(round(float(q[1])))
+            win = (slice(max(0, y - r), max(0, y + r + 1)), slice(max(0, x - r), max(0, x + r + 1)))
+            f = field[win]
+            if changed[win].any() or not (((f >= 0) & (f < bound)) | ((f < 0) & blocked[win])).all():
+                return False
+    return True
+
+
 # -- carrying and repairing the last path ---------------------------------------
 
 #: The poses near a carried grasp from which the fingers are closed again when it does
-#: not hold as it is: shifts (cells) along the closing axis and along the fingers,
-#: turns (radians), and openings wider than the grasp's (cells).
-REGRASP_ACROSS = (0.0,)  # the closing recentres the hand on the first finger to touch
-REGRASP_ALONG = (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0)
-REGRASP_TURNS = tuple(0.01 * k for k in (0, -1, 1, -2, 2, -3, 3, -4, 4, -6, 6, -8, 8, -10, 10))
-REGRASP_OPENINGS = (4.0,)
+#: not hold as it is, in two rings tried in turn (the second when the first holds no
+#: grasp: a jittered boundary that grew into a finger or the palm): shifts (cells)
+#: across (along the closing axis) and along the fingers, turns (radians), and openings
+#: wider than the grasp's (cells).
+REGRASP_RINGS = (
+    {
+        "across": (0.0,),  # the closing recentres the hand on the first finger to touch
+        "along": (0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0),
+        "turns": tuple(0.01 * k for k in (0, -1, 1, -2, 2, -3, 3, -4, 4, -6, 6, -8, 8, -10, 10)),
+        "openings": (4.0,),
+    },
+    {
+        "across": (0.0, -4.0, 4.0),
+        "along": tuple(2.0 * k for k in range(-5, 6)),
+        "turns": tuple(0.05 * k for k in range(-8, 9)),
+        "openings": (4.0, 12.0, 20.0),
+    },
+)
 
 
-def regrasp(checker: GraspChecker, q):
-    """A stable, free grasp at the carried grasp ``q`` or, when ``q`` does not hold (a
-    cell of the target's raster more or less at a contact), the nearest one of the
-    fingers closed again from the poses of :data:`REGRASP_ACROSS` ... around it (one
-    batch, :meth:`omplgrasp.grasp.GraspChecker.close_many`); or None.  Each is the
-    checker's exact test and the collision grid's."""
-    check = checker.check(q)
-    if check.stable and checker.collider.is_free(q):
-        return check
+#: Closings a batch, nearest first.
+REGRASP_BATCH = 256
+
+
+def _ring(q, ring: dict, top: float, radius: float) -> np.ndarray:
+    """The open poses of one ring of :data:`REGRASP_RINGS` around ``q``, nearest first."""
     x, y, theta, d = (float(v) for v in q)
-    top = float(checker.gripper.max_opening)
-    radius = float(checker.gripper.radius)
     rows, cost = [], []
-    for dth in REGRASP_TURNS:
+    for dth in ring["turns"]:
         c, s = math.cos(theta + dth), math.sin(theta + dth)
-        for du in REGRASP_ACROSS:
-            for dv in REGRASP_ALONG:
-                for extra in REGRASP_OPENINGS:
+        for du in ring["across"]:
+            for dv in ring["along"]:
+                for extra in ring["openings"]:
                     rows.append(
                         (
                             x + du * c - dv * s,
@@ -294,23 +350,40 @@ def regrasp(checker: GraspChecker, q):
                         )
                     )
                     cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
-    order = np.argsort(cost, kind="stable")
-    qs = np.array(rows, float)[order]
-    codes, closed, info = checker.close_many(qs)
-    stable = np.flatnonzero(codes == Code.STABLE)
-    if not len(stable):
-        return None
-    free = checker.collider.codes(closed[stable]) == Footprint.FREE
-    if not free.any():
-        return None
-    out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
-    return out if out.stable else None
+    return np.array(rows, float)[np.argsort(cost, kind="stable")]
+
+
+def regrasp(checker: GraspChecker, q):
+    """A stable, free grasp at the carried grasp ``q`` or, when ``q`` does not hold (a
+    cell of the target's raster more or less at a contact), the nearest one of the
+    fingers closed again from the poses of :data:`REGRASP_RINGS` around it (a batch
+    a ring, :meth:`omplgrasp.grasp.GraspChecker.close_many`); or None.  Each is the
+    checker's exact test and the collision grid's."""
+    check = checker.check(q)
+    if check.stable and checker.collider.is_free(q):
+        return check
+    top, radius = float(checker.gripper.max_opening), float(checker.gripper.radius)
+    for ring in REGRASP_RINGS:
+        poses = _ring(q, ring, top, radius)
+        for k in range(0, len(poses), REGRASP_BATCH):  # nearest first: the first batch that holds one
+            codes, closed, _ = checker.close_many(poses[k : k + REGRASP_BATCH])
+            stable = np.flatnonzero(codes == Code.STABLE)
+            if not len(stable):
+                continue
+            free = checker.collider.codes(closed[stable]) == Footprint.FREE
+            if free.any():
+                out = checker.check(closed[int(stable[np.argmax(free)])])  # the test as the re-check makes it
+                if out.stable:
+                    return out
+    return None
 
 
 #: Random samples of the short RRT-Connect search that re-connects a path to its pre-grasp.
 REPAIR_SAMPLES = 200
 #: That search samples within this many gripper radii of the ends it joins.
 REPAIR_REACH = 2.0
+#: The last try joins the prefix to the pre-grasp with this many times the samples and reach.
+REPAIR_WIDER = 3
 #: The transit states within this many gripper radii of the last pre-grasp move with the target.
 CARRY_REACH = 1.5
 
@@ -341,7 +414,10 @@ def route(
     :func:`omplgrasp.approach.steady_opening`).  Else the free prefix of the
     first transit in this frame, routed the same way, or joined to the
     pre-grasp by a seeded RRT-Connect of :data:`REPAIR_SAMPLES` samples drawn
-    near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut.
+    near the gap (:func:`omplgrasp.planners.connect.rrt_connect`), shortcut;
+    else the transit with the motion that collides bridged by the same short
+    search, back onto its free rest (:func:`_bridge`), routed; last the prefix
+    joined by a search of :data:`REPAIR_WIDER` times the samples and reach.
     Every path returned passed :func:`omplgrasp.ompl.validity.verify_path` in ``view``.
     """
 
@@ -364,29 +440,57 @@ def route(
     path = routed(prefix)
     if path is not None:
         return path, True
-    goal = np.asarray(approach.pre_grasp, float)
+    for scale in (1, REPAIR_WIDER):
+        found = _join(view, prefix[-1], np.asarray(approach.pre_grasp, float), rng, scale)
+        if found is not None:
+            chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
+            chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
+            if verify_path(view, chain) < 0:
+                chain = chain[view.collider.shortcut(chain)]
+            path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
+            if verify_path(view, path) < 0:
+                return path, True
+        if bad >= 0 and scale == 1:  # a detour around what blocks it, back onto the transit's free rest
+            bridged = _bridge(view, transit, bad, rng)
+            path = None if bridged is None else routed(bridged)
+            if path is not None:
+                return path, True
+    return None
+
+
+def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator, scale: int = 1):
+    """A seeded RRT-Connect of ``scale`` times :data:`REPAIR_SAMPLES` samples from ``a`` to
+    ``b``, drawn within ``scale`` times :data:`REPAIR_REACH` gripper radii of them (its
+    path, or None)."""
     g = view.gripper
     h, w = view.scene.shape
-    reach = REPAIR_REACH * g.radius
-    ends = np.vstack([prefix[-1], goal])
+    reach = scale * REPAIR_REACH * g.radius
+    ends = np.vstack([a, b])
     lo_xy = np.maximum(0.0, ends[:, :2].min(axis=0) - reach)
     hi_xy = np.minimum((w - 1.0, h - 1.0), ends[:, :2].max(axis=0) + reach)
-    found = rrt_connect(
-        prefix[-1],
-        [goal],
+    return rrt_connect(
+        a,
+        [b],
         is_free=view.collider.is_free,
-        motion_free=lambda a, b: view.collider.motion_free(a, b)[0],
+        motion_free=lambda p, q: view.collider.motion_free(p, q)[0],
         low=(lo_xy[0], lo_xy[1], -math.pi, g.min_opening),
         high=(hi_xy[0], hi_xy[1], math.pi, g.max_opening),
         yaw_weight=g.radius,
         rng=rng,
-        samples=REPAIR_SAMPLES,
+        samples=scale * REPAIR_SAMPLES,
     )
-    if found is None:
-        return None
-    chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
-    chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
-    if verify_path(view, chain) < 0:
-        chain = chain[view.collider.shortcut(chain)]
-    path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
-    return (path, True) if verify_path(view, path) < 0 else None
+
+
+def _bridge(view, transit: np.ndarray, bad: int, rng: np.random.Generator) -> np.ndarray | None:
+    """``transit`` whose motion ``bad`` collides, that motion replaced by a short search
+    (:func:`_join`) from its state ``bad`` to the first later state from which the rest
+    of the transit is free; or None."""
+    for j in range(bad + 1, len(transit)):
+        if view.collider.is_free(transit[j]) and verify_path(view, transit[j:]) < 0:
+            found = _join(view, transit[bad], transit[j], rng)
+            if found is None:
+                return None
+            out = np.ascontiguousarray(np.vstack([transit[:bad], found[0], transit[j + 1 :]]))
+            out[:, 2] = wrap(out[:, 2])
+            return out[view.collider.shortcut(out)] if verify_path(view, out) < 0 else None
+    return None
