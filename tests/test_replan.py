@@ -300,7 +300,7 @@ def test_fields_said_to_hold_near_a_grasp_are_the_new_fields_there(boxes, shift,
         assert np.array_equal(new.focus[win], old.focus[win])
 
 
-def testfields_hold_far_from_a_change_and_not_near_it():
+def test_fields_hold_far_from_a_change_and_not_near_it():
     target = np.zeros((120, 120), bool)
     target[50:70, 50:70] = True
     before = np.zeros_like(target)
