@@ -17,7 +17,11 @@ navigation function (144 orientations, 1-cell cells, centre poses), ``met`` when
 grasps[0] lies within ``max(3 cells, 10% of the target's equivalent radius)``
 of ``ref``.
 
-    python benchmarks/nav_scenes.py [--only coins pegs] [--time-limit 10] [--no-reference]
+``--repeats N`` plans each scene N times (the same seed: the same search) and reports
+the least first-grasp, end and CPU (``cpu_s``: the whole ``plan`` call) seconds, the
+machine being shared.
+
+    python benchmarks/nav_scenes.py [--only coins pegs] [--time-limit 10] [--no-reference] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -207,6 +211,7 @@ def main() -> None:
     ap.add_argument("--methods", nargs="*", default=list(METHODS))
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--no-reference", action="store_true")
+    ap.add_argument("--repeats", type=int, default=1, help="plans per scene and method (least times)")
     args = ap.parse_args()
     from ompl import util as ou
 
@@ -218,9 +223,9 @@ def main() -> None:
     ou.RNG.setSeed(1)
     tmp = tempfile.TemporaryDirectory()
     todo = [s for s in scenes(Path(tmp.name)) if not args.only or s["name"] in args.only]
-    cols = "scene grid lattice ref tol method status first_s time_s grasps[0] met expansions".split()
+    cols = "scene grid lattice ref tol method status first_s time_s cpu_s grasps[0] met expansions".split()
     print("| " + " | ".join(cols) + " |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|" + "---|" * len(cols))
     rows = []
     for scene in todo:
         problem = build_problem(parse_config(scene["raw"]))
@@ -237,19 +242,26 @@ def main() -> None:
         for method in args.methods:
             raw = dict(scene["raw"])
             raw["planner"] = {**METHODS[method], "time_limit": args.time_limit, "seed": 1}
-            res = plan(parse_config(raw))
+            firsts, times, cpus = [], [], []
+            for _ in range(max(1, args.repeats)):
+                c0 = time.process_time()
+                res = plan(parse_config(raw))
+                cpus.append(time.process_time() - c0)
+                firsts.append(res.stats.get("first_grasp_s"))
+                times.append(res.stats.get("time_s"))
             st = res.stats
             g0 = res.grasps[0].focus_distance if res.grasps else None
             if ref is None or g0 is None:
                 met = "-" if ref is None and g0 is None else ("no" if g0 is None else "n/a")
             else:
                 met = "yes" if g0 <= ref + tol else "no"
-            first = st.get("first_grasp_s")
+            first = min(firsts) if res.grasps and None not in firsts else None
             row = {
                 "scene": scene["name"],
                 "method": method,
-                "first": first if res.grasps else None,
-                "time": st.get("time_s"),
+                "first": first,
+                "time": min(times) if None not in times else None,
+                "cpu": min(cpus),
                 "status": str(res.status),
             }
             rows.append(row)
@@ -260,7 +272,7 @@ def main() -> None:
             print(
                 f"| {scene['name']} | {w}x{h} | {f(lower)} | {f(ref)} | {tol:.1f} | {method} | "
                 f"{res.status} | "
-                f"{f(row['first'], '.3f')} | {f(st.get('time_s'), '.2f')} | {f(g0)} | {met} | "
+                f"{f(row['first'], '.3f')} | {f(row['time'], '.2f')} | {row['cpu']:.2f} | {f(g0)} | {met} | "
                 f"{f(st.get('expansions'))} |",
                 flush=True,
             )

@@ -28,6 +28,7 @@ import numpy as np
 
 from .angles import lattice_angle
 from .gripper import Gripper
+from .navwave import Wave
 
 __all__ = [
     "footprint_mask",
@@ -37,7 +38,7 @@ __all__ = [
     "LazyCells",
     "every_cell",
     "dense_wavefront",
-    "nav_values",
+    "near_any",
 ]
 
 #: Tile width of the masks (grid points).
@@ -352,9 +353,8 @@ def _test_cells(tb, free, tested, cells):
 
 
 @numba.njit(cache=True, nogil=True)
-def _near_free(tb, free, tested, k, j, i):
+def _near_free(tb, free, tested, kk, hh, ww, k, j, i):
     out = np.zeros(k.shape[0], np.bool_)
-    kk, hh, ww = tb.kk, tb.hh, tb.ww
     for n in range(k.shape[0]):
         for ring in range(2):  # its own cell first
             for dk in range(-ring, ring + 1):
@@ -363,93 +363,116 @@ def _near_free(tb, free, tested, k, j, i):
                         j2, i2 = j[n] + dj, i[n] + di
                         if out[n] or j2 < 0 or j2 >= hh or i2 < 0 or i2 >= ww:
                             continue
-                        if _is_free(tb, free, tested, ((k[n] + dk) % kk * hh + j2) * ww + i2):
+                        if _known_free(tb, free, tested, ((k[n] + dk) % kk * hh + j2) * ww + i2):
                             out[n] = True
             if out[n]:
                 break
     return out
 
 
+def near_any(mask: np.ndarray, k: np.ndarray, j: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """Whether each cell ``(k, j, i)`` of a ``(K, H, W)`` mask (``j``, ``i`` on the mask),
+    or one next to it in x, y and theta (theta wrapping), is set: the mask grown by one
+    cell, read at those cells only."""
+    kk, hh, ww = mask.shape
+    flat = np.ascontiguousarray(mask, np.bool_).reshape(-1)
+    k, j, i = (np.ascontiguousarray(a, np.int64) for a in (k, j, i))
+    return _near_free(None, flat, flat, kk, hh, ww, k, j, i)
+
+
+def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros(shape, np.int32), np.zeros(shape, np.int32)
+
+
 @numba.njit(cache=True, nogil=True)
-def _dense_wavefront(free, goals, levels, stop, slack):
+def _dense_wavefront(free, goals, levels, stop, slack, dist, level):
     kk, hh, ww = free.shape
-    return _wave(None, free.ravel(), free.ravel(), kk, hh, ww, goals, levels, stop, slack)
+    return _wave(None, free.ravel(), free.ravel(), kk, hh, ww, goals, levels, stop, slack, dist, level)
 
 
-def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0) -> Wave:
     """The wave of :func:`omplgrasp.navigation.wavefront` on a ``(K, H, W)`` bitmap whose
     cells are all known (goals sorted by level)."""
-    dist, level = _dense_wavefront(free, goals, levels, int(stop), int(slack))
-    return dist.reshape(free.shape), level.reshape(free.shape)
+    dist, level = _new_wave(free.shape)
+    span, reached = _dense_wavefront(
+        free, goals, levels, int(stop), int(slack), dist.reshape(-1), level.reshape(-1)
+    )
+    return Wave(dist, level, int(span), int(reached))
 
 
 @numba.njit(cache=True, nogil=True)
-def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack):
-    return _wave(tb, free, tested, tb.kk, tb.hh, tb.ww, goals, levels, stop, slack)
+def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack, dist, level):
+    return _wave(tb, free, tested, tb.kk, tb.hh, tb.ww, goals, levels, stop, slack, dist, level)
 
 
 @numba.njit(cache=True, nogil=True)
-def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack):
+def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack, dist, level):
+    # dist and level (zeroed) get distance + 1 and level + 1; returns (span, reached)
     plane = hh * ww
     n = kk * plane
-    dist = np.full(n, -1, np.int32)
-    level = np.full(n, -1, np.int32)
     queue = np.empty(n, np.int64)
     g = 0
     tail = 0
-    settled = -1  # the distance at which the wave reached ``stop``
+    top = 0  # the largest distance + 1
+    settled = -1  # the distance + 1 at which the wave reached ``stop``
     while g < goals.shape[0]:
-        lv = levels[g]
+        lv = levels[g] + 1
         head = tail
-        while g < goals.shape[0] and levels[g] == lv:
+        while g < goals.shape[0] and levels[g] + 1 == lv:
             c = goals[g]
             g += 1
-            if dist[c] < 0 and _known_free(tb, free, tested, c):
-                dist[c] = 0
+            if dist[c] == 0 and _known_free(tb, free, tested, c):
+                dist[c] = 1
                 level[c] = lv
                 queue[tail] = c
                 tail += 1
+                top = max(top, 1)
                 if c == stop:
-                    settled = 0
+                    settled = 1
         while head < tail:
             c = queue[head]
             head += 1
-            if settled >= 0 and dist[c] >= settled + slack:
-                return dist, level
+            if settled > 0 and dist[c] >= settled + slack:
+                return top, tail
             k = c // plane
             r = c - k * plane
             j = r // ww
             i = r - j * ww
             nd = dist[c] + 1
             for m in range(6):
-                k2, j2, i2 = k, j, i
                 if m == 0:
-                    i2 = i - 1
+                    if i == 0:
+                        continue
+                    c2 = c - 1
                 elif m == 1:
-                    i2 = i + 1
+                    if i == ww - 1:
+                        continue
+                    c2 = c + 1
                 elif m == 2:
-                    j2 = j - 1
+                    if j == 0:
+                        continue
+                    c2 = c - ww
                 elif m == 3:
-                    j2 = j + 1
+                    if j == hh - 1:
+                        continue
+                    c2 = c + ww
                 elif m == 4:
-                    k2 = (k + 1) % kk
+                    c2 = c + plane if k < kk - 1 else c - k * plane
                 else:
-                    k2 = (k - 1 + kk) % kk
-                if i2 < 0 or i2 >= ww or j2 < 0 or j2 >= hh:
-                    continue
-                c2 = k2 * plane + j2 * ww + i2
-                if dist[c2] >= 0:
+                    c2 = c - plane if k > 0 else c + (kk - 1) * plane
+                if dist[c2] > 0:
                     continue
                 if _known_free(tb, free, tested, c2):
                     dist[c2] = nd
                     level[c2] = lv
                     queue[tail] = c2
                     tail += 1
+                    top = max(top, nd)
                     if c2 == stop and settled < 0:
                         settled = nd
-        if settled >= 0:
+        if settled > 0:
             break  # the later levels lie in other components
-    return dist, level
+    return max(top, 1), tail
 
 
 @numba.njit(cache=True, nogil=True)
@@ -493,11 +516,10 @@ class LazyCells:
         """Whether each cell ``(k, j, i)`` (``j``, ``i`` may lie off the bitmap), or one
         next to it in x, y and theta, is free (testing them as needed)."""
         k, j, i = (np.ascontiguousarray(a, np.int64) for a in (k, j, i))
-        return _near_free(self.tables, self.free.reshape(-1), self.tested.reshape(-1), k, j, i)
+        tb = self.tables
+        return _near_free(tb, self.free.reshape(-1), self.tested.reshape(-1), tb.kk, tb.hh, tb.ww, k, j, i)
 
-    def wavefront(
-        self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def wavefront(self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0) -> Wave:
         """:func:`omplgrasp.navigation.wavefront` of the goals (flat cells, sorted by level),
         testing the cells the wave reaches.
 
@@ -506,7 +528,8 @@ class LazyCells:
         one joined to it; no later level): the cells farther than that, and the
         worse levels' components, stay unreached.
         """
-        dist, level = _lazy_wavefront(
+        dist, level = _new_wave(self.free.shape)
+        span, reached = _lazy_wavefront(
             self.tables,
             self.free.reshape(-1),
             self.tested.reshape(-1),
@@ -514,36 +537,7 @@ class LazyCells:
             np.ascontiguousarray(levels, np.int64),
             int(stop),
             int(slack),
+            dist.reshape(-1),
+            level.reshape(-1),
         )
-        return dist.reshape(self.free.shape), level.reshape(self.free.shape)
-
-
-@numba.njit(cache=True, nogil=True)
-def _values(dist, level, levels):
-    span = 1
-    for n in range(dist.shape[0]):
-        span = max(span, dist[n] + 1)
-    out = np.empty(dist.shape[0])
-    for n in range(dist.shape[0]):
-        out[n] = level[n] * float(span) + dist[n] if level[n] >= 0 else (levels + 1) * float(span)
-    return out
-
-
-def nav_values(dist: np.ndarray, level: np.ndarray, levels: int) -> np.ndarray:
-    """The navigation function's values ``level * span + dist`` (``span`` the largest
-    distance plus one); ``(levels + 1) * span`` where no goal is joined.
-
-    Parameters
-    ----------
-    dist, level : int32 arrays of one shape
-        :func:`omplgrasp.navigation.wavefront`'s.
-    levels : int
-        How many rank levels there are.
-
-    Returns
-    -------
-    float64 array of the same shape
-    """
-    d = np.ascontiguousarray(dist, np.int32).reshape(-1)
-    lv = np.ascontiguousarray(level, np.int32).reshape(-1)
-    return _values(d, lv, int(levels)).reshape(np.shape(dist))
+        return Wave(dist, level, int(span), int(reached))

@@ -35,16 +35,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
-from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, nav_values, padded_blocks
+from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, near_any, padded_blocks
+from .navwave import Navigation, Wave, flood
 
-__all__ = ["CSpace", "Navigation", "free_cells", "near_cells", "wavefront", "build_navigation"]
+__all__ = ["CSpace", "Navigation", "free_cells", "wavefront", "build_navigation"]
 
 #: Added to the growth of the footprint (cells): keeps rounding off the boundary.
 MARGIN_EPS = 1e-6
@@ -148,8 +149,9 @@ class CSpace:
             flat = np.ravel_multi_index((k, j, i), self.free.shape)
             seeds = flat[self.test(flat)]
             if len(seeds):
-                dist, _ = self.wave(seeds, np.zeros(len(seeds), np.int64))
-                return dist >= 0
+                if self.lazy is None:
+                    return flood(self.free, seeds)
+                return self.wave(seeds, np.zeros(len(seeds), np.int64)).dist1 > 0
         return np.zeros(self.free.shape, bool)
 
     def test(self, flat: np.ndarray) -> np.ndarray:
@@ -167,9 +169,7 @@ class CSpace:
         flat = np.asarray(flat, np.int64)
         return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
 
-    def wave(
-        self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def wave(self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0) -> Wave:
         """:func:`wavefront` on this bitmap (if lazy, testing the cells it reaches).
 
         Parameters
@@ -181,13 +181,16 @@ class CSpace:
 
         Returns
         -------
-        dist, level : (K, H', W') int32 arrays
+        Wave
+            Its ``dist`` and ``level``, as :func:`wavefront` gives them, and its span.
         """
-        if self.lazy is None:
-            return wavefront(self.free, goals, levels, stop, slack)
         goals = np.asarray(goals, np.int64)
         levels = np.asarray(levels, np.int64)
         order = np.argsort(levels, kind="stable")
+        if self.lazy is None:
+            return dense_wavefront(
+                np.ascontiguousarray(self.free, np.bool_), goals[order], levels[order], stop, slack
+            )
         return self.lazy.wavefront(goals[order], levels[order], stop, slack)
 
     def near_free(self, poses: np.ndarray) -> np.ndarray:
@@ -207,7 +210,7 @@ class CSpace:
         k, j, i, inside = self.indices(poses)
         if self.lazy is not None:
             return inside & self.lazy.near_free(k, j, i)
-        return inside & near_cells(self.free)[k, j, i]
+        return inside & near_any(self.free, k, j, i)
 
     @property
     def tested(self) -> int:
@@ -360,111 +363,8 @@ def wavefront(
     level : (K, H, W) int32 array
         The best level of a goal joined to the cell (-1: none).
     """
-    goals = np.asarray(goals, np.int64)
-    levels = np.asarray(levels, np.int64)
-    order = np.argsort(levels, kind="stable")
-    return dense_wavefront(np.ascontiguousarray(free, np.bool_), goals[order], levels[order], stop, slack)
-
-
-@dataclass(eq=False)
-class Navigation:
-    """The navigation function of one problem, and what it covered.
-
-    Attributes
-    ----------
-    space : CSpace
-        The free-cell bitmap.
-    dist, level : (K, H', W') int32 arrays
-        :func:`wavefront` of the goal cells.
-    value : (K, H', W') float64 array
-        ``level * span + dist``; unreached cells ``(levels + 1) * span``.
-    goal : (K, H', W') int32 array
-        The goal id of a goal cell (an index into ``goal_candidates``), else -1.
-    goal_candidates : list of list of int
-        The candidates (indices into ``candidates``) each goal cell reaches, best first.
-    candidates : list
-        The enumeration's stable grasps (:class:`omplgrasp.candidates.Candidate`), ranked.
-    scores : (L,) float array
-        The rank score (focus distance, cells) of each level.
-    covered : str
-        What the enumeration and the bitmap covered, in words.
-    seconds : dict
-        Seconds of each part of the build (``free_cells``, ``goals``, ``wavefront``).
-    """
-
-    space: CSpace
-    dist: np.ndarray
-    level: np.ndarray
-    value: np.ndarray
-    goal: np.ndarray
-    goal_candidates: list[list[int]]
-    candidates: list
-    scores: np.ndarray
-    covered: str
-    seconds: dict = field(default_factory=dict)
-
-    def start_level(self, q: Sequence[float]) -> int:
-        """The best level reachable from ``q``.
-
-        Parameters
-        ----------
-        q : sequence of float
-            ``(x, y, theta, ...)`` (cells, radians).
-
-        Returns
-        -------
-        int
-            The best level of ``q``'s cell, or of the free cells around it (the
-            start may lie in a blocked cell of a conservative bitmap); -1: none.
-        """
-        k, j, i = self.space.index(q)
-        kk, hh, ww = self.level.shape
-        best = -1
-        for ring in range(0, 3):
-            for dk in range(-ring, ring + 1):
-                for dj in range(-ring, ring + 1):
-                    for di in range(-ring, ring + 1):
-                        j2, i2 = j + dj, i + di
-                        if 0 <= j2 < hh and 0 <= i2 < ww:
-                            lv = int(self.level[(k + dk) % kk, j2, i2])
-                            if lv >= 0 and (best < 0 or lv < best):
-                                best = lv
-            if best >= 0:
-                return best
-        return best
-
-    def best_reachable(self, q: Sequence[float]) -> float | None:
-        """The rank score of the best grasp reachable from ``q`` on this bitmap.
-
-        Parameters
-        ----------
-        q : sequence of float
-            ``(x, y, theta, ...)`` (cells, radians).
-
-        Returns
-        -------
-        float or None
-            Its focus distance (cells); None when no goal is joined to ``q``.
-        """
-        lv = self.start_level(q)
-        return None if lv < 0 else float(self.scores[lv])
-
-
-def near_cells(mask: np.ndarray) -> np.ndarray:
-    """``mask`` grown by one cell in x, y and theta (theta wrapping).
-
-    Parameters
-    ----------
-    mask : (K, H, W) bool array
-
-    Returns
-    -------
-    (K, H, W) bool array
-    """
-    from scipy import ndimage
-
-    grown = ndimage.maximum_filter(mask, size=(1, 3, 3), mode="constant")
-    return grown | np.roll(grown, 1, axis=0) | np.roll(grown, -1, axis=0)
+    wave = CSpace(np.asarray(free, bool), 1, 0.0, 0.0).wave(goals, levels, stop, slack)
+    return wave.dist, wave.level
 
 
 def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
@@ -549,14 +449,15 @@ def build_navigation(
     scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
     cells, owners = _goal_cells(space, fargs, pre, reach=1)
-    goal = np.full(space.free.shape, -1, np.int32)
+    goal_of: dict[int, int] = {}  # goal cell -> goal id, in the order of first appearance
     goal_candidates: list[list[int]] = []
-    flat_goal = goal.reshape(-1)
     for flat, c in zip(cells.tolist(), owners.tolist()):
-        if flat_goal[flat] < 0:
-            flat_goal[flat] = len(goal_candidates)
+        if flat not in goal_of:
+            goal_of[flat] = len(goal_candidates)
             goal_candidates.append([])
-        goal_candidates[flat_goal[flat]].append(c)
+        goal_candidates[goal_of[flat]].append(c)
+    goal_cells = np.array(sorted(goal_of), np.int64)
+    goal_ids = np.array([goal_of[c] for c in goal_cells.tolist()], np.int32)
     for lst in goal_candidates:
         lst.sort()  # candidates are ranked: the lowest index is the best
     focus = np.array([c.focus_distance for c in candidates], float)
@@ -568,8 +469,7 @@ def build_navigation(
         kk, hh, ww = space.free.shape
         if 0 <= j0 < hh and 0 <= i0 < ww and space.test([(k0 * hh + j0) * ww + i0])[0]:
             stop = (k0 * hh + j0) * ww + i0
-    dist, level = space.wave(cells, lv, stop, slack)
-    value = nav_values(dist, level, len(scores))
+    wave = space.wave(cells, lv, stop, slack)
     t3 = time.perf_counter()
     covered = (
         f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
@@ -581,10 +481,9 @@ def build_navigation(
     )
     return Navigation(
         space,
-        dist,
-        level,
-        np.ascontiguousarray(value, np.float64),
-        goal,
+        wave,
+        goal_cells,
+        goal_ids,
         goal_candidates,
         list(candidates),
         scores,

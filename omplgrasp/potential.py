@@ -42,9 +42,15 @@ class ControlField(NamedTuple):
     #: the inner-face points come first, then the two fingertips
     n_face: int
     #: the navigation guide (:mod:`omplgrasp.navigation`), off when ``nav_scale`` is 0:
-    #: the value of each (theta, y, x) cell and its goal id (-1: not a goal)
-    nav: np.ndarray
-    nav_goal: np.ndarray
+    #: the distance + 1 and rank level + 1 of each (theta, y, x) cell (0: unreached;
+    #: :class:`omplgrasp.navcells.Wave`), the goal cells (flat, sorted) and their goal ids;
+    #: a cell's value is ``level * nav_span + dist``, unreached ``nav_unreached``
+    nav_dist: np.ndarray
+    nav_level: np.ndarray
+    nav_goal_cells: np.ndarray
+    nav_goal_ids: np.ndarray
+    nav_span: float
+    nav_unreached: float
     #: cell width (cells) of the guide; ``Vg`` is ``nav_scale * value + ...``
     nav_cell: float
     nav_scale: float
@@ -77,14 +83,17 @@ def potential_at(cf, x, y, theta, d):
             if i < cf.n_face and b < near:
                 near = b
     if cf.nav_scale > 0.0:
-        total += cf.nav_scale * cf.nav[_nav_cell(cf, x, y, theta)]
+        cell = _nav_cell(cf, x, y, theta)
+        lv = cf.nav_level[cell] - 1
+        value = lv * cf.nav_span + (cf.nav_dist[cell] - 1) if lv >= 0 else cf.nav_unreached
+        total += cf.nav_scale * value
     return total, near
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _nav_cell(cf, x, y, theta):
     """``(k, j, i)`` of the guide's cell nearest ``(x, y, theta)``, clipped to the grid."""
-    kk, hh, ww = cf.nav.shape
+    kk, hh, ww = cf.nav_dist.shape
     k = int(math.floor(theta * kk / (2.0 * math.pi) + 0.5)) % kk
     j = min(hh - 1, max(0, int(math.floor(y / cf.nav_cell + 0.5))))
     i = min(ww - 1, max(0, int(math.floor(x / cf.nav_cell + 0.5))))
@@ -96,7 +105,12 @@ def nav_goal_at(cf, q):
     """The goal id of the guide's cell holding ``q`` (-1: none, or no guide)."""
     if cf.nav_scale <= 0.0:
         return -1
-    return cf.nav_goal[_nav_cell(cf, q[0], q[1], q[2])]
+    k, j, i = _nav_cell(cf, q[0], q[1], q[2])
+    _, hh, ww = cf.nav_dist.shape
+    flat = (k * hh + j) * ww + i
+    cells = cf.nav_goal_cells
+    n = np.searchsorted(cells, flat)
+    return cf.nav_goal_ids[n] if n < cells.shape[0] and cells[n] == flat else -1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -154,13 +168,18 @@ class Potential:
             self.beta,
             self.penalty,
             self.n_face,
-            np.zeros((1, 1, 1)),
-            np.full((1, 1, 1), -1, np.int32),
+            np.zeros((1, 1, 1), np.int32),
+            np.zeros((1, 1, 1), np.int32),
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int32),
+            1.0,
+            0.0,
             1.0,
             0.0,
         )
-        #: the navigation guide, if any (:meth:`guided`)
+        #: the navigation guide, if any (:meth:`guided`), and its largest value
         self.navigation = None
+        self.nav_top = 0.0
         self._value = None  # :meth:`value`'s entry point, bound on first use
 
     def guided(self, navigation: Navigation) -> Potential:
@@ -184,11 +203,16 @@ class Potential:
         out.navigation = navigation
         scale = (len(self.kernel.u0) + 1) * self.penalty
         out.kernel = self.kernel._replace(
-            nav=np.ascontiguousarray(navigation.value, np.float64),
-            nav_goal=np.ascontiguousarray(navigation.goal, np.int32),
+            nav_dist=np.ascontiguousarray(navigation.wave.dist1, np.int32),
+            nav_level=np.ascontiguousarray(navigation.wave.level1, np.int32),
+            nav_goal_cells=np.ascontiguousarray(navigation.goal_cells, np.int64),
+            nav_goal_ids=np.ascontiguousarray(navigation.goal_ids, np.int32),
+            nav_span=float(navigation.span),
+            nav_unreached=(len(navigation.scores) + 1) * float(navigation.span),
             nav_cell=float(navigation.space.cell),
             nav_scale=float(scale),
         )
+        out.nav_top = navigation.top
         return out
 
     @property
@@ -196,7 +220,7 @@ class Potential:
         """An upper bound of ``Vg`` (the search keeps its restarts apart by more)."""
         top = (len(self.kernel.u0) + 1) * self.penalty
         if self.kernel.nav_scale > 0:
-            top += self.kernel.nav_scale * float(self.kernel.nav.max())
+            top += self.kernel.nav_scale * self.nav_top
         return top
 
     def value(self, q: Configuration) -> float:

@@ -40,7 +40,7 @@ LAYERS = {
     "settings and errors": ["errors", "angles", "kernelcache", "settings.*"],
     "grid": [
         "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper",
-        "collision", "contact", "motion", "navcells", "navigation", "potential", "frames",
+        "collision", "contact", "motion", "navwave", "navcells", "navigation", "potential", "frames",
     ],
     "grasps": ["grasp", "candidates", "antipodal", "quality", "approach", "feasibility"],
     "model and OMPL": ["model", "ompl.*"],

@@ -139,14 +139,17 @@ def test_a_lazy_bitmap_tests_only_what_its_waves_reach_and_gives_the_same_functi
     np.testing.assert_array_equal(lazy.component(q), dense.component(q))
     assert lazy.tested < lazy.free.size  # the blocked cells' far side was never tested
     assert (lazy.free <= dense.free).all()  # a cell not tested counts as blocked
-    goals = np.flatnonzero(dense.free[:, 30:34, 55:65].any(axis=(1, 2)) | False)
-    cells = np.ravel_multi_index((goals, np.full(len(goals), 32), np.full(len(goals), 60)), dense.free.shape)
+    near = np.zeros(dense.free.shape, bool)
+    near[:, 30:34, 55:65] = True  # free cells above the target
+    cells = np.flatnonzero(near & dense.free)
+    assert len(cells) > 5
     levels = np.arange(len(cells)) % 3
     for stop, slack in ((-1, 0), (np.ravel_multi_index((0, 10, 60), dense.free.shape), 4)):
-        d0, l0 = dense.wave(cells, levels, stop, slack)
-        d1, l1 = lazy.wave(cells, levels, stop, slack)
-        np.testing.assert_array_equal(d0, d1)
-        np.testing.assert_array_equal(l0, l1)
+        w0, w1 = dense.wave(cells, levels, stop, slack), lazy.wave(cells, levels, stop, slack)
+        np.testing.assert_array_equal(w0.dist, w1.dist)
+        np.testing.assert_array_equal(w0.level, w1.level)
+        assert w0.reached > 1000
+        assert (w0.span, w0.reached) == (w1.span, w1.reached) == (w0.dist.max() + 1, (w0.dist >= 0).sum())
 
 
 @pytest.mark.parametrize("cell", [1, 2])

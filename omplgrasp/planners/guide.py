@@ -14,7 +14,8 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from ..navigation import Navigation, build_navigation, free_cells, near_cells
+from ..navcells import near_any
+from ..navigation import Navigation, build_navigation, free_cells
 from ..potential import ControlField, nav_goal_at
 from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
@@ -69,13 +70,13 @@ class NavigationGuide:
             whole_cells=bool(s.nav_whole_cells),
         )
         # only pre-grasps next to the start's component can be goals: the others are not tried
-        near = near_cells(space.component(self.q0))
-        seeded = bool(near.any())
+        component = space.component(self.q0)
+        seeded = bool(component.any())
         phase = self.phase
 
         def keep(poses: np.ndarray) -> np.ndarray:
             k, j, i, inside = space.indices(poses)
-            return inside & near[k, j, i]
+            return inside & near_any(component, k, j, i)
 
         # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
         cands = phase.enumeration(ptc, keep=keep, openings=1, refine=False) if seeded else []
