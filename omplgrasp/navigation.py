@@ -324,12 +324,15 @@ def free_cells(
         grid[:n, :n] = footprint_mask(gripper, lattice_angle(kk, k), d, reach, hb, b)
         total = 0
         for (py, px), occupancy in zip(phases, spectra):
-            placed = np.zeros(fft_shape, np.float32)
-            placed[:span, :span] = grid[py::sub, px::sub][::-1, ::-1]  # flipped: a correlation
-            total = total + occupancy * sp_fft.rfft2(placed)
-        hits = sp_fft.irfft2(total, fft_shape)
-        # the flipped kernel's origin sits at (span - 1, span - 1): cell j is read at j + span - 1
-        free[kk] = hits[span - 1 : span - 1 + hh, span - 1 : span - 1 + ww] < 0.5
+            kernel = grid[py::sub, px::sub][::-1, ::-1]  # flipped: a correlation
+            # rfft2 of the kernel zero-padded to fft_shape, the rows' pass on its rows only
+            rows = sp_fft.rfft(kernel, n=fft_shape[1], axis=1)
+            total = total + occupancy * sp_fft.fft(rows, n=fft_shape[0], axis=0)
+        # irfft2, the rows' pass on the rows read only: the flipped kernel's origin sits at
+        # (span - 1, span - 1), so cell j is read at j + span - 1
+        cols = sp_fft.ifft(total, axis=0)[span - 1 : span - 1 + hh]
+        hits = sp_fft.irfft(cols, n=fft_shape[1], axis=1)
+        free[kk] = hits[:, span - 1 : span - 1 + ww] < 0.5
     return CSpace(free, cell, d, reach)
 
 
