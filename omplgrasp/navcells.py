@@ -28,10 +28,11 @@ import numpy as np
 
 from .angles import lattice_angle
 from .gripper import Gripper
-from .navwave import Wave
+from .navwave import Wave, zeroed
 
 __all__ = [
     "footprint_mask",
+    "footprint_masks",
     "padded_blocks",
     "CellTables",
     "cell_tables",
@@ -121,6 +122,30 @@ def footprint_mask(
     for p, pts in enumerate(parts):
         polys[p, : len(pts)] = pts
     return _mask(polys, nv, float(grow), int(half), int(step))
+
+
+def footprint_masks(
+    gripper: Gripper, orientations: int, opening: float, grow: float, half: int, step: int = 1
+) -> np.ndarray:
+    """:func:`footprint_mask` at each orientation ``2 pi k / K`` of the bitmap.
+
+    With ``K`` even, the mask at ``theta + pi`` is the one at ``theta`` turned half a
+    turn (the footprint turned by pi is its point reflection through the pose):
+    :func:`omplgrasp.navigation.free_cells` reads both off one kernel transform.
+
+    Returns
+    -------
+    (K, 2 half + 1, 2 half + 1) bool array
+    """
+    k = int(orientations)
+    n = 2 * int(half) + 1
+    out = np.zeros((k, n, n), bool)
+    first = k // 2 if k % 2 == 0 else k
+    for kk in range(first):
+        out[kk] = footprint_mask(gripper, lattice_angle(kk, k), opening, grow, half, step)
+    if first < k:
+        out[first:] = out[:first, ::-1, ::-1]
+    return out
 
 
 def padded_blocks(occupied: np.ndarray, b: int, hb: int) -> np.ndarray:
@@ -264,8 +289,7 @@ def cell_tables(
     parts = [[] for _ in range(8)]
     radius = np.zeros(orientations)
     ptr = [0]
-    for k in range(orientations):
-        mask = footprint_mask(gripper, lattice_angle(k, orientations), opening, reach, hb, b)
+    for k, mask in enumerate(footprint_masks(gripper, orientations, opening, reach, hb, b)):
         yy, xx = np.nonzero(mask)
         radius[k] = float(np.hypot(yy - hb, xx - hb).max()) if len(yy) else 0.0
         cy, cx, r, rin, dy, x0, x1, counts = _tiles(mask, hb, TILE)
@@ -381,7 +405,7 @@ def near_any(mask: np.ndarray, k: np.ndarray, j: np.ndarray, i: np.ndarray) -> n
 
 
 def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
-    return np.zeros(shape, np.int32), np.zeros(shape, np.int32)
+    return zeroed(shape, np.int32), zeroed(shape, np.int32)
 
 
 @numba.njit(cache=True, nogil=True)

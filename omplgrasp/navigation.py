@@ -42,8 +42,8 @@ import numpy as np
 from . import motion
 from .angles import lattice_angle, wrap
 from .gripper import Gripper
-from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_mask, near_any, padded_blocks
-from .navwave import Navigation, Wave, flood
+from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_masks, near_any, padded_blocks
+from .navwave import Navigation, Wave, flood, zeroed
 
 __all__ = ["CSpace", "Navigation", "free_cells", "wavefront", "build_navigation"]
 
@@ -316,23 +316,40 @@ def free_cells(
     span = -(-n // sub)  # the phases' kernel width
     fft_shape = tuple(sp_fft.next_fast_len(-(-m // sub), real=True) for m in blocks.shape)
     phases = [(py, px) for py in range(sub) for px in range(sub)]
-    spectra = [sp_fft.rfft2(blocks[py::sub, px::sub].astype(np.float32), fft_shape) for py, px in phases]
-    grid = np.zeros((span * sub, span * sub), np.float32)
     hh, ww = (h - 1) // cell + 1, (w - 1) // cell + 1
-    free = np.zeros((k, hh, ww), bool)
-    for kk in range(k):
-        grid[:n, :n] = footprint_mask(gripper, lattice_angle(kk, k), d, reach, hb, b)
-        total = 0
-        for (py, px), occupancy in zip(phases, spectra):
+    grids = [blocks]
+    # theta + pi: the mask turned half a turn (footprint_masks) on the grid turned half a
+    # turn about the middle of the cells' centres, read turned back (one kernel transform
+    # for both; blocks of one cell: whole blocks map onto whole blocks)
+    pairs = b == 1 and k % 2 == 0
+    if pairs:
+        ry, rx = 2 * hb + (hh - 1) * sub, 2 * hb + (ww - 1) * sub  # the last rows read
+        turned = np.ones_like(blocks)
+        turned[: ry + 1, : rx + 1] = blocks[ry::-1, rx::-1]
+        grids.append(turned)
+    spectra = [
+        [sp_fft.rfft2(g[py::sub, px::sub].astype(np.float32), fft_shape) for py, px in phases] for g in grids
+    ]
+    masks = footprint_masks(gripper, k, d, reach, hb, b)
+    grid = np.zeros((span * sub, span * sub), np.float32)
+    free = zeroed((k, hh, ww), bool)  # (not huge pages: every cell is written once)
+    for kk in range(k // 2 if pairs else k):
+        grid[:n, :n] = masks[kk]
+        kernels = []
+        for py, px in phases:
             kernel = grid[py::sub, px::sub][::-1, ::-1]  # flipped: a correlation
             # rfft2 of the kernel zero-padded to fft_shape, the rows' pass on its rows only
-            rows = sp_fft.rfft(kernel, n=fft_shape[1], axis=1)
-            total = total + occupancy * sp_fft.fft(rows, n=fft_shape[0], axis=0)
-        # irfft2, the rows' pass on the rows read only: the flipped kernel's origin sits at
-        # (span - 1, span - 1), so cell j is read at j + span - 1
-        cols = sp_fft.ifft(total, axis=0)[span - 1 : span - 1 + hh]
-        hits = sp_fft.irfft(cols, n=fft_shape[1], axis=1)
-        free[kk] = hits[:, span - 1 : span - 1 + ww] < 0.5
+            kernels.append(sp_fft.fft(sp_fft.rfft(kernel, n=fft_shape[1], axis=1), n=fft_shape[0], axis=0))
+        for g, occupancy in enumerate(spectra):
+            total = sum(o * kern for o, kern in zip(occupancy, kernels))
+            # irfft2, the rows' pass on the rows read only: the flipped kernel's origin sits
+            # at (span - 1, span - 1), so cell j is read at j + span - 1
+            cols = sp_fft.ifft(total, axis=0)[span - 1 : span - 1 + hh]
+            hits = sp_fft.irfft(cols, n=fft_shape[1], axis=1)[:, span - 1 : span - 1 + ww]
+            if g == 0:
+                free[kk] = hits < 0.5
+            else:
+                free[kk + k // 2] = (hits < 0.5)[::-1, ::-1]
     return CSpace(free, cell, d, reach)
 
 

@@ -11,6 +11,7 @@ values ``level * span + dist`` the guided potential reads cell by cell
 
 from __future__ import annotations
 
+import mmap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -18,7 +19,28 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["Wave", "flood", "Navigation", "nav_values", "nav_top"]
+__all__ = ["zeroed", "Wave", "flood", "Navigation", "nav_values", "nav_top"]
+
+
+def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
+    """A zeroed array on fresh memory of its own, pages of which are made (zeroed by
+    the system) only where they are first written or read.
+
+    A wave reaches a small part of a large bitmap: ``np.zeros`` of a large array
+    asks for huge pages, each made whole (2 MB zeroed) at its first touch, so a
+    sparse wave pays for nearly the whole array; an anonymous map of small pages
+    pays for what the wave touches.
+
+    Returns
+    -------
+    ndarray
+        C-contiguous, writable; its memory is freed with it.
+    """
+    dtype = np.dtype(dtype)
+    size = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    if size < mmap.PAGESIZE:
+        return np.zeros(shape, dtype)
+    return np.frombuffer(mmap.mmap(-1, size), dtype).reshape(shape)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -71,7 +93,7 @@ def flood(free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
     6-connected, theta wrapping): the cells a wave from them reaches."""
     kk, hh, ww = free.shape
     flat = np.ascontiguousarray(free, np.bool_).reshape(-1)
-    seen = np.zeros(free.shape, bool)  # zeroed memory: written only where the wave goes
+    seen = zeroed(free.shape, bool)  # pages made only where the wave goes
     _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1))
     return seen
 
