@@ -28,7 +28,7 @@ import numpy as np
 
 from .angles import lattice_angle
 from .gripper import Gripper
-from .navwave import Wave, zeroed
+from .navwave import Wave, neighbour, zeroed
 
 __all__ = [
     "footprint_mask",
@@ -464,27 +464,8 @@ def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack, dist, level)
             i = r - j * ww
             nd = dist[c] + 1
             for m in range(6):
-                if m == 0:
-                    if i == 0:
-                        continue
-                    c2 = c - 1
-                elif m == 1:
-                    if i == ww - 1:
-                        continue
-                    c2 = c + 1
-                elif m == 2:
-                    if j == 0:
-                        continue
-                    c2 = c - ww
-                elif m == 3:
-                    if j == hh - 1:
-                        continue
-                    c2 = c + ww
-                elif m == 4:
-                    c2 = c + plane if k < kk - 1 else c - k * plane
-                else:
-                    c2 = c - plane if k > 0 else c + (kk - 1) * plane
-                if dist[c2] > 0:
+                c2 = neighbour(c, m, k, j, i, kk, hh, ww)
+                if c2 < 0 or dist[c2] > 0:
                     continue
                 if _known_free(tb, free, tested, c2):
                     dist[c2] = nd

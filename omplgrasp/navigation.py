@@ -491,9 +491,10 @@ def build_navigation(
             stop = (k0 * hh + j0) * ww + i0
     wave = space.wave(cells, lv, stop, slack)
     t3 = time.perf_counter()
+    n_free = np.count_nonzero(space.free)
     covered = (
         f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
-        f"(footprint grown by {space.margin:.2f}), {int(space.free.sum())} of {space.free.size} cells free"
+        f"(footprint grown by {space.margin:.2f}), {n_free} of {space.free.size} cells free"
         + (f" (of {space.tested} tested)" if space.lazy is not None else "")
         + ", "
         f"{len(goal_candidates)} goal cells of {len(candidates)} stable grasps"

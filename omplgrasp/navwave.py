@@ -19,7 +19,7 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["zeroed", "Wave", "flood", "Navigation", "nav_values", "nav_top"]
+__all__ = ["zeroed", "neighbour", "Wave", "flood", "Navigation", "nav_values", "nav_top"]
 
 
 def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
@@ -43,6 +43,25 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     return np.frombuffer(mmap.mmap(-1, size), dtype).reshape(shape)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def neighbour(c, m, k, j, i, kk, hh, ww):
+    """Neighbour ``m`` (0-5: x - 1, x + 1, y - 1, y + 1, theta + 1, theta - 1, theta
+    wrapping) of the flat cell ``c`` = ``(k, j, i)`` of a ``(kk, hh, ww)`` bitmap; -1
+    off the bitmap."""
+    plane = hh * ww
+    if m == 0:
+        return c - 1 if i > 0 else -1
+    if m == 1:
+        return c + 1 if i < ww - 1 else -1
+    if m == 2:
+        return c - ww if j > 0 else -1
+    if m == 3:
+        return c + ww if j < hh - 1 else -1
+    if m == 4:
+        return c + plane if k < kk - 1 else c - k * plane
+    return c - plane if k > 0 else c + (kk - 1) * plane
+
+
 @numba.njit(cache=True, nogil=True)
 def _flood(free, kk, hh, ww, seeds, seen):
     plane = hh * ww
@@ -62,27 +81,8 @@ def _flood(free, kk, hh, ww, seeds, seen):
         j = r // ww
         i = r - j * ww
         for m in range(6):
-            if m == 0:
-                if i == 0:
-                    continue
-                c2 = c - 1
-            elif m == 1:
-                if i == ww - 1:
-                    continue
-                c2 = c + 1
-            elif m == 2:
-                if j == 0:
-                    continue
-                c2 = c - ww
-            elif m == 3:
-                if j == hh - 1:
-                    continue
-                c2 = c + ww
-            elif m == 4:
-                c2 = c + plane if k < kk - 1 else c - k * plane
-            else:
-                c2 = c - plane if k > 0 else c + (kk - 1) * plane
-            if free[c2] and not seen[c2]:
+            c2 = neighbour(c, m, k, j, i, kk, hh, ww)
+            if c2 >= 0 and free[c2] and not seen[c2]:
                 seen[c2] = True
                 queue[tail] = c2
                 tail += 1

@@ -17,11 +17,13 @@ import pytest
 from ompl import base as ob
 from support import BOX_CONFIG, run_cli, write_box_config
 
+from omplgrasp.angles import lattice_angle
 from omplgrasp.collision import GridCollider
 from omplgrasp.config import parse_config
 from omplgrasp.gripper import Gripper
-from omplgrasp.navcells import every_cell
+from omplgrasp.navcells import every_cell, footprint_mask, footprint_masks, near_any
 from omplgrasp.navigation import free_cells, wavefront
+from omplgrasp.navwave import flood, zeroed
 from omplgrasp.plan import plan, verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
@@ -152,6 +154,35 @@ def test_a_lazy_bitmap_tests_only_what_its_waves_reach_and_gives_the_same_functi
         assert (w0.span, w0.reached) == (w1.span, w1.reached) == (w0.dist.max() + 1, (w0.dist >= 0).sum())
 
 
+def test_the_masks_at_theta_plus_pi_are_the_half_turned_ones_the_footprint_gives_there():
+    # free_cells reads theta + pi off theta's kernel transform with the mask turned half a
+    # turn: that is the mask the footprint gives at theta + pi (the bitmap is unchanged)
+    for gripper in (Gripper(30, 6, 8, 0, 50), Gripper(26, 5, 6, 0, 52), Gripper(13, 3, 4, 2, 21)):
+        for k, grow, step in ((24, 1e-6, 1), (72, 1e-6, 1), (36, 1.6, 1), (20, 2.3, 2), (15, 1e-6, 1)):
+            half = int(math.ceil((gripper.radius + grow) / step)) + 2
+            masks = footprint_masks(gripper, k, gripper.max_opening, grow, half, step)
+            for kk in range(k):
+                direct = footprint_mask(gripper, lattice_angle(kk, k), gripper.max_opening, grow, half, step)
+                np.testing.assert_array_equal(masks[kk], direct)
+
+
+def test_the_near_test_and_the_flood_are_the_grown_mask_and_the_wave():
+    from scipy import ndimage
+
+    rng = np.random.default_rng(7)
+    mask = rng.random((6, 9, 11)) < 0.04
+    grown = ndimage.maximum_filter(mask, size=(1, 3, 3), mode="constant")
+    grown = grown | np.roll(grown, 1, axis=0) | np.roll(grown, -1, axis=0)
+    k, j, i = (a.ravel() for a in np.meshgrid(*(np.arange(n) for n in mask.shape), indexing="ij"))
+    np.testing.assert_array_equal(near_any(mask, k, j, i), grown.ravel())
+    free = rng.random((6, 30, 40)) < 0.7
+    seeds = np.flatnonzero(free)[[0, 500, 3000]]
+    dist, _ = wavefront(free, seeds, np.zeros(3, np.int64))
+    np.testing.assert_array_equal(flood(free, seeds), dist >= 0)
+    z = zeroed((5, 1000, 3), np.int32)
+    assert z.flags.c_contiguous and z.flags.writeable and not z.any()
+
+
 @pytest.mark.parametrize("cell", [1, 2])
 def test_every_pose_of_a_whole_free_cell_is_collision_free(cell):
     occ = _clutter(2, (100, 120), 0.001)
@@ -213,6 +244,28 @@ def test_navigation_leads_through_the_way_into_a_ring_of_pegs_to_the_best_reacha
     assert st["expansions"] * 4 < paper.stats()["expansions"]
     path = planner.grasp_path(best)
     assert verify_path(problem, path) < 0  # every motion of the returned path is free
+
+
+def test_the_guided_potential_reads_the_navigation_function_cell_by_cell():
+    from omplgrasp.planners.potential_bfs import navigation_of
+    from omplgrasp.potential import nav_goal_at
+
+    problem = build_problem(parse_config(_pegs_config()))
+    nav = navigation_of(problem, {"potential": "navigation"})
+    assert nav.best_reachable(problem.start) is not None
+    base = problem.potential
+    guided = base.guided(nav)
+    value, goal = nav.value, nav.goal
+    assert guided.nav_top == value.max() and (goal >= 0).sum() == len(nav.goal_cells) > 0
+    rng = np.random.default_rng(3)
+    reached = np.flatnonzero(nav.dist >= 0)
+    cells = np.concatenate([rng.choice(reached, 40), rng.integers(0, value.size, 40), nav.goal_cells[:40]])
+    scale = guided.kernel.nav_scale
+    for flat in cells.tolist():
+        q = nav.space.centre(*np.unravel_index(flat, value.shape))
+        k, j, i = np.unravel_index(flat, value.shape)
+        assert guided.value(q) - base.value(q) == pytest.approx(scale * value[k, j, i], rel=1e-12, abs=1e-6)
+        assert nav_goal_at(guided.kernel, q) == goal[k, j, i]
 
 
 def test_combined_builds_the_guide_at_the_first_minimum_or_grasp_and_stops_at_the_best():
