@@ -14,6 +14,7 @@ from __future__ import annotations
 import mmap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numba
@@ -210,12 +211,12 @@ class Navigation:
     covered: str
     seconds: dict = field(default_factory=dict)
 
-    @property
+    @cached_property
     def dist(self) -> np.ndarray:
         """``(K, H', W')`` int32: :func:`wavefront`'s ``dist`` of the goal cells (-1: unreached)."""
         return self.wave.dist
 
-    @property
+    @cached_property
     def level(self) -> np.ndarray:
         """``(K, H', W')`` int32: :func:`wavefront`'s ``level`` (-1: none)."""
         return self.wave.level
@@ -225,14 +226,14 @@ class Navigation:
         """The largest distance plus one."""
         return self.wave.span
 
-    @property
+    @cached_property
     def goal(self) -> np.ndarray:
         """``(K, H', W')`` int32: the goal id of a goal cell, else -1."""
         out = np.full(self.space.free.shape, -1, np.int32)
         out.reshape(-1)[self.goal_cells] = self.goal_ids
         return out
 
-    @property
+    @cached_property
     def value(self) -> np.ndarray:
         """``(K, H', W')`` float64: ``level * span + dist``; unreached cells ``(levels + 1) * span``."""
         return nav_values(self.dist, self.level, len(self.scores))
