@@ -144,6 +144,24 @@ def _deep_points(vertices: np.ndarray) -> list[tuple[float, float]]:
     return [(float(cand[k, 0]), float(cand[k, 1])) for k in chosen]
 
 
+#: The derived data of each gripper geometry (templates, probes, control points, ...),
+#: shared by the equal grippers of one process: each plan builds its gripper anew
+#: from its config, and the probes alone cost milliseconds.  At most
+#: :data:`DERIVED_GEOMETRIES` geometries are kept (the oldest goes first).
+_DERIVED: dict[tuple, dict] = {}
+DERIVED_GEOMETRIES = 64
+
+
+def _derived(key: tuple) -> dict:
+    """The derived-data dict of the gripper geometry ``key``: shared, made on first use."""
+    found = _DERIVED.get(key)
+    if found is None:
+        if len(_DERIVED) >= DERIVED_GEOMETRIES:
+            del _DERIVED[next(iter(_DERIVED))]
+        found = _DERIVED[key] = {}
+    return found
+
+
 def _convex_parts(poly: Polygon) -> list[Polygon]:
     if poly.equals(poly.convex_hull):
         return [poly]
@@ -205,6 +223,25 @@ class Gripper:
             raise GripperError(f"gripper.face_points: {self.face_points!r} must be an integer 2 .. 1000")
         if self.finger_polygon is not None:
             self._check_finger_polygon()
+        # every derived value is a function of these fields (their types too: an int
+        # length and its float are not taken for one another)
+        key = tuple(
+            (type(v), v)
+            for v in (
+                self.finger_length,
+                self.finger_thickness,
+                self.palm_thickness,
+                self.min_opening,
+                self.max_opening,
+                self.face_points,
+            )
+        )
+        if self.finger_polygon is not None:
+            key += tuple(tuple((type(a), a) for a in point) for point in self.finger_polygon)
+        try:
+            object.__setattr__(self, "_cache", _derived(key))
+        except TypeError:  # an unhashable number type: this gripper's own cache
+            pass
 
     def _check_finger_polygon(self):
         pts = np.asarray(self.finger_polygon, float)

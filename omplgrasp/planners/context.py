@@ -42,6 +42,9 @@ __all__ = [
     "TWIN_SLACK",
 ]
 
+#: Shortcut paths :class:`SearchContext` keeps (the oldest goes first).
+SHORTCUTS_KEPT = 8
+
 #: Slack (cells) of the vectorised bound that picks the kept grasps a new one may
 #: be a twin of (:meth:`GraspSet.offer`; the exact test follows).
 TWIN_SLACK = 1e-6
@@ -76,6 +79,9 @@ class SearchContext:
     checker: GraspChecker
     potential: Potential
     lattice: lattice.SearchParams
+    #: :meth:`shortcut`'s results by path (the solution and its re-checks ask for one path
+    #: more than once)
+    shortcuts: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def build(cls, si: ob.SpaceInformation, params: Mapping[str, object]) -> SearchContext:
@@ -146,12 +152,19 @@ class SearchContext:
         path = np.ascontiguousarray(path, float)
         if len(path) < 3:
             return path
+        key = path.tobytes()
+        done = self.shortcuts.get(key)
+        if done is not None:
+            return done.copy()
         collider = self.collider
         short = path[collider.shortcut(path)]
         back = np.ascontiguousarray(short[::-1])
         short = np.ascontiguousarray(back[collider.shortcut(back)][::-1])
         if collider.path_free(short) >= 0:
-            return path  # cannot happen: every jump was checked
+            short = path  # cannot happen: every jump was checked
+        if len(self.shortcuts) >= SHORTCUTS_KEPT:
+            del self.shortcuts[next(iter(self.shortcuts))]
+        self.shortcuts[key] = short.copy()
         return short
 
 

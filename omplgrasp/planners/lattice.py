@@ -95,6 +95,32 @@ def _key(q, q0, par):
     return lattice_key(q, q0, par.fine, par.theta_step, par.n_theta, 0.5 * par.d_step)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _neighbour(q, k, steps, par, out):
+    """Lattice neighbour ``k`` of ``q`` (of :func:`expand`) into ``out``; False when
+    it is none (an opening out of range or unchanged)."""
+    step_xy, step_theta, step_d, may_close = steps
+    for j in range(4):
+        out[j] = q[j]
+    sign = 1.0 if k % 2 == 0 else -1.0
+    axis = k // 2
+    if axis == 0:
+        out[0] += sign * step_xy
+    elif axis == 1:
+        out[1] += sign * step_xy
+    elif axis == 2:
+        out[2] = wrap(q[2] + sign * step_theta)
+    else:
+        if sign < 0 and not may_close:
+            return False
+        out[3] += sign * step_d
+        if out[3] > par.d_max:
+            out[3] = par.d_max
+        if out[3] < par.d_min - 1e-9 or out[3] == q[3]:
+            return False
+    return True
+
+
 @numba.njit(cache=True, nogil=True)
 def expand(q, steps, par, q0, foot, grid, cf):
     """The 8 lattice neighbours of ``q`` (plus and minus a step in x, y, theta, d).
@@ -104,7 +130,6 @@ def expand(q, steps, par, q0, foot, grid, cf):
     near (8,), keys (8,), checks)``: ``ok`` is False for a neighbour out of the
     opening range or whose motion collides.
     """
-    step_xy, step_theta, step_d, may_close = steps
     nbrs = np.empty((8, 4))
     ok = np.zeros(8, np.bool_)
     vg = np.full(8, np.inf)
@@ -112,24 +137,8 @@ def expand(q, steps, par, q0, foot, grid, cf):
     keys = np.zeros(8, np.int64)
     checks = 0
     for k in range(8):
-        for j in range(4):
-            nbrs[k, j] = q[j]
-        sign = 1.0 if k % 2 == 0 else -1.0
-        axis = k // 2
-        if axis == 0:
-            nbrs[k, 0] += sign * step_xy
-        elif axis == 1:
-            nbrs[k, 1] += sign * step_xy
-        elif axis == 2:
-            nbrs[k, 2] = wrap(q[2] + sign * step_theta)
-        else:
-            if sign < 0 and not may_close:
-                continue
-            nbrs[k, 3] += sign * step_d
-            if nbrs[k, 3] > par.d_max:
-                nbrs[k, 3] = par.d_max
-            if nbrs[k, 3] < par.d_min - 1e-9 or nbrs[k, 3] == q[3]:
-                continue
+        if not _neighbour(q, k, steps, par, nbrs[k]):
+            continue
         free, n = motion_free(foot, grid, q, nbrs[k])
         checks += n
         if not free:
@@ -338,6 +347,7 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
     foot, grid = test.foot, test.grid
     span = par.epoch_span
     closedq = np.empty(4)
+    nbr = np.empty(4)
     for _ in range(budget):
         if counters[C_HEAP] == 0:
             return EV_EMPTY, -1, best
@@ -354,14 +364,26 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             g = try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
             if g >= 0:
                 return EV_GRASP, g, best
+        # the node's lattice neighbours (those of :func:`expand`, in its order), each
+        # not visited before tested and, when its motion is free, pushed
         stp = steps(st.near[node], par)
-        nbrs, ok, vg, near, keys = _expand_counted(st, st.q[node], stp, par, q0, foot, grid, cf)
+        q = st.q[node]
+        counters[C_EXP] += 1
+        counters[C_EVAL] += 8
         for k in range(8):
-            if not ok[k] or keys[k] in visited:
+            if not _neighbour(q, k, stp, par, nbr):
                 continue
-            visited[keys[k]] = True
-            c = _add_node(st, nbrs[k], node, vg[k], near[k])
-            counters[C_HEAP] = heap_push(hk, hn, counters[C_HEAP], vg[k] - counters[C_EPOCH] * span, c)
+            key = _key(nbr, q0, par)
+            if key in visited:
+                continue  # reached before: its motion need not be tested
+            free, n = motion_free(foot, grid, q, nbr)
+            counters[C_CHECKS] += n
+            if not free:
+                continue
+            visited[key] = True
+            vg, near = potential_at(cf, nbr[0], nbr[1], nbr[2], nbr[3])
+            c = _add_node(st, nbr, node, vg, near)
+            counters[C_HEAP] = heap_push(hk, hn, counters[C_HEAP], vg - counters[C_EPOCH] * span, c)
         if counters[C_HEAP] > 0 and hk[0] < best:
             best = hk[0]
             counters[C_SINCE] = 0
