@@ -15,7 +15,7 @@ from .frames import RobotFrame, Tool
 from .gripper import Gripper
 from .imageio import to_gray8
 from .rectify import Rectification
-from .scene import Scene, as_geometry, as_mask, rasterize, read_image
+from .scene import Scene, as_geometry, as_mask, rasterize, rasterize_into, read_image
 
 __all__ = ["build_gripper", "build_scene", "grid_config", "grid_start", "robot_frame"]
 
@@ -148,7 +148,7 @@ def _rectified_scene(cfg: Config, H: np.ndarray) -> Scene:
         t = rasterize(on_grid(poly["target"], "scene.polygons.target"), rect.shape)
         o = np.zeros(rect.shape, bool)
         for i, g in enumerate(poly["obstacles"]):
-            o |= rasterize(on_grid(g, f"scene.polygons.obstacles[{i}]"), rect.shape)
+            rasterize_into(on_grid(g, f"scene.polygons.obstacles[{i}]"), o)
         if not t.any():
             raise SceneError("scene.polygons.target: covers no cell centre of the table-plane grid")
         scene = Scene.from_masks(t, o, focus=focus, exclude_contour=boxes, resolution_m=s.resolution_m)

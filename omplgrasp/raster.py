@@ -56,9 +56,34 @@ def bound(kernel, *args):
     Calling it skips numba's dispatch, which types every argument on each
     call: microseconds for a named tuple, more than a footprint test.  Only
     for arguments of exactly those types (a caller's own arrays, floats made
-    with ``float``): the entry point does not check them.
+    with ``float``): the entry point does not check them.  The entry points
+    are kept by kernel and argument kinds (:func:`_kind`, cheaper than numba's
+    typing of the named tuples): each plan binds its own.
     """
-    return kernel.compile(tuple(numba.typeof(a) for a in args))
+    key = (kernel, tuple(_kind(a) for a in args))
+    entry = _BOUND.get(key)
+    if entry is None:
+        entry = _BOUND[key] = kernel.compile(tuple(numba.typeof(a) for a in args))
+    return entry
+
+
+#: :func:`bound`'s entry points by kernel and argument kinds.
+_BOUND: dict = {}
+
+
+def _kind(a):
+    """What numba's type of ``a`` depends on (as fine as it, or finer): of an array its
+    dtype, dimensions, layout, writability and alignment; of a tuple (a named tuple)
+    its class and its items' kinds; of a float, a bool or a numpy scalar its class;
+    else numba's type itself."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if isinstance(a, tuple):
+        return (type(a), tuple(_kind(v) for v in a))
+    if type(a) in (float, bool) or isinstance(a, np.generic):
+        return type(a)
+    return numba.typeof(a)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -242,22 +267,22 @@ def _hull_push(out, m, floor, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def convex_hull(pts, n, out):
     """Convex hull (Andrew's monotone chain) of the first ``n`` rows of ``pts``
-    into ``out`` (room for ``n + 1`` rows); returns its vertex count."""
-    order = np.arange(n)
+    into ``out`` (room for ``n + 1`` rows); returns its vertex count.  The rows
+    of ``pts`` are sorted by (x, y) in place."""
     for i in range(1, n):  # insertion sort by (x, y): a few points
         j = i
         while j > 0 and (
-            pts[order[j - 1], 0] > pts[order[j], 0]
-            or (pts[order[j - 1], 0] == pts[order[j], 0] and pts[order[j - 1], 1] > pts[order[j], 1])
+            pts[j - 1, 0] > pts[j, 0] or (pts[j - 1, 0] == pts[j, 0] and pts[j - 1, 1] > pts[j, 1])
         ):
-            order[j - 1], order[j] = order[j], order[j - 1]
+            pts[j - 1, 0], pts[j, 0] = pts[j, 0], pts[j - 1, 0]
+            pts[j - 1, 1], pts[j, 1] = pts[j, 1], pts[j - 1, 1]
             j -= 1
     m = 0
     for idx in range(n):  # lower chain
-        m = _hull_push(out, m, 2, pts[order[idx]])
+        m = _hull_push(out, m, 2, pts[idx])
     lower = m + 1
     for idx in range(n - 2, -1, -1):  # upper chain
-        m = _hull_push(out, m, lower, pts[order[idx]])
+        m = _hull_push(out, m, lower, pts[idx])
     return max(1, m - 1)
 
 
@@ -281,8 +306,9 @@ def swept_code(foot, qa, qb, grid, s):
     if clear_disc(clearance, x, y, grid.radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])):
         return FREE
     k = foot.u0.shape[1]
-    both = np.empty((2 * k, 2))
-    hull = np.empty((2 * k + 1, 2))
+    work = np.empty((4 * k + 1, 2))  # one allocation: the two places, then their hull
+    both = work[: 2 * k]
+    hull = work[2 * k :]
     for p in range(foot.u0.shape[0]):
         nv = place(foot, p, qa[0], qa[1], qa[2], qa[3], both)
         place(foot, p, qb[0], qb[1], qb[2], qb[3], both[nv:])

@@ -349,7 +349,7 @@ class Scene:
         t = rasterize(as_geometry(target, "scene.polygons.target", scale), (h, w))
         o = np.zeros((h, w), bool)
         for i, g in enumerate(obstacles):
-            o |= rasterize(as_geometry(g, f"scene.polygons.obstacles[{i}]", scale), (h, w))
+            rasterize_into(as_geometry(g, f"scene.polygons.obstacles[{i}]", scale), o)
         if not t.any():
             raise SceneError(
                 "scene.polygons.target: covers no cell centre of the grid; check units and shape"
@@ -458,16 +458,22 @@ def rasterize(geom: BaseGeometry, shape: tuple[int, int]) -> np.ndarray:
     -------
     (H, W) bool array
     """
-    h, w = shape
-    out = np.zeros((h, w), bool)
+    out = np.zeros(shape, bool)
+    rasterize_into(geom, out)
+    return out
+
+
+def rasterize_into(geom: BaseGeometry, out: np.ndarray) -> None:
+    """:func:`rasterize` of ``geom`` added (or) into the (H, W) bool array ``out``:
+    only the cells of its bounding box are looked at."""
+    h, w = out.shape
     x0, y0, x1, y1 = geom.bounds
     c0, c1 = max(0, math.ceil(x0)), min(w - 1, math.floor(x1))
     r0, r1 = max(0, math.ceil(y0)), min(h - 1, math.floor(y1))
     if c0 > c1 or r0 > r1:
-        return out
+        return
     xs, ys = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
-    out[r0 : r1 + 1, c0 : c1 + 1] = shapely.intersects_xy(geom, xs, ys)
-    return out
+    out[r0 : r1 + 1, c0 : c1 + 1] |= shapely.intersects_xy(geom, xs, ys)
 
 
 def _excluded_cells(target: np.ndarray, boxes: Iterable[Sequence[float]]) -> np.ndarray:
