@@ -286,6 +286,49 @@ def convex_hull(pts, n, out):
     return max(1, m - 1)
 
 
+#: At most this many discs cover a hull in :func:`_clear_pieces` (else it does not try).
+_PIECES = 64
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _clear_pieces(clearance, hull, m, theta, s):
+    """Whether every cell :func:`_grown_code` looks at for ``hull`` grown by ``s`` is
+    free and on the grid, by discs of the clearance map: the hull's bounding box in
+    the frame turned by ``theta`` (a part's own: a finger or the palm lies along
+    it), cut into near-square pieces along its long side, each in a disc grown by
+    ``(s + 0.01) sqrt 2`` (every cell centre the grown test looks at is within
+    ``s sqrt 2`` of the hull).  True proves the grown test FREE; False proves nothing."""
+    c = math.cos(theta)
+    sn = math.sin(theta)
+    umin = np.inf
+    umax = -np.inf
+    vmin = np.inf
+    vmax = -np.inf
+    for j in range(m):
+        u = hull[j, 0] * c + hull[j, 1] * sn
+        v = hull[j, 1] * c - hull[j, 0] * sn
+        umin = min(umin, u)
+        umax = max(umax, u)
+        vmin = min(vmin, v)
+        vmax = max(vmax, v)
+    long_u = umax - umin >= vmax - vmin
+    length = umax - umin if long_u else vmax - vmin
+    width = vmax - vmin if long_u else umax - umin
+    if not length <= _PIECES * max(width, 1.0):
+        return False  # a long sweep (or not finite): the rows tell
+    n = max(1, int(math.ceil(length / max(width, 1.0))))
+    step = length / n
+    r = 0.5 * math.hypot(step, width) + (s + 0.01) * 1.4143
+    for i in range(n):
+        if long_u:
+            u, v = umin + (i + 0.5) * step, 0.5 * (vmin + vmax)
+        else:
+            u, v = 0.5 * (umin + umax), vmin + (i + 0.5) * step
+        if not clear_disc(clearance, u * c - v * sn, u * sn + v * c, r):
+            return False
+    return True
+
+
 @numba.njit(cache=True, nogil=True)
 def swept_code(foot, qa, qb, grid, s):
     """Whether the footprint sweeps an occupied or off-grid cell centre between
@@ -313,7 +356,7 @@ def swept_code(foot, qa, qb, grid, s):
         nv = place(foot, p, qa[0], qa[1], qa[2], qa[3], both)
         place(foot, p, qb[0], qb[1], qb[2], qb[3], both[nv:])
         m = convex_hull(both, 2 * nv, hull)
-        # far from everything a part needs no scan: its hull's bounding disc
+        # far from everything a part needs no scan: its hull's bounding disc, or discs of its pieces
         hx = 0.0
         hy = 0.0
         for j in range(m):
@@ -324,7 +367,7 @@ def swept_code(foot, qa, qb, grid, s):
         hr = 0.0
         for j in range(m):
             hr = max(hr, math.hypot(hull[j, 0] - hx, hull[j, 1] - hy))
-        if clear_disc(clearance, hx, hy, hr + s):
+        if clear_disc(clearance, hx, hy, hr + s) or _clear_pieces(clearance, hull, m, qa[2], s):
             continue
         code = _grown_code(hull, m, s, tpre, opre)
         if code != FREE:
