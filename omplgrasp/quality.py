@@ -193,13 +193,27 @@ def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> fl
     ValueError
         If the mask is empty.
     """
-    mask = np.ascontiguousarray(np.asarray(target, dtype=bool), dtype=np.uint8)
+    target = np.asarray(target, dtype=bool)
+    (r0, r1), (c0, c1) = _extent(target.any(axis=1)), _extent(target.any(axis=0))
+    if r0 > r1:
+        raise ValueError("target mask is empty")
+    # the contours of the target's bounding box (a cell of margin where the grid has one:
+    # the same contours as on the whole grid, shifted)
+    r0, c0 = max(0, r0 - 1), max(0, c0 - 1)
+    box = target[r0 : r1 + 2, c0 : c1 + 2]
+    mask = np.ascontiguousarray(box, dtype=np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         raise ValueError("target mask is empty")
-    pts = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(float)
+    pts = (np.concatenate([c.reshape(-1, 2) for c in contours]) + (c0, r0)).astype(float)
     dist = np.hypot(pts[:, 0] - centroid[0], pts[:, 1] - centroid[1])
     return max(0.5, float(dist.max()))
+
+
+def _extent(any_cell: np.ndarray) -> tuple[int, int]:
+    """First and last index of the True entries of a 1-D bool array (``(n, -1)`` if none)."""
+    hits = np.flatnonzero(any_cell)
+    return (int(hits[0]), int(hits[-1])) if len(hits) else (len(any_cell), -1)
 
 
 @dataclass(frozen=True)
@@ -279,8 +293,9 @@ class QualityModel:
     ) -> None:
         self.checker = checker
         target = checker.scene.target
-        rows, cols = np.nonzero(target)
-        self.centroid = (float(cols.mean()), float(rows.mean()))
+        (r0, r1), (c0, c1) = _extent(target.any(axis=1)), _extent(target.any(axis=0))
+        rows, cols = np.nonzero(target[r0 : r1 + 1, c0 : c1 + 1])  # the same cells, shifted
+        self.centroid = (float((cols + c0).mean()), float((rows + r0).mean()))
         self.rho = target_rho(target, self.centroid)
         self.noise_xy = float(noise_xy)
         self.samples = int(samples)

@@ -459,7 +459,8 @@ def clearance(occupied: np.ndarray) -> np.ndarray:
     occ = np.asarray(occupied, bool)
     if not occ.any():
         return np.full(occ.shape, np.float32(1e9))
-    return cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    free = np.ascontiguousarray(~occ).view(np.uint8)  # 0 and 1, no copy
+    return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
 
 def prefix_rows(mask: np.ndarray) -> np.ndarray:
