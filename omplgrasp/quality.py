@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from .angles import wrap
+from .scene import bounding_box, cells_of
 
 if TYPE_CHECKING:
     from .grasp import GraspCheck, GraspChecker
@@ -194,7 +195,7 @@ def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> fl
         If the mask is empty.
     """
     target = np.asarray(target, dtype=bool)
-    (r0, r1), (c0, c1) = _extent(target.any(axis=1)), _extent(target.any(axis=0))
+    r0, r1, c0, c1 = bounding_box(target)
     if r0 > r1:
         raise ValueError("target mask is empty")
     # the contours of the target's bounding box (a cell of margin where the grid has one:
@@ -208,12 +209,6 @@ def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> fl
     pts = (np.concatenate([c.reshape(-1, 2) for c in contours]) + (c0, r0)).astype(float)
     dist = np.hypot(pts[:, 0] - centroid[0], pts[:, 1] - centroid[1])
     return max(0.5, float(dist.max()))
-
-
-def _extent(any_cell: np.ndarray) -> tuple[int, int]:
-    """First and last index of the True entries of a 1-D bool array (``(n, -1)`` if none)."""
-    hits = np.flatnonzero(any_cell)
-    return (int(hits[0]), int(hits[-1])) if len(hits) else (len(any_cell), -1)
 
 
 @dataclass(frozen=True)
@@ -292,10 +287,8 @@ class QualityModel:
         seed: int | None = 1,
     ) -> None:
         self.checker = checker
-        target = checker.scene.target
-        (r0, r1), (c0, c1) = _extent(target.any(axis=1)), _extent(target.any(axis=0))
-        rows, cols = np.nonzero(target[r0 : r1 + 1, c0 : c1 + 1])  # the same cells, shifted
-        self.centroid = (float((cols + c0).mean()), float((rows + r0).mean()))
+        rows, cols = cells_of(checker.scene.target)
+        self.centroid = (float(cols.mean()), float(rows.mean()))
         self.rho = target_rho(target, self.centroid)
         self.noise_xy = float(noise_xy)
         self.samples = int(samples)

@@ -89,9 +89,33 @@ def _kind(a):
 @numba.njit(cache=True, nogil=True, inline="always")
 def place(t, p, x, y, theta, d, out):
     """Image coordinates of polygon ``p`` of the templates ``t`` at ``q`` into ``out``; returns the count."""
-    c = math.cos(theta)
-    s = math.sin(theta)
-    half = 0.5 * d
+    return place_turned(t, p, x, y, math.cos(theta), math.sin(theta), 0.5 * d, out)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def place_turned(t, p, x, y, c, s, half, out):
+    """:func:`place` with ``cos(theta)``, ``sin(theta)`` and ``d / 2`` given (the same bits).
+
+    Parameters
+    ----------
+    t : Templates
+        The polygons.
+    p : int
+        The polygon placed.
+    x, y : float
+        The grasp centre.
+    c, s : float
+        ``cos(theta)`` and ``sin(theta)``.
+    half : float
+        ``d / 2``.
+    out : (K, 2) float array
+        Receives the vertices.
+
+    Returns
+    -------
+    int
+        The polygon's vertex count.
+    """
     nv = t.nv[p]
     for k in range(nv):
         u = t.u0[p, k] + t.sg[p, k] * half
@@ -291,15 +315,13 @@ _PIECES = 64
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _clear_pieces(clearance, hull, m, theta, s):
+def _clear_pieces(clearance, hull, m, c, sn, s):
     """Whether every cell :func:`_grown_code` looks at for ``hull`` grown by ``s`` is
     free and on the grid, by discs of the clearance map: the hull's bounding box in
-    the frame turned by ``theta`` (a part's own: a finger or the palm lies along
-    it), cut into near-square pieces along its long side, each in a disc grown by
+    the frame turned by ``theta`` (``c, sn`` its cosine and sine: a part's own frame,
+    a finger or the palm lies along it), cut into near-square pieces along its long side, each in a disc grown by
     ``(s + 0.01) sqrt 2`` (every cell centre the grown test looks at is within
     ``s sqrt 2`` of the hull).  True proves the grown test FREE; False proves nothing."""
-    c = math.cos(theta)
-    sn = math.sin(theta)
     umin = np.inf
     umax = -np.inf
     vmin = np.inf
@@ -352,9 +374,10 @@ def swept_code(foot, qa, qb, grid, s):
     work = np.empty((4 * k + 1, 2))  # one allocation: the two places, then their hull
     both = work[: 2 * k]
     hull = work[2 * k :]
+    ca, sa, cb, sb = math.cos(qa[2]), math.sin(qa[2]), math.cos(qb[2]), math.sin(qb[2])
     for p in range(foot.u0.shape[0]):
-        nv = place(foot, p, qa[0], qa[1], qa[2], qa[3], both)
-        place(foot, p, qb[0], qb[1], qb[2], qb[3], both[nv:])
+        nv = place_turned(foot, p, qa[0], qa[1], ca, sa, 0.5 * qa[3], both)
+        place_turned(foot, p, qb[0], qb[1], cb, sb, 0.5 * qb[3], both[nv:])
         m = convex_hull(both, 2 * nv, hull)
         # far from everything a part needs no scan: its hull's bounding disc, or discs of its pieces
         hx = 0.0
@@ -367,7 +390,7 @@ def swept_code(foot, qa, qb, grid, s):
         hr = 0.0
         for j in range(m):
             hr = max(hr, math.hypot(hull[j, 0] - hx, hull[j, 1] - hy))
-        if clear_disc(clearance, hx, hy, hr + s) or _clear_pieces(clearance, hull, m, qa[2], s):
+        if clear_disc(clearance, hx, hy, hr + s) or _clear_pieces(clearance, hull, m, ca, sa, s):
             continue
         code = _grown_code(hull, m, s, tpre, opre)
         if code != FREE:

@@ -464,8 +464,16 @@ def rasterize(geom: BaseGeometry, shape: tuple[int, int]) -> np.ndarray:
 
 
 def rasterize_into(geom: BaseGeometry, out: np.ndarray) -> None:
-    """:func:`rasterize` of ``geom`` added (or) into the (H, W) bool array ``out``:
-    only the cells of its bounding box are looked at."""
+    """:func:`rasterize` of ``geom`` added (or) into ``out``, in its bounding box only.
+
+    Parameters
+    ----------
+    geom : BaseGeometry
+        In cells (image coordinates).
+    out : (H, W) bool array
+        The grid, changed in place: the cells whose centres lie in the closed
+        geometry are set.
+    """
     h, w = out.shape
     x0, y0, x1, y1 = geom.bounds
     c0, c1 = max(0, math.ceil(x0)), min(w - 1, math.floor(x1))
@@ -492,11 +500,50 @@ def _excluded_cells(target: np.ndarray, boxes: Iterable[Sequence[float]]) -> np.
     return excluded
 
 
+def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """The first and last rows and columns of a 2-D mask's set cells.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    r0, r1, c0, c1 : int
+        ``r0 > r1`` when no cell is set.
+    """
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return len(mask), -1, mask.shape[1], -1
+    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+
+
+def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask, looking at its bounding box only.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    rows, cols : int arrays
+        The set cells' rows and columns, as ``np.nonzero`` gives them (the same
+        values in the same order).
+    """
+    r0, r1, c0, c1 = bounding_box(mask)
+    if r0 > r1:
+        return np.nonzero(mask)
+    rows, cols = np.nonzero(mask[r0 : r1 + 1, c0 : c1 + 1])
+    return rows + r0, cols + c0
+
+
 def _focus_points(target: np.ndarray, focus) -> tuple[tuple[float, float], ...]:
     if isinstance(focus, str):
         if focus != "centroid":
             raise SceneError(f"scene.focus: {focus!r} must be 'centroid' or a list of [x, y] points")
-        rows, cols = np.nonzero(target)
+        rows, cols = cells_of(target)
         cx, cy = float(cols.mean()), float(rows.mean())
         r, c = int(round(cy)), int(round(cx))
         if not target[r, c]:

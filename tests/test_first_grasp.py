@@ -42,7 +42,7 @@ def test_the_discs_of_a_hulls_pieces_never_clear_what_the_row_scan_finds(seed):
         hull = np.empty((len(pts) + 1, 2))
         m = raster.convex_hull(pts, len(pts), hull)
         grow = float(rng.choice([0.0, 0.05, 0.4]))
-        if raster._clear_pieces(clearance, hull, m, theta, grow):
+        if raster._clear_pieces(clearance, hull, m, math.cos(theta), math.sin(theta), grow):
             cleared += 1
             assert raster._grown_code(hull, m, grow, tpre, opre) == raster.FREE
     assert cleared > 100  # the test proves something
