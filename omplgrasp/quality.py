@@ -289,7 +289,7 @@ class QualityModel:
         self.checker = checker
         rows, cols = cells_of(checker.scene.target)
         self.centroid = (float(cols.mean()), float(rows.mean()))
-        self.rho = target_rho(target, self.centroid)
+        self.rho = target_rho(checker.scene.target, self.centroid)
         self.noise_xy = float(noise_xy)
         self.samples = int(samples)
         rng = np.random.default_rng(seed)

@@ -165,7 +165,9 @@ def split_pipeline_name(name: str) -> tuple[str, bool]:
     (``antipodal_rrtconnect`` -> ``("rrtconnect", True)``); a :class:`PlanningError`
     naming the valid names for any other."""
     key = str(name).lower()
-    if key not in pipeline_names():
+    inner = key.removeprefix(ANTIPODAL_PREFIX)
+    known = key in PLANNERS or (inner != key and inner in PLANNERS and _grasp_class(inner) is None)
+    if not known:  # (the names of pipeline_names(), without making the list)
         but = ", ".join(sorted(n for n in PLANNERS if _grasp_class(n) is not None))
         raise PlanningError(
             f"planner.name: {name!r} is not a planner; valid: {', '.join(sorted(PLANNERS))}, "
