@@ -89,12 +89,13 @@ def _kind(a):
 @numba.njit(cache=True, nogil=True, inline="always")
 def place(t, p, x, y, theta, d, out):
     """Image coordinates of polygon ``p`` of the templates ``t`` at ``q`` into ``out``; returns the count."""
-    return place_turned(t, p, x, y, math.cos(theta), math.sin(theta), 0.5 * d, out)
+    return place_turned(t, p, x, y, math.cos(theta), math.sin(theta), 0.5 * d, out, 0)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def place_turned(t, p, x, y, c, s, half, out):
-    """:func:`place` with ``cos(theta)``, ``sin(theta)`` and ``d / 2`` given (the same bits).
+def place_turned(t, p, x, y, c, s, half, out, row0):
+    """:func:`place` with ``cos(theta)``, ``sin(theta)`` and ``d / 2`` given (the same
+    bits), into the rows of ``out`` from ``row0`` on.
 
     Parameters
     ----------
@@ -110,6 +111,9 @@ def place_turned(t, p, x, y, c, s, half, out):
         ``d / 2``.
     out : (K, 2) float array
         Receives the vertices.
+    row0 : int
+        The row of ``out`` of the first vertex (no array view of the rows
+        below: a view's reference count costs atomic operations).
 
     Returns
     -------
@@ -120,8 +124,8 @@ def place_turned(t, p, x, y, c, s, half, out):
     for k in range(nv):
         u = t.u0[p, k] + t.sg[p, k] * half
         v = t.v[p, k]
-        out[k, 0] = x + u * c - v * s
-        out[k, 1] = y + u * s + v * c
+        out[row0 + k, 0] = x + u * c - v * s
+        out[row0 + k, 1] = y + u * s + v * c
     return nv
 
 
@@ -273,18 +277,20 @@ def _grown_code(pts, nv, r, tpre, opre):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _hull_push(out, m, floor, p):
-    """Append point ``p`` to the chain ``out[:m]``, first dropping the points
-    (down to ``floor``) where the chain would not turn left; the new length."""
+def _hull_push(out, m, floor, px, py):
+    """Append the point ``(px, py)`` to the chain ``out[:m]``, first dropping the points
+    (down to ``floor``) where the chain would not turn left; the new length.  (The
+    point as two floats, not a row: a row is an array view, whose reference count
+    the compiled code would change twice per point.)"""
     while (
         m >= floor
-        and (out[m - 1, 0] - out[m - 2, 0]) * (p[1] - out[m - 2, 1])
-        - (out[m - 1, 1] - out[m - 2, 1]) * (p[0] - out[m - 2, 0])
+        and (out[m - 1, 0] - out[m - 2, 0]) * (py - out[m - 2, 1])
+        - (out[m - 1, 1] - out[m - 2, 1]) * (px - out[m - 2, 0])
         <= 0.0
     ):
         m -= 1
-    out[m, 0] = p[0]
-    out[m, 1] = p[1]
+    out[m, 0] = px
+    out[m, 1] = py
     return m + 1
 
 
@@ -303,10 +309,10 @@ def convex_hull(pts, n, out):
             j -= 1
     m = 0
     for idx in range(n):  # lower chain
-        m = _hull_push(out, m, 2, pts[idx])
+        m = _hull_push(out, m, 2, pts[idx, 0], pts[idx, 1])
     lower = m + 1
     for idx in range(n - 2, -1, -1):  # upper chain
-        m = _hull_push(out, m, lower, pts[idx])
+        m = _hull_push(out, m, lower, pts[idx, 0], pts[idx, 1])
     return max(1, m - 1)
 
 
@@ -351,7 +357,7 @@ def _clear_pieces(clearance, hull, m, c, sn, s):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def swept_code(foot, qa, qb, grid, s):
     """Whether the footprint sweeps an occupied or off-grid cell centre between
     ``qa`` and ``qb`` (x, y, theta, d arrays; theta of ``qb`` unwrapped next to
@@ -363,6 +369,10 @@ def swept_code(foot, qa, qb, grid, s):
     motion without rotation, where the hull *is* the swept area), and the
     chord lies in the hull of the part's two places.  Returns FREE, or the
     code of the first hit (OUT_OF_BOUNDS, HITS_OBSTACLE, HITS_TARGET).
+
+    Inlined into its caller (the motion test, its one caller): a compiled call
+    changes the reference counts of every array of its arguments (the footprint's
+    and the grid's: atomic operations) on the way in and out.
     """
     tpre, opre, clearance = grid.target, grid.obstacles, grid.clearance
     # every swept point lies within radius of a centre on the segment qa-qb
@@ -371,13 +381,12 @@ def swept_code(foot, qa, qb, grid, s):
     if clear_disc(clearance, x, y, grid.radius + 0.5 * math.hypot(qb[0] - qa[0], qb[1] - qa[1])):
         return FREE
     k = foot.u0.shape[1]
-    work = np.empty((4 * k + 1, 2))  # one allocation: the two places, then their hull
-    both = work[: 2 * k]
-    hull = work[2 * k :]
+    both = np.empty((2 * k, 2))
+    hull = np.empty((2 * k + 1, 2))
     ca, sa, cb, sb = math.cos(qa[2]), math.sin(qa[2]), math.cos(qb[2]), math.sin(qb[2])
     for p in range(foot.u0.shape[0]):
-        nv = place_turned(foot, p, qa[0], qa[1], ca, sa, 0.5 * qa[3], both)
-        place_turned(foot, p, qb[0], qb[1], cb, sb, 0.5 * qb[3], both[nv:])
+        nv = place_turned(foot, p, qa[0], qa[1], ca, sa, 0.5 * qa[3], both, 0)
+        place_turned(foot, p, qb[0], qb[1], cb, sb, 0.5 * qb[3], both, nv)
         m = convex_hull(both, 2 * nv, hull)
         # far from everything a part needs no scan: its hull's bounding disc, or discs of its pieces
         hx = 0.0

@@ -355,10 +355,11 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             return EV_FULL, -1, best
         # a goal cell of the navigation guide, first reached: the caller joins its
         # grasps (the node stays on the frontier); its key in ``closed`` is -(id + 1)
-        goal = nav_goal_at(cf, st.q[hn[0]])
-        if goal >= 0 and -(goal + 1) not in closed:
-            closed[-(goal + 1)] = True
-            return EV_GOAL, hn[0], best
+        if cf.nav_scale > 0.0:  # (no row view of the tree without a guide)
+            goal = nav_goal_at(cf, st.q[hn[0]])
+            if goal >= 0 and -(goal + 1) not in closed:
+                closed[-(goal + 1)] = True
+                return EV_GOAL, hn[0], best
         node, counters[C_HEAP] = heap_pop(hk, hn, counters[C_HEAP])
         if st.near[node] <= par.close_distance:
             g = try_grasp(st, closed, node, q0, par, test, cf, closedq, info)
