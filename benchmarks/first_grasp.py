@@ -30,7 +30,6 @@ bit for bit).
 from __future__ import annotations
 
 import argparse
-import functools
 import hashlib
 import json
 import os
@@ -41,6 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from replan import Phases
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = 512
@@ -95,13 +95,13 @@ def parse_seeds(text: str) -> list[int]:
 
 
 # -- the worker: one checkout, warm ---------------------------------------------------
-class Stages:
-    """Seconds spent in each stage, each timed function less the timed calls it makes."""
+class Stages(Phases):
+    """Seconds spent in each stage, each timed function less the timed calls it makes
+    (``replan.py``'s timer, on the stages of :data:`TIMED`)."""
 
     def __init__(self) -> None:
+        super().__init__()
         self.now = dict.fromkeys(STAGES, 0.0)
-        self.inner: list[float] = []
-        self.on = False
 
     def install(self) -> None:
         import importlib
@@ -115,30 +115,11 @@ class Stages:
                 continue
             raw = owner.__dict__.get(attr) if isinstance(owner, type) else getattr(owner, attr)
             if isinstance(raw, classmethod):
-                setattr(owner, attr, classmethod(self.timed(raw.__func__, stage)))
+                setattr(owner, attr, classmethod(self._timed(raw.__func__, stage)))
             elif isinstance(raw, staticmethod):
-                setattr(owner, attr, staticmethod(self.timed(raw.__func__, stage)))
+                setattr(owner, attr, staticmethod(self._timed(raw.__func__, stage)))
             else:
-                setattr(owner, attr, self.timed(getattr(owner, attr), stage))
-
-    def timed(self, fn, stage):
-        inner = self.inner
-
-        @functools.wraps(fn)
-        def timed(*a, **k):
-            if not self.on:
-                return fn(*a, **k)
-            inner.append(0.0)
-            t0 = time.perf_counter()
-            try:
-                return fn(*a, **k)
-            finally:
-                total = time.perf_counter() - t0
-                self.now[stage] += total - inner.pop()
-                if inner:
-                    inner[-1] += total
-
-        return timed
+                setattr(owner, attr, self._timed(getattr(owner, attr), stage))
 
     def take(self) -> dict:
         out, self.now = self.now, dict.fromkeys(STAGES, 0.0)
@@ -242,16 +223,14 @@ def worker() -> None:
         if words[0] == "pose":
             print(json.dumps(per_pose(config(int(words[1]), "polygons"))), flush=True)
             continue
-        seed, kind, measured = int(words[0]), words[1], words[2] == "1"
+        seed, kind = int(words[0]), words[1]
         key = (seed, kind)
         if key not in cfgs:
             cfgs[key] = config(seed, kind)
         stages.take()
-        stages.on = measured
         c0, t0 = time.process_time(), time.perf_counter()
         res = plan(cfgs[key])
         t1, c1 = time.perf_counter(), time.process_time()
-        stages.on = False
         print(
             json.dumps(
                 {
@@ -280,7 +259,6 @@ class Worker:
             stdout=subprocess.PIPE,
             text=True,
         )
-        self.ask_raw = None
         assert json.loads(self.proc.stdout.readline())["ready"]
 
     def ask(self, line: str) -> dict:
@@ -316,16 +294,16 @@ def main() -> None:
     workers = {name: Worker(tree) for name, tree in trees}
     for w in workers.values():  # unmeasured: the first plan of each kind of scene
         for kind in kinds:
-            w.ask(f"{seeds[0]} {kind} 0")
+            w.ask(f"{seeds[0]} {kind}")
     rows: dict = {name: {kind: [] for kind in kinds} for name in workers}
     loads = [os.getloadavg()[0]]
     order = list(workers)
-    for rep in range(args.repeats):
+    for _ in range(args.repeats):
         for seed in seeds:
             for kind in kinds:
                 order.reverse()
                 for name in order:
-                    r = workers[name].ask(f"{seed} {kind} 1")
+                    r = workers[name].ask(f"{seed} {kind}")
                     r["seed"] = seed
                     rows[name][kind].append(r)
         loads.append(os.getloadavg()[0])
@@ -337,7 +315,10 @@ def main() -> None:
         f"warm first grasp, {SIZE}^2 clutter scenes (20 obstacles, default gripper, stop: first), "
         f"seeds {args.seeds}, {args.repeats} plans each; load average {min(loads):.2f}-{max(loads):.2f}"
     )
-    print(f"{'checkout':>8} {'kind':>9} {'median ms':>9} {'p90 ms':>7} {'cpu med':>7} {'cpu p90':>7} {'solved':>7}")
+    print(
+        f"{'checkout':>8} {'kind':>9} {'median ms':>9} {'p90 ms':>7} {'cpu med':>7} {'cpu p90':>7} "
+        f"{'solved':>7}"
+    )
     for name in workers:
         for kind in kinds:
             rs = rows[name][kind]
@@ -348,7 +329,11 @@ def main() -> None:
                 f"{statistics.median(cpu):>7.1f} {quantile(cpu, 0.9):>7.1f} {solved:>3}/{len(rs):<3}"
             )
     print("where a plan's time goes (mean ms a plan, wall; glue = the rest of plan()):")
-    print(f"{'checkout':>8} {'kind':>9} " + " ".join(f"{s[:9]:>9}" for s in STAGES) + f" {'glue':>9} {'total':>9}")
+    print(
+        f"{'checkout':>8} {'kind':>9} "
+        + " ".join(f"{s[:9]:>9}" for s in STAGES)
+        + f" {'glue':>9} {'total':>9}"
+    )
     for name in workers:
         for kind in kinds:
             rs = rows[name][kind]
@@ -359,11 +344,12 @@ def main() -> None:
                 + " ".join(f"{mean[s]:>9.2f}" for s in STAGES)
                 + f" {total - sum(mean.values()):>9.2f} {total:>9.2f}"
             )
-    print("cost per pose (ns; seed %d, minimum of 5):" % seeds[0])
+    print(f"cost per pose (ns; seed {seeds[0]}, minimum of 5):")
     for name, p in poses.items():
         print(f"{name:>8} " + ", ".join(f"{k} {v:.0f}" for k, v in p.items()))
     medians = {
-        name: statistics.median(1e3 * r["wall"] for kind in kinds for r in rows[name][kind]) for name in workers
+        name: statistics.median(1e3 * r["wall"] for kind in kinds for r in rows[name][kind])
+        for name in workers
     }
     if "ref" in workers:
         for kind in kinds:
@@ -375,9 +361,7 @@ def main() -> None:
         for key in poses["new"]:
             print(f"{key}: new / ref {poses['new'][key] / poses['ref'][key]:.2f}")
         same = all(
-            a["digest"] == b["digest"]
-            for kind in kinds
-            for a, b in zip(rows["new"][kind], rows["ref"][kind])
+            a["digest"] == b["digest"] for kind in kinds for a, b in zip(rows["new"][kind], rows["ref"][kind])
         )
         print(f"results identical to ref (status, path, grasps): {'yes' if same else 'NO'}")
     new = medians["new"]

@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 
 from .angles import wrap
-from .scene import bounding_box, cells_of
+from .raster import bounding_box, cells_of
 
 if TYPE_CHECKING:
     from .grasp import GraspCheck, GraspChecker

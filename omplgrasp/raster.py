@@ -47,6 +47,7 @@ class Grid(NamedTuple):
     #: the footprint's radius: cells from the grasp centre to its farthest vertex
     radius: float
 
+
 _EPS = 1e-9
 
 
@@ -325,9 +326,10 @@ def _clear_pieces(clearance, hull, m, c, sn, s):
     """Whether every cell :func:`_grown_code` looks at for ``hull`` grown by ``s`` is
     free and on the grid, by discs of the clearance map: the hull's bounding box in
     the frame turned by ``theta`` (``c, sn`` its cosine and sine: a part's own frame,
-    a finger or the palm lies along it), cut into near-square pieces along its long side, each in a disc grown by
-    ``(s + 0.01) sqrt 2`` (every cell centre the grown test looks at is within
-    ``s sqrt 2`` of the hull).  True proves the grown test FREE; False proves nothing."""
+    a finger or the palm lies along it), cut into near-square pieces along its long
+    side, each in a disc grown by ``(s + 0.01) sqrt 2`` (every cell centre the grown
+    test looks at is within ``s sqrt 2`` of the hull).  True proves the grown test
+    FREE; False proves nothing."""
     umin = np.inf
     umax = -np.inf
     vmin = np.inf
@@ -493,6 +495,45 @@ def clearance(occupied: np.ndarray) -> np.ndarray:
         return np.full(occ.shape, np.float32(1e9))
     free = np.ascontiguousarray(~occ).view(np.uint8)  # 0 and 1, no copy
     return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """The first and last rows and columns of a 2-D mask's set cells.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    r0, r1, c0, c1 : int
+        ``r0 > r1`` when no cell is set.
+    """
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return len(mask), -1, mask.shape[1], -1
+    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+
+
+def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask, looking at its bounding box only.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    rows, cols : int arrays
+        The set cells' rows and columns, as ``np.nonzero`` gives them (the same
+        values in the same order).
+    """
+    r0, r1, c0, c1 = bounding_box(mask)
+    if r0 > r1:
+        return np.nonzero(mask)
+    rows, cols = np.nonzero(mask[r0 : r1 + 1, c0 : c1 + 1])
+    return rows + r0, cols + c0
 
 
 def prefix_rows(mask: np.ndarray) -> np.ndarray:

@@ -25,6 +25,7 @@ from shapely.geometry.base import BaseGeometry
 from .errors import SceneError
 from .fields import border_cells
 from .imageio import DEFAULT_MAX_PIXELS, HEADER_FORMATS, read_image, to_gray8
+from .raster import cells_of
 from .segment import segment
 from .settings.limits import CELL_DECIMALS, MAX_CELLS
 from .settings.units import shown_point, shown_size
@@ -498,45 +499,6 @@ def _excluded_cells(target: np.ndarray, boxes: Iterable[Sequence[float]]) -> np.
         c0, c1 = max(0, math.ceil(min(x0, x1))), math.floor(max(x0, x1))
         excluded[r0 : r1 + 1, c0 : c1 + 1] |= border[r0 : r1 + 1, c0 : c1 + 1]
     return excluded
-
-
-def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int]:
-    """The first and last rows and columns of a 2-D mask's set cells.
-
-    Parameters
-    ----------
-    mask : (H, W) bool array
-
-    Returns
-    -------
-    r0, r1, c0, c1 : int
-        ``r0 > r1`` when no cell is set.
-    """
-    rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask.any(axis=0))
-    if not len(rows):
-        return len(mask), -1, mask.shape[1], -1
-    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
-
-
-def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``np.nonzero`` of a 2-D mask, looking at its bounding box only.
-
-    Parameters
-    ----------
-    mask : (H, W) bool array
-
-    Returns
-    -------
-    rows, cols : int arrays
-        The set cells' rows and columns, as ``np.nonzero`` gives them (the same
-        values in the same order).
-    """
-    r0, r1, c0, c1 = bounding_box(mask)
-    if r0 > r1:
-        return np.nonzero(mask)
-    rows, cols = np.nonzero(mask[r0 : r1 + 1, c0 : c1 + 1])
-    return rows + r0, cols + c0
 
 
 def _focus_points(target: np.ndarray, focus) -> tuple[tuple[float, float], ...]:
