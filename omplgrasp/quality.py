@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from .angles import wrap
+from .raster import bounding_box, cells_of
 
 if TYPE_CHECKING:
     from .grasp import GraspCheck, GraspChecker
@@ -193,11 +194,19 @@ def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> fl
     ValueError
         If the mask is empty.
     """
-    mask = np.ascontiguousarray(np.asarray(target, dtype=bool), dtype=np.uint8)
+    target = np.asarray(target, dtype=bool)
+    r0, r1, c0, c1 = bounding_box(target)
+    if r0 > r1:
+        raise ValueError("target mask is empty")
+    # the contours of the target's bounding box (a cell of margin where the grid has one:
+    # the same contours as on the whole grid, shifted)
+    r0, c0 = max(0, r0 - 1), max(0, c0 - 1)
+    box = target[r0 : r1 + 2, c0 : c1 + 2]
+    mask = np.ascontiguousarray(box, dtype=np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         raise ValueError("target mask is empty")
-    pts = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(float)
+    pts = (np.concatenate([c.reshape(-1, 2) for c in contours]) + (c0, r0)).astype(float)
     dist = np.hypot(pts[:, 0] - centroid[0], pts[:, 1] - centroid[1])
     return max(0.5, float(dist.max()))
 
@@ -278,10 +287,9 @@ class QualityModel:
         seed: int | None = 1,
     ) -> None:
         self.checker = checker
-        target = checker.scene.target
-        rows, cols = np.nonzero(target)
+        rows, cols = cells_of(checker.scene.target)
         self.centroid = (float(cols.mean()), float(rows.mean()))
-        self.rho = target_rho(target, self.centroid)
+        self.rho = target_rho(checker.scene.target, self.centroid)
         self.noise_xy = float(noise_xy)
         self.samples = int(samples)
         rng = np.random.default_rng(seed)

@@ -47,6 +47,7 @@ class Grid(NamedTuple):
     #: the footprint's radius: cells from the grasp centre to its farthest vertex
     radius: float
 
+
 _EPS = 1e-9
 
 
@@ -56,23 +57,76 @@ def bound(kernel, *args):
     Calling it skips numba's dispatch, which types every argument on each
     call: microseconds for a named tuple, more than a footprint test.  Only
     for arguments of exactly those types (a caller's own arrays, floats made
-    with ``float``): the entry point does not check them.
+    with ``float``): the entry point does not check them.  The entry points
+    are kept by kernel and argument kinds (:func:`_kind`, cheaper than numba's
+    typing of the named tuples): each plan binds its own.
     """
-    return kernel.compile(tuple(numba.typeof(a) for a in args))
+    key = (kernel, tuple(_kind(a) for a in args))
+    entry = _BOUND.get(key)
+    if entry is None:
+        entry = _BOUND[key] = kernel.compile(tuple(numba.typeof(a) for a in args))
+    return entry
+
+
+#: :func:`bound`'s entry points by kernel and argument kinds.
+_BOUND: dict = {}
+
+
+def _kind(a):
+    """What numba's type of ``a`` depends on (as fine as it, or finer): of an array its
+    dtype, dimensions, layout, writability and alignment; of a tuple (a named tuple)
+    its class and its items' kinds; of a float, a bool or a numpy scalar its class;
+    else numba's type itself."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if isinstance(a, tuple):
+        return (type(a), tuple(_kind(v) for v in a))
+    if type(a) in (float, bool) or isinstance(a, np.generic):
+        return type(a)
+    return numba.typeof(a)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def place(t, p, x, y, theta, d, out):
     """Image coordinates of polygon ``p`` of the templates ``t`` at ``q`` into ``out``; returns the count."""
-    c = math.cos(theta)
-    s = math.sin(theta)
-    half = 0.5 * d
+    return place_turned(t, p, x, y, math.cos(theta), math.sin(theta), 0.5 * d, out, 0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def place_turned(t, p, x, y, c, s, half, out, row0):
+    """:func:`place` with ``cos(theta)``, ``sin(theta)`` and ``d / 2`` given (the same
+    bits), into the rows of ``out`` from ``row0`` on.
+
+    Parameters
+    ----------
+    t : Templates
+        The polygons.
+    p : int
+        The polygon placed.
+    x, y : float
+        The grasp centre.
+    c, s : float
+        ``cos(theta)`` and ``sin(theta)``.
+    half : float
+        ``d / 2``.
+    out : (K, 2) float array
+        Receives the vertices.
+    row0 : int
+        The row of ``out`` of the first vertex (no array view of the rows
+        below: a view's reference count costs atomic operations).
+
+    Returns
+    -------
+    int
+        The polygon's vertex count.
+    """
     nv = t.nv[p]
     for k in range(nv):
         u = t.u0[p, k] + t.sg[p, k] * half
         v = t.v[p, k]
-        out[k, 0] = x + u * c - v * s
-        out[k, 1] = y + u * s + v * c
+        out[row0 + k, 0] = x + u * c - v * s
+        out[row0 + k, 1] = y + u * s + v * c
     return nv
 
 
@@ -224,44 +278,88 @@ def _grown_code(pts, nv, r, tpre, opre):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _hull_push(out, m, floor, p):
-    """Append point ``p`` to the chain ``out[:m]``, first dropping the points
-    (down to ``floor``) where the chain would not turn left; the new length."""
+def _hull_push(out, m, floor, px, py):
+    """Append the point ``(px, py)`` to the chain ``out[:m]``, first dropping the points
+    (down to ``floor``) where the chain would not turn left; the new length.  (The
+    point as two floats, not a row: a row is an array view, whose reference count
+    the compiled code would change twice per point.)"""
     while (
         m >= floor
-        and (out[m - 1, 0] - out[m - 2, 0]) * (p[1] - out[m - 2, 1])
-        - (out[m - 1, 1] - out[m - 2, 1]) * (p[0] - out[m - 2, 0])
+        and (out[m - 1, 0] - out[m - 2, 0]) * (py - out[m - 2, 1])
+        - (out[m - 1, 1] - out[m - 2, 1]) * (px - out[m - 2, 0])
         <= 0.0
     ):
         m -= 1
-    out[m, 0] = p[0]
-    out[m, 1] = p[1]
+    out[m, 0] = px
+    out[m, 1] = py
     return m + 1
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def convex_hull(pts, n, out):
     """Convex hull (Andrew's monotone chain) of the first ``n`` rows of ``pts``
-    into ``out`` (room for ``n + 1`` rows); returns its vertex count."""
-    order = np.arange(n)
+    into ``out`` (room for ``n + 1`` rows); returns its vertex count.  The rows
+    of ``pts`` are sorted by (x, y) in place."""
     for i in range(1, n):  # insertion sort by (x, y): a few points
         j = i
         while j > 0 and (
-            pts[order[j - 1], 0] > pts[order[j], 0]
-            or (pts[order[j - 1], 0] == pts[order[j], 0] and pts[order[j - 1], 1] > pts[order[j], 1])
+            pts[j - 1, 0] > pts[j, 0] or (pts[j - 1, 0] == pts[j, 0] and pts[j - 1, 1] > pts[j, 1])
         ):
-            order[j - 1], order[j] = order[j], order[j - 1]
+            pts[j - 1, 0], pts[j, 0] = pts[j, 0], pts[j - 1, 0]
+            pts[j - 1, 1], pts[j, 1] = pts[j, 1], pts[j - 1, 1]
             j -= 1
     m = 0
     for idx in range(n):  # lower chain
-        m = _hull_push(out, m, 2, pts[order[idx]])
+        m = _hull_push(out, m, 2, pts[idx, 0], pts[idx, 1])
     lower = m + 1
     for idx in range(n - 2, -1, -1):  # upper chain
-        m = _hull_push(out, m, lower, pts[order[idx]])
+        m = _hull_push(out, m, lower, pts[idx, 0], pts[idx, 1])
     return max(1, m - 1)
 
 
-@numba.njit(cache=True, nogil=True)
+#: At most this many discs cover a hull in :func:`_clear_pieces` (else it does not try).
+_PIECES = 64
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _clear_pieces(clearance, hull, m, c, sn, s):
+    """Whether every cell :func:`_grown_code` looks at for ``hull`` grown by ``s`` is
+    free and on the grid, by discs of the clearance map: the hull's bounding box in
+    the frame turned by ``theta`` (``c, sn`` its cosine and sine: a part's own frame,
+    a finger or the palm lies along it), cut into near-square pieces along its long
+    side, each in a disc grown by ``(s + 0.01) sqrt 2`` (every cell centre the grown
+    test looks at is within ``s sqrt 2`` of the hull).  True proves the grown test
+    FREE; False proves nothing."""
+    umin = np.inf
+    umax = -np.inf
+    vmin = np.inf
+    vmax = -np.inf
+    for j in range(m):
+        u = hull[j, 0] * c + hull[j, 1] * sn
+        v = hull[j, 1] * c - hull[j, 0] * sn
+        umin = min(umin, u)
+        umax = max(umax, u)
+        vmin = min(vmin, v)
+        vmax = max(vmax, v)
+    long_u = umax - umin >= vmax - vmin
+    length = umax - umin if long_u else vmax - vmin
+    width = vmax - vmin if long_u else umax - umin
+    if not length <= _PIECES * max(width, 1.0):
+        return False  # a long sweep (or not finite): the rows tell
+    n = max(1, int(math.ceil(length / max(width, 1.0))))
+    step = length / n
+    r = 0.5 * math.hypot(step, width) + (s + 0.01) * 1.4143
+    for i in range(n):
+        if long_u:
+            u, v = umin + (i + 0.5) * step, 0.5 * (vmin + vmax)
+        else:
+            u, v = 0.5 * (umin + umax), vmin + (i + 0.5) * step
+        if not clear_disc(clearance, u * c - v * sn, u * sn + v * c, r):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def swept_code(foot, qa, qb, grid, s):
     """Whether the footprint sweeps an occupied or off-grid cell centre between
     ``qa`` and ``qb`` (x, y, theta, d arrays; theta of ``qb`` unwrapped next to
@@ -273,6 +371,10 @@ def swept_code(foot, qa, qb, grid, s):
     motion without rotation, where the hull *is* the swept area), and the
     chord lies in the hull of the part's two places.  Returns FREE, or the
     code of the first hit (OUT_OF_BOUNDS, HITS_OBSTACLE, HITS_TARGET).
+
+    Inlined into its caller (the motion test, its one caller): a compiled call
+    changes the reference counts of every array of its arguments (the footprint's
+    and the grid's: atomic operations) on the way in and out.
     """
     tpre, opre, clearance = grid.target, grid.obstacles, grid.clearance
     # every swept point lies within radius of a centre on the segment qa-qb
@@ -283,11 +385,12 @@ def swept_code(foot, qa, qb, grid, s):
     k = foot.u0.shape[1]
     both = np.empty((2 * k, 2))
     hull = np.empty((2 * k + 1, 2))
+    ca, sa, cb, sb = math.cos(qa[2]), math.sin(qa[2]), math.cos(qb[2]), math.sin(qb[2])
     for p in range(foot.u0.shape[0]):
-        nv = place(foot, p, qa[0], qa[1], qa[2], qa[3], both)
-        place(foot, p, qb[0], qb[1], qb[2], qb[3], both[nv:])
+        nv = place_turned(foot, p, qa[0], qa[1], ca, sa, 0.5 * qa[3], both, 0)
+        place_turned(foot, p, qb[0], qb[1], cb, sb, 0.5 * qb[3], both, nv)
         m = convex_hull(both, 2 * nv, hull)
-        # far from everything a part needs no scan: its hull's bounding disc
+        # far from everything a part needs no scan: its hull's bounding disc, or discs of its pieces
         hx = 0.0
         hy = 0.0
         for j in range(m):
@@ -298,7 +401,7 @@ def swept_code(foot, qa, qb, grid, s):
         hr = 0.0
         for j in range(m):
             hr = max(hr, math.hypot(hull[j, 0] - hx, hull[j, 1] - hy))
-        if clear_disc(clearance, hx, hy, hr + s):
+        if clear_disc(clearance, hx, hy, hr + s) or _clear_pieces(clearance, hull, m, ca, sa, s):
             continue
         code = _grown_code(hull, m, s, tpre, opre)
         if code != FREE:
@@ -390,7 +493,47 @@ def clearance(occupied: np.ndarray) -> np.ndarray:
     occ = np.asarray(occupied, bool)
     if not occ.any():
         return np.full(occ.shape, np.float32(1e9))
-    return cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    free = np.ascontiguousarray(~occ).view(np.uint8)  # 0 and 1, no copy
+    return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """The first and last rows and columns of a 2-D mask's set cells.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    r0, r1, c0, c1 : int
+        ``r0 > r1`` when no cell is set.
+    """
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return len(mask), -1, mask.shape[1], -1
+    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+
+
+def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask, looking at its bounding box only.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+
+    Returns
+    -------
+    rows, cols : int arrays
+        The set cells' rows and columns, as ``np.nonzero`` gives them (the same
+        values in the same order).
+    """
+    r0, r1, c0, c1 = bounding_box(mask)
+    if r0 > r1:
+        return np.nonzero(mask)
+    rows, cols = np.nonzero(mask[r0 : r1 + 1, c0 : c1 + 1])
+    return rows + r0, cols + c0
 
 
 def prefix_rows(mask: np.ndarray) -> np.ndarray:
