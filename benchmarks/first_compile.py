@@ -6,11 +6,15 @@ cache as a new install has it: nothing compiled), planning a shipped config
 process's wall time and its CPU time (user + system; on a busy machine the
 wall time grows, the CPU time much less).  With ``--ref PATH`` (another
 checkout, e.g. ``git archive`` of an older revision) its runs alternate with
-this checkout's.  With ``--kernels`` one more run of this checkout, in this
+this checkout's; with ``--serial`` so do runs of this checkout compiling in
+one process (``OMPLGRASP_COMPILE_JOBS=1``; by default a first run with two
+CPUs compiles the motion kernels in a second process: :mod:`omplgrasp.warmup`).
+Each line shows the load average before the run.  With ``--kernels`` one more run of this checkout, in this
 process, lists the kernels whose compilation took longest (numba's compile
 events: seconds each, its callees' own compilation not counted).
 
-    python benchmarks/first_compile.py [--runs 2] [--ref /tmp/ref] [--config paper_fig3_far] [--kernels]
+    python benchmarks/first_compile.py [--runs 2] [--ref /tmp/ref] [--serial] [--config paper_fig3_far]
+                                       [--kernels]
 """
 
 from __future__ import annotations
@@ -28,11 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET = 30.0
 
 
-def fresh_run(tree: Path, config: str, tmp: Path) -> tuple[float, float]:
-    """(wall s, CPU s) of one ``omplgrasp plan`` from ``tree`` with an empty numba cache."""
+def fresh_run(tree: Path, config: str, tmp: Path, extra: dict[str, str]) -> tuple[float, float]:
+    """(wall s, CPU s, its children's included) of one ``omplgrasp plan`` from ``tree`` with an
+    empty numba cache and ``extra`` in its environment."""
     cache = Path(tempfile.mkdtemp(prefix="numba-cache-", dir=tmp))
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    env.update(PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "OMPLGRASP_COMPILE_JOBS")}
+    env.update(PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache), **extra)
     cmd = [sys.executable, "-m", "omplgrasp", "plan", str(tree / "configs" / f"{config}.yaml")]
     cmd += ["--json", str(cache / "out.json"), "--quiet"]
     t0 = time.perf_counter()
@@ -80,19 +85,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=2)
     ap.add_argument("--ref", type=Path, help="another checkout to measure too")
+    ap.add_argument("--serial", action="store_true", help="also this checkout compiling in one process")
     ap.add_argument("--config", default="paper_fig3_far", help="a config of configs/ (default: %(default)s)")
     ap.add_argument("--kernels", action="store_true", help="then list the slowest kernels to compile")
     args = ap.parse_args()
     if args.kernels:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cache-")  # before numba loads
-    trees = [("this checkout", ROOT)] + ([("ref", args.ref.resolve())] if args.ref else [])
-    got: dict[str, list[tuple[float, float]]] = {name: [] for name, _ in trees}
+    trees = [("this checkout", ROOT, {})]
+    trees += [("serial", ROOT, {"OMPLGRASP_COMPILE_JOBS": "1"})] if args.serial else []
+    trees += [("ref", args.ref.resolve(), {})] if args.ref else []
+    got: dict[str, list[tuple[float, float]]] = {name: [] for name, *_ in trees}
     with tempfile.TemporaryDirectory(prefix="omplgrasp-first-") as tmp:
         for i in range(args.runs):
-            for name, tree in trees:
-                wall, cpu = fresh_run(tree, args.config, Path(tmp))
+            for name, tree, extra in trees:
+                load = os.getloadavg()[0]
+                wall, cpu = fresh_run(tree, args.config, Path(tmp), extra)
                 got[name].append((wall, cpu))
-                print(f"run {i + 1} {name:13}: wall {wall:6.1f} s, CPU {cpu:6.1f} s", flush=True)
+                print(
+                    f"run {i + 1} {name:13}: wall {wall:6.1f} s, CPU {cpu:6.1f} s (load {load:.1f})",
+                    flush=True,
+                )
     for name, runs in got.items():
         wall = statistics.median(w for w, _ in runs)
         cpu = statistics.median(c for _, c in runs)

@@ -44,6 +44,7 @@ from .problem import GraspProblem, build_problem  # noqa: E402
 from .replan import Replanner  # noqa: E402
 
 kernelcache.refresh()  # before any kernel runs: a source a kernel inlines may have changed
+kernelcache.defer_blas_check()  # before the first kernel: numba need not import scipy.linalg (0.1 s)
 
 __all__ = [
     "Config",

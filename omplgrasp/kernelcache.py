@@ -13,6 +13,11 @@ before any kernel runs; nobody deletes caches by hand.
 The digest is written next to the module's cache files
 (``<module>.kernels-sha256`` in numba's cache folder for it); a folder numba
 cannot write to holds no cache to refresh either.
+
+:func:`cached` tells whether the cache holds a kernel (the first run's
+second compiling process, :mod:`omplgrasp.warmup`, is started when it does
+not), and :func:`defer_blas_check` spares a process numba's import of
+scipy.linalg on its first kernel (no kernel of the package calls BLAS).
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from pathlib import Path
 
 from numba.core.caching import Cache
 
-__all__ = ["refresh"]
+__all__ = ["cached", "defer_blas_check", "refresh"]
 
 
 def refresh(package: str = "omplgrasp") -> list[str]:
@@ -65,6 +70,55 @@ def refresh(package: str = "omplgrasp") -> list[str]:
         refreshed.append(name)
         _write(stamp, digest)
     return refreshed
+
+
+def cached(kernel) -> bool:
+    """Whether numba's cache holds a compiled specialisation of ``kernel`` for its
+    current source (numba's own test: the index file and its source stamp).
+
+    True when it cannot tell (not a ``cache=True`` kernel, ``NUMBA_DISABLE_JIT``,
+    an unreadable index): nothing to compile ahead then.
+    """
+    cache = getattr(kernel, "_cache", None)
+    if not isinstance(cache, Cache):
+        return True
+    try:
+        return bool(cache._cache_file._load_index())
+    except Exception:  # an index numba itself could not read: it compiles anew, as without it
+        return True
+
+
+def defer_blas_check() -> bool:
+    """Import numba's array library without its check that scipy's BLAS loads.
+
+    ``numba.np.arraymath``, imported by numba when the process runs its first
+    kernel (compiled or from the cache), imports ``scipy.linalg`` to see
+    whether ``np.dot`` may call BLAS: about 0.1 s of a warm start-up, for a
+    package whose kernels call no BLAS.  Skipped here (scipy is a dependency,
+    so the answer is yes); numba still imports scipy's BLAS when it compiles
+    a kernel that calls it (its own ``ensure_blas``, restored).  Returns
+    whether the check was skipped (not when numba's array library was already
+    imported, or this numba has no such check).
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return False
+    from numba.np import linalg
+
+    check = getattr(linalg, "ensure_blas", None)
+    if check is None:
+        return False
+    linalg.ensure_blas = _no_check
+    try:
+        from numba.np import arraymath
+    finally:
+        linalg.ensure_blas = check
+    if getattr(arraymath, "ensure_blas", None) is _no_check:
+        arraymath.ensure_blas = check
+    return True
+
+
+def _no_check() -> None:
+    """numba's BLAS check while its array library is imported (:func:`defer_blas_check`)."""
 
 
 def _caches(module) -> list[Cache]:

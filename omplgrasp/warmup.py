@@ -11,17 +11,40 @@ only prints an exception raised in a ``__del__`` or a callback that cannot
 pass it on, and the search here runs inside OMPL's C++ ``solve``.  The
 command line therefore records the signal in its handler and looks at the
 record after this returns (:func:`omplgrasp.io.signalled`).
+
+The first run of a new installation (or after a source changed) compiles
+the kernels, which numba does one at a time in a process.  With two CPUs
+or more, :func:`warmup` then starts a second process that compiles the
+motion kernels (the swept footprint: :data:`AHEAD`) into numba's on-disk
+cache while this one compiles the fields, the footprint and the grasp
+tests; it waits for that process before the search, whose loop calls the
+motion kernels, and loads them from the cache.  numba writes each cache file
+whole (a temporary file, renamed), so neither process reads half a file; a
+kernel both compile is written twice, the same.  The second process ends
+when it is done, with this one (its stdin closes), on Ctrl-C (SIGINT's
+default action), or killed when this one stops waiting (an exception, a
+signal, :data:`AHEAD_TIMEOUT`).  Whatever it did not cache this process
+compiles itself, as it does with one CPU, when the process cannot start, or
+with ``OMPLGRASP_COMPILE_JOBS=1``.
 """
 
 from __future__ import annotations
 
 import functools
+import os
+import signal
+import subprocess
+import sys
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 from ompl import base as ob
 
+from . import kernelcache, motion
 from .candidates import enumerate_grasps
+from .collision import GridCollider
 from .feasibility import diagnose
 from .gripper import Gripper
 from .ompl.log import quiet_ompl
@@ -31,20 +54,53 @@ from .planners.keyset import keyset, keyset_clear
 from .problem import GraspProblem
 from .scene import Scene
 
+#: The kernels a second process compiles on a first run (:func:`compile_ahead`).
+AHEAD = (motion.motion_free, motion.motions_free)
+#: Seconds to wait for the second process before compiling its kernels here.
+AHEAD_TIMEOUT = 300.0
+#: The environment variable that caps the compiling processes (``1``: this one only).
+JOBS = "OMPLGRASP_COMPILE_JOBS"
+
+_START, _STEP = (32.0, 14.0, 0.0, 16.0), (30.0, 14.0, 0.1, 14.0)
+
 
 @functools.cache
 def warmup() -> float:
     """Run every kernel on a tiny problem; returns the seconds it took (once per process)."""
     t0 = time.perf_counter()
+    ahead = start_ahead()
+    try:
+        _warm(ahead)
+    finally:
+        stop(ahead)
+    return time.perf_counter() - t0
+
+
+def _tiny() -> tuple[Scene, Gripper]:
+    """The scene and the gripper of the warm-up."""
     target = np.zeros((64, 64), bool)
     target[28:36, 26:38] = True
     obstacles = np.zeros_like(target)
     obstacles[5:10, 5:10] = True
     scene = Scene.from_masks(target, obstacles)
     gripper = Gripper(finger_length=8, finger_thickness=2, palm_thickness=2, min_opening=0, max_opening=16)
-    problem = GraspProblem(scene, gripper, start=(32.0, 14.0, 0.0, 16.0))
+    return scene, gripper
+
+
+def compile_ahead() -> None:
+    """Compile (or load) the kernels of :data:`AHEAD`, with the types the search gives them."""
+    collider = GridCollider(*_tiny())
+    collider.motion_free(_START, _STEP)
+    collider.motions_free(np.array([_START]), np.array([_STEP]))
+
+
+def _warm(ahead: subprocess.Popen | None) -> None:
+    """The kernels on a tiny problem, those of :data:`AHEAD` once ``ahead`` has ended."""
+    scene, gripper = _tiny()
+    problem = GraspProblem(scene, gripper, start=_START)
     diagnose(problem)
     enumerate_grasps(problem.checker, problem.fields.focus, orientations=2)
+    join(ahead)
     # more grasps than the first local search finds: a retraction and a restart run too
     # (no more: each grasp recorded is Python work, not a kernel to load); no best-grasp
     # phase: its 72 orientations call the kernels enumerate_grasps has loaded above
@@ -56,10 +112,69 @@ def warmup() -> float:
     q = planner.grasps()[0].q if planner.grasps() else (32.0, 24.0, 0.0, 12.0)
     problem.checker.check(q)
     problem.potential.value(q)
-    problem.objective.motionCost(
-        problem.state((32.0, 14.0, 0.0, 16.0)), problem.state((30.0, 14.0, 0.1, 14.0))
-    )
+    problem.objective.motionCost(problem.state(_START), problem.state(_STEP))
     if planner.grasps():
         verify_path(problem, planner.path_to(planner.grasps()[0].node))
     keyset_clear(keyset())  # the search's refinement (a fine lattice from the start) clears a key set
-    return time.perf_counter() - t0
+
+
+def start_ahead() -> subprocess.Popen | None:
+    """The second compiling process, started when the cache lacks a kernel of :data:`AHEAD`
+    and two CPUs are there; None when not needed or not possible (compile here then)."""
+    if os.environ.get(JOBS, "").strip() == "1" or _cpus() < 2 or not sys.executable:
+        return None
+    if all(kernelcache.cached(k) for k in AHEAD):
+        return None
+    root = str(Path(__file__).resolve().parents[1])  # this package, wherever it was imported from
+    code = f"import sys; sys.path.insert(0, {root!r}); from omplgrasp.warmup import ahead_main; ahead_main()"
+    try:
+        return subprocess.Popen(
+            [sys.executable, "-c", code],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    except OSError:
+        return None
+
+
+def ahead_main() -> None:
+    """The second compiling process: :func:`compile_ahead`, ending with its parent."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends it at once, wherever numba is
+    threading.Thread(target=_exit_at_eof, daemon=True).start()
+    compile_ahead()
+
+
+def _exit_at_eof() -> None:
+    """End the process when stdin closes: its parent closed it, or ended."""
+    try:
+        sys.stdin.buffer.read()
+    finally:
+        os._exit(0)
+
+
+def join(ahead: subprocess.Popen | None) -> None:
+    """Wait for the second process (:data:`AHEAD_TIMEOUT` at most): its kernels are cached then."""
+    if ahead is not None:
+        try:
+            ahead.wait(AHEAD_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            stop(ahead)  # and compile its kernels here
+
+
+def stop(ahead: subprocess.Popen | None) -> None:
+    """End the second process if it still runs, and reap it."""
+    if ahead is None:
+        return
+    if ahead.poll() is None:
+        ahead.kill()
+    ahead.wait()
+    if ahead.stdin is not None:
+        ahead.stdin.close()
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
