@@ -6,13 +6,19 @@ Cases, each a fresh process, run in turn ``--repeats`` times (median seconds):
 * ``imports``: ``python -c "import numpy, cv2, shapely, fcl, ompl"``, the reference;
 * ``numba``: ``python -c "import numba"``;
 * ``numba kernel``: import numba and call one tiny kernel from numba's cache
-  (the least a process that runs any cached numba kernel pays);
+  (what a process that runs any cached numba kernel pays);
+* ``kernel, no BLAS check``: the same after
+  :func:`omplgrasp.kernelcache.defer_blas_check` (loaded alone, not the
+  package), as ``import omplgrasp`` does: numba's start without its import of
+  scipy.linalg, the floor of a process that runs a cached kernel;
 * ``import omplgrasp``;
 * ``plan``: ``python -m omplgrasp plan`` on a shipped cluttered config (the
   pegs of paper Fig. 3, start far away), first grasp only, ``--json`` and no
   picture; ``plan + png``: the same with ``--png``.
 
-Each line gives the ratio to ``imports``; the target is a ``plan`` within 3
+Each line gives the median wall time, its ratio to ``imports``, and the
+median CPU time (user + system; on a busy machine the wall time grows, the
+CPU time much less) and its ratio; the target is a ``plan`` within 3
 times ``imports``.  For the plans, ``warmup_s`` (loading the compiled kernels,
 from the result JSON) is shown too.  With ``--ref PATH`` (another checkout,
 e.g. a ``git worktree`` of an older revision) the omplgrasp cases also run
@@ -54,10 +60,23 @@ def total(a):
 """
 
 
-def timed(cmd: list[str], env: dict, cwd: Path) -> float:
+# omplgrasp.kernelcache alone: it imports nothing of the package
+NO_BLAS_CHECK = """import importlib.util, numpy
+spec = importlib.util.spec_from_file_location("kernelcache", {module!r})
+kernelcache = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(kernelcache)
+kernelcache.defer_blas_check()
+import startup_kernel
+startup_kernel.total(numpy.ones(3))
+"""
+
+
+def timed(cmd: list[str], env: dict, cwd: Path) -> tuple[float, float]:
+    """(wall s, CPU s) of a process running ``cmd``."""
     t0 = time.perf_counter()
-    subprocess.run(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
-    return time.perf_counter() - t0
+    proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, _, usage = os.wait4(proc.pid, 0)
+    return time.perf_counter() - t0, usage.ru_utime + usage.ru_stime
 
 
 def cases(tree: Path, tag: str, config: str, tmp: Path) -> list[tuple[str, list[str], Path | None]]:
@@ -98,6 +117,13 @@ def main() -> None:
                 {**base, "PYTHONPATH": str(tmp / "kernel")},
                 ROOT,
             ),
+            (
+                "kernel, no BLAS check",
+                [py, "-c", NO_BLAS_CHECK.format(module=str(ROOT / "omplgrasp" / "kernelcache.py"))],
+                None,
+                {**base, "PYTHONPATH": str(tmp / "kernel")},
+                ROOT,
+            ),
         ]
         for tag, tree in trees:
             env = {**base, "PYTHONPATH": str(tree)}
@@ -106,33 +132,42 @@ def main() -> None:
         for _name, cmd, _out, env, cwd in runs:  # unmeasured: numba's cache is built here
             timed(cmd, env, cwd)
         seconds: dict[str, list[float]] = {name: [] for name, *_ in runs}
+        cpus: dict[str, list[float]] = {name: [] for name, *_ in runs}
         warmups: dict[str, list[float]] = {name: [] for name, *_ in runs}
         for _ in range(args.repeats):
             for name, cmd, out, env, cwd in runs:
                 if out is not None and out.exists():
                     out.unlink()
-                seconds[name].append(timed(cmd, env, cwd))
+                wall, cpu = timed(cmd, env, cwd)
+                seconds[name].append(wall)
+                cpus[name].append(cpu)
                 if out is not None:
                     if not out.exists():
                         sys.exit(f"startup: {name}: no result JSON written ({' '.join(cmd)})")
                     warmups[name].append(json.loads(out.read_text())["stats"].get("warmup_s", float("nan")))
 
     med = {name: statistics.median(v) for name, v in seconds.items()}
-    ref = med["imports"]
+    cpu = {name: statistics.median(v) for name, v in cpus.items()}
+    ref, cref = med["imports"], cpu["imports"]
     bytecode = "modules compiled from source" if args.source else "bytecode cached"
     print(f"config {args.config}, first grasp only; median of {args.repeats} fresh processes ({bytecode})")
-    print(f"| {'case':<24} | {'s':>6} | {'x imports':>9} | {'warmup_s':>8} |")
-    print(f"|{'-' * 26}|{'-' * 8}|{'-' * 11}|{'-' * 10}|")
+    print(f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())} at the end")
+    print(f"| {'case':<24} | {'s':>6} | {'x imports':>9} | {'CPU s':>6} | {'x imports':>9} | {'warmup_s':>8} |")
+    print(f"|{'-' * 26}|{'-' * 8}|{'-' * 11}|{'-' * 8}|{'-' * 11}|{'-' * 10}|")
     for name in seconds:
         w = f"{statistics.median(warmups[name]):.3f}" if warmups[name] else "-"
-        print(f"| {name:<24} | {med[name]:6.3f} | {med[name] / ref:9.2f} | {w:>8} |")
+        print(
+            f"| {name:<24} | {med[name]:6.3f} | {med[name] / ref:9.2f} "
+            f"| {cpu[name]:6.3f} | {cpu[name] / cref:9.2f} | {w:>8} |"
+        )
     if args.ref:
         for name in ("import omplgrasp", "plan", "plan + png"):
             print(f"{name}: new / ref = {med[name] / med[name + ' (ref)']:.2f}")
     ratio = med["plan"] / ref
     verdict = "met" if ratio <= TARGET else "missed"
-    print(f"target: plan within {TARGET:g}x imports: {verdict} ({ratio:.2f}x)")
-    print(f"floor while numba runs a kernel: numba kernel = {med['numba kernel'] / ref:.2f}x imports")
+    print(f"target: plan within {TARGET:g}x imports: {verdict} ({ratio:.2f}x; CPU {cpu['plan'] / cref:.2f}x)")
+    floor = med["kernel, no BLAS check"] / ref
+    print(f"floor while numba runs a kernel: kernel, no BLAS check = {floor:.2f}x imports")
 
 
 if __name__ == "__main__":

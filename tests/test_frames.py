@@ -9,7 +9,7 @@ from support import BOX_CONFIG
 
 from omplgrasp.config import parse_config
 from omplgrasp.errors import ConfigError
-from omplgrasp.frames import RobotFrame, Tool
+from omplgrasp.frames import RobotFrame, Tool, rotation_quaternion
 from omplgrasp.plan import plan
 from omplgrasp.problem import build_problem
 
@@ -264,3 +264,29 @@ def test_a_config_wholly_in_metres_equals_its_pixel_twin():
     assert ra.status == rb.status == "exact_solution"
     assert [g.q for g in ra.grasps] == [g.q for g in rb.grasps]
     assert ra.grasps[0].pose == rb.grasps[0].pose
+
+
+def test_quaternions_are_scipys_bit_for_bit():
+    """``rotation_quaternion`` computes with numpy what ``Rotation.from_matrix(m).as_quat()``
+    gives (the nearly parallel pairs: a matrix scipy orthogonalises first)."""
+    rng = np.random.default_rng(7)
+    axes = [("z", "y"), ("x", "z"), ("y", "x")]
+    for n in range(600):
+        a = rng.normal(size=2 + n % 2)
+        c = a * 1.5 + rng.normal(size=a.size) * (1e-9 if n % 5 == 0 else 1.0)
+        first, second = axes[n % 3]
+        q = rotation_quaternion(a, c, (first, second))
+        a3, c3 = np.zeros(3), np.zeros(3)
+        a3[: a.size], c3[: c.size] = a, c
+        a3 /= np.linalg.norm(a3)
+        c3 -= (c3 @ a3) * a3
+        c3 /= np.linalg.norm(c3)
+        m = np.zeros((3, 3))
+        col = {"x": 0, "y": 1, "z": 2}
+        (third,) = set("xyz") - {first, second}
+        m[:, col[first]], m[:, col[second]] = a3, c3
+        cyclic = (first + second + third) in ("xyz", "yzx", "zxy")
+        m[:, col[third]] = np.cross(a3, c3) if cyclic else np.cross(c3, a3)
+        expected = Rotation.from_matrix(m).as_quat()
+        expected = -expected if expected[3] < 0 else expected
+        assert q == [float(v) + 0.0 for v in expected], (n, a, c)

@@ -79,3 +79,19 @@ def test_importing_the_package_leaves_its_caches_in_step():
     code = "from omplgrasp import kernelcache\nprint(kernelcache.refresh())\n"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.stdout.strip() == "[]", done.stderr
+
+
+def test_numba_starts_without_scipy_linalg_and_still_calls_blas():
+    """:func:`omplgrasp.kernelcache.defer_blas_check`: the package's kernels run without numba
+    importing scipy.linalg; a kernel calling ``np.dot`` still compiles and imports it."""
+    code = (
+        "import sys\nimport numpy as np\nimport numba\nimport omplgrasp\n"
+        "from omplgrasp.warmup import warmup\nwarmup()\n"
+        "from numba.np import arraymath, linalg\n"
+        "print('scipy.linalg' in sys.modules, arraymath.ensure_blas is linalg.ensure_blas, arraymath._HAVE_BLAS)\n"
+        "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "print(dot(np.ones(3), np.arange(3.0)), 'scipy.linalg' in sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split() == ["False", "True", "True", "3.0", "True"]

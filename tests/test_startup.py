@@ -1,7 +1,7 @@
 """Start-up: ``import omplgrasp`` leaves out the modules a plan may not need.
 
-scipy.spatial (grasp measures, robot poses, the best-grasp phase's k-d tree)
-and python-fcl (the FCL checker) are imported where they are used; their
+scipy.spatial (grasp measures, the best-grasp phase's k-d tree; robot poses
+compute their quaternions with numpy) and python-fcl (the FCL checker) are imported where they are used; their
 modules stay usable (the FCL checker, the measures and poses are tested
 elsewhere).  Timings: ``benchmarks/startup.py``.
 """
@@ -32,8 +32,8 @@ def test_import_omplgrasp_leaves_out_the_lazy_modules():
 def test_the_lazy_modules_load_where_they_are_used():
     """The probe sees the modules once the functions that use them run."""
     code = (
-        "from omplgrasp.frames import rotation_quaternion\n"
-        "rotation_quaternion((1.0, 0.0), (0.0, 1.0))\n"
+        "from omplgrasp.quality import ferrari_canny_l1\n"
+        "ferrari_canny_l1([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (-1.0, -1.0, -1.0)])\n"
         "from omplgrasp.ompl.validity import FclCollider\n"
         "from omplgrasp.gripper import Gripper\n"
         "FclCollider((32, 32), Gripper(finger_length=8, finger_thickness=2, palm_thickness=2, "
