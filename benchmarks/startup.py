@@ -152,7 +152,8 @@ def main() -> None:
     bytecode = "modules compiled from source" if args.source else "bytecode cached"
     print(f"config {args.config}, first grasp only; median of {args.repeats} fresh processes ({bytecode})")
     print(f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())} at the end")
-    print(f"| {'case':<24} | {'s':>6} | {'x imports':>9} | {'CPU s':>6} | {'x imports':>9} | {'warmup_s':>8} |")
+    x = "x imports"
+    print(f"| {'case':<24} | {'s':>6} | {x:>9} | {'CPU s':>6} | {x:>9} | {'warmup_s':>8} |")
     print(f"|{'-' * 26}|{'-' * 8}|{'-' * 11}|{'-' * 8}|{'-' * 11}|{'-' * 10}|")
     for name in seconds:
         w = f"{statistics.median(warmups[name]):.3f}" if warmups[name] else "-"

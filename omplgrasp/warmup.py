@@ -15,7 +15,8 @@ record after this returns (:func:`omplgrasp.io.signalled`).
 The first run of a new installation (or after a source changed) compiles
 the kernels, which numba does one at a time in a process.  With two CPUs
 or more, :func:`warmup` then starts a second process that compiles the
-motion kernels (the swept footprint: :data:`AHEAD`) into numba's on-disk
+motion kernels (the swept footprint) and the search's key set and heap
+(:data:`AHEAD`) into numba's on-disk
 cache while this one compiles the fields, the footprint and the grasp
 tests; it waits for that process before the search, whose loop calls the
 motion kernels, and loads them from the cache.  numba writes each cache file
@@ -49,13 +50,22 @@ from .feasibility import diagnose
 from .gripper import Gripper
 from .ompl.log import quiet_ompl
 from .ompl.validity import verify_path
-from .planners import make_planner
-from .planners.keyset import keyset, keyset_clear
+from .planners import lattice, make_planner
+from .planners.keyset import keyset, keyset_add, keyset_clear
 from .problem import GraspProblem
 from .scene import Scene
 
-#: The kernels a second process compiles on a first run (:func:`compile_ahead`).
-AHEAD = (motion.motion_free, motion.motions_free)
+#: The kernels a second process compiles on a first run (:func:`compile_ahead`): the
+#: motion tests and the search's key set and heap, which the search's loop calls.
+AHEAD = (
+    motion.motion_free,
+    motion.motions_free,
+    keyset,
+    keyset_add,
+    keyset_clear,
+    lattice.seed_rng,
+    lattice.push_restart,
+)
 #: Seconds to wait for the second process before compiling its kernels here.
 AHEAD_TIMEOUT = 300.0
 #: The environment variable that caps the compiling processes (``1``: this one only).
@@ -92,6 +102,12 @@ def compile_ahead() -> None:
     collider = GridCollider(*_tiny())
     collider.motion_free(_START, _STEP)
     collider.motions_free(np.array([_START]), np.array([_STEP]))
+    keys = keyset()
+    keyset_add(keys, 1)
+    keyset_clear(keys)
+    lattice.seed_rng(1)
+    heap = np.zeros(4), np.zeros(4, np.int64), np.zeros(16, np.int64)  # keys, nodes, counters
+    lattice.push_restart(*heap, 0.0, 0, 1.0)
 
 
 def _warm(ahead: subprocess.Popen | None) -> None:

@@ -88,7 +88,8 @@ def test_numba_starts_without_scipy_linalg_and_still_calls_blas():
         "import sys\nimport numpy as np\nimport numba\nimport omplgrasp\n"
         "from omplgrasp.warmup import warmup\nwarmup()\n"
         "from numba.np import arraymath, linalg\n"
-        "print('scipy.linalg' in sys.modules, arraymath.ensure_blas is linalg.ensure_blas, arraymath._HAVE_BLAS)\n"
+        "restored = arraymath.ensure_blas is linalg.ensure_blas\n"
+        "print('scipy.linalg' in sys.modules, restored, arraymath._HAVE_BLAS)\n"
         "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
         "print(dot(np.ones(3), np.arange(3.0)), 'scipy.linalg' in sys.modules)\n"
     )

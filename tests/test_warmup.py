@@ -44,7 +44,16 @@ cached = [kernelcache.cached(k) for k in warmup.AHEAD]
 print(json.dumps({"compiled": compiled, "left": left, "cached": cached}))
 """
 
-AHEAD = {"motion_free", "motions_free", "swept_code"}
+AHEAD = {
+    "motion_free",
+    "motions_free",
+    "swept_code",
+    "keyset",
+    "keyset_add",
+    "keyset_clear",
+    "seed_rng",
+    "push_restart",
+}
 
 pytestmark = pytest.mark.skipif(
     len(os.sched_getaffinity(0)) < 2 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) < 2,
@@ -122,7 +131,7 @@ def test_a_first_run_compiles_the_motion_kernels_in_a_second_process(tmp_path):
     got = _warm(tmp_path)
     assert AHEAD.isdisjoint(got["compiled"]), "this process compiled the second one's kernels"
     assert "best_first" in got["compiled"]  # the rest here (a new cache)
-    assert got["cached"] == [True, True]
+    assert got["cached"] == [True] * 7
     assert got["left"] is None  # the second process ended and was reaped
 
     again = _warm(tmp_path)  # a warm cache: nothing compiled, no second process
@@ -161,9 +170,9 @@ def test_ctrl_c_ends_both_and_the_next_run_completes_the_cache(tmp_path):
     proc.wait(timeout=300)
     assert proc.returncode != 0
     assert _gone(helper, 30)
-    assert _cached(tmp_path) == [False, False]  # ended at once, not after its work
+    assert _cached(tmp_path)[:2] == [False, False]  # ended at once, not after its work
     got = _warm(tmp_path)  # what the interrupted run cached is loaded, the rest compiled
-    assert got["cached"] == [True, True] and got["left"] is None
+    assert got["cached"] == [True] * 7 and got["left"] is None
     assert AHEAD.isdisjoint(got["compiled"])
 
 
@@ -173,4 +182,4 @@ def test_the_second_process_ends_with_the_first(tmp_path):
     proc.kill()  # no clean-up in the first: the second sees its stdin close
     proc.wait(timeout=60)
     assert _gone(helper, 30)
-    assert _cached(tmp_path) == [False, False]  # ended at once, not after its work
+    assert _cached(tmp_path)[:2] == [False, False]  # ended at once, not after its work
