@@ -546,25 +546,17 @@ def _third_axis(first: str, second: str) -> tuple[str, bool]:
 
 
 def _matrix_quaternion(m: np.ndarray) -> np.ndarray:
-    """``[qx, qy, qz, qw]`` of a rotation matrix: scipy's ``Rotation.from_matrix(m).as_quat()``,
-    step by step (the nearest rotation of a matrix not orthogonal to 1e-12, then the
-    largest of the four candidates), without importing scipy (0.1 s of a start-up)."""
-    if not np.allclose(m @ m.T, np.eye(3), rtol=1e-5, atol=1e-12):
-        u, _, vt = np.linalg.svd(m)
-        m = u @ vt
-    decision = (m[0, 0], m[1, 1], m[2, 2], m[0, 0] + m[1, 1] + m[2, 2])
-    choice = int(np.argmax(decision))
-    q = np.empty(4)
-    if choice != 3:
-        i = choice
-        j, k = (i + 1) % 3, (i + 2) % 3
-        q[i] = 1 - decision[3] + 2 * m[i, i]
-        q[j] = m[j, i] + m[i, j]
-        q[k] = m[k, i] + m[i, k]
-        q[3] = m[k, j] - m[j, k]
-    else:
-        q[:] = m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 1 + decision[3]
-    return q / np.linalg.norm(q)
+    """``[qx, qy, qz, qw]``, ``qw >= 0``, of ``m``: scipy's ``Rotation.from_matrix(m).as_quat()``."""
+    if not np.allclose(m @ m.T, np.eye(3), rtol=1e-5, atol=1e-12):  # scipy's nearest rotation first
+        m = np.matmul(*np.linalg.svd(m)[::2])
+    t = m[0, 0] + m[1, 1] + m[2, 2]
+    i = int(np.argmax((m[0, 0], m[1, 1], m[2, 2], t)))  # the largest of four (Shepperd), as scipy
+    j, k = (i + 1) % 3, (i + 2) % 3
+    q = np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 1 + t])
+    if i < 3:
+        q[i], q[j], q[k], q[3] = 1 - t + 2 * m[i, i], m[j, i] + m[i, j], m[k, i] + m[i, k], m[k, j] - m[j, k]
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
 
 
 def rotation_quaternion(
@@ -604,7 +596,4 @@ def rotation_quaternion(
     m[:, col[first]] = a
     m[:, col[second]] = c
     m[:, col[third]] = np.cross(a, c) if cyclic else np.cross(c, a)
-    q = _matrix_quaternion(m)
-    if q[3] < 0:
-        q = -q
-    return [float(v) + 0.0 for v in q]  # no -0.0
+    return [float(v) + 0.0 for v in _matrix_quaternion(m)]  # no -0.0; no scipy import (0.1 s)

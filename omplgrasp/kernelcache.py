@@ -73,11 +73,21 @@ def refresh(package: str = "omplgrasp") -> list[str]:
 
 
 def cached(kernel) -> bool:
-    """Whether numba's cache holds a compiled specialisation of ``kernel`` for its
-    current source (numba's own test: the index file and its source stamp).
+    """Whether numba's cache holds a specialisation of ``kernel`` for its current source.
 
-    True when it cannot tell (not a ``cache=True`` kernel, ``NUMBA_DISABLE_JIT``,
-    an unreadable index): nothing to compile ahead then.
+    numba's own test: the index file and its source stamp.
+
+    Parameters
+    ----------
+    kernel : numba dispatcher
+        A ``cache=True`` kernel.
+
+    Returns
+    -------
+    bool
+        Whether the cache holds it; True when it cannot tell (not a
+        ``cache=True`` kernel, ``NUMBA_DISABLE_JIT``, an unreadable index):
+        nothing to compile ahead then.
     """
     cache = getattr(kernel, "_cache", None)
     if not isinstance(cache, Cache):
@@ -96,9 +106,13 @@ def defer_blas_check() -> bool:
     whether ``np.dot`` may call BLAS: about 0.1 s of a warm start-up, for a
     package whose kernels call no BLAS.  Skipped here (scipy is a dependency,
     so the answer is yes); numba still imports scipy's BLAS when it compiles
-    a kernel that calls it (its own ``ensure_blas``, restored).  Returns
-    whether the check was skipped (not when numba's array library was already
-    imported, or this numba has no such check).
+    a kernel that calls it (its own ``ensure_blas``, restored).
+
+    Returns
+    -------
+    bool
+        Whether the check was skipped (not when numba's array library was
+        already imported, or this numba has no such check).
     """
     if "numba.np.arraymath" in sys.modules:
         return False

@@ -135,8 +135,15 @@ def _warm(ahead: subprocess.Popen | None) -> None:
 
 
 def start_ahead() -> subprocess.Popen | None:
-    """The second compiling process, started when the cache lacks a kernel of :data:`AHEAD`
-    and two CPUs are there; None when not needed or not possible (compile here then)."""
+    """Start the second compiling process if the cache lacks a kernel of :data:`AHEAD`.
+
+    Returns
+    -------
+    subprocess.Popen or None
+        The process (:func:`ahead_main`); None with a warm cache, one CPU,
+        ``OMPLGRASP_COMPILE_JOBS=1`` or a process that cannot start: this one
+        compiles everything then.
+    """
     if os.environ.get(JOBS, "").strip() == "1" or _cpus() < 2 or not sys.executable:
         return None
     if all(kernelcache.cached(k) for k in AHEAD):
@@ -155,7 +162,11 @@ def start_ahead() -> subprocess.Popen | None:
 
 
 def ahead_main() -> None:
-    """The second compiling process: :func:`compile_ahead`, ending with its parent."""
+    """Run the second compiling process: :func:`compile_ahead`, ending with its parent.
+
+    Ctrl-C ends it at once, and so does its stdin closing (the parent closed
+    it, or ended).
+    """
     signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends it at once, wherever numba is
     threading.Thread(target=_exit_at_eof, daemon=True).start()
     compile_ahead()
@@ -170,7 +181,14 @@ def _exit_at_eof() -> None:
 
 
 def join(ahead: subprocess.Popen | None) -> None:
-    """Wait for the second process (:data:`AHEAD_TIMEOUT` at most): its kernels are cached then."""
+    """Wait for the second process (:data:`AHEAD_TIMEOUT` at most): its kernels are cached then.
+
+    Parameters
+    ----------
+    ahead : subprocess.Popen or None
+        The process (:func:`start_ahead`); killed after the time-out, and
+        this process compiles what it did not cache.
+    """
     if ahead is not None:
         try:
             ahead.wait(AHEAD_TIMEOUT)
@@ -179,7 +197,13 @@ def join(ahead: subprocess.Popen | None) -> None:
 
 
 def stop(ahead: subprocess.Popen | None) -> None:
-    """End the second process if it still runs, and reap it."""
+    """End the second process if it still runs, and reap it.
+
+    Parameters
+    ----------
+    ahead : subprocess.Popen or None
+        The process (:func:`start_ahead`); None does nothing.
+    """
     if ahead is None:
         return
     if ahead.poll() is None:
