@@ -2,8 +2,8 @@
 
 Each test runs the warm-up in a fresh process with its own empty numba cache
 (a new install): the motion kernels compiled by the second process and loaded
-here, no process left behind, interrupted runs leaving a cache the next run
-completes.
+here, no process left behind (Ctrl-C, the first process killed), interrupted
+runs leaving a cache the next run completes, one process with one CPU.
 """
 
 from __future__ import annotations
@@ -127,17 +127,6 @@ def _gone(pid: int, seconds: float) -> bool:
     return True
 
 
-def test_a_first_run_compiles_the_motion_kernels_in_a_second_process(tmp_path):
-    got = _warm(tmp_path)
-    assert AHEAD.isdisjoint(got["compiled"]), "this process compiled the second one's kernels"
-    assert "best_first" in got["compiled"]  # the rest here (a new cache)
-    assert got["cached"] == [True] * 7
-    assert got["left"] is None  # the second process ended and was reaped
-
-    again = _warm(tmp_path)  # a warm cache: nothing compiled, no second process
-    assert again["compiled"] == [] and again["left"] is None
-
-
 def test_one_compiling_process_with_one_cpu_or_when_asked(tmp_path):
     """An empty cache: a second process with two CPUs, none with one or ``OMPLGRASP_COMPILE_JOBS=1``."""
     code = (
@@ -163,17 +152,25 @@ def test_one_compiling_process_with_one_cpu_or_when_asked(tmp_path):
         assert done.stdout.strip().splitlines()[-1] == expected, (case, extra)
 
 
-@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc to find the second process")
-def test_ctrl_c_ends_both_and_the_next_run_completes_the_cache(tmp_path):
-    proc, helper = _started(tmp_path)
-    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
-    proc.wait(timeout=300)
-    assert proc.returncode != 0
-    assert _gone(helper, 30)
-    assert _cached(tmp_path)[:2] == [False, False]  # ended at once, not after its work
+def test_a_first_run_compiles_the_motion_kernels_in_a_second_process(tmp_path):
+    """Ctrl-C ends both processes; the next run completes the cache, the second process
+    compiling its kernels, this one the rest; the run after it compiles nothing."""
+    if Path("/proc/self/task").exists():  # /proc finds the second process
+        proc, helper = _started(tmp_path)
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+        proc.wait(timeout=300)
+        assert proc.returncode != 0
+        assert _gone(helper, 30)
+        assert _cached(tmp_path)[:2] == [False, False]  # ended at once, not after its work
+
     got = _warm(tmp_path)  # what the interrupted run cached is loaded, the rest compiled
-    assert got["cached"] == [True] * 7 and got["left"] is None
-    assert AHEAD.isdisjoint(got["compiled"])
+    assert AHEAD.isdisjoint(got["compiled"]), "this process compiled the second one's kernels"
+    assert "best_first" in got["compiled"]  # the rest here
+    assert got["cached"] == [True] * 7
+    assert got["left"] is None  # the second process ended and was reaped
+
+    again = _warm(tmp_path)  # a warm cache: nothing compiled, no second process
+    assert again["compiled"] == [] and again["left"] is None
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc to find the second process")
