@@ -22,7 +22,9 @@ scipy.linalg on its first kernel (no kernel of the package calls BLAS).
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 import os
 import re
 import sys
@@ -99,36 +101,59 @@ def cached(kernel) -> bool:
 
 
 def defer_blas_check() -> bool:
-    """Import numba's array library without its check that scipy's BLAS loads.
+    """Skip numba's check that scipy's BLAS loads, made when numba imports its array library.
 
     ``numba.np.arraymath``, imported by numba when the process runs its first
     kernel (compiled or from the cache), imports ``scipy.linalg`` to see
     whether ``np.dot`` may call BLAS: about 0.1 s of a warm start-up, for a
-    package whose kernels call no BLAS.  Skipped here (scipy is a dependency,
-    so the answer is yes); numba still imports scipy's BLAS when it compiles
-    a kernel that calls it (its own ``ensure_blas``, restored).
+    package whose kernels call no BLAS.  This makes that import skip it
+    (scipy is a dependency, so the answer is yes), when it happens: a process
+    that runs no kernel does not import the library either.  numba still
+    imports scipy's BLAS when it compiles a kernel that calls it (its own
+    ``ensure_blas``, restored once the library is imported).
 
     Returns
     -------
     bool
-        Whether the check was skipped (not when numba's array library was
-        already imported, or this numba has no such check).
+        Whether the check is skipped (not when numba's array library was
+        already imported).
     """
     if "numba.np.arraymath" in sys.modules:
         return False
+    if not any(isinstance(finder, _NoBlasCheck) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _NoBlasCheck())
+    return True
+
+
+class _NoBlasCheck:
+    """The import hook of :func:`defer_blas_check`: finds numba's array library once,
+    its loader running the module with ``numba.np.linalg.ensure_blas`` a no-op."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "numba.np.arraymath":
+            return None
+        sys.meta_path.remove(self)  # once; importlib's own finders below
+        spec = importlib.util.find_spec(name)
+        loader = getattr(spec, "loader", None)
+        if loader is not None and hasattr(loader, "exec_module"):
+            loader.exec_module = functools.partial(_exec_without_check, loader, loader.exec_module)
+        return spec
+
+
+def _exec_without_check(loader, run, module) -> None:
     from numba.np import linalg
 
     check = getattr(linalg, "ensure_blas", None)
-    if check is None:
-        return False
-    linalg.ensure_blas = _no_check
+    if check is not None:
+        linalg.ensure_blas = _no_check
     try:
-        from numba.np import arraymath
+        run(module)
     finally:
-        linalg.ensure_blas = check
-    if getattr(arraymath, "ensure_blas", None) is _no_check:
-        arraymath.ensure_blas = check
-    return True
+        vars(loader).pop("exec_module", None)  # the loader's own method again
+        if check is not None:
+            linalg.ensure_blas = check
+            if vars(module).get("ensure_blas") is _no_check:
+                module.ensure_blas = check
 
 
 def _no_check() -> None:
