@@ -25,8 +25,10 @@ kernel both compile is written twice, the same.  The second process ends
 when it is done, with this one (its stdin closes), on Ctrl-C (SIGINT's
 default action), or killed when this one stops waiting (an exception, a
 signal, :data:`AHEAD_TIMEOUT`).  Whatever it did not cache this process
-compiles itself, as it does with one CPU, when the process cannot start, or
-with ``OMPLGRASP_COMPILE_JOBS=1``.
+compiles itself, as it does with one CPU, on a busy machine (a load average
+of :data:`BUSY` per CPU or more: measured, a second process then makes the
+first run slower, not faster), when the process cannot start, or with
+``OMPLGRASP_COMPILE_JOBS=1`` (``2``: a second process whatever the load).
 """
 
 from __future__ import annotations
@@ -68,6 +70,9 @@ AHEAD = (
 )
 #: Seconds to wait for the second process before compiling its kernels here.
 AHEAD_TIMEOUT = 300.0
+#: The load average per CPU from which the machine is busy: no second process (measured on
+#: two CPUs: a first run 30% faster at a load average of 3 or less, slower at 6 to 8).
+BUSY = 2.0
 #: The environment variable that caps the compiling processes (``1``: this one only).
 JOBS = "OMPLGRASP_COMPILE_JOBS"
 
@@ -140,14 +145,17 @@ def start_ahead() -> subprocess.Popen | None:
     Returns
     -------
     subprocess.Popen or None
-        The process (:func:`ahead_main`); None with a warm cache, one CPU,
+        The process (:func:`ahead_main`); None with a warm cache, one CPU, a
+        busy machine (a load average of :data:`BUSY` per CPU or more),
         ``OMPLGRASP_COMPILE_JOBS=1`` or a process that cannot start: this one
-        compiles everything then.
+        compiles everything then.  ``OMPLGRASP_COMPILE_JOBS=2`` starts it
+        whatever the CPUs and the load.
     """
-    if os.environ.get(JOBS, "").strip() == "1" or _cpus() < 2 or not sys.executable:
+    jobs = os.environ.get(JOBS, "").strip()
+    if jobs == "1" or not sys.executable or all(kernelcache.cached(k) for k in AHEAD):
         return None
-    if all(kernelcache.cached(k) for k in AHEAD):
-        return None
+    if jobs != "2" and (_cpus() < 2 or _load() >= BUSY * _cpus()):
+        return None  # a busy machine: a second process would only add its start to the work
     root = str(Path(__file__).resolve().parents[1])  # this package, wherever it was imported from
     code = f"import sys; sys.path.insert(0, {root!r}); from omplgrasp.warmup import ahead_main; ahead_main()"
     try:
@@ -211,6 +219,14 @@ def stop(ahead: subprocess.Popen | None) -> None:
     ahead.wait()
     if ahead.stdin is not None:
         ahead.stdin.close()
+
+
+def _load() -> float:
+    """The load average of the last minute (0 where there is none)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return 0.0
 
 
 def _cpus() -> int:

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from omplgrasp.warmup import BUSY
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # the warm-up, and what this process compiled (numba's compile events) and left running
@@ -67,8 +69,13 @@ def _env(cache: Path, **extra: str) -> dict[str, str]:
 
 
 def _warm(cache: Path, **extra: str) -> dict:
+    """The warm-up in a process of its own, a second one forced (a busy machine runs none)."""
     done = subprocess.run(
-        [sys.executable, "-c", RUN], env=_env(cache, **extra), capture_output=True, text=True, timeout=900
+        [sys.executable, "-c", RUN],
+        env=_env(cache, OMPLGRASP_COMPILE_JOBS="2", **extra),
+        capture_output=True,
+        text=True,
+        timeout=900,
     )
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -104,7 +111,7 @@ def _started(cache: Path) -> tuple[subprocess.Popen, int]:
     """A warm-up from an empty cache in its own session, and the pid of its second process."""
     proc = subprocess.Popen(
         [sys.executable, "-c", RUN],
-        env=_env(cache),
+        env=_env(cache, OMPLGRASP_COMPILE_JOBS="2"),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -128,16 +135,19 @@ def _gone(pid: int, seconds: float) -> bool:
 
 
 def test_one_compiling_process_with_one_cpu_or_when_asked(tmp_path):
-    """An empty cache: a second process with two CPUs, none with one or ``OMPLGRASP_COMPILE_JOBS=1``."""
+    """An empty cache: a second process with ``OMPLGRASP_COMPILE_JOBS=2``; none with one CPU
+    or ``OMPLGRASP_COMPILE_JOBS=1``; with two CPUs, one unless the machine is busy."""
     code = (
         "import os, sys\nfrom omplgrasp import warmup\n"
         "if sys.argv[1] == 'one': os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})\n"
-        "ahead = warmup.start_ahead()\nwarmup.stop(ahead)\nprint(ahead is not None)"
+        "before = os.getloadavg()[0]\nahead = warmup.start_ahead()\nwarmup.stop(ahead)\n"
+        "print(ahead is not None, before, os.getloadavg()[0], len(os.sched_getaffinity(0)))"
     )
     for case, extra, expected in [
-        ("two", {}, "True"),
+        ("two", {"OMPLGRASP_COMPILE_JOBS": "2"}, "True"),
         ("one", {}, "False"),
         ("two", {"OMPLGRASP_COMPILE_JOBS": "1"}, "False"),
+        ("two", {}, "auto"),
     ]:
         if case == "one" and not hasattr(os, "sched_setaffinity"):
             continue
@@ -149,7 +159,11 @@ def test_one_compiling_process_with_one_cpu_or_when_asked(tmp_path):
             timeout=300,
         )
         assert done.returncode == 0, done.stderr[-3000:]
-        assert done.stdout.strip().splitlines()[-1] == expected, (case, extra)
+        started, before, after, cpus = done.stdout.strip().splitlines()[-1].split()
+        if expected == "auto":  # a second process unless the CPUs are busy (the same before and after)
+            idle = {float(load) < BUSY * int(cpus) for load in (before, after)}
+            expected = str(idle.pop()) if len(idle) == 1 else started
+        assert started == expected, (case, extra, before, after)
 
 
 def test_a_first_run_compiles_the_motion_kernels_in_a_second_process(tmp_path):
