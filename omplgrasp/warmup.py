@@ -71,7 +71,8 @@ AHEAD = (
 #: Seconds to wait for the second process before compiling its kernels here.
 AHEAD_TIMEOUT = 300.0
 #: The load average per CPU from which the machine is busy: no second process (measured on
-#: two CPUs: a first run 30% faster at a load average of 3 or less, slower at 6 to 8).
+#: two CPUs: a first run up to 30% faster when quiet, no faster at a load average of 3 to 5,
+#: slower at 6 to 8).
 BUSY = 2.0
 #: The environment variable that caps the compiling processes (``1``: this one only).
 JOBS = "OMPLGRASP_COMPILE_JOBS"
