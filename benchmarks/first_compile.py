@@ -7,14 +7,16 @@ process's wall time and its CPU time (user + system; on a busy machine the
 wall time grows, the CPU time much less).  With ``--ref PATH`` (another
 checkout, e.g. ``git archive`` of an older revision) its runs alternate with
 this checkout's; with ``--serial`` so do runs of this checkout compiling in
-one process (``OMPLGRASP_COMPILE_JOBS=1``; by default a first run with two
-CPUs compiles the motion kernels in a second process: :mod:`omplgrasp.warmup`).
+one process (``OMPLGRASP_COMPILE_JOBS=1``; by default a first run with a CPU
+idle compiles the motion kernels in a second process: :mod:`omplgrasp.warmup`),
+and with ``--ahead`` this checkout's runs start the second process whatever
+the load (``OMPLGRASP_COMPILE_JOBS=2``).
 Each line shows the load average before the run.  With ``--kernels`` one more run of this checkout, in this
 process, lists the kernels whose compilation took longest (numba's compile
 events: seconds each, its callees' own compilation not counted).
 
-    python benchmarks/first_compile.py [--runs 2] [--ref /tmp/ref] [--serial] [--config paper_fig3_far]
-                                       [--kernels]
+    python benchmarks/first_compile.py [--runs 2] [--ref /tmp/ref] [--serial] [--ahead]
+                                       [--config paper_fig3_far] [--kernels]
 """
 
 from __future__ import annotations
@@ -86,12 +88,13 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=2)
     ap.add_argument("--ref", type=Path, help="another checkout to measure too")
     ap.add_argument("--serial", action="store_true", help="also this checkout compiling in one process")
+    ap.add_argument("--ahead", action="store_true", help="this checkout: a second process whatever the load")
     ap.add_argument("--config", default="paper_fig3_far", help="a config of configs/ (default: %(default)s)")
     ap.add_argument("--kernels", action="store_true", help="then list the slowest kernels to compile")
     args = ap.parse_args()
     if args.kernels:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cache-")  # before numba loads
-    trees = [("this checkout", ROOT, {})]
+    trees = [("this checkout", ROOT, {"OMPLGRASP_COMPILE_JOBS": "2"} if args.ahead else {})]
     trees += [("serial", ROOT, {"OMPLGRASP_COMPILE_JOBS": "1"})] if args.serial else []
     trees += [("ref", args.ref.resolve(), {})] if args.ref else []
     got: dict[str, list[tuple[float, float]]] = {name: [] for name, *_ in trees}

@@ -25,9 +25,9 @@ kernel both compile is written twice, the same.  The second process ends
 when it is done, with this one (its stdin closes), on Ctrl-C (SIGINT's
 default action), or killed when this one stops waiting (an exception, a
 signal, :data:`AHEAD_TIMEOUT`).  Whatever it did not cache this process
-compiles itself, as it does with one CPU, on a busy machine (a load average
-of :data:`BUSY` per CPU or more: measured, a second process then makes the
-first run slower, not faster), when the process cannot start, or with
+compiles itself, as it does when no CPU is idle for the second process
+(:func:`idle_cpu`: one CPU, or a load average above the CPUs but one; it
+would then make the first run slower), when the process cannot start, or with
 ``OMPLGRASP_COMPILE_JOBS=1`` (``2``: a second process whatever the load).
 """
 
@@ -70,10 +70,6 @@ AHEAD = (
 )
 #: Seconds to wait for the second process before compiling its kernels here.
 AHEAD_TIMEOUT = 300.0
-#: The load average per CPU from which the machine is busy: no second process (measured on
-#: two CPUs: a first run up to 30% faster when quiet, no faster at a load average of 3 to 5,
-#: slower at 6 to 8).
-BUSY = 2.0
 #: The environment variable that caps the compiling processes (``1``: this one only).
 JOBS = "OMPLGRASP_COMPILE_JOBS"
 
@@ -146,8 +142,8 @@ def start_ahead() -> subprocess.Popen | None:
     Returns
     -------
     subprocess.Popen or None
-        The process (:func:`ahead_main`); None with a warm cache, one CPU, a
-        busy machine (a load average of :data:`BUSY` per CPU or more),
+        The process (:func:`ahead_main`); None with a warm cache, no idle
+        CPU for it (:func:`idle_cpu`),
         ``OMPLGRASP_COMPILE_JOBS=1`` or a process that cannot start: this one
         compiles everything then.  ``OMPLGRASP_COMPILE_JOBS=2`` starts it
         whatever the CPUs and the load.
@@ -155,8 +151,8 @@ def start_ahead() -> subprocess.Popen | None:
     jobs = os.environ.get(JOBS, "").strip()
     if jobs == "1" or not sys.executable or all(kernelcache.cached(k) for k in AHEAD):
         return None
-    if jobs != "2" and (_cpus() < 2 or _load() >= BUSY * _cpus()):
-        return None  # a busy machine: a second process would only add its start to the work
+    if jobs != "2" and not idle_cpu():
+        return None  # a second process would only add its start to the work
     root = str(Path(__file__).resolve().parents[1])  # this package, wherever it was imported from
     code = f"import sys; sys.path.insert(0, {root!r}); from omplgrasp.warmup import ahead_main; ahead_main()"
     try:
@@ -222,12 +218,24 @@ def stop(ahead: subprocess.Popen | None) -> None:
         ahead.stdin.close()
 
 
-def _load() -> float:
-    """The load average of the last minute (0 where there is none)."""
+def idle_cpu() -> bool:
+    """Whether a second compiling process would have a CPU of its own.
+
+    Two CPUs or more, and a load average of the last minute of at most the
+    CPUs but one (where there is one).  Measured on two CPUs: with the other
+    CPU idle, a first run 25-30% faster; with it busy (a load average of 3 or
+    more), the two processes share one CPU and the run is 5-10% slower.
+
+    Returns
+    -------
+    bool
+        Whether a CPU is idle for it.
+    """
     try:
-        return os.getloadavg()[0]
-    except (AttributeError, OSError):
-        return 0.0
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average here
+        load = 0.0
+    return _cpus() >= 2 and load <= _cpus() - 1
 
 
 def _cpus() -> int:
