@@ -26,7 +26,7 @@ when it is done, with this one (its stdin closes), on Ctrl-C (SIGINT's
 default action), or killed when this one stops waiting (an exception, a
 signal, :data:`AHEAD_TIMEOUT`).  Whatever it did not cache this process
 compiles itself, as it does when no CPU is idle for the second process
-(:func:`idle_cpu`: one CPU, or a load average above the CPUs but one; it
+(:func:`idle_cpu`: one CPU, or a load average of the CPUs or more; it
 would then make the first run slower), when the process cannot start, or with
 ``OMPLGRASP_COMPILE_JOBS=1`` (``2``: a second process whatever the load).
 """
@@ -221,10 +221,11 @@ def stop(ahead: subprocess.Popen | None) -> None:
 def idle_cpu() -> bool:
     """Whether a second compiling process would have a CPU of its own.
 
-    Two CPUs or more, and a load average of the last minute of at most the
-    CPUs but one (where there is one).  Measured on two CPUs: with the other
-    CPU idle, a first run 25-30% faster; with it busy (a load average of 3 or
-    more), the two processes share one CPU and the run is 5-10% slower.
+    Two CPUs or more, and a load average of the last minute below the CPUs
+    (where there is one; it counts this process's own work, and an install's
+    just before it).  Measured on two CPUs, against one compiling process: at
+    a load average of 1.2 to 1.6, a first run 30% faster (13 s, not 18 s); at
+    2.9 to 3.3, 5-10% slower (the two share one CPU).
 
     Returns
     -------
@@ -235,7 +236,7 @@ def idle_cpu() -> bool:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average here
         load = 0.0
-    return _cpus() >= 2 and load <= _cpus() - 1
+    return _cpus() >= 2 and load < _cpus()
 
 
 def _cpus() -> int:

@@ -159,7 +159,7 @@ def test_one_compiling_process_with_one_cpu_or_when_asked(tmp_path):
         assert done.returncode == 0, done.stderr[-3000:]
         started, before, after, cpus = done.stdout.strip().splitlines()[-1].split()
         if expected == "auto":  # a second process unless the CPUs are busy (the same before and after)
-            idle = {float(load) <= int(cpus) - 1 for load in (before, after)}
+            idle = {float(load) < int(cpus) for load in (before, after)}
             expected = str(idle.pop()) if len(idle) == 1 else started
         assert started == expected, (case, extra, before, after)
 
