@@ -13,11 +13,18 @@ before any kernel runs; nobody deletes caches by hand.
 The digest is written next to the module's cache files
 (``<module>.kernels-sha256`` in numba's cache folder for it); a folder numba
 cannot write to holds no cache to refresh either.
+
+:func:`cached` tells whether the cache holds a kernel (the first run's
+second compiling process, :mod:`omplgrasp.warmup`, is started when it does
+not), and :func:`defer_blas_check` spares a process numba's import of
+scipy.linalg on its first kernel (no kernel of the package calls BLAS).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 import os
 import re
 import sys
@@ -25,7 +32,7 @@ from pathlib import Path
 
 from numba.core.caching import Cache
 
-__all__ = ["refresh"]
+__all__ = ["cached", "defer_blas_check", "refresh"]
 
 
 def refresh(package: str = "omplgrasp") -> list[str]:
@@ -65,6 +72,92 @@ def refresh(package: str = "omplgrasp") -> list[str]:
         refreshed.append(name)
         _write(stamp, digest)
     return refreshed
+
+
+def cached(kernel) -> bool:
+    """Whether numba's cache holds a specialisation of ``kernel`` for its current source.
+
+    numba's own test: the index file and its source stamp.
+
+    Parameters
+    ----------
+    kernel : numba dispatcher
+        A ``cache=True`` kernel.
+
+    Returns
+    -------
+    bool
+        Whether the cache holds it; True when it cannot tell (not a
+        ``cache=True`` kernel, ``NUMBA_DISABLE_JIT``, an unreadable index):
+        nothing to compile ahead then.
+    """
+    cache = getattr(kernel, "_cache", None)
+    if not isinstance(cache, Cache):
+        return True
+    try:
+        return bool(cache._cache_file._load_index())
+    except Exception:  # an index numba itself could not read: it compiles anew, as without it
+        return True
+
+
+def defer_blas_check() -> bool:
+    """Skip numba's check that scipy's BLAS loads, made when numba imports its array library.
+
+    ``numba.np.arraymath``, imported by numba when the process runs its first
+    kernel (compiled or from the cache), imports ``scipy.linalg`` to see
+    whether ``np.dot`` may call BLAS: about 0.1 s of a warm start-up, for a
+    package whose kernels call no BLAS.  This makes that import skip it
+    (scipy is a dependency, so the answer is yes), when it happens: a process
+    that runs no kernel does not import the library either.  numba still
+    imports scipy's BLAS when it compiles a kernel that calls it (its own
+    ``ensure_blas``, restored once the library is imported).
+
+    Returns
+    -------
+    bool
+        Whether the check is skipped (not when numba's array library was
+        already imported).
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return False
+    if not any(isinstance(finder, _NoBlasCheck) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _NoBlasCheck())
+    return True
+
+
+class _NoBlasCheck:
+    """The import hook of :func:`defer_blas_check`: finds numba's array library once,
+    its loader running the module with ``numba.np.linalg.ensure_blas`` a no-op."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "numba.np.arraymath":
+            return None
+        sys.meta_path.remove(self)  # once; importlib's own finders below
+        spec = importlib.util.find_spec(name)
+        loader = getattr(spec, "loader", None)
+        if loader is not None and hasattr(loader, "exec_module"):
+            loader.exec_module = functools.partial(_exec_without_check, loader, loader.exec_module)
+        return spec
+
+
+def _exec_without_check(loader, run, module) -> None:
+    from numba.np import linalg
+
+    check = getattr(linalg, "ensure_blas", None)
+    if check is not None:
+        linalg.ensure_blas = _no_check
+    try:
+        run(module)
+    finally:
+        vars(loader).pop("exec_module", None)  # the loader's own method again
+        if check is not None:
+            linalg.ensure_blas = check
+            if vars(module).get("ensure_blas") is _no_check:
+                module.ensure_blas = check
+
+
+def _no_check() -> None:
+    """numba's BLAS check while its array library is imported (:func:`defer_blas_check`)."""
 
 
 def _caches(module) -> list[Cache]:
