@@ -255,7 +255,10 @@ def main() -> None:
                 met = "-" if ref is None and g0 is None else ("no" if g0 is None else "n/a")
             else:
                 met = "yes" if g0 <= ref + tol else "no"
-            first = min(firsts) if res.grasps and None not in firsts else None
+            solved = [v for v in firsts if v is not None]
+            # the least over the repeats that found a grasp (a two-phase pipeline may not every time)
+            first = min(solved) if solved else None
+            runs = "" if len(solved) in (0, len(firsts)) else f" ({len(solved)}/{len(firsts)} runs)"
             row = {
                 "scene": scene["name"],
                 "method": method,
@@ -271,7 +274,7 @@ def main() -> None:
 
             print(
                 f"| {scene['name']} | {w}x{h} | {f(lower)} | {f(ref)} | {tol:.1f} | {method} | "
-                f"{res.status} | "
+                f"{res.status}{runs} | "
                 f"{f(row['first'], '.3f')} | {f(row['time'], '.2f')} | {row['cpu']:.2f} | {f(g0)} | {met} | "
                 f"{f(st.get('expansions'))} |",
                 flush=True,
