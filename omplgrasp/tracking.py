@@ -32,6 +32,7 @@ is lowered near the newly occupied cells).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -332,25 +333,32 @@ REGRASP_RINGS = (
 REGRASP_BATCH = 256
 
 
+@functools.lru_cache(maxsize=8)
+def _ring_offsets(turns: tuple, across: tuple, along: tuple, openings: tuple, radius: float) -> np.ndarray:
+    """(N, 5) ``(turn index, turn, across, along, opening)`` of a ring's poses, nearest
+    first: the order does not depend on the pose the ring is around."""
+    rows, cost = [], []
+    for k, dth in enumerate(turns):
+        for du in across:
+            for dv in along:
+                for extra in openings:
+                    rows.append((k, dth, du, dv, extra))
+                    cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
+    return np.array(rows, float)[np.argsort(cost, kind="stable")]
+
+
 def _ring(q, ring: dict, top: float, radius: float) -> np.ndarray:
     """The open poses of one ring of :data:`REGRASP_RINGS` around ``q``, nearest first."""
     x, y, theta, d = (float(v) for v in q)
-    rows, cost = [], []
-    for dth in ring["turns"]:
-        c, s = math.cos(theta + dth), math.sin(theta + dth)
-        for du in ring["across"]:
-            for dv in ring["along"]:
-                for extra in ring["openings"]:
-                    rows.append(
-                        (
-                            x + du * c - dv * s,
-                            y + du * s + dv * c,
-                            float(wrap(theta + dth)),
-                            min(top, d + extra),
-                        )
-                    )
-                    cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
-    return np.array(rows, float)[np.argsort(cost, kind="stable")]
+    turns = tuple(ring["turns"])
+    key = (tuple(ring["across"]), tuple(ring["along"]), tuple(ring["openings"]))
+    k, dth, du, dv, extra = _ring_offsets(turns, *key, float(radius)).T
+    k = k.astype(np.intp)
+    c = np.array([math.cos(theta + t) for t in turns])[k]  # math's, as a pose's turn is
+    s = np.array([math.sin(theta + t) for t in turns])[k]
+    return np.column_stack(
+        (x + du * c - dv * s, y + du * s + dv * c, wrap(theta + dth), np.minimum(top, d + extra))
+    )
 
 
 def regrasp(checker: GraspChecker, q):
