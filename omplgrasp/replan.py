@@ -157,7 +157,9 @@ class Replanner:
 
     def __init__(self, cfg: Config | Mapping | str | os.PathLike | None = None, **keywords: Any) -> None:
         self.cfg = as_config(cfg, **keywords)
-        import scipy.spatial  # noqa: F401  # the tracking's KD-tree (0.1-0.3 s): here, not in the first moved frame
+        # the tracking's KD-tree (scipy.spatial, 0.1-0.3 s to load): here, not in the first moved frame
+        import scipy.spatial  # noqa: F401
+
         t = self.cfg.camera.transform
         if t is not None and len(t) == 3 and tuple(t[2]) != (0.0, 0.0, 1.0):
             raise ConfigError(

@@ -124,3 +124,33 @@ def test_a_jittered_box_below_the_solidity_threshold_is_tracked_without_the_cont
     assert again.stats["replan"] in ("tracked", "repaired", "reshaped"), again.stats["replan"]
     assert seen == [None]  # the frame's fields, unnarrowed
     assert_valid(rp, again, t, obstacles & ~t)  # (its cold build narrows them: a second call)
+
+
+@pytest.mark.parametrize("q", [(100.0, 200.0, 0.3, 40.0), (311.5, 47.25, 3.1, 78.0), (5.0, 9.0, -3.14, 2.0)])
+def test_a_rings_poses_are_its_shifts_turns_and_openings_nearest_first(q):
+    """The closing poses of each ring: every turn, shift across and along, and opening
+    (capped at the widest), in the order of their cost, ties as enumerated; bit for bit."""
+    import math
+
+    from omplgrasp.angles import wrap
+
+    top, radius = 60.0, 23.5
+    x, y, theta, d = q
+    for ring in tracking.REGRASP_RINGS:
+        rows, cost = [], []
+        for dth in ring["turns"]:
+            c, s = math.cos(theta + dth), math.sin(theta + dth)
+            for du in ring["across"]:
+                for dv in ring["along"]:
+                    for extra in ring["openings"]:
+                        pose = (
+                            x + du * c - dv * s,
+                            y + du * s + dv * c,
+                            wrap(theta + dth),
+                            min(top, d + extra),
+                        )
+                        rows.append(pose)
+                        cost.append(abs(du) + abs(dv) + radius * abs(dth) + 0.01 * extra)
+        want = np.array(rows, float)[np.argsort(cost, kind="stable")]
+        got = tracking._ring(q, ring, top, radius)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
