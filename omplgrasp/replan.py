@@ -450,9 +450,10 @@ class Replanner:
         if not same_q(old.path[-1], best.q):
             return "grasp_lost"
         qs, carry = key if key is not None else ([g.q for g in old.grasps], motion)
-        check = regrasp(problem.checker, carry.configuration(qs[0]))
-        if check is None and key is not None:  # the last frame's grasp, carried one frame
-            check = regrasp(problem.checker, motion.configuration(best.q))
+        q0, q1 = carry.configuration(qs[0]), motion.configuration(best.q)
+        check = regrasp(problem.checker, q0)
+        if check is None and key is not None and q1 != q0:  # the last frame's grasp, carried one frame
+            check = regrasp(problem.checker, q1)
         if check is None:
             return "grasp_lost"
         frame = robot_frame(cfg, problem.scene)

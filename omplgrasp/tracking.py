@@ -445,7 +445,7 @@ def route(
     if bad == 0 and not view.collider.is_free(transit[0]):
         return None
     prefix = transit if bad < 0 else transit[: bad + 1]
-    path = routed(prefix)
+    path = None if bad < 0 else routed(prefix)  # a free transit: routed above, as it is
     if path is not None:
         return path, True
     for scale in (1, REPAIR_WIDER):
