@@ -157,6 +157,9 @@ class Replanner:
 
     def __init__(self, cfg: Config | Mapping | str | os.PathLike | None = None, **keywords: Any) -> None:
         self.cfg = as_config(cfg, **keywords)
+        # the tracking's KD-tree (scipy.spatial, 0.1-0.3 s to load): here, not in the first moved frame
+        import scipy.spatial  # noqa: F401
+
         t = self.cfg.camera.transform
         if t is not None and len(t) == 3 and tuple(t[2]) != (0.0, 0.0, 1.0):
             raise ConfigError(
@@ -447,9 +450,10 @@ class Replanner:
         if not same_q(old.path[-1], best.q):
             return "grasp_lost"
         qs, carry = key if key is not None else ([g.q for g in old.grasps], motion)
-        check = regrasp(problem.checker, carry.configuration(qs[0]))
-        if check is None and key is not None:  # the last frame's grasp, carried one frame
-            check = regrasp(problem.checker, motion.configuration(best.q))
+        q0, q1 = carry.configuration(qs[0]), motion.configuration(best.q)
+        check = regrasp(problem.checker, q0)
+        if check is None and key is not None and q1 != q0:  # the last frame's grasp, carried one frame
+            check = regrasp(problem.checker, q1)
         if check is None:
             return "grasp_lost"
         frame = robot_frame(cfg, problem.scene)
