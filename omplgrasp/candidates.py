@@ -278,7 +278,13 @@ def _regular(orientations: int) -> np.ndarray:
 
 
 def _orientation_poses(
-    checker: GraspChecker, thetas: np.ndarray, *, spacing: float, openings: int, tight: bool, prune: bool = False
+    checker: GraspChecker,
+    thetas: np.ndarray,
+    *,
+    spacing: float,
+    openings: int,
+    tight: bool,
+    prune: bool = False,
 ) -> Iterator[tuple[np.ndarray, int]]:
     """The poses of :func:`lattice` at each of ``thetas`` (with ``prune``, those whose gap may
     hold a target cell), one (N, 4) array per orientation, and how many of them (its last

@@ -19,7 +19,9 @@ from omplgrasp.problem import build_problem
 
 def _problem(target, gripper: dict, shape: int = 200, start=None):
     raw = {
-        "scene": {"polygons": {"shape": [shape, shape], "target": [list(p) for p in target.exterior.coords[:-1]]}},
+        "scene": {
+            "polygons": {"shape": [shape, shape], "target": [list(p) for p in target.exterior.coords[:-1]]}
+        },
         "gripper": gripper,
         "start": start or [shape / 2, 26.0, 0.0, gripper["max_opening"]],
     }
@@ -87,7 +89,13 @@ def test_face_aligned_grasp_of_a_part_off_every_lattice_step():
 
 
 #: the issue's tight fit: a part 63.2 cells wide, an opening of 64
-WIDE_GRIPPER = {"finger_length": 30, "finger_thickness": 6, "palm_thickness": 8, "min_opening": 0, "max_opening": 64}
+WIDE_GRIPPER = {
+    "finger_length": 30,
+    "finger_thickness": 6,
+    "palm_thickness": 8,
+    "min_opening": 0,
+    "max_opening": 64,
+}
 
 
 def test_tight_fit_is_found():
@@ -96,7 +104,9 @@ def test_tight_fit_is_found():
     across = np.array([0.0, -math.pi])
 
     def enum(tight: bool) -> Enumeration:
-        return enumerate_lattice(problem.checker, problem.fields.focus, orientations=72, openings=1, tight=tight)
+        return enumerate_lattice(
+            problem.checker, problem.fields.focus, orientations=72, openings=1, tight=tight
+        )
 
     lattice, centred = enum(False), enum(True)
     assert not any(_apart(c.q[2], across)[0] < 1e-6 for c in lattice.candidates)
@@ -110,7 +120,11 @@ def test_tight_fit_is_found():
 def test_pruned_poses_would_have_closed_on_nothing():
     """``prune`` passes by the poses with no target between the fingers: the same grasps
     from fewer poses (a concave part among obstacles, three openings)."""
-    you = shapely.box(60, 60, 80, 140).union(shapely.box(60, 120, 140, 140)).union(shapely.box(120, 60, 140, 140))
+    you = (
+        shapely.box(60, 60, 80, 140)
+        .union(shapely.box(60, 120, 140, 140))
+        .union(shapely.box(120, 60, 140, 140))
+    )
     raw, _ = _problem(you, {**LONG_FINGERS, "finger_length": 20, "max_opening": 34})
     raw["scene"]["polygons"]["obstacles"] = [
         [[95, 70], [105, 70], [105, 80], [95, 80]],
