@@ -212,6 +212,7 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--no-reference", action="store_true")
     ap.add_argument("--repeats", type=int, default=1, help="plans per scene and method (least times)")
+    ap.add_argument("--rank", default=None, help="quality.rank of the plans (default: the scenes')")
     args = ap.parse_args()
     from ompl import util as ou
 
@@ -242,6 +243,8 @@ def main() -> None:
         for method in args.methods:
             raw = dict(scene["raw"])
             raw["planner"] = {**METHODS[method], "time_limit": args.time_limit, "seed": 1}
+            if args.rank:
+                raw["quality"] = {**raw.get("quality", {}), "rank": args.rank}
             firsts, times, cpus = [], [], []
             for _ in range(max(1, args.repeats)):
                 c0 = time.process_time()
@@ -279,6 +282,11 @@ def main() -> None:
                 f"{f(st.get('expansions'))} |",
                 flush=True,
             )
+            if args.rank and res.grasps:
+                q = res.grasps[0].quality
+                nav = st.get("navigation_s")
+                print(f"<!-- {scene['name']}: grasps[0] epsilon {q.epsilon:.4g}, robust {q.robust}, "
+                      f"navigation_s {nav} -->", flush=True)
     # first-grasp medians of the scenes every method solved
     for method in args.methods:
         firsts = [r["first"] for r in rows if r["method"] == method and r["first"] is not None]

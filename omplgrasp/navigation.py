@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -428,6 +428,7 @@ def build_navigation(
     space: CSpace | None = None,
     start: Sequence[float] | None = None,
     slack: int = 0,
+    rank: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Navigation:
     """The navigation function to the pre-grasps of ``candidates``.
 
@@ -457,6 +458,10 @@ def build_navigation(
         cells beyond it (:meth:`CSpace.wave`); the start's level is the same.
     slack : int
         How far (cells) beyond the start the wave settles the start's level.
+    rank : callable, optional
+        The rank keys (lower is better) of the candidates of the given indices (an
+        int array): the goals' levels are those of ``(key, focus distance)``, best
+        first (:attr:`Navigation.keys`); None: focus distance alone.
 
     Returns
     -------
@@ -481,7 +486,17 @@ def build_navigation(
     for lst in goal_candidates:
         lst.sort()  # candidates are ranked: the lowest index is the best
     focus = np.array([c.focus_distance for c in candidates], float)
-    lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
+    keys = None
+    if rank is None:
+        lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
+    else:  # levels of (key, focus distance), lexicographic: only the goals' candidates measured
+        used = np.unique(owners)
+        key = np.asarray(rank(used), float).reshape(-1)
+        pairs, inverse = np.unique(np.column_stack([key, focus[used]]), axis=0, return_inverse=True)
+        keys, scores = pairs[:, 0].copy(), pairs[:, 1].copy()
+        level_of = np.zeros(len(candidates), np.int64)
+        level_of[used] = inverse.reshape(-1)
+        lv = level_of[owners]
     t2 = time.perf_counter()
     stop = -1
     if start is not None:
@@ -510,4 +525,5 @@ def build_navigation(
         scores,
         covered,
         {"free_cells": t1 - t0, "goals": t2 - t1, "wavefront": t3 - t2},
+        keys,
     )

@@ -199,6 +199,9 @@ class Navigation:
         What the enumeration and the bitmap covered, in words.
     seconds : dict
         Seconds of each part of the build (``free_cells``, ``goals``, ``wavefront``).
+    keys : (L,) float array or None
+        The rank key (lower is better) of each level, when the levels are those of
+        ``(key, focus distance)`` (``quality.rank``); None: focus distance alone.
     """
 
     space: Any  # omplgrasp.navigation.CSpace (which imports this module)
@@ -210,6 +213,7 @@ class Navigation:
     scores: np.ndarray
     covered: str
     seconds: dict = field(default_factory=dict)
+    keys: np.ndarray | None = None
 
     @cached_property
     def dist(self) -> np.ndarray:
@@ -291,3 +295,9 @@ class Navigation:
         """
         lv = self.start_level(q)
         return None if lv < 0 else float(self.scores[lv])
+
+    def best_key(self, q: Sequence[float]) -> float | None:
+        """The rank key (:attr:`keys`) of the best grasp reachable from ``q``: None
+        when no goal is joined to ``q`` or the levels are of focus distance alone."""
+        lv = self.start_level(q)
+        return None if lv < 0 or self.keys is None else float(self.keys[lv])

@@ -42,7 +42,7 @@ from .ompl.space import motion_distances
 from .ompl.validity import verify_path
 from .planners import FoundGrasp, GraspPlanner, grasp_planner, make_pipeline, pipeline_class
 from .problem import GraspProblem, build_problem
-from .quality import Quality, QualityModel
+from .quality import Quality, QualityModel, grasp_quality
 from .result import DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
 from .warmup import warmup
 
@@ -212,10 +212,12 @@ def run_problem(
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
     planner.set_grasp_verifier(_verifier(problem, planner, cfg))  # first-grasp mode searches on without
+    planner.set_grasp_rank(grasp_ranker(problem, cfg))  # the guide seeds its goals by quality.rank
     try:
         status = problem.ss.solve(ptc)
     finally:
         planner.set_grasp_verifier(None)  # no cycle through the planner
+        planner.set_grasp_rank(None)
     st = planner.stats()
     for key in (
         "expansions",
@@ -350,6 +352,26 @@ def rank_key(grasp: Grasp, rank: str) -> tuple:
         return ()
     value = grasp.quality.epsilon if rank == "epsilon" else grasp.quality.robust
     return (-(value or 0.0), grasp.focus_distance)
+
+
+def grasp_ranker(problem: GraspProblem, cfg: Config) -> Callable[[list[GraspCheck]], np.ndarray] | None:
+    """The measure of ``quality.rank`` as the planner's guide reads it (None for ``focus``):
+    stable grasps' tests -> ``-epsilon`` or ``-robust`` (lower is better), the numbers
+    :func:`rank_key` orders ``grasps`` by (the same model, noise and seed)."""
+    rank = cfg.quality.rank
+    if rank == "focus":
+        return None
+    model = QualityModel.configured(problem.model.checker, cfg.quality, cfg.planner.seed)
+    mu = model.checker.friction
+
+    def keys(checks: list[GraspCheck]) -> np.ndarray:
+        if rank == "epsilon":
+            values = [grasp_quality(c.contacts, c.q[2], model.centroid, model.rho, mu)[1] for c in checks]
+        else:
+            values = [model.robust(c.q) or 0.0 for c in checks]
+        return -np.asarray(values, float).reshape(-1)
+
+    return keys
 
 
 def _verifier(problem: GraspProblem, planner: GraspPlanner, cfg: Config) -> Callable[[FoundGrasp], bool]:

@@ -214,6 +214,23 @@ class GraspPlanner(ob.Planner):
         """
         self._verify_grasp = verify
 
+    def set_grasp_rank(self, rank: Callable[[list], np.ndarray] | None) -> None:
+        """The measure of ``quality.rank`` (None: focus distance): stable grasps' tests ->
+        rank keys, lower is better; :func:`omplgrasp.plan` sets it for the solve (the
+        navigation guide seeds its goals by it and stops at the best it reaches).
+
+        Parameters
+        ----------
+        rank : callable or None
+            Called with a list of :class:`~omplgrasp.grasp.GraspCheck`.
+        """
+        self._rank_grasps = rank
+
+    @property
+    def grasp_rank(self) -> Callable[[list], np.ndarray] | None:
+        """The measure :meth:`set_grasp_rank` set (None: focus distance)."""
+        return getattr(self, "_rank_grasps", None)
+
     def verifies(self, found: FoundGrasp) -> bool:
         """Whether ``found`` has a verified path (:meth:`set_grasp_verifier`).
 

@@ -21,11 +21,15 @@ from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
 from .context import SearchContext
 
-__all__ = ["NavigationGuide", "NAV_SLACK"]
+__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL"]
 
 #: The guide's wave ends this many cells beyond the start (the cells farther from every
 #: goal than the start by more stay unreached: the descent never climbs that far).
 NAV_SLACK = 16
+
+#: With ``quality.rank``: a kept grasp whose key is within this fraction of the best
+#: reachable one's (say, ``epsilon`` at least 0.9 of its) ends the search.
+RANK_TOL = 0.1
 
 
 class NavigationGuide:
@@ -40,9 +44,16 @@ class NavigationGuide:
         grasps it joined are not joined again.
     q0 : (4,) array
         The run's start.
+    rank : callable, optional
+        ``quality.rank``'s measure (:meth:`GraspPlanner.grasp_rank
+        <omplgrasp.planners.base.GraspPlanner.grasp_rank>`: stable grasps' tests -> keys,
+        lower is better): the goals are seeded by it, focus distance breaking ties, and
+        :meth:`reached` compares by it; None: by focus distance alone.
     """
 
-    def __init__(self, context: SearchContext, phase: BestGraspPhase, q0: np.ndarray):
+    def __init__(
+        self, context: SearchContext, phase: BestGraspPhase, q0: np.ndarray, rank: Callable | None = None
+    ):
         self.ctx = context
         self.phase = phase
         self.q0 = q0
@@ -53,6 +64,10 @@ class NavigationGuide:
         area = float(context.checker.scene.target.sum())
         #: grasps this near the best reachable one (focus distance, cells) end the search
         self.tol = max(3.0, 0.1 * np.sqrt(area / np.pi))
+        self.rank = rank
+        #: the rank key of the best goal joined to the start (None: none, or no ``rank``)
+        self.best_key: float | None = None
+        self._keys: dict[tuple, float] = {}  # the kept grasps' keys, by configuration
         #: ``combined``: the guide is built at the first local minimum or grasp
         self.pending = context.settings.potential == "combined"
 
@@ -93,8 +108,10 @@ class NavigationGuide:
             space=space,
             start=self.q0,
             slack=NAV_SLACK,
+            rank=None if self.rank is None else (lambda used: self.rank([cands[i].grasp for i in used])),
         )
         self.best = self.nav.best_reachable(self.q0)
+        self.best_key = self.nav.best_key(self.q0)
         return True
 
     @property
@@ -105,15 +122,38 @@ class NavigationGuide:
         # the bitmap has finitely many cells: no goal joined is no proof
         return f"the navigation function joins no goal to the start ({self.nav.covered})"
 
+    def keys(self, kept: Iterable[FoundGrasp]) -> list[float]:
+        """The rank keys of the ``kept`` grasps (:attr:`rank`'s, measured once each)."""
+        new = [g for g in kept if tuple(g.q) not in self._keys]
+        if new:
+            self._keys.update(zip((tuple(g.q) for g in new), self.rank([g.check for g in new]).tolist()))
+        return [self._keys[tuple(g.q)] for g in kept]
+
+    def best_kept(self, kept: list[FoundGrasp]) -> tuple | None:
+        """``(key, focus distance)`` of the best ``kept`` grasp by :attr:`rank` (the order
+        ``converge`` watches when the goals are seeded by it); None without a ``rank``
+        or before the navigation function joined a goal to the start."""
+        if self.best_key is None or not kept:
+            return None
+        return min(zip(self.keys(kept), (g.focus_distance for g in kept)))
+
     def reached(self, kept: Iterable[FoundGrasp]) -> bool:
         """Guided, and stopping by ``converge`` or at the first grasp: whether the best
         of the ``kept`` grasps is within :attr:`tol` of the best one the navigation
-        function reaches."""
+        function reaches (with a ``rank``: better than that one, or its key within
+        :data:`RANK_TOL` of that one's, relative, and its focus distance within :attr:`tol`)."""
         s = self.ctx.settings
         if self.best is None or not kept:
             return False
         if s.converge <= 0 and not s.first_grasp_only:
             return False  # planner.stop: time_limit
+        if self.best_key is not None:
+            kept = list(kept)
+            # better than the best reachable, or as good (within the tolerance) and as near
+            key, near = self.best_key + RANK_TOL * abs(self.best_key), self.best + self.tol
+            return any(
+                k < self.best_key or (k <= key and g.focus_distance <= near) for k, g in zip(self.keys(kept), kept)
+            )
         return min(g.focus_distance for g in kept) <= self.best + self.tol
 
     def goal_grasp(self, kernel: ControlField, q: np.ndarray, motion_free: Callable[..., bool]):

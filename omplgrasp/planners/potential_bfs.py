@@ -260,6 +260,7 @@ class PotentialBestFirst(GraspPlanner):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         if self._search is None or self._search.ctx is not ctx:
             self._search = GraspSearch(ctx)
+        self._search.rank = self.grasp_rank
         outcome = self._search.run(ptc, np.array(q0, float), verify=self.verifies)
         if not outcome.grasps:
             return ob.PlannerStatus(

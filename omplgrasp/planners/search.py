@@ -68,6 +68,7 @@ class GraspSearch:
         self.reason: str | None = None
         self.note = ""  # the navigation function joined no goal to the start
         self.navigation_exhausted = False  # ... and the search ended there (nav_exhaust)
+        self.rank: Callable | None = None  # quality.rank's measure (GraspPlanner.grasp_rank); None: focus
 
     @property
     def kept(self) -> list[FoundGrasp]:
@@ -90,7 +91,7 @@ class GraspSearch:
         self.pot = ctx.potential  # the navigation guide leads by another
         self.params = ctx.lattice  # the compiled loop's settings (the guide and refine change them)
         self.phase = BestGraspPhase(ctx, self)
-        self.guide = NavigationGuide(ctx, self.phase, self.q0)
+        self.guide = NavigationGuide(ctx, self.phase, self.q0, self.rank)
         self.visited = keyset()
         self.closed = keyset()
         #: the frontier's keys and nodes (a binary heap, :meth:`reserve` grows it)
@@ -438,7 +439,7 @@ class GraspSearch:
         converge = self.ctx.settings.converge
         if converge <= 0 or not self.kept:
             return False
-        nearest = min(rank(g)[:2] for g in self.kept)  # the best, as grasps() orders
+        nearest = self.guide.best_kept(self.kept) or min(rank(g)[:2] for g in self.kept)  # grasps()'s best
         now = self.work()
         if self.first_at is None:
             self.first_at = max(1, now - self.start_work)
