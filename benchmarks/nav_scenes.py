@@ -285,8 +285,11 @@ def main() -> None:
             if args.rank and res.grasps:
                 q = res.grasps[0].quality
                 nav = st.get("navigation_s")
-                print(f"<!-- {scene['name']}: grasps[0] epsilon {q.epsilon:.4g}, robust {q.robust}, "
-                      f"navigation_s {nav} -->", flush=True)
+                print(
+                    f"<!-- {scene['name']}: grasps[0] epsilon {q.epsilon:.4g}, robust {q.robust}, "
+                    f"navigation_s {nav} -->",
+                    flush=True,
+                )
     # first-grasp medians of the scenes every method solved
     for method in args.methods:
         firsts = [r["first"] for r in rows if r["method"] == method and r["first"] is not None]

@@ -152,7 +152,8 @@ class NavigationGuide:
             # better than the best reachable, or as good (within the tolerance) and as near
             key, near = self.best_key + RANK_TOL * abs(self.best_key), self.best + self.tol
             return any(
-                k < self.best_key or (k <= key and g.focus_distance <= near) for k, g in zip(self.keys(kept), kept)
+                k < self.best_key or (k <= key and g.focus_distance <= near)
+                for k, g in zip(self.keys(kept), kept)
             )
         return min(g.focus_distance for g in kept) <= self.best + self.tol
 

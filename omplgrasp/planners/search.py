@@ -434,8 +434,9 @@ class GraspSearch:
         return self.done() + self.counters.local_closings
 
     def converged(self) -> bool:
-        """Whether the nearest grasp has not improved for ``converge`` times the work
-        the first grasp took (at least :data:`CONVERGE_MIN_EXPANSIONS`)."""
+        """Whether the nearest grasp (by ``quality.rank`` once the guide seeds by it) has not
+        improved for ``converge`` times the work the first grasp took (at least
+        :data:`CONVERGE_MIN_EXPANSIONS`)."""
         converge = self.ctx.settings.converge
         if converge <= 0 or not self.kept:
             return False
