@@ -280,6 +280,60 @@ def test_combined_builds_the_guide_at_the_first_minimum_or_grasp_and_stops_at_th
     assert verify_path(problem, planner.grasp_path(planner.grasps()[0])) < 0
 
 
+def _debris_config(debris_seed: int = 2) -> dict:
+    """A thick part (44 wide for an opening of 50) among debris: the paper's potential
+    stops at a grasp 8 cells from the focus, the best reachable one is 1 away."""
+    from shapely import affinity, box
+
+    part = affinity.rotate(box(106, 113, 150, 143), 20, origin=(128, 128))
+    rng, obs = np.random.default_rng(debris_seed), []
+    while len(obs) < 40:
+        x, y = rng.uniform(8, 248, 2)
+        if math.hypot(x - 128, y - 128) < 48 or math.hypot(x - 128, y - 24) < 40:
+            continue
+        s = rng.uniform(3, 7)
+        obs.append([[x - s, y - s], [x + s, y - s], [x + s, y + s], [x - s, y + s]])
+    raw = copy.deepcopy(BOX_CONFIG)
+    raw["scene"]["polygons"] = {
+        "shape": [256, 256],
+        "target": [list(p) for p in part.exterior.coords[:-1]],
+        "obstacles": obs,
+    }
+    raw["gripper"] = {
+        "finger_length": 30,
+        "finger_thickness": 6,
+        "palm_thickness": 8,
+        "min_opening": 0,
+        "max_opening": 50,
+    }
+    raw["start"] = [128.0, 24.0, 0.0, 50.0]
+    return raw
+
+
+def test_combined_descends_from_where_the_paper_stood_to_the_best_reachable_grasp():
+    raw = _debris_config()
+    _, paper, _ = _solve(raw, {"converge": 4.0}, 20000)
+    problem, planner, status = _solve(raw, {"potential": "combined", "converge": 4.0}, 20000)
+    st, best = planner.stats(), planner.grasps()[0]
+    assert status == ob.PlannerStatus.EXACT_SOLUTION and st["nav_best"] is not None
+    tol = max(3.0, 0.1 * math.sqrt(problem.scene.target.sum() / math.pi))
+    # the paper's potential stops farther; combined reaches the best reachable grasp
+    assert paper.grasps()[0].focus_distance > st["nav_best"] + tol
+    assert st.get("nav_reached") and best.focus_distance <= st["nav_best"] + tol
+    assert verify_path(problem, planner.grasp_path(best)) < 0
+
+
+def test_combined_keeps_the_paper_first_grasp_on_an_open_scene():
+    params = {"first_grasp_only": True}
+    _, paper, _ = _solve(BOX_CONFIG, params, 2000)
+    problem, planner, status = _solve(BOX_CONFIG, {**params, "potential": "combined"}, 2000)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION and "navigation_s" not in planner.stats()
+    assert planner.stats()["expansions"] == paper.stats()["expansions"]
+    g = planner.grasps()[0]
+    assert np.array_equal(g.q, paper.grasps()[0].q)
+    assert verify_path(problem, planner.grasp_path(g)) < 0
+
+
 def test_paper_potential_is_the_default_and_ignores_the_guide():
     problem, planner, _ = _solve(BOX_CONFIG, {}, 50)
     assert planner.params()["potential"] == "paper"

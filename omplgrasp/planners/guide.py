@@ -116,6 +116,45 @@ class NavigationGuide:
             return False  # planner.stop: time_limit
         return min(g.focus_distance for g in kept) <= self.best + self.tol
 
+    def descent(self, q: np.ndarray, motion_free: Callable[..., bool]) -> tuple[list[np.ndarray], bool]:
+        """``combined``: poses down the navigation function from ``q`` toward a goal cell
+        of the best level joined to ``q`` -- the centres of a chain of cells, each a
+        neighbour of the last one ``dist`` lower, every motion checked exactly by
+        ``motion_free`` -- and whether the chain ends in a goal cell (it ends where no
+        lower neighbour's centre is reached by a free motion: the bitmap tests the
+        cells' centres only).
+
+        The paper's search stood where it stalled or grasped: from there this leads
+        straight toward the best reachable goal (the guided best-first search may stall
+        among the goal cells of worse grasps on the way).
+        """
+        nav = self.nav
+        space, dist, level = nav.space, nav.dist, nav.level
+        kk, hh, ww = dist.shape
+        k, j, i = space.index(q)
+        out: list[np.ndarray] = []
+        if not (0 <= j < hh and 0 <= i < ww) or dist[k, j, i] < 0:
+            return out, False
+        lv, d = int(level[k, j, i]), int(dist[k, j, i])
+        pose = space.centre(k, j, i)
+        if not motion_free(np.asarray(q, float), pose):
+            return out, False
+        out.append(pose)
+        steps = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0))
+        while d > 0:
+            for dk, dj, di in steps:
+                k2, j2, i2 = (k + dk) % kk, j + dj, i + di
+                if not (0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv):
+                    continue
+                nxt = space.centre(k2, j2, i2)
+                if dist[k2, j2, i2] == d - 1 and motion_free(out[-1], nxt):
+                    k, j, i, d = k2, j2, i2, d - 1
+                    out.append(nxt)
+                    break
+            else:
+                return out, False
+        return out, True
+
     def goal_grasp(self, kernel: ControlField, q: np.ndarray, motion_free: Callable[..., bool]):
         """The first grasp of the goal cell at ``q`` (none joined before) whose pre-grasp
         and grasp are reached by free motions (checked exactly by ``motion_free``),

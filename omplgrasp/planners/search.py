@@ -168,7 +168,7 @@ class GraspSearch:
                 return False
             event, node = self.best_first()
             if self.guide.pending and counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]:
-                if not self.guide_now(ptc):
+                if not self.guide_now(ptc) or self.descend(ptc):
                     return False
                 if self.guide.best is not None:
                     continue  # best-first again, led by the guide
@@ -503,8 +503,8 @@ class GraspSearch:
                 return True
             self.best = self.restart_from(self.retract(node))  # no verified path: search on
             return False
-        if self.guide.pending and not self.guide_now(ptc, restart=False):
-            return True  # told to stop while the guide was built
+        if self.guide.pending and (not self.guide_now(ptc, restart=False) or self.descend(ptc)):
+            return True  # told to stop while the guide was built, or the run ended on its way
         if self.nav_done():
             return True
         if self.local_search(node, ptc):
@@ -562,6 +562,22 @@ class GraspSearch:
             if restart:
                 self.best = self.restart_from(int(np.argmin(vg)))
         return True
+
+    def descend(self, ptc) -> bool:
+        """``combined``, the guide just built: follow it from the tree's nodes of lowest
+        guided value (a few) straight to a goal cell (:meth:`NavigationGuide.descent
+        <omplgrasp.planners.guide.NavigationGuide.descent>`) and join its grasp.  True
+        when the run ends."""
+        if self.guide.best is None:
+            return False
+        node = int(np.argmin(self.tree.vg[: self.tree.n]))
+        chain, reached = self.guide.descent(self.tree.q[node], self.motion_free)
+        for q in chain:
+            node = self.add(q, node)
+        if reached:
+            return self.on_goal(node, ptc)
+        self.best = self.restart_from(node)
+        return False
 
     def nav_done(self) -> bool:
         """Guided, and stopping by ``converge`` or at the first grasp: whether the best
