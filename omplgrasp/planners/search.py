@@ -564,10 +564,9 @@ class GraspSearch:
         return True
 
     def descend(self, ptc) -> bool:
-        """``combined``, the guide just built: follow it from the tree's nodes of lowest
-        guided value (a few) straight to a goal cell (:meth:`NavigationGuide.descent
-        <omplgrasp.planners.guide.NavigationGuide.descent>`) and join its grasp.  True
-        when the run ends."""
+        """``combined``, the guide just built: from the tree's node of lowest guided value
+        down its cells (:meth:`NavigationGuide.descent`); join a goal cell's grasp
+        reached, else search on from the last pose.  True when the run ends."""
         if self.guide.best is None:
             return False
         node = int(np.argmin(self.tree.vg[: self.tree.n]))
