@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 from ompl import base as ob
-from support import BOX_CONFIG, run_cli, write_box_config
+from support import BOX_CONFIG, GRIPPER, run_cli, write_box_config
 
 from omplgrasp.angles import lattice_angle
 from omplgrasp.collision import GridCollider
@@ -299,13 +299,7 @@ def _debris_config(debris_seed: int = 2) -> dict:
         "target": [list(p) for p in part.exterior.coords[:-1]],
         "obstacles": obs,
     }
-    raw["gripper"] = {
-        "finger_length": 30,
-        "finger_thickness": 6,
-        "palm_thickness": 8,
-        "min_opening": 0,
-        "max_opening": 50,
-    }
+    raw["gripper"] = {**GRIPPER, "max_opening": 50}
     raw["start"] = [128.0, 24.0, 0.0, 50.0]
     return raw
 
