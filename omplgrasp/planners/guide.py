@@ -129,24 +129,26 @@ class NavigationGuide:
         among the goal cells of worse grasps on the way).
         """
         nav = self.nav
-        space, dist, level = nav.space, nav.dist, nav.level
+        space, dist, level = nav.space, nav.wave.dist1, nav.wave.level1  # each + 1 (0: none)
         kk, hh, ww = dist.shape
         k, j, i = space.index(q)
         out: list[np.ndarray] = []
-        if not (0 <= j < hh and 0 <= i < ww) or dist[k, j, i] < 0:
+        if not (0 <= j < hh and 0 <= i < ww) or dist[k, j, i] == 0:
             return out, False
         lv, d = int(level[k, j, i]), int(dist[k, j, i])
         steps = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0))
         # the first lower neighbour each time, its motions tested at once: the poses
         # up to the first blocked one are kept (the loop below goes round it)
         cells, (k1, j1, i1, d1) = [(k, j, i)], (k, j, i, d)
-        while d1 > 0:
+        while d1 > 1:
             for dk, dj, di in steps:
                 k2, j2, i2 = (k1 + dk) % kk, j1 + dj, i1 + di
                 if 0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv and dist[k2, j2, i2] == d1 - 1:
                     k1, j1, i1, d1 = k2, j2, i2, d1 - 1
                     cells.append((k1, j1, i1))
                     break
+            else:
+                break  # (a wave's cell always has one)
         poses = np.array([space.centre(*c) for c in cells])
         ends = np.vstack([np.asarray(q, float)[None, :4], poses[:-1]])
         free = self.ctx.collider.motions_free(ends, poses)
@@ -156,7 +158,7 @@ class NavigationGuide:
             return out, False
         k, j, i = cells[n - 1]
         d -= n - 1
-        while d > 0:
+        while d > 1:
             for dk, dj, di in steps:
                 k2, j2, i2 = (k + dk) % kk, j + dj, i + di
                 if not (0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv):
