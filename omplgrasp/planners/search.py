@@ -434,9 +434,8 @@ class GraspSearch:
         return self.done() + self.counters.local_closings
 
     def converged(self) -> bool:
-        """Whether the nearest grasp (by ``quality.rank`` once the guide seeds by it) has not
-        improved for ``converge`` times the work the first grasp took (at least
-        :data:`CONVERGE_MIN_EXPANSIONS`)."""
+        """Whether the best grasp (by ``quality.rank`` where the guide seeds by it) has not improved
+        for ``converge`` times the first grasp's work (at least :data:`CONVERGE_MIN_EXPANSIONS`)."""
         converge = self.ctx.settings.converge
         if converge <= 0 or not self.kept:
             return False
@@ -566,9 +565,8 @@ class GraspSearch:
         return True
 
     def descend(self, ptc) -> bool:
-        """``combined``, the guide just built: from the tree's node of lowest guided value
-        down its cells (:meth:`NavigationGuide.descent`); join a goal cell's grasp
-        reached, else search on from the last pose.  True when the run ends."""
+        """``combined``, the guide just built: :meth:`NavigationGuide.descent` from the tree's lowest
+        node; a goal cell's grasp reached is joined, else the search goes on there.  True: it ends."""
         if self.guide.best is None:
             return False
         node = int(np.argmin(self.tree.vg[: self.tree.n]))
