@@ -157,3 +157,14 @@ def fcl_with_band(problem: GraspProblem) -> FclCollider:
         polys += [q for q in getattr(inner, "geoms", [inner]) if not q.is_empty]
     polys = [shapely.affinity.translate(p, 1.0, 1.0) for p in polys]
     return FclCollider((h + 2, w + 2), problem.gripper, polys)
+
+
+def fcl_collisions(problem, path: np.ndarray, step: float = 0.25) -> list:
+    """The states every ``step`` cells of footprint travel along ``path``
+    (:func:`dense_states`) that FCL finds in collision or off the grid
+    (:func:`fcl_with_band`, independent of the grid); ``problem`` needs only
+    ``scene`` and ``gripper``."""
+    fcl = fcl_with_band(problem)
+    return [
+        tuple(q) for q in dense_states(problem, path, step) if not fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3]))
+    ]

@@ -1,0 +1,203 @@
+"""Invariants under fuzzing for the navigation-guided search and the warm plan's shortcuts.
+
+* ``planner.params.potential: navigation`` and ``combined`` on random scenes,
+  grippers and starts (the strategies of :mod:`test_fuzz`): every returned grasp
+  stable by the project's checker and free by FCL, the path in bounds and free by
+  FCL at every quarter cell of footprint travel;
+* the gripper data shared by equal grippers and the memoised kernel entry
+  points: two grippers planned alternately in one process give what each gives
+  with those caches cleared;
+* the swept-hull early-out (clearance discs) answers as the plain row scan on
+  random hulls and grids.
+
+Searches stop by a count of termination calls, never the clock; hypothesis is seeded.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numba
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from support import fcl_collisions
+from test_fuzz import FUZZ, check_result, counted, free_start, problems, solve, thick_problems
+
+from omplgrasp import gripper as gripper_module
+from omplgrasp import raster
+from omplgrasp.config import parse_config
+from omplgrasp.errors import OmplgraspError
+from omplgrasp.plan import run_problem
+from omplgrasp.problem import build_problem
+
+
+def guided(raw: dict, potential: str, extra: dict | None = None) -> dict:
+    raw = copy.deepcopy(raw)
+    raw["planner"]["name"] = "potential_bfs"
+    raw["planner"]["params"] = {"potential": potential, **(extra or {})}
+    return raw
+
+
+def check_fine(problem, res) -> None:
+    """:func:`test_fuzz.check_result`, and FCL at every quarter cell of footprint travel."""
+    check_result(problem, res)
+    if res.solved:
+        assert fcl_collisions(problem, np.asarray(res.path), 0.25) == []
+
+
+@st.composite
+def guided_problems(draw, base=problems):
+    raw = draw(base())
+    extra = {}
+    if draw(st.booleans()):
+        extra["nav_orientations"] = draw(st.sampled_from([16, 36, 72]))
+    if draw(st.integers(0, 3)) == 0:
+        extra["nav_exhaust"] = True
+    if draw(st.integers(0, 3)) == 0:
+        extra["nav_whole_cells"] = True
+    return guided(raw, draw(st.sampled_from(["navigation", "combined"])), extra)
+
+
+@settings(FUZZ, max_examples=30)
+@given(guided_problems())
+def test_guided_search_on_random_problems_keeps_the_invariants(raw):
+    out = solve(raw, calls=200)
+    if out is not None:
+        check_fine(*out)
+
+
+@settings(FUZZ, max_examples=10)
+@given(guided_problems(thick_problems))
+def test_guided_search_among_debris_keeps_the_invariants(raw):
+    out = solve(raw, calls=300)
+    if out is not None:
+        check_fine(*out)
+
+
+@pytest.mark.slow
+@settings(FUZZ, max_examples=200)
+@given(guided_problems())
+def test_guided_search_on_many_random_problems_keeps_the_invariants(raw):
+    out = solve(raw, calls=400)
+    if out is not None:
+        check_fine(*out)
+
+
+@pytest.mark.slow
+@settings(FUZZ, max_examples=60)
+@given(guided_problems(thick_problems))
+def test_guided_search_among_much_debris_keeps_the_invariants(raw):
+    out = solve(raw, calls=600)
+    if out is not None:
+        check_fine(*out)
+
+
+# -- shared gripper data and memoised entry points ---------------------------------------------
+
+
+def outcome(raw: dict, calls: int = 40):
+    """What a plan returns, as comparable values (None: refused with a typed error)."""
+    try:
+        cfg = parse_config(free_start(raw))
+        problem = build_problem(cfg)
+    except OmplgraspError as e:
+        return ("refused", str(e))
+    stop, _ = counted(calls)
+    res = run_problem(problem, cfg, termination=stop)
+    return (
+        res.status,
+        res.reason,
+        [tuple(g.q) for g in res.grasps],
+        [g.potential for g in res.grasps],
+        np.asarray(res.path).tobytes(),
+    )
+
+
+def cleared():
+    """Forget the shared gripper data and the bound entry points (a fresh process's state)."""
+    gripper_module._DERIVED.clear()  # noqa: SLF001 - the test resets the cache it checks
+    raster._BOUND.clear()  # noqa: SLF001
+
+
+@settings(FUZZ, max_examples=6)
+@given(problems(), problems(), st.sampled_from(["paper", "navigation", "combined"]))
+def test_two_grippers_planned_alternately_give_what_each_gives_alone(a, b, potential):
+    """Scene and gripper of ``a`` and ``b`` (their grippers drawn apart), planned a, b, a, b
+    in one process, then each after the caches are cleared: the same results."""
+    a, b = guided(a, potential), guided(b, potential)
+    b["scene"] = copy.deepcopy(a["scene"])  # the same scene, another gripper
+    alone = []
+    for raw in (a, b):
+        cleared()
+        alone.append(outcome(raw))
+    cleared()
+    mixed = [outcome(raw) for raw in (a, b, a, b)]
+    assert mixed == alone + alone
+
+
+# -- the swept-hull early-out against the plain row scan ----------------------------------------
+
+
+@numba.njit(cache=False)
+def plain_swept(foot, qa, qb, grid, s):
+    """:func:`omplgrasp.raster.swept_code` without its early-outs: every part's grown hull scanned."""
+    k = foot.u0.shape[1]
+    both = np.empty((2 * k, 2))
+    hull = np.empty((2 * k + 1, 2))
+    ca, sa, cb, sb = math.cos(qa[2]), math.sin(qa[2]), math.cos(qb[2]), math.sin(qb[2])
+    for p in range(foot.u0.shape[0]):
+        nv = raster.place_turned(foot, p, qa[0], qa[1], ca, sa, 0.5 * qa[3], both, 0)
+        raster.place_turned(foot, p, qb[0], qb[1], cb, sb, 0.5 * qb[3], both, nv)
+        m = raster.convex_hull(both, 2 * nv, hull)
+        code = raster._grown_code(hull, m, s, grid.target, grid.obstacles)  # noqa: SLF001
+        if code != raster.FREE:
+            return code
+    return raster.FREE
+
+
+@numba.njit(cache=False)
+def early_swept(foot, qa, qb, grid, s):
+    return raster.swept_code(foot, qa, qb, grid, s)
+
+
+@st.composite
+def sweeps(draw):
+    """A random gripper, a random grid of debris and a target, a random short motion."""
+    from omplgrasp.collision import GridCollider
+    from omplgrasp.gripper import Gripper
+    from omplgrasp.scene import Scene
+
+    h, w = draw(st.integers(24, 90)), draw(st.integers(24, 90))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    obstacles = rng.random((h, w)) < draw(st.sampled_from([0.0, 0.001, 0.004, 0.02]))
+    target = np.zeros((h, w), bool)
+    y0, x0 = int(rng.integers(0, h - 4)), int(rng.integers(0, w - 4))
+    target[y0 : y0 + int(rng.integers(2, 12)), x0 : x0 + int(rng.integers(2, 12))] = True
+    obstacles &= ~target
+    t = draw(st.floats(1.0, 6.0))
+    top = draw(st.floats(2.0, 30.0))
+    gripper = Gripper(
+        finger_length=draw(st.floats(3.0, 20.0)),
+        finger_thickness=t,
+        palm_thickness=draw(st.floats(1.0, 6.0)),
+        min_opening=0.0,
+        max_opening=top,
+    )
+    collider = GridCollider(Scene.from_masks(target, obstacles), gripper)
+    qa = np.array([draw(st.floats(-5, w + 5)), draw(st.floats(-5, h + 5)), draw(st.floats(-4, 4)), draw(st.floats(0, top))])
+    step = draw(st.floats(0.0, 12.0))
+    turn = draw(st.sampled_from([0.0, 0.0, draw(st.floats(-0.6, 0.6))]))
+    a = draw(st.floats(-math.pi, math.pi))
+    qb = np.array([qa[0] + step * math.cos(a), qa[1] + step * math.sin(a), qa[2] + turn, draw(st.floats(0, top))])
+    s = draw(st.sampled_from([0.0, 0.0, 0.2, 1.0, 3.0]))
+    return collider.foot, qa, qb, collider.grid, s
+
+
+@settings(FUZZ, max_examples=400)
+@given(sweeps())
+def test_the_swept_hull_early_out_answers_as_the_plain_scan(case):
+    foot, qa, qb, grid, s = case
+    assert early_swept(foot, qa, qb, grid, s) == plain_swept(foot, qa, qb, grid, s)
