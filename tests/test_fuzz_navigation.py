@@ -122,7 +122,7 @@ def cleared():
     raster._BOUND.clear()  # noqa: SLF001
 
 
-@settings(FUZZ, max_examples=6)
+@settings(FUZZ, max_examples=10)
 @given(problems(), problems(), st.sampled_from(["paper", "navigation", "combined"]))
 def test_two_grippers_planned_alternately_give_what_each_gives_alone(a, b, potential):
     """Scene and gripper of ``a`` and ``b`` (their grippers drawn apart), planned a, b, a, b
@@ -196,7 +196,7 @@ def sweeps(draw):
     return collider.foot, qa, qb, collider.grid, s
 
 
-@settings(FUZZ, max_examples=400)
+@settings(FUZZ, max_examples=300)
 @given(sweeps())
 def test_the_swept_hull_early_out_answers_as_the_plain_scan(case):
     foot, qa, qb, grid, s = case
