@@ -166,5 +166,7 @@ def fcl_collisions(problem, path: np.ndarray, step: float = 0.25) -> list:
     ``scene`` and ``gripper``."""
     fcl = fcl_with_band(problem)
     return [
-        tuple(q) for q in dense_states(problem, path, step) if not fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3]))
+        tuple(q)
+        for q in dense_states(problem, path, step)
+        if not fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3]))
     ]

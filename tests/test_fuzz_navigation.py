@@ -187,11 +187,20 @@ def sweeps(draw):
         max_opening=top,
     )
     collider = GridCollider(Scene.from_masks(target, obstacles), gripper)
-    qa = np.array([draw(st.floats(-5, w + 5)), draw(st.floats(-5, h + 5)), draw(st.floats(-4, 4)), draw(st.floats(0, top))])
+    qa = np.array(
+        [
+            draw(st.floats(-5, w + 5)),
+            draw(st.floats(-5, h + 5)),
+            draw(st.floats(-4, 4)),
+            draw(st.floats(0, top)),
+        ]
+    )
     step = draw(st.floats(0.0, 12.0))
     turn = draw(st.sampled_from([0.0, 0.0, draw(st.floats(-0.6, 0.6))]))
     a = draw(st.floats(-math.pi, math.pi))
-    qb = np.array([qa[0] + step * math.cos(a), qa[1] + step * math.sin(a), qa[2] + turn, draw(st.floats(0, top))])
+    qb = np.array(
+        [qa[0] + step * math.cos(a), qa[1] + step * math.sin(a), qa[2] + turn, draw(st.floats(0, top))]
+    )
     s = draw(st.sampled_from([0.0, 0.0, 0.2, 1.0, 3.0]))
     return collider.foot, qa, qb, collider.grid, s
 
@@ -201,3 +210,64 @@ def sweeps(draw):
 def test_the_swept_hull_early_out_answers_as_the_plain_scan(case):
     foot, qa, qb, grid, s = case
     assert early_swept(foot, qa, qb, grid, s) == plain_swept(foot, qa, qb, grid, s)
+
+
+FRESH = """
+import hashlib, json, sys
+sys.path.insert(0, "tests")
+from test_fuzz_navigation import outcome
+from omplgrasp.warmup import warmup
+warmup()
+raws = json.loads(sys.argv[1])
+print(json.dumps([hashlib.sha256(repr(outcome(raw, 150)).encode()).hexdigest() for raw in raws]))
+"""
+
+
+def test_two_grippers_planned_alternately_give_what_a_fresh_process_gives():
+    """Two grippers on one scene, each planned (both potentials) in a fresh process of
+    its own, and here alternately, twice (the shared data and entry points warm)."""
+    import hashlib
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scene = {"polygons": {"shape": [80, 80], "target": "POLYGON ((30 30, 48 32, 46 50, 31 47, 30 30))"}}
+
+    def raw(length, t, top, potential):
+        return guided(
+            {
+                "scene": scene,
+                "gripper": {
+                    "finger_length": length,
+                    "finger_thickness": t,
+                    "palm_thickness": t,
+                    "min_opening": 0.0,
+                    "max_opening": top,
+                },
+                "start": [40.0, 8.0 + length / 2, 0.0, top],
+                "planner": {"name": "potential_bfs", "seed": 3, "time_limit": 60.0},
+            },
+            potential,
+        )
+
+    grippers = ((12.0, 3.0, 30.0), (9.5, 2.2, 36.0))
+    root = Path(__file__).resolve().parents[1]
+    fresh = {}
+    for g in grippers:
+        raws = [raw(*g, p) for p in ("paper", "navigation")]
+        out = subprocess.run(
+            [sys.executable, "-c", FRESH, json.dumps(raws)],
+            cwd=root,
+            env={**os.environ, "PYTHONPATH": str(root)},
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=True,
+        )
+        fresh[g, "paper"], fresh[g, "navigation"] = json.loads(out.stdout.splitlines()[-1])
+    order = [(g, p) for p in ("paper", "navigation") for g in grippers] * 2
+    outs = [outcome(raw(*g, p), 150) for g, p in order]
+    assert [hashlib.sha256(repr(o).encode()).hexdigest() for o in outs] == [fresh[k] for k in order]
+    assert [o[0] for o in outs[:4]] == ["exact_solution"] * 4, [o[:2] for o in outs]

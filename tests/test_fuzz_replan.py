@@ -13,7 +13,6 @@ hypothesis is seeded.
 from __future__ import annotations
 
 import copy
-import math
 from types import SimpleNamespace
 from unittest import mock
 
@@ -66,7 +65,9 @@ def first_frames(draw):
         draw(st.floats(0, 180)),
         draw(st.sampled_from(["box", "box", "ellipse"])),
     )
-    blocks = draw(st.lists(st.tuples(st.integers(0, SIZE - 8), st.integers(0, SIZE - 8), st.integers(3, 8)), max_size=4))
+    blocks = draw(
+        st.lists(st.tuples(st.integers(0, SIZE - 8), st.integers(0, SIZE - 8), st.integers(3, 8)), max_size=4)
+    )
     potential = draw(st.sampled_from(["paper", "navigation", "combined"]))
     raw = {
         "scene": {"target_mask": target, "obstacle_mask": obstacles_of(blocks, target)},
@@ -172,7 +173,9 @@ def replay(raw: dict, blocks: list, changes: list, calls: int) -> None:
         try:
             res = rp.plan()
         except PlanningError:  # a start in collision: said so, and nothing planned
-            assert not GridCollider(Scene.from_masks(target, raw["scene"]["obstacle_mask"]), Gripper(**raw["gripper"])).is_free(start)
+            assert not GridCollider(
+                Scene.from_masks(target, raw["scene"]["obstacle_mask"]), Gripper(**raw["gripper"])
+            ).is_free(start)
             return
         assert_valid_in_frame(raw, res, target, raw["scene"]["obstacle_mask"], start)
         for change in changes:
