@@ -61,38 +61,28 @@ def guided_problems(draw, base=problems):
     return guided(raw, draw(st.sampled_from(["navigation", "combined"])), extra)
 
 
-@settings(FUZZ, max_examples=30)
-@given(guided_problems())
-def test_guided_search_on_random_problems_keeps_the_invariants(raw):
-    out = solve(raw, calls=200)
-    if out is not None:
-        check_fine(*out)
+def guided_property(base, examples: int, calls: int):
+    """A property: ``examples`` guided problems drawn from ``base``, each search stopped
+    at its ``calls``-th termination call, keep the invariants (:func:`check_fine`)."""
+
+    @settings(FUZZ, max_examples=examples)
+    @given(guided_problems(base))
+    def prop(raw):
+        out = solve(raw, calls=calls)
+        if out is not None:
+            check_fine(*out)
+
+    return prop
 
 
-@settings(FUZZ, max_examples=10)
-@given(guided_problems(thick_problems))
-def test_guided_search_among_debris_keeps_the_invariants(raw):
-    out = solve(raw, calls=300)
-    if out is not None:
-        check_fine(*out)
-
-
-@pytest.mark.slow
-@settings(FUZZ, max_examples=200)
-@given(guided_problems())
-def test_guided_search_on_many_random_problems_keeps_the_invariants(raw):
-    out = solve(raw, calls=400)
-    if out is not None:
-        check_fine(*out)
-
-
-@pytest.mark.slow
-@settings(FUZZ, max_examples=60)
-@given(guided_problems(thick_problems))
-def test_guided_search_among_much_debris_keeps_the_invariants(raw):
-    out = solve(raw, calls=600)
-    if out is not None:
-        check_fine(*out)
+test_guided_search_on_random_problems_keeps_the_invariants = guided_property(problems, 30, 200)
+test_guided_search_among_debris_keeps_the_invariants = guided_property(thick_problems, 10, 300)
+test_guided_search_on_many_random_problems_keeps_the_invariants = pytest.mark.slow(
+    guided_property(problems, 200, 400)
+)
+test_guided_search_among_much_debris_keeps_the_invariants = pytest.mark.slow(
+    guided_property(thick_problems, 60, 600)
+)
 
 
 # -- shared gripper data and memoised entry points ---------------------------------------------
