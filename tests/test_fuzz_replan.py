@@ -88,7 +88,7 @@ def obstacles_of(blocks, target: np.ndarray) -> np.ndarray:
     """Square obstacles, none within two cells of the target."""
     mask = np.zeros((SIZE, SIZE), bool)
     for x, y, s in blocks:
-        mask[y : y + s, x : x + s] = True
+        mask[max(0, y) : max(0, y + s), max(0, x) : max(0, x + s)] = True
     near = cv2.dilate(target.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     return mask & ~near
 
@@ -99,11 +99,18 @@ CHANGES = st.one_of(
     st.tuples(st.just("grow"), st.integers(-1, 1), st.integers(-1, 1), st.integers(2, 6)),
     st.tuples(st.just("cut"), st.integers(0, 3), st.integers(2, 8), st.just(0)),
     st.tuples(st.just("obstacle"), st.integers(0, SIZE - 8), st.integers(0, SIZE - 8), st.integers(3, 10)),
+    st.tuples(st.just("on_path"), st.floats(0.2, 0.9), st.floats(-6, 6), st.integers(2, 6)),
 )
 
 
-def changed(target: np.ndarray, blocks: list, change) -> tuple[np.ndarray, list]:
+def changed(target: np.ndarray, blocks: list, change, path) -> tuple[np.ndarray, list]:
+    """The next frame's target and obstacle squares; ``path`` the last frame's."""
     kind, a, b, c = change
+    if kind == "on_path":  # a square across the last path (a repair, or a full plan)
+        if len(path) < 2:
+            return target, blocks
+        q = path[min(len(path) - 1, int(a * len(path)))]
+        return target, [*blocks[1:], (int(q[0] + b) - c // 2, int(q[1] - b) - c // 2, c)]
     if kind == "move":
         return moved(target, a, b, c), blocks
     if kind == "jitter":
@@ -179,7 +186,7 @@ def replay(raw: dict, blocks: list, changes: list, calls: int) -> None:
             return
         assert_valid_in_frame(raw, res, target, raw["scene"]["obstacle_mask"], start)
         for change in changes:
-            new, blocks = changed(target, blocks, change)
+            new, blocks = changed(target, blocks, change, np.asarray(res.path))
             if not new.any():
                 continue
             obstacles = obstacles_of(blocks, new)
