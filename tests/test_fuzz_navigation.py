@@ -192,14 +192,29 @@ def sweeps(draw):
         [qa[0] + step * math.cos(a), qa[1] + step * math.sin(a), qa[2] + turn, draw(st.floats(0, top))]
     )
     s = draw(st.sampled_from([0.0, 0.0, 0.2, 1.0, 3.0]))
-    return collider.foot, qa, qb, collider.grid, s
+    return collider, qa, qb, s
 
 
 @settings(FUZZ, max_examples=300)
 @given(sweeps())
 def test_the_swept_hull_early_out_answers_as_the_plain_scan(case):
-    foot, qa, qb, grid, s = case
-    assert early_swept(foot, qa, qb, grid, s) == plain_swept(foot, qa, qb, grid, s)
+    """The early-outs skip only parts they prove free: a hit is the plain scan's first
+    hit; without a turn or growth (the hulls are then the swept area) the answers are
+    equal; and a free answer where the grown hulls of the plain scan touch a cell (the
+    whole-footprint disc holds the true sweep, which the grown hulls exceed) is a
+    motion whose every footprint, a tenth of a cell of travel apart, is free."""
+    from omplgrasp.motion import sweep_bound
+    from omplgrasp.ompl.space import interpolate
+
+    collider, qa, qb, s = case
+    foot, grid = collider.foot, collider.grid
+    early, plain = early_swept(foot, qa, qb, grid, s), plain_swept(foot, qa, qb, grid, s)
+    if early != raster.FREE or (s == 0.0 and qa[2] == qb[2]):
+        assert early == plain
+    elif plain != raster.FREE:
+        n = max(2, math.ceil(sweep_bound(qa, qb, grid.radius) / 0.1))
+        states = interpolate(qa, qb, n)
+        assert (collider.codes(states) == raster.FREE).all(), (qa.tolist(), qb.tolist(), s)
 
 
 FRESH = """
