@@ -213,6 +213,12 @@ def main() -> None:
     ap.add_argument("--no-reference", action="store_true")
     ap.add_argument("--repeats", type=int, default=1, help="plans per scene and method (least times)")
     ap.add_argument("--rank", default=None, help="quality.rank of the plans (default: the scenes')")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=1,
+        help="planner seeds 1..N: the table is seed 1's, `met` adds how many seeds met the tolerance",
+    )
     args = ap.parse_args()
     from ompl import util as ou
 
@@ -258,6 +264,12 @@ def main() -> None:
                 met = "-" if ref is None and g0 is None else ("no" if g0 is None else "n/a")
             else:
                 met = "yes" if g0 <= ref + tol else "no"
+            if args.seeds > 1 and ref is not None:  # the same scene and method, other seeds
+                ok = int(met == "yes")
+                for seed in range(2, args.seeds + 1):
+                    other = plan(parse_config({**raw, "planner": {**raw["planner"], "seed": seed}}))
+                    ok += bool(other.grasps) and other.grasps[0].focus_distance <= ref + tol
+                met += f" ({ok}/{args.seeds} seeds)"
             solved = [v for v in firsts if v is not None]
             # the least over the repeats that found a grasp (a two-phase pipeline may not every time)
             first = min(solved) if solved else None
