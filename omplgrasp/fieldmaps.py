@@ -310,15 +310,15 @@ def render_navigation(
         img, vmax, _ = _heat_panel(scene, field, s, style, show_focus=False)
         other = (space.free[k] & ~comp[k])[rows][:, cols]
         img[upscale(other.astype(np.uint8), s).astype(bool)] = (225, 225, 225)
-        # the start's component where no goal's wave reached it (none joined): orange
+        # the start's component where no goal's wave reached it: orange (none joined, or, with
+        # a goal joined, beyond where the wave ended: farther from every goal than the start)
         alone = (comp[k] & (navigation.dist[k] < 0))[rows][:, cols]
         img[upscale(alone.astype(np.uint8), s).astype(bool)] = (0, 150, 255)
         goal = (navigation.goal[k] >= 0)[rows][:, cols]
         if goal.any():
             g = cv2.dilate(upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
             img[g] = (40, 40, 230)
-        if k == k0:
-            draw_focus_dots(img, [start[:2]], s, style)
+        draw_focus_dots(img, [start[:2]], s, style)  # where the start is, at every orientation
         deg = math.degrees(lattice_angle(k, kk))
         what = "best goal's orientation" if n == 0 and level >= 0 else "orientation"
         titles.append(f"{what} {deg:.0f} deg   max {vmax} cells")
@@ -345,7 +345,12 @@ def render_navigation(
     top = text_strip(body.shape[1], wrap_parts([head], body.shape[1], style), style)
     key = (
         "colour: cells to the goal the descent leads to (dark near, bright far) | red: goal cells | "
-        "orange: the start's component, no goal joined | light grey: free, not joined to the start | "
+        + (
+            "orange: the start's component beyond the wave's end (farther from the goals than the start) | "
+            if level >= 0
+            else "orange: the start's component, no goal joined | "
+        )
+        + "light grey: free, not joined to the start | "
         "grey: blocked at this orientation | white dot: the start | white outline: the target"
     )
     bottom = text_strip(body.shape[1], wrap_parts([key], body.shape[1], style), style)
