@@ -281,7 +281,8 @@ class Navigation:
         return best
 
     def best_reachable(self, q: Sequence[float]) -> float | None:
-        """The rank score of the best grasp reachable from ``q`` on this bitmap.
+        """The focus distance of the best grasp (first by :attr:`keys` where set) reachable from
+        ``q`` on this bitmap.
 
         Parameters
         ----------
@@ -291,7 +292,7 @@ class Navigation:
         Returns
         -------
         float or None
-            Its focus distance (cells); None when no goal is joined to ``q``.
+            Cells; None when no goal is joined to ``q``.
         """
         lv = self.start_level(q)
         return None if lv < 0 else float(self.scores[lv])
