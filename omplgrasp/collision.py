@@ -156,7 +156,7 @@ class GridCollider:
                 before.target[b] | before.obstacles[b]
             )
             if new.any():
-                near = cv2.distanceTransform((~new).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+                near = raster.clearance(new)
                 np.minimum(clear[y0:y1, x0:x1], near, out=clear[y0:y1, x0:x1])
         out = copy.copy(self)  # the same gripper, footprint and bound entry points
         out.scene = scene

@@ -288,7 +288,6 @@ def fields_hold(base, scene: Scene, qs) -> bool:
         return False
     changed = b.obstacles != scene.obstacles
     near = cv2.dilate(changed.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    h, w = scene.shape
     r = int(math.ceil(base.gripper.radius)) + 3
     for field, blocked in (
         (base.fields.border, scene.obstacles | scene.target),
