@@ -42,7 +42,7 @@ from .ompl.space import motion_distances
 from .ompl.validity import verify_path
 from .planners import FoundGrasp, GraspPlanner, grasp_planner, make_pipeline, pipeline_class
 from .problem import GraspProblem, build_problem
-from .quality import Quality, QualityModel, grasp_quality
+from .quality import Quality, QualityModel
 from .result import DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
 from .warmup import warmup
 
@@ -362,11 +362,10 @@ def grasp_ranker(problem: GraspProblem, cfg: Config) -> Callable[[list[GraspChec
     if rank == "focus":
         return None
     model = QualityModel.configured(problem.model.checker, cfg.quality, cfg.planner.seed)
-    mu = model.checker.friction
 
     def keys(checks: list[GraspCheck]) -> np.ndarray:
         if rank == "epsilon":
-            values = [grasp_quality(c.contacts, c.q[2], model.centroid, model.rho, mu)[1] for c in checks]
+            values = [model.closure(c)[1] for c in checks]
         else:
             values = [model.robust(c.q) or 0.0 for c in checks]
         return -np.asarray(values, float).reshape(-1)

@@ -385,6 +385,22 @@ class QualityModel:
             Force closure and ``epsilon`` with the checker's ``friction``, and
             :meth:`robust`.
         """
-        mu = self.checker.friction
-        closure, epsilon = grasp_quality(check.contacts, check.q[2], self.centroid, self.rho, mu)
-        return Quality(mu, closure, epsilon, self.robust(check.q))
+        closure, epsilon = self.closure(check)
+        return Quality(self.checker.friction, closure, epsilon, self.robust(check.q))
+
+    def closure(self, check: GraspCheck) -> tuple[bool, float]:
+        """Force closure and ``epsilon`` of a stable grasp, with the checker's ``friction``.
+
+        :func:`grasp_quality` about the target's centroid.
+
+        Parameters
+        ----------
+        check : GraspCheck
+            The grasp's test, with its contacts.
+
+        Returns
+        -------
+        tuple of (bool, float)
+            Whether the contacts are in force closure, and ``epsilon``.
+        """
+        return grasp_quality(check.contacts, check.q[2], self.centroid, self.rho, self.checker.friction)
