@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import NamedTuple, TypeAlias
 
 import numpy as np
@@ -223,19 +223,10 @@ class Gripper:
             raise GripperError(f"gripper.face_points: {self.face_points!r} must be an integer 2 .. 1000")
         if self.finger_polygon is not None:
             self._check_finger_polygon()
-        # every derived value is a function of these fields (their types too: an int
+        # every derived value is a function of the compared fields (their types too: an int
         # length and its float are not taken for one another)
-        key = tuple(
-            (type(v), v)
-            for v in (
-                self.finger_length,
-                self.finger_thickness,
-                self.palm_thickness,
-                self.min_opening,
-                self.max_opening,
-                self.face_points,
-            )
-        )
+        named = [getattr(self, f.name) for f in fields(self) if f.compare and f.name != "finger_polygon"]
+        key = tuple((type(v), v) for v in named)
         if self.finger_polygon is not None:
             key += tuple(tuple((type(a), a) for a in point) for point in self.finger_polygon)
         try:

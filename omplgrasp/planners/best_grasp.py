@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..candidates import enumerate_lattice, lattice_size, regular_orientations
+from ..candidates import REGULAR_ORIENTATIONS, enumerate_lattice, lattice_size, regular_orientations
 from ..feasibility import MAX_POSES
 from ..ompl.space import motion_distances
 from .base import FoundGrasp
@@ -117,7 +117,8 @@ class BestGraspPhase:
             checker = self.ctx.checker
             guided = self.ctx.settings.potential != "paper"
             most = int(self.ctx.settings.nav_goal_orientations)
-            orientations = regular_orientations(checker, bounds=(36, most)) if guided else 72
+            fewest = REGULAR_ORIENTATIONS[0]
+            orientations = regular_orientations(checker, bounds=(fewest, most)) if guided else 72
             spacing = 1.0
             size = lattice_size(
                 checker, orientations=1, spacing=spacing, openings=openings
