@@ -33,6 +33,7 @@ FACE_MERGE = math.radians(8.0)
 #: At most this many dominant face directions (each gives two orientations).
 FACE_AXES = 4
 
+
 def face_orientations(target: np.ndarray, *, axes: int = FACE_AXES, share: float = FACE_SHARE) -> np.ndarray:
     """Orientations whose closing axis is normal to the target's dominant faces.
 

@@ -55,8 +55,7 @@ LAYERS = {
 #: Modules whose private names others still import, being renamed elsewhere
 #: (issue 24: result codes as an IntEnum, the search's state).  A test says when
 #: an entry is no longer needed.
-PENDING_PRIVATE = {
-}
+PENDING_PRIVATE = {}
 
 
 def _modules() -> dict[str, Path]:
