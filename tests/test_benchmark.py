@@ -152,9 +152,12 @@ def test_progress_rows_of_every_end_to_end_planner(suite_run):
         rows.setdefault(row["runid"], []).append(dict(row))
     con.close()
     e2e = {i for i, r in runs.items() if r["experiment"].endswith(".end_to_end")}
-    assert e2e <= set(rows) and set(rows) <= e2e | {i for i, r in runs.items() if "RRTstar" in r["planner"]}
+    # a run shorter than one sampling period (RRT-Connect's often is) has no sample
+    sampled = {i for i in e2e if runs[i]["time"] >= 0.05}
+    rrtstar = {i for i, r in runs.items() if "RRTstar" in r["planner"]}
+    assert sampled <= set(rows) <= e2e | rrtstar
     for run_id in e2e:
-        run, samples = runs[run_id], rows[run_id]
+        run, samples = runs[run_id], rows.get(run_id, [])
         times = [s["time"] for s in samples]
         assert times == [pytest.approx(0.05 * k) for k in range(1, len(times) + 1)]
         assert len(times) == int(run["time"] / 0.05 + 1e-9)
