@@ -212,7 +212,9 @@ def run_problem(
     res.planner = planner.getName()
     say(f"planning with {res.planner} for up to {cfg.planner.time_limit:g} s")
     planner.set_grasp_verifier(_verifier(problem, planner, cfg))  # first-grasp mode searches on without
-    planner.set_grasp_rank(grasp_ranker(problem, cfg))  # the guide seeds its goals by quality.rank
+    # one quality model: the guide's ranker and the result measure the same kept grasps once
+    model = QualityModel.configured(problem.model.checker, cfg.quality, cfg.planner.seed)
+    planner.set_grasp_rank(grasp_ranker(problem, cfg, model))  # the guide seeds its goals by quality.rank
     try:
         status = problem.ss.solve(ptc)
     finally:
@@ -242,7 +244,7 @@ def run_problem(
             res.stats[key] = st[key]
     if planner.has_search_tree:
         res.tree = planner.search_tree()[0]
-    _collect(problem, planner, status, res, cfg)
+    _collect(problem, planner, status, res, cfg, model)
     res.stats["time_s"] = time.perf_counter() - t0
     log.debug(
         "stats: %s",
@@ -292,7 +294,9 @@ def _as_grasp_planner(planner) -> GraspPlanner:
     return found
 
 
-def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResult, cfg: Config) -> None:
+def _collect(
+    problem: GraspProblem, planner: GraspPlanner, status, res: PlanResult, cfg: Config, model: QualityModel
+) -> None:
     """Re-check the planner's grasps, measure and rank them, verify the path; fill the result.
 
     ``grasps`` are ordered by ``quality.rank`` and ``grasps[0]`` is the end
@@ -304,7 +308,6 @@ def _collect(problem: GraspProblem, planner: GraspPlanner, status, res: PlanResu
     """
     q = cfg.quality
     grid = problem.model
-    model = QualityModel.configured(grid.checker, q, cfg.planner.seed)
     frame = problem.frame
     res.frame = frame.frame
     res.robot = frame.tool.as_dict()
@@ -354,14 +357,18 @@ def rank_key(grasp: Grasp, rank: str) -> tuple:
     return (-(value or 0.0), grasp.focus_distance)
 
 
-def grasp_ranker(problem: GraspProblem, cfg: Config) -> Callable[[list[GraspCheck]], np.ndarray] | None:
+def grasp_ranker(
+    problem: GraspProblem, cfg: Config, model: QualityModel | None = None
+) -> Callable[[list[GraspCheck]], np.ndarray] | None:
     """The measure of ``quality.rank`` as the planner's guide reads it (None for ``focus``):
     stable grasps' tests -> ``-epsilon`` or ``-robust`` (lower is better), the numbers
-    :func:`rank_key` orders ``grasps`` by (the same model, noise and seed)."""
+    :func:`rank_key` orders ``grasps`` by (the same model, noise and seed).  ``model``
+    (default: the config's, built here) is the run's, whose measures the result reuses."""
     rank = cfg.quality.rank
     if rank == "focus":
         return None
-    model = QualityModel.configured(problem.model.checker, cfg.quality, cfg.planner.seed)
+    if model is None:
+        model = QualityModel.configured(problem.model.checker, cfg.quality, cfg.planner.seed)
 
     def keys(checks: list[GraspCheck]) -> np.ndarray:
         if rank == "epsilon":

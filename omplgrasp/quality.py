@@ -294,6 +294,9 @@ class QualityModel:
         self.samples = int(samples)
         rng = np.random.default_rng(seed)
         self._noise = rng.standard_normal((self.samples, 3)) * np.array([noise_xy, noise_xy, noise_theta])
+        #: :meth:`robust` by configuration: a run's guide and its result collection
+        #: measure the same kept grasps
+        self._robust: dict[tuple[float, ...], float | None] = {}
 
     @classmethod
     def configured(cls, checker: GraspChecker, quality: QualityConfig, seed: int | None) -> QualityModel:
@@ -348,11 +351,18 @@ class QualityModel:
         -------
         float or None
             In ``[0, 1]``, of all ``samples`` (an open pose in collision counts
-            as a failure); None when ``samples`` is 0.
+            as a failure); None when ``samples`` is 0.  Measured once per
+            configuration (the model's checker and noise are fixed).
         """
         if self.samples == 0:
             return None
-        x, y, theta, d = (float(v) for v in q)
+        key = tuple(float(v) for v in q)
+        if key not in self._robust:
+            self._robust[key] = self._measure_robust(*key)
+        return self._robust[key]
+
+    def _measure_robust(self, x: float, y: float, theta: float, d: float) -> float:
+        """:meth:`robust` of ``(x, y, theta, d)``, closed again."""
         n = self._noise
         pre = np.column_stack(
             [
