@@ -251,11 +251,11 @@ class Replanner:
             scene = self._frame_scene(cfg, image, target, obstacles)
             served, code = self._track(cfg, scene, t0, stop)
             if served is not None:
-                current, result, moved = served
-                if result.stats["replan"] == "reshaped":  # tracked from the new shape on
+                current, result, moved, step, reshaped = served
+                if reshaped:  # tracked from the new shape on
                     self._key = (scene.target, [g.q for g in result.grasps], RigidMotion.identity())
                 else:
-                    self._step = self._key[2].inverse().then(moved)
+                    self._step = step
                     self._key = (self._key[0], self._key[1], moved)
             else:
                 if code is None:  # the target did not move (or is not tracked)
@@ -396,12 +396,14 @@ class Replanner:
     # -- tracking and repair -------------------------------------------------------
     def _track(
         self, cfg: Config, scene: Scene | None, t0: float, stop: Callable[[], bool]
-    ) -> tuple[tuple[FrameView, PlanResult] | None, str | None]:
+    ) -> tuple[tuple[FrameView, PlanResult, RigidMotion, RigidMotion, bool] | None, str | None]:
         """A frame whose target moved, served by carrying the last result with the
         target's motion (:meth:`_carry`) in a view of the frame's own collision grid,
-        grasp checker and fields; else None and the code of why not (None when the
-        frame is not one to track: the target did not move, no last result, a start
-        not given or not the last path's)."""
+        grasp checker and fields: ``(view, result, moved, step, reshaped)``, ``moved``
+        the motion from the last searched frame, ``step`` the one from the last frame
+        (the path's), ``reshaped`` whether no rigid motion explained the change; else
+        None and the code of why not (None when the frame is not one to track: the
+        target did not move, no last result, a start not given or not the last path's)."""
         last, old = self._current, self.result
         if scene is None or last is None or old is None or not old.solved or not len(old.path):
             return None, None
@@ -427,13 +429,14 @@ class Replanner:
         view = FrameView(
             scene, self._base, tuple(cfg.start), fields=fields, checker=checker, weights=cfg.fields
         )
-        result = self._carry(view, cfg, t0, before.inverse().then(moved), key=(qs, moved))
+        step = before.inverse().then(moved)
+        result = self._carry(view, cfg, t0, step, key=(qs, moved))
         if isinstance(result, str):
             return None, "shape_changed" if reshaped and result == "grasp_lost" else result
         self._track_convex = convex
         if reshaped:
             result.stats.update(replan="reshaped", tracked=False)
-        return (view, result, moved), None
+        return (view, result, moved, step, reshaped), None
 
     def _carry(
         self, problem: GraspProblem | FrameView, cfg: Config, t0: float, motion: RigidMotion, key=None

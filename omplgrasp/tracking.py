@@ -45,6 +45,7 @@ from .collision import Footprint, GridCollider
 from .contact import Code
 from .grasp import GraspChecker
 from .model import Fields, GraspModel
+from .ompl.space import GraspSpace
 from .ompl.validity import verify_path
 from .planners.connect import rrt_connect
 from .potential import Potential
@@ -450,10 +451,7 @@ def route(
     for scale in (1, REPAIR_WIDER):
         found = _join(view, prefix[-1], np.asarray(approach.pre_grasp, float), rng, scale)
         if found is not None:
-            chain = np.ascontiguousarray(np.vstack([prefix[:-1], found[0]]))
-            chain[:, 2] = wrap(chain[:, 2])  # as verify_path checks it: the arcs OMPL sweeps
-            if verify_path(view, chain) < 0:
-                chain = chain[view.collider.shortcut(chain)]
+            chain, _ = _spliced(view, [prefix[:-1], found[0]])
             path = steady_opening(view, np.vstack([chain[:-1], np.array(approach.tail(q))]))
             if verify_path(view, path) < 0:
                 return path, True
@@ -488,16 +486,58 @@ def _join(view, a: np.ndarray, b: np.ndarray, rng: np.random.Generator, scale: i
     )
 
 
+def _spliced(view, parts: list[np.ndarray]) -> tuple[np.ndarray, bool]:
+    """``parts`` one after the other, yaws wrapped as :func:`omplgrasp.ompl.validity.verify_path`
+    checks them (the arcs OMPL sweeps), shortcut when that path is valid; and whether it is."""
+    out = np.ascontiguousarray(np.vstack(parts))
+    out[:, 2] = wrap(out[:, 2])
+    valid = verify_path(view, out) < 0
+    return (out[view.collider.shortcut(out)] if valid else out), valid
+
+
+def _free_rest(view, transit: np.ndarray, bad: int) -> int | None:
+    """The first state ``j > bad`` of ``transit`` that is free and from which the rest is
+    (``verify_path(view, transit[j:]) < 0``), or None: one backward scan, each motion
+    checked once.
+
+    The rest from ``k`` holds when its states are finite, its motions free and its
+    states after the first within bounds: that holds from ``k`` on down to some
+    ``k0`` and for no ``k`` before it; ``j`` is the first free state from ``max(k0, bad + 1)``.
+    """
+    path = np.array(transit, float)
+    path[:, 2] = wrap(path[:, 2])  # as verify_path checks it
+    finite = np.isfinite(path).all(axis=1)
+    state = view.si.allocState()
+
+    def in_bounds(q: np.ndarray) -> bool:
+        GraspSpace.set_state(state, q)
+        return bool(view.si.satisfiesBounds(state))
+
+    k = len(path) - 1
+    if k <= bad or not finite[k]:
+        return None
+    while (
+        k - 1 > bad
+        and finite[k - 1]
+        and view.collider.path_free(path[k - 1 : k + 1]) < 0
+        and in_bounds(path[k])
+    ):
+        k -= 1
+    for j in range(k, len(path)):
+        if view.collider.is_free(transit[j]) and view.collider.is_free(path[j]):
+            return j
+    return None
+
+
 def _bridge(view, transit: np.ndarray, bad: int, rng: np.random.Generator) -> np.ndarray | None:
     """``transit`` whose motion ``bad`` collides, that motion replaced by a short search
     (:func:`_join`) from its state ``bad`` to the first later state from which the rest
-    of the transit is free; or None."""
-    for j in range(bad + 1, len(transit)):
-        if view.collider.is_free(transit[j]) and verify_path(view, transit[j:]) < 0:
-            found = _join(view, transit[bad], transit[j], rng)
-            if found is None:
-                return None
-            out = np.ascontiguousarray(np.vstack([transit[:bad], found[0], transit[j + 1 :]]))
-            out[:, 2] = wrap(out[:, 2])
-            return out[view.collider.shortcut(out)] if verify_path(view, out) < 0 else None
-    return None
+    of the transit is free (:func:`_free_rest`); or None."""
+    j = _free_rest(view, transit, bad)
+    if j is None:
+        return None
+    found = _join(view, transit[bad], transit[j], rng)
+    if found is None:
+        return None
+    out, valid = _spliced(view, [transit[:bad], found[0], transit[j + 1 :]])
+    return out if valid else None
