@@ -34,6 +34,7 @@ import numpy as np
 from .angles import wrap
 from .coverage import Slabs, face_orientations
 from .grasp import GraspCheck, GraspChecker
+from .raster import cells_of
 
 if TYPE_CHECKING:
     from .gripper import Configuration
@@ -181,11 +182,7 @@ def _extent(checker: GraspChecker) -> tuple[float, float, float]:
 
 def _target_cells(checker: GraspChecker) -> tuple[float, float, np.ndarray, np.ndarray]:
     """The target's centroid ``(cx, cy)`` and its cells' columns and rows."""
-    target = checker.scene.target
-    r0 = int(np.argmax(target.any(axis=1)))  # crop to the rows holding the target (large grids)
-    r1 = len(target) - int(np.argmax(target[::-1].any(axis=1)))
-    rows, cols = np.nonzero(target[r0:r1])
-    rows = rows + r0
+    rows, cols = cells_of(checker.scene.target)
     return float(cols.mean()), float(rows.mean()), cols, rows
 
 

@@ -18,7 +18,6 @@ import enum
 import math
 from typing import NamedTuple
 
-import cv2
 import numpy as np
 
 from . import motion, raster
@@ -62,9 +61,8 @@ def changes(before: Scene, scene: Scene) -> Changes:
     boxes = []
     for rows, diff in ((rows_t, dt), (rows_o, do)):
         if len(rows):
-            r0, r1 = int(rows[0]), int(rows[-1]) + 1
-            x, _, w, _ = cv2.boundingRect(diff[r0:r1].view(np.uint8))
-            boxes.append((x, r0, x + w, r1))
+            r0, r1, c0, c1 = raster.bounding_box(diff, rows)
+            boxes.append((c0, r0, c1 + 1, r1 + 1))
     return Changes(rows_t, rows_o, boxes)
 
 

@@ -162,13 +162,6 @@ def start_regions(problem: _Posed) -> tuple[np.ndarray, np.ndarray]:
     return labels, np.array(sorted(ids), np.int32)
 
 
-def _crop(mask: np.ndarray) -> np.ndarray:
-    """The bounding box of the set cells of a non-empty mask (a view)."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
-    return mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-
-
 def narrowest_width(target: np.ndarray) -> float:
     """Smallest width (cells) of the target over all directions, as the fingers measure it.
 
@@ -183,7 +176,7 @@ def narrowest_width(target: np.ndarray) -> float:
         The narrowest extent of the cell centres (over the directions of the
         convex hull's edges) plus one cell.
     """
-    rows, cols = np.nonzero(_crop(target))
+    rows, cols = np.nonzero(raster.crop(target))
     pts = np.stack([cols, rows], axis=1).astype(np.float32)
     hull = cv2.convexHull(pts).reshape(-1, 2).astype(np.float64)
     if len(hull) < 3:  # a cell, or cells on a line
@@ -210,7 +203,7 @@ def solidity(target: np.ndarray) -> float:
     float
         In ``(0, 1]``: 1 for a convex target.
     """
-    rows, cols = np.nonzero(_crop(target))
+    rows, cols = np.nonzero(raster.crop(target))
     corners = np.concatenate(
         [np.stack([cols + dx, rows + dy], axis=1) for dx in (-0.5, 0.5) for dy in (-0.5, 0.5)]
     )

@@ -497,23 +497,37 @@ def clearance(occupied: np.ndarray) -> np.ndarray:
     return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
 
-def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int]:
+def bounding_box(mask: np.ndarray, rows: np.ndarray | None = None) -> tuple[int, int, int, int]:
     """The first and last rows and columns of a 2-D mask's set cells.
+
+    The one bounding box of the package (a mask's crop, its cells, the box of a
+    frame's changed cells): the rows holding a set cell, then the columns of
+    that band only.
 
     Parameters
     ----------
     mask : (H, W) bool array
+    rows : int array, optional
+        ``np.flatnonzero(mask.any(axis=1))``, when the caller has it.
 
     Returns
     -------
     r0, r1, c0, c1 : int
         ``r0 > r1`` when no cell is set.
     """
-    rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask.any(axis=0))
+    if rows is None:
+        rows = np.flatnonzero(mask.any(axis=1))
     if not len(rows):
         return len(mask), -1, mask.shape[1], -1
-    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+    r0, r1 = int(rows[0]), int(rows[-1])
+    cols = np.flatnonzero(mask[r0 : r1 + 1].any(axis=0))
+    return r0, r1, int(cols[0]), int(cols[-1])
+
+
+def crop(mask: np.ndarray) -> np.ndarray:
+    """The :func:`bounding_box` of a 2-D mask's set cells, as a view of it (empty without one)."""
+    r0, r1, c0, c1 = bounding_box(mask)
+    return mask[r0 : r1 + 1, c0 : c1 + 1]
 
 
 def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -532,7 +546,7 @@ def cells_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r0, r1, c0, c1 = bounding_box(mask)
     if r0 > r1:
         return np.nonzero(mask)
-    rows, cols = np.nonzero(mask[r0 : r1 + 1, c0 : c1 + 1])
+    rows, cols = np.nonzero(crop(mask))
     return rows + r0, cols + c0
 
 
