@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 
 from .angles import wrap
-from .raster import bounding_box, cells_of
+from .raster import bounding_box, crop
 
 if TYPE_CHECKING:
     from .grasp import GraspCheck, GraspChecker
@@ -198,14 +198,10 @@ def target_rho(target: np.ndarray, centroid: Sequence[float] | np.ndarray) -> fl
     r0, r1, c0, c1 = bounding_box(target)
     if r0 > r1:
         raise ValueError("target mask is empty")
-    # the contours of the target's bounding box (a cell of margin where the grid has one:
-    # the same contours as on the whole grid, shifted)
-    r0, c0 = max(0, r0 - 1), max(0, c0 - 1)
-    box = target[r0 : r1 + 2, c0 : c1 + 2]
-    mask = np.ascontiguousarray(box, dtype=np.uint8)
+    # the contours of the target's bounding box: those of the whole grid, shifted (OpenCV
+    # traces a contour along the image's edge as any other), and at least one
+    mask = np.ascontiguousarray(crop(target), dtype=np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        raise ValueError("target mask is empty")
     pts = (np.concatenate([c.reshape(-1, 2) for c in contours]) + (c0, r0)).astype(float)
     dist = np.hypot(pts[:, 0] - centroid[0], pts[:, 1] - centroid[1])
     return max(0.5, float(dist.max()))
@@ -287,8 +283,7 @@ class QualityModel:
         seed: int | None = 1,
     ) -> None:
         self.checker = checker
-        rows, cols = cells_of(checker.scene.target)
-        self.centroid = (float(cols.mean()), float(rows.mean()))
+        self.centroid = checker.scene.centroid
         self.rho = target_rho(checker.scene.target, self.centroid)
         self.noise_xy = float(noise_xy)
         self.samples = int(samples)

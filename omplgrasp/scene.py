@@ -120,7 +120,7 @@ class Scene:
     @property
     def centroid(self) -> tuple[float, float]:
         """``(x, y)``: the mean of the target's cell centres (cells)."""
-        rows, cols = np.nonzero(self.target)
+        rows, cols = cells_of(self.target)
         return float(cols.mean()), float(rows.mean())
 
     def summary(self) -> dict[str, Any]:
