@@ -29,21 +29,31 @@ RANGE_FRACTION = 0.2
 
 
 class _Tree:
-    """Configurations (N, 4) and their parents (-1 at a root)."""
+    """Configurations (N, 4) and their parents (-1 at a root).
+
+    The nearest-node search reads the configurations as one array, grown by
+    doubling its capacity (amortised O(1) a node, not a copy of the tree each).
+    """
 
     def __init__(self, roots: np.ndarray):
         self.q = [np.asarray(r, float) for r in roots]
         self.parent = [-1] * len(self.q)
-        self._array = np.array(self.q)
+        self._array = np.empty((max(16, 2 * len(self.q)), 4))
+        self._array[: len(self.q)] = self.q
 
     def add(self, q: np.ndarray, parent: int) -> int:
+        n = len(self.q)
+        if n == len(self._array):
+            grown = np.empty((2 * n, 4))
+            grown[:n] = self._array
+            self._array = grown
+        self._array[n] = q
         self.q.append(q)
         self.parent.append(parent)
-        self._array = np.vstack([self._array, q])
-        return len(self.q) - 1
+        return n
 
     def nearest(self, q: np.ndarray, yaw_weight: float) -> int:
-        return int(np.argmin(motion_distances(self._array, q, yaw_weight)))
+        return int(np.argmin(motion_distances(self._array[: len(self.q)], q, yaw_weight)))
 
     def branch(self, node: int) -> list[np.ndarray]:
         """The configurations from ``node`` to its root."""
