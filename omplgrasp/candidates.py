@@ -176,6 +176,12 @@ class Enumeration:
 
 
 def _extent(checker: GraspChecker) -> tuple[float, float, float]:
+    """The target's centroid ``(cx, cy)`` and the radius the lattice is laid within: the
+    largest distance of a cell centre from the centroid plus a cell of margin (a cell's
+    own extent, and the "within a cell" of ``prune``).  The margin is the radius of a
+    target of a few cells (1.5 for two cells 0.5 from their centroid, 3x); on larger
+    targets it adds a cell.  The paper's lattice is laid from it (its poses' offsets
+    along each line follow the radius), as :func:`regular_orientations`' step is."""
     cx, cy, cols, rows = _target_cells(checker)
     return cx, cy, float(np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2).max()) + 1.0
 
