@@ -120,3 +120,23 @@ def test_the_levels_follow_the_rank_keys_and_focus_seeds_as_before():
         assert (ranked.keys[level], ranked.scores[level]) <= best
         own.append(best)
     assert min(own) == (ranked.keys[0], ranked.scores[0])
+
+
+def test_rank_robust_measures_each_grasp_once_a_run(monkeypatch):
+    """The guide's ranker and the result share one quality model: no configuration's
+    perturbed closings are made twice, and the result's ``robust`` is a fresh model's."""
+    from omplgrasp.quality import QualityModel
+
+    measured = []
+    closings = QualityModel._measure_robust
+
+    def counted(self, *q):
+        measured.append(q)
+        return closings(self, *q)
+
+    monkeypatch.setattr(QualityModel, "_measure_robust", counted)
+    problem, res = _run("robust", ELL)
+    assert res.grasps and len(measured) > len(res.grasps)
+    assert len(set(measured)) == len(measured)
+    fresh = QualityModel.configured(problem.model.checker, parse_config(_scene("robust", ELL)).quality, 1)
+    assert [g.quality.robust for g in res.grasps] == [fresh.robust(g.q) for g in res.grasps]
