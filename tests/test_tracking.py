@@ -154,3 +154,41 @@ def test_a_rings_poses_are_its_shifts_turns_and_openings_nearest_first(q):
         want = np.array(rows, float)[np.argsort(cost, kind="stable")]
         got = tracking._ring(q, ring, top, radius)
         assert got.shape == want.shape and got.tobytes() == want.tobytes()
+
+
+def test_a_bridges_free_rest_is_the_first_later_state_the_rest_of_the_transit_is_free_from():
+    """``_free_rest``'s backward scan gives the index the quadratic definition does: the first
+    state after ``bad`` that is free and from which the rest verifies (random walks through
+    a cluttered scene, some with a non-finite state, openings out of bounds, turns past pi)."""
+    from omplgrasp.benchmark import clutter_scene
+    from omplgrasp.config import parse_config
+    from omplgrasp.ompl.validity import verify_path
+    from omplgrasp.problem import build_problem
+
+    p = build_problem(parse_config(clutter_scene(2, 25, 200)))
+    g = p.gripper
+
+    def first(transit, bad):
+        for j in range(bad + 1, len(transit)):
+            if p.collider.is_free(transit[j]) and verify_path(p, transit[j:]) < 0:
+                return j
+        return None
+
+    rng = np.random.default_rng(4)
+    found = 0
+    for trial in range(60):
+        m = int(rng.integers(2, 16))
+        start = [
+            rng.uniform(0, 200),
+            rng.uniform(0, 200),
+            rng.uniform(-4, 4),
+            rng.uniform(g.min_opening, g.max_opening),
+        ]
+        transit = np.array(start) + np.cumsum(rng.normal(0, [6, 6, 0.4, 3], (m, 4)), axis=0)
+        if trial % 10 == 0:
+            transit[rng.integers(m)] = np.nan
+        for bad in range(-1, m - 1):
+            want = first(transit, bad)
+            assert tracking._free_rest(p, transit, bad) == want, (trial, bad)
+            found += want is not None
+    assert found > 20  # not only transits without a free rest
