@@ -10,6 +10,7 @@ function and says what it means; the search follows.
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -21,11 +22,16 @@ from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
 from .context import SearchContext
 
-__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL"]
+__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL", "DESCENT_TESTS", "DESCENT_TESTS_MIN"]
 
 #: The guide's wave ends this many cells beyond the start (the cells farther from every
 #: goal than the start by more stay unreached: the descent never climbs that far).
 NAV_SLACK = 16
+
+#: A descent (:meth:`NavigationGuide.descent`) makes at most this many motion tests per
+#: cell of its start's distance to the goal, plus :data:`DESCENT_TESTS_MIN`.
+DESCENT_TESTS = 8
+DESCENT_TESTS_MIN = 64
 
 #: With ``quality.rank``: a kept grasp whose key is within this fraction of the best
 #: reachable one's (say, ``epsilon`` at least 0.9 of its) ends the search.
@@ -157,61 +163,88 @@ class NavigationGuide:
             )
         return min(g.focus_distance for g in kept) <= self.best + self.tol
 
-    def descent(self, q: np.ndarray, motion_free: Callable[..., bool]) -> tuple[list[np.ndarray], bool]:
-        """``combined``: poses down the navigation function from ``q`` toward a goal cell
-        of the best level joined to ``q`` -- the centres of a chain of cells, each a
-        neighbour of the last one ``dist`` lower, every motion checked exactly by
-        ``motion_free`` -- and whether the chain ends in a goal cell (it ends where no
-        lower neighbour's centre is reached by a free motion: the bitmap tests the
-        cells' centres only).
+    def descent(
+        self, q: np.ndarray, motion_free: Callable[..., bool], join: Callable[[np.ndarray], object] | None = None
+    ) -> tuple[list[np.ndarray], object]:
+        """Poses down the navigation function from ``q`` to a goal cell of the best level
+        joined to ``q``, every motion checked exactly by ``motion_free``.
 
-        The paper's search stood where it stalled or grasped: from there this leads
-        straight toward the best reachable goal (the guided best-first search may stall
-        among the goal cells of worse grasps on the way).
+        A best-first search over the bitmap's cells of that level, the lowest distance
+        first (the descent of the function where its cells' motions are free): a cell
+        is entered at its centre by a free motion from the pose of the cell it was
+        reached from (from ``q`` for the cells around ``q``'s); where a motion the
+        bitmap takes as free is not (the bitmap tests the cells' centres, a motion sweeps
+        between them), the search goes round it.  It ends at a goal cell where ``join``
+        (given a goal cell's centre) returns something other than None -- without
+        ``join``, at the first goal cell -- or after :data:`DESCENT_TESTS` times the
+        start's distance (plus :data:`DESCENT_TESTS_MIN`) motion tests.
+
+        Returns
+        -------
+        poses : list of (4,) arrays
+            The centres of the cells from ``q`` to the goal cell, or else to the lowest
+            cell entered (empty when none is lower than ``q``'s).
+        joined : object
+            ``join``'s result at the goal cell (True without ``join``); None when none
+            was reached.
         """
         nav = self.nav
         space, dist, level = nav.space, nav.wave.dist1, nav.wave.level1  # each + 1 (0: none)
         kk, hh, ww = dist.shape
-        k, j, i = space.index(q)
-        out: list[np.ndarray] = []
-        if not (0 <= j < hh and 0 <= i < ww) or dist[k, j, i] == 0:
-            return out, False
-        lv, d = int(level[k, j, i]), int(dist[k, j, i])
-        steps = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0))
-        # the first lower neighbour each time, its motions tested at once: the poses
-        # up to the first blocked one are kept (the loop below goes round it)
-        cells, (k1, j1, i1, d1) = [(k, j, i)], (k, j, i, d)
-        while d1 > 1:
-            for dk, dj, di in steps:
-                k2, j2, i2 = (k1 + dk) % kk, j1 + dj, i1 + di
-                if 0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv and dist[k2, j2, i2] == d1 - 1:
-                    k1, j1, i1, d1 = k2, j2, i2, d1 - 1
-                    cells.append((k1, j1, i1))
+        k0, j0, i0 = space.index(q)
+        around = [
+            ((k0 + dk) % kk, j0 + dj, i0 + di)
+            for dk in (0, -1, 1)
+            for dj in (0, -1, 1)
+            for di in (0, -1, 1)
+            if 0 <= j0 + dj < hh and 0 <= i0 + di < ww and dist[(k0 + dk) % kk, j0 + dj, i0 + di] > 0
+        ]
+        if not around:
+            return [], None
+        lv = min(int(level[c]) for c in around)
+        d0 = int(dist[k0, j0, i0]) if dist[k0, j0, i0] > 0 and level[k0, j0, i0] == lv else None
+        # (distance + 1, order, cell, the entered pose it is reached from: -1 for q)
+        heap = [(int(dist[c]), n, c, -1) for n, c in enumerate(around) if level[c] == lv]
+        heapq.heapify(heap)
+        start = np.asarray(q, float)[:4]
+        poses: list[np.ndarray] = []
+        parent: list[int] = []
+        entered: set[tuple[int, int, int]] = set()
+        tests = DESCENT_TESTS * max(int(dist[c]) for c in around) + DESCENT_TESTS_MIN
+        lowest, low = -1, d0 if d0 is not None else max(int(dist[c]) for c in around) + 1
+        joined: object = None
+        order = len(heap)
+        while heap and tests > 0:
+            d, _, c, src = heapq.heappop(heap)
+            if c in entered:
+                continue
+            pose = space.centre(*c)
+            tests -= 1
+            if not motion_free(start if src < 0 else poses[src], pose):
+                continue  # another cell may enter it
+            entered.add(c)
+            poses.append(pose)
+            parent.append(src)
+            here = len(poses) - 1
+            if d < low:
+                lowest, low = here, d
+            if d == 1:
+                joined = True if join is None else join(pose)
+                if joined is not None:
+                    lowest = here
                     break
-            else:
-                break  # (a wave's cell always has one)
-        poses = np.array([space.centre(*c) for c in cells])
-        ends = np.vstack([np.asarray(q, float)[None, :4], poses[:-1]])
-        free = self.ctx.collider.motions_free(ends, poses)
-        n = len(poses) if free.all() else int(np.argmin(free))
-        out.extend(poses[:n])
-        if n == 0:
-            return out, False
-        k, j, i = cells[n - 1]
-        d -= n - 1
-        while d > 1:
-            for dk, dj, di in steps:
-                k2, j2, i2 = (k + dk) % kk, j + dj, i + di
-                if not (0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv):
-                    continue
-                nxt = space.centre(k2, j2, i2)
-                if dist[k2, j2, i2] == d - 1 and motion_free(out[-1], nxt):
-                    k, j, i, d = k2, j2, i2, d - 1
-                    out.append(nxt)
-                    break
-            else:
-                return out, False
-        return out, True
+            k, j, i = c
+            for c2 in (
+                (k, j, i - 1), (k, j, i + 1), (k, j - 1, i), (k, j + 1, i), ((k + 1) % kk, j, i), ((k - 1) % kk, j, i)
+            ):  # fmt: skip
+                if 0 <= c2[1] < hh and 0 <= c2[2] < ww and c2 not in entered and level[c2] == lv and dist[c2] > 0:
+                    heapq.heappush(heap, (int(dist[c2]), order, c2, here))
+                    order += 1
+        chain: list[np.ndarray] = []
+        while lowest >= 0:
+            chain.append(poses[lowest])
+            lowest = parent[lowest]
+        return chain[::-1], joined
 
     def goal_grasp(self, kernel: ControlField, q: np.ndarray, motion_free: Callable[..., bool]):
         """The first grasp of the goal cell at ``q`` (none joined before) whose pre-grasp

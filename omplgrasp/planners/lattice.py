@@ -151,7 +151,7 @@ def expand(q, steps, par, q0, foot, grid, cf):
 
 # -- the best-first loop -------------------------------------------------------------
 # Events that hand control back to Python.
-EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL, EV_GOAL = range(5)
+EV_BUDGET, EV_EMPTY, EV_GRASP, EV_FULL, EV_GOAL, EV_MINIMUM = range(6)
 # Counters vector.
 C_NODES, C_HEAP, C_EXP, C_EVAL, C_CHECKS, C_CONTACTS, C_UNSTABLE, C_SINCE, C_EPOCH, C_MINIMA = range(10)
 N_COUNTERS = 10
@@ -330,7 +330,9 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
     ``visited`` and ``closed`` are the lattice keys (typed dicts) of the
     configurations reached and of the grasps closed.  With a navigation guide
     (``cf.nav_scale > 0``) the first frontier node in a goal cell is returned
-    as ``EV_GOAL`` (still on the frontier) for the caller to join that cell's grasps.
+    as ``EV_GOAL`` (still on the frontier) for the caller to join that cell's grasps,
+    and a local minimum as ``EV_MINIMUM`` (the node expanded last) for the caller to
+    descend the guide from (no random walk: :func:`walk_from` makes it).
 
     Pops the cheapest frontier node; if its inner faces are within the close
     distance of the border, closes the fingers there (recentering): a stable
@@ -394,6 +396,19 @@ def best_first(st, visited, closed, q0, par, best, budget, test, cf, info):
             if counters[C_SINCE] >= par.stall_expansions and counters[C_NODES] + 9 * walk + 9 < st.q.shape[0]:
                 # best-first stalls in a local minimum: a random walk, then best-first from its end
                 counters[C_MINIMA] += 1
+                if cf.nav_scale > 0.0:
+                    # guided: the caller descends the navigation function (walk_from if not)
+                    counters[C_SINCE] = 0
+                    return EV_MINIMUM, node, best
                 end = random_walk(st, visited, node, q0, par, foot, grid, cf)
                 best = push_restart(hk, hn, counters, st.vg[end], end, span)
     return EV_BUDGET, -1, best
+
+
+@numba.njit(cache=True, nogil=True)
+def walk_from(st, visited, node, q0, par, test, cf):
+    """:func:`best_first`'s way out of a local minimum, for the caller of an
+    ``EV_MINIMUM``: a random walk from ``node``, then best-first from its end
+    (returns the new ``best``).  The arrays must have room for the walk."""
+    end = random_walk(st, visited, node, q0, par, test.foot, test.grid, cf)
+    return push_restart(st.heap_keys, st.heap_nodes, st.counters, st.vg[end], end, par.epoch_span)

@@ -2,7 +2,8 @@
 (:mod:`omplgrasp.planners.lattice`), then, in Python, the local search around
 each grasp, retraction, the refinement to fine steps, the best-grasp phase
 (:class:`~omplgrasp.planners.best_grasp.BestGraspPhase`), the navigation guide
-(:class:`~omplgrasp.planners.guide.NavigationGuide`) and the stop rule.
+(:class:`~omplgrasp.planners.guide.NavigationGuide`, its steps in
+:class:`~omplgrasp.planners.guided.GuidedSteps`) and the stop rule.
 
 The search owns its tree, grasps, counters and progress; it reads a frozen
 :class:`~omplgrasp.planners.context.SearchContext` (settings, checker,
@@ -36,6 +37,7 @@ from .context import (
     rank,
 )
 from .guide import NavigationGuide
+from .guided import GuidedSteps
 from .keyset import keyset, keyset_add, keyset_clear
 
 __all__ = ["GraspSearch", "SearchOutcome", "BATCH"]
@@ -45,7 +47,7 @@ __all__ = ["GraspSearch", "SearchOutcome", "BATCH"]
 BATCH = 256
 
 
-class GraspSearch:
+class GraspSearch(GuidedSteps):
     """The paper's search on one problem: its tree, grasps, counters and progress.
 
     :meth:`run` searches from a start until the termination condition or a
@@ -102,6 +104,8 @@ class GraspSearch:
         self.improved_at: int = 0
         self.verify: Callable[[FoundGrasp], bool] = lambda found: True
         self._folded = self.tree.counters.copy()  # the compiled counters already in self.counters
+        self.descended: set[tuple[int, int, int]] = set()  # the guide's cells descents started from
+        self.joined_grasp: tuple[int, object] | None = None  # a descent's grasp, for the main loop
 
     def run(
         self, ptc: Callable[[], bool], q0: np.ndarray, verify: Callable[[FoundGrasp], bool] | None = None
@@ -167,12 +171,21 @@ class GraspSearch:
         while not ptc():
             if len(self.kept) >= s.max_grasps or self.converged() or self.nav_done():
                 return False
+            if self.joined_grasp is not None:  # a descent of the guide joined a goal cell's grasp
+                (node, info), self.joined_grasp = self.joined_grasp, None
+                if self.on_grasp(node, ptc, info):
+                    return False
+                continue
             event, node = self.best_first()
             if self.guide.pending and counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]:
-                if not self.guide_now(ptc) or self.descend(ptc):
+                if not self.guide_now(ptc):
                     return False
                 if self.guide.best is not None:
+                    self.descend()
                     continue  # best-first again, led by the guide
+            if event == lattice.EV_MINIMUM:
+                self.on_minimum(node)
+                continue
             if event == lattice.EV_GOAL:
                 if self.on_goal(node, ptc):
                     return False
@@ -504,8 +517,8 @@ class GraspSearch:
                 return True
             self.best = self.restart_from(self.retract(node))  # no verified path: search on
             return False
-        if self.guide.pending and (not self.guide_now(ptc, restart=False) or self.descend(ptc)):
-            return True  # told to stop while the guide was built, or the run ended on its way
+        if self.guide.pending and not self.guide_now(ptc, restart=False):
+            return True  # told to stop while the guide was built
         if self.nav_done():
             return True
         if self.local_search(node, ptc):
@@ -518,83 +531,8 @@ class GraspSearch:
         self.since = self.tree.counters[lattice.C_EXP]
         if ptc() or len(self.kept) >= s.max_grasps:
             return True
-        self.best = self.restart_from(self.retract(node))
+        # guided, the best reachable grasp not kept yet: down the guide toward it (from
+        # the tree's lowest node or the grasp's approach), else the paper's retraction
+        if not self.descend(int(self.tree.parent[node])):
+            self.best = self.restart_from(self.retract(node))
         return False
-
-    # -- the navigation guide -------------------------------------------------------------
-    def lead(self, ptc) -> bool:
-        """Build the navigation guide and, when it joins a goal to the start, be led
-        by it (else the paper's potential leads, or with ``nav_exhaust`` the run
-        ends ``exhausted``, with what it covered).  False when ``ptc`` cut the
-        enumeration short."""
-        t0 = time.perf_counter()
-        guide = self.guide
-        if not guide.build(ptc):
-            return False
-        took, covered = time.perf_counter() - t0, guide.nav.covered
-        nav = self.counters.navigation
-        if nav is None:
-            self.counters.navigation = NavigationCounters(took, covered, guide.best)
-        else:
-            nav.navigation_s, nav.navigation, nav.nav_best = took, covered, guide.best
-        if guide.best is None:
-            self.note = guide.note
-            if self.ctx.settings.nav_exhaust:
-                self.navigation_exhausted = True
-                self.reason = f"{self.note}; this does not prove that none is reachable"
-            return True
-        self.pot = self.pot.guided(guide.nav)
-        # fine steps everywhere: the guide's corridors may be narrower than a coarse step
-        self.params = self.params._replace(epoch_span=float(4.0 * self.pot.key_range), fine_all=True)
-        return True
-
-    def guide_now(self, ptc, *, restart: bool = True) -> bool:
-        """``combined``: build the guide now (the paper's search stalled, or found its
-        first grasp) and, when it joins a goal to the start, go on led by it: with
-        ``restart``, best-first again from the tree node of lowest guided value (the
-        older frontier stays, for backtracking).  False when ``ptc`` cut it short."""
-        self.guide.pending = False
-        if not self.lead(ptc):
-            return False
-        if self.guide.best is not None:
-            n = self.tree.n
-            vg, _ = self.pot.values(self.tree.q[:n])
-            self.tree.vg[:n] = vg  # the tree's keys, guided
-            if restart:
-                self.best = self.restart_from(int(np.argmin(vg)))
-        return True
-
-    def descend(self, ptc) -> bool:
-        """``combined``, the guide just built: :meth:`NavigationGuide.descent` from the tree's lowest
-        node; a goal cell's grasp reached is joined, else the search goes on there.  True: it ends."""
-        if self.guide.best is None:
-            return False
-        node = int(np.argmin(self.tree.vg[: self.tree.n]))
-        chain, reached = self.guide.descent(self.tree.q[node], self.motion_free)
-        for q in chain:
-            node = self.add(q, node)
-        if reached:
-            return self.on_goal(node, ptc)
-        self.best = self.restart_from(node)
-        return False
-
-    def nav_done(self) -> bool:
-        """Guided, and stopping by ``converge`` or at the first grasp: whether the best
-        grasp is within reach of the best one the navigation function reaches."""
-        done = self.guide.reached(self.kept)
-        if done:
-            self.counters.navigation.nav_reached = True
-        return done
-
-    def on_goal(self, node: int, ptc) -> bool:
-        """The search reached a goal cell of the navigation function at ``node``:
-        join the first of that cell's grasps whose pre-grasp and grasp are reached
-        by free motions (checked exactly) and go on as from a grasp of the search.
-        True when the run ends."""
-        cand = self.guide.goal_grasp(self.pot.kernel, self.tree.q[node].copy(), self.motion_free)
-        if cand is None:
-            return False
-        self.counters.navigation.nav_joined += 1
-        pre, grasp = np.asarray(cand.pregrasp, float), np.asarray(cand.q, float)
-        gnode = self.add(grasp, self.add(pre, node))
-        return self.on_grasp(gnode, ptc, cand.grasp)
