@@ -127,11 +127,21 @@ class GuidedSteps:
 
     def nav_done(self) -> bool:
         """Guided, and stopping by ``converge`` or at the first grasp: whether the best
-        grasp is within reach of the best one the navigation function reaches."""
-        done = self.guide.reached(self.kept)
-        if done:
+        grasp is within reach of the best one the navigation function reaches, and has a
+        verified path from the start (the run's ``verify``: the grasps within reach
+        without one are dropped, counted in ``unverified_grasps``, and the search goes on)."""
+        guide = self.guide
+        if not guide.reached(self.kept):
+            return False
+        near = [g for g in self.grasps() if guide.reached([g])]
+        if any(self.verify(g) for g in near):
             self.counters.navigation.nav_reached = True
-        return done
+            return True
+        for g in near:
+            self.kept.remove(g)
+        self.counters.unverified_grasps += len(near)
+        self.counters.grasps_found = len(self.kept)
+        return False
 
     def on_goal(self, node: int, ptc) -> bool:
         """The search reached a goal cell of the navigation function at ``node``:
