@@ -47,9 +47,10 @@ def clutter(seed: int, size: int, n: int, part: tuple[float, float], gripper: di
     w, h = part
     box = affinity.rotate(shapely.box(c - w / 2, c - h / 2, c + w / 2, c + h / 2), 20, origin=(c, c))
     obstacles = []
+    margin = 4 if size > 256 else 0  # (benchmarks/nav_scenes.py's debris512 keeps them 4 farther)
     while len(obstacles) < n:
         x, y = rng.uniform(8, size - 8, 2)
-        if math.hypot(x - c, y - c) < 44 + 4 * (size > 256) or math.hypot(x - c, y - 24) < 36 + 4 * (size > 256):
+        if math.hypot(x - c, y - c) < 44 + margin or math.hypot(x - c, y - 24) < 36 + margin:
             continue
         obstacles.append(_square(x, y, rng.uniform(3, 7)))
     target = [list(p) for p in box.exterior.coords[:-1]]

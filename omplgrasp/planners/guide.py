@@ -11,7 +11,8 @@ function and says what it means; the search follows.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
 from .context import SearchContext
 
-__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL", "DESCENT_TESTS", "DESCENT_TESTS_MIN"]
+__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL", "DESCENT_TESTS", "DESCENT_TESTS_MIN", "cells_next_to"]
 
 #: The guide's wave ends this many cells beyond the start (the cells farther from every
 #: goal than the start by more stay unreached: the descent never climbs that far).
@@ -36,6 +37,17 @@ DESCENT_TESTS_MIN = 64
 #: With ``quality.rank``: a kept grasp whose key is within this fraction of the best
 #: reachable one's (say, ``epsilon`` at least 0.9 of its) ends the search.
 RANK_TOL = 0.1
+
+
+def cells_next_to(c: tuple[int, int, int], shape: tuple[int, ...]) -> Iterator[tuple[int, int, int]]:
+    """The bitmap's cells next to ``c`` = ``(k, j, i)`` in x, y and theta (theta wrapping)."""
+    k, j, i = c
+    kk, hh, ww = shape
+    for j2, i2 in ((j, i - 1), (j, i + 1), (j - 1, i), (j + 1, i)):
+        if 0 <= j2 < hh and 0 <= i2 < ww:
+            yield k, j2, i2
+    yield (k + 1) % kk, j, i
+    yield (k - 1) % kk, j, i
 
 
 class NavigationGuide:
@@ -164,8 +176,8 @@ class NavigationGuide:
         return min(g.focus_distance for g in kept) <= self.best + self.tol
 
     def descent(
-        self, q: np.ndarray, motion_free: Callable[..., bool], join: Callable[[np.ndarray], object] | None = None
-    ) -> tuple[list[np.ndarray], object]:
+        self, q: np.ndarray, motion_free: Callable[..., bool], join: Callable[[np.ndarray], Any] | None = None
+    ) -> tuple[list[np.ndarray], Any]:
         """Poses down the navigation function from ``q`` to a goal cell of the best level
         joined to ``q``, every motion checked exactly by ``motion_free``.
 
@@ -192,28 +204,29 @@ class NavigationGuide:
         space, dist, level = nav.space, nav.wave.dist1, nav.wave.level1  # each + 1 (0: none)
         kk, hh, ww = dist.shape
         k0, j0, i0 = space.index(q)
-        around = [
-            ((k0 + dk) % kk, j0 + dj, i0 + di)
+        block = [
+            ((k0 + dk) % kk, j, i)
             for dk in (0, -1, 1)
-            for dj in (0, -1, 1)
-            for di in (0, -1, 1)
-            if 0 <= j0 + dj < hh and 0 <= i0 + di < ww and dist[(k0 + dk) % kk, j0 + dj, i0 + di] > 0
+            for j in range(j0 - 1, j0 + 2)
+            for i in range(i0 - 1, i0 + 2)
+            if 0 <= j < hh and 0 <= i < ww
         ]
+        around = [c for c in block if dist[c] > 0]
         if not around:
             return [], None
         lv = min(int(level[c]) for c in around)
-        d0 = int(dist[k0, j0, i0]) if dist[k0, j0, i0] > 0 and level[k0, j0, i0] == lv else None
+        top = max(int(dist[c]) for c in around)
+        # lower than q: than its cell, if in the wave of that level
+        low = int(dist[block[0]]) if block[0] in around and level[block[0]] == lv else top + 1
         # (distance + 1, order, cell, the entered pose it is reached from: -1 for q)
         heap = [(int(dist[c]), n, c, -1) for n, c in enumerate(around) if level[c] == lv]
         heapq.heapify(heap)
+        order, tests = len(heap), DESCENT_TESTS * top + DESCENT_TESTS_MIN
         start = np.asarray(q, float)[:4]
         poses: list[np.ndarray] = []
         parent: list[int] = []
         entered: set[tuple[int, int, int]] = set()
-        tests = DESCENT_TESTS * max(int(dist[c]) for c in around) + DESCENT_TESTS_MIN
-        lowest, low = -1, d0 if d0 is not None else max(int(dist[c]) for c in around) + 1
-        joined: object = None
-        order = len(heap)
+        lowest, joined = -1, None
         while heap and tests > 0:
             d, _, c, src = heapq.heappop(heap)
             if c in entered:
@@ -233,11 +246,8 @@ class NavigationGuide:
                 if joined is not None:
                     lowest = here
                     break
-            k, j, i = c
-            for c2 in (
-                (k, j, i - 1), (k, j, i + 1), (k, j - 1, i), (k, j + 1, i), ((k + 1) % kk, j, i), ((k - 1) % kk, j, i)
-            ):  # fmt: skip
-                if 0 <= c2[1] < hh and 0 <= c2[2] < ww and c2 not in entered and level[c2] == lv and dist[c2] > 0:
+            for c2 in cells_next_to(c, dist.shape):
+                if c2 not in entered and level[c2] == lv and dist[c2] > 0:
                     heapq.heappush(heap, (int(dist[c2]), order, c2, here))
                     order += 1
         chain: list[np.ndarray] = []

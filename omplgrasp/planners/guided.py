@@ -11,6 +11,7 @@ means; these steps change the search's tree, frontier and counters by it.
 from __future__ import annotations
 
 import time
+
 import numpy as np
 
 from . import lattice

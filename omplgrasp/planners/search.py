@@ -29,7 +29,6 @@ from .best_grasp import BestGraspPhase
 from .bfs_params import CONVERGE_MIN_EXPANSIONS
 from .context import (
     GraspSet,
-    NavigationCounters,
     SearchContext,
     SearchCounters,
     SearchOutcome,
