@@ -27,7 +27,7 @@ from .draw import (
     upscale,
     wrap_parts,
 )
-from .navigation import wavefront
+from .navwave import flood
 from .scene import Scene
 
 __all__ = ["render_fields", "render_navigation", "iso_step"]
@@ -278,7 +278,7 @@ def render_navigation(
         BGR picture.
     """
     space = navigation.space
-    kk, hh, ww = space.free.shape
+    _, hh, ww = space.free.shape
     k0, j0, i0 = space.index(start)
     j0, i0 = min(hh - 1, max(0, j0)), min(ww - 1, max(0, i0))
     # the start's component: a wave from its cell (or the nearest free cell of its slice)
@@ -289,15 +289,15 @@ def render_navigation(
             n = int(np.argmin((fj - j0) ** 2 + (fi - i0) ** 2))
             if (fj[n] - j0) ** 2 + (fi[n] - i0) ** 2 <= 8:
                 seeds = [np.ravel_multi_index((k0, fj[n], fi[n]), space.free.shape)]
-    comp, _ = wavefront(space.free, seeds, [0])
-    comp = comp >= 0
+    comp = flood(space.free, np.array(seeds, np.int64), space.orientations)
     level = navigation.start_level(start)
     if level >= 0:
         goals = (navigation.goal >= 0) & (navigation.level == level) & (navigation.dist == 0) & comp
         kg = int(np.nonzero(goals)[0][0]) if goals.any() else k0
     else:
         kg = k0
-    ks = [(kg + round(n * kk / slices)) % kk for n in range(slices)]
+    nk = space.orientations  # layered: the slices of the goal's layer (its opening)
+    ks = [kg - kg % nk + (kg + round(n * nk / slices)) % nk for n in range(slices)]
     h, w = scene.shape
     s = choose_scale((h, w * slices), scale=scale)
     style = Style(max(h, w * slices) * s)
@@ -319,9 +319,10 @@ def render_navigation(
             g = cv2.dilate(upscale(goal.astype(np.uint8), s), np.ones((3, 3), np.uint8)).astype(bool)
             img[g] = (40, 40, 230)
         draw_focus_dots(img, [start[:2]], s, style)  # where the start is, at every orientation
-        deg = math.degrees(lattice_angle(k, kk))
+        deg = math.degrees(lattice_angle(k % nk, nk))
         what = "best goal's orientation" if n == 0 and level >= 0 else "orientation"
-        titles.append(f"{what} {deg:.0f} deg   max {vmax} cells")
+        at = f", opening {space.opening_of(k):.3g}" if space.layers > 1 else ""
+        titles.append(f"{what} {deg:.0f} deg{at}   max {vmax} cells")
         panels.append(img)
     head = (
         f"navigation function: {navigation.covered}"

@@ -28,7 +28,7 @@ import numpy as np
 
 from .angles import lattice_angle
 from .gripper import Gripper
-from .navwave import Wave, neighbour, zeroed
+from .navwave import Wave, hull, layer_neighbour, zeroed
 
 __all__ = [
     "footprint_mask",
@@ -96,11 +96,19 @@ def _mask(polys, nv, grow, half, step):
 
 
 def footprint_mask(
-    gripper: Gripper, theta: float, opening: float, grow: float, half: int, step: int = 1
+    gripper: Gripper,
+    theta: float,
+    opening: float,
+    grow: float,
+    half: int,
+    step: int = 1,
+    sweep: float | None = None,
 ) -> np.ndarray:
     """The ``(2 half + 1)^2`` mask of offsets ``step * (a, b)`` (row ``b``, column ``a``)
     within ``grow`` of the footprint's convex parts at ``(0, 0, theta, opening)``
     (each part's edges pushed out by ``grow``: a superset of the rounded growth).
+    With ``sweep``, of the parts swept from ``opening`` to ``sweep`` (each part's convex
+    hull at the two openings: a part translates as the opening changes).
 
     Parameters
     ----------
@@ -117,6 +125,9 @@ def footprint_mask(
     (2 half + 1, 2 half + 1) bool array
     """
     parts = gripper.templates.place((0.0, 0.0, theta, opening))
+    if sweep is not None:
+        ends = gripper.templates.place((0.0, 0.0, theta, sweep))
+        parts = [hull(np.concatenate([a, b])) for a, b in zip(parts, ends)]
     nv = np.array([len(p) for p in parts], np.int64)
     polys = np.zeros((len(parts), int(nv.max()), 2))
     for p, pts in enumerate(parts):
@@ -125,13 +136,20 @@ def footprint_mask(
 
 
 def footprint_masks(
-    gripper: Gripper, orientations: int, opening: float, grow: float, half: int, step: int = 1
+    gripper: Gripper,
+    orientations: int,
+    opening: float,
+    grow: float,
+    half: int,
+    step: int = 1,
+    sweep: float | None = None,
 ) -> np.ndarray:
     """:func:`footprint_mask` at each orientation ``2 pi k / K`` of the bitmap.
 
     With ``K`` even, the mask at ``theta + pi`` is the one at ``theta`` turned half a
     turn (the footprint turned by pi is its point reflection through the pose):
     :func:`omplgrasp.navigation.free_cells` reads both off one kernel transform.
+    ``sweep``: as for :func:`footprint_mask`.
 
     Returns
     -------
@@ -142,7 +160,7 @@ def footprint_masks(
     out = np.zeros((k, n, n), bool)
     first = k // 2 if k % 2 == 0 else k
     for kk in range(first):
-        out[kk] = footprint_mask(gripper, lattice_angle(kk, k), opening, grow, half, step)
+        out[kk] = footprint_mask(gripper, lattice_angle(kk, k), opening, grow, half, step, sweep)
     if first < k:
         out[first:] = out[:first, ::-1, ::-1]
     return out
@@ -378,8 +396,10 @@ def _test_cells(tb, free, tested, cells):
 
 @numba.njit(cache=True, nogil=True)
 def _near_free(tb, free, tested, kk, hh, ww, k, j, i):
+    # kk: the orientations of a layer (k[n] // kk is the layer: theta wraps within it)
     out = np.zeros(k.shape[0], np.bool_)
     for n in range(k.shape[0]):
+        base = k[n] - k[n] % kk
         for ring in range(2):  # its own cell first
             for dk in range(-ring, ring + 1):
                 for dj in range(-ring, ring + 1):
@@ -387,21 +407,24 @@ def _near_free(tb, free, tested, kk, hh, ww, k, j, i):
                         j2, i2 = j[n] + dj, i[n] + di
                         if out[n] or j2 < 0 or j2 >= hh or i2 < 0 or i2 >= ww:
                             continue
-                        if _known_free(tb, free, tested, ((k[n] + dk) % kk * hh + j2) * ww + i2):
+                        if _known_free(tb, free, tested, ((base + (k[n] + dk) % kk) * hh + j2) * ww + i2):
                             out[n] = True
             if out[n]:
                 break
     return out
 
 
-def near_any(mask: np.ndarray, k: np.ndarray, j: np.ndarray, i: np.ndarray) -> np.ndarray:
+def near_any(
+    mask: np.ndarray, k: np.ndarray, j: np.ndarray, i: np.ndarray, orientations: int = 0
+) -> np.ndarray:
     """Whether each cell ``(k, j, i)`` of a ``(K, H, W)`` mask (``j``, ``i`` on the mask),
     or one next to it in x, y and theta (theta wrapping), is set: the mask grown by one
-    cell, read at those cells only."""
+    cell, read at those cells only.  With ``orientations`` (0: ``K``) the mask is layered,
+    theta wrapping within each layer of that many orientations."""
     kk, hh, ww = mask.shape
     flat = np.ascontiguousarray(mask, np.bool_).reshape(-1)
     k, j, i = (np.ascontiguousarray(a, np.int64) for a in (k, j, i))
-    return _near_free(None, flat, flat, kk, hh, ww, k, j, i)
+    return _near_free(None, flat, flat, int(orientations) or kk, hh, ww, k, j, i)
 
 
 def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -409,29 +432,34 @@ def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _dense_wavefront(free, goals, levels, stop, slack, dist, level):
+def _dense_wavefront(free, goals, levels, stop, slack, dist, level, nk):
     kk, hh, ww = free.shape
-    return _wave(None, free.ravel(), free.ravel(), kk, hh, ww, goals, levels, stop, slack, dist, level)
+    return _wave(None, free.ravel(), free.ravel(), (kk, hh, ww, nk), goals, levels, stop, slack, dist, level)
 
 
-def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0) -> Wave:
+def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0, orientations: int = 0) -> Wave:
     """The wave of :func:`omplgrasp.navigation.wavefront` on a ``(K, H, W)`` bitmap whose
-    cells are all known (goals sorted by level)."""
+    cells are all known (goals sorted by level); with ``orientations`` (0: ``K``), on a
+    layered one (:func:`~omplgrasp.navwave.layer_neighbour`)."""
     dist, level = _new_wave(free.shape)
+    nk = int(orientations) or free.shape[0]
     span, reached = _dense_wavefront(
-        free, goals, levels, int(stop), int(slack), dist.reshape(-1), level.reshape(-1)
+        free, goals, levels, int(stop), int(slack), dist.reshape(-1), level.reshape(-1), nk
     )
     return Wave(dist, level, int(span), int(reached))
 
 
 @numba.njit(cache=True, nogil=True)
 def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack, dist, level):
-    return _wave(tb, free, tested, tb.kk, tb.hh, tb.ww, goals, levels, stop, slack, dist, level)
+    return _wave(tb, free, tested, (tb.kk, tb.hh, tb.ww, tb.kk), goals, levels, stop, slack, dist, level)
 
 
 @numba.njit(cache=True, nogil=True)
-def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack, dist, level):
-    # dist and level (zeroed) get distance + 1 and level + 1; returns (span, reached)
+def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
+    # dist and level (zeroed) get distance + 1 and level + 1; returns (span, reached);
+    # dims (kk, hh, ww, nk): nk the orientations of a layer (kk // nk layers, joined by
+    # layer_neighbour's moves 6 and 7)
+    kk, hh, ww, nk = dims
     plane = hh * ww
     n = kk * plane
     queue = np.empty(n, np.int64)
@@ -463,8 +491,8 @@ def _wave(tb, free, tested, kk, hh, ww, goals, levels, stop, slack, dist, level)
             j = r // ww
             i = r - j * ww
             nd = dist[c] + 1
-            for m in range(6):
-                c2 = neighbour(c, m, k, j, i, kk, hh, ww)
+            for m in range(6 if nk == kk else 8):
+                c2 = layer_neighbour(c, m, k, j, i, nk, kk // nk, hh, ww)
                 if c2 < 0 or dist[c2] > 0:
                     continue
                 if _known_free(tb, free, tested, c2):

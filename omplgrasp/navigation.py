@@ -8,7 +8,9 @@ it from any cell of a goal's component reaches a goal: it has no local
 minimum other than the goals.
 
 Here the space is ``(x, y, theta)`` at one opening ``d`` (the transit opening,
-``max_opening``): ``K`` orientations ``theta_k = 2 pi k / K`` and square cells
+``max_opening``), or layered at a few (:func:`layered_cells`: a layer per opening,
+each cell joined to the same pose's cells of the next wider and narrower layers,
+where the fingers move between the two freely): ``K`` orientations ``theta_k = 2 pi k / K`` and square cells
 ``cell`` image cells wide centred on ``(i * cell, j * cell)``, 6-connected,
 ``theta`` wrapping.  A cell is *free* when every pose in it (its square times
 its angular interval) is collision-free: the footprint's convex parts at the
@@ -35,208 +37,28 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from . import motion
-from .angles import lattice_angle, wrap
+from .angles import wrap
 from .gripper import Gripper
-from .navcells import LazyCells, cell_tables, dense_wavefront, footprint_masks, near_any, padded_blocks
-from .navwave import Navigation, Wave, flood, zeroed
+from .navcells import LazyCells, cell_tables, footprint_masks, padded_blocks
+from .navspace import CSpace
+from .navwave import Navigation, zeroed
 
-__all__ = ["CSpace", "Navigation", "free_cells", "wavefront", "build_navigation"]
+__all__ = [
+    "CSpace",
+    "Navigation",
+    "free_cells",
+    "layer_openings",
+    "layered_cells",
+    "wavefront",
+    "build_navigation",
+]
 
 #: Added to the growth of the footprint (cells): keeps rounding off the boundary.
 MARGIN_EPS = 1e-6
-
-
-@dataclass(frozen=True)
-class CSpace:
-    """The free-cell bitmap of ``(x, y, theta)`` at one opening.
-
-    Attributes
-    ----------
-    free : (K, H', W') bool array
-        ``free[k, j, i]``: every pose within the cell centred on
-        ``(i * cell, j * cell, 2 pi k / K)`` is collision-free at ``opening``.
-    cell : int
-        Width of a cell (image cells).
-    opening : float
-        The opening ``d`` of the bitmap (cells).
-    margin : float
-        The growth of the footprint in the test (cells): the cell's half-diagonal and
-        the angular sweep (whole cells), and the blocks' (cells wider than 1).
-    lazy : LazyCells or None
-        When set, ``free`` holds only the cells tested so far (the others count as
-        blocked): :meth:`test` and :meth:`wave` test the cells they reach.
-    """
-
-    free: np.ndarray
-    cell: int
-    opening: float
-    margin: float
-    lazy: LazyCells | None = None
-
-    @property
-    def orientations(self) -> int:
-        """``K``, the bitmap's orientations."""
-        return int(self.free.shape[0])
-
-    def index(self, q: Sequence[float]) -> tuple[int, int, int]:
-        """``(k, j, i)`` of the cell holding ``q``'s ``(x, y, theta)``.
-
-        Parameters
-        ----------
-        q : sequence of float
-            ``(x, y, theta, ...)`` (cells, radians).
-
-        Returns
-        -------
-        tuple of 3 int
-            ``k`` wraps; ``j`` and ``i`` may lie off the bitmap.
-        """
-        k = int(math.floor(q[2] * self.orientations / (2 * math.pi) + 0.5)) % self.orientations
-        return k, int(math.floor(q[1] / self.cell + 0.5)), int(math.floor(q[0] / self.cell + 0.5))
-
-    def indices(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(k, j, i, inside)`` of the cells holding each row of ``poses``.
-
-        Parameters
-        ----------
-        poses : (N, >= 3) array
-            Rows ``(x, y, theta, ...)`` (cells, radians).
-
-        Returns
-        -------
-        k, j, i : (N,) int64 arrays
-            ``j`` and ``i`` clipped to the bitmap where ``inside`` is False.
-        inside : (N,) bool array
-        """
-        poses = np.asarray(poses, float).reshape(len(poses), -1)
-        kk, hh, ww = self.free.shape
-        k = np.floor(poses[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64) % kk
-        j = np.floor(poses[:, 1] / self.cell + 0.5).astype(np.int64)
-        i = np.floor(poses[:, 0] / self.cell + 0.5).astype(np.int64)
-        inside = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
-        return k, np.clip(j, 0, hh - 1), np.clip(i, 0, ww - 1), inside
-
-    def component(self, q: Sequence[float], reach: int = 2) -> np.ndarray:
-        """The free cells joined to ``q``'s cell (or to the free cells near it).
-
-        When ``q``'s cell is blocked (the bitmap is conservative), the free cells
-        within ``reach`` cells of it seed the component instead.
-
-        Parameters
-        ----------
-        q : sequence of float
-            ``(x, y, theta, ...)`` (cells, radians).
-        reach : int
-            How far (cells) the seeds may lie from ``q``'s cell.
-
-        Returns
-        -------
-        (K, H', W') bool array
-        """
-        kk, hh, ww = self.free.shape
-        k0, j0, i0 = self.index(q)
-        for ring in range(reach + 1):
-            r = np.arange(-ring, ring + 1)
-            dk, dj, di = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
-            k, j, i = (k0 + dk) % kk, j0 + dj, i0 + di
-            ok = (j >= 0) & (j < hh) & (i >= 0) & (i < ww)
-            k, j, i = k[ok], j[ok], i[ok]
-            flat = np.ravel_multi_index((k, j, i), self.free.shape)
-            seeds = flat[self.test(flat)]
-            if len(seeds):
-                if self.lazy is None:
-                    return flood(self.free, seeds)
-                return self.wave(seeds, np.zeros(len(seeds), np.int64)).dist1 > 0
-        return np.zeros(self.free.shape, bool)
-
-    def test(self, flat: np.ndarray) -> np.ndarray:
-        """Whether each cell is free, testing it if the bitmap is lazy.
-
-        Parameters
-        ----------
-        flat : (N,) int array
-            Flat indices of cells of :attr:`free`.
-
-        Returns
-        -------
-        (N,) bool array
-        """
-        flat = np.asarray(flat, np.int64)
-        return self.free.reshape(-1)[flat] if self.lazy is None else self.lazy.test(flat)
-
-    def wave(self, goals: np.ndarray, levels: np.ndarray, stop: int = -1, slack: int = 0) -> Wave:
-        """:func:`wavefront` on this bitmap (if lazy, testing the cells it reaches).
-
-        Parameters
-        ----------
-        goals, levels : (G,) int arrays
-            As for :func:`wavefront`.
-        stop, slack : int
-            As for :func:`wavefront` (``stop`` -1: no early end).
-
-        Returns
-        -------
-        Wave
-            Its ``dist`` and ``level``, as :func:`wavefront` gives them, and its span.
-        """
-        goals = np.asarray(goals, np.int64)
-        levels = np.asarray(levels, np.int64)
-        order = np.argsort(levels, kind="stable")
-        if self.lazy is None:
-            return dense_wavefront(
-                np.ascontiguousarray(self.free, np.bool_), goals[order], levels[order], stop, slack
-            )
-        return self.lazy.wavefront(goals[order], levels[order], stop, slack)
-
-    def near_free(self, poses: np.ndarray) -> np.ndarray:
-        """Whether each pose's cell, or one next to it, is free (testing it if lazy).
-
-        Next to: in x, y and theta (theta wrapping).
-
-        Parameters
-        ----------
-        poses : (N, >= 3) array
-            Rows ``(x, y, theta, ...)`` (cells, radians).
-
-        Returns
-        -------
-        (N,) bool array
-        """
-        k, j, i, inside = self.indices(poses)
-        if self.lazy is not None:
-            return inside & self.lazy.near_free(k, j, i)
-        return inside & near_any(self.free, k, j, i)
-
-    @property
-    def tested(self) -> int:
-        """How many cells were tested (all, but for a lazy bitmap).
-
-        Returns
-        -------
-        int
-        """
-        return int(self.free.size if self.lazy is None else self.lazy.tested.sum())
-
-    def centre(self, k: int, j: int, i: int) -> np.ndarray:
-        """The pose at the centre of a cell.
-
-        Parameters
-        ----------
-        k, j, i : int
-            The cell: orientation, row and column.
-
-        Returns
-        -------
-        (4,) float array
-            ``(x, y, theta, opening)`` (cells, radians).
-        """
-        theta = lattice_angle(k, self.orientations)
-        return np.array([i * self.cell, j * self.cell, theta, self.opening], float)
 
 
 def free_cells(
@@ -248,6 +70,7 @@ def free_cells(
     opening: float | None = None,
     whole_cells: bool = True,
     lazy: bool = False,
+    sweep: float | None = None,
 ) -> CSpace:
     """The conservative free-cell bitmap of ``(x, y, theta)`` at one opening.
 
@@ -272,6 +95,10 @@ def free_cells(
         True: test no cell yet (:class:`~omplgrasp.navcells.LazyCells`: the
         component and the wavefront test the cells they reach, the same test
         compiled per cell); False: every cell, one FFT correlation per orientation.
+    sweep : float, optional
+        Test the footprint swept from ``opening`` to this opening instead (each
+        convex part's hull at the two: :func:`~omplgrasp.navcells.footprint_mask`), so
+        that a free cell's poses also change their opening to ``sweep`` freely.
 
     Returns
     -------
@@ -288,6 +115,8 @@ def free_cells(
     if whole_cells:
         grow += cell / math.sqrt(2.0) + 2.0 * radius * math.sin(math.pi / (2 * k))
     if lazy:
+        if sweep is not None:
+            raise ValueError("free_cells: a lazy bitmap has no sweep")
         tables, reach = cell_tables(
             occupied, gripper, orientations=k, cell=cell, opening=d, grow=grow, whole_cells=whole_cells
         )
@@ -330,7 +159,7 @@ def free_cells(
     spectra = [
         [sp_fft.rfft2(g[py::sub, px::sub].astype(np.float32), fft_shape) for py, px in phases] for g in grids
     ]
-    masks = footprint_masks(gripper, k, d, reach, hb, b)
+    masks = footprint_masks(gripper, k, d, reach, hb, b, sweep)
     grid = np.zeros((span * sub, span * sub), np.float32)
     free = zeroed((k, hh, ww), bool)  # (not huge pages: every cell is written once)
     for kk in range(k // 2 if pairs else k):
@@ -351,6 +180,71 @@ def free_cells(
             else:
                 free[kk + k // 2] = (hits < 0.5)[::-1, ::-1]
     return CSpace(free, cell, d, reach)
+
+
+def layer_openings(gripper: Gripper) -> np.ndarray:
+    """The openings of a layered bitmap: from ``max_opening`` down to the enumeration's
+    narrowest (a third of it, at least ``min_opening``; :func:`~omplgrasp.candidates.lattice`'s),
+    evenly, adjacent ones at most ``finger_thickness`` apart."""
+    hi, lo = float(gripper.max_opening), max(float(gripper.min_opening), float(gripper.max_opening) / 3)
+    if hi - lo <= 1e-9:
+        return np.array([hi])
+    return np.linspace(hi, lo, int(math.ceil((hi - lo) / float(gripper.finger_thickness) - 1e-9)) + 1)
+
+
+def layered_cells(
+    occupied: np.ndarray,
+    gripper: Gripper,
+    *,
+    orientations: int,
+    cell: int = 1,
+    openings: Sequence[float],
+    whole_cells: bool = True,
+    first: CSpace | None = None,
+) -> CSpace:
+    """The conservative free-cell bitmap of ``(x, y, theta)`` at a few openings, a layer each.
+
+    Layer ``l`` holds :func:`free_cells`' cells at ``openings[l]``; a free cell and the
+    free cell of the next layer at the same pose are neighbours: the opening changes
+    between the two freely.  With the default fingers (rectangles ``finger_thickness``
+    wide) adjacent openings at most twice that apart make it so: a finger moving between
+    them stays within its two places, and both are free.  With a ``finger_polygon``
+    each narrower layer's footprint is swept to the wider one's opening
+    (``free_cells(sweep=...)``): its free cells' opening changes are free themselves.
+
+    Parameters
+    ----------
+    occupied, gripper, orientations, cell, whole_cells
+        As for :func:`free_cells`.
+    openings : sequence of float
+        The layers' openings, widest first (:func:`layer_openings`).
+    first : CSpace, optional
+        The layers of the first openings, if built already (of the same other
+        arguments): one layer at ``openings[0]``, or layered at the first ``m``.
+
+    Returns
+    -------
+    CSpace
+        Layered (:attr:`CSpace.openings`); one opening: a bitmap of one layer.
+    """
+    ops = [float(d) for d in openings]
+    gaps = np.diff(ops)
+    if np.any(gaps >= 0):
+        raise ValueError("layered_cells: openings must decrease")
+    rect = gripper.finger_polygon is None
+    if rect and np.any(-gaps > 2.0 * float(gripper.finger_thickness)):
+        raise ValueError("layered_cells: adjacent openings more than two finger thicknesses apart")
+    args = dict(orientations=orientations, cell=cell, whole_cells=whole_cells)
+    have = () if first is None or first.lazy is not None else tuple(first.openings or (first.opening,))
+    if not have or have != tuple(ops[: len(have)]):
+        first, have = free_cells(occupied, gripper, opening=ops[0], **args), (ops[0],)
+    if len(ops) == len(have):
+        return first
+    spaces = [first]
+    for wide, d in zip(ops[len(have) - 1 :], ops[len(have) :]):
+        spaces.append(free_cells(occupied, gripper, opening=d, sweep=None if rect else wide, **args))
+    free = np.concatenate([sp.free for sp in spaces])
+    return CSpace(free, first.cell, ops[0], max(sp.margin for sp in spaces), None, tuple(ops))
 
 
 def wavefront(
@@ -390,7 +284,8 @@ def wavefront(
 def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
     """``(flat cells, candidates)``: the free cells within ``reach`` cells of each
     pre-grasp whose centre pose reaches it by one free straight motion."""
-    kk, hh, ww = space.free.shape
+    _, hh, ww = space.free.shape
+    kk = space.orientations
     n = len(pregrasps)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -399,7 +294,8 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     k0 = np.floor(pregrasps[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64)
     j0 = np.floor(pregrasps[:, 1] / space.cell + 0.5).astype(np.int64)
     i0 = np.floor(pregrasps[:, 0] / space.cell + 0.5).astype(np.int64)
-    k = (k0[:, None] + dk) % kk
+    base = space.layer(pregrasps[:, 3]) * kk  # the layer of each pre-grasp's opening
+    k = (k0[:, None] + dk) % kk + base[:, None]
     j = j0[:, None] + dj
     i = i0[:, None] + di
     cand = np.repeat(np.arange(n), len(dk)).reshape(n, -1)
@@ -409,8 +305,9 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     k, j, i, cand = k[free], j[free], i[free], cand[free]
     if len(k) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    theta = wrap(2 * math.pi * k / kk)
-    starts = np.column_stack([i * space.cell, j * space.cell, theta, np.full(len(k), space.opening)])
+    theta = wrap(2 * math.pi * (k % kk) / kk)
+    ops = np.asarray(space.openings or (space.opening,), float)
+    starts = np.column_stack([i * space.cell, j * space.cell, theta, ops[k // kk]])
     ok = motion.motions_free(*fargs, starts.astype(float), np.ascontiguousarray(pregrasps[cand], float))
     return ((k * hh + j) * ww + i)[ok], cand[ok]
 
@@ -507,8 +404,11 @@ def build_navigation(
     wave = space.wave(cells, lv, stop, slack)
     t3 = time.perf_counter()
     n_free = np.count_nonzero(space.free)
+    opening = f"opening {space.opening:g}"
+    if space.layers > 1:
+        opening = f"openings {', '.join(f'{d:.3g}' for d in space.openings)}"
     covered = (
-        f"{space.orientations} orientations, cells of {space.cell} px, opening {space.opening:g} "
+        f"{space.orientations} orientations, cells of {space.cell} px, {opening} "
         f"(footprint grown by {space.margin:.2f}), {n_free} of {space.free.size} cells free"
         + (f" (of {space.tested} tested)" if space.lazy is not None else "")
         + ", "

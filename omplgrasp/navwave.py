@@ -20,7 +20,17 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["zeroed", "neighbour", "Wave", "flood", "Navigation", "nav_values", "nav_top"]
+__all__ = [
+    "zeroed",
+    "hull",
+    "neighbour",
+    "layer_neighbour",
+    "Wave",
+    "flood",
+    "Navigation",
+    "nav_values",
+    "nav_top",
+]
 
 
 def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
@@ -44,6 +54,26 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     return np.frombuffer(mmap.mmap(-1, size), dtype).reshape(shape)
 
 
+def hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of ``(N, 2)`` points, its vertices in order (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.asarray(points, float).tolist())))
+    if len(pts) < 3:
+        return np.array(pts, float)
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:
+                    break
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]), float)
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def neighbour(c, m, k, j, i, kk, hh, ww):
     """Neighbour ``m`` (0-5: x - 1, x + 1, y - 1, y + 1, theta + 1, theta - 1, theta
@@ -63,8 +93,22 @@ def neighbour(c, m, k, j, i, kk, hh, ww):
     return c - plane if k > 0 else c + (kk - 1) * plane
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def layer_neighbour(c, m, kl, j, i, nk, nl, hh, ww):
+    """Neighbour ``m`` (0-7) of the flat cell ``c`` = ``(kl, j, i)`` of a layered
+    ``(nl * nk, hh, ww)`` bitmap (layer ``kl // nk``, orientation ``kl % nk``): 0-5 as
+    :func:`neighbour` within the layer (theta wrapping in it), 6 and 7 the next
+    narrower and wider layer's cell at the same pose; -1 off the bitmap."""
+    layer = kl // nk
+    if m < 6:
+        return neighbour(c, m, kl - layer * nk, j, i, nk, hh, ww)
+    if m == 6:
+        return c + nk * hh * ww if layer < nl - 1 else -1
+    return c - nk * hh * ww if layer > 0 else -1
+
+
 @numba.njit(cache=True, nogil=True)
-def _flood(free, kk, hh, ww, seeds, seen):
+def _flood(free, kk, hh, ww, seeds, seen, nk):
     plane = hh * ww
     queue = np.empty(kk * plane, np.int64)
     tail = 0
@@ -81,21 +125,24 @@ def _flood(free, kk, hh, ww, seeds, seen):
         r = c - k * plane
         j = r // ww
         i = r - j * ww
-        for m in range(6):
-            c2 = neighbour(c, m, k, j, i, kk, hh, ww)
+        for m in range(6 if nk == kk else 8):
+            c2 = layer_neighbour(c, m, k, j, i, nk, kk // nk, hh, ww)
             if c2 >= 0 and free[c2] and not seen[c2]:
                 seen[c2] = True
                 queue[tail] = c2
                 tail += 1
 
 
-def flood(free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+def flood(free: np.ndarray, seeds: np.ndarray, orientations: int = 0) -> np.ndarray:
     """The free cells of a ``(K, H, W)`` bitmap joined to free ``seeds`` (flat indices;
-    6-connected, theta wrapping): the cells a wave from them reaches."""
+    6-connected, theta wrapping): the cells a wave from them reaches.  With
+    ``orientations`` (a divisor of ``K``; 0: ``K``) the bitmap is layered
+    (:func:`layer_neighbour`: 8-connected, theta wrapping within each layer)."""
     kk, hh, ww = free.shape
     flat = np.ascontiguousarray(free, np.bool_).reshape(-1)
     seen = zeroed(free.shape, bool)  # pages made only where the wave goes
-    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1))
+    nk = int(orientations) or kk
+    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1), nk)
     return seen
 
 
@@ -265,7 +312,9 @@ class Navigation:
         """
         k, j, i = self.space.index(q)
         level1 = self.wave.level1  # the level + 1 (0: none)
-        kk, hh, ww = level1.shape
+        _, hh, ww = level1.shape
+        kk = self.space.orientations  # (layered: theta wraps in the layer of q's opening)
+        base = k - k % kk
         best = -1
         for ring in range(0, 3):
             for dk in range(-ring, ring + 1):
@@ -273,7 +322,7 @@ class Navigation:
                     for di in range(-ring, ring + 1):
                         j2, i2 = j + dj, i + di
                         if 0 <= j2 < hh and 0 <= i2 < ww:
-                            lv = int(level1[(k + dk) % kk, j2, i2]) - 1
+                            lv = int(level1[base + (k + dk) % kk, j2, i2]) - 1
                             if lv >= 0 and (best < 0 or lv < best):
                                 best = lv
             if best >= 0:

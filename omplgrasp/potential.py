@@ -54,6 +54,10 @@ class ControlField(NamedTuple):
     #: cell width (cells) of the guide; ``Vg`` is ``nav_scale * value + ...``
     nav_cell: float
     nav_scale: float
+    #: the openings of the guide's layers, widest first (one: not layered): a
+    #: configuration reads the layer of the nearest opening (``nav_dist`` holds the
+    #: layers' orientations one after the other)
+    nav_openings: np.ndarray
 
 
 @numba.njit(cache=True, nogil=True)
@@ -83,7 +87,7 @@ def potential_at(cf, x, y, theta, d):
             if i < cf.n_face and b < near:
                 near = b
     if cf.nav_scale > 0.0:
-        cell = _nav_cell(cf, x, y, theta)
+        cell = _nav_cell(cf, x, y, theta, d)
         lv = cf.nav_level[cell] - 1
         value = lv * cf.nav_span + (cf.nav_dist[cell] - 1) if lv >= 0 else cf.nav_unreached
         total += cf.nav_scale * value
@@ -91,10 +95,16 @@ def potential_at(cf, x, y, theta, d):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _nav_cell(cf, x, y, theta):
-    """``(k, j, i)`` of the guide's cell nearest ``(x, y, theta)``, clipped to the grid."""
-    kk, hh, ww = cf.nav_dist.shape
-    k = int(math.floor(theta * kk / (2.0 * math.pi) + 0.5)) % kk
+def _nav_cell(cf, x, y, theta, d):
+    """``(k, j, i)`` of the guide's cell nearest ``(x, y, theta, d)``, clipped to the grid."""
+    kl, hh, ww = cf.nav_dist.shape
+    ops = cf.nav_openings
+    kk = kl // ops.shape[0]
+    layer = 0
+    for n in range(1, ops.shape[0]):
+        if abs(d - ops[n]) < abs(d - ops[layer]):
+            layer = n
+    k = int(math.floor(theta * kk / (2.0 * math.pi) + 0.5)) % kk + layer * kk
     j = min(hh - 1, max(0, int(math.floor(y / cf.nav_cell + 0.5))))
     i = min(ww - 1, max(0, int(math.floor(x / cf.nav_cell + 0.5))))
     return k, j, i
@@ -105,7 +115,7 @@ def nav_goal_at(cf, q):
     """The goal id of the guide's cell holding ``q`` (-1: none, or no guide)."""
     if cf.nav_scale <= 0.0:
         return -1
-    k, j, i = _nav_cell(cf, q[0], q[1], q[2])
+    k, j, i = _nav_cell(cf, q[0], q[1], q[2], q[3])
     _, hh, ww = cf.nav_dist.shape
     flat = (k * hh + j) * ww + i
     cells = cf.nav_goal_cells
@@ -176,6 +186,7 @@ class Potential:
             0.0,
             1.0,
             0.0,
+            np.zeros(1),
         )
         #: the navigation guide, if any (:meth:`guided`), and its largest value
         self.navigation = None
@@ -211,6 +222,7 @@ class Potential:
             nav_unreached=(len(navigation.scores) + 1) * float(navigation.span),
             nav_cell=float(navigation.space.cell),
             nav_scale=float(scale),
+            nav_openings=np.array(navigation.space.openings or (navigation.space.opening,), float),
         )
         out.nav_top = navigation.top
         return out

@@ -39,8 +39,8 @@ DEFERRED = {
 LAYERS = {
     "settings and errors": ["errors", "angles", "kernelcache", "settings.*"],
     "grid": [
-        "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper",
-        "collision", "contact", "motion", "navwave", "navcells", "navigation", "potential", "frames",
+        "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper", "collision",
+        "contact", "motion", "navwave", "navcells", "navspace", "navigation", "potential", "frames",
     ],
     "grasps": ["grasp", "coverage", "candidates", "antipodal", "quality", "approach", "feasibility"],
     "model and OMPL": ["model", "ompl.*"],

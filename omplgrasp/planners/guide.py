@@ -10,12 +10,13 @@ function and says what it means; the search follows.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 
 import numpy as np
 
 from ..navcells import near_any
-from ..navigation import Navigation, build_navigation, free_cells
+from ..navigation import Navigation, build_navigation, free_cells, layer_openings, layered_cells
 from ..potential import ControlField, nav_goal_at
 from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
@@ -74,42 +75,82 @@ class NavigationGuide:
     def build(self, ptc: Callable[[], bool]) -> bool:
         """Build the navigation function to the enumeration's pre-grasps (:attr:`nav`)
         and find the best goal it joins to the start (:attr:`best`).  False when
-        ``ptc`` cut the enumeration short."""
-        scene, s = self.ctx.checker.scene, self.ctx.settings
+        ``ptc`` cut the enumeration short.
+
+        First at the transit opening (``max_opening``) alone.  When that joins no goal
+        to the start, or its best reachable goal is worse (by more than :attr:`tol`) than
+        the best grasp of the enumeration near the start's component, the passages and
+        pre-grasp poses may need narrower openings: the function again on a layered
+        bitmap (:func:`~omplgrasp.navigation.layered_cells`, the openings of
+        :func:`~omplgrasp.navigation.layer_openings`; the layers joined at each pose)
+        to the pre-grasps of the enumeration at each of those openings, kept when its
+        best reachable goal is better."""
+        scene, s, phase, gripper = self.ctx.checker.scene, self.ctx.settings, self.phase, self.ctx.gripper
         occupied = scene.target | scene.obstacles
-        space = free_cells(
-            occupied,
-            self.ctx.gripper,
-            orientations=int(s.nav_orientations),
-            cell=int(s.nav_cell),
-            whole_cells=bool(s.nav_whole_cells),
+        grid = dict(
+            orientations=int(s.nav_orientations), cell=int(s.nav_cell), whole_cells=bool(s.nav_whole_cells)
         )
-        # only pre-grasps next to the start's component can be goals: the others are not tried
-        component = space.component(self.q0)
-        seeded = bool(component.any())
-        phase = self.phase
 
-        def keep(poses: np.ndarray) -> np.ndarray:
-            k, j, i, inside = space.indices(poses)
-            return inside & near_any(component, k, j, i)
+        def navigation(space, openings: int) -> tuple[Navigation, list] | None:
+            # only pre-grasps next to the start's component can be goals: the others are not tried
+            component = space.component(self.q0)
+            seeded = bool(component.any())
 
-        # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
-        cands = phase.enumeration(ptc, keep=keep, openings=1, refine=False) if seeded else []
-        if seeded and phase.candidates is None:
+            ops = np.asarray(space.openings or (space.opening,), float)
+
+            def keep(poses: np.ndarray) -> np.ndarray:  # (and at the openings of the layers)
+                k, j, i, inside = space.indices(poses)
+                at = np.abs(poses[:, 3] - ops[k // space.orientations]) <= 1e-6 * ops[0]
+                return inside & at & near_any(component, k, j, i, space.orientations)
+
+            # pre-grasps at the bitmap's openings (closing recentres the grasp)
+            cands = phase.enumeration(ptc, keep=keep, openings=openings, refine=False) if seeded else []
+            if seeded and phase.candidates is None:
+                return None
+            nav = build_navigation(
+                occupied,
+                gripper,
+                cands,
+                self.ctx.motion_args,
+                orientations=space.orientations,
+                cell=space.cell,
+                enumeration=(phase.description + ", near the start's component") if seeded else "",
+                space=space,
+                start=self.q0,
+                slack=NAV_SLACK,
+                rank=None if self.rank is None else (lambda used: self.rank([cands[i].grasp for i in used])),
+            )
+            return nav, cands
+
+        def score(nav: Navigation) -> tuple[float, float]:  # the best reachable goal's, lower is better
+            best, key = nav.best_reachable(self.q0), nav.best_key(self.q0)
+            return (math.inf, math.inf) if best is None else (0.0 if key is None else key, best)
+
+        space = free_cells(occupied, gripper, **grid)
+        built = navigation(space, 1)
+        if built is None:
             return False
-        self.nav = build_navigation(
-            occupied,
-            self.ctx.gripper,
-            cands,
-            self.ctx.motion_args,
-            orientations=space.orientations,
-            cell=space.cell,
-            enumeration=(phase.description + ", near the start's component") if seeded else "",
-            space=space,
-            start=self.q0,
-            slack=NAV_SLACK,
-            rank=None if self.rank is None else (lambda used: self.rank([cands[i].grasp for i in used])),
-        )
+        self.nav, cands = built
+        openings = layer_openings(gripper)
+        while space.layers < len(openings):
+            reach = score(self.nav)[1]
+            if cands and reach <= cands[0].focus_distance + self.tol:
+                break  # its best reachable goal is (nearly) the best one near the start
+            # twice the layers (the transit opening's first), each round
+            before = (phase.candidates, phase.description, set(phase.joined))
+            phase.candidates = None  # the enumeration again, at the layers' openings
+            space = layered_cells(
+                occupied, gripper, openings=openings[: 2 * space.layers], first=space, **grid
+            )
+            built = navigation(space, len(openings))
+            if built is not None and score(built[0]) < score(self.nav):
+                self.nav, cands = built
+                index = {c.q: n for n, c in enumerate(cands)}  # the joined ones' new indices
+                phase.joined = {index[q] for q in (before[0][c].q for c in before[2]) if q in index}
+                continue
+            phase.candidates, phase.description = before[0], before[1]
+            if built is None:
+                return False
         self.best = self.nav.best_reachable(self.q0)
         self.best_key = self.nav.best_key(self.q0)
         return True
@@ -171,20 +212,18 @@ class NavigationGuide:
         """
         nav = self.nav
         space, dist, level = nav.space, nav.wave.dist1, nav.wave.level1  # each + 1 (0: none)
-        kk, hh, ww = dist.shape
+        _, hh, ww = dist.shape
         k, j, i = space.index(q)
         out: list[np.ndarray] = []
         if not (0 <= j < hh and 0 <= i < ww) or dist[k, j, i] == 0:
             return out, False
         lv, d = int(level[k, j, i]), int(dist[k, j, i])
-        steps = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0))
         # the first lower neighbour each time, its motions tested at once: the poses
         # up to the first blocked one are kept (the loop below goes round it)
         cells, (k1, j1, i1, d1) = [(k, j, i)], (k, j, i, d)
         while d1 > 1:
-            for dk, dj, di in steps:
-                k2, j2, i2 = (k1 + dk) % kk, j1 + dj, i1 + di
-                if 0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv and dist[k2, j2, i2] == d1 - 1:
+            for k2, j2, i2 in space.neighbours(k1, j1, i1):  # (layered: and the next layers')
+                if level[k2, j2, i2] == lv and dist[k2, j2, i2] == d1 - 1:
                     k1, j1, i1, d1 = k2, j2, i2, d1 - 1
                     cells.append((k1, j1, i1))
                     break
@@ -200,9 +239,8 @@ class NavigationGuide:
         k, j, i = cells[n - 1]
         d -= n - 1
         while d > 1:
-            for dk, dj, di in steps:
-                k2, j2, i2 = (k + dk) % kk, j + dj, i + di
-                if not (0 <= j2 < hh and 0 <= i2 < ww and level[k2, j2, i2] == lv):
+            for k2, j2, i2 in space.neighbours(k, j, i):
+                if level[k2, j2, i2] != lv:
                     continue
                 nxt = space.centre(k2, j2, i2)
                 if dist[k2, j2, i2] == d - 1 and motion_free(out[-1], nxt):
