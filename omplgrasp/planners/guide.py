@@ -151,6 +151,9 @@ class NavigationGuide:
             phase.candidates, phase.description = before[0], before[1]
             if built is None:
                 return False
+        if space.layers > self.nav.space.layers:  # layers tried, and no better goal joined
+            tried = ", ".join(f"{d:.3g}" for d in space.openings)
+            self.nav.covered += f"; layered at openings {tried} too: no better goal joined"
         self.best = self.nav.best_reachable(self.q0)
         self.best_key = self.nav.best_key(self.q0)
         return True
