@@ -15,11 +15,14 @@ import numpy as np
 import shapely
 import shapely.affinity
 import yaml
+from ompl import base as ob
 
+from omplgrasp.config import parse_config
 from omplgrasp.motion import sweep_bound
 from omplgrasp.ompl.space import interpolate, segment_lengths
 from omplgrasp.ompl.validity import FclCollider, mask_polygons
-from omplgrasp.problem import GraspProblem
+from omplgrasp.planners import make_planner
+from omplgrasp.problem import GraspProblem, build_problem
 
 #: The default gripper (cells), and a smaller one for small scenes.  Copy before changing.
 GRIPPER = {
@@ -170,3 +173,19 @@ def fcl_collisions(problem, path: np.ndarray, step: float = 0.25) -> list:
         for q in dense_states(problem, path, step)
         if not fcl.is_free((q[0] + 1.0, q[1] + 1.0, q[2], q[3]))
     ]
+
+
+def counted(n: int):
+    """A termination condition that says stop at its ``n + 1``-th question (no clock)."""
+    calls = iter(range(n))
+    return ob.PlannerTerminationCondition(lambda: next(calls, None) is None)
+
+
+def solve_counted(raw: dict, params: dict, budget: int):
+    """``(problem, planner, status)``: ``potential_bfs`` with ``params`` on the config
+    ``raw``, solved within :func:`counted` ``(budget)``."""
+    problem = build_problem(parse_config(copy.deepcopy(raw)))
+    planner = make_planner("potential_bfs", problem.si, params)
+    problem.ss.setPlanner(planner)
+    status = problem.ss.solve(counted(budget))
+    return problem, planner, status

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from ompl import base as ob
 from support import BOX_CONFIG, fcl_collisions, fcl_with_band
+from support import solve_counted as _solve
 
 from omplgrasp.candidates import enumerate_lattice
 from omplgrasp.collision import GridCollider
@@ -25,14 +26,8 @@ from omplgrasp.config import parse_config
 from omplgrasp.gripper import Gripper
 from omplgrasp.navigation import build_navigation, free_cells, layer_openings, layered_cells
 from omplgrasp.plan import verify_path
-from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
 from omplgrasp.scene import Scene
-
-
-def _counted(n: int):
-    calls = iter(range(n))
-    return ob.PlannerTerminationCondition(lambda: next(calls, None) is None)
 
 
 def _channel_config() -> dict:
@@ -49,14 +44,6 @@ def _channel_config() -> dict:
     raw["scene"]["polygons"] = {"shape": [120, 120], "target": target, "obstacles": walls}
     raw["start"] = [60, 20, 0.0, 40]
     return raw
-
-
-def _solve(raw: dict, params: dict, budget: int):
-    problem = build_problem(parse_config(copy.deepcopy(raw)))
-    planner = make_planner("potential_bfs", problem.si, params)
-    problem.ss.setPlanner(planner)
-    status = problem.ss.solve(_counted(budget))
-    return problem, planner, status
 
 
 def test_layer_openings_run_from_the_transit_opening_a_finger_thickness_apart_at_most():
@@ -82,7 +69,11 @@ def test_the_transit_opening_joins_no_goal_in_the_channel_but_the_layers_do_and_
     one = build_navigation(occupied, problem.gripper, enum.candidates, fargs, **kw)
     assert one.best_reachable(problem.start) is None
     layered = layered_cells(
-        occupied, problem.gripper, orientations=72, openings=layer_openings(problem.gripper), whole_cells=False
+        occupied,
+        problem.gripper,
+        orientations=72,
+        openings=layer_openings(problem.gripper),
+        whole_cells=False,
     )
     nav = build_navigation(occupied, problem.gripper, enum.candidates, fargs, space=layered, **kw)
     assert nav.best_reachable(problem.start) is not None
@@ -116,7 +107,9 @@ def test_combined_reaches_the_part_in_the_channel_through_the_layers():
 def test_a_scene_the_transit_opening_serves_builds_no_layers():
     problem, planner, _ = _solve(copy.deepcopy(BOX_CONFIG), {"potential": "navigation"}, 2000)
     st = planner.stats()
-    assert st["nav_best"] is not None and "opening 40 " in st["navigation"] and "layered" not in st["navigation"]
+    assert (
+        st["nav_best"] is not None and "opening 40 " in st["navigation"] and "layered" not in st["navigation"]
+    )
 
 
 def _clutter(seed: int, shape=(90, 110), density=0.004) -> np.ndarray:

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from ompl import base as ob
 from support import BOX_CONFIG, GRIPPER, run_cli, write_box_config
+from support import solve_counted as _solve
 
 from omplgrasp.angles import lattice_angle
 from omplgrasp.collision import GridCollider
@@ -28,12 +29,6 @@ from omplgrasp.plan import plan, verify_path
 from omplgrasp.planners import make_planner
 from omplgrasp.problem import build_problem
 from omplgrasp.scene import Scene
-
-
-def _counted(n: int):
-    calls = iter(range(n))
-    return ob.PlannerTerminationCondition(lambda: next(calls, None) is None)
-
 
 # -- the wavefront ---------------------------------------------------------------------------------
 
@@ -220,14 +215,6 @@ def _pegs_config() -> dict:
     raw["scene"]["polygons"] = {"shape": [160, 160], "target": box, "obstacles": pegs}
     raw["start"] = [80, 18, 0.0, 40]
     return raw
-
-
-def _solve(raw: dict, params: dict, budget: int):
-    problem = build_problem(parse_config(copy.deepcopy(raw)))
-    planner = make_planner("potential_bfs", problem.si, params)
-    problem.ss.setPlanner(planner)
-    status = problem.ss.solve(_counted(budget))
-    return problem, planner, status
 
 
 def test_navigation_leads_through_the_way_into_a_ring_of_pegs_to_the_best_reachable_grasp():

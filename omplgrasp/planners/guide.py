@@ -91,7 +91,12 @@ class NavigationGuide:
             orientations=int(s.nav_orientations), cell=int(s.nav_cell), whole_cells=bool(s.nav_whole_cells)
         )
 
+        # the start's component on the last bitmap: when it holds no cell of its narrowest
+        # layer, no narrower layer joins it more (a layer joins the next ones only)
+        component = np.zeros(0, bool)
+
         def navigation(space, openings: int) -> tuple[Navigation, list] | None:
+            nonlocal component
             # only pre-grasps next to the start's component can be goals: the others are not tried
             component = space.component(self.q0)
             seeded = bool(component.any())
@@ -100,8 +105,9 @@ class NavigationGuide:
 
             def keep(poses: np.ndarray) -> np.ndarray:  # (and at the openings of the layers)
                 k, j, i, inside = space.indices(poses)
-                at = np.abs(poses[:, 3] - ops[k // space.orientations]) <= 1e-6 * ops[0]
-                return inside & at & near_any(component, k, j, i, space.orientations)
+                inside &= np.abs(poses[:, 3] - ops[k // space.orientations]) <= 1e-6 * ops[0]
+                inside[inside] = near_any(component, k[inside], j[inside], i[inside], space.orientations)
+                return inside
 
             # pre-grasps at the bitmap's openings (closing recentres the grasp)
             cands = phase.enumeration(ptc, keep=keep, openings=openings, refine=False) if seeded else []
@@ -132,15 +138,15 @@ class NavigationGuide:
             return False
         self.nav, cands = built
         openings = layer_openings(gripper)
-        while space.layers < len(openings):
+        while space.layers < len(openings) and component[-space.orientations :].any():
             reach = score(self.nav)[1]
             if cands and reach <= cands[0].focus_distance + self.tol:
                 break  # its best reachable goal is (nearly) the best one near the start
-            # twice the layers (the transit opening's first), each round
+            # two layers (the transit opening and the next), then all
             before = (phase.candidates, phase.description, set(phase.joined))
             phase.candidates = None  # the enumeration again, at the layers' openings
             space = layered_cells(
-                occupied, gripper, openings=openings[: 2 * space.layers], first=space, **grid
+                occupied, gripper, openings=openings[: 2 if space.layers == 1 else None], first=space, **grid
             )
             built = navigation(space, len(openings))
             if built is not None and score(built[0]) < score(self.nav):
