@@ -460,6 +460,8 @@ def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
     # dims (kk, hh, ww, nk): nk the orientations of a layer (kk // nk layers, joined by
     # layer_neighbour's moves 6 and 7)
     kk, hh, ww, nk = dims
+    nl = kk // nk
+    moves = 6 if nl == 1 else 8
     plane = hh * ww
     n = kk * plane
     queue = np.empty(n, np.int64)
@@ -490,9 +492,11 @@ def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
             r = c - k * plane
             j = r // ww
             i = r - j * ww
+            layer = k // nk if nl > 1 else 0
+            k -= layer * nk
             nd = dist[c] + 1
-            for m in range(6 if nk == kk else 8):
-                c2 = layer_neighbour(c, m, k, j, i, nk, kk // nk, hh, ww)
+            for m in range(moves):
+                c2 = layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww)
                 if c2 < 0 or dist[c2] > 0:
                     continue
                 if _known_free(tb, free, tested, c2):

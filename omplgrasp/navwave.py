@@ -94,14 +94,13 @@ def neighbour(c, m, k, j, i, kk, hh, ww):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def layer_neighbour(c, m, kl, j, i, nk, nl, hh, ww):
-    """Neighbour ``m`` (0-7) of the flat cell ``c`` = ``(kl, j, i)`` of a layered
-    ``(nl * nk, hh, ww)`` bitmap (layer ``kl // nk``, orientation ``kl % nk``): 0-5 as
-    :func:`neighbour` within the layer (theta wrapping in it), 6 and 7 the next
-    narrower and wider layer's cell at the same pose; -1 off the bitmap."""
-    layer = kl // nk
+def layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww):
+    """Neighbour ``m`` (0-7) of the flat cell ``c`` = ``(layer * nk + k, j, i)`` of a
+    layered ``(nl * nk, hh, ww)`` bitmap: 0-5 as :func:`neighbour` within the layer
+    (theta wrapping in it), 6 and 7 the next narrower and wider layer's cell at the
+    same pose; -1 off the bitmap."""
     if m < 6:
-        return neighbour(c, m, kl - layer * nk, j, i, nk, hh, ww)
+        return neighbour(c, m, k, j, i, nk, hh, ww)
     if m == 6:
         return c + nk * hh * ww if layer < nl - 1 else -1
     return c - nk * hh * ww if layer > 0 else -1
@@ -118,6 +117,8 @@ def _flood(free, kk, hh, ww, seeds, seen, nk):
             queue[tail] = s
             tail += 1
     head = 0
+    nl = kk // nk
+    moves = 6 if nl == 1 else 8
     while head < tail:
         c = queue[head]
         head += 1
@@ -125,8 +126,10 @@ def _flood(free, kk, hh, ww, seeds, seen, nk):
         r = c - k * plane
         j = r // ww
         i = r - j * ww
-        for m in range(6 if nk == kk else 8):
-            c2 = layer_neighbour(c, m, k, j, i, nk, kk // nk, hh, ww)
+        layer = k // nk if nl > 1 else 0
+        k -= layer * nk
+        for m in range(moves):
+            c2 = layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww)
             if c2 >= 0 and free[c2] and not seen[c2]:
                 seen[c2] = True
                 queue[tail] = c2
