@@ -183,9 +183,21 @@ def free_cells(
 
 
 def layer_openings(gripper: Gripper) -> np.ndarray:
-    """The openings of a layered bitmap: from ``max_opening`` down to the enumeration's
-    narrowest (a third of it, at least ``min_opening``; :func:`~omplgrasp.candidates.lattice`'s),
-    evenly, adjacent ones at most ``finger_thickness`` apart."""
+    """The openings of a layered bitmap (:func:`layered_cells`), widest first.
+
+    From ``max_opening`` down to the enumeration's narrowest (a third of it, at least
+    ``min_opening``: :func:`~omplgrasp.candidates.lattice`'s openings), evenly, adjacent
+    ones at most ``finger_thickness`` apart.
+
+    Parameters
+    ----------
+    gripper : Gripper
+
+    Returns
+    -------
+    (L,) float array
+        Cells; one opening when the range is empty.
+    """
     hi, lo = float(gripper.max_opening), max(float(gripper.min_opening), float(gripper.max_opening) / 3)
     if hi - lo <= 1e-9:
         return np.array([hi])

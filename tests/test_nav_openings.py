@@ -23,9 +23,11 @@ from support import solve_counted as _solve
 from omplgrasp.candidates import enumerate_lattice
 from omplgrasp.collision import GridCollider
 from omplgrasp.config import parse_config
+from omplgrasp.fieldmaps import render_navigation
 from omplgrasp.gripper import Gripper
 from omplgrasp.navigation import build_navigation, free_cells, layer_openings, layered_cells
 from omplgrasp.plan import verify_path
+from omplgrasp.planners.potential_bfs import navigation_of
 from omplgrasp.problem import build_problem
 from omplgrasp.scene import Scene
 
@@ -199,3 +201,12 @@ def test_the_layered_wave_crosses_layers_only_where_both_cells_are_free_and_read
     # the wave went through more than one layer
     layers = np.unique(reached // plane)
     assert len(layers) > 1
+
+
+def test_the_picture_of_a_layered_function_draws_the_best_goal_s_layer_and_says_its_openings():
+    problem = build_problem(parse_config(_channel_config()))
+    nav = navigation_of(problem, {"potential": "navigation"})
+    assert nav.space.layers > 1 and nav.best_reachable(problem.start) is not None
+    assert "openings 40, 36.2" in nav.covered  # the picture's title line
+    img = render_navigation(problem.scene, nav, problem.start, slices=2)
+    assert img.ndim == 3 and img.shape[1] > 2 * problem.scene.shape[1]
