@@ -11,19 +11,20 @@ function and says what it means; the search follows.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Iterable, Iterator
+import math
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
 
 from ..navcells import near_any
-from ..navigation import Navigation, build_navigation, free_cells
+from ..navigation import Navigation, build_navigation, free_cells, layer_openings, layered_cells
 from ..potential import ControlField, nav_goal_at
 from .base import FoundGrasp
 from .best_grasp import BestGraspPhase
 from .context import SearchContext
 
-__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL", "DESCENT_TESTS", "DESCENT_TESTS_MIN", "cells_next_to"]
+__all__ = ["NavigationGuide", "NAV_SLACK", "RANK_TOL", "DESCENT_TESTS", "DESCENT_TESTS_MIN"]
 
 #: The guide's wave ends this many cells beyond the start (the cells farther from every
 #: goal than the start by more stay unreached: the descent never climbs that far).
@@ -37,17 +38,6 @@ DESCENT_TESTS_MIN = 64
 #: With ``quality.rank``: a kept grasp whose key is within this fraction of the best
 #: reachable one's (say, ``epsilon`` at least 0.9 of its) ends the search.
 RANK_TOL = 0.1
-
-
-def cells_next_to(c: tuple[int, int, int], shape: tuple[int, ...]) -> Iterator[tuple[int, int, int]]:
-    """The bitmap's cells next to ``c`` = ``(k, j, i)`` in x, y and theta (theta wrapping)."""
-    k, j, i = c
-    kk, hh, ww = shape
-    for j2, i2 in ((j, i - 1), (j, i + 1), (j - 1, i), (j + 1, i)):
-        if 0 <= j2 < hh and 0 <= i2 < ww:
-            yield k, j2, i2
-    yield (k + 1) % kk, j, i
-    yield (k - 1) % kk, j, i
 
 
 class NavigationGuide:
@@ -92,42 +82,91 @@ class NavigationGuide:
     def build(self, ptc: Callable[[], bool]) -> bool:
         """Build the navigation function to the enumeration's pre-grasps (:attr:`nav`)
         and find the best goal it joins to the start (:attr:`best`).  False when
-        ``ptc`` cut the enumeration short."""
-        scene, s = self.ctx.checker.scene, self.ctx.settings
+        ``ptc`` cut the enumeration short.
+
+        First at the transit opening (``max_opening``) alone.  When that joins no goal
+        to the start, or its best reachable goal is worse (by more than :attr:`tol`) than
+        the best grasp of the enumeration near the start's component, the passages and
+        pre-grasp poses may need narrower openings: the function again on a layered
+        bitmap (:func:`~omplgrasp.navigation.layered_cells`, the openings of
+        :func:`~omplgrasp.navigation.layer_openings`; the layers joined at each pose)
+        to the pre-grasps of the enumeration at each of those openings, kept when its
+        best reachable goal is better."""
+        scene, s, phase, gripper = self.ctx.checker.scene, self.ctx.settings, self.phase, self.ctx.gripper
         occupied = scene.target | scene.obstacles
-        space = free_cells(
-            occupied,
-            self.ctx.gripper,
-            orientations=int(s.nav_orientations),
-            cell=int(s.nav_cell),
-            whole_cells=bool(s.nav_whole_cells),
+        grid = dict(
+            orientations=int(s.nav_orientations), cell=int(s.nav_cell), whole_cells=bool(s.nav_whole_cells)
         )
-        # only pre-grasps next to the start's component can be goals: the others are not tried
-        component = space.component(self.q0)
-        seeded = bool(component.any())
-        phase = self.phase
 
-        def keep(poses: np.ndarray) -> np.ndarray:
-            k, j, i, inside = space.indices(poses)
-            return inside & near_any(component, k, j, i)
+        # the start's component on the last bitmap: when it holds no cell of its narrowest
+        # layer, no narrower layer joins it more (a layer joins the next ones only)
+        component = np.zeros(0, bool)
 
-        # pre-grasps at the transit opening: the bitmap's (closing recentres the grasp)
-        cands = phase.enumeration(ptc, keep=keep, openings=1, refine=False) if seeded else []
-        if seeded and phase.candidates is None:
+        def navigation(space, openings: int) -> tuple[Navigation, list] | None:
+            nonlocal component
+            # only pre-grasps next to the start's component can be goals: the others are not tried
+            component = space.component(self.q0)
+            seeded = bool(component.any())
+
+            ops = np.asarray(space.openings or (space.opening,), float)
+
+            def keep(poses: np.ndarray) -> np.ndarray:  # (and at the openings of the layers)
+                k, j, i, inside = space.indices(poses)
+                inside &= np.abs(poses[:, 3] - ops[k // space.orientations]) <= 1e-6 * ops[0]
+                inside[inside] = near_any(component, k[inside], j[inside], i[inside], space.orientations)
+                return inside
+
+            # pre-grasps at the bitmap's openings (closing recentres the grasp)
+            cands = phase.enumeration(ptc, keep=keep, openings=openings, refine=False) if seeded else []
+            if seeded and phase.candidates is None:
+                return None
+            nav = build_navigation(
+                occupied,
+                gripper,
+                cands,
+                self.ctx.motion_args,
+                orientations=space.orientations,
+                cell=space.cell,
+                enumeration=(phase.description + ", near the start's component") if seeded else "",
+                space=space,
+                start=self.q0,
+                slack=NAV_SLACK,
+                rank=None if self.rank is None else (lambda used: self.rank([cands[i].grasp for i in used])),
+            )
+            return nav, cands
+
+        def score(nav: Navigation) -> tuple[float, float]:  # the best reachable goal's, lower is better
+            best, key = nav.best_reachable(self.q0), nav.best_key(self.q0)
+            return (math.inf, math.inf) if best is None else (0.0 if key is None else key, best)
+
+        space = free_cells(occupied, gripper, **grid)
+        built = navigation(space, 1)
+        if built is None:
             return False
-        self.nav = build_navigation(
-            occupied,
-            self.ctx.gripper,
-            cands,
-            self.ctx.motion_args,
-            orientations=space.orientations,
-            cell=space.cell,
-            enumeration=(phase.description + ", near the start's component") if seeded else "",
-            space=space,
-            start=self.q0,
-            slack=NAV_SLACK,
-            rank=None if self.rank is None else (lambda used: self.rank([cands[i].grasp for i in used])),
-        )
+        self.nav, cands = built
+        openings = layer_openings(gripper)
+        while space.layers < len(openings) and component[-space.orientations :].any():
+            reach = score(self.nav)[1]
+            if cands and reach <= cands[0].focus_distance + self.tol:
+                break  # its best reachable goal is (nearly) the best one near the start
+            # two layers (the transit opening and the next), then all
+            before = (phase.candidates, phase.description, set(phase.joined))
+            phase.candidates = None  # the enumeration again, at the layers' openings
+            space = layered_cells(
+                occupied, gripper, openings=openings[: 2 if space.layers == 1 else None], first=space, **grid
+            )
+            built = navigation(space, len(openings))
+            if built is not None and score(built[0]) < score(self.nav):
+                self.nav, cands = built
+                index = {c.q: n for n, c in enumerate(cands)}  # the joined ones' new indices
+                phase.joined = {index[q] for q in (before[0][c].q for c in before[2]) if q in index}
+                continue
+            phase.candidates, phase.description = before[0], before[1]
+            if built is None:
+                return False
+        if space.layers > self.nav.space.layers:  # layers tried, and no better goal joined
+            tried = ", ".join(f"{d:.3g}" for d in space.openings)
+            self.nav.covered += f"; layered at openings {tried} too: no better goal joined"
         self.best = self.nav.best_reachable(self.q0)
         self.best_key = self.nav.best_key(self.q0)
         return True
@@ -202,10 +241,11 @@ class NavigationGuide:
         """
         nav = self.nav
         space, dist, level = nav.space, nav.wave.dist1, nav.wave.level1  # each + 1 (0: none)
-        kk, hh, ww = dist.shape
+        _, hh, ww = dist.shape
         k0, j0, i0 = space.index(q)
+        nk = space.orientations  # (a layer's: theta wraps within the layer)
         block = [
-            ((k0 + dk) % kk, j, i)
+            (k0 - k0 % nk + (k0 + dk) % nk, j, i)
             for dk in (0, -1, 1)
             for j in range(j0 - 1, j0 + 2)
             for i in range(i0 - 1, i0 + 2)
@@ -246,7 +286,7 @@ class NavigationGuide:
                 if joined is not None:
                     lowest = here
                     break
-            for c2 in cells_next_to(c, dist.shape):
+            for c2 in space.neighbours(*c):  # (layered: and the next layers')
                 if c2 not in entered and level[c2] == lv and dist[c2] > 0:
                     heapq.heappush(heap, (int(dist[c2]), order, c2, here))
                     order += 1
