@@ -1,8 +1,9 @@
 """The navigation guide's steps of the paper's search (:class:`GuidedSteps`, a base
 class of :class:`~omplgrasp.planners.search.GraspSearch`): build the guide and be led
 by it, join a goal cell's grasp, descend the navigation function where the guided
-best-first search stalls or joined a grasp worse than the best reachable one, and
-the stop rule of the best reachable grasp.
+best-first search stalls or joined a grasp worse than the best reachable one,
+the stop rule of the best reachable grasp, and then the gathering of more grasps
+around the grasps kept (:meth:`GuidedSteps.gather`, the paper's local search).
 
 :class:`~omplgrasp.planners.guide.NavigationGuide` says what the navigation function
 means; these steps change the search's tree, frontier and counters by it.
@@ -15,9 +16,13 @@ import time
 import numpy as np
 
 from . import lattice
-from .context import NavigationCounters
+from .context import NavigationCounters, rank
 
-__all__ = ["GuidedSteps"]
+__all__ = ["GuidedSteps", "GATHER_ROUNDS"]
+
+#: The best reachable grasp reached: at most this many rounds of the local search
+#: around the grasps kept (:meth:`GuidedSteps.gather`), each around another one.
+GATHER_ROUNDS = 8
 
 
 class GuidedSteps:
@@ -143,6 +148,47 @@ class GuidedSteps:
         self.counters.unverified_grasps += len(near)
         self.counters.grasps_found = len(self.kept)
         return False
+
+    def gather(self, ptc) -> None:
+        """Guided, the search ended at the best reachable grasp (:meth:`nav_done`), not at
+        the first grasp: more stable grasps the paper's way, one round of its local search
+        (:meth:`local_round`) around each grasp kept, the best first (the ones found too),
+        at most :data:`GATHER_ROUNDS` rounds, until ``max_grasps`` or ``ptc``.
+
+        The best grasp stays the one the search ended at: a grasp found here that would
+        rank before the best ones kept (nearer the focus point, or with a ``rank``, a
+        better key) is kept only where it is within reach of the best reachable one
+        (:meth:`NavigationGuide.reached <omplgrasp.planners.guide.NavigationGuide.reached>`),
+        else dropped (or the twin it replaced restored)."""
+        s, guide, nav = self.ctx.settings, self.guide, self.counters.navigation
+        if s.first_grasp_only or nav is None or not nav.nav_reached or not self.kept:
+            return
+        before = list(self.kept)
+        keyed = guide.best_key is not None
+        top = min(rank(g) for g in before)
+        top_key = min(guide.keys(before)) if keyed else None
+        done: set[int] = set()
+        for _ in range(GATHER_ROUNDS):
+            if len(self.kept) >= s.max_grasps or ptc():
+                break
+            around = next((g for g in self.grasps() if g.node not in done), None)
+            if around is None:
+                break
+            done.add(around.node)
+            self.local_round(around.node)
+
+        def first(g) -> bool:  # it would rank before the best ones kept
+            return rank(g) < top or (keyed and guide.keys([g])[0] < top_key)
+
+        kept = []
+        for i, g in enumerate(self.kept):
+            old = before[i] if i < len(before) else None
+            if g is old or not first(g) or guide.reached([g]):
+                kept.append(g)
+            elif old is not None:
+                kept.append(old)
+        self.kept[:] = kept
+        self.counters.grasps_found = len(kept)
 
     def on_goal(self, node: int, ptc) -> bool:
         """The search reached a goal cell of the navigation function at ``node``:

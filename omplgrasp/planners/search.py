@@ -70,6 +70,7 @@ class GraspSearch(GuidedSteps):
         self.note = ""  # the navigation function joined no goal to the start
         self.navigation_exhausted = False  # ... and the search ended there (nav_exhaust)
         self.rank: Callable | None = None  # quality.rank's measure (GraspPlanner.grasp_rank); None: focus
+        self._offsets: np.ndarray | None = None  # the local search's lattice (local_offsets)
 
     @property
     def kept(self) -> list[FoundGrasp]:
@@ -131,6 +132,8 @@ class GraspSearch(GuidedSteps):
             self.verify = verify
         try:
             exhausted = self._search(ptc)
+            if not exhausted:
+                self.gather(ptc)  # guided, at the best reachable grasp: more grasps around it
         finally:
             self._fold()
         self.counters.solve_s = time.perf_counter() - self.t0
@@ -260,64 +263,82 @@ class GraspSearch(GuidedSteps):
         nearest the focus point and search around it again while that improves.
         True when ``ptc`` said stop (the caller then asks it no more).
         """
-        s, ctx = self.ctx.settings, self.ctx
-        r, fine = s.local_search_radius, s.fine_step
-        # slide along the fingers up to half their length, in at most 15 steps a side
-        half = 0.5 * ctx.gripper.finger_length / fine
-        slide = max(r, min(15, int(half)))
-        dv_step = max(1.0, half / slide)
-        offsets = np.array(
-            [
-                (du, dv * dv_step, dt)
-                for dv in range(-slide, slide + 1)
-                for du in range(-r, r + 1)
-                for dt in range(-r, r + 1)
-                if (du, dv, dt) != (0, 0, 0)
-            ],
-            float,
-        )
+        s = self.ctx.settings
         current = gnode
-        focus = self.pot.focus
         for _ in range(s.focus_descent_steps):
             if ptc():
                 return True
             if len(self.kept) >= s.max_grasps:
                 return False
-            qg = self.tree.q[current].copy()
-            c, sn = math.cos(qg[2]), math.sin(qg[2])
-            u, v = offsets[:, 0] * fine, offsets[:, 1] * fine
-            pres = np.column_stack(
-                [
-                    qg[0] + u * c - v * sn,
-                    qg[1] + u * sn + v * c,
-                    wrap(qg[2] + offsets[:, 2] * s.theta_step),
-                    np.full(len(offsets), min(self.params.d_max, qg[3] + 2 * s.d_step)),
-                ]
-            )
-            free = ctx.collider.motions_free(np.repeat(qg[None, :], len(pres), axis=0), pres)
-            pres = pres[free]
-            self.counters.local_closings += len(pres)
-            codes, closed, info = ctx.checker.close_many(pres)
-            stable = np.flatnonzero(codes == 0)
-            if len(stable) == 0:
+            nearer = self.local_round(current)
+            if nearer is None:
                 return False
-            ok = ctx.collider.motions_free(pres[stable], closed[stable])
-            stable = stable[ok]
-            best_node, best_vf = None, focus_distance(focus, qg)
-            vg_pre, near_pre = self.pot.values(pres[stable])
-            vg_closed, near_closed = self.pot.values(closed[stable])
-            for j, i in enumerate(stable):
-                vf = focus_distance(focus, closed[i])
-                pre = self.add(pres[i], current, float(vg_pre[j]), float(near_pre[j]))
-                g = self.add(closed[i], pre, float(vg_closed[j]), float(near_closed[j]))
-                self.record_grasp(g, info[i], vf)
-                if vf < best_vf:
-                    best_node, best_vf = g, vf
-            self.counters.validity_checks += int(2 * len(offsets))
-            if best_node is None:
-                return False
-            current = best_node
+            current = nearer
         return False
+
+    def local_offsets(self) -> np.ndarray:
+        """The local search's lattice around a grasp, ``(du, dv, dt)`` rows in fine
+        steps across and along the fingers (sliding up to half their length, in at
+        most 15 steps a side) and in orientation steps; made once per search."""
+        if self._offsets is None:
+            s = self.ctx.settings
+            r = s.local_search_radius
+            half = 0.5 * self.ctx.gripper.finger_length / s.fine_step
+            slide = max(r, min(15, int(half)))
+            dv_step = max(1.0, half / slide)
+            self._offsets = np.array(
+                [
+                    (du, dv * dv_step, dt)
+                    for dv in range(-slide, slide + 1)
+                    for du in range(-r, r + 1)
+                    for dt in range(-r, r + 1)
+                    if (du, dv, dt) != (0, 0, 0)
+                ],
+                float,
+            )
+        return self._offsets
+
+    def local_round(self, current: int) -> int | None:
+        """One round of :meth:`local_search` around the grasp at tree node ``current``:
+        from every configuration of :meth:`local_offsets` (fingers a little open) reached
+        by a free motion close the fingers, and keep each stable grasp whose closing
+        motion is free.  Returns the node of the one nearer the focus point than
+        ``current``'s and nearest, else None."""
+        s, ctx = self.ctx.settings, self.ctx
+        fine, focus = s.fine_step, self.pot.focus
+        offsets = self.local_offsets()
+        qg = self.tree.q[current].copy()
+        c, sn = math.cos(qg[2]), math.sin(qg[2])
+        u, v = offsets[:, 0] * fine, offsets[:, 1] * fine
+        pres = np.column_stack(
+            [
+                qg[0] + u * c - v * sn,
+                qg[1] + u * sn + v * c,
+                wrap(qg[2] + offsets[:, 2] * s.theta_step),
+                np.full(len(offsets), min(self.params.d_max, qg[3] + 2 * s.d_step)),
+            ]
+        )
+        free = ctx.collider.motions_free(np.repeat(qg[None, :], len(pres), axis=0), pres)
+        pres = pres[free]
+        self.counters.local_closings += len(pres)
+        codes, closed, info = ctx.checker.close_many(pres)
+        stable = np.flatnonzero(codes == 0)
+        if len(stable) == 0:
+            return None
+        ok = ctx.collider.motions_free(pres[stable], closed[stable])
+        stable = stable[ok]
+        best_node, best_vf = None, focus_distance(focus, qg)
+        vg_pre, near_pre = self.pot.values(pres[stable])
+        vg_closed, near_closed = self.pot.values(closed[stable])
+        for j, i in enumerate(stable):
+            vf = focus_distance(focus, closed[i])
+            pre = self.add(pres[i], current, float(vg_pre[j]), float(near_pre[j]))
+            g = self.add(closed[i], pre, float(vg_closed[j]), float(near_closed[j]))
+            self.record_grasp(g, info[i], vf)
+            if vf < best_vf:
+                best_node, best_vf = g, vf
+        self.counters.validity_checks += int(2 * len(offsets))
+        return best_node
 
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
