@@ -142,6 +142,7 @@ class GuidedSteps:
         near = [g for g in self.grasps() if guide.reached([g])]
         if any(self.verify(g) for g in near):
             self.counters.navigation.nav_reached = True
+            self.reached = True
             return True
         for g in near:
             self.kept.remove(g)
@@ -160,8 +161,8 @@ class GuidedSteps:
         better key) is kept only where it is within reach of the best reachable one
         (:meth:`NavigationGuide.reached <omplgrasp.planners.guide.NavigationGuide.reached>`),
         else dropped (or the twin it replaced restored)."""
-        s, guide, nav = self.ctx.settings, self.guide, self.counters.navigation
-        if s.first_grasp_only or nav is None or not nav.nav_reached or not self.kept:
+        s, guide = self.ctx.settings, self.guide
+        if s.first_grasp_only or not self.reached or not self.kept:
             return
         before = list(self.kept)
         keyed = guide.best_key is not None

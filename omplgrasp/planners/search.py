@@ -106,6 +106,7 @@ class GraspSearch(GuidedSteps):
         self._folded = self.tree.counters.copy()  # the compiled counters already in self.counters
         self.descended: set[tuple[int, int, int]] = set()  # the guide's cells descents started from
         self.joined_grasp: tuple[int, object] | None = None  # a descent's grasp, for the main loop
+        self.reached = False  # guided: this run ended at the best reachable grasp (nav_done)
 
     def run(
         self, ptc: Callable[[], bool], q0: np.ndarray, verify: Callable[[FoundGrasp], bool] | None = None
