@@ -154,7 +154,8 @@ class GuidedSteps:
         """Guided, the search ended at the best reachable grasp (:meth:`nav_done`), not at
         the first grasp: more stable grasps the paper's way, one round of its local search
         (:meth:`local_round`) around each grasp kept, the best first (the ones found too),
-        at most :data:`GATHER_ROUNDS` rounds, until ``max_grasps`` or ``ptc``.
+        at most :data:`GATHER_ROUNDS` rounds, until ``max_grasps`` or ``ptc``; of its stable
+        grasps only those no kept twin is as near the focus point as are offered.
 
         The best grasp stays the one the search ended at: a grasp found here that would
         rank before the best ones kept (nearer the focus point, or with a ``rank``, a
@@ -176,7 +177,7 @@ class GuidedSteps:
             if around is None:
                 break
             done.add(around.node)
-            self.local_round(around.node)
+            self.local_round(around.node, fresh=True)
 
         def first(g) -> bool:  # it would rank before the best ones kept
             return rank(g) < top or (keyed and guide.keys([g])[0] < top_key)

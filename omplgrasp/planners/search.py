@@ -299,12 +299,13 @@ class GraspSearch(GuidedSteps):
             )
         return self._offsets
 
-    def local_round(self, current: int) -> int | None:
+    def local_round(self, current: int, fresh: bool = False) -> int | None:
         """One round of :meth:`local_search` around the grasp at tree node ``current``:
         from every configuration of :meth:`local_offsets` (fingers a little open) reached
         by a free motion close the fingers, and keep each stable grasp whose closing
-        motion is free.  Returns the node of the one nearer the focus point than
-        ``current``'s and nearest, else None."""
+        motion is free (with ``fresh``, only those that no kept twin is as near the focus
+        point as: :meth:`undominated`).  Returns the node of the one nearer the focus
+        point than ``current``'s and nearest, else None."""
         s, ctx = self.ctx.settings, self.ctx
         fine, focus = s.fine_step, self.pot.focus
         offsets = self.local_offsets()
@@ -328,6 +329,8 @@ class GraspSearch(GuidedSteps):
             return None
         ok = ctx.collider.motions_free(pres[stable], closed[stable])
         stable = stable[ok]
+        if fresh:
+            stable = stable[self.undominated(closed[stable])]
         best_node, best_vf = None, focus_distance(focus, qg)
         vg_pre, near_pre = self.pot.values(pres[stable])
         vg_closed, near_closed = self.pot.values(closed[stable])
@@ -340,6 +343,21 @@ class GraspSearch(GuidedSteps):
                 best_node, best_vf = g, vf
         self.counters.validity_checks += int(2 * len(offsets))
         return best_node
+
+    def undominated(self, qs: np.ndarray) -> np.ndarray:
+        """Which of the grasps ``qs`` have no kept twin (:meth:`GraspSet.offer
+        <omplgrasp.planners.context.GraspSet.offer>`'s separation) as near the focus point
+        or nearer: the others would change nothing kept (but a tie's overlap)."""
+        kept, focus = self.kept, self.pot.focus
+        if not kept or not len(qs):
+            return np.ones(len(qs), bool)
+        k = np.array([g.q for g in kept])
+        dq = qs[:, None, :3] - k[None, :, :3]
+        twin = np.hypot(dq[..., 0], dq[..., 1]) + self.ctx.radius * np.abs(wrap(dq[..., 2]))
+        vf = np.array([focus_distance(focus, q) for q in qs])
+        fd = np.array([g.focus_distance for g in kept])
+        near = twin < self.ctx.settings.grasp_separation
+        return ~(near & (fd[None, :] <= vf[:, None])).any(axis=1)
 
     def retract(self, gnode: int) -> int:
         """Follow the highest potential for some steps, fingers opening to the maximum."""
