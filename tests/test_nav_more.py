@@ -29,7 +29,8 @@ def plan(potential: str, stop: str | None = None):
     """The clutter scene at 256² planned guided by ``potential`` (``planner.stop`` as
     given, else the default ``converged``)."""
     raw = clutter(*BOX_256)
-    raw["planner"] = {"name": "potential_bfs", "params": {"potential": potential}, "time_limit": 20, "seed": 1}
+    params = {"potential": potential}
+    raw["planner"] = {"name": "potential_bfs", "params": params, "time_limit": 20, "seed": 1}
     if stop is not None:
         raw["planner"]["stop"] = stop
     cfg = parse_config(copy.deepcopy(raw))
