@@ -161,7 +161,7 @@ def free_cells(
     ]
     masks = footprint_masks(gripper, k, d, reach, hb, b, sweep)
     grid = np.zeros((span * sub, span * sub), np.float32)
-    free = zeroed((k, hh, ww), bool)  # (not huge pages: every cell is written once)
+    free = zeroed((k, hh, ww), bool)
     for kk in range(k // 2 if pairs else k):
         grid[:n, :n] = masks[kk]
         kernels = []

@@ -34,13 +34,17 @@ __all__ = [
 
 
 def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
-    """A zeroed array on fresh memory of its own, pages of which are made (zeroed by
-    the system) only where they are first written or read.
+    """A zeroed array on fresh memory of its own (a private anonymous map, on huge
+    pages where the system has them), made (zeroed by the system) where first
+    written or read.
 
-    A wave reaches a small part of a large bitmap: ``np.zeros`` of a large array
-    asks for huge pages, each made whole (2 MB zeroed) at its first touch, so a
-    sparse wave pays for nearly the whole array; an anonymous map of small pages
-    pays for what the wave touches.
+    A wave touches its arrays all over (every orientation's plane near its cells).
+    On small pages (and the shared map ``mmap.mmap(-1, n)`` makes, which takes no
+    huge pages) each 4 kB page costs a fault, some 1.3 us: that doubled the time of
+    a wave that fills its bitmap.  A huge page is made whole (2 MB) at its first
+    touch, some 5 times cheaper per byte; a wave that ends within a few cells of its
+    goals touches few of them (under a millisecond either way, measured at 512² and
+    72 orientations).
 
     Returns
     -------
@@ -51,7 +55,10 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     size = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
     if size < mmap.PAGESIZE:
         return np.zeros(shape, dtype)
-    return np.frombuffer(mmap.mmap(-1, size), dtype).reshape(shape)
+    buf = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    if hasattr(mmap, "MADV_HUGEPAGE"):
+        buf.madvise(mmap.MADV_HUGEPAGE)
+    return np.frombuffer(buf, dtype).reshape(shape)
 
 
 def hull(points: np.ndarray) -> np.ndarray:
@@ -107,9 +114,8 @@ def layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww):
 
 
 @numba.njit(cache=True, nogil=True)
-def _flood(free, kk, hh, ww, seeds, seen, nk):
+def _flood(free, kk, hh, ww, seeds, seen, nk, queue):
     plane = hh * ww
-    queue = np.empty(kk * plane, np.int64)
     tail = 0
     for s in seeds:
         if free[s] and not seen[s]:
@@ -145,7 +151,8 @@ def flood(free: np.ndarray, seeds: np.ndarray, orientations: int = 0) -> np.ndar
     flat = np.ascontiguousarray(free, np.bool_).reshape(-1)
     seen = zeroed(free.shape, bool)  # pages made only where the wave goes
     nk = int(orientations) or kk
-    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1), nk)
+    queue = np.empty(flat.size, np.int64)  # numpy's: written in order, huge pages serve it best
+    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1), nk, queue)
     return seen
 
 
