@@ -427,36 +427,35 @@ def near_any(
     return _near_free(None, flat, flat, int(orientations) or kk, hh, ww, k, j, i)
 
 
-def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    # (the queue numpy's: written in order from its start, huge pages serve it best)
-    return zeroed(shape, np.int32), zeroed(shape, np.int32), np.empty(int(np.prod(shape)), np.int64)
+def _new_wave(shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    return zeroed(shape, np.int32), zeroed(shape, np.int32)
 
 
 @numba.njit(cache=True, nogil=True)
-def _dense_wavefront(free, goals, levels, stop, slack, dist, level, nk, queue):
+def _dense_wavefront(free, goals, levels, stop, slack, dist, level, nk):
     kk, hh, ww = free.shape
-    return _wave(None, free.ravel(), free.ravel(), (kk, hh, ww, nk), goals, levels, stop, slack, dist, level, queue)
+    return _wave(None, free.ravel(), free.ravel(), (kk, hh, ww, nk), goals, levels, stop, slack, dist, level)
 
 
 def dense_wavefront(free, goals, levels, stop: int = -1, slack: int = 0, orientations: int = 0) -> Wave:
     """The wave of :func:`omplgrasp.navigation.wavefront` on a ``(K, H, W)`` bitmap whose
     cells are all known (goals sorted by level); with ``orientations`` (0: ``K``), on a
     layered one (:func:`~omplgrasp.navwave.layer_neighbour`)."""
-    dist, level, queue = _new_wave(free.shape)
+    dist, level = _new_wave(free.shape)
     nk = int(orientations) or free.shape[0]
     span, reached = _dense_wavefront(
-        free, goals, levels, int(stop), int(slack), dist.reshape(-1), level.reshape(-1), nk, queue
+        free, goals, levels, int(stop), int(slack), dist.reshape(-1), level.reshape(-1), nk
     )
     return Wave(dist, level, int(span), int(reached))
 
 
 @numba.njit(cache=True, nogil=True)
-def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack, dist, level, queue):
-    return _wave(tb, free, tested, (tb.kk, tb.hh, tb.ww, tb.kk), goals, levels, stop, slack, dist, level, queue)
+def _lazy_wavefront(tb, free, tested, goals, levels, stop, slack, dist, level):
+    return _wave(tb, free, tested, (tb.kk, tb.hh, tb.ww, tb.kk), goals, levels, stop, slack, dist, level)
 
 
 @numba.njit(cache=True, nogil=True)
-def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level, queue):
+def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
     # dist and level (zeroed) get distance + 1 and level + 1; returns (span, reached);
     # dims (kk, hh, ww, nk): nk the orientations of a layer (kk // nk layers, joined by
     # layer_neighbour's moves 6 and 7)
@@ -464,6 +463,8 @@ def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level, queue
     nl = kk // nk
     moves = 6 if nl == 1 else 8
     plane = hh * ww
+    n = kk * plane
+    queue = np.empty(n, np.int64)
     g = 0
     tail = 0
     top = 0  # the largest distance + 1
@@ -564,7 +565,7 @@ class LazyCells:
         one joined to it; no later level): the cells farther than that, and the
         worse levels' components, stay unreached.
         """
-        dist, level, queue = _new_wave(self.free.shape)
+        dist, level = _new_wave(self.free.shape)
         span, reached = _lazy_wavefront(
             self.tables,
             self.free.reshape(-1),
@@ -575,6 +576,5 @@ class LazyCells:
             int(slack),
             dist.reshape(-1),
             level.reshape(-1),
-            queue,
         )
         return Wave(dist, level, int(span), int(reached))

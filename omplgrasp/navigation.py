@@ -45,7 +45,7 @@ from .angles import wrap
 from .gripper import Gripper
 from .navcells import LazyCells, cell_tables, footprint_masks, padded_blocks
 from .navspace import CSpace
-from .navwave import Navigation, zeroed
+from .navwave import GoalCandidates, Navigation, zeroed
 
 __all__ = [
     "CSpace",
@@ -59,6 +59,9 @@ __all__ = [
 
 #: Added to the growth of the footprint (cells): keeps rounding off the boundary.
 MARGIN_EPS = 1e-6
+
+#: The goal cells' motions are tested this many candidates at a time (:func:`_first_goals`).
+GOAL_BLOCK = 8
 
 
 def free_cells(
@@ -161,7 +164,7 @@ def free_cells(
     ]
     masks = footprint_masks(gripper, k, d, reach, hb, b, sweep)
     grid = np.zeros((span * sub, span * sub), np.float32)
-    free = zeroed((k, hh, ww), bool)
+    free = zeroed((k, hh, ww), bool)  # (not huge pages: every cell is written once)
     for kk in range(k // 2 if pairs else k):
         grid[:n, :n] = masks[kk]
         kernels = []
@@ -293,14 +296,15 @@ def wavefront(
     return wave.dist, wave.level
 
 
-def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(flat cells, candidates)``: the free cells within ``reach`` cells of each
-    pre-grasp whose centre pose reaches it by one free straight motion."""
+def _goal_pairs(space: CSpace, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(flat cells, candidates, centre poses)``: the free cells within ``reach`` cells of
+    each pre-grasp, by pre-grasp (the goal cells where their motion is free)."""
     _, hh, ww = space.free.shape
     kk = space.orientations
     n = len(pregrasps)
+    none = np.zeros(0, np.int64)
     if n == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return none, none, np.zeros((0, 4))
     r = np.arange(-reach, reach + 1)
     dk, dj, di = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
     k0 = np.floor(pregrasps[:, 2] * kk / (2 * math.pi) + 0.5).astype(np.int64)
@@ -315,13 +319,58 @@ def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tupl
     k, j, i, cand = k[inside], j[inside], i[inside], cand[inside]
     free = space.test((k * hh + j) * ww + i)
     k, j, i, cand = k[free], j[free], i[free], cand[free]
-    if len(k) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     theta = wrap(2 * math.pi * (k % kk) / kk)
     ops = np.asarray(space.openings or (space.opening,), float)
-    starts = np.column_stack([i * space.cell, j * space.cell, theta, ops[k // kk]])
-    ok = motion.motions_free(*fargs, starts.astype(float), np.ascontiguousarray(pregrasps[cand], float))
-    return ((k * hh + j) * ww + i)[ok], cand[ok]
+    starts = np.column_stack([i * space.cell, j * space.cell, theta, ops[k // kk]]).astype(float).reshape(-1, 4)
+    return (k * hh + j) * ww + i, cand, starts
+
+
+def _goal_cells(space: CSpace, fargs, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(flat cells, candidates)``: the free cells within ``reach`` cells of each
+    pre-grasp whose centre pose reaches it by one free straight motion."""
+    cells, cand, starts = _goal_pairs(space, pregrasps, reach)
+    if len(cells) == 0:
+        return cells, cand
+    ok = motion.motions_free(*fargs, starts, np.ascontiguousarray(pregrasps[cand], float))
+    return cells[ok], cand[ok]
+
+
+def _first_goals(fargs, pregrasps: np.ndarray, cells: np.ndarray, cand: np.ndarray, starts: np.ndarray):
+    """The goal cells in the order of their first free pair (pairs in candidate order), the
+    candidate of that pair, and the cells' candidates, whose other pairs are tested when
+    first asked for (:class:`~omplgrasp.navwave.GoalCandidates`).
+
+    A pair whose cell is a goal cell already does not change the wave (the goals are
+    seeded by level, and a candidate's level grows with its index): it is tested only
+    when its cell's candidates are asked for (the guide asks at the goal cells it reaches)."""
+    pre = np.ascontiguousarray(pregrasps, float)
+
+    def test(pairs: np.ndarray) -> np.ndarray:
+        return motion.motions_free(*fargs, starts[pairs], pre[cand[pairs]])
+
+    goal_of: dict[int, int] = {}
+    known: list[list[int]] = []
+    later: list[list[int]] = []
+    bounds = np.searchsorted(cand, np.arange(0, int(cand[-1]) + 1 + GOAL_BLOCK, GOAL_BLOCK)) if len(cand) else [0]
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        flat = cells[lo:hi].tolist()
+        new = [n for n, f in enumerate(flat) if f not in goal_of]
+        for n, f in enumerate(flat):
+            if f in goal_of:
+                later[goal_of[f]].append(lo + n)
+        if not new:
+            continue
+        for n, ok in zip(new, test(lo + np.array(new, np.int64)).tolist()):
+            if not ok:
+                continue
+            f = flat[n]
+            if f not in goal_of:
+                goal_of[f] = len(known)
+                known.append([])
+                later.append([])
+            known[goal_of[f]].append(int(cand[lo + n]))
+    first = np.array([lst[0] for lst in known], np.int64)
+    return np.array(list(goal_of), np.int64), first, GoalCandidates(known, later, cand, test)
 
 
 def build_navigation(
@@ -382,20 +431,25 @@ def build_navigation(
     t1 = time.perf_counter()
     scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
-    cells, owners = _goal_cells(space, fargs, pre, reach=1)
-    goal_of: dict[int, int] = {}  # goal cell -> goal id, in the order of first appearance
-    goal_candidates: list[list[int]] = []
-    for flat, c in zip(cells.tolist(), owners.tolist()):
-        if flat not in goal_of:
-            goal_of[flat] = len(goal_candidates)
-            goal_candidates.append([])
-        goal_candidates[goal_of[flat]].append(c)
-    goal_cells = np.array(sorted(goal_of), np.int64)
-    goal_ids = np.array([goal_of[c] for c in goal_cells.tolist()], np.int32)
-    for lst in goal_candidates:
-        lst.sort()  # candidates are ranked: the lowest index is the best
     focus = np.array([c.focus_distance for c in candidates], float)
     keys = None
+    if rank is None and np.all(np.diff(focus) >= 0):  # (a candidate's level grows with its index)
+        cells, first, goal_candidates = _first_goals(fargs, pre, *_goal_pairs(space, pre, reach=1))
+        goal_of = {c: n for n, c in enumerate(cells.tolist())}
+        owners = first
+    else:
+        cells, owners = _goal_cells(space, fargs, pre, reach=1)
+        goal_of = {}  # goal cell -> goal id, in the order of first appearance
+        goal_candidates = []
+        for flat, c in zip(cells.tolist(), owners.tolist()):
+            if flat not in goal_of:
+                goal_of[flat] = len(goal_candidates)
+                goal_candidates.append([])
+            goal_candidates[goal_of[flat]].append(c)
+        for lst in goal_candidates:
+            lst.sort()  # candidates are ranked: the lowest index is the best
+    goal_cells = np.array(sorted(goal_of), np.int64)
+    goal_ids = np.array([goal_of[c] for c in goal_cells.tolist()], np.int32)
     if rank is None:
         lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
     else:  # levels of (key, focus distance), lexicographic: only the goals' candidates measured

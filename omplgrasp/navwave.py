@@ -26,6 +26,7 @@ __all__ = [
     "neighbour",
     "layer_neighbour",
     "Wave",
+    "GoalCandidates",
     "flood",
     "Navigation",
     "nav_values",
@@ -34,17 +35,15 @@ __all__ = [
 
 
 def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
-    """A zeroed array on fresh memory of its own (a private anonymous map, on huge
-    pages where the system has them), made (zeroed by the system) where first
-    written or read.
+    """A zeroed array on fresh memory of its own (a private anonymous map of small
+    pages), made (zeroed by the system) only where first written or read.
 
-    A wave touches its arrays all over (every orientation's plane near its cells).
-    On small pages (and the shared map ``mmap.mmap(-1, n)`` makes, which takes no
-    huge pages) each 4 kB page costs a fault, some 1.3 us: that doubled the time of
-    a wave that fills its bitmap.  A huge page is made whole (2 MB) at its first
-    touch, some 5 times cheaper per byte; a wave that ends within a few cells of its
-    goals touches few of them (under a millisecond either way, measured at 512² and
-    72 orientations).
+    A wave reaches a part of a large bitmap: it pays for the pages it touches.  A
+    private map, not the shared one ``mmap.mmap(-1, n)`` makes (shared memory, a
+    costlier fault per page): the waves that fill their bitmap some 15 % sooner.
+    Not huge pages (``np.zeros``, or ``MADV_HUGEPAGE``): twice as fast where the
+    memory is reused, but a fresh huge page is dear at its first touch on a virtual
+    machine (up to 40 times the wave's time on a 384 x 303 bitmap, 72 orientations).
 
     Returns
     -------
@@ -55,9 +54,8 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     size = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
     if size < mmap.PAGESIZE:
         return np.zeros(shape, dtype)
-    buf = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-    if hasattr(mmap, "MADV_HUGEPAGE"):
-        buf.madvise(mmap.MADV_HUGEPAGE)
+    private = getattr(mmap, "MAP_PRIVATE", 0) | getattr(mmap, "MAP_ANONYMOUS", 0)
+    buf = mmap.mmap(-1, size, flags=private) if private else mmap.mmap(-1, size)
     return np.frombuffer(buf, dtype).reshape(shape)
 
 
@@ -114,8 +112,9 @@ def layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww):
 
 
 @numba.njit(cache=True, nogil=True)
-def _flood(free, kk, hh, ww, seeds, seen, nk, queue):
+def _flood(free, kk, hh, ww, seeds, seen, nk):
     plane = hh * ww
+    queue = np.empty(kk * plane, np.int64)
     tail = 0
     for s in seeds:
         if free[s] and not seen[s]:
@@ -151,8 +150,7 @@ def flood(free: np.ndarray, seeds: np.ndarray, orientations: int = 0) -> np.ndar
     flat = np.ascontiguousarray(free, np.bool_).reshape(-1)
     seen = zeroed(free.shape, bool)  # pages made only where the wave goes
     nk = int(orientations) or kk
-    queue = np.empty(flat.size, np.int64)  # numpy's: written in order, huge pages serve it best
-    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1), nk, queue)
+    _flood(flat, kk, hh, ww, np.ascontiguousarray(seeds, np.int64), seen.reshape(-1), nk)
     return seen
 
 
@@ -230,6 +228,40 @@ def nav_values(dist: np.ndarray, level: np.ndarray, levels: int) -> np.ndarray:
     return _values(d, lv, int(levels)).reshape(np.shape(dist))
 
 
+class GoalCandidates(Sequence):
+    """The candidates each goal cell reaches, best first (a list per goal id), the
+    motions of the pairs left to test tested when a goal's list is first asked for.
+
+    Parameters
+    ----------
+    known : list of list of int
+        Per goal: the candidates whose motion is known free.
+    later : list of list of int
+        Per goal: the pairs (indices into ``owners``) not tested yet.
+    owners : (P,) int array
+        The candidate of each pair.
+    test : callable
+        Pairs (an int array) -> whether each one's motion is free.
+    """
+
+    def __init__(self, known: list[list[int]], later: list[list[int]], owners: np.ndarray, test):
+        self._known, self._later, self._owners, self._test = known, later, owners, test
+
+    def __len__(self) -> int:
+        return len(self._known)
+
+    def __getitem__(self, goal):
+        if isinstance(goal, slice):
+            return [self[g] for g in range(len(self))[goal]]
+        lst, todo = self._known[goal], self._later[goal]
+        if todo:
+            pairs = np.array(todo, np.int64)
+            lst.extend(self._owners[pairs[self._test(pairs)]].tolist())
+            todo.clear()
+            lst.sort()  # candidates are ranked: the lowest index is the best
+        return lst
+
+
 @dataclass(eq=False)
 class Navigation:
     """The navigation function of one problem, and what it covered.
@@ -246,8 +278,9 @@ class Navigation:
         The goal cells (flat indices), sorted.
     goal_ids : (G,) int32 array
         Their goal ids (indices into ``goal_candidates``; :attr:`goal`).
-    goal_candidates : list of list of int
-        The candidates (indices into ``candidates``) each goal cell reaches, best first.
+    goal_candidates : list of list of int, or GoalCandidates
+        The candidates (indices into ``candidates``) each goal cell reaches, best first
+        (:class:`GoalCandidates`: the lists made when first asked for).
     candidates : list
         The enumeration's stable grasps (:class:`omplgrasp.candidates.Candidate`), ranked.
     scores : (L,) float array
@@ -265,7 +298,7 @@ class Navigation:
     wave: Wave
     goal_cells: np.ndarray
     goal_ids: np.ndarray
-    goal_candidates: list[list[int]]
+    goal_candidates: Sequence[list[int]]
     candidates: list
     scores: np.ndarray
     covered: str
