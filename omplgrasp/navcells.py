@@ -497,9 +497,8 @@ def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
             nd = dist[c] + 1
             for m in range(moves):
                 c2 = layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww)
-                if c2 < 0 or dist[c2] > 0:
-                    continue
-                if _known_free(tb, free, tested, c2):
+                # free first: a blocked cell's distance is never read (nor its page made)
+                if c2 >= 0 and _known_free(tb, free, tested, c2) and dist[c2] == 0:
                     dist[c2] = nd
                     level[c2] = lv
                     queue[tail] = c2
