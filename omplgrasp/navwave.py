@@ -26,6 +26,7 @@ __all__ = [
     "neighbour",
     "layer_neighbour",
     "Wave",
+    "GoalCandidates",
     "flood",
     "Navigation",
     "nav_values",
@@ -34,13 +35,15 @@ __all__ = [
 
 
 def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
-    """A zeroed array on fresh memory of its own, pages of which are made (zeroed by
-    the system) only where they are first written or read.
+    """A zeroed array on fresh memory of its own (a private anonymous map of small
+    pages), made (zeroed by the system) only where first written or read.
 
-    A wave reaches a small part of a large bitmap: ``np.zeros`` of a large array
-    asks for huge pages, each made whole (2 MB zeroed) at its first touch, so a
-    sparse wave pays for nearly the whole array; an anonymous map of small pages
-    pays for what the wave touches.
+    A wave reaches a part of a large bitmap: it pays for the pages it touches.  A
+    private map, not the shared one ``mmap.mmap(-1, n)`` makes (shared memory, a
+    costlier fault per page): the waves that fill their bitmap some 15 % sooner.
+    Not huge pages (``np.zeros``, or ``MADV_HUGEPAGE``): twice as fast where the
+    memory is reused, but a fresh huge page is dear at its first touch on a virtual
+    machine (up to 40 times the wave's time on a 384 x 303 bitmap, 72 orientations).
 
     Returns
     -------
@@ -51,7 +54,9 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     size = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
     if size < mmap.PAGESIZE:
         return np.zeros(shape, dtype)
-    return np.frombuffer(mmap.mmap(-1, size), dtype).reshape(shape)
+    private = getattr(mmap, "MAP_PRIVATE", 0) | getattr(mmap, "MAP_ANONYMOUS", 0)
+    buf = mmap.mmap(-1, size, flags=private) if private else mmap.mmap(-1, size)
+    return np.frombuffer(buf, dtype).reshape(shape)
 
 
 def hull(points: np.ndarray) -> np.ndarray:
@@ -223,6 +228,40 @@ def nav_values(dist: np.ndarray, level: np.ndarray, levels: int) -> np.ndarray:
     return _values(d, lv, int(levels)).reshape(np.shape(dist))
 
 
+class GoalCandidates(Sequence):
+    """The candidates each goal cell reaches, best first (a list per goal id), the
+    motions of the pairs left to test tested when a goal's list is first asked for.
+
+    Parameters
+    ----------
+    known : list of list of int
+        Per goal: the candidates whose motion is known free.
+    later : list of list of int
+        Per goal: the pairs (indices into ``owners``) not tested yet.
+    owners : (P,) int array
+        The candidate of each pair.
+    test : callable
+        Pairs (an int array) -> whether each one's motion is free.
+    """
+
+    def __init__(self, known: list[list[int]], later: list[list[int]], owners: np.ndarray, test):
+        self._known, self._later, self._owners, self._test = known, later, owners, test
+
+    def __len__(self) -> int:
+        return len(self._known)
+
+    def __getitem__(self, goal):
+        if isinstance(goal, slice):
+            return [self[g] for g in range(len(self))[goal]]
+        lst, todo = self._known[goal], self._later[goal]
+        if todo:
+            pairs = np.array(todo, np.int64)
+            lst.extend(self._owners[pairs[self._test(pairs)]].tolist())
+            todo.clear()
+            lst.sort()  # candidates are ranked: the lowest index is the best
+        return lst
+
+
 @dataclass(eq=False)
 class Navigation:
     """The navigation function of one problem, and what it covered.
@@ -239,8 +278,9 @@ class Navigation:
         The goal cells (flat indices), sorted.
     goal_ids : (G,) int32 array
         Their goal ids (indices into ``goal_candidates``; :attr:`goal`).
-    goal_candidates : list of list of int
-        The candidates (indices into ``candidates``) each goal cell reaches, best first.
+    goal_candidates : list of list of int, or GoalCandidates
+        The candidates (indices into ``candidates``) each goal cell reaches, best first
+        (:class:`GoalCandidates`: the lists made when first asked for).
     candidates : list
         The enumeration's stable grasps (:class:`omplgrasp.candidates.Candidate`), ranked.
     scores : (L,) float array
@@ -258,7 +298,7 @@ class Navigation:
     wave: Wave
     goal_cells: np.ndarray
     goal_ids: np.ndarray
-    goal_candidates: list[list[int]]
+    goal_candidates: Sequence[list[int]]
     candidates: list
     scores: np.ndarray
     covered: str
