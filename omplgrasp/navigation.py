@@ -296,7 +296,9 @@ def wavefront(
     return wave.dist, wave.level
 
 
-def _goal_pairs(space: CSpace, pregrasps: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _goal_pairs(
+    space: CSpace, pregrasps: np.ndarray, reach: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(flat cells, candidates, centre poses)``: the free cells within ``reach`` cells of
     each pre-grasp, by pre-grasp (the goal cells where their motion is free)."""
     _, hh, ww = space.free.shape
@@ -321,7 +323,9 @@ def _goal_pairs(space: CSpace, pregrasps: np.ndarray, reach: int) -> tuple[np.nd
     k, j, i, cand = k[free], j[free], i[free], cand[free]
     theta = wrap(2 * math.pi * (k % kk) / kk)
     ops = np.asarray(space.openings or (space.opening,), float)
-    starts = np.column_stack([i * space.cell, j * space.cell, theta, ops[k // kk]]).astype(float).reshape(-1, 4)
+    starts = (
+        np.column_stack([i * space.cell, j * space.cell, theta, ops[k // kk]]).astype(float).reshape(-1, 4)
+    )
     return (k * hh + j) * ww + i, cand, starts
 
 
@@ -351,7 +355,9 @@ def _first_goals(fargs, pregrasps: np.ndarray, cells: np.ndarray, cand: np.ndarr
     goal_of: dict[int, int] = {}
     known: list[list[int]] = []
     later: list[list[int]] = []
-    bounds = np.searchsorted(cand, np.arange(0, int(cand[-1]) + 1 + GOAL_BLOCK, GOAL_BLOCK)) if len(cand) else [0]
+    bounds = (
+        np.searchsorted(cand, np.arange(0, int(cand[-1]) + 1 + GOAL_BLOCK, GOAL_BLOCK)) if len(cand) else [0]
+    )
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         flat = cells[lo:hi].tolist()
         new = [n for n, f in enumerate(flat) if f not in goal_of]
