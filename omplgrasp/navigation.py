@@ -439,7 +439,7 @@ def build_navigation(
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
     focus = np.array([c.focus_distance for c in candidates], float)
     keys = None
-    if rank is None and np.all(np.diff(focus) >= 0):  # (a candidate's level grows with its index)
+    if rank is None and np.all(focus[1:] >= focus[:-1]):  # (a candidate's level grows with its index)
         cells, first, goal_candidates = _first_goals(fargs, pre, *_goal_pairs(space, pre, reach=1))
         goal_of = {c: n for n, c in enumerate(cells.tolist())}
         owners = first
