@@ -72,7 +72,9 @@ class _StderrHandler(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         try:
-            print(f"omplgrasp: {self.format(record)}", file=sys.stderr, flush=True)
+            # one write: a line never reaches a terminal in two pieces
+            sys.stderr.write(f"omplgrasp: {self.format(record)}\n")
+            sys.stderr.flush()
         except Exception:
             self.handleError(record)
 

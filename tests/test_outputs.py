@@ -540,6 +540,7 @@ def test_a_signal_ends_the_run_cleanly(tmp_path, moment, signame):
         proc = subprocess.Popen(argv, cwd=tmp_path, stderr=subprocess.PIPE, preexec_fn=_default_signals)
     try:
         _wait_for(proc.pid, proc)
+        seen = b""
         if delay is None:
             seen = _read_until(master, b"planning with")
             assert b"planning with" in seen, seen
@@ -549,7 +550,9 @@ def test_a_signal_ends_the_run_cleanly(tmp_path, moment, signame):
         if master is None:
             err = proc.communicate(timeout=60)[1].decode()
         else:
-            err = _read_until(master, b"\x00").decode().replace("\r\n", "\n")
+            # the lines after the one that said the search started (a read may end inside it)
+            text = (seen + _read_until(master, b"\x00")).decode().replace("\r\n", "\n")
+            err = text.split("planning with", 1)[1].partition("\n")[2]
             proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
