@@ -3,7 +3,10 @@
 * ``planner.params.potential: navigation`` and ``combined`` on random scenes,
   grippers and starts (the strategies of :mod:`test_fuzz`): every returned grasp
   stable by the project's checker and free by FCL, the path in bounds and free by
-  FCL at every quarter cell of footprint travel;
+  FCL at every quarter cell of footprint travel; also on narrow targets in
+  pockets only narrower openings reach into (:func:`pocket_problems`: the layered
+  bitmap, the descents, the gathering after ``planner.stop: converged``, custom
+  fingers, ``quality.rank``);
 * the gripper data shared by equal grippers and the memoised kernel entry
   points: two grippers planned alternately in one process give what each gives
   with those caches cleared;
@@ -21,8 +24,10 @@ import math
 import numba
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shapely import affinity
 from support import fcl_collisions
 from test_fuzz import FUZZ, check_result, counted, free_start, problems, solve, thick_problems
 
@@ -84,6 +89,79 @@ test_guided_search_among_much_debris_keeps_the_invariants = pytest.mark.slow(
     guided_property(thick_problems, 60, 600)
 )
 
+
+@st.composite
+def pocket_problems(draw):
+    """A narrow target at the bottom of a U-shaped pocket, turned at random: its side
+    walls a finger and a little more from the target, so that only openings below the
+    transit one reach in (the transit opening joins no goal there: the layered bitmap),
+    its floor too near for a finger; specks of debris.  Default or custom fingers
+    (``finger_polygon``), ``quality.rank`` focus, ``epsilon`` or ``robust``, and
+    ``planner.stop: converged`` (the descents and the gathering)."""
+    n = draw(st.integers(80, 120))
+    t, top = draw(st.floats(1.5, 5)), draw(st.floats(12, 36))
+    length = draw(st.floats(8, 24))
+    a = draw(st.floats(1.0, top / 4))  # the target's half width
+    g = t + draw(st.floats(0.8, top / 2 - a - 0.5))  # the side walls' gap
+    below, wall, tall = (
+        draw(st.floats(1.0, max(1.1, t - 0.2))),
+        draw(st.floats(2, 6)),
+        draw(st.floats(3, 0.8 * length)),
+    )
+    cx, cy = draw(st.floats(0.3 * n, 0.7 * n)), draw(st.floats(0.3 * n, 0.7 * n))
+    target = shapely.box(cx - a, cy, cx + a, cy + tall)
+    side = tall + draw(st.floats(1, 4))  # the target wholly inside
+    walls = [
+        shapely.box(cx - a - g - wall, cy - below, cx - a - g, cy + side),
+        shapely.box(cx + a + g, cy - below, cx + a + g + wall, cy + side),
+        shapely.box(cx - a - g - wall, cy - below - wall, cx + a + g + wall, cy - below),
+    ]
+    turn = draw(st.floats(0, 360))
+    target, walls = (affinity.rotate(o, turn, origin=(cx, cy)) for o in (target, shapely.unary_union(walls)))
+    specks = draw(
+        st.lists(st.tuples(st.floats(0, n - 1), st.floats(0, n - 1), st.floats(0.6, 3.0)), max_size=10)
+    )
+    debris = [b for b in (shapely.box(x, y, x + s, y + s) for x, y, s in specks) if b.distance(target) > 1.0]
+    gripper = {
+        "finger_length": length,
+        "finger_thickness": t,
+        "palm_thickness": draw(st.floats(1.5, 5)),
+        "min_opening": draw(st.sampled_from([0.0, 0.0, 0.25 * top])),
+        "max_opening": top,
+    }
+    if draw(st.integers(0, 2)) == 0:  # a custom finger, a quadrilateral on the inner face
+        p, q, c = draw(st.floats(0.5 * t, t)), draw(st.floats(0.5 * t, t)), draw(st.floats(0, 0.4))
+        gripper["finger_polygon"] = [
+            [0, -length / 2],
+            [p, (c - 0.5) * length],
+            [q, length / 2],
+            [0, length / 2],
+        ]
+    rank = draw(st.sampled_from(["focus", "focus", "epsilon", "robust"]))
+    return {
+        "scene": {
+            "polygons": {
+                "shape": [n, n],
+                "target": target.wkt,
+                "obstacles": [walls.wkt] + [o.wkt for o in debris],
+            }
+        },
+        "gripper": gripper,
+        "start": "free",
+        "quality": {"rank": rank, **({"samples": 8} if rank == "robust" else {})},
+        "planner": {
+            "name": "potential_bfs",
+            "seed": draw(st.integers(1, 1000)),
+            "stop": "converged",
+            "time_limit": 60.0,
+        },
+    }
+
+
+test_guided_search_into_pockets_keeps_the_invariants = guided_property(pocket_problems, 30, 600)
+test_guided_search_into_many_pockets_keeps_the_invariants = pytest.mark.slow(
+    guided_property(pocket_problems, 80, 1500)
+)
 
 # -- shared gripper data and memoised entry points ---------------------------------------------
 
