@@ -129,8 +129,10 @@ def pocket_problems(draw):
         "min_opening": draw(st.sampled_from([0.0, 0.0, 0.25 * top])),
         "max_opening": top,
     }
-    if draw(st.integers(0, 2)) == 0:  # a custom finger, a quadrilateral on the inner face
-        p, q, c = draw(st.floats(0.5 * t, t)), draw(st.floats(0.5 * t, t)), draw(st.floats(0, 0.4))
+    # a custom finger, a quadrilateral on the inner face, over a cell wide (a thinner one may
+    # slip between the cells' centres: the grid's model does not hold it)
+    if draw(st.integers(0, 2)) == 0:
+        p, q, c = draw(st.floats(1.1, t)), draw(st.floats(1.1, t)), draw(st.floats(0, 0.4))
         gripper["finger_polygon"] = [
             [0, -length / 2],
             [p, (c - 0.5) * length],
