@@ -165,6 +165,41 @@ test_guided_search_into_many_pockets_keeps_the_invariants = pytest.mark.slow(
     guided_property(pocket_problems, 80, 1500)
 )
 
+
+@pytest.mark.xfail(strict=True, reason="a part under a cell wide slips between the cells' centres")
+def test_a_custom_finger_under_a_cell_wide_grasps_into_the_target():
+    """Found by fuzzing (:func:`pocket_problems`, a finger 0.75 cells wide): the grid tests
+    the footprint's cover of cell centres, and a part thinner than a cell can enter an
+    object between them; the returned grasp's finger lies within the target by more than
+    the cell FCL allows (the guided search joins it, the checker finds it stable and free).
+    Strict: when the grid's model holds such fingers, this passes and must be turned round."""
+    raw = {
+        "scene": {
+            "polygons": {
+                "shape": [111, 111],
+                "target": "POLYGON ((36 34, 36 39, 32 39, 32 34, 36 34))",
+                "obstacles": [
+                    "POLYGON ((40.5 31, 27.5 31, 27.5 33, 27.5 40, 29.5 40, 29.5 33, "
+                    "38.5 33, 38.5 40, 40.5 40, 40.5 33, 40.5 31))"
+                ],
+            }
+        },
+        "gripper": {
+            "finger_length": 14.0,
+            "finger_thickness": 1.5,
+            "palm_thickness": 1.5,
+            "min_opening": 0.0,
+            "max_opening": 12.0,
+            "finger_polygon": [[0, -7.0], [0.75, -7.0], [0.75, 7.0], [0, 7.0]],
+        },
+        "start": "free",
+        "planner": {"name": "potential_bfs", "seed": 1, "time_limit": 60.0},
+    }
+    problem, res = solve(guided(raw, "navigation", {"nav_whole_cells": True}), calls=200)
+    assert res.solved
+    assert fcl_collisions(problem, np.asarray(res.path), 0.25) == []
+
+
 # -- shared gripper data and memoised entry points ---------------------------------------------
 
 
