@@ -28,7 +28,8 @@ import numpy as np
 
 from .angles import lattice_angle
 from .gripper import Gripper
-from .navwave import Wave, hull, layer_neighbour, zeroed
+from .navwave import Wave, layer_cell, layer_neighbour, zeroed
+from .raster import convex_hull
 
 __all__ = [
     "footprint_mask",
@@ -95,6 +96,14 @@ def _mask(polys, nv, grow, half, step):
     return out
 
 
+def _hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull's vertices of ``(N, 2)`` points, in order (:func:`raster.convex_hull
+    <omplgrasp.raster.convex_hull>`)."""
+    pts = np.array(points, float)
+    out = np.empty((len(pts) + 1, 2))
+    return out[: convex_hull(pts, len(pts), out)]
+
+
 def footprint_mask(
     gripper: Gripper,
     theta: float,
@@ -127,7 +136,7 @@ def footprint_mask(
     parts = gripper.templates.place((0.0, 0.0, theta, opening))
     if sweep is not None:
         ends = gripper.templates.place((0.0, 0.0, theta, sweep))
-        parts = [hull(np.concatenate([a, b])) for a, b in zip(parts, ends)]
+        parts = [_hull(np.concatenate([a, b])) for a, b in zip(parts, ends)]
     nv = np.array([len(p) for p in parts], np.int64)
     polys = np.zeros((len(parts), int(nv.max()), 2))
     for p, pts in enumerate(parts):
@@ -488,12 +497,7 @@ def _wave(tb, free, tested, dims, goals, levels, stop, slack, dist, level):
             head += 1
             if settled > 0 and dist[c] >= settled + slack:
                 return top, tail
-            k = c // plane
-            r = c - k * plane
-            j = r // ww
-            i = r - j * ww
-            layer = k // nk if nl > 1 else 0
-            k -= layer * nk
+            k, layer, j, i = layer_cell(c, plane, ww, nk, nl)
             nd = dist[c] + 1
             for m in range(moves):
                 c2 = layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww)

@@ -22,8 +22,8 @@ import numpy as np
 
 __all__ = [
     "zeroed",
-    "hull",
     "neighbour",
+    "layer_cell",
     "layer_neighbour",
     "Wave",
     "GoalCandidates",
@@ -59,26 +59,6 @@ def zeroed(shape: tuple[int, ...], dtype) -> np.ndarray:
     return np.frombuffer(buf, dtype).reshape(shape)
 
 
-def hull(points: np.ndarray) -> np.ndarray:
-    """The convex hull of ``(N, 2)`` points, its vertices in order (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.asarray(points, float).tolist())))
-    if len(pts) < 3:
-        return np.array(pts, float)
-
-    def half(seq):
-        out: list = []
-        for p in seq:
-            while len(out) >= 2:
-                (ax, ay), (bx, by) = out[-2], out[-1]
-                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:
-                    break
-                out.pop()
-            out.append(p)
-        return out[:-1]
-
-    return np.array(half(pts) + half(pts[::-1]), float)
-
-
 @numba.njit(cache=True, nogil=True, inline="always")
 def neighbour(c, m, k, j, i, kk, hh, ww):
     """Neighbour ``m`` (0-5: x - 1, x + 1, y - 1, y + 1, theta + 1, theta - 1, theta
@@ -111,6 +91,17 @@ def layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww):
     return c - nk * hh * ww if layer > 0 else -1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def layer_cell(c, plane, ww, nk, nl):
+    """``(k, layer, j, i)`` of the flat cell ``c`` of a layered ``(nl * nk, hh, ww)``
+    bitmap (``plane = hh * ww``; ``k`` the orientation within the layer)."""
+    k = c // plane
+    r = c - k * plane
+    j = r // ww
+    layer = k // nk if nl > 1 else 0
+    return k - layer * nk, layer, j, r - j * ww
+
+
 @numba.njit(cache=True, nogil=True)
 def _flood(free, kk, hh, ww, seeds, seen, nk):
     plane = hh * ww
@@ -127,12 +118,7 @@ def _flood(free, kk, hh, ww, seeds, seen, nk):
     while head < tail:
         c = queue[head]
         head += 1
-        k = c // plane
-        r = c - k * plane
-        j = r // ww
-        i = r - j * ww
-        layer = k // nk if nl > 1 else 0
-        k -= layer * nk
+        k, layer, j, i = layer_cell(c, plane, ww, nk, nl)
         for m in range(moves):
             c2 = layer_neighbour(c, m, k, layer, j, i, nk, nl, hh, ww)
             if c2 >= 0 and free[c2] and not seen[c2]:
