@@ -24,6 +24,7 @@ from shapely.geometry import Polygon
 
 from . import raster
 from .errors import GripperError
+from .footparts import convex_parts, grid_part
 
 __all__ = ["Configuration", "Gripper", "Templates"]
 
@@ -162,13 +163,6 @@ def _derived(key: tuple) -> dict:
     return found
 
 
-def _convex_parts(poly: Polygon) -> list[Polygon]:
-    if poly.equals(poly.convex_hull):
-        return [poly]
-    tris = shapely.constrained_delaunay_triangles(poly)
-    return [t for t in tris.geoms if t.area > 1e-12]
-
-
 @dataclass(frozen=True)
 class Gripper:
     """A parallel gripper with real finger sizes (cells).
@@ -288,16 +282,45 @@ class Gripper:
         return self._cache[key]
 
     @property
-    def templates(self) -> Templates:
-        """Footprint: convex parts of finger 1, finger 2, then the palm (if any)."""
+    def parts(self) -> Templates:
+        """The footprint's convex parts as they are: finger 1, finger 2, then the palm.
+
+        The palm only if the gripper has one.  FCL tests these; the grid tests
+        :attr:`templates`.
+        """
 
         def make():
-            parts = []
-            for sign in (-1.0, 1.0):
-                for piece in _convex_parts(self._finger2()):
-                    ring = list(piece.exterior.coords)[:-1]
-                    parts.append([(sign * s, sign, v) for s, v in ring])
+            pieces = convex_parts(self._finger2())
+            parts = [[(sign * s, sign, v) for s, v in ring] for sign in (-1.0, 1.0) for ring in pieces]
             return Templates.build(parts + self._palm_parts())
+
+        return self._memo("parts", make)
+
+    @property
+    def templates(self) -> Templates:
+        """The footprint the grid tests: :attr:`parts`, widened where thin or sharp.
+
+        A part thinner than :data:`~omplgrasp.footparts.MIN_PART_WIDTH` or sharper
+        than a right angle is widened (:func:`~omplgrasp.footparts.grid_part`), never
+        into the gap between the fingers nor the palm towards them.  The default
+        fingers and palm at least that thick are tested as they are.
+        """
+
+        def make():
+            finger = self._finger2()
+
+            def outward(pts):  # finger 2 never past its inner face
+                return pts[:, 0] >= -1e-9
+
+            def behind(pts):  # the palm never towards the fingers
+                return pts[:, 1] <= self._palm_box()[3] + 1e-9
+
+            pieces = [grid_part(ring, outward, finger) for ring in convex_parts(finger)]
+            parts = [[(sign * s, sign, v) for s, v in ring] for sign in (-1.0, 1.0) for ring in pieces]
+            for palm in self._palm_parts():
+                ring = np.array([(u, v) for u, _, v in palm])
+                parts.append([(u, 0.0, v) for u, v in grid_part(ring, behind, Polygon(ring))])
+            return Templates.build(parts)
 
         return self._memo("templates", make)
 

@@ -129,10 +129,10 @@ def pocket_problems(draw):
         "min_opening": draw(st.sampled_from([0.0, 0.0, 0.25 * top])),
         "max_opening": top,
     }
-    # a custom finger, a quadrilateral on the inner face, over a cell wide (a thinner one may
-    # slip between the cells' centres: the grid's model does not hold it)
+    # a custom finger, a quadrilateral on the inner face, down to under a cell wide (the grid
+    # tests it widened: omplgrasp.footparts)
     if draw(st.integers(0, 2)) == 0:
-        p, q, c = draw(st.floats(1.1, t)), draw(st.floats(1.1, t)), draw(st.floats(0, 0.4))
+        p, q, c = draw(st.floats(0.3, t)), draw(st.floats(0.3, t)), draw(st.floats(0, 0.4))
         gripper["finger_polygon"] = [
             [0, -length / 2],
             [p, (c - 0.5) * length],
@@ -166,13 +166,11 @@ test_guided_search_into_many_pockets_keeps_the_invariants = pytest.mark.slow(
 )
 
 
-@pytest.mark.xfail(strict=True, reason="a part under a cell wide slips between the cells' centres")
-def test_a_custom_finger_under_a_cell_wide_grasps_into_the_target():
-    """Found by fuzzing (:func:`pocket_problems`, a finger 0.75 cells wide): the grid tests
-    the footprint's cover of cell centres, and a part thinner than a cell can enter an
-    object between them; the returned grasp's finger lies within the target by more than
-    the cell FCL allows (the guided search joins it, the checker finds it stable and free).
-    Strict: when the grid's model holds such fingers, this passes and must be turned round."""
+def test_a_custom_finger_under_a_cell_wide_keeps_out_of_the_target():
+    """Found by fuzzing (:func:`pocket_problems`, a finger 0.75 cells wide): the grid covers
+    the cells whose centres a part holds, and a part thinner than a cell slipped between
+    them into the target (the grasp's finger 1.5 cells inside it, stable and free for the
+    grid).  The grid now tests such parts widened (:mod:`omplgrasp.footparts`)."""
     raw = {
         "scene": {
             "polygons": {

@@ -39,7 +39,7 @@ DEFERRED = {
 LAYERS = {
     "settings and errors": ["errors", "angles", "kernelcache", "settings.*"],
     "grid": [
-        "segment", "imageio", "rectify", "raster", "fields", "scene", "gripper", "collision",
+        "segment", "imageio", "rectify", "raster", "fields", "scene", "footparts", "gripper", "collision",
         "contact", "motion", "navwave", "navcells", "navspace", "navigation", "potential", "frames",
     ],
     "grasps": ["grasp", "coverage", "candidates", "antipodal", "quality", "approach", "feasibility"],

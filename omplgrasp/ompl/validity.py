@@ -169,7 +169,7 @@ class FclCollider:
         if self._objects:
             self.manager.registerObjects(self._objects)
             self.manager.setup()
-        t = gripper.templates
+        t = gripper.parts
         self._parts = []
         for p in range(len(t.nv)):
             n = int(t.nv[p])
@@ -185,7 +185,7 @@ class FclCollider:
 
         x, y, theta, d = map(float, q)
         h, w = self.shape
-        for pts in self.gripper.templates.place(q):
+        for pts in self.gripper.parts.place(q):
             if pts[:, 0].min() < -1.0 or pts[:, 1].min() < -1.0:
                 return False
             if pts[:, 0].max() > w or pts[:, 1].max() > h:
