@@ -292,12 +292,15 @@ def test_plan_restores_the_log_level():
         ou.setLogLevel(level)
 
 
-def test_papers_planner_stops_when_the_whole_target_lattice_holds_no_grasp():
+@pytest.mark.parametrize("potential", ["paper", "navigation", "combined"])
+def test_papers_planner_stops_when_the_whole_target_lattice_holds_no_grasp(potential):
     """An L of arms 50 cells wide (the opening is 40): not nearly convex, so the up-front
     "too wide" test passes it by; the best-grasp phase's lattice over the whole target
-    finds no grasp and the search ends there, not at the time limit."""
+    finds no grasp and the search ends there, not at the time limit.  Guided, too: the
+    guide's goals were only those near the start's component, and it joined none, so the
+    rescue enumerates the whole target."""
     ell = "POLYGON ((10 10, 60 10, 60 80, 130 80, 130 130, 10 130, 10 10))"
-    cfg = _wide_config(ell).with_planner("potential_bfs", time_limit=60.0)
+    cfg = _wide_config(ell).with_planner("potential_bfs", time_limit=60.0, params={"potential": potential})
     cfg = dataclasses.replace(cfg, start=(105.0, 30.0, 0.0, 40.0))
     res = run_problem(build_problem(cfg), cfg)
     assert res.status == "exhausted" and not res.grasps

@@ -80,6 +80,8 @@ class BestGraspPhase:
         self.candidates: list | None = None
         #: that lattice has at least 36 orientations
         self.full = False
+        #: that lattice kept only the poses near the start's component (the guide's goals)
+        self.near_start = False
         #: what that lattice covered, in words
         self.description = ""
         #: indices of the candidates joined to the tree
@@ -148,6 +150,7 @@ class BestGraspPhase:
                     break  # (no pose kept near the start: not worth a finer lattice)
                 orientations, spacing = 2 * orientations, spacing / 2
             self.candidates = enum.candidates
+            self.near_start = keep is not None
             self.description = enum.describe()
             self.host.counters.best_candidates = len(enum.candidates)
         return self.candidates
@@ -155,7 +158,13 @@ class BestGraspPhase:
     @property
     def exhausted(self) -> bool:
         """The lattice over the whole target (at least 36 orientations) holds no stable grasp."""
-        return self.candidates is not None and not self.candidates and self.full
+        return self.candidates is not None and not self.candidates and self.full and not self.near_start
+
+    def whole_target(self) -> None:
+        """Forget a lattice kept near the start's component: the next :meth:`enumeration`
+        covers the whole target (the rescue's, when the guide joined no goal to the start)."""
+        if self.near_start:
+            self.candidates, self.joined, self.near_start = None, set(), False
 
     def run(self, ptc: Callable[[], bool], *, rescue: bool = False) -> None:
         """The best-grasp phase: join the lattice's grasps nearer the focus point

@@ -512,6 +512,8 @@ class GraspSearch(GuidedSteps):
         s = self.ctx.settings
         self.since = self.tree.counters[lattice.C_EXP]
         self.join_after *= 2
+        if self.guide.best is None:  # the guide leads to no goal: its goals were near the start only
+            self.phase.whole_target()
         self.phase.run(ptc, rescue=True)
         if self.phase.exhausted:
             self.reason = (
