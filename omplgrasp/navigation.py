@@ -379,6 +379,23 @@ def _first_goals(fargs, pregrasps: np.ndarray, cells: np.ndarray, cand: np.ndarr
     return np.array(list(goal_of), np.int64), first, GoalCandidates(known, later, cand, test)
 
 
+
+def _levels(candidates: list, focus: np.ndarray, owners: np.ndarray, rank) -> tuple:
+    """``(level of each owner, focus distance of each level, rank key of each level or
+    None)``: the goals' levels, best first, of (focus distance, overlap in whole cells,
+    the larger first), or with ``rank`` of (rank key, focus distance)."""
+    if rank is None:
+        overlap = -np.round([c.grasp.overlap for c in candidates])
+        seeds = np.column_stack([focus, overlap]).reshape(-1, 2)
+        pairs, level_of = np.unique(seeds, axis=0, return_inverse=True)
+        return level_of.reshape(-1)[owners].astype(np.int64), pairs[:, 0].copy(), None
+    used = np.unique(owners)
+    key = np.asarray(rank(used), float).reshape(-1)
+    pairs, inverse = np.unique(np.column_stack([key, focus[used]]), axis=0, return_inverse=True)
+    level_of = np.zeros(len(candidates), np.int64)
+    level_of[used] = inverse.reshape(-1)
+    return level_of[owners], pairs[:, 1].copy(), pairs[:, 0].copy()
+
 def build_navigation(
     occupied: np.ndarray,
     gripper: Gripper,
@@ -425,7 +442,10 @@ def build_navigation(
     rank : callable, optional
         The rank keys (lower is better) of the candidates of the given indices (an
         int array): the goals' levels are those of ``(key, focus distance)``, best
-        first (:attr:`Navigation.keys`); None: focus distance alone.
+        first (:attr:`Navigation.keys`); None: those of focus distance and then
+        overlap, in whole cells (of equally near grasps, the one the fingers hold over
+        more of their length is the better goal, as :func:`omplgrasp.candidates`
+        ranks them).
 
     Returns
     -------
@@ -435,10 +455,8 @@ def build_navigation(
     if space is None:
         space = free_cells(occupied, gripper, orientations=orientations, cell=cell, whole_cells=whole_cells)
     t1 = time.perf_counter()
-    scores = np.unique([c.focus_distance for c in candidates]) if candidates else np.zeros(0)
     pre = np.array([c.pregrasp for c in candidates], float).reshape(-1, 4)
     focus = np.array([c.focus_distance for c in candidates], float)
-    keys = None
     if rank is None and np.all(focus[1:] >= focus[:-1]):  # (a candidate's level grows with its index)
         cells, first, goal_candidates = _first_goals(fargs, pre, *_goal_pairs(space, pre, reach=1))
         goal_of = {c: n for n, c in enumerate(cells.tolist())}
@@ -456,16 +474,7 @@ def build_navigation(
             lst.sort()  # candidates are ranked: the lowest index is the best
     goal_cells = np.array(sorted(goal_of), np.int64)
     goal_ids = np.array([goal_of[c] for c in goal_cells.tolist()], np.int32)
-    if rank is None:
-        lv = np.searchsorted(scores, focus[owners]).astype(np.int64)
-    else:  # levels of (key, focus distance), lexicographic: only the goals' candidates measured
-        used = np.unique(owners)
-        key = np.asarray(rank(used), float).reshape(-1)
-        pairs, inverse = np.unique(np.column_stack([key, focus[used]]), axis=0, return_inverse=True)
-        keys, scores = pairs[:, 0].copy(), pairs[:, 1].copy()
-        level_of = np.zeros(len(candidates), np.int64)
-        level_of[used] = inverse.reshape(-1)
-        lv = level_of[owners]
+    lv, scores, keys = _levels(candidates, focus, owners, rank)
     t2 = time.perf_counter()
     stop = -1
     if start is not None:

@@ -105,7 +105,9 @@ def test_the_levels_follow_the_rank_keys_and_focus_seeds_as_before():
     assert grasp_ranker(problem, parse_config(_scene("focus"))) is None
     nav, ranked, measure = _navigations(problem, cfg)
     assert nav.keys is None and nav.best_key(problem.start) is None
-    assert np.array_equal(nav.scores, np.unique([c.focus_distance for c in nav.candidates]))
+    # focus seeds: levels of (focus distance, overlap in whole cells, the larger first)
+    seeds = np.unique([(c.focus_distance, -np.round(c.grasp.overlap)) for c in nav.candidates], axis=0)
+    assert np.array_equal(nav.scores, seeds[:, 0]) and len(seeds) > len(np.unique(seeds[:, 0]))
     # the same goal cells, levels ordered by (key, focus distance)
     assert np.array_equal(ranked.goal_cells, nav.goal_cells)
     pairs = list(zip(ranked.keys.tolist(), ranked.scores.tolist()))
