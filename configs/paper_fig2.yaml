@@ -14,5 +14,5 @@ planner:
   name: potential_bfs
   time_limit: 5.0
   seed: 1
-  params: {max_grasps: 6}
+  params: {potential: paper, max_grasps: 6}
 output: {json: ../out/paper_fig2.json, png: ../out/paper_fig2.png}

@@ -11,4 +11,5 @@ planner:
   name: potential_bfs
   time_limit: 5.0
   seed: 1
+  params: {potential: paper}
 output: {json: ../out/paper_fig3_far.json, png: ../out/paper_fig3_far.png}

@@ -10,5 +10,5 @@ planner:
   name: potential_bfs
   time_limit: 5.0
   seed: 1
-  params: {fine_step: 2.0, coarse_step: 8.0, theta_step: 0.0982, coarse_theta_step: 0.785, d_step: 4.0}
+  params: {potential: paper, fine_step: 2.0, coarse_step: 8.0, theta_step: 0.0982, coarse_theta_step: 0.785, d_step: 4.0}
 output: {json: ../out/paper_fig4_coarse.json, png: ../out/paper_fig4_coarse.png}

@@ -12,5 +12,5 @@ planner:
   name: potential_bfs
   time_limit: 5.0
   seed: 1
-  params: {fine_step: 1.0}
+  params: {potential: paper, fine_step: 1.0}
 output: {json: ../out/paper_fig4_fine.json, png: ../out/paper_fig4_fine.png}

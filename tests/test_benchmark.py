@@ -33,6 +33,10 @@ SCENES = ("pegs", "far")
 KINDS = ("end_to_end", "approach")
 
 
+#: the paper's planner in the benchmark logs: the shipped paper configs pin its potential
+PAPER = "PotentialBestFirst[converge=4,potential=paper]"
+
+
 def small_suite(tmp_path):
     """Two scenes, two planners, two runs per unit.  Both planners end their runs
     on their own (the paper's in about 1.6 s here, RRT-Connect at its first
@@ -95,7 +99,7 @@ def test_suite_database_has_every_run_and_the_extra_columns(suite_run):
     assert all(r["solved"] == 1 for r in approach) and len(approach) == 4
     assert all(r[k] is None for r in approach for k in QUALITY_COLUMNS)  # no grasp: NULL
     assert {r["planner"] for r in e2e} == {
-        "geometric_PotentialBestFirst[converge=4]",
+        f"geometric_{PAPER}",
         "geometric_TwoPhase[RRTConnect]",
     }
 
@@ -118,7 +122,7 @@ def test_one_experiment_per_scene_and_kind_holds_every_planner(suite_run):
             ).fetchall()
         )
         wanted = (
-            {"geometric_PotentialBestFirst[converge=4]", "geometric_TwoPhase[RRTConnect]"}
+            {f"geometric_{PAPER}", "geometric_TwoPhase[RRTConnect]"}
             if name.endswith(".end_to_end")
             else {"geometric_RRTConnect"}
         )
@@ -170,7 +174,7 @@ def test_progress_rows_of_every_end_to_end_planner(suite_run):
         assert best == sorted(best, reverse=True)
         if run["planner"].startswith("geometric_TwoPhase"):
             assert set(found) <= {0, 1}
-    pbf = [rows[i][-1] for i in e2e if runs[i]["planner"] == "geometric_PotentialBestFirst[converge=4]"]
+    pbf = [rows[i][-1] for i in e2e if runs[i]["planner"] == f"geometric_{PAPER}"]
     assert max(s["grasps_found"] for s in pbf) > 1
 
 
@@ -178,7 +182,7 @@ def test_the_paper_planners_search_tree_is_in_graph_states(suite_run):
     """The wheel cannot call a Python getPlannerData; the tree's size fills OMPL's columns."""
     out, _ = suite_run
     for r in runs_of(out / "benchmark.db"):
-        if r["planner"] == "geometric_PotentialBestFirst[converge=4]":
+        if r["planner"] == f"geometric_{PAPER}":
             assert r["graph_states"] > 1 and r["graph_motions"] == r["graph_states"] - 1
         elif r["planner"].startswith("geometric_TwoPhase"):
             assert r["graph_states"] == 0
@@ -194,14 +198,11 @@ def test_merged_logs_read_back_as_written(suite_run):
     assert log.text() == text
     assert log.experiment == "pegs.end_to_end" and log.runs_per_planner == "2"
     assert [p.name for p in log.planners] == [
-        "geometric_PotentialBestFirst[converge=4]",
+        f"geometric_{PAPER}",
         "geometric_TwoPhase[RRTConnect]",
     ]
     assert log.setup.count("Properties of benchmarked planners:") == 1
-    assert (
-        "Planner PotentialBestFirst[converge=4] specs" in log.setup
-        and "Planner TwoPhase[RRTConnect] specs" in log.setup
-    )
+    assert f"Planner {PAPER} specs" in log.setup and "Planner TwoPhase[RRTConnect] specs" in log.setup
 
 
 def test_run_clock_and_progress_samples():
@@ -233,13 +234,13 @@ def test_best_grasp_quality_columns_without_friction(suite_run):
 def test_summary_plots_and_logs(suite_run):
     out, summary = suite_run
     rows = {(r["experiment"], r["planner"]): r for r in summary["rows"]}
-    assert rows[("end_to_end", "PotentialBestFirst[converge=4]")]["success_pct"] == 100.0
+    assert rows[("end_to_end", PAPER)]["success_pct"] == 100.0
     assert rows[("approach", "RRTConnect")]["median_path_length"] > 0
     text = format_summary(summary)
     assert "PotentialBestFirst" in text and "success" in text
     head = text.splitlines()[0].split()
     assert head[-3:] == ["epsilon", "robust", "overlap"]
-    pbf = rows[("end_to_end", "PotentialBestFirst[converge=4]")]
+    pbf = rows[("end_to_end", PAPER)]
     assert pbf["median_epsilon"] == 0.0 and 0.0 <= pbf["median_robust"] <= 1.0 and pbf["median_overlap"] > 0
     line = next(ln for ln in text.splitlines() if ln.startswith("end_to_end  PotentialBestFirst"))
     assert line.split()[-3:] == ["0.0000", f"{pbf['median_robust']:.2f}", f"{pbf['median_overlap']:.1f}"]
@@ -260,9 +261,9 @@ def test_report_has_a_row_per_scene_and_planner_and_links_its_plots(suite_run):
     text = (out / "report.md").read_text()
     assert "time >= time_to_first_grasp" in text
     for scene in SCENES:
-        for planner in ("PotentialBestFirst[converge=4]", "TwoPhase[RRTConnect]", "RRTConnect"):
+        for planner in (PAPER, "TwoPhase[RRTConnect]", "RRTConnect"):
             assert re.search(rf"^\| {scene} \| {re.escape(planner)} \| 2/2 \(100%\) \|", text, re.M), text
-    row = re.search(r"^\| pegs \| PotentialBestFirst\[converge=4\] \| .*$", text, re.M).group(0)
+    row = re.search(rf"^\| pegs \| {re.escape(PAPER)} \| .*$", text, re.M).group(0)
     assert re.search(r"\| \d\.\d{3} \[\d\.\d{3}, \d\.\d{3}\] \|", row)  # median [IQR]
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
     assert len(links) >= 5 and all((out / link).stat().st_size > 5000 for link in links)

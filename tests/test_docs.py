@@ -102,7 +102,7 @@ def test_the_generator_writes_the_reference(tmp_path):
     text = out.read_text(encoding="utf-8")
     assert text == doc.reference()
     assert doc.keys_table() in text
-    assert "| `potential` | str | paper |" in text
+    assert "| `potential` | str | combined |" in text
 
 
 def test_the_readme_example_runs(capsys):

@@ -170,7 +170,7 @@ def test_navigation_guide_covers_faces_and_tight_fits_paper_mode_does_not():
     covered = res.stats["navigation"]
     assert "face-aligned" in covered and "tight-fit centres" in covered
     assert res.grasps
-    paper = plan(parse_config({**raw, "planner": {**guided, "params": {}}}))
+    paper = plan(parse_config({**raw, "planner": {**guided, "params": {"potential": "paper"}}}))
     assert "navigation" not in paper.stats
     # a finer regular step, when asked for (a finger's contact turns by at most a cell)
     finer = {**guided, "params": {"potential": "navigation", "nav_goal_orientations": 144}}

@@ -219,7 +219,7 @@ def _pegs_config() -> dict:
 
 def test_navigation_leads_through_the_way_into_a_ring_of_pegs_to_the_best_reachable_grasp():
     raw = _pegs_config()
-    _, paper, _ = _solve(raw, {"converge": 4.0}, 4000)
+    _, paper, _ = _solve(raw, {"potential": "paper", "converge": 4.0}, 4000)
     problem, planner, status = _solve(raw, {"potential": "navigation", "converge": 4.0}, 4000)
     st = planner.stats()
     assert status == ob.PlannerStatus.EXACT_SOLUTION
@@ -257,7 +257,7 @@ def test_the_guided_potential_reads_the_navigation_function_cell_by_cell():
 
 def test_combined_builds_the_guide_at_the_first_minimum_or_grasp_and_stops_at_the_best():
     raw = _pegs_config()
-    _, paper, _ = _solve(raw, {"converge": 4.0}, 4000)
+    _, paper, _ = _solve(raw, {"potential": "paper", "converge": 4.0}, 4000)
     problem, planner, status = _solve(raw, {"potential": "combined", "converge": 4.0}, 4000)
     st = planner.stats()
     assert status == ob.PlannerStatus.EXACT_SOLUTION
@@ -293,7 +293,7 @@ def _debris_config(debris_seed: int = 2) -> dict:
 
 def test_combined_descends_from_where_the_paper_stood_to_the_best_reachable_grasp():
     raw = _debris_config()
-    _, paper, _ = _solve(raw, {"converge": 4.0}, 20000)
+    _, paper, _ = _solve(raw, {"potential": "paper", "converge": 4.0}, 20000)
     problem, planner, status = _solve(raw, {"potential": "combined", "converge": 4.0}, 20000)
     st, best = planner.stats(), planner.grasps()[0]
     assert status == ob.PlannerStatus.EXACT_SOLUTION and st["nav_best"] is not None
@@ -306,7 +306,7 @@ def test_combined_descends_from_where_the_paper_stood_to_the_best_reachable_gras
 
 def test_combined_keeps_the_paper_first_grasp_on_an_open_scene():
     params = {"first_grasp_only": True}
-    _, paper, _ = _solve(BOX_CONFIG, params, 2000)
+    _, paper, _ = _solve(BOX_CONFIG, {**params, "potential": "paper"}, 2000)
     problem, planner, status = _solve(BOX_CONFIG, {**params, "potential": "combined"}, 2000)
     assert status == ob.PlannerStatus.EXACT_SOLUTION and "navigation_s" not in planner.stats()
     assert planner.stats()["expansions"] == paper.stats()["expansions"]
@@ -315,9 +315,10 @@ def test_combined_keeps_the_paper_first_grasp_on_an_open_scene():
     assert verify_path(problem, planner.grasp_path(g)) < 0
 
 
-def test_paper_potential_is_the_default_and_ignores_the_guide():
-    problem, planner, _ = _solve(BOX_CONFIG, {}, 50)
-    assert planner.params()["potential"] == "paper"
+def test_combined_is_the_default_potential_and_paper_ignores_the_guide():
+    _, planner, _ = _solve(BOX_CONFIG, {}, 50)
+    assert planner.params()["potential"] == "combined"
+    _, planner, _ = _solve(BOX_CONFIG, {"potential": "paper"}, 50)
     assert "navigation_s" not in planner.stats()
 
 

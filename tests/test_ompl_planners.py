@@ -241,7 +241,9 @@ def test_bfmt_pipeline_does_not_crash_the_process(tmp_path):
     from pathlib import Path
 
     config = Path(__file__).resolve().parents[1] / "configs" / "paper_fig3_far.yaml"
+    # the config's parameters are potential_bfs's: dropped with the planner
     cmd = [sys.executable, "-m", "omplgrasp", "plan", str(config), "--set", "planner.name=bfmt"]
+    cmd += ["--set", "planner.params={}"]
     proc = subprocess.run(
         [*cmd, "--json", str(tmp_path / "r.json"), "--quiet"], capture_output=True, text=True, timeout=300
     )

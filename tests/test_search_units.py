@@ -676,7 +676,7 @@ def test_a_grasp_set_merges_twins_and_keeps_the_best_max_grasps():
 def test_a_run_returns_what_the_planners_solve_reports():
     """GraspSearch.run on the planner's context is the planner's solve: the same
     grasps, tree, counters and progress (the planner adds only the OMPL wiring)."""
-    params = {"max_grasps": 3}
+    params = {"max_grasps": 3, "potential": "paper"}
     problem, planner, _ = _search(params=params)
     status = problem.ss.solve(_counted(40))
     assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION

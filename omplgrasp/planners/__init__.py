@@ -313,6 +313,12 @@ def _check_grasp_param(cls: type[GraspPlanner], pname: str, value) -> str | None
     return None
 
 
+def _names_of(name: str) -> list[str]:
+    """The parameter names of the planner ``name`` (one of :data:`PLANNERS`)."""
+    cls = _grasp_class(name)
+    return list(cls.PARAMETERS) if cls is not None else list(ompl_params(name))
+
+
 def check_params(name: str, params) -> list[str]:
     """One line per unknown parameter, wrong type or value out of range (empty
     if all is well).  ``params`` must be a mapping of name: value; ``name`` is
@@ -323,12 +329,15 @@ def check_params(name: str, params) -> list[str]:
         return [f"planner.params: {shown_value(params)} must be a mapping of parameter: value"]
     problems = []
     cls = _grasp_class(key)
-    valid = list(cls.PARAMETERS) if cls is not None else list(ompl_params(key))
+    valid = _names_of(key)
     for pname, value in params.items():
         if pname not in valid:
             shown = pname if isinstance(pname, str) and len(pname) <= 60 else shown_value(pname)
+            # a config's parameters of another planner (the planner changed with --set)
+            other = next((n for n in PLANNERS if n != key and pname in _names_of(n)), None)
+            hint = f" (a parameter of {other}: --set 'planner.params={{}}' drops them)" if other else ""
             problems.append(
-                f"planner.params.{shown}: unknown parameter of {key}; valid: {', '.join(sorted(valid))}"
+                f"planner.params.{shown}: unknown parameter of {key}{hint}; valid: {', '.join(sorted(valid))}"
             )
         elif cls is not None:
             problem = _check_grasp_param(cls, pname, value)

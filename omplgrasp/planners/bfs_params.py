@@ -233,14 +233,14 @@ TABLE: dict[str, Param] = {
     ),
     "potential": Param(
         str,
-        "paper",
+        "combined",
         None,
         None,
         "what orders the search: `paper` (the control points' `Vg`), `navigation` (a "
         "configuration-space navigation function to the pre-grasps of the whole-target "
         "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches) "
         "or `combined` (`paper` until the first local minimum or grasp, then `navigation`); "
-        "default paper",
+        "default combined",
     ),
     "nav_orientations": Param(
         int,
