@@ -71,8 +71,13 @@ def search_throughput(seconds: float = 2.0) -> float:
                 }
             },
             "start": [40, 40, 0.0, 60],
-            # the search alone: without the best-grasp phase (which would try to join and connect)
-            "planner": {"name": "potential_bfs", "time_limit": seconds, "params": {"best_grasp": False}},
+            # the paper's search alone: without the best-grasp phase (which would try to join and
+            # connect) and the navigation guide
+            "planner": {
+                "name": "potential_bfs",
+                "time_limit": seconds,
+                "params": {"best_grasp": False, "potential": "paper"},
+            },
         }
     )
     r = plan(cfg)

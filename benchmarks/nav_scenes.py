@@ -198,7 +198,7 @@ def reference(problem, cell: int = 1) -> tuple[float | None, float | None, str]:
 
 
 METHODS = {
-    "paper": {"name": "potential_bfs"},
+    "paper": {"name": "potential_bfs", "params": {"potential": "paper"}},
     "navigation": {"name": "potential_bfs", "params": {"potential": "navigation"}},
     "combined": {"name": "potential_bfs", "params": {"potential": "combined"}},
     "antipodal": {"name": "antipodal_rrtconnect"},

@@ -46,7 +46,12 @@ def scene(factor: float, obstacles: int, seed: int) -> dict:
     }
     raw["gripper"] = {k: v * factor for k, v in raw["gripper"].items()}
     raw["start"] = [raw["start"][0] * factor, raw["start"][1] * factor, 0.0, raw["start"][3] * factor]
-    raw["planner"] = {"name": "potential_bfs", "time_limit": 30.0, "seed": seed}
+    raw["planner"] = {
+        "name": "potential_bfs",
+        "time_limit": 30.0,
+        "seed": seed,
+        "params": {"potential": "paper"},
+    }
     return raw
 
 

@@ -44,7 +44,7 @@ from .plan import plan
 from .planners.potential_bfs import navigation_of
 from .problem import build_gripper, build_problem, build_scene
 from .resultdoc import check_result_doc
-from .warmup import warmup
+from .warmup import guided_config, warmup
 
 #: Each command's examples, for its ``--help``; all of them for ``omplgrasp --help``.
 EXAMPLES = {
@@ -355,7 +355,8 @@ def _run(run: Callable, cfg, say) -> tuple:
     """``run(cfg, progress=say)`` (:func:`omplgrasp.plan` or :func:`omplgrasp.plan_all`)
     with OMPL seeded and the kernels loaded first, and its result document."""
     _seed_ompl(cfg.planner.seed)
-    warmup()  # the run would: a signal numba swallows while it loads the kernels is seen here
+    # the run would: a signal numba swallows while it loads the kernels is seen here
+    warmup(guided_config(cfg))
     raise_if_signalled()
     result = run(cfg, progress=say)
     raise_if_signalled()

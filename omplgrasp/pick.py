@@ -62,7 +62,7 @@ from .plan import Grasp, PlanResult, as_config, plan, rank_key
 from .planners import pipeline_class
 from .problem import build_gripper, build_problem, build_scene
 from .scene import Scene, as_geometry, rasterize
-from .warmup import warmup
+from .warmup import guided_config, warmup
 
 __all__ = ["PickEntry", "PickResult", "PickStats", "SceneObject", "plan_all", "retreat_end", "scene_objects"]
 
@@ -296,7 +296,7 @@ def plan_all(
     if own:
         cfg = cfg.with_planner(cfg.planner.name, params={**own, **cfg.planner.params})
     with quiet_ompl():
-        warm = warmup()
+        warm = warmup(guided_config(cfg))
         t0 = time.perf_counter()
         picking = _Picking(cfg, progress or log.info)
         picking.run()

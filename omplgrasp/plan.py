@@ -44,7 +44,7 @@ from .planners import FoundGrasp, GraspPlanner, grasp_planner, make_pipeline, pi
 from .problem import GraspProblem, build_problem
 from .quality import Quality, QualityModel
 from .result import DIAGNOSIS_CODES, Grasp, PlanResult, Reason, Status
-from .warmup import warmup
+from .warmup import guided_config, warmup
 
 __all__ = [
     "Grasp",
@@ -97,7 +97,7 @@ def plan(
     """
     cfg = as_config(cfg, **keywords)
     with quiet_ompl():
-        warm = warmup()
+        warm = warmup(guided_config(cfg))
         t0 = time.perf_counter()
         problem = build_problem(cfg, stop=lambda: time_left(cfg, t0) <= 0)
         built = time.perf_counter() - t0

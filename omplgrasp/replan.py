@@ -92,7 +92,7 @@ from .tracking import (
     regrasp,
     route,
 )
-from .warmup import warmup
+from .warmup import guided_config, warmup
 
 __all__ = ["Replanner", "REPLAN_CODES"]
 
@@ -245,7 +245,7 @@ class Replanner:
         """
         cfg = self.cfg if start is None else dataclasses.replace(self.cfg, start=_start(start))
         with quiet_ompl(), in_user_units(cfg):
-            warm = warmup()
+            warm = warmup(guided_config(cfg))
             t0 = time.perf_counter()
             stop = lambda: time_left(cfg, t0) <= 0  # noqa: E731
             scene = self._frame_scene(cfg, image, target, obstacles)

@@ -48,12 +48,14 @@ from ompl import base as ob
 from . import kernelcache, motion
 from .candidates import enumerate_grasps
 from .collision import GridCollider
+from .config import Config
 from .feasibility import diagnose
 from .gripper import Gripper
 from .ompl.log import quiet_ompl
 from .ompl.validity import verify_path
 from .planners import lattice, make_planner
 from .planners.keyset import keyset, keyset_add, keyset_clear
+from .planners.potential_bfs import PotentialBestFirst
 from .problem import GraspProblem
 from .scene import Scene
 
@@ -77,15 +79,42 @@ _START, _STEP = (32.0, 14.0, 0.0, 16.0), (30.0, 14.0, 0.1, 14.0)
 
 
 @functools.cache
-def warmup() -> float:
-    """Run every kernel on a tiny problem; returns the seconds it took (once per process)."""
+def warmup(guided: bool = True) -> float:
+    """Run every kernel on a tiny problem; returns the seconds it took (once per process).
+
+    Parameters
+    ----------
+    guided : bool
+        The navigation guide's kernels too (:func:`guided_config`: the config's planner
+        builds the guide); without, the paper's potential alone (a tenth of a second less
+        to load).  Each is done once per process.
+    """
     t0 = time.perf_counter()
     ahead = start_ahead()
     try:
-        _warm(ahead)
+        _warm(ahead, guided)
     finally:
         stop(ahead)
     return time.perf_counter() - t0
+
+
+def guided_config(cfg: Config) -> bool:
+    """Whether a config's planner may build the navigation guide.
+
+    Parameters
+    ----------
+    cfg : Config
+        A parsed config.
+
+    Returns
+    -------
+    bool
+        True for ``potential_bfs`` with a ``potential`` other than ``paper`` (its
+        default, ``combined``, included).
+    """
+    if cfg.planner.name != "potential_bfs":
+        return False
+    return cfg.planner.params.get("potential", PotentialBestFirst.PARAMETERS["potential"][1]) != "paper"
 
 
 def _tiny() -> tuple[Scene, Gripper]:
@@ -112,21 +141,17 @@ def compile_ahead() -> None:
     lattice.push_restart(*heap, 0.0, 0, 1.0)
 
 
-def _warm(ahead: subprocess.Popen | None) -> None:
-    """The kernels on a tiny problem, those of :data:`AHEAD` once ``ahead`` has ended."""
+def _warm(ahead: subprocess.Popen | None, guided: bool) -> None:
+    """The kernels on a tiny problem, those of :data:`AHEAD` once ``ahead`` has ended, and
+    with ``guided`` the navigation guide's."""
     scene, gripper = _tiny()
     problem = GraspProblem(scene, gripper, start=_START)
     diagnose(problem)
     enumerate_grasps(problem.checker, problem.fields.focus, orientations=2)
     join(ahead)
-    # more grasps than the first local search finds: a retraction and a restart run too
-    # (no more: each grasp recorded is Python work, not a kernel to load); no best-grasp
-    # phase: its 72 orientations call the kernels enumerate_grasps has loaded above
-    planner = make_planner("potential_bfs", problem.si, {"max_grasps": 8, "best_grasp": False})
-    problem.ss.setPlanner(planner)
-    calls = iter(range(200))
-    with quiet_ompl():  # the solve's info lines say nothing about a warm-up
-        problem.ss.solve(ob.PlannerTerminationCondition(lambda: next(calls, None) is None))
+    planner = _solve_tiny(problem, "paper")
+    if guided:  # the guide's kernels, and the search's led by the guided potential
+        _solve_tiny(problem, "navigation")
     q = planner.grasps()[0].q if planner.grasps() else (32.0, 24.0, 0.0, 12.0)
     problem.checker.check(q)
     problem.potential.value(q)
@@ -134,6 +159,20 @@ def _warm(ahead: subprocess.Popen | None) -> None:
     if planner.grasps():
         verify_path(problem, planner.path_to(planner.grasps()[0].node))
     keyset_clear(keyset())  # the search's refinement (a fine lattice from the start) clears a key set
+
+
+def _solve_tiny(problem: GraspProblem, potential: str):
+    """The paper's planner with ``potential`` solved on the tiny problem; the planner."""
+    # more grasps than the first local search finds: a retraction and a restart run too
+    # (no more: each grasp recorded is Python work, not a kernel to load); no best-grasp
+    # phase: its 72 orientations call the kernels enumerate_grasps has loaded above
+    params = {"max_grasps": 8, "best_grasp": False, "potential": potential}
+    planner = make_planner("potential_bfs", problem.si, params)
+    problem.ss.setPlanner(planner)
+    calls = iter(range(200))
+    with quiet_ompl():  # the solve's info lines say nothing about a warm-up
+        problem.ss.solve(ob.PlannerTerminationCondition(lambda: next(calls, None) is None))
+    return planner
 
 
 def start_ahead() -> subprocess.Popen | None:

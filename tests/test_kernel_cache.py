@@ -96,3 +96,25 @@ def test_numba_starts_without_scipy_linalg_and_still_calls_blas():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.split() == ["False", "True", "True", "3.0", "True"]
+
+
+def test_the_warm_up_loads_the_guides_kernels_only_for_a_guided_config():
+    """A config with the paper's potential does not pay for loading the navigation guide's
+    kernels; the default potential (``combined``) has them loaded before the clock starts."""
+    code = (
+        "from omplgrasp import navwave\n"
+        "from omplgrasp.config import parse_config\n"
+        "from omplgrasp.warmup import guided_config, warmup\n"
+        "raw = {'scene': {'polygons': {'shape': [60, 60], 'target': [[20, 20], [30, 20], [30, 30]]}},\n"
+        "       'gripper': {'finger_length': 10, 'finger_thickness': 2, 'palm_thickness': 2,\n"
+        "                   'max_opening': 20}, 'start': 'auto', 'planner': {'name': 'potential_bfs'}}\n"
+        "paper = {**raw, 'planner': {'name': 'potential_bfs', 'params': {'potential': 'paper'}}}\n"
+        "print(guided_config(parse_config(raw)), guided_config(parse_config(paper)))\n"
+        "warmup(guided_config(parse_config(paper)))\n"
+        "print(len(navwave._flood.signatures))\n"
+        "warmup(guided_config(parse_config(raw)))\n"
+        "print(len(navwave._flood.signatures) > 0)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split() == ["True", "False", "0", "True"]

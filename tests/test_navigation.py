@@ -315,6 +315,25 @@ def test_combined_keeps_the_paper_first_grasp_on_an_open_scene():
     assert verify_path(problem, planner.grasp_path(g)) < 0
 
 
+def test_combined_for_the_first_grasp_builds_the_guide_only_once_the_paper_search_stalls():
+    """For the first grasp only, the guide (tens of milliseconds and more) waits until the
+    paper's search has gone ``join_after`` expansions without a grasp: in the ring of pegs
+    the paper's search meets local minima, and finds its grasp long before that."""
+    raw = _pegs_config()
+    params = {"first_grasp_only": True}
+    _, paper, _ = _solve(raw, {**params, "potential": "paper"}, 4000)
+    assert paper.stats()["local_minima"] >= 3
+    problem, planner, status = _solve(raw, {**params, "potential": "combined"}, 4000)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION and "navigation_s" not in planner.stats()
+    assert planner.stats()["expansions"] == paper.stats()["expansions"]
+    assert np.array_equal(planner.grasps()[0].q, paper.grasps()[0].q)
+    # stalled after 50 expansions without a grasp: the guide leads from there
+    problem, planner, status = _solve(raw, {**params, "potential": "combined", "join_after": 50}, 4000)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION and "navigation_s" in planner.stats()
+    assert planner.stats()["expansions"] < paper.stats()["expansions"]
+    assert verify_path(problem, planner.grasp_path(planner.grasps()[0])) < 0
+
+
 def test_combined_is_the_default_potential_and_paper_ignores_the_guide():
     _, planner, _ = _solve(BOX_CONFIG, {}, 50)
     assert planner.params()["potential"] == "combined"

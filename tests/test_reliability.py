@@ -477,7 +477,7 @@ from omplgrasp.warmup import warmup
 def signatures():
     out = {{}}
     for name in ("raster", "fields", "grasp", "planners.lattice", "collision", "potential", "candidates",
-                 "motion", "planners.keyset"):
+                 "motion", "planners.keyset", "contact", "navcells", "navwave", "navspace", "navigation"):
         for attr, obj in vars(importlib.import_module("omplgrasp." + name)).items():
             if isinstance(obj, numba.core.registry.CPUDispatcher):
                 out[name + "." + attr] = len(obj.signatures)

@@ -32,7 +32,7 @@ from ..plan import configured_planner
 from ..planners import PLANNERS, grasp_planner, make_planner, ompl_planner_names, pipeline_class
 from ..problem import build_problem
 from ..quality import QualityModel
-from ..warmup import warmup
+from ..warmup import guided_config, warmup
 
 __all__ = [
     "EXTRA_COLUMNS",
@@ -222,10 +222,10 @@ def unit_main(unit: dict) -> dict:
     """Run one unit in this process (see :func:`run_unit`); OMPL's seed is set first."""
     ou.setLogLevel(ou.LOG_ERROR)
     ou.RNG.setSeed(max(1, int(unit["seed"])))  # first thing: before any OMPL sampler exists
-    warmup()
     raw = json.loads(json.dumps(unit["raw"]))
     raw.setdefault("planner", {})["time_limit"] = unit["time_limit"]
     cfg = parse_config(raw)
+    warmup(guided_config(cfg))
     name, experiment = unit["planner"], unit["experiment"]
     end_to_end = experiment == "end_to_end"
     problem = build_problem(

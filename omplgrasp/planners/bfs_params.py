@@ -239,8 +239,8 @@ TABLE: dict[str, Param] = {
         "what orders the search: `paper` (the control points' `Vg`), `navigation` (a "
         "configuration-space navigation function to the pre-grasps of the whole-target "
         "enumeration, `Vg` breaking its ties; it ends the search at the best grasp it reaches) "
-        "or `combined` (`paper` until the first local minimum or grasp, then `navigation`); "
-        "default combined",
+        "or `combined` (`paper` until the first local minimum or grasp, then `navigation`; with "
+        "`first_grasp_only` until `join_after` expansions without a grasp); default combined",
     ),
     "nav_orientations": Param(
         int,

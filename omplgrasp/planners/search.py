@@ -180,7 +180,11 @@ class GraspSearch(GuidedSteps):
                     return False
                 continue
             event, node = self.best_first()
-            if self.guide.pending and counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]:
+            stalled = counters[lattice.C_EXP] - self.since >= self.join_after
+            # combined: the guide at the first local minimum; for the first grasp only, once
+            # the paper's search stalls (the guide costs more than most first grasps)
+            minimum = counters[lattice.C_MINIMA] > self.k0[lattice.C_MINIMA]
+            if self.guide.pending and (stalled if s.first_grasp_only else minimum):
                 if not self.guide_now(ptc):
                     return False
                 if self.guide.best is not None:
@@ -193,7 +197,6 @@ class GraspSearch(GuidedSteps):
                 if self.on_goal(node, ptc):
                     return False
                 continue
-            stalled = counters[lattice.C_EXP] - self.since >= self.join_after
             if stalled and not self.kept and s.best_grasp:
                 outcome = self.rescue(ptc)
                 if outcome is not None:
