@@ -179,9 +179,10 @@ Which `potential` to use, and what the navigation function costs:
 Parameters of OMPL planners are named as OMPL names them and set through
 the planner's typed setters: `range`, `goal_bias`, `rewire_factor`,
 `max_nearest_neighbors`, `samples_per_batch`, ... An unknown name is an error
-that lists the valid ones. A planner's name in a benchmark log carries its
-non-default parameters (the wheel binds no ParamSet), e.g.
-`PotentialBestFirst[max_grasps=3]`.
+that lists the valid ones. A planner's name in a benchmark log carries the
+parameters its config gives, but the seed (the wheel binds no ParamSet), e.g.
+`PotentialBestFirst[max_grasps=3]`, or `PotentialBestFirst[potential=paper]`
+for the shipped paper configs.
 """
 
 

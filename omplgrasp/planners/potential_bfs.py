@@ -123,8 +123,8 @@ class PotentialBestFirst(GraspPlanner):
         return self._context.settings.as_dict() if self._ready else dict(self._params)
 
     def _display_name(self) -> str:
-        # The wheel binds no ParamSet: non-default values go into the name, so
-        # that a benchmark log says what ran.
+        # The wheel binds no ParamSet: the parameters given (but the seed) go into
+        # the name, so that a benchmark log says what ran.
         shown = {k: v for k, v in self._params.items() if k != "seed"}
         if not shown:
             return "PotentialBestFirst"
