@@ -93,9 +93,7 @@ def test_numba_starts_without_scipy_linalg_and_still_calls_blas():
         "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
         "print(dot(np.ones(3), np.arange(3.0)), 'scipy.linalg' in sys.modules)\n"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.split() == ["False", "True", "True", "3.0", "True"]
+    assert _printed(code) == ["False", "True", "True", "3.0", "True"]
 
 
 def test_the_warm_up_loads_the_guides_kernels_only_for_a_guided_config():
@@ -115,6 +113,11 @@ def test_the_warm_up_loads_the_guides_kernels_only_for_a_guided_config():
         "warmup(guided_config(parse_config(raw)))\n"
         "print(len(navwave._flood.signatures) > 0)\n"
     )
+    assert _printed(code) == ["True", "False", "0", "True"]
+
+
+def _printed(code: str) -> list[str]:
+    """The words a fresh process running ``code`` prints (it must end well)."""
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.split() == ["True", "False", "0", "True"]
+    return done.stdout.split()
