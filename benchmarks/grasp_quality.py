@@ -1,22 +1,23 @@
-"""Grasp quality: the paper's planner against the best reachable grasp of a fine lattice.
+"""Grasp quality: the paper's planner against the best reachable grasp of a finer lattice.
 
 For every scene of a suite (and, with ``--extra``, two scenes made here: a
 ragged polygon in clutter and scikit-image's horse silhouette with a small
 gripper):
 
-- ``lattice``: the focus distance of the best stable grasp of a fine
-  exhaustive lattice (72 orientations, 1-cell lines; a lower bound: it may be
-  unreachable);
+- ``lattice``: the focus distance of the best stable grasp of an exhaustive
+  lattice finer than any the planner uses (144 orientations, 0.5-cell lines, 3
+  openings; a lower bound: it may be unreachable);
 - ``reach``: the best *reachable* one (candidates in rank order, each
   pre-grasp planned to alone with RRTConnect for 1 s, until one is reached);
 - ``ours``: the median over seeds of the focus distance of ``grasps[0]`` of
-  ``potential_bfs``, and whether it lies within the target's tolerance,
+  ``potential_bfs`` (its default potential, or ``--potential``), and whether it
+  lies within the target's tolerance,
   ``max(3 cells, 10% of the target's equivalent radius)``, of ``reach``;
 - the median over seeds of the median ``overlap`` and ``robust`` of the
   returned grasps, the time to the first grasp and the whole time.
 
     python benchmarks/grasp_quality.py [configs/bench_suite.yaml] [--seeds 3] [--extra]
-        [--tree PATH] [--set gripper.friction=0.3 ...]
+        [--tree PATH] [--potential paper] [--set gripper.friction=0.3 ...]
 
 ``--tree PATH`` imports ``omplgrasp`` from another checkout (say, a
 ``git worktree`` of an older commit) to measure it the same way.
@@ -34,14 +35,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def best_reachable(problem, enumerate_grasps, tries: int = 40, seconds: float = 1.0):
+def best_reachable(problem, tries: int = 40, seconds: float = 1.0):
     """``(best lattice focus distance, best reachable one)``; None where there is none."""
     from ompl import base as ob
     from ompl import geometric as og
 
+    from omplgrasp.candidates import enumerate_lattice
     from omplgrasp.ompl.goal import pregrasp_goal
 
-    cands = enumerate_grasps(problem.checker, problem.fields.focus, orientations=72)
+    focus = problem.fields.focus
+    cands = enumerate_lattice(problem.checker, focus, orientations=144, spacing=0.5, openings=3).candidates
     if not cands:
         return None, None
     seen = set()
@@ -125,6 +128,7 @@ def main() -> None:
     ap.add_argument("--extra", action="store_true", help="add the ragged polygon and the horse")
     ap.add_argument("--only", nargs="*", help="scene names to run")
     ap.add_argument("--tree", help="import omplgrasp from this checkout")
+    ap.add_argument("--potential", help="planner.params.potential of the plans (default: the planner's)")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, e.g. a.b=1")
     args = ap.parse_args()
     if args.tree:
@@ -133,7 +137,6 @@ def main() -> None:
 
     import omplgrasp
     from omplgrasp.benchmark import load_suite
-    from omplgrasp.candidates import enumerate_grasps
     from omplgrasp.config import parse_config
     from omplgrasp.plan import plan
     from omplgrasp.problem import build_problem
@@ -172,11 +175,13 @@ def main() -> None:
         problem = build_problem(parse_config(raw))
         area = int(problem.scene.target.sum())
         tol = max(3.0, 0.1 * math.sqrt(area / math.pi))
-        lower, reach = best_reachable(problem, enumerate_grasps)
+        lower, reach = best_reachable(problem)
         best, overlap, robust, first, took, statuses = [], [], [], [], [], []
         for seed in range(1, args.seeds + 1):
             r = dict(raw)
             r["planner"] = {"name": "potential_bfs", "time_limit": suite["time_limit"], "seed": seed}
+            if args.potential:
+                r["planner"]["params"] = {"potential": args.potential}
             res = plan(parse_config(r))
             statuses.append(res.status)
             took.append(res.stats["time_s"])
