@@ -153,11 +153,19 @@ def clutter(draw):
     return boxes
 
 
-#: examples of the property (more when hunting: THIN_EXAMPLES=2000)
+#: examples of the property, seeded (the same on every run); to hunt, THIN_EXAMPLES=3000 and
+#: THIN_SEEDED=0 draw many new ones
 EXAMPLES = int(os.environ.get("THIN_EXAMPLES", 40))
+SEEDED = os.environ.get("THIN_SEEDED", "1") != "0"
 
 
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=EXAMPLES,
+    derandomize=SEEDED,
+    database=None,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(gripper=thin_grippers(), objects=clutter(), seed=st.integers(0, 2**31))
 def test_grid_free_poses_of_thin_parts_are_free_for_fcl(gripper, objects, seed):
     scene = Scene.from_polygons(objects[0], objects[1:], shape=SHAPE)
