@@ -54,8 +54,8 @@ from .gripper import Gripper
 from .ompl.log import quiet_ompl
 from .ompl.validity import verify_path
 from .planners import lattice, make_planner
+from .planners.bfs_params import TABLE
 from .planners.keyset import keyset, keyset_add, keyset_clear
-from .planners.potential_bfs import PotentialBestFirst
 from .problem import GraspProblem
 from .scene import Scene
 
@@ -78,7 +78,6 @@ JOBS = "OMPLGRASP_COMPILE_JOBS"
 _START, _STEP = (32.0, 14.0, 0.0, 16.0), (30.0, 14.0, 0.1, 14.0)
 
 
-@functools.cache
 def warmup(guided: bool = True) -> float:
     """Run every kernel on a tiny problem; returns the seconds it took (once per process).
 
@@ -89,6 +88,11 @@ def warmup(guided: bool = True) -> float:
         builds the guide); without, the paper's potential alone (a tenth of a second less
         to load).  Each is done once per process.
     """
+    return _warmup(bool(guided))
+
+
+@functools.cache
+def _warmup(guided: bool) -> float:
     t0 = time.perf_counter()
     ahead = start_ahead()
     try:
@@ -114,7 +118,7 @@ def guided_config(cfg: Config) -> bool:
     """
     if cfg.planner.name != "potential_bfs":
         return False
-    return cfg.planner.params.get("potential", PotentialBestFirst.PARAMETERS["potential"][1]) != "paper"
+    return cfg.planner.params.get("potential", TABLE["potential"].default) != "paper"
 
 
 def _tiny() -> tuple[Scene, Gripper]:

@@ -121,3 +121,23 @@ def _printed(code: str) -> list[str]:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout.split()
+
+
+def test_which_configs_the_warm_up_calls_guided():
+    from omplgrasp.config import parse_config
+    from omplgrasp.warmup import guided_config
+
+    raw = {
+        "scene": {"polygons": {"shape": [60, 60], "target": [[20, 20], [30, 20], [30, 30]]}},
+        "gripper": {"finger_length": 10, "finger_thickness": 2, "palm_thickness": 2, "max_opening": 20},
+        "start": "auto",
+    }
+
+    def guided(planner: dict) -> bool:
+        return guided_config(parse_config({**raw, "planner": planner}))
+
+    assert guided({"name": "potential_bfs"})  # the default potential, combined
+    assert guided({"name": "potential_bfs", "params": {"potential": "navigation"}})
+    assert not guided({"name": "potential_bfs", "params": {"potential": "paper"}})
+    assert not guided({"name": "rrtconnect"})
+    assert not guided({"name": "antipodal_rrtconnect"})
