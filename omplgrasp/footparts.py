@@ -118,10 +118,7 @@ def grid_part(ring: np.ndarray, allowed: Callable[[np.ndarray], np.ndarray], out
         if width >= w - 1e-9:
             break
         sweeps = [ring + (w - width) * sign * m for sign in (1.0, -1.0)]
-        swept = max(
-            (s for s in sweeps if np.all(allowed(s))), key=lambda s: Polygon(s).intersection(outline).area
-        )
-        ring = _hull(np.concatenate([ring, swept]))
+        ring = _hull(np.concatenate([ring, _most_of(outline, sweeps, allowed)]))
     _, m = narrowest(ring)
     axes = [(a * m, b * np.array([-m[1], m[0]])) for a in (1.0, -1.0) for b in (1.0, -1.0)]
     added = []
@@ -129,9 +126,14 @@ def grid_part(ring: np.ndarray, allowed: Callable[[np.ndarray], np.ndarray], out
         squares = [np.array([v, v + w * e, v + w * (e + f), v + w * f]) for e, f in axes]
         if any(_inside(ring, s) for s in squares):
             continue
-        free = [s for s in squares if np.all(allowed(s))]
-        added.append(max(free, key=lambda s: Polygon(s).intersection(outline).area))
+        added.append(_most_of(outline, squares, allowed))
     return _hull(np.concatenate([ring, *added])) if added else ring
+
+
+def _most_of(outline: Polygon, shapes: list[np.ndarray], allowed: Callable) -> np.ndarray:
+    """Of the ``shapes`` (vertex arrays) whose every vertex is ``allowed``, the one that
+    shares most of ``outline``."""
+    return max((s for s in shapes if np.all(allowed(s))), key=lambda s: Polygon(s).intersection(outline).area)
 
 
 def _hull(pts: np.ndarray) -> np.ndarray:

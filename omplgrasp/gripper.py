@@ -163,6 +163,12 @@ def _derived(key: tuple) -> dict:
     return found
 
 
+def _both_fingers(pieces: list[np.ndarray]) -> list[list[tuple[float, float, float]]]:
+    """Template polygons ``(u0, sg, v)`` of finger 1 then finger 2 from finger 2's convex
+    pieces (``(s, v)`` vertex arrays; finger 1 is their mirror image)."""
+    return [[(sign * s, sign, v) for s, v in ring] for sign in (-1.0, 1.0) for ring in pieces]
+
+
 @dataclass(frozen=True)
 class Gripper:
     """A parallel gripper with real finger sizes (cells).
@@ -290,9 +296,7 @@ class Gripper:
         """
 
         def make():
-            pieces = convex_parts(self._finger2())
-            parts = [[(sign * s, sign, v) for s, v in ring] for sign in (-1.0, 1.0) for ring in pieces]
-            return Templates.build(parts + self._palm_parts())
+            return Templates.build(_both_fingers(convex_parts(self._finger2())) + self._palm_parts())
 
         return self._memo("parts", make)
 
@@ -315,8 +319,7 @@ class Gripper:
             def behind(pts):  # the palm never towards the fingers
                 return pts[:, 1] <= self._palm_box()[3] + 1e-9
 
-            pieces = [grid_part(ring, outward, finger) for ring in convex_parts(finger)]
-            parts = [[(sign * s, sign, v) for s, v in ring] for sign in (-1.0, 1.0) for ring in pieces]
+            parts = _both_fingers([grid_part(ring, outward, finger) for ring in convex_parts(finger)])
             for palm in self._palm_parts():
                 ring = np.array([(u, v) for u, _, v in palm])
                 parts.append([(u, 0.0, v) for u, v in grid_part(ring, behind, Polygon(ring))])

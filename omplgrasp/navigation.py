@@ -379,7 +379,6 @@ def _first_goals(fargs, pregrasps: np.ndarray, cells: np.ndarray, cand: np.ndarr
     return np.array(list(goal_of), np.int64), first, GoalCandidates(known, later, cand, test)
 
 
-
 def _levels(candidates: list, focus: np.ndarray, owners: np.ndarray, rank) -> tuple:
     """``(level of each owner, focus distance of each level, rank key of each level or
     None)``: the goals' levels, best first, of (focus distance, overlap in whole cells,
@@ -395,6 +394,7 @@ def _levels(candidates: list, focus: np.ndarray, owners: np.ndarray, rank) -> tu
     level_of = np.zeros(len(candidates), np.int64)
     level_of[used] = inverse.reshape(-1)
     return level_of[owners], pairs[:, 1].copy(), pairs[:, 0].copy()
+
 
 def build_navigation(
     occupied: np.ndarray,
